@@ -23,9 +23,9 @@ from pathlib import Path
 
 import torch
 
-from drinklib.dataset import load_dataset
-from drinklib.model import ModelConfig, build_model, count_parameters
-from drinklib.train import TrainConfig, train
+from drinklib.prep.dataset import load_dataset
+from drinklib.learn.model import ModelConfig, build_model, count_parameters
+from drinklib.learn.train import TrainConfig, train
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -1,6 +1,6 @@
 """Preprocessing time for the whole UE-ADL folder (read + reconstruct + segment + normalise).
 
-Prints the median of ``--repeats`` runs of :func:`drinklib.pipeline.preprocess_directory` and,
+Prints the median of ``--repeats`` runs of :func:`drinklib.prep.pipeline.preprocess_directory` and,
 in the same process, the reading alone as a baseline, so the ratio shows where the time goes.
 
     .venv/bin/python benchmarks/bench_preprocess.py [--input ../shared/data/ue-adl] [--repeats 3]
@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from drinklib.io.ue_adl import find_drinking_trials, read_vicon_csv
-from drinklib.pipeline import preprocess_directory
+from drinklib.prep.pipeline import preprocess_directory
 
 DEFAULT_INPUT = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ue-adl"
 

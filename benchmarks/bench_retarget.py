@@ -1,6 +1,6 @@
 """Benchmark: whole-trajectory retargeting vs per-frame pytorch-kinematics PseudoInverseIK.
 
-Input: one 150-frame drinking trajectory: by default SYNTHETIC (drinklib.dataset.toy_dataset,
+Input: one 150-frame drinking trajectory: by default SYNTHETIC (drinklib.prep.dataset.toy_dataset,
 seed 0), or trial ``--trial`` of a dataset NPZ given with ``--data`` (e.g. preprocessed UE-ADL).
 Both methods get the same tool0 targets (landmark-scaled wrist path, bottle orientation):
 
@@ -23,7 +23,7 @@ import time
 import numpy as np
 import torch
 
-from drinklib.dataset import load_dataset, toy_dataset
+from drinklib.prep.dataset import load_dataset, toy_dataset
 from drinklib.robot.retarget import retarget, tool0_targets
 from drinklib.robot.scene import Scene
 from drinklib.robot.ur5e import BASE_FROM_BASE_LINK, UR5e, wrap_to_pi

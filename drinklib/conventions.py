@@ -10,7 +10,7 @@ Left-hand trials are mirrored (y -> -y) into this right-arm frame and flagged ``
 Quaternions are scalar-last ``(x, y, z, w)`` arrays, as ``scipy.spatial.transform.Rotation``
 uses; a segment orientation ``q`` maps segment-frame vectors into the parent (world/body) frame.
 
-Time normalisation (see :mod:`drinklib.segmentation`)
+Time normalisation (see :mod:`drinklib.prep.segmentation`)
 ------------------------------------------------------
 One trial -> ``N_SAMPLES = N_REACH + N_DRINK = 150`` samples: samples 0..29 are the reach
 (movement onset -> grasp, both included), samples 30..149 the drink (after grasp -> release,

@@ -21,13 +21,13 @@
 # arm, split each drink into reaching, drinking and returning and down-sample it to 150 samples.
 # Their recordings are not public, so this notebook shows every step on two sources:
 #
-# * a **SYNTHETIC** trial of the paper's protocol (`drinklib.synth`: known ground truth, written
+# * a **SYNTHETIC** trial of the paper's protocol (`drinklib.synth.protocol`: known ground truth, written
 #   as MetaMotion CSVs by a realistic sensor model) for the IMU signals;
 # * a **real** human drinking trial of the UE-ADL database (Vicon markers) for the arm, both
 #   through the mocap path and through virtual IMUs strapped onto the same real motion.
 #
-# All logic lives in `drinklib`; this notebook only calls and plots (`drinklib.arm_plots`,
-# `drinklib.plots`). Frames: body frame, metres (x forward, y left, z up, origin at the
+# All logic lives in `drinklib`; this notebook only calls and plots (`drinklib.viz.arm_plots`,
+# `drinklib.viz.plots`). Frames: body frame, metres (x forward, y left, z up, origin at the
 # shoulder); angles in degrees only where the MetaMotion files log them so.
 # With `SMOKE = True` every step runs on a handful of trials.
 
@@ -50,24 +50,24 @@ import numpy as np
 import pandas as pd
 from IPython.display import Markdown, display
 
-from drinklib import synth
-from drinklib.arm_plots import (arm_animation_figure, euler_figure, euler_jumps, hand_paths_figure,
+from drinklib.synth import protocol as synth
+from drinklib.viz.arm_plots import (arm_animation_figure, euler_figure, euler_jumps, hand_paths_figure,
                                 phase_split_figure, reference_ranges_figure, report_figure,
                                 speed_profiles_figure)
 from drinklib.conventions import NODE_NAMES, SEGMENTS
-from drinklib.dataset import load_dataset
+from drinklib.prep.dataset import load_dataset
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write
 from drinklib.io.metamotion import read_imu_session
 from drinklib.io.ue_adl import find_drinking_trials, read_adl_info, read_vicon_csv
-from drinklib.metrics import human_reference_ranges
+from drinklib.analysis.metrics import human_reference_ranges
 from drinklib.orientation import lowpass_orientation, quat_to_euler_deg, unwrap_euler_deg
-from drinklib.pipeline import preprocess_directory
-from drinklib.plots import speed_figure
+from drinklib.prep.pipeline import preprocess_directory
+from drinklib.viz.plots import speed_figure
 from drinklib.reconstruct.imu import imu_to_joints
 from drinklib.reconstruct.mocap import mocap_to_joints
-from drinklib.segmentation import detect_events, hand_speed, phase_durations_s
-from drinklib.virtual_imu import make_virtual_session, virtual_imu_errors
+from drinklib.prep.segmentation import detect_events, hand_speed, phase_durations_s
+from drinklib.reconstruct.virtual_imu import make_virtual_session, virtual_imu_errors
 
 t_notebook = time.perf_counter()
 out = Path(OUTPUT_DIR)
@@ -284,7 +284,7 @@ print("trials with events:", {g: int(ranges[g]["n_trials"][0]) for g in ranges},
 # %% [markdown]
 # How to read this: each bar spans the 5th to 95th percentile over trials, the dot is the median.
 # The last column of the table says, per measure, whether the synthetic median lies inside the
-# real trials' 5-95 % range; where it does not, the motion model (`drinklib.synth`) is off for
+# real trials' 5-95 % range; where it does not, the motion model (`drinklib.synth.protocol`) is off for
 # that measure. In smoke mode both groups hold only three trials, so the ranges mean little.
 
 # %% [markdown]

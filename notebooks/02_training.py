@@ -22,9 +22,9 @@
 # compares with the baselines fitted on the same training trials (hold last pose, nearest
 # demonstration, ProMP, DMP).
 #
-# All logic is in `drinklib.train` / `drinklib.evaluate`; this notebook only calls and plots.
+# All logic is in `drinklib.learn.train` / `drinklib.learn.evaluate`; this notebook only calls and plots.
 # With `SMOKE = True` it trains a tiny model for two epochs on a **SYNTHETIC toy stand-in**
-# dataset (`drinklib.dataset.toy_dataset`), so its numbers mean nothing.
+# dataset (`drinklib.prep.dataset.toy_dataset`), so its numbers mean nothing.
 
 # %% tags=["parameters"]
 SMOKE = False
@@ -40,11 +40,11 @@ from pathlib import Path
 import numpy as np
 from IPython.display import Markdown, display
 
-from drinklib.pipeline import ensure_ue_adl_dataset
-from drinklib.dataset import load_dataset, save_dataset, toy_dataset
-from drinklib.evaluate import (errors_mm, evaluate_run, loss_figure, markdown_table,
+from drinklib.prep.pipeline import ensure_ue_adl_dataset
+from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
+from drinklib.learn.evaluate import (errors_mm, evaluate_run, loss_figure, markdown_table,
                                trajectory_figure)
-from drinklib.train import TrainConfig, train
+from drinklib.learn.train import TrainConfig, train
 
 out = Path(OUTPUT_DIR)
 out.mkdir(parents=True, exist_ok=True)

@@ -27,11 +27,11 @@
 #    1 / n_participants), hand and phase -- each with a shuffled-label control that must land at
 #    chance;
 # 4. shows the learned spatial (V x V per frame) and temporal (T x T per joint) adjacencies and
-#    reads them with `drinklib.latent.describe_adjacencies` (computed, not hand-written), next
+#    reads them with `drinklib.analysis.latent.describe_adjacencies` (computed, not hand-written), next
 #    to the same numbers for the run's own initial weights (what random initialisation alone
 #    gives) and how much training moved them.
 #
-# All logic lives in `drinklib.latent`. With `SMOKE = True` it trains a tiny model for two
+# All logic lives in `drinklib.analysis.latent`. With `SMOKE = True` it trains a tiny model for two
 # epochs on a **SYNTHETIC toy stand-in** dataset, so its numbers mean nothing.
 
 # %% tags=["parameters"]
@@ -52,12 +52,12 @@ import pandas as pd
 import torch
 from IPython.display import Markdown, display
 
-from drinklib import latent as L
-from drinklib.plots import write_figure
-from drinklib.pipeline import ensure_ue_adl_dataset
-from drinklib.dataset import load_dataset, save_dataset, toy_dataset
+from drinklib.analysis import latent as L
+from drinklib.viz.plots import write_figure
+from drinklib.prep.pipeline import ensure_ue_adl_dataset
+from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
 from drinklib.fileio import atomic_write_text
-from drinklib.train import TrainConfig, load_run, train
+from drinklib.learn.train import TrainConfig, load_run, train
 
 torch.set_num_threads(1)
 out = Path(OUTPUT_DIR)

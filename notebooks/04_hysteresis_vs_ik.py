@@ -28,7 +28,7 @@
 #   through a zero-phase `SMOOTH_HZ` low-pass -- a diagnostic that separates the gross path
 #   shape from frame-to-frame jitter and jumps between rollout chunks, not the model's output;
 # * `joint-space IK` / `task-space line` -- human-space analogues of the paper's baselines
-#   (`drinklib.comparison` docstring: a 4-DOF arm interpolated in joint space, and straight
+#   (`drinklib.analysis.comparison` docstring: a 4-DOF arm interpolated in joint space, and straight
 #   lines, both trapezoidal);
 # * in robot space, the UR5e tool paths of the retargeted human and GNN motions and the robot
 #   module's own two baselines (`drinklib.robot.ik_baselines`), on `N_ROBOT` trials.
@@ -59,14 +59,14 @@ import pandas as pd
 import torch
 from IPython.display import Markdown, display
 
-from drinklib import comparison as C
-from drinklib import plots
-from drinklib.pipeline import ensure_ue_adl_dataset
-from drinklib.dataset import load_dataset, save_dataset, toy_dataset
+from drinklib.analysis import comparison as C
+from drinklib.viz import plots
+from drinklib.prep.pipeline import ensure_ue_adl_dataset
+from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
 from drinklib.fileio import atomic_write_text
 from drinklib.robot.scene import Scene
-from drinklib.evaluate import participant_splits
-from drinklib.train import TrainConfig, load_run, train
+from drinklib.learn.evaluate import participant_splits
+from drinklib.learn.train import TrainConfig, load_run, train
 
 torch.set_num_threads(1)
 pd.set_option("display.width", 250)
@@ -136,7 +136,7 @@ display(pd.DataFrame(jumps).T.round(2))
 
 # %% [markdown]
 # ## Hysteresis: outbound (to the mouth) vs return (back to the table)
-# `hysteresis_area_m2` is the band between the two paths as `drinklib.metrics` measures it;
+# `hysteresis_area_m2` is the band between the two paths as `drinklib.analysis.metrics` measures it;
 # `hysteresis_closed_m2` removes the gap between grasp and release point first (a straight
 # line out and back then gives exactly 0), so it measures only a way back that differs in shape.
 
@@ -151,7 +151,7 @@ display(hyst.round(5))
 # %% [markdown]
 # ## Can a classifier tell a method's paths from real human ones?
 # Logistic regression and a random forest on the per-path measures
-# (`drinklib.comparison.DISCRIMINATOR_FEATURES`), 5-fold stratified CV grouped by participant,
+# (`drinklib.analysis.comparison.DISCRIMINATOR_FEATURES`), 5-fold stratified CV grouped by participant,
 # 5 repeats; balanced accuracy, 95 % CI across folds. 0.5 = indistinguishable.
 
 # %%

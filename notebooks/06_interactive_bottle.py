@@ -19,7 +19,7 @@
 # Drag the bottle on the desk (the paper's 2-by-3 grid is marked; any other position is an
 # *unseen* bottle position), move the user's mouth, pick a participant style. The app
 # synthesises the reach-to-grasp for that bottle (the reach heuristic of
-# `drinklib.interactive`: SYNTHETIC), lets the trained autoregressive STS-GCN generate the
+# `drinklib.app.bottle_app`: SYNTHETIC), lets the trained autoregressive STS-GCN generate the
 # 120-frame drink, retargets it onto the UR5e and runs the safety check. The robot side follows
 # a short moment after the last change (retargeting takes a few hundred ms).
 #
@@ -41,8 +41,8 @@ from pathlib import Path
 
 import torch
 
-from drinklib.figures import default_run
-from drinklib.interactive import BottleApp, BottleView
+from drinklib.app.figures import default_run
+from drinklib.app.bottle_app import BottleApp, BottleView
 
 # Two CPU cores are shared with the rest of the machine: one thread keeps the UI responsive.
 torch.set_num_threads(1)

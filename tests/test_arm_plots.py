@@ -5,14 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drinklib import arm_plots, synth
-from drinklib.arm_plots import (arm_animation_figure, euler_figure, euler_jumps, hand_paths_figure,
+from drinklib.viz import arm_plots
+from drinklib.synth import protocol as synth
+from drinklib.viz.arm_plots import (arm_animation_figure, euler_figure, euler_jumps, hand_paths_figure,
                                 normalised_source_indices, phase_split_figure, reference_ranges_figure,
                                 report_figure, speed_profiles_figure)
 from drinklib.conventions import EVENT_NAMES, NODE_NAMES
 from drinklib.fileio import atomic_write
-from drinklib.segmentation import Events, detect_events, hand_speed
-from drinklib.pipeline import preprocess_directory
+from drinklib.prep.segmentation import Events, detect_events, hand_speed
+from drinklib.prep.pipeline import preprocess_directory
 
 
 def _euler(n):
@@ -193,5 +194,5 @@ def test_report_figure_from_a_real_batch_run_names_the_broken_file_and_place(tmp
 
 
 def test_module_reuses_the_shared_palette():
-    from drinklib import plots
+    from drinklib.viz import plots
     assert arm_plots.PALETTE is plots.PALETTE

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drinklib.baselines import (DMPBaseline, HoldLastPose, NearestNeighbour, ProMPBaseline,
+from drinklib.learn.baselines import (DMPBaseline, HoldLastPose, NearestNeighbour, ProMPBaseline,
                                 fit_baselines, mouth_frames)
-from drinklib.dataset import toy_dataset
+from drinklib.prep.dataset import toy_dataset
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,7 @@
 
 First a minimal notebook proves the harness (slider -> kernel -> HTML readout), then the real
 ``notebooks/06_interactive_bottle.py`` is run in the browser, its bottle slider moved with the
-keyboard, and the plot and readouts are compared with :class:`drinklib.interactive.BottleApp`
+keyboard, and the plot and readouts are compared with :class:`drinklib.app.bottle_app.BottleApp`
 called directly for the new slider value.
 """
 
@@ -41,7 +41,7 @@ def _chromium_present():
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     """A 2-epoch run on a tiny SYNTHETIC protocol (what the notebook's SMOKE setting trains)."""
-    from drinklib.figures import default_run
+    from drinklib.app.figures import default_run
 
     run, _ = default_run(tmp_path_factory.mktemp("tiny_run"), smoke=True)
     return run
@@ -109,7 +109,7 @@ def _readouts(page) -> dict[str, str]:
 def test_interactive_notebook_follows_the_bottle_slider(tmp_path, tiny_run):
     import torch
 
-    from drinklib.interactive import BottleApp
+    from drinklib.app.bottle_app import BottleApp
 
     torch.set_num_threads(1)    # as the notebook does: identical float reductions
     root = tmp_path / "root"

@@ -10,15 +10,15 @@ import pandas as pd
 import pytest
 import torch
 
-from drinklib.comparison import (DISCRIMINATOR_FEATURES, DrinkPath, arm_angles, arm_fk, arm_ik,
+from drinklib.analysis.comparison import (DISCRIMINATOR_FEATURES, DrinkPath, arm_angles, arm_fk, arm_ik,
                                  close_return, discriminate, discriminate_methods, fig3_figure,
                                  human_space_paths, hysteresis_test, joint_space_drink,
                                  metrics_long, mouth_index, robot_space_paths,
                                  rollout_discontinuity,
                                  straight_line_drink, summary_table, wide_table)
-from drinklib.plots import write_figure
-from drinklib.dataset import toy_dataset
-from drinklib.metrics import hysteresis_area
+from drinklib.viz.plots import write_figure
+from drinklib.prep.dataset import toy_dataset
+from drinklib.analysis.metrics import hysteresis_area
 
 torch.set_num_threads(1)
 

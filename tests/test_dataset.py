@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drinklib.dataset import (KEYS, held_out_bottles, leave_one_participant_out, load_dataset,
+from drinklib.prep.dataset import (KEYS, held_out_bottles, leave_one_participant_out, load_dataset,
                               save_dataset, toy_dataset)
 from drinklib.errors import DataError
 
@@ -33,7 +33,7 @@ def test_hash_changes_with_content(toy):
     arrays["joints"][3, 40, 2, 1] += 1e-3
     other = toy_dataset(np.random.default_rng(1234), 3, 4)
     assert other.data_hash == toy.data_hash        # same seed, same data
-    from drinklib.dataset import Dataset
+    from drinklib.prep.dataset import Dataset
     changed = Dataset(**{k: arrays[k] for k in KEYS})
     assert changed.data_hash != toy.data_hash
 
@@ -95,7 +95,7 @@ def test_leave_one_participant_out(toy):
 def test_held_out_bottles(toy):
     arrays = toy.arrays()
     arrays["bottle_index"] = np.arange(12) % 6
-    from drinklib.dataset import Dataset
+    from drinklib.prep.dataset import Dataset
     ds = Dataset(**arrays)
     tr, te = held_out_bottles(ds, [2, 5])
     assert sorted(set(ds.bottle_index[te])) == [2, 5] and len(te) == 4 and len(tr) == 8

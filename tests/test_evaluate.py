@@ -12,12 +12,12 @@ import pytest
 import torch
 
 from drinklib.cli import main
-from drinklib.dataset import load_dataset, save_dataset, toy_dataset
-from drinklib.baselines import fit_baselines
+from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
+from drinklib.learn.baselines import fit_baselines
 from drinklib.errors import DataError
-from drinklib.evaluate import (bottle_splits, cross_validate, errors_mm, evaluate_run,
+from drinklib.learn.evaluate import (bottle_splits, cross_validate, errors_mm, evaluate_run,
                                evaluation_figures, participant_splits, pool, summarise)
-from drinklib.train import TrainConfig, train
+from drinklib.learn.train import TrainConfig, train
 
 torch.set_num_threads(1)
 CFG = TrainConfig(epochs=2, batch_size=8, holdout_participants=("TOY003",),
@@ -64,7 +64,7 @@ def test_evaluate_run_json_shape(runs, data):
         assert set(entry["per_joint_mm"]) == {"shoulder", "elbow", "wrist", "hand"}
     # baselines were fitted on the run's training trials: nearest neighbour of a held-out
     # reach must come from them, so its error is the same when refitted on exactly those.
-    from drinklib.baselines import NearestNeighbour
+    from drinklib.learn.baselines import NearestNeighbour
     ds = load_dataset(data)
     meta = json.loads((ar / "config.json").read_text())
     nn = NearestNeighbour().fit(ds.joints[meta["training_trials"]["index"]])

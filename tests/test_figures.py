@@ -6,7 +6,7 @@ import pytest
 
 from drinklib.cli import main
 from drinklib.errors import DataError
-from drinklib.figures import png_size
+from drinklib.app.figures import png_size
 
 EXPECTED = ("fig1_human_space", "fig1_robot_space", "fig1_speed", "fig2_architecture",
             "fig3_gnn_vs_joint_space", "results_table")

@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from drinklib.conventions import SEGMENTS
 from drinklib.errors import DataError
-from drinklib.imu_model import SensorModel, write_imu_session
+from drinklib.reconstruct.imu_model import SensorModel, write_imu_session
 from drinklib.io.metamotion import Calibration, SessionMetadata, read_imu_session
 from drinklib.reconstruct.imu import imu_to_joints
 

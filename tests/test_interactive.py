@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from drinklib import synth
-from drinklib.interactive import (DESK_X_RANGE_M, N_REACH, BottleApp, BottleView, desk_grid,
+from drinklib.synth import protocol as synth
+from drinklib.app.bottle_app import (DESK_X_RANGE_M, N_REACH, BottleApp, BottleView, desk_grid,
                                   median_update_time, participant_style, readouts_html)
 
 torch.set_num_threads(1)
@@ -157,7 +157,7 @@ def test_debounced_robot_update_follows_the_last_change(app):
 
 
 def test_a_trained_run_generates_the_drink(tmp_path_factory, app):
-    from drinklib.figures import default_run
+    from drinklib.app.figures import default_run
 
     run_dir, _ = default_run(tmp_path_factory.mktemp("tiny_run"), smoke=True)
     model_app = BottleApp(run_dir)

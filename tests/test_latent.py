@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 import torch
 
-from drinklib.dataset import save_dataset, toy_dataset
-from drinklib.latent import (PHASES, adjacency_change, adjacency_figure, adjacency_summary, classification_probe,
+from drinklib.prep.dataset import save_dataset, toy_dataset
+from drinklib.analysis.latent import (PHASES, adjacency_change, adjacency_figure, adjacency_summary, classification_probe,
                              describe_adjacencies, latent_figure, mouth_frames_normalised,
                              phase_of_frames, project, ridge_probe, trial_embeddings,
                              untrained_adjacencies, window_embeddings)
-from drinklib.train import TrainConfig, load_run, train
+from drinklib.learn.train import TrainConfig, load_run, train
 
 torch.set_num_threads(1)
 

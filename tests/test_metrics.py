@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import similaritymeasures
 
-from drinklib import metrics
+from drinklib.analysis import metrics
 from drinklib.errors import DataError
 
 RATE = 100.0

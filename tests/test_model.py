@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from drinklib.model import (ARSTSGCN, STSGCN, ModelConfig, OneShotSTSGCN, SpaceTimeGraphConv,
+from drinklib.learn.model import (ARSTSGCN, STSGCN, ModelConfig, OneShotSTSGCN, SpaceTimeGraphConv,
                             build_model, count_parameters, difference_error, mpjpe)
 
 torch.set_num_threads(1)

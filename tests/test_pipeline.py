@@ -9,9 +9,9 @@ import pytest
 
 from drinklib.cli import main
 from drinklib.conventions import N_RETURN, N_SAMPLES, NODE_NAMES
-from drinklib.dataset import load_dataset
+from drinklib.prep.dataset import load_dataset
 from drinklib.errors import DataError
-from drinklib.pipeline import preprocess_directory
+from drinklib.prep.pipeline import preprocess_directory
 
 
 @pytest.fixture(scope="module")

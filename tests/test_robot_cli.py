@@ -7,9 +7,9 @@ import pytest
 import torch
 
 from drinklib.cli import main
-from drinklib.dataset import save_dataset, toy_dataset
+from drinklib.prep.dataset import save_dataset, toy_dataset
 from drinklib.robot.scene import Scene
-from drinklib.train import TrainConfig, train
+from drinklib.learn.train import TrainConfig, train
 
 torch.set_num_threads(1)
 
@@ -56,7 +56,7 @@ def test_retarget_from_run_with_synth_reach(trained, tmp_path, capsys):
     out = capsys.readouterr()
     assert rc == 0, out.err
     script = (tmp_path / "out" / "drink.script").read_text()
-    assert "synthetic reach: drinklib.synth participant, seed 3" in script
+    assert "synthetic reach: drinklib.synth.protocol participant, seed 3" in script
     with np.load(tmp_path / "out" / "retarget.npz") as z:
         assert z["human_joints"].shape == (150, 4, 3) and bool(z["synthetic_reach"])
         np.testing.assert_allclose(z["tool_xyz"][29], Scene().bottles[1], atol=3e-3)

@@ -1,6 +1,6 @@
 """Retargeting: landmark scaling, tilt, whole-trajectory IK, timing and the IK baselines.
 
-Human input is drinklib.dataset.toy_dataset (SYNTHETIC arm-like curves, not human data).
+Human input is drinklib.prep.dataset.toy_dataset (SYNTHETIC arm-like curves, not human data).
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from drinklib.dataset import toy_dataset
+from drinklib.prep.dataset import toy_dataset
 from drinklib.robot.ik_baselines import joint_space_baseline, task_space_baseline
 from drinklib.robot.reach import heuristic_reach, minimum_jerk
 from drinklib.robot.retarget import (HAND, WRIST, fit_landmark_scaling, keep_away, key_frames,

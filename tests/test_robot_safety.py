@@ -12,7 +12,7 @@ import pytest
 import torch
 
 from drinklib.cli import main
-from drinklib.dataset import toy_dataset
+from drinklib.prep.dataset import toy_dataset
 from drinklib.errors import DataError
 from drinklib.robot.export import export_trajectory
 from drinklib.robot.retarget import retarget, tool_point
@@ -25,7 +25,7 @@ torch.set_num_threads(1)
 
 @pytest.fixture(scope="module")
 def toy():
-    """SYNTHETIC toy trajectories (drinklib.dataset.toy_dataset)."""
+    """SYNTHETIC toy trajectories (drinklib.prep.dataset.toy_dataset)."""
     return toy_dataset(np.random.default_rng(3), 1, 2).joints.astype(float)
 
 

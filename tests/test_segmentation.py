@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drinklib import metrics
+from drinklib.analysis import metrics
 from drinklib.conventions import N_DRINK, N_REACH, N_RETURN
 from drinklib.errors import DataError
-from drinklib.segmentation import Events, detect_events, phase_durations_s, time_normalise
+from drinklib.prep.segmentation import Events, detect_events, phase_durations_s, time_normalise
 
 RATE = 100.0
 START = np.array([0.25, -0.20, -0.33])   # hand on the table, body frame (m)

@@ -1,4 +1,4 @@
-"""Tests of the SYNTHETIC protocol generator (drinklib.synth), including its calibration against
+"""Tests of the SYNTHETIC protocol generator (drinklib.synth.protocol), including its calibration against
 the real UE-ADL drinking trials."""
 
 from __future__ import annotations
@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from drinklib import metrics, synth
+from drinklib.analysis import metrics
+from drinklib.synth import protocol as synth
 from drinklib.conventions import EVENT_NAMES, SEGMENTS, STATIC_WINDOW_S
 from drinklib.errors import DataError
 
@@ -81,7 +82,7 @@ def test_calibrated_against_real_ue_adl(real_ranges, synthetic_trials):
 
 
 def test_true_events_agree_with_detection(synthetic_trials):
-    from drinklib.segmentation import detect_events
+    from drinklib.prep.segmentation import detect_events
 
     err = np.array([detect_events(t.joints, t.rate_hz).as_array() - [t.events[e] for e in EVENT_NAMES]
                     for t in synthetic_trials]) / 100.0
@@ -214,7 +215,7 @@ def _reconstruction_errors(result):
 
 
 def test_imu_csvs_reconstruct_to_truth(tmp_path):
-    from drinklib.imu_model import SensorModel
+    from drinklib.reconstruct.imu_model import SensorModel
 
     ideal = synth.generate_protocol(tmp_path / "ideal", seed=4, n_participants=2, n_bottles=3, n_demos=1,
                                     sensor_model=SensorModel.ideal())

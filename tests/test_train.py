@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import torch
 
-from drinklib.dataset import save_dataset, toy_dataset
+from drinklib.prep.dataset import save_dataset, toy_dataset
 from drinklib.errors import DataError
-from drinklib.train import TrainConfig, augment, load_run, split_trials, train
+from drinklib.learn.train import TrainConfig, augment, load_run, split_trials, train
 
 torch.set_num_threads(1)
 
@@ -131,7 +131,7 @@ def test_mismatched_weights_named(run_dir, tmp_path):
 
 
 def test_split_validation_participants_disjoint(data):
-    from drinklib.dataset import load_dataset
+    from drinklib.prep.dataset import load_dataset
     ds = load_dataset(data)
     tr, va, te = split_trials(ds, CFG)
     assert set(ds.participant[te]) == {"TOY004"}
@@ -179,7 +179,7 @@ def test_resume_from_truncated_checkpoint_named(run_dir, data, tmp_path):
 
 
 def test_early_stopping_waits_for_first_milestone():
-    from drinklib.train import _should_stop
+    from drinklib.learn.train import _should_stop
     cfg = replace(CFG, epochs=80, patience=20, milestones=(0.5, 0.8))
     assert not _should_stop(cfg, 30, 25)        # patience spent, but lr not yet decayed
     assert _should_stop(cfg, 40, 20)
@@ -189,10 +189,10 @@ def test_early_stopping_waits_for_first_milestone():
 
 
 def test_velocity_term_smooths_generated_drinks(data, tmp_path):
-    # SYNTHETIC toy data (drinklib.dataset.toy_dataset): hand-path mean second difference of the
+    # SYNTHETIC toy data (drinklib.prep.dataset.toy_dataset): hand-path mean second difference of the
     # held-out participant's generated drinks, the join to the last input frame included.
     from drinklib.conventions import NODE_NAMES
-    from drinklib.dataset import load_dataset
+    from drinklib.prep.dataset import load_dataset
     ds = load_dataset(data)
     test = ds.participant == "TOY004"
     hand = NODE_NAMES.index("hand")

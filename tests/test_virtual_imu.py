@@ -6,10 +6,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from drinklib.imu_model import SensorModel
+from drinklib.reconstruct.imu_model import SensorModel
 from drinklib.io.metamotion import read_imu_session
 from drinklib.io.ue_adl import find_drinking_trials
-from drinklib.virtual_imu import make_virtual_session, virtual_imu_errors
+from drinklib.reconstruct.virtual_imu import make_virtual_session, virtual_imu_errors
 
 
 @pytest.fixture(scope="module")

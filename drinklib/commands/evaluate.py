@@ -21,7 +21,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from drinklib.evaluate import evaluate_run, evaluation_figures, markdown_table
+    from drinklib.learn.evaluate import evaluate_run, evaluation_figures, markdown_table
     from drinklib.fileio import atomic_write_text
 
     if args.figures:

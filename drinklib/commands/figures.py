@@ -24,7 +24,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from drinklib.figures import make_figures
+    from drinklib.app.figures import make_figures
 
     if (args.run is None) != (args.data is None):
         print("drinklib figures: give --run and --data together (or neither)")

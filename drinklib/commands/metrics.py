@@ -20,7 +20,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from drinklib.metrics import read_trajectory_csv, trajectory_metrics
+    from drinklib.analysis.metrics import read_trajectory_csv, trajectory_metrics
 
     t, positions = read_trajectory_csv(args.traj)
     metrics = trajectory_metrics(t, positions)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from drinklib.pipeline import SOURCES, preprocess_directory
+from drinklib.prep.pipeline import SOURCES, preprocess_directory
 
 
 def add_parser(subparsers) -> None:

@@ -7,7 +7,7 @@ the bottle on the desk in the robot base frame (m). The reach (``--reach``):
 * ``dataset-mean`` (default): :func:`drinklib.robot.reach.heuristic_reach`, minimum-jerk from the
   training dataset's mean start pose to its mean grasp pose shifted by the bottle's offset from
   the scene's grid centre (the human and robot grids are the same physical grid);
-* ``synth``: the reach of one :func:`drinklib.synth.synthesize_trial` demonstration by a sampled
+* ``synth``: the reach of one :func:`drinklib.synth.protocol.synthesize_trial` demonstration by a sampled
   synthetic participant, to that participant's grid centre shifted by the same offset.
 """
 
@@ -39,7 +39,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--scene", type=Path, help="scene JSON (drinklib.robot.scene.Scene fields)")
     p.add_argument("--reach", choices=("dataset-mean", "synth"), default="dataset-mean",
                    help="how --run builds the (synthetic) reach: minimum-jerk from the dataset's "
-                        "mean start pose, or a drinklib.synth demonstration")
+                        "mean start pose, or a drinklib.synth.protocol demonstration")
     p.add_argument("--seed", type=int, default=0, help="seed of --reach synth")
     p.add_argument("--dataset", type=Path,
                    help="dataset NPZ for --reach dataset-mean (default: the run's training data)")
@@ -78,7 +78,7 @@ def _load_traj(path: Path, index: int) -> np.ndarray:
 
 def _generate(args, scene, robot_bottle: np.ndarray) -> tuple[np.ndarray, str]:
     from drinklib.robot.retarget import yaw_rotation
-    from drinklib.train import load_run
+    from drinklib.learn.train import load_run
 
     trained = load_run(args.run)
     R = yaw_rotation(np.asarray(scene.user_forward, float))
@@ -86,7 +86,7 @@ def _generate(args, scene, robot_bottle: np.ndarray) -> tuple[np.ndarray, str]:
     offset[2] = 0.0
     if args.reach == "synth":
         reach = _synth_reach(offset, args.seed)
-        source = f"run {args.run} (synthetic reach: drinklib.synth participant, seed {args.seed})"
+        source = f"run {args.run} (synthetic reach: drinklib.synth.protocol participant, seed {args.seed})"
     else:
         reach = _dataset_reach(args, trained, offset)
         source = f"run {args.run} (synthetic reach: minimum-jerk from the dataset mean)"
@@ -96,7 +96,7 @@ def _generate(args, scene, robot_bottle: np.ndarray) -> tuple[np.ndarray, str]:
 
 def _dataset_reach(args, trained, offset: np.ndarray) -> np.ndarray:
     """Minimum-jerk reach from the training data's mean start toward its mean grasp + offset."""
-    from drinklib.dataset import load_dataset
+    from drinklib.prep.dataset import load_dataset
     from drinklib.robot.reach import heuristic_reach
     from drinklib.robot.retarget import HAND
 
@@ -110,9 +110,9 @@ def _dataset_reach(args, trained, offset: np.ndarray) -> np.ndarray:
 
 
 def _synth_reach(offset: np.ndarray, seed: int) -> np.ndarray:
-    """Reach of one :func:`drinklib.synth.synthesize_trial` demonstration (a sampled synthetic
+    """Reach of one :func:`drinklib.synth.protocol.synthesize_trial` demonstration (a sampled synthetic
     participant) to its grid centre + offset, time-normalised like the dataset."""
-    from drinklib.synth import bottle_grid, normalised_trial, sample_participant, synthesize_trial
+    from drinklib.synth.protocol import bottle_grid, normalised_trial, sample_participant, synthesize_trial
 
     rng = np.random.default_rng(seed)
     participant = sample_participant(rng, "retarget")

@@ -21,7 +21,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from drinklib.synth import generate_protocol
+    from drinklib.synth.protocol import generate_protocol
 
     start = time.perf_counter()
     result = generate_protocol(args.out, seed=args.seed, n_participants=args.participants,

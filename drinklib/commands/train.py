@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from drinklib.model import MODEL_NAMES
+from drinklib.learn.model import MODEL_NAMES
 
 
 def add_parser(subparsers) -> None:
@@ -28,7 +28,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from drinklib.train import TrainConfig, train
+    from drinklib.learn.train import TrainConfig, train
 
     overrides = {k: v for k, v in {"epochs": args.epochs, "batch_size": args.batch_size,
                                    "lr": args.lr, "teacher_forcing": args.teacher_forcing}.items()

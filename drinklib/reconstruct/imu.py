@@ -19,7 +19,7 @@ Algorithm (:func:`imu_to_joints`)
 Limits: a direction-only calibration from one pose cannot tell a sensor's heading offset (its
 magnetometer's error) apart from its mounting, so heading offsets between sensors turn the
 rotation axes about the vertical and show up as joint error (measured in
-:mod:`drinklib.virtual_imu`); rotation about a segment's own long axis does not move the joints.
+:mod:`drinklib.reconstruct.virtual_imu`); rotation about a segment's own long axis does not move the joints.
 
 Segment frames in ``ArmMotion.segment_orientation``: each segment frame is fixed to its sensor and
 coincides with the body frame during the calibration window (the IMU path knows no anatomical

@@ -1,7 +1,7 @@
 """Heuristic reach-to-grasp for a new bottle position (input for the model's rollout).
 
-Stand-in until a protocol-based reach generator exists in :mod:`drinklib.synth`: the model
-(:meth:`drinklib.train.TrainedRun.generate`) needs an observed 30-frame reach, which does not
+Stand-in until a protocol-based reach generator exists in :mod:`drinklib.synth.protocol`: the model
+(:meth:`drinklib.learn.train.TrainedRun.generate`) needs an observed 30-frame reach, which does not
 exist for a bottle position nobody demonstrated. This builds one, **synthetic**, from a
 dataset:
 

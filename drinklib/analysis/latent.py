@@ -1,6 +1,6 @@
 """What the STS-GCN encoder has learned: embeddings, projections, linear probes, adjacencies.
 
-The encoder of a trained run (:meth:`drinklib.train.TrainedRun.embed`) turns a 30-frame window
+The encoder of a trained run (:meth:`drinklib.learn.train.TrainedRun.embed`) turns a 30-frame window
 of arm joints (metres, body frame, ``NODE_NAMES`` order) into a latent graph of shape
 (3, 30, 4), flattened here to a vector of ``D = 360`` numbers (C, T, V order).
 
@@ -41,7 +41,7 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
 from drinklib.conventions import MODEL_INPUT_FRAMES, N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
-from drinklib.model import build_model
+from drinklib.learn.model import build_model
 
 PHASES = ("reach", "to mouth", "back to table", "return")
 """Phase names of :func:`phase_of_frames`: reach (onset -> grasp), drink split at the mouth
@@ -57,7 +57,7 @@ def trial_embeddings(run, joints: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    run : drinklib.train.TrainedRun
+    run : drinklib.learn.train.TrainedRun
     joints : ndarray (N, >=30, 4, 3)
         Trials, metres, body frame; frames 0..29 are the reach (the model input).
 
@@ -74,7 +74,7 @@ def trial_embeddings(run, joints: np.ndarray) -> np.ndarray:
 def mouth_frames_normalised(events: np.ndarray) -> np.ndarray:
     """Mouth event as a (fractional) frame index of the time-normalised 150-frame trial.
 
-    Frame 29 is the grasp and frame 149 the release (:func:`drinklib.segmentation.time_normalise`:
+    Frame 29 is the grasp and frame 149 the release (:func:`drinklib.prep.segmentation.time_normalise`:
     the drink is ``linspace(grasp, release, 121)[1:]``), so the mouth event at source sample m
     lies at ``29 + 120 (m - grasp) / (release - grasp)``.
 
@@ -143,7 +143,7 @@ def window_embeddings(run, joints: np.ndarray, mouth_frame: np.ndarray, *, strid
 
     Parameters
     ----------
-    run : drinklib.train.TrainedRun
+    run : drinklib.learn.train.TrainedRun
     joints : ndarray (N, 150, 4, 3), metres, body frame.
     mouth_frame : ndarray (N,), mouth event frame per trial (:func:`mouth_frames_normalised`).
     stride : int, frames between window starts.
@@ -446,7 +446,7 @@ def adjacency_summary(adjacencies: list[dict[str, np.ndarray]], *,
     Parameters
     ----------
     adjacencies : list of {"spatial": (T, V, V), "temporal": (V, T, T)}
-        As :meth:`drinklib.train.TrainedRun.adjacencies` returns.
+        As :meth:`drinklib.learn.train.TrainedRun.adjacencies` returns.
     node_names : sequence of str (V,)
     top_k : int, how many joint pairs / frames to list.
 
@@ -545,20 +545,20 @@ def describe_adjacencies(summary: list[dict], *, node_names=NODE_NAMES,
 def untrained_adjacencies(run, seed: int | None = None) -> list[dict[str, np.ndarray]]:
     """Adjacencies of a freshly initialised model of the run's architecture.
 
-    :func:`drinklib.train.train` seeds torch with the run's seed right before it builds the
+    :func:`drinklib.learn.train.train` seeds torch with the run's seed right before it builds the
     model, so with ``seed=None`` (the run's own seed) these are exactly the run's weights before
     training -- what :func:`adjacency_change` compares the learned ones with.
 
     Parameters
     ----------
-    run : drinklib.train.TrainedRun
+    run : drinklib.learn.train.TrainedRun
     seed : int, optional; seeds torch for the initialisation inside ``torch.random.fork_rng``
         (the global torch RNG state is restored afterwards). Default: the run's train seed.
 
     Returns
     -------
     list of {"spatial": (T, V, V), "temporal": (V, T, T)}, as
-    :meth:`drinklib.train.TrainedRun.adjacencies`.
+    :meth:`drinklib.learn.train.TrainedRun.adjacencies`.
     """
     if seed is None:
         seed = run.config["train_config"]["seed"]

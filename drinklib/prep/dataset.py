@@ -299,7 +299,7 @@ def toy_dataset(rng: np.random.Generator, n_participants: int = 4, trials_per_pa
                 ) -> Dataset:
     """A SYNTHETIC stand-in dataset of smooth arm-like drinking curves (for tests and smoke runs).
 
-    Not human data and not the paper's protocol (that is :mod:`drinklib.synth`): each trial is a
+    Not human data and not the paper's protocol (that is :mod:`drinklib.synth.protocol`): each trial is a
     shoulder at the origin, a hand that reaches to a random bottle on a desk, lifts to a
     participant-specific mouth point and returns to the bottle, with the elbow and wrist placed
     on a bent chain and per-participant arm length. Flagged ``synthetic`` and ``source='toy'``.

@@ -3,7 +3,7 @@
 The loss is MPJPE (Lee & Spiers eq. 1: mean Euclidean error, not squared) over the whole
 120-frame drink, back-propagated through the autoregressive rollout, plus optional smoothness
 terms ``smooth_velocity * velocity error + smooth_acceleration * acceleration error``
-(:func:`drinklib.model.difference_error`, the join to the last input frame included). MPJPE alone
+(:func:`drinklib.learn.model.difference_error`, the join to the last input frame included). MPJPE alone
 let the AR model's hand path jitter (mean second difference 18.7 mm/frame**2 against 0.81 for the
 human UE-ADL drinks, and a jump of ~8 mm at the first generated frame); validation MPJPE, not the
 objective, picks the best epoch either way. Optional scheduled sampling
@@ -42,10 +42,10 @@ from tqdm.auto import tqdm
 
 from drinklib import __version__
 from drinklib.conventions import MODEL_INPUT_FRAMES, N_REACH
-from drinklib.dataset import Dataset, load_dataset
+from drinklib.prep.dataset import Dataset, load_dataset
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write, atomic_write_text
-from drinklib.model import (MODEL_NAMES, DrinkingModel, ModelConfig, build_model,
+from drinklib.learn.model import (MODEL_NAMES, DrinkingModel, ModelConfig, build_model,
                             difference_error, mpjpe)
 
 # Per-model smoothness weight used when TrainConfig.smooth_velocity is None (see TrainConfig).
@@ -92,7 +92,7 @@ class TrainConfig:
         1 +- ``augment_scale`` (other bodies, other seat orientations). 0 disables each.
     smooth_velocity : float or None
         Weight (dimensionless) of the velocity-matching term added to the MPJPE loss (metres per
-        frame, see :func:`drinklib.model.difference_error`); 0 = MPJPE only. None (default) = the
+        frame, see :func:`drinklib.learn.model.difference_error`); 0 = MPJPE only. None (default) = the
         per-model value in ``DEFAULT_SMOOTH_VELOCITY`` (:meth:`velocity_weight`): 3 for the AR
         model, 0 for the one-shot ablation. Both were chosen on validation participants only (the
         one train() holds out inside each training fold of the 3-fold UE-ADL participant
@@ -307,7 +307,7 @@ def train(config: TrainConfig, data_path, out_dir, *, resume: bool = False,
     ----------
     config : TrainConfig
     data_path : str or Path
-        Dataset NPZ (:mod:`drinklib.dataset`).
+        Dataset NPZ (:mod:`drinklib.prep.dataset`).
     out_dir : str or Path
         Run directory (created).
     resume : bool

@@ -33,7 +33,7 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 from scipy.signal import find_peaks
 
-from .errors import DataError
+from drinklib.errors import DataError
 
 SPARC_AMPLITUDE_THRESHOLD = 0.05
 SPARC_MAX_CUTOFF_HZ = 10.0
@@ -662,7 +662,7 @@ def read_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray]:
 def human_reference_ranges(motions: Iterable, *, hand_node: int = 3) -> dict[str, tuple[float, float, float]]:
     """5th, 50th and 95th percentiles of phase durations and hand kinematics over trials.
 
-    Events come from :func:`drinklib.segmentation.detect_events`; trials it rejects
+    Events come from :func:`drinklib.prep.segmentation.detect_events`; trials it rejects
     (``DataError``) are left out and counted under ``"n_rejected"``. Run it on the real UE-ADL
     trials to get the targets, and on synthetic trials to compare.
 
@@ -687,7 +687,7 @@ def human_reference_ranges(motions: Iterable, *, hand_node: int = 3) -> dict[str
         (onset -> mouth) and the return (mouth -> offset) hand paths. Also ``n_trials`` and
         ``n_rejected`` as (n, n, n).
     """
-    from .segmentation import detect_events, phase_durations_s
+    from drinklib.prep.segmentation import detect_events, phase_durations_s
 
     rows: dict[str, list[float]] = {}
     n_ok = n_rejected = 0

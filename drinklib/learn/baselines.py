@@ -190,7 +190,7 @@ class DMPBaseline(Baseline):
 
 
 class TrainedRunBaseline(Baseline):
-    """A trained run (``drinklib.train.load_run``) used as a baseline, e.g. the one-shot ablation."""
+    """A trained run (``drinklib.learn.train.load_run``) used as a baseline, e.g. the one-shot ablation."""
 
     def __init__(self, run):
         self.run = run

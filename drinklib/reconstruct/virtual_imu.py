@@ -2,7 +2,7 @@
 
 :func:`make_virtual_session` takes a real drinking trial, reconstructs it from the markers
 (:func:`drinklib.reconstruct.mocap.mocap_to_joints`), and straps three simulated MetaMotion boards
-(:mod:`drinklib.imu_model`) onto the segment frames, which are rigid with the marker clusters.
+(:mod:`drinklib.reconstruct.imu_model`) onto the segment frames, which are rigid with the marker clusters.
 The session's calibration pose is the trial's own start-window segment directions from mocap
 and its segment lengths are the mocap joint-centre distances, so the IMU path is measured
 *given a correct calibration pose and correct lengths*. The sessions are synthetic (virtual
@@ -27,7 +27,7 @@ from scipy.spatial.transform import Rotation
 
 from drinklib.conventions import NODE_NAMES, SEGMENTS, STATIC_WINDOW_S
 from drinklib.errors import DataError
-from drinklib.imu_model import SensorModel, write_imu_session
+from drinklib.reconstruct.imu_model import SensorModel, write_imu_session
 from drinklib.io.metamotion import Calibration, SessionMetadata, read_imu_session
 from drinklib.io.ue_adl import read_vicon_csv
 from drinklib.reconstruct import ArmMotion

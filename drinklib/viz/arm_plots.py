@@ -2,10 +2,10 @@
 
 IMU Euler angles through the cleaning steps, the reconstructed arm as an animation, the phase
 split of a hand speed profile with its 30 + 120 + 30 sample mapping, real-vs-synthetic hand paths
-and speed profiles, the calibration ranges of :func:`drinklib.metrics.human_reference_ranges`,
+and speed profiles, the calibration ranges of :func:`drinklib.analysis.metrics.human_reference_ranges`,
 and the batch-preprocessing report. The general 3D / speed / table builders live in
-:mod:`drinklib.plots` and are reused here (e.g. per-joint error curves are
-:func:`drinklib.plots.speed_figure` with ``y_title="error (mm)"``).
+:mod:`drinklib.viz.plots` and are reused here (e.g. per-joint error curves are
+:func:`drinklib.viz.plots.speed_figure` with ``y_title="error (mm)"``).
 
 Builders take plain arrays and return a new ``plotly.graph_objects.Figure`` whose trace order
 each docstring states. Positions are metres in the frame named by ``frame``, times seconds,
@@ -23,8 +23,8 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 from drinklib.conventions import EVENT_NAMES, N_DRINK, N_REACH, N_RETURN, NODE_NAMES
-from drinklib.plots import ARM_COLOUR, PALETTE, cube_ranges, table_figure
-from drinklib.segmentation import Events, time_normalise
+from drinklib.viz.plots import ARM_COLOUR, PALETTE, cube_ranges, table_figure
+from drinklib.prep.segmentation import Events, time_normalise
 
 EULER_NAMES = ("pitch", "roll", "heading")
 """Column order of MetaMotion Euler arrays ``[pitch, roll, heading]`` (deg)."""
@@ -139,7 +139,7 @@ def arm_animation_figure(motions: Mapping[str, np.ndarray], time_s, *, step: int
         Coordinate frame, shown on the axes.
     title : str
     ranges : ndarray (2, 3), optional
-        Axis ranges; default :func:`drinklib.plots.cube_ranges` of all motions.
+        Axis ranges; default :func:`drinklib.viz.plots.cube_ranges` of all motions.
 
     Returns
     -------
@@ -198,7 +198,7 @@ def arm_animation_figure(motions: Mapping[str, np.ndarray], time_s, *, step: int
 def normalised_source_indices(events: Events) -> dict[str, np.ndarray]:
     """Fractional source-sample index of every time-normalised sample, per phase.
 
-    Obtained by running :func:`drinklib.segmentation.time_normalise` on the sample-index ramp
+    Obtained by running :func:`drinklib.prep.segmentation.time_normalise` on the sample-index ramp
     itself, so the mapping shown is exactly the one the dataset uses.
 
     Parameters
@@ -225,7 +225,7 @@ def phase_split_figure(time_s, speed, events: Events, *, title: str = "") -> go.
     time_s : array_like, shape (N,)
         Seconds, uniform.
     speed : array_like, shape (N,)
-        Hand speed, m/s (e.g. :func:`drinklib.segmentation.hand_speed`).
+        Hand speed, m/s (e.g. :func:`drinklib.prep.segmentation.hand_speed`).
     events : Events
         Sample indices into ``speed``.
     title : str
@@ -384,7 +384,7 @@ def reference_ranges_figure(ranges: Mapping[str, Mapping[str, Sequence[float]]],
 
 
 def report_figure(report: Mapping, *, title: str = "", relative_to=None) -> go.Figure:
-    """The batch-preprocessing report (:func:`drinklib.pipeline.preprocess_directory`) as a table.
+    """The batch-preprocessing report (:func:`drinklib.prep.pipeline.preprocess_directory`) as a table.
 
     Parameters
     ----------

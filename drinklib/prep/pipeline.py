@@ -7,7 +7,7 @@ MetaMotion CSVs + ``session.json`` per trial):
 2. reconstruct shoulder, elbow, wrist and hand centres in the body frame
    (:mod:`drinklib.reconstruct.mocap` / :mod:`drinklib.reconstruct.imu`), left arms mirrored;
 3. detect onset, grasp, mouth, release and offset and time-normalise to 150 (+30) samples
-   (:mod:`drinklib.segmentation`).
+   (:mod:`drinklib.prep.segmentation`).
 
 A trial whose file is bad is rejected with the reason (a :class:`~drinklib.errors.DataError`
 naming the file and the place) and the run goes on; the NPZ holds only accepted trials and is
@@ -78,7 +78,7 @@ def find_recordings(source: str, input_dir) -> list[Path]:
 
 
 def _normalise(arm, path, *, participant, hand, trial, bottle_index, synthetic, diagnostics):
-    from drinklib.segmentation import detect_events, phase_durations_s, time_normalise
+    from drinklib.prep.segmentation import detect_events, phase_durations_s, time_normalise
 
     events = detect_events(arm.joints, arm.rate_hz, path=path)
     trial_150, return_30 = time_normalise(arm.joints, events)
@@ -171,7 +171,7 @@ def preprocess_directory(source: str, input_dir, out_npz, report_json=None, *, p
     virtual_imu : bool
         ``ue-adl`` only: also strap simulated MetaMotion sensors onto every accepted real trial,
         run the IMU path on them and report its per-joint error against the mocap joints
-        (:func:`drinklib.virtual_imu.virtual_imu_errors`, seeded by ``seed``).
+        (:func:`drinklib.reconstruct.virtual_imu.virtual_imu_errors`, seeded by ``seed``).
 
     Returns
     -------
@@ -213,7 +213,7 @@ def preprocess_directory(source: str, input_dir, out_npz, report_json=None, *, p
         "reconstruction": summarise_diagnostics(accepted),
     }
     if virtual_imu and source == "ue-adl" and accepted:
-        from drinklib.virtual_imu import virtual_imu_errors
+        from drinklib.reconstruct.virtual_imu import virtual_imu_errors
         errors = virtual_imu_errors([t.file for t in accepted], np.random.default_rng(seed),
                                     progress=progress)
         errors.pop("per_trial")
@@ -230,7 +230,7 @@ def preprocess_directory(source: str, input_dir, out_npz, report_json=None, *, p
 
 def save_preprocessed(out_npz, trials: list[PreprocessedTrial], source: str) -> None:
     """Stack accepted trials into the dataset contract and save them atomically."""
-    from drinklib.dataset import save_dataset
+    from drinklib.prep.dataset import save_dataset
 
     joints = np.stack([t.joints for t in trials])
     save_dataset(

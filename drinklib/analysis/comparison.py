@@ -13,7 +13,7 @@ duration and mouth timing as the human demonstration the trial comes from)
 
     * ``human`` -- the demonstration itself (real UE-ADL, or synthetic when the dataset is).
     * ``GNN`` -- the grasp frame followed by the 120 frames the trained run generates from the
-      trial's reach (:meth:`drinklib.train.TrainedRun.generate`); :func:`generate_held_out`
+      trial's reach (:meth:`drinklib.learn.train.TrainedRun.generate`); :func:`generate_held_out`
       takes each trial from a run that held its participant out. ``GNN (low-passed)``
       (optional) is that path low-passed: a diagnostic, not the model's output.
     * ``task-space line`` (:func:`straight_line_drink`) -- straight lines grasp point -> mouth
@@ -34,19 +34,19 @@ duration and mouth timing as the human demonstration the trial comes from)
 
 The mouth event (the split between the outbound and the return path) is found by one rule for
 the human and GNN paths (:func:`mouth_index`, the middle of the hand's highest stretch, as
-:func:`drinklib.segmentation.detect_events` defines the mouth event; on UE-ADL it lies within
+:func:`drinklib.prep.segmentation.detect_events` defines the mouth event; on UE-ADL it lies within
 one frame of the detected event); the baselines reach the mouth at their key frame, which is
 the human path's mouth index. Hysteresis is measured twice: ``hysteresis_area_m2`` of
-:func:`drinklib.metrics.trajectory_metrics`, and ``hysteresis_closed_m2`` after
+:func:`drinklib.analysis.metrics.trajectory_metrics`, and ``hysteresis_closed_m2`` after
 :func:`close_return` removes the grasp-release gap that a straight line out and back would
 otherwise count as hysteresis.
 
 Outputs: :func:`metrics_long` / :func:`summary_table` (median and IQR of every
-:func:`drinklib.metrics.trajectory_metrics` measure per method), :func:`hysteresis_test`
+:func:`drinklib.analysis.metrics.trajectory_metrics` measure per method), :func:`hysteresis_test`
 (paired Wilcoxon against the human paths), :func:`discriminate` (how well a classifier tells a
 method's paths from real human ones; ~50 % = indistinguishable), :func:`rollout_discontinuity`
 (steps at the rollout-chunk boundaries),
-:func:`fig3_figure` + :func:`drinklib.plots.write_figure` (the paper's Fig. 3: GNN vs joint-space IK in 3D,
+:func:`fig3_figure` + :func:`drinklib.viz.plots.write_figure` (the paper's Fig. 3: GNN vs joint-space IK in 3D,
 PNG + HTML).
 """
 
@@ -67,10 +67,10 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
 from drinklib.conventions import MODEL_OUTPUT_FRAMES, N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
-from drinklib.metrics import (dtw_to_nearest, frechet_distance, hysteresis_area,
+from drinklib.analysis.metrics import (dtw_to_nearest, frechet_distance, hysteresis_area,
                               resample_by_arc_length, trajectory_metrics)
 from drinklib.robot.timing import trapezoidal_profile
-from drinklib.segmentation import MOUTH_BAND
+from drinklib.prep.segmentation import MOUTH_BAND
 from drinklib.signals import lowpass
 
 SHOULDER, ELBOW, HAND = (NODE_NAMES.index(n) for n in ("shoulder", "elbow", "hand"))
@@ -124,7 +124,7 @@ def mouth_index(path: np.ndarray, *, band: float = MOUTH_BAND) -> int:
 
     The samples within ``band`` (10 %) of the lift (top height minus the mean of the start and
     end heights) of the top form runs; the run around the highest sample is the drinking pause
-    and its middle the mouth event -- the rule of :func:`drinklib.segmentation.detect_events`,
+    and its middle the mouth event -- the rule of :func:`drinklib.prep.segmentation.detect_events`,
     here applied to a path that already starts at the grasp and ends at the release.
 
     Parameters
@@ -324,7 +324,7 @@ def generate_held_out(runs: Sequence, ds) -> tuple[np.ndarray, np.ndarray]:
 
     Parameters
     ----------
-    runs : sequence of drinklib.train.TrainedRun (trained on the dataset ``ds``).
+    runs : sequence of drinklib.learn.train.TrainedRun (trained on the dataset ``ds``).
     ds : Dataset
 
     Returns
@@ -350,7 +350,7 @@ def human_space_paths(ds, generated: np.ndarray | None = None, *, index=None,
 
     Parameters
     ----------
-    ds : drinklib.dataset.Dataset
+    ds : drinklib.prep.dataset.Dataset
     generated : ndarray (M, 120, 4, 3), optional
         GNN drinks for the trials ``index`` (same order), metres, body frame; left out -> no GNN
         paths.
@@ -512,7 +512,7 @@ def close_return(positions: np.ndarray, split: int) -> np.ndarray:
 
 def metrics_long(paths: Sequence[DrinkPath], *, reference_method: str | None = None,
                  dtw_points: int = 50) -> pd.DataFrame:
-    """One row per path with every :func:`drinklib.metrics.trajectory_metrics` measure.
+    """One row per path with every :func:`drinklib.analysis.metrics.trajectory_metrics` measure.
 
     Also ``hysteresis_closed_m2`` and ``frechet_closed_m``: the hysteresis area and the
     outbound/return Frechet distance after :func:`close_return` (endpoint gap removed, so they
@@ -523,7 +523,7 @@ def metrics_long(paths: Sequence[DrinkPath], *, reference_method: str | None = N
     paths : DrinkPath sequence (any methods)
     reference_method : str, optional
         With it, ``dtw_nearest_reference_m``: the DTW distance
-        (:func:`drinklib.metrics.dtw_to_nearest`, mean per point, m) from each path to the
+        (:func:`drinklib.analysis.metrics.dtw_to_nearest`, mean per point, m) from each path to the
         nearest path of this method (e.g. the human demonstrations) of *another* participant,
         so a human trial is never matched with itself or its own participant's other trials.
     dtw_points : int
@@ -765,9 +765,9 @@ def fig3_figure(gnn_path: np.ndarray, ik_path: np.ndarray, *, markers: Mapping |
 
     Returns
     -------
-    plotly Figure (:func:`drinklib.plots.paths_figure`, cube axes).
+    plotly Figure (:func:`drinklib.viz.plots.paths_figure`, cube axes).
     """
-    from drinklib.plots import cube_ranges, paths_figure
+    from drinklib.viz.plots import cube_ranges, paths_figure
 
     paths = {"GNN": np.asarray(gnn_path, float), "joint-space IK (trapezoid)":
              np.asarray(ik_path, float), **{k: np.asarray(v, float) for k, v in (extra or {}).items()}}

@@ -7,14 +7,14 @@ as ``drinklib demo`` does; ``smoke=True`` makes it tiny). Figures:
 
 * ``fig1_human_space`` / ``fig1_robot_space`` / ``fig1_speed`` -- the pipeline overview panels
   of Lee & Spiers Fig. 1 for the centre bottle: reach (synthetic reach heuristic of
-  :mod:`drinklib.interactive`) and generated drink in the body frame, the retargeted UR5e motion,
+  :mod:`drinklib.app.bottle_app`) and generated drink in the body frame, the retargeted UR5e motion,
   and the speed profiles.
 * ``fig2_architecture`` -- the tensor shapes through the autoregressive STS-GCN (Fig. 2),
   recorded with forward hooks on the run's model (not typed in).
 * ``fig3_gnn_vs_joint_space`` -- Fig. 3: the GNN tool path vs joint-space IK interpolation with
   a trapezoidal velocity profile between the same key poses, UR5e base frame.
 * ``results_table`` -- MPJPE of the model and the baselines on the run's held-out trials
-  (:func:`drinklib.evaluate.evaluate_run`).
+  (:func:`drinklib.learn.evaluate.evaluate_run`).
 
 ``figures/README.md`` lists each file, what it shows, the command that made it and whether the
 data are synthetic.
@@ -118,7 +118,7 @@ def _kaleido():
 
 def _write(fig, out: Path, stem: str, shows: str, data: str, start: float, *,
            width: int = 900, height: int = 700) -> FigureEntry:
-    from drinklib.plots import write_figure
+    from drinklib.viz.plots import write_figure
 
     png, html = write_figure(fig, out, stem, width=width, height=height)
     return FigureEntry(stem=stem, shows=shows, data=data, png=png, html=html,
@@ -130,7 +130,7 @@ def architecture_rows(run) -> list[list[str]]:
 
     Parameters
     ----------
-    run : drinklib.train.TrainedRun
+    run : drinklib.learn.train.TrainedRun
 
     Returns
     -------
@@ -140,7 +140,7 @@ def architecture_rows(run) -> list[list[str]]:
     """
     import torch
 
-    from drinklib.model import count_parameters
+    from drinklib.learn.model import count_parameters
 
     model = run.model
     rows: dict[str, list[str]] = {}
@@ -196,13 +196,13 @@ def make_figures(out_dir, run_dir=None, data_path=None, *, smoke: bool = False, 
     """
     import torch
 
-    from drinklib import plots
-    from drinklib.comparison import fig3_figure
-    from drinklib.dataset import load_dataset
-    from drinklib.evaluate import evaluate_run
-    from drinklib.interactive import BottleApp
+    from drinklib.viz import plots
+    from drinklib.analysis.comparison import fig3_figure
+    from drinklib.prep.dataset import load_dataset
+    from drinklib.learn.evaluate import evaluate_run
+    from drinklib.app.bottle_app import BottleApp
     from drinklib.robot.ik_baselines import joint_space_baseline
-    from drinklib.train import load_run
+    from drinklib.learn.train import load_run
 
     torch.set_num_threads(1)
     out = Path(out_dir)
@@ -327,7 +327,7 @@ def write_index(entries, out_dir, *, run_dir: Path, data_path: Path, smoke: bool
              "| file | shows | made by | data |", "|---|---|---|---|"]
     for e in entries:
         lines.append(f"| `{e.stem}.png`, `{e.stem}.html` | {e.shows} | `drinklib figures` "
-                     f"(`drinklib.figures.make_figures`) | {e.data} |")
+                     f"(`drinklib.app.figures.make_figures`) | {e.data} |")
     if meshcat_html is not None:
         lines.append(f"| `{Path(meshcat_html).name}` | The retargeted UR5e drinking motion of "
                      "Fig. 1b animated in meshcat (UR5e meshes, table, bottle, tool path); a "

@@ -171,6 +171,6 @@ def write_imu_session(out_dir, segment_orientation_body: dict, time_s: np.ndarra
     extra = dict(metadata.extra)
     extra["sensor_model"] = {"settings": asdict(model), "per_sensor": applied,
                              "recording_start_in_motion_time_s": recording_start,
-                             "note": "simulated MetaMotion output (drinklib.imu_model), not a real recording"}
+                             "note": "simulated MetaMotion output (drinklib.reconstruct.imu_model), not a real recording"}
     paths.append(write_session_metadata(out_dir, replace(metadata, calibration=cal, extra=extra)))
     return paths

@@ -81,7 +81,7 @@ the start pose, rest.
 * True events (sample indices): onset = start of the reach; grasp = middle of the grasp pause
   (hand on the bottle); mouth = middle of the drink (bottle at full tilt); release = middle of
   the release pause (bottle back on the desk); offset = end of the return. These match the
-  definitions of :func:`drinklib.segmentation.detect_events`.
+  definitions of :func:`drinklib.prep.segmentation.detect_events`.
 
 Participants
 ------------
@@ -97,7 +97,7 @@ durations (6 %), bulges (15 %), peak time, start/target points (a few mm) and th
 Calibration
 -----------
 The style ranges were tuned so that phase durations, peak hand speed, path curvature, SPARC
-(and the other statistics of :func:`drinklib.metrics.human_reference_ranges`) of the synthetic
+(and the other statistics of :func:`drinklib.analysis.metrics.human_reference_ranges`) of the synthetic
 trials fall inside the 5-95 % range of the real right-hand UE-ADL drinking trials (Vicon,
 reconstructed by :func:`drinklib.reconstruct.mocap.mocap_to_joints`); ``tests/test_synth.py``
 checks the medians and that most trials lie inside. The UE-ADL cup stands closer to the start
@@ -122,7 +122,7 @@ from drinklib.orientation import quat_continuous
 from drinklib.signals import lowpass
 
 SYNTHETIC_NOTE = (
-    "SYNTHETIC DATA made by drinklib.synth: not recorded from any person. A stand-in for the "
+    "SYNTHETIC DATA made by drinklib.synth.protocol: not recorded from any person. A stand-in for the "
     "protocol of Lee & Spiers (5 participants x 6 bottle positions x 10 demonstrations, three "
     "MetaMotion IMUs), generated from a documented kinematic model with known ground truth.")
 
@@ -730,7 +730,7 @@ class SynthResult:
 def normalised_trial(trial: SyntheticTrial) -> tuple[np.ndarray, np.ndarray]:
     """A synthetic trial time-normalised like the dataset (reach 30 + drink 120 samples).
 
-    Uses the trial's true events and :func:`drinklib.segmentation.time_normalise`, so a
+    Uses the trial's true events and :func:`drinklib.prep.segmentation.time_normalise`, so a
     SYNTHETIC reach built here is what the model would get from a preprocessed recording.
 
     Returns
@@ -741,7 +741,7 @@ def normalised_trial(trial: SyntheticTrial) -> tuple[np.ndarray, np.ndarray]:
         Time of each sample, s, 0 at movement onset.
     """
     from drinklib.conventions import N_DRINK, N_REACH
-    from drinklib.segmentation import Events, time_normalise
+    from drinklib.prep.segmentation import Events, time_normalise
 
     joints, _ = time_normalise(trial.joints, Events(**trial.events))
     onset, grasp, release = (trial.events[k] / trial.rate_hz for k in ("onset", "grasp", "release"))
@@ -791,7 +791,7 @@ def read_truth(path) -> SyntheticTrial:
     if path.is_dir():
         path = path / TRUTH_FILE
     if not path.is_file():
-        raise DataError(path, "no ground-truth file", expected=f"{TRUTH_FILE} written by drinklib.synth")
+        raise DataError(path, "no ground-truth file", expected=f"{TRUTH_FILE} written by drinklib.synth.protocol")
     with np.load(path, allow_pickle=False) as z:
         need = ("joints", "time_s", "events", "bottle_xyz", "mouth_xyz", "rate_hz", "static_window_s",
                 *(f"q_{s}" for s in SEGMENTS))
@@ -824,7 +824,7 @@ def _readme(seed: int, n_participants: int, n_bottles: int, n_demos: int, rate_h
 * Bottle grid: 2 rows x 3 columns, {GRID_SPACING_M:.2f} m apart, on the desk in front of the right shoulder;
   index 3 * row + column, near row first, columns left / in line with the shoulder / right.
 * `protocol.json` lists the synthetic participants' anthropometrics and style parameters.
-* The motion model is documented in the `drinklib.synth` module docstring.
+* The motion model is documented in the `drinklib.synth.protocol` module docstring.
 """
 
 
@@ -850,7 +850,7 @@ def generate_protocol(out_dir, *, seed: int = 0, n_participants: int = 5, n_bott
         Demonstrations per bottle position, at most 99.
     rate_hz : float
         Sampling rate of the motion and of the simulated sensors, Hz.
-    sensor_model : drinklib.imu_model.SensorModel, optional
+    sensor_model : drinklib.reconstruct.imu_model.SensorModel, optional
         Default: ``SensorModel(rate_hz=rate_hz)`` (realistic noise, heading offsets and drift,
         mounting error, start delays, clock skew).
 
@@ -860,7 +860,7 @@ def generate_protocol(out_dir, *, seed: int = 0, n_participants: int = 5, n_bott
     """
     from dataclasses import replace as _replace
 
-    from drinklib.imu_model import SensorModel, write_imu_session
+    from drinklib.reconstruct.imu_model import SensorModel, write_imu_session
     from drinklib.io.metamotion import Calibration, SessionMetadata
 
     if not 1 <= n_bottles <= GRID_ROWS * GRID_COLUMNS:
@@ -895,7 +895,7 @@ def generate_protocol(out_dir, *, seed: int = 0, n_participants: int = 5, n_bott
                     facing_heading_deg=facing, bottle_index=b, synthetic=True,
                     extra={"synthetic_note": SYNTHETIC_NOTE, "ground_truth": TRUTH_FILE,
                            "bottle_xyz_body_m": trial.bottle_xyz.tolist(),
-                           "generator": {"module": "drinklib.synth", "seed": seed,
+                           "generator": {"module": "drinklib.synth.protocol", "seed": seed,
                                          "participant_index": pi, "bottle_index": b, "demo": d}})
                 write_imu_session(directory, trial.segment_orientation, trial.time_s, meta,
                                   np.random.default_rng(sensor_seq), _replace(model))

@@ -51,9 +51,9 @@ from dataclasses import astuple, dataclass
 
 import numpy as np
 
-from .conventions import N_DRINK, N_REACH, N_RETURN
-from .errors import DataError
-from .signals import lowpass
+from drinklib.conventions import N_DRINK, N_REACH, N_RETURN
+from drinklib.errors import DataError
+from drinklib.signals import lowpass
 
 HAND = 3
 """Index of the hand node in ``NODE_NAMES``."""

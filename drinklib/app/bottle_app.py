@@ -9,11 +9,11 @@ The desk frame (the frame of the bottle sliders)
 Metres on the desk top, origin at the centre of the paper's 2-by-3 bottle grid, x forward (away
 from the user), y to the user's left. The six grid positions are
 ``x = -0.05, +0.05`` (near row, far row) times ``y = +0.10, 0, -0.10``
-(:data:`drinklib.synth.GRID_SPACING_M` apart); any other position is allowed (unseen bottle
+(:data:`drinklib.synth.protocol.GRID_SPACING_M` apart); any other position is allowed (unseen bottle
 positions, the paper's generalisation test). The same desk position is placed
 
 * on the human side at ``grid centre + (x, y)`` in the demonstrator's body frame (the centre of
-  :func:`drinklib.synth.bottle_grid` of the chosen participant style, on that style's desk),
+  :func:`drinklib.synth.protocol.bottle_grid` of the chosen participant style, on that style's desk),
 * on the robot side at ``centre of Scene.bottle_grid + yaw(user_forward) @ (x, y)`` in the
   robot base frame, at the scene's grasp height: the bottle keeps its place relative to the
   user, whatever the robot's grid numbering.
@@ -21,18 +21,18 @@ positions, the paper's generalisation test). The same desk position is placed
 The reach heuristic (the model's input)
 ----------------------------------------
 The model needs the observed reach-to-grasp (30 frames) to generate the drink. For a bottle
-that nobody reached for, the reach is synthesised by :func:`drinklib.synth.synthesize_trial`
+that nobody reached for, the reach is synthesised by :func:`drinklib.synth.protocol.synthesize_trial`
 for the chosen participant style and bottle position: a minimum-jerk-timed hand path from the
 participant's rest pose to the grasp point with the style's path bulge and corrective
 sub-movement, arm posture from two-link inverse kinematics with the style's elbow swivel.
 The generator is seeded with :data:`REACH_SEED` on every update, so the reach depends on
 (bottle, style) only and dragging the slider changes nothing else. The trial's true onset and
-grasp events time-normalise it to 30 frames (:func:`drinklib.segmentation.time_normalise`); the
+grasp events time-normalise it to 30 frames (:func:`drinklib.prep.segmentation.time_normalise`); the
 drink is timed with the same synthetic trial's drink duration. The reach is SYNTHETIC.
 
 The generator of the drink
 --------------------------
-A trained run (``drinklib.train.load_run``): the autoregressive STS-GCN rolls the reach out to
+A trained run (``drinklib.learn.train.load_run``): the autoregressive STS-GCN rolls the reach out to
 the 120-frame drink. Without a run the app shows the drink of the same synthetic trial instead
 and says so everywhere (``generator_label`` starts with ``NO MODEL``).
 
@@ -58,7 +58,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drinklib import plots, synth
+from drinklib.viz import plots
+from drinklib.synth import protocol as synth
 from drinklib.conventions import N_DRINK, N_REACH, NODE_NAMES
 
 HAND = NODE_NAMES.index("hand")
@@ -81,7 +82,7 @@ def desk_grid() -> np.ndarray:
     Returns
     -------
     ndarray (6, 2), metres, desk frame (module docstring), index ``3 * row + column`` as in
-    :func:`drinklib.synth.bottle_grid`.
+    :func:`drinklib.synth.protocol.bottle_grid`.
     """
     s = synth.GRID_SPACING_M
     rows = (np.arange(synth.GRID_ROWS) - (synth.GRID_ROWS - 1) / 2) * s
@@ -238,7 +239,7 @@ class BottleApp:
     Parameters
     ----------
     run : TrainedRun, str, Path or None
-        A trained run (or its directory, loaded with ``drinklib.train.load_run``). None: no
+        A trained run (or its directory, loaded with ``drinklib.learn.train.load_run``). None: no
         model; the drink of the synthetic reach trial is shown, labelled ``NO MODEL``.
     scene : drinklib.robot.scene.Scene, optional
         Robot-side geometry; default ``Scene()``.
@@ -248,7 +249,7 @@ class BottleApp:
         from drinklib.robot.scene import Scene
 
         if isinstance(run, (str, Path)):
-            from drinklib.train import load_run
+            from drinklib.learn.train import load_run
 
             run = load_run(run)
         self.run = run
@@ -257,7 +258,7 @@ class BottleApp:
         self._styles: dict[int, synth.ParticipantStyle] = {}
         if run is None:
             self.generator_label = ("NO MODEL: drink of the SYNTHETIC reach trial "
-                                    "(drinklib.synth), not generated")
+                                    "(drinklib.synth.protocol), not generated")
         else:
             self.generator_label = f"{run.name} model, run {run.run_dir}"
 
@@ -297,7 +298,7 @@ class BottleApp:
             SYNTHETIC reach + drink of the heuristic trial, body frame, m.
         time_s : ndarray (150,)
             Frame times from onset, s.
-        trial : drinklib.synth.SyntheticTrial
+        trial : drinklib.synth.protocol.SyntheticTrial
         """
         p = self.style(style)
         trial = synth.synthesize_trial(p, self.human_bottle(bottle_xy, style),
@@ -404,7 +405,7 @@ class BottleApp:
 
         state = self.with_robot(state)
         scene = dataclasses.replace(self.scene, mouth=tuple(float(v) for v in state.mouth_xyz))
-        source = (f"drinklib.interactive; bottle desk xy = {state.bottle_xy.tolist()} m; "
+        source = (f"drinklib.app.bottle_app; bottle desk xy = {state.bottle_xy.tolist()} m; "
                   f"style S{state.style + 1:02d} (synthetic reach); {self.generator_label}")
         return export_trajectory(out_dir, state.robot.retarget.trajectory, scene, name=name,
                                  robot=self.robot, source=source)

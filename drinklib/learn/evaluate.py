@@ -24,12 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-from drinklib.baselines import TrainedRunBaseline, fit_baselines
+from drinklib.learn.baselines import TrainedRunBaseline, fit_baselines
 from drinklib.conventions import MODEL_OUTPUT_FRAMES, N_REACH, NODE_NAMES, ROLLOUT_STEPS
-from drinklib.dataset import Dataset, load_dataset
+from drinklib.prep.dataset import Dataset, load_dataset
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write, atomic_write_text
-from drinklib.train import TrainConfig, TrainedRun, load_run, train
+from drinklib.learn.train import TrainConfig, TrainedRun, load_run, train
 
 
 def errors_mm(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
@@ -95,7 +95,7 @@ def evaluate_run(run_dir, data_path, participants=None, *, extra_runs=(),
     Parameters
     ----------
     run_dir : str or Path
-        Run directory from :func:`drinklib.train.train`.
+        Run directory from :func:`drinklib.learn.train.train`.
     data_path : str or Path
         The evaluation set: any NPZ of the dataset contract. When it is the run's own training
         dataset (same hash), the default test set is the run's held-out trials; any other

@@ -1,0 +1,1 @@
+"""prep stage of drinklib."""
