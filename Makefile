@@ -1,12 +1,14 @@
-# drinklib: two commands on a fresh machine — `make demo` and `make test`.
+# drinklib: two commands on a fresh machine — `make demo` and `make test` (Python 3.11 and make).
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-UE_ADL ?= ../shared/data/ue-adl
 OUT ?= outputs/demo
+UE_ADL_REPO ?= https://github.com/MiaH-kin/UE_ADLdatabase.git
+# Debian's Chromium drives kaleido (PNG export) and the browser / meshcat screenshot tests.
+CHROMIUM_PKG := chromium
 
-.PHONY: demo test lab figures clean-venv
+.PHONY: demo test lab figures data chromium clean-venv
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -15,22 +17,48 @@ $(STAMP): requirements.txt pyproject.toml
 	$(PY) -m pip install --quiet --no-deps -e .
 	touch $(STAMP)
 
+## chromium: install Debian chromium when it is missing (as root; otherwise print the command)
+chromium:
+	@if command -v chromium >/dev/null 2>&1; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing Debian $(CHROMIUM_PKG) (PNG export and browser tests need it)"; \
+	    DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(CHROMIUM_PKG) >/dev/null; \
+	else \
+	    echo "chromium is missing; PNG export and the browser tests skip without it. Install it with:"; \
+	    echo "    sudo apt-get install -y $(CHROMIUM_PKG)"; \
+	fi
+
 ## demo: the end-to-end pipeline on the embedded synthetic protocol (no download)
-demo: $(STAMP)
+demo: $(STAMP) chromium
 	$(VENV)/bin/drinklib demo --out $(OUT)
 
-## test: the whole test suite (real UE-ADL data read from $(UE_ADL))
-test: $(STAMP)
+## test: the whole test suite; real-data tests skip (reason printed) when no UE-ADL data is found
+test: $(STAMP) chromium
 	$(VENV)/bin/pytest -q tests
+
+## data: clone the public UE-ADL database into data/ue-adl (git-ignored; needs network)
+data:
+	@if [ -f data/ue-adl/ADLinfo.xlsx ]; then echo "data/ue-adl already there"; \
+	else mkdir -p data && git clone --depth 1 $(UE_ADL_REPO) data/ue-adl; fi
 
 ## lab: JupyterLab on notebooks/ (127.0.0.1 only; the .ipynb are made from the paired .py files)
 lab: $(STAMP)
 	$(VENV)/bin/jupytext --sync notebooks/*.py >/dev/null
 	$(VENV)/bin/jupyter lab --ip=127.0.0.1 --notebook-dir=notebooks $(if $(filter 0,$(shell id -u)),--allow-root)
 
-## figures: regenerate every figure into figures/
-figures: $(STAMP)
-	$(VENV)/bin/drinklib figures --out figures
+## figures: regenerate every figure (PNG at 2x + SVG + HTML) into figures/. Default: a run
+## trained on the SYNTHETIC protocol. The committed figures come from real UE-ADL runs:
+##   make figures RUN=outputs/notebooks/04_hysteresis_vs_ik/crossfit/fold1 DATA=outputs/ue_adl.npz \
+##       RESULTS_RUNS='outputs/notebooks/04_hysteresis_vs_ik/crossfit/fold*'
+## (the six participant folds notebook 04 trains on first use).
+RUN ?=
+DATA ?= outputs/ue_adl.npz
+RESULTS_RUNS ?=
+RESULTS_DATA ?= $(DATA)
+figures: $(STAMP) chromium
+	$(VENV)/bin/drinklib figures --out figures $(if $(RUN),--run $(RUN) --data $(DATA)) \
+	    $(if $(RESULTS_RUNS),--results-runs '$(RESULTS_RUNS)' --results-data $(RESULTS_DATA))
 
 clean-venv:
 	rm -rf $(VENV)

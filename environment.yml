@@ -12,6 +12,7 @@ dependencies:
       - scipy==1.17.1
       - pandas==3.1.2
       - openpyxl==3.1.5
+      - ezc3d==1.7.2
       - plotly==7.2.0
       - kaleido==1.5.2
       - pytorch-kinematics==0.10.0
@@ -21,6 +22,8 @@ dependencies:
       - movement-primitives==0.9.1
       - pytransform3d==3.18.0
       - scikit-learn==1.9.1
+      - joblib==1.6.0
+      - threadpoolctl==3.8.0
       - similaritymeasures==1.5.0
       - tqdm==4.70.1
       - matplotlib==3.11.2

@@ -3,7 +3,7 @@
 Prints the median of ``--repeats`` runs of :func:`drinklib.prep.pipeline.preprocess_directory` and,
 in the same process, the reading alone as a baseline, so the ratio shows where the time goes.
 
-    .venv/bin/python benchmarks/bench_preprocess.py [--input ../shared/data/ue-adl] [--repeats 3]
+    .venv/bin/python benchmarks/bench_preprocess.py [--input UE_ADL_FOLDER] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -14,19 +14,20 @@ import tempfile
 import time
 from pathlib import Path
 
-from drinklib.io.ue_adl import find_drinking_trials, read_vicon_csv
+from drinklib.io.ue_adl import GET_DATA_HINT, find_trials, find_ue_adl_root, read_vicon_csv
 from drinklib.prep.pipeline import preprocess_directory
-
-DEFAULT_INPUT = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ue-adl"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--input", type=Path, default=DEFAULT_INPUT)
+    parser.add_argument("--input", type=Path, default=find_ue_adl_root(),
+                        help="the UE-ADL folder (default: drinklib.io.ue_adl.find_ue_adl_root)")
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
+    if args.input is None:
+        parser.error(f"no UE-ADL data found; {GET_DATA_HINT}")
 
-    paths = find_drinking_trials(args.input)
+    paths = find_trials(args.input)
     read_s, full_s = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.repeats):

@@ -24,10 +24,16 @@ N_NODES = len(NODE_NAMES)
 SEGMENTS = ("upperarm", "forearm", "hand")
 """IMU-carrying segments, proximal to distal; segment i spans nodes i -> i + 1."""
 
+SEGMENT_LENGTH_RANGE_M = {"upperarm": (0.1, 0.6), "forearm": (0.1, 0.6), "hand": (0.02, 0.3)}
+"""Plausible adult segment lengths (m, ``hand`` = wrist -> hand node); a value outside is a unit
+mix-up (millimetres labelled metres) or a bad reconstruction, refused with a DataError."""
+
 RATE_HZ = 100.0
 N_REACH = 30
 N_DRINK = 120
 N_SAMPLES = N_REACH + N_DRINK
+GRASP_FRAME = N_REACH - 1
+"""Frame of the time-normalised trial at the grasp: the last reach frame, where the drink starts."""
 N_RETURN = 30
 MODEL_INPUT_FRAMES = 30
 MODEL_OUTPUT_FRAMES = 30
@@ -38,3 +44,13 @@ STATIC_WINDOW_S = 0.5
 
 EVENT_NAMES = ("onset", "grasp", "mouth", "release", "offset")
 """Per-trial events, stored as sample indices at the source rate (see segmentation)."""
+
+COMB_EVENT_NAMES = ("onset", "head", "top", "neck", "offset")
+"""The same five slots for the combing-hair task (:mod:`drinklib.prep.comb_events`): the reach
+ends with the hand at the head, the main movement is the stroke over the top of the head down to
+the neck, then the return."""
+
+TASK_EVENT_NAMES = {"drink": EVENT_NAMES, "comb": COMB_EVENT_NAMES}
+"""Task -> its event names. Every task fills the same contract: event 0 -> 1 is the reach
+(``N_REACH`` samples), 1 -> 3 the main movement (``N_DRINK``), 3 -> 4 the return (``N_RETURN``);
+event 2 marks the middle of the main movement."""

@@ -1,4 +1,8 @@
-"""Errors for bad input: every message names the file and the place in it."""
+"""The project's errors: bad input (:class:`DataError`, names the file and the place in it) and a
+refused robot motion (:class:`SafetyError`, names the frame, the quantity and the limit).
+
+The ``drinklib`` command maps them to one line on stderr and exit codes 2 and 3 (an ``OSError``,
+e.g. a full disk, to 4)."""
 
 from __future__ import annotations
 
@@ -58,3 +62,31 @@ class DataError(ValueError):
         if self.expected:
             text += f"; expected {self.expected}"
         return text
+
+
+class SafetyError(ValueError):
+    """A robot trajectory or scene breaks a safety limit; nothing is exported.
+
+    Raised by :mod:`drinklib.robot.safety` (and :mod:`drinklib.robot.retarget`).
+
+    Attributes
+    ----------
+    frame : int or None, index of the first offending frame (or streamed sample); t : its time (s)
+    quantity : str, what was checked; value, limit : floats in SI units (None for a refusal that
+        is not a single number against a bound)
+    """
+
+    def __init__(self, message: str, *, frame: int | None = None, t: float | None = None,
+                 quantity: str = "", value: float | None = None, limit: float | None = None,
+                 unit: str = ""):
+        self.frame, self.t, self.quantity = frame, t, quantity
+        self.value, self.limit, self.unit = value, limit, unit
+        super().__init__(message)
+
+    @classmethod
+    def bound(cls, frame: int, t: float, quantity: str, value: float, limit: float, unit: str,
+              relation: str, where: str = "frame") -> "SafetyError":
+        """``<where> <frame> (t = ..): <quantity> = <value> <relation> the limit <limit>``."""
+        return cls(f"{where} {frame} (t = {t:.3f} s): {quantity} = {value:.4f} {unit} {relation} the "
+                   f"limit {limit:.4f} {unit}; trajectory refused", frame=frame, t=t, quantity=quantity,
+                   value=value, limit=limit, unit=unit)

@@ -1,4 +1,5 @@
-"""Signal helpers shared by the IMU and mocap paths: gap filling, zero-phase low-pass, speed."""
+"""Signal helpers shared by the pipeline stages: gap filling, zero-phase low-pass, speed, and the
+minimum-jerk profile."""
 
 from __future__ import annotations
 
@@ -114,3 +115,25 @@ def speed(positions: np.ndarray, rate_hz: float) -> np.ndarray:
     """
     velocity = np.gradient(positions, 1.0 / rate_hz, axis=0)
     return np.linalg.norm(velocity, axis=-1)
+
+
+def minimum_jerk(tau) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum-jerk path parameter of a point-to-point movement and its rate (Flash & Hogan 1985).
+
+    ``s = 10 tau^3 - 15 tau^4 + 6 tau^5`` goes from 0 to 1 with zero velocity and acceleration at
+    both ends; a movement from ``x0`` to ``x1`` over ``T`` seconds is ``x0 + s (x1 - x0)`` with
+    ``tau = t / T``, its speed ``|x1 - x0| / T * ds/dtau`` (peak 1.875 |x1 - x0| / T at tau = 0.5).
+
+    Parameters
+    ----------
+    tau : array_like, shape (...)
+        Normalised time (unitless), clipped to [0, 1].
+
+    Returns
+    -------
+    s : ndarray, shape (...), the path parameter in [0, 1].
+    ds_dtau : ndarray, shape (...), its derivative with respect to ``tau``.
+    """
+    tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+    return (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5,
+            30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4)

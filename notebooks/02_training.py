@@ -1,12 +1,13 @@
 # ---
 # jupyter:
 #   jupytext:
+#     cell_metadata_filter: tags,-all
 #     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext,-jupytext.text_representation.jupytext_version
 #     text_representation:
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -14,17 +15,28 @@
 # ---
 
 # %% [markdown]
-# # 02 Training the autoregressive STS-GCN
+# # 02 Training the drinking model, and whether it earns its place
 #
-# Trains the paper's model (Lee & Spiers: STS-GCN encoder + 5-layer TCN decoder, 30 -> 30 frames,
-# rolled out 4 times to a 120-frame drink, MPJPE loss through the rollout) and the one-shot
-# ablation on the preprocessed dataset, holding out participants the model never sees, then
-# compares with the baselines fitted on the same training trials (hold last pose, nearest
-# demonstration, ProMP, DMP).
+# Trains the **default model** and the **paper's configuration** on the preprocessed dataset,
+# holding out participants the models never see, and compares both with every baseline fitted
+# on the same training trials.
 #
-# All logic is in `drinklib.learn.train` / `drinklib.learn.evaluate`; this notebook only calls and plots.
-# With `SMOKE = True` it trains a tiny model for two epochs on a **SYNTHETIC toy stand-in**
-# dataset (`drinklib.prep.dataset.toy_dataset`), so its numbers mean nothing.
+# * Default (`drinklib train`): a one-shot STS-GCN (the paper's encoder, a decoder that predicts
+#   all 120 frames at once) that predicts the *residual* over a k-nearest-neighbour template of
+#   the training drinks (the mean displacement from the grasp pose of the k trials with the
+#   closest reaches, rescaled by the trial's arm length), in a 16-coefficient DCT basis so that
+#   frame-to-frame jitter cannot be expressed. Chosen on validation participants inside the
+#   training folds (`drinklib.learn.run.DEFAULT_MODEL_CONFIG` lists the ablation numbers).
+# * Paper (`drinklib train --paper-config`): Lee & Spiers' autoregressive STS-GCN (30 -> 30
+#   frames rolled out 4 times, BatchNorm, MPJPE loss only).
+# * Baselines: hold last pose, the mean template, the k-NN template, the body-size-scaled
+#   template, nearest demonstration, ProMP, DMP.
+#
+# All logic is in `drinklib.learn`; this notebook only calls and plots. The statistics across
+# all 12 participants (several seeds, Wilcoxon tests, bootstrap CIs, naturalness, the
+# human-vs-generated discriminator) come from `drinklib crossval`; its table is shown at the end
+# when `CROSSVAL` exists. With `SMOKE = True` tiny models train for two epochs on a **SYNTHETIC
+# toy stand-in** dataset (`drinklib.prep.dataset.toy_dataset`), so its numbers mean nothing.
 
 # %% tags=["parameters"]
 SMOKE = False
@@ -32,32 +44,28 @@ OUTPUT_DIR = "../outputs/notebooks/02_training"
 DATA = "../outputs/ue_adl.npz"   # real UE-ADL dataset; built from ../shared on first use if missing
 HOLDOUT = None          # participants to hold out; None = the last one in sorted order
 SEED = 0
+CROSSVAL = "../outputs/crossval_ue_adl/crossval.json"   # from drinklib crossval (README table)
 
 # %%
+import json
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 from IPython.display import Markdown, display
 
-from drinklib.prep.pipeline import ensure_ue_adl_dataset
-from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
-from drinklib.learn.evaluate import (errors_mm, evaluate_run, loss_figure, markdown_table,
-                               trajectory_figure)
-from drinklib.learn.train import TrainConfig, train
+from drinklib.app.workflows import TINY_MODEL, notebook_dataset, tiny_train_config
+from drinklib.learn.crossval import markdown_table as crossval_table
+from drinklib.learn.evaluate import errors_mm, evaluate_run, markdown_table
+from drinklib.learn.run import DEFAULT_MODEL_CONFIG, TrainConfig, paper_config
+from drinklib.learn.train import train
+from drinklib.viz.evaluation_plots import loss_figure, trajectory_figure
 
 out = Path(OUTPUT_DIR)
-out.mkdir(parents=True, exist_ok=True)
-if SMOKE:
-    DATA = save_dataset(out / "toy_synthetic.npz",
-                        **toy_dataset(np.random.default_rng(SEED), 3, 5).arrays())
-if not SMOKE:
-    DATA = ensure_ue_adl_dataset(DATA)
-ds = load_dataset(DATA)
+data = notebook_dataset(SMOKE, DATA, out, seed=SEED)
+DATA, ds, label = data.path, data.dataset, data.label
 holdout = tuple(HOLDOUT) if HOLDOUT else (sorted(set(ds.participant))[-1],)
-label = "SYNTHETIC " if ds.synthetic.any() else ""
-print(f"{label}dataset {DATA}: {len(ds)} trials, {len(set(ds.participant))} participants, "
-      f"held out: {holdout}")
+print(f"{data.description}; held out: {', '.join(holdout)}")
 
 # %% [markdown]
 # ## Train
@@ -66,23 +74,28 @@ print(f"{label}dataset {DATA}: {len(ds)} trials, {len(set(ds.participant))} part
 
 # %%
 config = TrainConfig(seed=SEED, holdout_participants=holdout)
+paper = paper_config(config)
 if SMOKE:
-    config = replace(config, epochs=2, batch_size=8,
-                     model_config={"channels": (3, 16, 8, 16, 3), "decoder_layers": 2})
-ar_dir = train(config, DATA, out / "ar", progress=not SMOKE)
-one_dir = train(replace(config, model="stsgcn-oneshot"), DATA, out / "oneshot",
-                progress=not SMOKE)
-loss_figure({"AR STS-GCN": ar_dir, "one-shot": one_dir}).show()
+    config = tiny_train_config(seed=SEED, holdout_participants=holdout,
+                               model_config=TINY_MODEL | DEFAULT_MODEL_CONFIG[config.model])
+    paper = replace(paper, epochs=2, batch_size=8, model_config=paper.model_config | TINY_MODEL)
+model_dir = train(config, DATA, out / "default", progress=not SMOKE)
+paper_dir = train(paper, DATA, out / "paper", progress=not SMOKE)
+loss_figure({"default (one-shot, k-NN residual, DCT)": model_dir,
+             "paper (AR STS-GCN)": paper_dir}).show()
 
 # %% [markdown]
 # ## Evaluation on the held-out participant(s)
 # MPJPE in mm over the 120 generated frames, per 30-frame chunk (each chunk's own frames) and per
-# joint.
+# joint. The k-NN template is the strongest non-learned baseline on UE-ADL; the default model is
+# that template plus a learned, smooth correction, so the two are close — read the difference,
+# not one number.
 
 # %%
-result = evaluate_run(ar_dir, DATA, extra_runs=[one_dir], return_predictions=True)
+result = evaluate_run(model_dir, DATA, extra_runs=[paper_dir], return_predictions=True)
 preds, index = result.pop("_predictions"), result.pop("_index")
 display(Markdown(markdown_table(result)))
+model_name = result["model"]["name"]
 
 # %% [markdown]
 # ## Generated vs real drinking motion (hand path, 3D)
@@ -91,23 +104,48 @@ display(Markdown(markdown_table(result)))
 true = ds.joints[index, 30:]
 reach = ds.joints[index, :30]
 ids = ds.trial_ids[index]
-shown = ["ar-stsgcn", "stsgcn-oneshot", "nearest-neighbour"]
+shown = [model_name, "ar-stsgcn", "knn-template", "mean-template"]
 for i in range(min(2, len(index))):
     trajectory_figure(true[i], {k: preds[k][i] for k in shown}, reach[i],
                       title=f"{label}{ids[i]}: generated vs true (unseen participant)").show()
 
 # %% [markdown]
 # ## Failure cases
-# The held-out trials where the AR model is worst, with the best baseline's error on the same
-# trial for comparison.
+# The held-out trials where the default model is worst, with the error of the best other method
+# on the same trial for comparison.
 
 # %%
 per_trial = {k: errors_mm(p, true).mean(axis=(1, 2)) for k, p in preds.items()}
-best_baseline = min(result["baselines"], key=lambda k: result["baselines"][k]["mpjpe_mm"])
-worst = np.argsort(per_trial["ar-stsgcn"])[::-1][:3]
+best_other = min((v["mpjpe_mm"], k) for k, v in result["baselines"].items())[1]
+worst = np.argsort(per_trial[model_name])[::-1][:3]
 for i in worst:
-    print(f"{ids[i]}: AR {per_trial['ar-stsgcn'][i]:.1f} mm, "
-          f"{best_baseline} {per_trial[best_baseline][i]:.1f} mm")
+    print(f"{ids[i]}: default {per_trial[model_name][i]:.1f} mm, "
+          f"{best_other} {per_trial[best_other][i]:.1f} mm")
 i = worst[0]
-trajectory_figure(true[i], {k: preds[k][i] for k in ("ar-stsgcn", best_baseline)}, reach[i],
-                  title=f"{label}worst AR trial {ids[i]}").show()
+trajectory_figure(true[i], {k: preds[k][i] for k in (model_name, best_other)}, reach[i],
+                  title=f"{label}worst trial of the default model: {ids[i]}").show()
+
+# %% [markdown]
+# ## All participants: `drinklib crossval`
+# Every trial generated by models that never saw its participant, all methods on the same
+# participant folds and seeds; per-participant means, paired Wilcoxon tests and cluster-bootstrap
+# CIs against the default model; naturalness (raw output) beside the human interquartile range;
+# the participant-grouped discriminator (0.5 = indistinguishable from human). Produce it with
+# `drinklib crossval --data outputs/ue_adl.npz --out outputs/crossval_ue_adl --folds 4 --seeds 2`.
+
+# %%
+crossval_path = Path(CROSSVAL)
+if crossval_path.is_file() and not SMOKE:
+    cv = json.loads(crossval_path.read_text())
+    display(Markdown(crossval_table(cv)))
+    model_cv, best = cv["model"], cv["baselines"][cv["best_non_learned"]]
+    print(f"default model {model_cv['mpjpe_mm']:.1f} mm vs {cv['best_non_learned']} "
+          f"{best['mpjpe_mm']:.1f} mm: ratio {cv['ratio_to_best_non_learned']:.3f} (target 0.75); "
+          f"participants where the model is better: {best['participants_model_better']}/"
+          f"{len(cv['data']['participants'])}, Wilcoxon p = {best['wilcoxon_p']:.3g}")
+    print(f"speed peaks: model {model_cv['n_speed_peaks_median']:.1f}, human IQR "
+          f"{cv['human']['n_speed_peaks_iqr']}; SPARC: model {model_cv['sparc_median']:.2f}, "
+          f"human IQR {[round(v, 2) for v in cv['human']['sparc_iqr']]}; discriminator "
+          f"{model_cv['discriminator_balanced_accuracy']:.3f} (target <= 0.75)")
+else:
+    print(f"{crossval_path} not found (or smoke run): run drinklib crossval to see the table")

@@ -1,12 +1,13 @@
 # ---
 # jupyter:
 #   jupytext:
+#     cell_metadata_filter: tags,-all
 #     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext,-jupytext.text_representation.jupytext_version
 #     text_representation:
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -31,15 +32,17 @@
 #    to the same numbers for the run's own initial weights (what random initialisation alone
 #    gives) and how much training moved them.
 #
-# All logic lives in `drinklib.analysis.latent`. With `SMOKE = True` it trains a tiny model for two
-# epochs on a **SYNTHETIC toy stand-in** dataset, so its numbers mean nothing.
+# All logic lives in `drinklib.analysis.latent`; the set-up is `drinklib.app.workflows`. The run
+# is trained on first use (a few minutes on UE-ADL, with a progress bar) and cached in
+# `RUN_DIR`. With `SMOKE = True`, or when no UE-ADL database is found, it uses a **SYNTHETIC toy
+# stand-in** dataset (a tiny two-epoch model under `SMOKE`), so its numbers mean nothing.
 
 # %% tags=["parameters"]
 SMOKE = False
 OUTPUT_DIR = "../outputs/notebooks/03_latent_analysis"
-DATA = "../outputs/ue_adl.npz"   # real UE-ADL dataset; built from ../shared on first use if missing
-RUN_DIR = "../outputs/analysis/crossfit/ADL011_ADL012"   # None or missing: train one here
-HOLDOUT = ("ADL011", "ADL012")                        # used only when a run is trained here
+DATA = "../outputs/ue_adl.npz"   # preprocessed UE-ADL dataset; built on first use if missing
+RUN_DIR = None           # a run of drinklib train; None: trained on first use, cached in OUTPUT_DIR/run
+HOLDOUT = ("ADL011", "ADL012")   # participants the run never sees (the last two if not in the data)
 SEED = 0
 WINDOW_STRIDE = 10
 
@@ -51,13 +54,14 @@ import numpy as np
 import pandas as pd
 import torch
 from IPython.display import Markdown, display
+from tqdm.auto import tqdm
 
 from drinklib.analysis import latent as L
-from drinklib.viz.plots import write_figure
-from drinklib.prep.pipeline import ensure_ue_adl_dataset
-from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
+from drinklib.app.workflows import cached_run, notebook_dataset, tiny_train_config
 from drinklib.fileio import atomic_write_text
-from drinklib.learn.train import TrainConfig, load_run, train
+from drinklib.learn.run import TrainConfig, load_run
+from drinklib.viz.analysis_plots import adjacency_figure, latent_figure
+from drinklib.viz.plots import write_figure
 
 torch.set_num_threads(1)
 out = Path(OUTPUT_DIR)
@@ -65,25 +69,18 @@ figures = out / "figures"
 figures.mkdir(parents=True, exist_ok=True)
 rng = np.random.default_rng(SEED)
 
-if SMOKE:
-    DATA = save_dataset(out / "toy_synthetic.npz",
-                        **toy_dataset(np.random.default_rng(SEED), 4, 6).arrays())
-    HOLDOUT, RUN_DIR = ("TOY004",), None
-if not SMOKE:
-    DATA = ensure_ue_adl_dataset(DATA)
-ds = load_dataset(DATA)
-label = "SYNTHETIC " if ds.synthetic.any() else ""
-if RUN_DIR is None or not (Path(RUN_DIR) / "model.pt").is_file():
-    cfg = TrainConfig(holdout_participants=tuple(HOLDOUT), seed=SEED)
-    if SMOKE:
-        cfg = TrainConfig(epochs=2, batch_size=8, holdout_participants=tuple(HOLDOUT),
-                          model_config={"channels": (3, 8, 4, 8, 3), "decoder_layers": 2})
-    RUN_DIR = train(cfg, DATA, out / "run", progress=False)
+data = notebook_dataset(SMOKE, DATA, out, seed=SEED, toy_participants=4, toy_trials=6)
+DATA, ds, label = data.path, data.dataset, data.label
+people = sorted(set(ds.participant))
+holdout = tuple(HOLDOUT) if set(HOLDOUT) <= set(people) else tuple(people[-2:] if len(people) > 3 else people[-1:])
+if RUN_DIR is None:
+    config = (tiny_train_config if SMOKE else TrainConfig)(holdout_participants=holdout, seed=SEED)
+    RUN_DIR = cached_run(config, DATA, out / ("run_" + "_".join(holdout)), progress=not SMOKE)
 run = load_run(RUN_DIR)
-tc = run.config["train_config"]
-print(f"{label}dataset {DATA}: {len(ds)} trials, {len(set(ds.participant))} participants")
-print(f"run {RUN_DIR}: {run.name}, {tc['epochs']} epochs max, best epoch {run.config['best_epoch']}, "
-      f"best val MPJPE {run.config['best_val_mm']:.1f} mm, held out {tc['holdout_participants']}")
+tc = run.record.train_config
+print(data.description)
+print(f"run {RUN_DIR}: {run.name}, {tc.epochs} epochs max, best epoch {run.record.best_epoch}, "
+      f"best validation MPJPE {run.record.best_val_mm:.1f} mm, held out {', '.join(tc.holdout_participants)}")
 
 # %% [markdown]
 # ## Trial latents (the reach the decoder reads)
@@ -91,8 +88,8 @@ print(f"run {RUN_DIR}: {run.name}, {tc['epochs']} epochs max, best epoch {run.co
 # %%
 z = L.trial_embeddings(run, ds.joints)
 ids = ds.trial_ids
-split = np.where(np.isin(ids, run.config["test_trials"]["ids"]), "test (held out)",
-                 np.where(np.isin(ids, run.config["validation_trials"]["ids"]), "validation",
+split = np.where(np.isin(ids, run.record.test.ids), "test (held out)",
+                 np.where(np.isin(ids, run.record.validation.ids), "validation",
                           "train"))
 colourings = {"participant": ds.participant, "bottle x (m)": ds.bottle[:, 0].astype(float),
               "bottle y (m)": ds.bottle[:, 1].astype(float),
@@ -102,8 +99,8 @@ for method in ("pca", "tsne"):
     coords, info = L.project(z, method, rng)
     projections[method] = info
     names = (("PC1", "PC2") if method == "pca" else ("t-SNE 1", "t-SNE 2"))
-    fig = L.latent_figure(coords, colourings, hover=ids, axis_names=names,
-                          title=f"{label}encoder latent of the reach, {method.upper()}")
+    fig = latent_figure(coords, colourings, hover=ids, axis_names=names,
+                        title=f"{label}encoder latent of the reach, {method.upper()}")
     write_figure(fig, figures, f"latent_trials_{method}", png=not SMOKE)
     fig.show()
 print("PCA explained variance ratio (PC1, PC2):",
@@ -115,16 +112,14 @@ print("PCA explained variance ratio (PC1, PC2):",
 # phase is that of its centre frame (the mouth event splits the drink).
 
 # %%
-mouth = L.mouth_frames_normalised(ds.events)
-win = L.window_embeddings(run, ds.joints, mouth, stride=WINDOW_STRIDE,
-                          return_joints=ds.return_joints)
+win = L.window_embeddings(run, ds.joints, stride=WINDOW_STRIDE, return_joints=ds.return_joints)
 win_colours = {"phase": win.phase, "participant": ds.participant[win.trial],
                "window centre frame": win.centre.astype(float)}
 for method in ("pca", "tsne"):
     coords, _ = L.project(win.latent, method, rng)
     names = (("PC1", "PC2") if method == "pca" else ("t-SNE 1", "t-SNE 2"))
-    fig = L.latent_figure(coords, win_colours, axis_names=names,
-                          title=f"{label}encoder latent of sliding windows, {method.upper()}")
+    fig = latent_figure(coords, win_colours, axis_names=names,
+                        title=f"{label}encoder latent of sliding windows, {method.upper()}")
     write_figure(fig, figures, f"latent_windows_{method}", png=not SMOKE)
     fig.show()
 
@@ -139,19 +134,20 @@ for method in ("pca", "tsne"):
 # %%
 groups = ds.participant
 raw = np.asarray(ds.joints[:, :30], dtype=float).reshape(len(ds), -1)
-probes = [
-    L.ridge_probe(z, ds.bottle, groups=groups, rng=rng, name="bottle position (latent)"),
-    L.ridge_probe(raw, ds.bottle, groups=groups, rng=rng, name="bottle position (raw reach)"),
-    L.classification_probe(z, ds.participant, rng=rng, name="participant (latent)"),
-    L.classification_probe(raw, ds.participant, rng=rng, name="participant (raw reach)"),
-    # Every other window: neighbours overlap by 20 of 30 frames, and the shuffled-label fits
-    # on all ~2000 windows take minutes.
-    L.classification_probe(win.latent[::2], win.phase[::2], rng=rng,
-                           groups=ds.participant[win.trial[::2]], name="phase (window latent)"),
+# (probe, features, target, keyword arguments); every other window: neighbours overlap by 20 of
+# 30 frames, and the shuffled-label fits on all ~2000 windows take minutes.
+specs = [
+    (L.ridge_probe, z, ds.bottle, {"groups": groups, "name": "bottle position (latent)"}),
+    (L.ridge_probe, raw, ds.bottle, {"groups": groups, "name": "bottle position (raw reach)"}),
+    (L.classification_probe, z, ds.participant, {"name": "participant (latent)"}),
+    (L.classification_probe, raw, ds.participant, {"name": "participant (raw reach)"}),
+    (L.classification_probe, win.latent[::2], win.phase[::2],
+     {"groups": ds.participant[win.trial[::2]], "name": "phase (window latent)"}),
 ]
 if len(set(ds.mirrored.tolist())) == 2:   # the toy stand-in has right-hand trials only
-    probes.append(L.classification_probe(z, ds.mirrored, rng=rng, groups=groups,
-                                         name="hand (latent)"))
+    specs.append((L.classification_probe, z, ds.mirrored, {"groups": groups, "name": "hand (latent)"}))
+probes = [probe(x, y, rng=rng, **kwargs)
+          for probe, x, y, kwargs in tqdm(specs, desc="linear probes", unit="probe")]
 probe_table = pd.DataFrame([p.as_row() for p in probes])
 display(probe_table.round(3))
 
@@ -168,7 +164,7 @@ display(Markdown("\n".join(f"* {line}" for line in reading)))
 display(Markdown("**Trained vs initial adjacencies** (correlation 1 = pattern unchanged; "
                  "scale < 1 = shrunk):"))
 display(change.round(3))
-fig = L.adjacency_figure(summary, title=f"{label}learned STS-GCN adjacencies ({run.name})")
+fig = adjacency_figure(summary, title=f"{label}learned STS-GCN adjacencies ({run.name})")
 write_figure(fig, figures, "adjacencies", height=320 * len(summary), png=not SMOKE)
 fig.show()
 

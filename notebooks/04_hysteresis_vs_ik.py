@@ -1,12 +1,13 @@
 # ---
 # jupyter:
 #   jupytext:
+#     cell_metadata_filter: tags,-all
 #     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext,-jupytext.text_representation.jupytext_version
 #     text_representation:
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -28,23 +29,40 @@
 #   through a zero-phase `SMOOTH_HZ` low-pass -- a diagnostic that separates the gross path
 #   shape from frame-to-frame jitter and jumps between rollout chunks, not the model's output;
 # * `joint-space IK` / `task-space line` -- human-space analogues of the paper's baselines
-#   (`drinklib.analysis.comparison` docstring: a 4-DOF arm interpolated in joint space, and straight
+#   (`drinklib.analysis.human_baselines` docstring: a 4-DOF arm interpolated in joint space, and straight
 #   lines, both trapezoidal);
 # * in robot space, the UR5e tool paths of the retargeted human and GNN motions and the robot
 #   module's own two baselines (`drinklib.robot.ik_baselines`), on `N_ROBOT` trials.
 #
 # Then: median [IQR] of every measure per method, hysteresis between outbound and return (split
 # at the mouth event), a human-vs-method discriminator, and Fig. 3 (GNN vs joint-space IK in
-# 3D) as PNG + HTML. With `SMOKE = True` everything runs on a **SYNTHETIC toy stand-in** with
-# tiny 2-epoch models, so the numbers mean nothing.
+# side projections) as PNG + SVG + HTML. The cross-fitted runs are trained on first use (minutes
+# on UE-ADL, with progress bars) and cached under `OUTPUT_DIR/crossfit`. With `SMOKE = True`, or
+# when no UE-ADL database is found, everything runs on a **SYNTHETIC toy stand-in** (tiny
+# 2-epoch models under `SMOKE`), so the numbers mean nothing.
+#
+# **Measures** (per path; `drinklib.analysis.metrics`, `drinklib.analysis.comparison`):
+#
+# | name | meaning | human-like |
+# |---|---|---|
+# | `hysteresis_closed_m2` | **the hysteresis**: area (m²) of the band between the way to the mouth and the way back, after closing the grasp-release gap; a path that comes back the way it went (e.g. a straight line out and back) gives 0 | > 0 |
+# | `hysteresis_area_m2` | the same band *without* closing the gap: counts the distance between grasp and release points too, so it is not hysteresis alone (a straight line out and back to another point gives > 0) | -- |
+# | `frechet_closed_m` / `frechet_outbound_return_m` | Fréchet distance (m) between the way out and the way back, closed / not closed | > 0 |
+# | `sparc` | spectral arc length of the speed profile (dimensionless, negative; closer to 0 = smoother) | about -1.5 to -2 |
+# | `ldlj` | log dimensionless jerk, from the velocity (more negative = jerkier) | like the human row |
+# | `n_speed_peaks` | local maxima of the hand speed (1 per smooth movement segment) | few |
+# | `min_jerk_r2` | R² of the speed profile against the best-fitting minimum-jerk profile (1 = a minimum-jerk movement) | high |
+# | `straightness` | path length / distance start-to-end (1 = straight; inf for a closed path) | > 1 |
+# | `curvature_median_1_m` | median curvature (1/m) along the path | like the human row |
+# | `dtw_nearest_reference_m` | mean per-point DTW distance (m) to the nearest human demonstration of *another* participant | small |
 
 # %% tags=["parameters"]
 SMOKE = False
 OUTPUT_DIR = "../outputs/notebooks/04_hysteresis_vs_ik"
 FIGURES_DIR = None            # None: OUTPUT_DIR/figures
-DATA = "../outputs/ue_adl.npz"   # real UE-ADL dataset; built from ../shared on first use if missing
-SYNTH_DATA = "../outputs/synth.npz"
-RUN_DIRS = ["../outputs/analysis/crossfit/*"]   # default TrainConfig, 2 participants held out each
+DATA = "../outputs/ue_adl.npz"   # preprocessed UE-ADL dataset; built on first use if missing
+SYNTH_DATA = "../outputs/demo/synth.npz"   # SYNTHETIC protocol reference row (written by `make demo`)
+RUN_DIRS = None    # run directories (globs) of a cross-fit; None: 6 folds trained on first use, cached
 N_ROBOT = 24                  # trials retargeted onto the UR5e
 SMOOTH_HZ = 2.0               # cut-off of the 'GNN (low-passed)' diagnostic; None: leave it out
 SEED = 0
@@ -60,13 +78,17 @@ import torch
 from IPython.display import Markdown, display
 
 from drinklib.analysis import comparison as C
+from drinklib.analysis import drink_paths
 from drinklib.viz import plots
-from drinklib.prep.pipeline import ensure_ue_adl_dataset
-from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
+from drinklib.viz.analysis_plots import fig3_figure
+from tqdm.auto import tqdm
+
+from drinklib.app.figures import drink_projections_figure
+from drinklib.app.workflows import cached_run, notebook_dataset, tiny_train_config
+from drinklib.prep.dataset import load_dataset, participant_splits
 from drinklib.fileio import atomic_write_text
 from drinklib.robot.scene import Scene
-from drinklib.learn.evaluate import participant_splits
-from drinklib.learn.train import TrainConfig, load_run, train
+from drinklib.learn.run import TrainConfig, load_run
 
 torch.set_num_threads(1)
 pd.set_option("display.width", 250)
@@ -75,32 +97,25 @@ out.mkdir(parents=True, exist_ok=True)
 figures = Path(FIGURES_DIR) if FIGURES_DIR else out / "figures"
 rng = np.random.default_rng(SEED)
 
+data = notebook_dataset(SMOKE, DATA, out, seed=SEED, toy_participants=3, toy_trials=4)
+DATA, ds = data.path, data.dataset
+print(data.description)
 if SMOKE:
-    DATA = save_dataset(out / "toy_synthetic.npz",
-                        **toy_dataset(np.random.default_rng(SEED), 3, 4).arrays())
-    SYNTH_DATA = save_dataset(out / "toy_synthetic_reference.npz",
-                              **toy_dataset(np.random.default_rng(SEED + 1), 3, 4).arrays())
-    tiny = dict(epochs=2, batch_size=8, model_config={"channels": (3, 8, 4, 8, 3),
-                                                      "decoder_layers": 2})
-    RUN_DIRS = [str(train(TrainConfig(holdout_participants=(p,), **tiny), DATA, out / "runs" / p,
-                          progress=False))
-                for p in sorted(set(load_dataset(DATA).participant))]
     N_ROBOT = 1
-if not SMOKE:
-    DATA = ensure_ue_adl_dataset(DATA)
-ds = load_dataset(DATA)
-human_label = "human (SYNTHETIC toy)" if ds.synthetic.any() else f"human ({ds.source})"
-run_dirs = [d for pattern in RUN_DIRS for d in sorted(glob.glob(str(pattern)))
-            if (Path(d) / "model.pt").is_file()]
-if not run_dirs:  # fresh clone: cross-fit six runs, each blind to two participants (minutes)
-    run_dirs = [str(train(TrainConfig(seed=SEED, holdout_participants=split["holdout_participants"]),
-                          DATA, out / "crossfit" / split["name"], progress=False))
-                for split in participant_splits(ds, n_folds=6)]
+human_label = "human (SYNTHETIC toy)" if data.synthetic else f"human ({ds.source})"
+if RUN_DIRS:
+    run_dirs = [d for pattern in RUN_DIRS for d in sorted(glob.glob(str(pattern)))
+                if (Path(d) / "model.pt").is_file()]
+else:   # cross-fit: every participant is held out by one run (each fold trains for minutes)
+    folds = participant_splits(ds, n_folds=min(6, len(set(ds.participant))))
+    make_config = tiny_train_config if SMOKE else TrainConfig
+    run_dirs = [cached_run(make_config(seed=SEED, holdout_participants=fold.holdout_participants),
+                           DATA, out / "crossfit" / fold.name, progress=not SMOKE)
+                for fold in tqdm(folds, desc="cross-fit runs", unit="run")]
 runs = [load_run(d) for d in run_dirs]
-for r in runs:
-    print(f"run {r.run_dir}: held out {r.config['train_config']['holdout_participants']}, "
-          f"best val MPJPE {r.config['best_val_mm']:.1f} mm")
-generated, covered = C.generate_held_out(runs, ds)
+display(pd.DataFrame([{"run": str(r.run_dir), "held out": ", ".join(r.record.train_config.holdout_participants),
+                       "best validation MPJPE (mm)": round(r.record.best_val_mm, 1)} for r in runs]))
+generated, covered = drink_paths.generate_held_out(runs, ds)
 index = np.flatnonzero(covered)
 print(f"{human_label}: {len(ds)} trials; {len(index)} have a held-out GNN generation")
 
@@ -108,24 +123,26 @@ print(f"{human_label}: {len(ds)} trials; {len(index)} have a held-out GNN genera
 # ## Human space: the hand path of the drink (grasp -> mouth -> release)
 
 # %%
-paths = C.human_space_paths(ds, generated[index], index=index, human_label=human_label,
-                            smooth_cutoff_hz=SMOOTH_HZ)
-synth_note = "none"
-if SYNTH_DATA and Path(SYNTH_DATA).is_file():
+paths = drink_paths.human_space_paths(ds, generated[index], index=index, human_label=human_label,
+                                      smooth_cutoff_hz=SMOOTH_HZ)
+if SYNTH_DATA and Path(SYNTH_DATA).is_file() and not SMOKE:
     synth = load_dataset(SYNTH_DATA)
-    synth_paths = [p for p in C.human_space_paths(synth, human_label="human (synthetic)")
+    synth_paths = [p for p in drink_paths.human_space_paths(synth, human_label="human (synthetic)")
                    if p.method == "human (synthetic)"]
     synth_note = f"{SYNTH_DATA}: {len(synth)} SYNTHETIC trials (own bottle grid and durations)"
 else:
     synth_paths = []
-    synth_note = f"{SYNTH_DATA} not found: no synthetic reference row"
+    synth_note = (f"{SYNTH_DATA} not found (run `make demo` to write it): no synthetic reference row"
+                  if not SMOKE else "left out in the SMOKE run")
 print("synthetic reference:", synth_note)
 long = C.metrics_long(paths + synth_paths, reference_method=human_label)
 summary = C.summary_table(long)
+# Round-off residues (|x| < 1e-9, e.g. 1e-14 m² for a straight line) are zeros: show them so.
+summary[["median", "q25", "q75"]] = summary[["median", "q25", "q75"]].mask(
+    summary[["median", "q25", "q75"]].abs() < 1e-9, 0.0)
 median_table = summary["median"].unstack(level=0)[list(pd.unique(long["method"]))]
-display(Markdown("**Median per method (human space, metres / seconds):**"))
-display(median_table)
-display(Markdown("**Median [IQR]:**"))
+display(Markdown("**Median [interquartile range] per method, human space** (3 significant "
+                 "figures; units in the measure's name; see the glossary above):"))
 display(C.wide_table(summary))
 gnn_stack = np.stack([p.positions for p in paths if p.method == "GNN"])
 human_stack = np.stack([p.positions for p in paths if p.method == human_label])
@@ -146,7 +163,7 @@ hyst = pd.DataFrame([C.hysteresis_test(long, m, human_label, metric=metric)
                      for metric in ("hysteresis_closed_m2", "hysteresis_area_m2",
                                     "frechet_closed_m")
                      for m in methods if m != "human (synthetic)"])
-display(hyst.round(5))
+display(hyst.round(5))   # m² / m, see the glossary: hysteresis_closed_m2 is the hysteresis
 
 # %% [markdown]
 # ## Can a classifier tell a method's paths from real human ones?
@@ -174,12 +191,15 @@ pick_rng = np.random.default_rng([SEED, 1])   # own stream: the choice must not 
 robot_index = np.sort(np.concatenate([pick_rng.choice(v, size=min(per, len(v)), replace=False)
                                       for v in by_participant.values()]))[:N_ROBOT]
 position = {int(i): k for k, i in enumerate(index)}
-robot_paths = C.robot_space_paths(ds, generated[[position[int(i)] for i in robot_index]],
-                                  robot_index)
+robot_paths = drink_paths.robot_space_paths(ds, generated[[position[int(i)] for i in robot_index]],
+                                            robot_index)
 robot_long = C.metrics_long(robot_paths, reference_method="human (robot)")
 robot_summary = C.summary_table(robot_long)
-display(Markdown(f"**Median per method (robot base frame), {len(robot_index)} trials:**"))
-display(robot_summary["median"].unstack(level=0)[list(pd.unique(robot_long["method"]))])
+robot_summary[["median", "q25", "q75"]] = robot_summary[["median", "q25", "q75"]].mask(
+    robot_summary[["median", "q25", "q75"]].abs() < 1e-9, 0.0)
+display(Markdown(f"**Median [interquartile range] per method, UR5e base frame, {len(robot_index)} "
+                 "trials:**"))
+display(C.wide_table(robot_summary))
 robot_hyst = pd.DataFrame([C.hysteresis_test(robot_long, m, "human (robot)")
                            for m in pd.unique(robot_long["method"]) if m != "human (robot)"])
 display(robot_hyst.round(5))
@@ -200,34 +220,48 @@ typical = int(gnn_rows.iloc[int(np.argmin(np.abs(gnn_rows["hysteresis_closed_m2"
 pick = {p.method: p for p in robot_paths if p.trial == typical}
 scene = Scene()
 syn = "SYNTHETIC toy -- " if ds.synthetic.any() else ""
-fig = C.fig3_figure(pick["GNN (robot)"].positions, pick["joint-space IK (robot)"].positions,
-                    extra={"human demonstration": pick["human (robot)"].positions},
-                    markers={"bottle": scene.bottles[1], "mouth target": scene.mouth_target},
-                    frame="UR5e base frame",
-                    title=f"{syn}Fig. 3: GNN vs joint-space IK (trapezoid), UR5e tool path, "
-                          f"trial {ds.trial_ids[typical]}")
-png, html = plots.write_figure(fig, figures, "fig3_gnn_vs_joint_ik_robot")
+fig = fig3_figure(pick["GNN (robot)"].positions, pick["joint-space IK (robot)"].positions,
+                  extra={"human demonstration": pick["human (robot)"].positions},
+                  markers={"bottle": scene.bottles[1], "mouth target": scene.mouth_target},
+                  frame="UR5e base frame",
+                  title=f"{syn}Fig. 3: GNN vs joint-space IK (trapezoid), UR5e tool path, "
+                        f"trial {ds.trial_ids[typical]}")
+png, html = plots.write_figure(fig, figures, "fig3_gnn_vs_joint_ik_robot", png=not SMOKE)
 fig.show()
 hp = {p.method: p for p in paths if p.trial == typical}
-fig_h = C.fig3_figure(hp["GNN"].positions, hp["joint-space IK"].positions,
-                      extra={"human demonstration": hp[human_label].positions},
-                      markers={"bottle": ds.bottle[typical], "mouth": ds.mouth[typical]},
-                      frame="body frame",
-                      title=f"{syn}GNN vs joint-space IK (trapezoid), hand path, human space, "
-                            f"trial {ds.trial_ids[typical]}")
-png_h, html_h = plots.write_figure(fig_h, figures, "fig3_gnn_vs_joint_ik_human")
+fig_h = fig3_figure(hp["GNN"].positions, hp["joint-space IK"].positions,
+                    extra={"human demonstration": hp[human_label].positions},
+                    markers={"bottle": ds.bottle[typical], "mouth": ds.mouth[typical]},
+                    frame="body frame",
+                    title=f"{syn}GNN vs joint-space IK (trapezoid), hand path, human space, "
+                          f"trial {ds.trial_ids[typical]}")
+png_h, html_h = plots.write_figure(fig_h, figures, "fig3_gnn_vs_joint_ik_human", png=not SMOKE)
 fig_h.show()
 print("wrote", png, html, png_h, html_h)
 
+# %% [markdown]
+# ### The same comparison as side projections, several trials
+# In 3D the way back is hard to tell from the way out; the person's sagittal (forward / up) and
+# frontal (left / up) planes show it. Each method in one colour over up to three trials (the
+# typical one and two more, one per participant where possible), the loop between the way out
+# and the way back shaded; the legend gives the median `hysteresis_closed_m2` of the drawn
+# trials.
+
 # %%
-def _csv(df, name):
-    atomic_write_text(out / name, df.to_csv())
+others = [int(i) for i in index if ds.participant[i] != ds.participant[typical]]
+shown_trials = [typical] + list(dict.fromkeys(others[::max(1, len(others) // 2)]))[:2]
+fig_p = drink_projections_figure(
+    [p for p in paths if p.trial in shown_trials and p.method != "GNN (low-passed)"],
+    title=f"{syn}Drink hand paths, human space: trials "
+          f"{', '.join(str(ds.trial_ids[t]) for t in shown_trials)}")
+png_p, html_p = plots.write_figure(fig_p, figures, "fig3_projections_human", width=1200,
+                                   height=int(fig_p.layout.height), png=not SMOKE)
+fig_p.show()
 
-
-_csv(long, "metrics_human_space.csv")
-_csv(summary, "summary_human_space.csv")
-_csv(robot_long, "metrics_robot_space.csv")
-_csv(robot_summary, "summary_robot_space.csv")
+# %%
+for table, name in ((long, "metrics_human_space.csv"), (summary, "summary_human_space.csv"),
+                    (robot_long, "metrics_robot_space.csv"), (robot_summary, "summary_robot_space.csv")):
+    atomic_write_text(out / name, table.to_csv())
 results = {
     "synthetic": bool(ds.synthetic.any()), "data": str(DATA), "synthetic_reference": synth_note,
     "runs": [str(r.run_dir) for r in runs], "n_trials_compared": int(len(index)),
@@ -238,7 +272,7 @@ results = {
     "discriminator_human_space": disc.to_dict(orient="records"),
     "hysteresis_robot_space": robot_hyst.to_dict(orient="records"),
     "discriminator_robot_space": robot_disc.to_dict(orient="records"),
-    "fig3": [str(png), str(html), str(png_h), str(html_h)],
+    "fig3": [str(png), str(html), str(png_h), str(html_h), str(png_p), str(html_p)],
 }
 atomic_write_text(out / "comparison_results.json",
                   json.dumps(results, indent=2, default=float) + "\n")

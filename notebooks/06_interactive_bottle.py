@@ -1,12 +1,13 @@
 # ---
 # jupyter:
 #   jupytext:
+#     cell_metadata_filter: tags,-all
 #     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext,-jupytext.text_representation.jupytext_version
 #     text_representation:
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -17,23 +18,34 @@
 # # 06 Interactive bottle: move the bottle, watch the generated drinking motion
 #
 # Drag the bottle on the desk (the paper's 2-by-3 grid is marked; any other position is an
-# *unseen* bottle position), move the user's mouth, pick a participant style. The app
-# synthesises the reach-to-grasp for that bottle (the reach heuristic of
-# `drinklib.app.bottle_app`: SYNTHETIC), lets the trained autoregressive STS-GCN generate the
-# 120-frame drink, retargets it onto the UR5e and runs the safety check. The robot side follows
-# a short moment after the last change (retargeting takes a few hundred ms).
+# *unseen* bottle position), move the user's mouth, pick a participant. No human reach is
+# observed here, as at deployment: **what the model is given** is four things in the body frame
+# -- the hand at rest, the hand at the grasp (the bottle), the hand at the mouth, and the
+# upper-arm, forearm and hand lengths. The landmark generator of a
+# `drinklib train --condition landmarks` run turns them into the whole motion (reach 30 + drink
+# 120 frames) and the reach and drink durations; the participant choice sets the rest position,
+# the segment lengths and where the grid centre and the mouth are for that person (the run's
+# training participants, or the population median). The motion is retargeted onto the UR5e and
+# safety-checked; the robot side follows a short moment after the last change (retargeting takes
+# a few hundred ms). `drinklib retarget --run RUN --bottle X Y --mouth X Y Z` gives the same
+# motion for the same inputs.
 #
-# `RUN_DIR` is a run written by `drinklib train` (`make demo` writes `outputs/demo/run`).
-# Without one, `SMOKE = True` trains a tiny run on a small SYNTHETIC protocol first (seconds,
-# a poor model: for checking the notebook, not for looking at motions); otherwise the app
-# still runs, showing the synthetic reference drink and saying **NO MODEL** everywhere.
+# The export button writes the checked robot files into `OUTPUT_DIR/export`, one set per input:
+# `drink_x<bottle x>_y<bottle y>_mouth<x>_<y>_<z>_<participant>_joints.csv` and so on (the status
+# line under the readouts says where); a refused motion writes nothing and says why, until the
+# next change. The streamed motion starts and ends at rest (first and last 8 ms step under
+# `drinklib.robot.timing.REST_SPEED`).
+#
+# `RUN_DIR` is a landmarks run (`make demo` writes `outputs/demo/landmarks_run`). Without one,
+# a run is trained first on the SYNTHETIC protocol (`SMOKE = True`: a tiny one, seconds, a poor
+# model for checking the notebook, not for looking at motions).
 
 # %% tags=["parameters"]
 SMOKE = False
 OUTPUT_DIR = "../outputs/notebooks/06_interactive_bottle"
-RUN_DIR = "../outputs/demo/run"
+RUN_DIR = "../outputs/demo/landmarks_run"
 BOTTLE_XY = (0.0, 0.0)
-STYLE = 0
+PARTICIPANT = "population"
 SHOW_MESHCAT = False
 
 # %%
@@ -41,16 +53,16 @@ from pathlib import Path
 
 import torch
 
-from drinklib.app.figures import default_run
-from drinklib.app.bottle_app import BottleApp, BottleView
+from drinklib.app.bottle_app import BottleApp
+from drinklib.app.bottle_view import BottleView
+from drinklib.app.workflows import default_landmark_run
 
 # Two CPU cores are shared with the rest of the machine: one thread keeps the UI responsive.
 torch.set_num_threads(1)
-run = RUN_DIR if (Path(RUN_DIR) / "config.json").is_file() else None
-if run is None and SMOKE:
-    run, _ = default_run(Path(OUTPUT_DIR) / "default_run", smoke=True)
+run = RUN_DIR if (Path(RUN_DIR) / "model.pt").is_file() else \
+    default_landmark_run(Path(OUTPUT_DIR) / "default_run", smoke=SMOKE)[0]
 app = BottleApp(run)
-view = BottleView(app, BOTTLE_XY, STYLE, export_dir=Path(OUTPUT_DIR) / "export")
+view = BottleView(app, BOTTLE_XY, PARTICIPANT, export_dir=Path(OUTPUT_DIR) / "export")
 print(f"generator: {app.generator_label}")
 view.widget
 
@@ -78,7 +90,7 @@ if SHOW_MESHCAT:
     robot_state = app.with_robot(view.state).robot
     show_trajectory(meshcat_server.visualizer(), app.robot, app.scene,
                     robot_state.retarget.trajectory.t, robot_state.retarget.trajectory.q,
-                    bottle=robot_state.bottle_xyz)
+                    bottle=robot_state.bottle_grasp_xyz)
     display(IFrame(meshcat_server.web_url, width=900, height=600))
 else:
     print("meshcat view off (SHOW_MESHCAT = False)")

@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drinklib.viz import arm_plots
-from drinklib.synth import protocol as synth
+from drinklib.viz import arm_plots, plots
+from drinklib.synth.motion import synthesize_trial
+from drinklib.synth.participants import bottle_grid, sample_participant
+from drinklib.synth.protocol import generate_protocol
 from drinklib.viz.arm_plots import (arm_animation_figure, euler_figure, euler_jumps, hand_paths_figure,
                                 normalised_source_indices, phase_split_figure, reference_ranges_figure,
                                 report_figure, speed_profiles_figure)
@@ -123,8 +125,8 @@ def test_phase_split_figure_marks_events_and_maps_samples():
 
 
 def test_phase_split_of_a_synthetic_trial_uses_its_detected_events(rng):
-    style = synth.sample_participant(rng, "P01")
-    trial = synth.synthesize_trial(style, synth.bottle_grid(style)[1], rng)
+    style = sample_participant(rng, "P01")
+    trial = synthesize_trial(style, bottle_grid(style)[1], rng)
     ev = detect_events(trial.joints, trial.rate_hz)
     _, v = hand_speed(trial.joints, trial.rate_hz)
     fig = phase_split_figure(trial.time_s, v, ev, title="SYNTHETIC")
@@ -168,7 +170,7 @@ def test_reference_ranges_figure_draws_p5_p50_p95():
 
 def test_report_figure_from_a_real_batch_run_names_the_broken_file_and_place(tmp_path):
     root = tmp_path / "in"
-    result = synth.generate_protocol(root, seed=3, n_participants=1, n_bottles=1, n_demos=1)
+    result = generate_protocol(root, seed=3, n_participants=1, n_bottles=1, n_demos=1)
     src = result.trial_dirs[0]
     broken = root / "broken"
     for f in src.iterdir():
@@ -194,5 +196,4 @@ def test_report_figure_from_a_real_batch_run_names_the_broken_file_and_place(tmp
 
 
 def test_module_reuses_the_shared_palette():
-    from drinklib.viz import plots
     assert arm_plots.PALETTE is plots.PALETTE

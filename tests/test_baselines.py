@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drinklib.learn.baselines import (DMPBaseline, HoldLastPose, NearestNeighbour, ProMPBaseline,
-                                fit_baselines, mouth_frames)
+from drinklib.learn.baselines import (BodyScaledTemplate, DMPBaseline, HoldLastPose,
+                                     KNNTemplate, MeanTemplate, NearestNeighbour, ProMPBaseline,
+                                     arm_length, fit_baselines)
 from drinklib.prep.dataset import toy_dataset
 
 
@@ -51,23 +52,25 @@ def test_promp_recovers_low_rank_family():
 
 
 def test_dmp_goes_to_demo_mouth_and_back_to_grasp(toy):
-    mf = mouth_frames(toy.events)
-    assert (mf == 59).all()        # toy events: mouth half-way between grasp and release
-    dmp = DMPBaseline().fit(toy.joints[1:], mouth_frame=mf[1:])
+    dmp = DMPBaseline().fit(toy.joints[1:])
+    # toy drinks peak near half-way (their lift is sin^2, a forward bulge moves the top earlier)
+    assert (np.abs(dmp.mouth_frame_ - 59) <= 4).all()
     reach = toy.joints[:1, :30]
     out = dmp.predict(reach)
     k = dmp.nn_.neighbours(reach)[0]
-    demo_mouth = toy.joints[1 + k, 30 + 59]
-    assert np.linalg.norm(out[0, 59] - demo_mouth, axis=-1).max() < 0.02
+    m = dmp.mouth_frame_[k]
+    demo_mouth = toy.joints[1 + k, 30 + m]
+    assert np.linalg.norm(out[0, m] - demo_mouth, axis=-1).max() < 0.02
     assert np.linalg.norm(out[0, -1] - reach[0, -1], axis=-1).max() < 0.02
-    with pytest.raises(ValueError, match="mouth_frame"):
-        DMPBaseline().fit(toy.joints)
+    with pytest.raises(ValueError, match="train_joints"):
+        DMPBaseline().fit(toy.joints[:, :100])
 
 
 def test_baselines_on_unseen_participant_beat_hold(toy):
     train = toy.participant != "TOY003"
-    fitted = fit_baselines(toy.joints[train], toy.events[train])
-    assert set(fitted) == {"hold-last-pose", "nearest-neighbour", "promp", "dmp"}
+    fitted = fit_baselines(toy.joints[train])
+    assert set(fitted) == {"hold-last-pose", "mean-template", "knn-template",
+                           "body-scaled-template", "nearest-neighbour", "promp", "dmp"}
     true = toy.joints[~train, 30:]
     errs = {n: _mpjpe_mm(b.predict(toy.joints[~train, :30]), true) for n, b in fitted.items()}
     for name in ("nearest-neighbour", "promp", "dmp"):
@@ -79,3 +82,46 @@ def test_bad_shapes_rejected(toy):
         HoldLastPose().predict(np.zeros((2, 29, 4, 3)))
     with pytest.raises(ValueError, match="train_joints shape"):
         NearestNeighbour().fit(np.zeros((2, 120, 4, 3)))
+
+
+def _one_motion(n=12, scale=None):
+    """n copies of one drinking motion (the first toy trial), each translated (and scaled)."""
+    toy = toy_dataset(np.random.default_rng(4), n_participants=1, trials_per_participant=1)
+    base = toy.joints[0].astype(float)
+    rng = np.random.default_rng(0)
+    shifts = rng.normal(0, 0.05, (n, 1, 1, 3))
+    factors = np.ones(n) if scale is None else rng.uniform(1 - scale, 1 + scale, n)
+    return (base[None] - base[None, :1, :1]) * factors[:, None, None, None] + shifts
+
+
+@pytest.mark.parametrize("make", [MeanTemplate, lambda: KNNTemplate(k=3),
+                                  lambda: KNNTemplate(scaled=True), BodyScaledTemplate])
+def test_templates_reproduce_a_one_motion_dataset_exactly(make):
+    demos = _one_motion()
+    groups = np.repeat(["A", "B", "C"], 4)
+    model = make().fit(demos[:9], groups=groups[:9])
+    np.testing.assert_allclose(model.predict(demos[9:, :30]), demos[9:, 30:], atol=1e-12)
+
+
+def test_body_scaled_template_follows_arm_length_and_mean_does_not():
+    demos = _one_motion(scale=0.2)                 # one motion, bodies 0.8x to 1.2x
+    body = BodyScaledTemplate().fit(demos[:9])
+    np.testing.assert_allclose(body.predict(demos[9:, :30]), demos[9:, 30:], atol=1e-12)
+    mean_err = _mpjpe_mm(MeanTemplate().fit(demos[:9]).predict(demos[9:, :30]), demos[9:, 30:])
+    assert mean_err > 1.0
+    np.testing.assert_allclose(arm_length(demos[:1] * 2), 2 * arm_length(demos[:1]))
+
+
+def test_knn_template_averages_the_k_closest_reaches_and_selects_k_by_participant():
+    toy = toy_dataset(np.random.default_rng(3), n_participants=3, trials_per_participant=8)
+    j = toy.joints.astype(float)
+    knn = KNNTemplate(k=1).fit(j[1:])
+    # k = 1 on a training reach: that trial's own drink displacement, added to the grasp pose
+    np.testing.assert_allclose(knn.predict(j[1:2, :30]), j[1:2, 30:], atol=1e-12)
+    picked = KNNTemplate().fit(j, groups=toy.participant)
+    assert picked.k_ in picked.candidates
+    assert picked.k_ == min(picked.validation_mm_, key=picked.validation_mm_.get)
+    # k = all trials is the mean template
+    everything = KNNTemplate(k=len(j)).fit(j)
+    np.testing.assert_allclose(everything.predict(j[:3, :30]),
+                               MeanTemplate().fit(j).predict(j[:3, :30]), atol=1e-12)

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from browser_util import (CHROMIUM, cell_errors, chromium, lab_server, listening_addresses,
+from browser_util import (cell_errors, chromium, lab_server, listening_addresses,
                           open_notebook, press_slider, py_percent_to_ipynb, run_all_cells,
                           slider_readout)
 from conftest import REPO
@@ -33,17 +33,16 @@ w.VBox([slider, out])
 
 
 @pytest.fixture(scope="module", autouse=True)
-def _chromium_present():
-    if not CHROMIUM.exists():
-        pytest.fail(f"{CHROMIUM} missing: .ci/run installs Debian chromium (apt-get install chromium)")
+def _chromium_present(chromium_path):
+    """Every test here drives Chromium: skip the module when it is not installed."""
 
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    """A 2-epoch run on a tiny SYNTHETIC protocol (what the notebook's SMOKE setting trains)."""
-    from drinklib.app.figures import default_run
+    """A smoke landmarks run on a tiny SYNTHETIC protocol (what the notebook's SMOKE setting trains)."""
+    from drinklib.app.workflows import default_landmark_run
 
-    run, _ = default_run(tmp_path_factory.mktemp("tiny_run"), smoke=True)
+    run, _ = default_landmark_run(tmp_path_factory.mktemp("tiny_run"), smoke=True)
     return run
 
 
@@ -115,11 +114,11 @@ def test_interactive_notebook_follows_the_bottle_slider(tmp_path, tiny_run):
     root = tmp_path / "root"
     root.mkdir()
     params = {"SMOKE": True, "OUTPUT_DIR": str(tmp_path / "out"), "RUN_DIR": str(tiny_run),
-              "BOTTLE_XY": (0.0, 0.0), "STYLE": 0}
+              "BOTTLE_XY": (0.0, 0.0), "PARTICIPANT": "population"}
     py_percent_to_ipynb(REPO / "notebooks" / "06_interactive_bottle.py",
                         root / "06_interactive_bottle.ipynb", params)
     app = BottleApp(tiny_run)
-    assert app.generator_label.startswith("ar-stsgcn")
+    assert app.generator_label.startswith("landmarks (")
     start = time.perf_counter()
     with lab_server(root) as server, chromium() as browser:
         _assert_loopback_only(server)
@@ -143,10 +142,10 @@ def test_interactive_notebook_follows_the_bottle_slider(tmp_path, tiny_run):
         after = _readouts(page)
         assert after == expected
         assert after["mouth approach (body frame)"] != before["mouth approach (body frame)"] or \
-            after["bottle (body frame)"] != before["bottle (body frame)"]
+            after["hand at grasp (body frame)"] != before["hand at grasp (body frame)"]
         plot = page.evaluate(HUMAN_BOTTLE_JS)
         state = app.update((0.03, 0.0), robot=False)
-        np.testing.assert_allclose(np.ravel(plot["bottle"]), state.human.bottle_xyz, atol=1e-9)
+        np.testing.assert_allclose(np.ravel(plot["bottle"]), state.human.grasp_hand_xyz, atol=1e-9)
         np.testing.assert_allclose(np.transpose(plot["drink"]), state.human.drink[:, 3], atol=1e-9)
         page.screenshot(path=str(tmp_path / "interactive.png"), full_page=True)
     elapsed = time.perf_counter() - start

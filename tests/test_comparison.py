@@ -1,4 +1,5 @@
-"""Comparison of methods: baselines, hysteresis, discriminator, metrics table, Fig. 3 writer."""
+"""Comparison of methods: human-space baselines, drink paths, hysteresis, discriminator, metrics
+table, Fig. 3 writer."""
 
 from __future__ import annotations
 
@@ -10,12 +11,13 @@ import pandas as pd
 import pytest
 import torch
 
-from drinklib.analysis.comparison import (DISCRIMINATOR_FEATURES, DrinkPath, arm_angles, arm_fk, arm_ik,
-                                 close_return, discriminate, discriminate_methods, fig3_figure,
-                                 human_space_paths, hysteresis_test, joint_space_drink,
-                                 metrics_long, mouth_index, robot_space_paths,
-                                 rollout_discontinuity,
-                                 straight_line_drink, summary_table, wide_table)
+from drinklib.analysis.comparison import (DISCRIMINATOR_FEATURES, close_return, discriminate,
+                                          discriminate_methods, hysteresis_test, metrics_long,
+                                          rollout_discontinuity, summary_table, wide_table)
+from drinklib.analysis.drink_paths import DrinkPath, human_space_paths, robot_space_paths
+from drinklib.analysis.human_baselines import (arm_angles, arm_fk, arm_ik, joint_space_drink,
+                                               straight_line_drink)
+from drinklib.viz.analysis_plots import fig3_figure
 from drinklib.viz.plots import write_figure
 from drinklib.prep.dataset import toy_dataset
 from drinklib.analysis.metrics import hysteresis_area
@@ -99,14 +101,6 @@ def test_joint_space_drink_passes_keys_and_is_curved():
 def test_arm_ik_out_of_reach_straightens_the_arm():
     e = arm_ik(np.zeros(3), np.array([1.0, 0, 0]), np.array([0.1, 0, -0.2]), 0.3, 0.33)
     np.testing.assert_allclose(e, [0.3, 0, 0], atol=1e-4)
-
-
-def test_mouth_index_is_middle_of_top_plateau():
-    z = np.r_[np.linspace(0, 1, 40), np.ones(21), np.linspace(1, 0.05, 40)]
-    path = np.stack([np.zeros_like(z), np.zeros_like(z), z], axis=1)
-    # Samples within 10 % of the lift below the top: 36..64 around the plateau 39..60 ->
-    # the run 37..63 (ramps of 1/39 and 0.95/39 per sample), middle 50.
-    assert abs(mouth_index(path) - 50) <= 1
 
 
 def test_close_return_removes_endpoint_gap():
@@ -200,7 +194,7 @@ def test_rollout_discontinuity_finds_planted_jumps():
         rollout_discontinuity(paths[:, :100])
 
 
-def test_fig3_writer_produces_png_and_html(tmp_path):
+def test_fig3_writer_produces_png_and_html(tmp_path, chromium_path):
     t = np.linspace(0, 1, 50)
     gnn = np.stack([t, 0.1 * np.sin(np.pi * t), t ** 2], axis=1)
     ik = np.stack([t, np.zeros_like(t), t], axis=1)

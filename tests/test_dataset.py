@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drinklib.prep.dataset import (KEYS, held_out_bottles, leave_one_participant_out, load_dataset,
-                              save_dataset, toy_dataset)
+from drinklib.prep.dataset import (KEYS, Dataset, bottle_splits, load_dataset, participant_splits,
+                                   save_dataset, toy_dataset, validation_split)
 from drinklib.errors import DataError
 
 
@@ -84,20 +84,42 @@ def test_not_an_npz(tmp_path):
         load_dataset(tmp_path / "absent.npz")
 
 
-def test_leave_one_participant_out(toy):
-    folds = leave_one_participant_out(toy)
-    assert [f[0] for f in folds] == ["TOY001", "TOY002", "TOY003"]
-    for p, tr, te in folds:
-        assert set(toy.participant[te]) == {p} and p not in set(toy.participant[tr])
-        assert len(tr) + len(te) == len(toy)
+def test_participant_splits_loo_and_group_folds(toy):
+    loo = participant_splits(toy)
+    assert [s.name for s in loo] == ["TOY001", "TOY002", "TOY003"]
+    for s in loo:
+        assert s.holdout_participants == (s.name,)
+        assert set(toy.participant[s.test_index]) == {s.name}
+        assert (toy.participant == s.name).sum() == len(s.test_index)
+    big = toy_dataset(np.random.default_rng(0), n_participants=5, trials_per_participant=2)
+    folds = participant_splits(big, n_folds=2)
+    assert [s.name for s in folds] == ["fold1", "fold2"]
+    held = [p for s in folds for p in s.holdout_participants]
+    assert sorted(held) == sorted(set(big.participant))            # each participant once
+    assert sum(len(s.test_index) for s in folds) == len(big)
+    assert participant_splits(big, n_folds=9) == participant_splits(big)   # K >= P: LOO
+    with pytest.raises(DataError, match="participant.*at least 2"):
+        participant_splits(toy.subset(toy.participant == "TOY001"))
 
 
-def test_held_out_bottles(toy):
+def test_bottle_splits(toy):
     arrays = toy.arrays()
     arrays["bottle_index"] = np.arange(12) % 6
-    from drinklib.prep.dataset import Dataset
     ds = Dataset(**arrays)
-    tr, te = held_out_bottles(ds, [2, 5])
-    assert sorted(set(ds.bottle_index[te])) == [2, 5] and len(te) == 4 and len(tr) == 8
-    with pytest.raises(DataError, match=r"bottle index \[7\] not present"):
-        held_out_bottles(ds, [7])
+    splits = bottle_splits(ds)
+    assert [s.holdout_bottles for s in splits] == [(b,) for b in range(6)]
+    assert all(set(ds.bottle_index[s.test_index]) == set(s.holdout_bottles) for s in splits)
+    with pytest.raises(DataError, match="no bottle grid"):
+        bottle_splits(toy)
+
+
+def test_validation_split_by_participant_or_trial(toy):
+    pool = np.arange(len(toy))
+    tr, va = validation_split(toy, pool, 0.34, seed=0)
+    assert len(set(toy.participant[va])) == 1
+    assert not set(toy.participant[va]) & set(toy.participant[tr])
+    assert sorted(np.r_[tr, va]) == list(pool)
+    np.testing.assert_array_equal(validation_split(toy, pool, 0.34, seed=0)[1], va)
+    two = np.flatnonzero(toy.participant != "TOY003")              # 2 participants: by trial
+    tr2, va2 = validation_split(toy, two, 0.25, seed=1)
+    assert len(va2) == 2 and not set(tr2) & set(va2)

@@ -15,12 +15,12 @@ from drinklib.cli import main
 from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
 from drinklib.learn.baselines import fit_baselines
 from drinklib.errors import DataError
-from drinklib.learn.evaluate import (bottle_splits, cross_validate, errors_mm, evaluate_run,
-                               evaluation_figures, participant_splits, pool, summarise)
-from drinklib.learn.train import TrainConfig, train
+from drinklib.learn.evaluate import errors_mm, evaluate_run, evaluation_figures, summarise
+from drinklib.learn.run import TrainConfig
+from drinklib.learn.train import train
 
 torch.set_num_threads(1)
-CFG = TrainConfig(epochs=2, batch_size=8, holdout_participants=("TOY003",),
+CFG = TrainConfig(model="ar-stsgcn", epochs=2, batch_size=8, holdout_participants=("TOY003",),
                   model_config={"channels": (3, 16, 8, 16, 3), "decoder_layers": 2})
 
 
@@ -54,7 +54,8 @@ def test_evaluate_run_json_shape(runs, data):
     ar, one = runs
     res = evaluate_run(ar, data, extra_runs=[one])
     assert res["model"]["name"] == "ar-stsgcn"
-    assert set(res["baselines"]) == {"hold-last-pose", "nearest-neighbour", "promp", "dmp",
+    assert set(res["baselines"]) == {"hold-last-pose", "mean-template", "knn-template",
+                                     "body-scaled-template", "nearest-neighbour", "promp", "dmp",
                                      "stsgcn-oneshot"}
     assert res["n_trials"] == 5 and res["participants"] == ["TOY003"]
     assert res["seen_in_training"] == 0 and res["synthetic"] is True
@@ -92,7 +93,7 @@ def test_another_dataset_is_evaluated_whole_with_baselines_from_the_training_tri
     assert res["n_trials"] == 8 and "other.npz" in res["test_set"]
     train_ds, meta = load_dataset(data), json.loads((runs[0] / "config.json").read_text())
     idx = np.asarray(meta["training_trials"]["index"])
-    nn = fit_baselines(train_ds.joints[idx], train_ds.events[idx])["nearest-neighbour"]
+    nn = fit_baselines(train_ds.joints[idx])["nearest-neighbour"]
     expected = summarise("nn", errors_mm(nn.predict(ds.joints[:, :30]), ds.joints[:, 30:]))
     assert res["baselines"]["nearest-neighbour"]["mpjpe_mm"] == pytest.approx(expected["mpjpe_mm"])
     # the toy generator reuses participant names, so the run saw some of these trial ids
@@ -122,34 +123,10 @@ def test_figures_and_tables(runs, data, tmp_path):
     md = (tmp_path / "fig" / "results.md").read_text()
     assert "SYNTHETIC" in md and "| ar-stsgcn |" in md and "TOY003" in md
     rows = list(csv.DictReader(open(tmp_path / "fig" / "results.csv")))
-    assert rows[0]["method"] == "ar-stsgcn" and len(rows) == 6
+    assert rows[0]["method"] == "ar-stsgcn" and len(rows) == 9
     assert float(rows[0]["mpjpe_mm"]) == pytest.approx(res["model"]["mpjpe_mm"], abs=0.01)
     png = (tmp_path / "fig" / "trajectories.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
-
-
-def test_splits_and_pool(data):
-    ds = load_dataset(data)
-    assert participant_splits(ds) == [{"name": p, "holdout_participants": (p,)}
-                                      for p in ("TOY001", "TOY002", "TOY003")]
-    folds = participant_splits(ds, n_folds=2)
-    assert [f["holdout_participants"] for f in folds] == [("TOY001", "TOY003"), ("TOY002",)]
-    with pytest.raises(DataError, match="bottle"):
-        bottle_splits(ds)
-    a = {"model": summarise("m", np.full((2, 120, 4), 1.0)), "baselines": {},
-         "n_trials": 2, "participants": ["A"], "seen_in_training": 0, "synthetic": False}
-    b = dict(a, model=summarise("m", np.full((1, 120, 4), 4.0)), n_trials=1, participants=["B"])
-    assert pool([a, b])["model"]["mpjpe_mm"] == pytest.approx(2.0)
-
-
-def test_cross_validate_writes_cv_json(data, tmp_path):
-    cfg = replace(CFG, epochs=1)
-    res = cross_validate(data, tmp_path / "cv", cfg, participant_splits(load_dataset(data))[:2],
-                         ablation=False, progress=False)
-    assert set(res["splits"]) == {"TOY001", "TOY002"}
-    assert res["pooled"]["n_trials"] == 10
-    assert json.loads((tmp_path / "cv" / "cv.json").read_text())["pooled"]["participants"] == \
-        ["TOY001", "TOY002"]
 
 
 def test_cli_train_and_evaluate(data, tmp_path, capsys):
@@ -162,21 +139,17 @@ def test_cli_train_and_evaluate(data, tmp_path, capsys):
                  str(out_json)]) == 0
     res = json.loads(out_json.read_text())
     assert res["participants"] == ["TOY002"] and res["model"]["mpjpe_mm"] > 0
-    assert "| ar-stsgcn |" in capsys.readouterr().out
+    assert "| stsgcn-oneshot |" in capsys.readouterr().out          # the default model
+    meta = json.loads((run / "config.json").read_text())
+    assert meta["model_config"]["template"] == "knn-scaled"
+    assert meta["model_config"]["dct_coefficients"] == 16 and meta["condition"] == "reach"
+    paper = tmp_path / "paper"
+    assert main(["train", "--data", str(data), "--out", str(paper), "--epochs", "1",
+                 "--paper-config", "--quiet"]) == 0
+    meta = json.loads((paper / "config.json").read_text())
+    assert meta["model_config"]["name"] == "ar-stsgcn" and meta["model_config"]["norm"] == "batch"
+    assert meta["model_config"]["residual_output"] is False and meta["objective"]["velocity"] == 0
+    capsys.readouterr()
     assert main(["evaluate", "--run", str(tmp_path / "nope"), "--data", str(data), "--json",
                  str(out_json)]) == 2
     assert "nope/config.json" in capsys.readouterr().err
-
-
-def test_held_out_bottle_protocol(tmp_path):
-    ds = toy_dataset(np.random.default_rng(9), n_participants=2, trials_per_participant=6)
-    arrays = ds.arrays()
-    arrays["bottle_index"] = np.arange(12) % 3
-    data = save_dataset(tmp_path / "grid.npz", **arrays)
-    splits = bottle_splits(load_dataset(data))
-    assert [s["holdout_bottles"] for s in splits] == [(0,), (1,), (2,)]
-    res = cross_validate(data, tmp_path / "cv", replace(CFG, epochs=1, holdout_participants=()),
-                         splits[:1], ablation=False, progress=False)
-    assert res["splits"]["bottle0"]["n_trials"] == 4
-    assert all(i.endswith("/b0") for i in res["splits"]["bottle0"]["test_ids"])
-    assert res["pooled"]["seen_in_training"] == 0

@@ -1,12 +1,16 @@
-"""``drinklib figures`` in its smoke setting: every PNG exists, decodes, and is indexed."""
+"""``drinklib figures`` in its smoke setting: every PNG (2x) and SVG exists, decodes, and is indexed."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
+from drinklib.app.figures import held_out_mpjpe, png_size
+from drinklib.app.workflows import tiny_train_config
 from drinklib.cli import main
 from drinklib.errors import DataError
-from drinklib.app.figures import png_size
+from drinklib.learn.train import train
+from drinklib.prep.dataset import save_dataset, toy_dataset
 
 EXPECTED = ("fig1_human_space", "fig1_robot_space", "fig1_speed", "fig2_architecture",
             "fig3_gnn_vs_joint_space", "results_table")
@@ -14,15 +18,17 @@ EXPECTED = ("fig1_human_space", "fig1_robot_space", "fig1_speed", "fig2_architec
 
 @pytest.mark.slow
 @pytest.mark.timeout(300)
-def test_figures_command_smoke(tmp_path, capsys):
+def test_figures_command_smoke(tmp_path, capsys, chromium_path):
     out = tmp_path / "figures"
     assert main(["figures", "--out", str(out), "--smoke", "--work", str(tmp_path / "work")]) == 0
     index = (out / "README.md").read_text()
     for stem in EXPECTED:
         png, html = out / f"{stem}.png", out / f"{stem}.html"
         width, height = png_size(png)
-        assert width >= 400 and height >= 200, (stem, width, height)
+        assert width >= 1600 and height >= 800, (stem, width, height)   # 2x scale
         assert png.stat().st_size > 5_000
+        svg = (out / f"{stem}.svg").read_text()
+        assert svg.lstrip().startswith("<svg") and len(svg) > 2_000, stem
         assert 'src="plotly.min.js"' in html.read_text()   # the shared offline bundle
         row = next(line for line in index.splitlines() if f"`{stem}.png`" in line)
         assert "SYNTHETIC" in row and "drinklib figures" in row
@@ -30,6 +36,7 @@ def test_figures_command_smoke(tmp_path, capsys):
     assert (out / "plotly.min.js").stat().st_size > 1_000_000
     meshcat_page = (out / "ur5e_drinking_meshcat.html").read_text()
     assert "<html" in meshcat_page.lower() and len(meshcat_page) > 100_000
+    assert "<title>UR5e drinking motion" in meshcat_page and "SYNTHETIC data" in meshcat_page
     assert "`ur5e_drinking_meshcat.html`" in index
     assert "smoke setting" in index
     printed = capsys.readouterr().out
@@ -46,3 +53,17 @@ def test_png_size_rejects_a_non_png(tmp_path):
     bad.write_bytes(b"GIF89a" + bytes(30))
     with pytest.raises(DataError, match=r"x\.png: not a PNG"):
         png_size(bad)
+
+
+def test_results_come_from_every_given_run_per_participant(tmp_path):
+    """The results figure's numbers: one value per held-out participant of each run."""
+    data = save_dataset(tmp_path / "toy.npz", **toy_dataset(np.random.default_rng(0), 4, 4).arrays())
+    runs = [train(tiny_train_config(holdout_participants=held), data, tmp_path / held[0],
+                  progress=False) for held in (("TOY001",), ("TOY002", "TOY003"))]
+    result = held_out_mpjpe(runs, data)
+    model = [m for m in result if m.endswith("(model)")]
+    assert len(model) == 1 and list(result)[0] == model[0]      # the run's model comes first
+    assert {"mean training drink", "nearest demonstration"} <= set(result)
+    for method, by_participant in result.items():
+        assert set(by_participant) == {"TOY001", "TOY002", "TOY003"}, method
+        assert all(np.isfinite(v) and v > 0 for v in by_participant.values()), method

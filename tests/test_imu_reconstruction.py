@@ -8,8 +8,8 @@ from scipy.spatial.transform import Rotation
 
 from drinklib.conventions import SEGMENTS
 from drinklib.errors import DataError
-from drinklib.reconstruct.imu_model import SensorModel, write_imu_session
-from drinklib.io.metamotion import Calibration, SessionMetadata, read_imu_session
+from drinklib.reconstruct.imu_model import SensorModel, motion_sample_index, motion_time_s, write_imu_session
+from drinklib.io.metamotion_session import Calibration, SessionMetadata, read_imu_session
 from drinklib.reconstruct.imu import imu_to_joints
 
 LENGTHS = {"upperarm": 0.30, "forearm": 0.26, "hand": 0.08}
@@ -54,11 +54,8 @@ def _run(tmp_path, model, rng, meta=None):
     write_imu_session(tmp_path, orient, t, meta, rng, model)
     rec = read_imu_session(tmp_path)
     arm = imu_to_joints(rec)
-    offset = rec.metadata.extra["sensor_model"]["recording_start_in_motion_time_s"]
-    # truth sampled on the recording clock (motion time = recording time + offset)
-    idx = np.round((rec.time_s + offset - t[0]) * RATE).astype(int)
-    keep = (idx >= 0) & (idx < len(t))
-    err = np.linalg.norm(arm.joints[keep] - truth[idx[keep]], axis=-1) * 1000.0
+    keep, idx = motion_sample_index(rec, RATE, len(t), start_s=t[0])
+    err = np.linalg.norm(arm.joints[keep] - truth[idx], axis=-1) * 1000.0
     return arm, err, rec
 
 
@@ -74,6 +71,21 @@ def test_ideal_sensors_recover_joints(tmp_path, rng, facing):
     assert err.max() < 3.0, err.max(axis=0)
     assert max(arm.info["calibration_motion_deg"].values()) < 0.1 and not arm.info["warnings"]
     assert rec.metadata.extra["sensor_model"]["settings"]["angle_noise_deg"] == 0.0
+
+
+def test_motion_clock_of_a_simulated_session(tmp_path, rng):
+    """The boards start up to 1 s early: the aligned recording maps back onto the motion's clock."""
+    t, _, _ = analytic_arm()
+    model = replace(SensorModel.ideal(), start_delay_max_s=1.0)
+    _, _, rec = _run(tmp_path, model, rng)
+    start = rec.metadata.extra["sensor_model"]["recording_start_in_motion_time_s"]
+    assert -1.0 <= start < 0.0
+    np.testing.assert_allclose(motion_time_s(rec), rec.time_s + start)
+    keep, idx = motion_sample_index(rec, RATE, len(t), start_s=t[0])
+    assert len(idx) == keep.sum() and idx.min() == 0 and idx.max() == len(t) - 1
+    assert not keep[0]  # the first samples only pad the start
+    with pytest.raises(DataError, match="no sensor_model.recording_start_in_motion_time_s"):
+        motion_time_s(replace(rec, metadata=replace(rec.metadata, extra={})))
 
 
 def test_mounting_and_delays_are_calibrated_out(tmp_path, rng):

@@ -7,11 +7,12 @@ import pytest
 import torch
 
 from drinklib.prep.dataset import save_dataset, toy_dataset
-from drinklib.analysis.latent import (PHASES, adjacency_change, adjacency_figure, adjacency_summary, classification_probe,
-                             describe_adjacencies, latent_figure, mouth_frames_normalised,
-                             phase_of_frames, project, ridge_probe, trial_embeddings,
-                             untrained_adjacencies, window_embeddings)
-from drinklib.learn.train import TrainConfig, load_run, train
+from drinklib.analysis.latent import (PHASES, adjacency_change, adjacency_summary, classification_probe,
+                                      describe_adjacencies, phase_of_frames, project, ridge_probe,
+                                      trial_embeddings, untrained_adjacencies, window_embeddings)
+from drinklib.viz.analysis_plots import adjacency_figure, latent_figure
+from drinklib.learn.run import TrainConfig, load_run
+from drinklib.learn.train import train
 
 torch.set_num_threads(1)
 
@@ -101,11 +102,8 @@ def test_latent_figure_one_dropdown_entry_per_colouring(rng):
     assert "SYNTHETIC" in fig.layout.title.text
 
 
-def test_mouth_frame_and_phases():
-    events = np.array([[0, 100, 160, 220, 300]])
-    mouth = mouth_frames_normalised(events)
-    assert mouth[0] == pytest.approx(29 + 120 * 60 / 120)
-    phases = phase_of_frames(np.array([0, 29, 30, 89, 90, 149, 150, 179]), mouth[0])
+def test_phases_split_at_the_mouth_frame():
+    phases = phase_of_frames(np.array([0, 29, 30, 89, 90, 149, 150, 179]), 89.0)
     assert phases.tolist() == ["reach", "reach", "to mouth", "to mouth", "back to table",
                                "back to table", "return", "return"]
 
@@ -156,8 +154,7 @@ def test_embeddings_of_a_trained_run(tiny_run):
     z = trial_embeddings(run, ds.joints)
     assert z.shape == (len(ds), 3 * 30 * 4)
     np.testing.assert_allclose(z, run.embed(ds.joints[:, :30]))
-    mouth = mouth_frames_normalised(ds.events)
-    w = window_embeddings(run, ds.joints, mouth, stride=30, return_joints=ds.return_joints)
+    w = window_embeddings(run, ds.joints, stride=30, return_joints=ds.return_joints)
     # 180 frames, windows starting at 0, 30, ..., 150: 6 per trial.
     assert w.latent.shape == (6 * len(ds), 360)
     assert w.start[:6].tolist() == [0, 30, 60, 90, 120, 150]

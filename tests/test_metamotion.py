@@ -7,10 +7,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from drinklib.errors import DataError
-from drinklib.io.metamotion import (Calibration, SessionMetadata, find_imu_sessions, metamotion_filename,
-                                    parse_metamotion_filename, read_imu_session, read_metamotion_csv,
-                                    read_session_metadata, segment_for_sensor, write_metamotion_euler_csv,
-                                    write_metamotion_quaternion_csv, write_session_metadata)
+from drinklib.io.metamotion import (metamotion_filename, parse_metamotion_filename, read_metamotion_csv,
+                                    write_metamotion_euler_csv, write_metamotion_quaternion_csv)
+from drinklib.io.metamotion_session import (Calibration, SessionMetadata, find_imu_sessions, read_imu_session,
+                                            read_session_metadata, segment_for_sensor, write_session_metadata)
 from drinklib.orientation import angle_between_deg, quat_to_euler_deg
 
 EPOCH0 = 1547548805.123  # 2019-01-15T10:40:05.123 UTC

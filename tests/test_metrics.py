@@ -9,7 +9,9 @@ import pytest
 import similaritymeasures
 
 from drinklib.analysis import metrics
+from drinklib.analysis.path_distance import dtw_distance, dtw_to_nearest, frechet_distance
 from drinklib.errors import DataError
+from drinklib.io.trajectory_csv import read_trajectory_csv
 
 RATE = 100.0
 
@@ -116,7 +118,7 @@ def test_hysteresis_and_frechet_identical_paths_are_zero():
     _, out = min_jerk()
     back = out[::-1]
     assert metrics.hysteresis_area(out, back) == pytest.approx(0.0, abs=1e-12)
-    assert metrics.frechet_distance(out, back[::-1]) == pytest.approx(0.0, abs=1e-12)
+    assert frechet_distance(out, back[::-1]) == pytest.approx(0.0, abs=1e-12)
 
 
 def test_semicircle_out_straight_back():
@@ -130,7 +132,7 @@ def test_semicircle_out_straight_back():
     ref = similaritymeasures.area_between_two_curves(out[:, :2], back[::-1, :2])
     assert area == pytest.approx(ref, rel=1e-2)
     # Frechet: the semicircle's top is r away from the diameter.
-    assert metrics.frechet_distance(out, back[::-1]) == pytest.approx(r, rel=1e-2)
+    assert frechet_distance(out, back[::-1]) == pytest.approx(r, rel=1e-2)
 
 
 def test_hysteresis_is_rotation_invariant_in_3d():
@@ -148,14 +150,14 @@ def test_hysteresis_is_rotation_invariant_in_3d():
 def test_frechet_matches_similaritymeasures(rng):
     a = np.cumsum(rng.normal(size=(40, 3)), axis=0)
     b = np.cumsum(rng.normal(size=(55, 3)), axis=0)
-    assert metrics.frechet_distance(a, b) == pytest.approx(similaritymeasures.frechet_dist(a, b), rel=1e-9)
+    assert frechet_distance(a, b) == pytest.approx(similaritymeasures.frechet_dist(a, b), rel=1e-9)
 
 
 def test_dtw_matches_similaritymeasures(rng):
     a = np.cumsum(rng.normal(size=(30, 3)), axis=0)
     b = np.cumsum(rng.normal(size=(45, 3)), axis=0)
     ref, _ = similaritymeasures.dtw(a, b)
-    assert metrics.dtw_distance(a, b) == pytest.approx(ref, rel=1e-9)
+    assert dtw_distance(a, b) == pytest.approx(ref, rel=1e-9)
 
 
 def test_dtw_to_nearest_picks_the_time_warped_copy():
@@ -164,10 +166,10 @@ def test_dtw_to_nearest_picks_the_time_warped_copy():
     warped = np.interp(np.linspace(0, 1, 150) ** 1.3, np.linspace(0, 1, len(p)), p[:, 0])
     warped = np.stack([warped, np.full(150, p[0, 1]), np.full(150, p[0, 2])], axis=1)
     shifted = p + [0.0, 0.05, 0.0]
-    dist, index = metrics.dtw_to_nearest(p, [shifted, warped])
+    dist, index = dtw_to_nearest(p, [shifted, warped])
     assert index == 1
     assert dist < 0.005
-    dist_shift, _ = metrics.dtw_to_nearest(p, [shifted])
+    dist_shift, _ = dtw_to_nearest(p, [shifted])
     assert dist_shift == pytest.approx(0.05, rel=1e-6)
 
 
@@ -191,6 +193,21 @@ def test_trajectory_metrics_out_and_back():
     assert all(isinstance(v, float) for v in m2.values())
 
 
+def test_kinematic_measures_from_one_velocity_match_the_single_measures(rng):
+    # A wobbly curved path: every measure is non-trivial, so a helper that drifted would show.
+    t = np.arange(200) / RATE
+    p = np.stack([0.3 * t, 0.1 * np.sin(3 * t), 0.05 * t ** 2], axis=1) + rng.normal(0, 2e-4, (200, 3))
+    k = metrics.kinematic_measures(p, RATE)
+    assert (k["peak_speed_m_s"], k["peak_speed_relative_time"]) == metrics.peak_speed(p, RATE)
+    assert k["n_speed_peaks"] == metrics.speed_peaks(p, RATE)
+    assert k["sparc"] == metrics.sparc(p, RATE)
+    assert k["ldlj"] == metrics.ldlj(p, RATE)
+    assert (k["min_jerk_r2"], k["min_jerk_rms_m_s"]) == metrics.minimum_jerk_fit(p, RATE)
+    assert k["curvature_median_1_m"] == metrics.curvature(p, RATE)
+    whole = metrics.trajectory_metrics(t, p)   # its rate is 1 / median(dt): equal to rounding
+    assert {key: whole[key] for key in k} == pytest.approx(k, rel=1e-12)
+
+
 def test_trajectory_metrics_rejects_bad_time():
     _, p = min_jerk()
     t = np.arange(len(p)) / RATE
@@ -207,7 +224,7 @@ def test_read_trajectory_csv_roundtrip(tmp_path):
     f = tmp_path / "traj.csv"
     lines = ["t,x,y,z"] + [f"{a:.6f},{b[0]:.9f},{b[1]:.9f},{b[2]:.9f}" for a, b in zip(t, p)]
     f.write_text("\n".join(lines) + "\n")
-    t2, p2 = metrics.read_trajectory_csv(f)
+    t2, p2 = read_trajectory_csv(f)
     np.testing.assert_allclose(t2, t, atol=1e-6)
     np.testing.assert_allclose(p2, p, atol=1e-8)
     m = metrics.trajectory_metrics(t2, p2)
@@ -228,7 +245,7 @@ def test_read_trajectory_csv_errors_name_file_and_place(tmp_path, body, row, col
     f = tmp_path / "bad.csv"
     f.write_text(body)
     with pytest.raises(DataError) as info:
-        metrics.read_trajectory_csv(f)
+        read_trajectory_csv(f)
     msg = str(info.value)
     assert str(f) in msg
     assert f"row {row}" in msg
@@ -241,4 +258,4 @@ def test_read_trajectory_csv_too_short(tmp_path):
     f = tmp_path / "short.csv"
     f.write_text("t,x,y,z\n0,0,0,0\n0.01,0,0,0\n")
     with pytest.raises(DataError, match="only 2 data rows"):
-        metrics.read_trajectory_csv(f)
+        read_trajectory_csv(f)

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
+
+from drinklib.learn.baselines import KNNTemplate
+from drinklib.learn.simlpe import dct_matrix
+from drinklib.prep.dataset import toy_dataset
 
 from drinklib.learn.model import (ARSTSGCN, STSGCN, ModelConfig, OneShotSTSGCN, SpaceTimeGraphConv,
                             build_model, count_parameters, difference_error, mpjpe)
@@ -137,7 +142,7 @@ def test_norm_choices():
         ModelConfig(norm="layer")
 
 
-def test_generate_is_bitwise_the_eval_forward_and_clears_frozen_operators():
+def test_generate_is_bitwise_the_eval_forward_and_caches_nothing():
     torch.manual_seed(0)
     for name in ("ar-stsgcn", "stsgcn-oneshot"):
         m = build_model(ModelConfig(name=name))
@@ -149,7 +154,6 @@ def test_generate_is_bitwise_the_eval_forward_and_clears_frozen_operators():
             x, origin = m.to_model_space(reach)
             ref = m.to_metres(m(x), origin)
         assert torch.equal(out, ref), name
-        assert all(layer.gcn.frozen is None for layer in m.net.encoder)
         # a weight change after generate is seen by the next call (nothing cached across calls)
         with torch.no_grad():
             m.net.encoder[0].gcn.A.mul_(0.5)
@@ -177,3 +181,55 @@ def test_difference_error_velocity_and_acceleration():
     assert float(mpjpe(true + jitter, true, dim=1)) == pytest.approx(e, rel=1e-5)
     with pytest.raises(ValueError, match="order 3"):
         difference_error(true, true, ctx, 3)
+
+
+def _bank(n=12):
+    """(n, 150, 4, 3) SYNTHETIC toy trials as a float32 tensor."""
+    return torch.tensor(toy_dataset(np.random.default_rng(0), 3, n // 3).joints)
+
+
+@pytest.mark.parametrize("template", ["knn", "knn-scaled", "mean"])
+def test_untrained_simlpe_generates_its_template_exactly(template):
+    # siMLPe's output layer starts at zero, so an untrained model is its template: the same
+    # numbers as the KNNTemplate / MeanTemplate baselines fitted on the bank.
+    joints = _bank()
+    k = 12 if template == "mean" else 4
+    cfg = ModelConfig(name="simlpe", template=template, template_k=k, template_trials=9,
+                      dct_coefficients=16)
+    m = build_model(cfg)
+    m.set_normalisation(0.3)
+    m.set_template(joints[:9, :30], joints[:9, 30:])
+    base = KNNTemplate(k=min(k, 9), scaled=template == "knn-scaled").fit(joints[:9].double().numpy())
+    torch.testing.assert_close(m.generate(joints[9:, :30]).double(),
+                               torch.from_numpy(base.predict(joints[9:, :30].double().numpy())),
+                               rtol=0, atol=1e-5)
+
+
+def test_template_excludes_the_trial_itself_in_training():
+    joints = _bank()
+    m = build_model(ModelConfig(name="stsgcn-oneshot", template="knn", template_k=1,
+                                template_trials=12))
+    m.set_normalisation(0.3)
+    m.set_template(joints[:, :30], joints[:, 30:])
+    x, _, y = m.to_model_space(joints[:, :30], joints[:, 30:])
+    own = m.template(x)                                  # nearest = itself: its own drink
+    torch.testing.assert_close(own, y - x[:, :, -1:], rtol=0, atol=1e-6)
+    others = m.template(x, exclude=torch.arange(12))
+    assert not torch.allclose(others, own)
+    d = torch.cdist(x.reshape(12, -1), x.reshape(12, -1)).fill_diagonal_(float("inf"))
+    torch.testing.assert_close(others, (y - x[:, :, -1:])[d.argmin(dim=1)], rtol=0, atol=1e-6)
+
+
+def test_dct_output_basis_removes_high_frequencies():
+    c = dct_matrix(120)
+    torch.testing.assert_close(c @ c.T, torch.eye(120), rtol=0, atol=1e-5)   # orthonormal
+    torch.manual_seed(0)
+    m = build_model(ModelConfig(name="stsgcn-oneshot", dct_coefficients=8, residual_output=False))
+    m.set_normalisation(0.3)
+    out = m.generate(torch.randn(4, 30, 4, 3) * 0.1)          # (B, 120, V, 3)
+    spectrum = torch.einsum("st,btvc->bsvc", c, out)
+    assert spectrum[:, 8:].abs().max() < 1e-5 * spectrum[:, :8].abs().max()
+    with pytest.raises(ValueError, match="one-pass models"):
+        ModelConfig(name="ar-stsgcn", template="knn")
+    with pytest.raises(ValueError, match="template"):
+        ModelConfig(name="simlpe", template="median")

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
 import sys
+import tomllib
 
+from drinklib.cli import COMMANDS, build_parser
 from conftest import REPO
 
 
@@ -34,9 +37,23 @@ def test_environment_yml_pins_match_requirements():
     assert environment == requirements
 
 
+def _pyproject_requirements() -> list[str]:
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    extras = [r for group in project["optional-dependencies"].values() for r in group]
+    return project["dependencies"] + [r for r in extras if not r.startswith("drinklib[")]
+
+
 def test_torch_is_pinned_to_the_local_cpu_build():
     assert _requirements()["torch"] == "2.13.0"
-    assert 'torch==2.13.0' in (REPO / "pyproject.toml").read_text()
+
+
+def test_pyproject_gives_ranges_for_every_pinned_package_and_pins_nothing():
+    requirements = _pyproject_requirements()
+    exact = [r for r in requirements if "==" in r]
+    assert not exact, f"exact pins in pyproject.toml (they belong in requirements.txt): {exact}"
+    names = {re.match(r"[A-Za-z0-9_.\-]+", r).group(0).lower().replace("_", "-")
+             for r in requirements}
+    assert names == set(_requirements())
 
 
 def test_ci_runs_the_readme_test_command():
@@ -46,12 +63,59 @@ def test_ci_runs_the_readme_test_command():
     assert "make test" in readme and "make demo" in readme
 
 
-def test_console_script_lists_every_command():
-    from drinklib.cli import COMMANDS, build_parser
+def _subparsers():
+    return next(a for a in build_parser()._actions if a.dest == "command").choices
 
-    subparsers = next(a for a in build_parser()._actions if a.dest == "command")
-    assert tuple(subparsers.choices) == COMMANDS
+
+def test_console_script_lists_every_command():
+    names = tuple(c.__name__.rsplit(".", 1)[1] for c in COMMANDS)
+    assert tuple(_subparsers()) == names
     out = subprocess.run([sys.executable, "-m", "drinklib.cli", "--help"], capture_output=True,
                          text=True, check=True, cwd=REPO).stdout
     listed = re.findall(r"^    (\w+)\s", out, flags=re.M)
-    assert tuple(listed) == COMMANDS
+    assert tuple(listed) == names
+
+
+def test_every_command_and_option_has_help_and_shows_its_default():
+    parser = build_parser()
+    commands = next(a for a in parser._actions if a.dest == "command")
+    helped = {a.dest for a in commands._choices_actions if a.help}
+    for name, sub in _subparsers().items():
+        assert name in helped, f"drinklib {name} has no one-line help"
+        assert sub.description, f"drinklib {name} has no description"
+        assert "``" not in sub.description, f"literal backticks in drinklib {name} --help"
+        formatter = sub._get_formatter()
+        for action in sub._actions:
+            if action.dest == "help":
+                continue
+            assert action.help, f"drinklib {name} {action.option_strings} has no help text"
+            no_default = action.required or action.default is None or action.default is False \
+                or action.default == []
+            if not no_default:
+                assert "%(default)s" in formatter._get_help_string(action), \
+                    f"drinklib {name} {action.option_strings}: default not shown"
+
+
+def _make_chromium(tmp_path, uid: str, with_chromium: bool) -> str:
+    """``make chromium`` with a PATH holding only a fake ``id`` (and a fake chromium)."""
+    bin_dir = tmp_path / f"bin_{uid}_{with_chromium}"
+    bin_dir.mkdir()
+    for name, body in [("id", f"echo {uid}"), *([("chromium", "exit 0")] if with_chromium else [])]:
+        tool = bin_dir / name
+        tool.write_text(f"#!/bin/sh\n{body}\n")
+        tool.chmod(0o755)
+    make = shutil.which("make")
+    assert make, "make is not installed"
+    return subprocess.run([make, "--no-print-directory", "chromium"], cwd=REPO, check=True,
+                          capture_output=True, text=True, env={"PATH": str(bin_dir)}).stdout
+
+
+def test_make_says_how_to_install_chromium_when_it_cannot(tmp_path):
+    assert "sudo apt-get install -y chromium" in _make_chromium(tmp_path, "1000", False)
+    assert _make_chromium(tmp_path, "1000", True).strip() == ""
+
+
+def test_ci_only_calls_make_test():
+    lines = [line for line in (REPO / ".ci" / "run").read_text().splitlines()
+             if line.strip() and not line.startswith("#")]
+    assert lines[-1] == "make test" and "set -euo pipefail" in lines

@@ -16,13 +16,15 @@ from drinklib.prep.pipeline import preprocess_directory
 
 @pytest.fixture(scope="module")
 def small_ue_adl(tmp_path_factory, ue_adl_root):
-    """Two real participants (linked, not copied) plus one truncated and one column-less file."""
+    """Two real participants (linked, not copied; only ADL002 with its static trial) plus one
+    truncated and one column-less file."""
     root = tmp_path_factory.mktemp("ue-adl")
     (root / "ADLinfo.xlsx").symlink_to(ue_adl_root / "ADLinfo.xlsx")
     for participant in ("ADL002", "ADL007"):
         (root / participant).mkdir()
         for src in sorted((ue_adl_root / participant).glob(f"{participant}D[RL][12].csv")):
             (root / participant / src.name).symlink_to(src)
+    (root / "ADL002" / "ADL002_static.csv").symlink_to(ue_adl_root / "ADL002" / "ADL002_static.csv")
     broken = root / "ADL099"
     broken.mkdir()
     lines = (ue_adl_root / "ADL002" / "ADL002DR1.csv").read_text(encoding="utf-8-sig").splitlines()
@@ -82,6 +84,32 @@ def test_report_quotes_segment_lengths_against_adlinfo(processed):
         assert stats["n"] == 8 and abs(stats["median"]) < 80
 
 
+def test_report_task_and_anatomical_check(processed):
+    """The task is recorded; the participant with a static trial gets the check, the other none."""
+    out, report = processed
+    assert report["task"] == "drink" and set(load_dataset(out).task) == {"drink"}
+    assert report["centres"] == "functional" and not report["anatomical_errors"]
+    assert {(r["participant"], r["arm"], r["joint"]) for r in report["anatomical_check"]} == {
+        ("ADL002", arm, joint) for arm in "RL" for joint in ("elbow", "wrist")}
+    assert set(report["anatomical_summary"]) == {"elbow", "wrist"}
+    assert all(r["distance_mm"] > 0 for r in report["anatomical_check"])
+
+
+def test_anatomical_centres_need_the_static_trial(small_ue_adl, processed, tmp_path):
+    """--centres anatomical: ADL002 is rebuilt on its epicondyle/styloid midpoints, ADL007 (no static
+    trial) is rejected trial by trial with the reason."""
+    functional = load_dataset(processed[0])
+    out = tmp_path / "anat.npz"
+    report = preprocess_directory("ue-adl", small_ue_adl, out, progress=False, centres="anatomical")
+    ds = load_dataset(out)
+    assert set(ds.participant) == {"ADL002"} and len(ds) == 4
+    no_static = [r for r in report["rejected"] if "ADL007" in r["file"]]
+    assert len(no_static) == 4 and all("no static trial ADL007_static.csv" in r["error"] for r in no_static)
+    same = functional.participant == "ADL002"
+    elbow_shift = np.linalg.norm(ds.joints[:, :, 1] - functional.joints[same][:, :, 1], axis=-1)
+    assert 1.0 < np.median(elbow_shift) * 1000 < 40.0  # the two elbow centres differ, by anatomy's margin
+
+
 def test_empty_directory_is_a_clear_error(tmp_path):
     with pytest.raises(DataError, match="no recordings found"):
         preprocess_directory("ue-adl", tmp_path, tmp_path / "x.npz", progress=False)
@@ -106,7 +134,8 @@ def test_cli_reports_rejections_and_exits_zero(tmp_path, small_ue_adl, capsys):
                  "--out", str(out), "--no-progress"])
     printed = capsys.readouterr().out
     assert code == 0 and out.exists()
-    assert "8 of 10 trials" in printed and printed.count("rejected:") == 2
+    assert "8 of 10 drink trials" in printed and printed.count("rejected:") == 2
+    assert printed.count("anatomical check, ") == 2  # elbow and wrist medians
 
 
 def test_cli_error_exit_code_names_the_directory(tmp_path, capsys):

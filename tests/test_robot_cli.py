@@ -1,4 +1,4 @@
-"""``drinklib retarget --run``: model rollout from a SYNTHETIC reach -> checked UR5e files."""
+"""``drinklib retarget --run``: a landmarks run generates the whole motion -> checked UR5e files."""
 
 from __future__ import annotations
 
@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 import torch
 
+from drinklib.app.bottle_app import BottleApp, generate_for_scene
 from drinklib.cli import main
+from drinklib.learn.landmark_train import (POPULATION, LandmarkConfig, load_landmark_run,
+                                           train_landmarks)
 from drinklib.prep.dataset import save_dataset, toy_dataset
 from drinklib.robot.scene import Scene
-from drinklib.learn.train import TrainConfig, train
 
 torch.set_num_threads(1)
 
@@ -19,47 +21,51 @@ def trained(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("run")
     ds = toy_dataset(np.random.default_rng(0), 3, 4)
     data = save_dataset(tmp / "toy_synthetic.npz", **ds.arrays())
-    # 25 epochs on 12 toy trials: the velocity term (the AR default) would leave this tiny run
-    # too rough for the safety check; this test is about the CLI, not the objective.
-    train(TrainConfig(epochs=25, patience=25, smooth_velocity=0.0), data, tmp / "run")
+    train_landmarks(LandmarkConfig(epochs=30), data, tmp / "run")
     return ds, tmp / "run"
 
 
 @pytest.mark.timeout(120)
-def test_retarget_from_trained_run(trained, tmp_path, capsys):
-    ds, run = trained
+def test_retarget_from_landmarks_run_is_the_apps_motion(trained, tmp_path, capsys):
+    _, run = trained
     capsys.readouterr()
     rc = main(["retarget", "--run", str(run), "--bottle", "0.35", "0.47",
                "--mouth", "0.05", "0.66", "0.43", "--out", str(tmp_path / "out")])
     out = capsys.readouterr()
     assert rc == 0, out.err
+    scene = Scene()
+    desk_xy = scene.desk.to_desk([0.35, 0.47, 0.0])
+    expected, _, _ = generate_for_scene(load_landmark_run(run), scene, POPULATION, desk_xy,
+                                        (0.05, 0.66, 0.43))
+    state = BottleApp(run).update(desk_xy, (0.05, 0.66, 0.43), POPULATION, robot=False)
+    np.testing.assert_array_equal(np.concatenate([state.human.reach, state.human.drink]), expected)
+    unmoved, _, _ = generate_for_scene(load_landmark_run(run), scene, POPULATION, desk_xy)
+    assert np.abs(unmoved - expected).max() > 1e-4       # --mouth reached the generator
     with np.load(tmp_path / "out" / "retarget.npz") as z:
-        human = z["human_joints"]
-        assert human.shape == (150, 4, 3)
-        assert bool(z["synthetic_reach"])
-        # reach ends where the heuristic puts the hand: mean grasp + the bottle's grid offset
-        offset = np.array([0.35, 0.47, 0.0]) - Scene().bottles.mean(axis=0)
-        offset[2] = 0.0
-        expected = ds.joints[:, 29, 3].astype(float).mean(axis=0) + offset
-        np.testing.assert_allclose(human[29, 3], expected, atol=1e-5)
+        np.testing.assert_array_equal(z["human_joints"], expected)
+        assert bool(z["generated"])
         np.testing.assert_allclose(z["tool_xyz"][29], [0.35, 0.47, 0.08], atol=3e-3)
     script = (tmp_path / "out" / "drink.script").read_text()
-    assert "synthetic reach: minimum-jerk from the dataset mean" in script
+    assert "whole motion generated from the bottle, mouth" in script
 
 
 @pytest.mark.timeout(120)
-def test_retarget_from_run_with_synth_reach(trained, tmp_path, capsys):
+def test_retarget_participant_choice_and_a_reach_run_is_refused(trained, tmp_path, capsys):
     _, run = trained
     capsys.readouterr()
-    rc = main(["retarget", "--run", str(run), "--reach", "synth", "--seed", "3",
-               "--out", str(tmp_path / "out")])
-    out = capsys.readouterr()
-    assert rc == 0, out.err
-    script = (tmp_path / "out" / "drink.script").read_text()
-    assert "synthetic reach: drinklib.synth.protocol participant, seed 3" in script
+    assert main(["retarget", "--run", str(run), "--participant", "TOY002",
+                 "--out", str(tmp_path / "out")]) == 0
     with np.load(tmp_path / "out" / "retarget.npz") as z:
-        assert z["human_joints"].shape == (150, 4, 3) and bool(z["synthetic_reach"])
         np.testing.assert_allclose(z["tool_xyz"][29], Scene().bottles[1], atol=3e-3)
+    capsys.readouterr()
+    assert main(["retarget", "--run", str(run), "--participant", "NOBODY",
+                 "--out", str(tmp_path / "out2")]) == 2
+    assert "participant 'NOBODY' not in the run" in capsys.readouterr().err
+    reach_run = tmp_path / "reach_run"
+    reach_run.mkdir()
+    (reach_run / "config.json").write_text('{"condition": "reach"}')
+    assert main(["retarget", "--run", str(reach_run), "--out", str(tmp_path / "out3")]) == 2
+    assert "condition 'reach'" in capsys.readouterr().err
 
 
 def test_retarget_run_missing(tmp_path, capsys):

@@ -11,7 +11,7 @@ import pytest
 import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
-from browser_util import CHROMIUM, chromium, listening_addresses  # noqa: E402
+from browser_util import chromium, listening_addresses  # noqa: E402
 
 from drinklib.robot.meshcat_view import (MeshcatServer, link_meshes, save_static_html,  # noqa: E402
                                          show_trajectory)
@@ -47,9 +47,7 @@ def test_link_meshes_cover_every_link():
 
 
 @pytest.mark.timeout(120)
-def test_viewer_draws_robot_and_stops(tmp_path):
-    if not CHROMIUM.exists():
-        pytest.fail(f"{CHROMIUM} missing: the headless viewer test needs Debian's chromium")
+def test_viewer_draws_robot_and_stops(tmp_path, chromium_path):
     robot, scene = UR5e(), Scene()
     q = np.tile(np.asarray(scene.home_q), (20, 1))
     q[:, 0] += np.linspace(0.0, 0.5, 20)

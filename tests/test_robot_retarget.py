@@ -11,12 +11,12 @@ import torch
 
 from drinklib.prep.dataset import toy_dataset
 from drinklib.robot.ik_baselines import joint_space_baseline, task_space_baseline
-from drinklib.robot.reach import heuristic_reach, minimum_jerk
 from drinklib.robot.retarget import (HAND, WRIST, fit_landmark_scaling, keep_away, key_frames,
                                      lift_above, retarget, tilt_angles, yaw_rotation)
 from drinklib.robot.safety import check_trajectory
 from drinklib.robot.scene import Scene
 from drinklib.robot.timing import retime_within_limits, time_parameterise, trapezoidal_profile
+from drinklib.signals import minimum_jerk
 
 torch.set_num_threads(1)
 
@@ -61,7 +61,8 @@ def test_yaw_rotation_maps_forward():
 def test_key_frames_and_tilt(toy):
     grasp, mouth = key_frames(toy[0])
     assert grasp == 29
-    assert mouth == 29 + int(np.argmax(toy[0, 29:, HAND, 2]))
+    z = toy[0, 29:, HAND, 2]
+    assert 29 < mouth < 149 and z[mouth - 29] >= z.max() - 0.1 * (z.max() - 0.5 * (z[0] + z[-1]))
     tilt = tilt_angles(toy[0], grasp, mouth)
     assert tilt[:grasp + 1].max() < np.deg2rad(1.0)  # upright while reaching
     assert tilt[mouth] > np.deg2rad(20.0)            # tilted at the mouth
@@ -138,7 +139,7 @@ def test_retime_within_limits_scales_time():
     assert np.abs(slow.qd).max() <= 1.0 + 1e-9
     assert np.abs(slow.qdd).max() <= 2.0 + 1e-9
     assert slow.duration_s > fast.duration_s
-    assert retime_within_limits(slow, max_speed=10, max_accel=100) is slow
+    assert retime_within_limits(slow, max_speed=10, max_accel=100, max_jerk=1e3) is slow
 
 
 def test_baselines_share_key_poses_and_duration(result, robot):
@@ -163,14 +164,8 @@ def test_baselines_share_key_poses_and_duration(result, robot):
     np.testing.assert_allclose(u, np.repeat(u[:, :1], 6, axis=1), atol=1e-9)  # one profile
 
 
-def test_heuristic_reach(toy):
-    bottle = np.array([0.5, -0.1, -0.3])
-    reach = heuristic_reach(toy, bottle)
-    assert reach.shape == (30, 4, 3)
-    np.testing.assert_allclose(reach[-1, HAND], bottle, atol=1e-12)
-    np.testing.assert_allclose(reach[0], toy[:, 0].mean(axis=0), atol=1e-12)
-    np.testing.assert_allclose(reach[:, 0], np.tile(toy[:, 0, 0].mean(axis=0), (30, 1)),
-                               atol=1e-12)
-    s = minimum_jerk(101)
-    assert np.argmax(np.gradient(s)) == 50
+def test_minimum_jerk_profile_peaks_at_half_time():
+    s, rate = minimum_jerk(np.linspace(0.0, 1.0, 101))
+    assert np.argmax(np.gradient(s)) == 50 and np.argmax(rate) == 50
+    np.testing.assert_allclose(np.gradient(s, 0.01)[1:-1], rate[1:-1], atol=1e-3)
     assert WRIST == 2

@@ -142,7 +142,7 @@ def test_rtde_script_dry_run_and_guards(result, robot, tmp_path):
                            capture_output=True, text=True, timeout=30)
     assert no_ip.returncode != 0 and "--execute needs --ip" in no_ip.stderr
     bad = tmp_path / "bad.csv"
-    lines = files.joints_csv.read_text().splitlines()
+    lines = files.servo_csv.read_text().splitlines()
     cols = lines[5].split(",")
     cols[1] = str(float(cols[1]) + 2.0)
     lines[5] = ",".join(cols)
@@ -203,7 +203,7 @@ def test_cli_refuses_unsafe(toy, tmp_path, capsys):
     rc = main(["retarget", "--traj", str(tmp_path / "human.npz"), "--scene",
                str(tmp_path / "scene.json"), "--out", str(tmp_path / "out")])
     assert rc == 3
-    assert "trajectory refused" in capsys.readouterr().err
+    assert "below the lowest target height" in capsys.readouterr().err
     assert not (tmp_path / "out" / "drink_joints.csv").exists()
 
 

@@ -6,10 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drinklib.analysis import metrics
+from drinklib.analysis.reference_ranges import human_reference_ranges
 from drinklib.conventions import N_DRINK, N_REACH, N_RETURN
 from drinklib.errors import DataError
-from drinklib.prep.segmentation import Events, detect_events, phase_durations_s, time_normalise
+from drinklib.prep.segmentation import (HAND, Events, detect_events, mouth_frame, phase_durations_s,
+                                        time_normalise)
+from drinklib.signals import minimum_jerk
 
 RATE = 100.0
 START = np.array([0.25, -0.20, -0.33])   # hand on the table, body frame (m)
@@ -23,8 +25,7 @@ def min_jerk_legs(legs, rest_s=1.0):
     pieces = [np.repeat(legs[0][0][None], int(rest_s * RATE), axis=0)]
     for a, b, dur in legs:
         n = int(round(dur * RATE))
-        tau = np.arange(1, n + 1) / n
-        s = 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
+        s, _ = minimum_jerk(np.arange(1, n + 1) / n)
         pieces.append(a + (b - a) * s[:, None])
     pieces.append(np.repeat(legs[-1][1][None], int(rest_s * RATE), axis=0))
     return arm_from_hand(np.concatenate(pieces))
@@ -70,6 +71,41 @@ def test_synthetic_trial_events(rng):
     assert reach == pytest.approx(1.25, abs=0.15)
     assert drink == pytest.approx(0.25 + 1.0 + 1.5 + 1.0 + 0.2, abs=0.15)
     assert back == pytest.approx(0.2 + 1.0, abs=0.15)
+
+
+def normalised_mouth(events: Events) -> float:
+    """The detected mouth event as a fractional frame of the 150-frame trial (time_normalise maps
+    grasp..release linearly onto frames 29..149)."""
+    return N_REACH - 1 + N_DRINK * (events.mouth - events.grasp) / (events.release - events.grasp)
+
+
+def test_mouth_frame_of_time_normalised_trials(rng):
+    trials = []
+    for drink_s in (0.8, 1.5, 3.0):
+        joints, truth = synthetic_drinking_trial(rng, drink_s=drink_s, noise_m=2e-4)
+        events = detect_events(joints, RATE)
+        trial, _ = time_normalise(joints, events)
+        truth_frame = N_REACH - 1 + N_DRINK * (truth[2] - truth[1]) / (truth[3] - truth[1])
+        assert abs(mouth_frame(trial[:, HAND]) - truth_frame) <= 2.0
+        assert abs(mouth_frame(trial[:, HAND]) - normalised_mouth(events)) <= 2.0
+        trials.append(trial)
+    batch = np.stack(trials)
+    frames = mouth_frame(batch[..., HAND, :])
+    assert frames.shape == (3,) and frames.dtype.kind == "i"
+    # The drink alone (120 frames after the grasp) gives the same event, one reach shorter.
+    np.testing.assert_array_equal(mouth_frame(batch[:, N_REACH:, HAND]), frames - N_REACH)
+    with pytest.raises(ValueError, match="expected"):
+        mouth_frame(batch[:, :100, HAND])
+
+
+def test_mouth_frame_is_middle_of_top_plateau():
+    # The drink (frames 29..149): ramp up 50 frames, plateau 21, ramp down to 0.05 over 50.
+    z = np.r_[np.zeros(N_REACH - 1), np.linspace(0, 1, 50), np.ones(21), np.linspace(1, 0.05, 50)]
+    path = np.stack([np.zeros_like(z), np.zeros_like(z), z], axis=1)
+    # Within 10 % of the lift (1 - 0.025) below the top: drink samples 45..76 (ramps of 1/49 and
+    # 0.95/49 per sample) -> middle 60 -> trial frame 29 + 60.
+    assert mouth_frame(path) == N_REACH - 1 + 60
+    assert mouth_frame(path[N_REACH:]) == 60 - 1
 
 
 @pytest.mark.parametrize("kwargs", [dict(drink_s=6.0, transport_s=1.6), dict(reach_s=0.6, return_s=0.6),
@@ -199,7 +235,7 @@ def test_too_long_drink_is_rejected(rng):
 
 def test_reference_ranges_of_synthetic_trials(rng):
     trials = [synthetic_drinking_trial(rng, reach_s=r, noise_m=2e-4)[0] for r in (0.8, 1.0, 1.2)]
-    ranges = metrics.human_reference_ranges([(j, RATE) for j in trials] + [(np.zeros((600, 4, 3)), RATE)])
+    ranges = human_reference_ranges([(j, RATE) for j in trials] + [(np.zeros((600, 4, 3)), RATE)])
     assert ranges["n_trials"] == (3.0, 3.0, 3.0)
     assert ranges["n_rejected"] == (1.0, 1.0, 1.0)
     # Reach = minimum-jerk leg + half the 0.5 s grasp pause (1.25 s), less the ~75 ms that the
@@ -211,18 +247,18 @@ def test_reference_ranges_of_synthetic_trials(rng):
     # The synthetic return retraces the outbound path: no hysteresis.
     assert ranges["hysteresis_area_m2"][2] < 1e-3
     with pytest.raises(ValueError, match="no trial"):
-        metrics.human_reference_ranges([(np.zeros((600, 4, 3)), RATE)])
+        human_reference_ranges([(np.zeros((600, 4, 3)), RATE)])
 
 
 # --- real UE-ADL trials -------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
 def real_motions(ue_adl_root):
-    from drinklib.io.ue_adl import find_drinking_trials, read_vicon_csv
+    from drinklib.io.ue_adl import find_trials, read_vicon_csv
     from drinklib.reconstruct.mocap import mocap_to_joints
 
     motions, errors = [], []
-    for path in find_drinking_trials(ue_adl_root):
+    for path in find_trials(ue_adl_root):
         try:
             motions.append((path, mocap_to_joints(read_vicon_csv(path))))
         except DataError as exc:
@@ -257,12 +293,17 @@ def test_real_trials_segment(real_motions):
         assert hand[events.mouth, 2] - hand[events.grasp, 2] > 0.2, path
         # The cup is in front of the hand's start position (body x forward).
         assert hand[events.grasp, 0] > hand[events.onset, 0] - 0.02, path
+    # The one mouth-event rule on the time-normalised trials agrees with the detected event.
+    joints = dict(motions)
+    gap = [abs(mouth_frame(time_normalise(joints[p].joints, e)[0][:, HAND]) - normalised_mouth(e))
+           for p, e in ok.items()]
+    assert max(gap) <= 1.5, max(gap)
 
 
 @pytest.mark.slow
 def test_real_reference_ranges(real_motions):
     motions, _ = real_motions
-    ranges = metrics.human_reference_ranges([m for _, m in motions])
+    ranges = human_reference_ranges([m for _, m in motions])
     assert ranges["n_rejected"][0] <= 0.05 * len(motions)
     for key, (p5, p50, p95) in ranges.items():
         assert p5 <= p50 <= p95, key

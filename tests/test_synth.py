@@ -1,4 +1,4 @@
-"""Tests of the SYNTHETIC protocol generator (drinklib.synth.protocol), including its calibration against
+"""Tests of the SYNTHETIC protocol generator (drinklib.synth: participants, motion, protocol), including its calibration against
 the real UE-ADL drinking trials."""
 
 from __future__ import annotations
@@ -11,8 +11,13 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from drinklib.analysis import metrics
+from drinklib.analysis.path_distance import frechet_distance
+from drinklib.analysis.reference_ranges import human_reference_ranges
 from drinklib.synth import protocol as synth
+from drinklib.synth.motion import GRASP_HEIGHT_M, synthesize_trial
+from drinklib.synth.participants import bottle_grid, sample_participant
 from drinklib.conventions import EVENT_NAMES, SEGMENTS, STATIC_WINDOW_S
+from drinklib.desk import GRID_SPACING_M
 from drinklib.errors import DataError
 
 CALIBRATED = ("reach_s", "drink_s", "return_s", "total_s", "peak_speed_m_s", "curvature_1_m", "sparc")
@@ -25,10 +30,10 @@ def _trials(seed: int, n_participants: int = 5, n_demos: int = 2):
     rng = np.random.default_rng(seed)
     out = []
     for i in range(n_participants):
-        style = synth.sample_participant(rng, f"P{i + 1:02d}")
-        for bottle in synth.bottle_grid(style):
+        style = sample_participant(rng, f"P{i + 1:02d}")
+        for bottle in bottle_grid(style):
             for _ in range(n_demos):
-                out.append(synth.synthesize_trial(style, bottle, rng))
+                out.append(synthesize_trial(style, bottle, rng))
     return out
 
 
@@ -41,18 +46,18 @@ def synthetic_trials():
 @pytest.fixture(scope="module")
 def real_ranges(ue_adl_root):
     """5/50/95 % of the right-hand UE-ADL drinking trials (real human Vicon data)."""
-    from drinklib.io.ue_adl import find_drinking_trials, read_adl_info, read_vicon_csv
+    from drinklib.io.ue_adl import find_trials, read_adl_info, read_vicon_csv
     from drinklib.reconstruct.mocap import mocap_to_joints
 
     info = read_adl_info(ue_adl_root / "ADLinfo.xlsx")
     motions = []
-    for path in find_drinking_trials(ue_adl_root):
+    for path in find_trials(ue_adl_root):
         trial = read_vicon_csv(path)
         if trial.hand != "R":  # the synthetic protocol is a right-arm protocol
             continue
         motions.append(mocap_to_joints(trial, info.get(trial.participant)))
     assert len(motions) >= 30
-    return metrics.human_reference_ranges(motions)
+    return human_reference_ranges(motions)
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +70,7 @@ def small_protocol(tmp_path_factory):
 
 
 def test_calibrated_against_real_ue_adl(real_ranges, synthetic_trials):
-    syn = metrics.human_reference_ranges([(t.joints, t.rate_hz) for t in synthetic_trials])
+    syn = human_reference_ranges([(t.joints, t.rate_hz) for t in synthetic_trials])
     assert syn["n_rejected"][0] == 0
     table = []
     for key, (lo, mid, hi) in real_ranges.items():
@@ -76,7 +81,7 @@ def test_calibrated_against_real_ue_adl(real_ranges, synthetic_trials):
     print("\n".join(table))
     for key in CALIBRATED:
         lo, _, hi = real_ranges[key]
-        per_trial = [metrics.human_reference_ranges([(t.joints, t.rate_hz)])[key][1] for t in synthetic_trials]
+        per_trial = [human_reference_ranges([(t.joints, t.rate_hz)])[key][1] for t in synthetic_trials]
         inside = np.mean([lo <= v <= hi for v in per_trial])
         assert inside >= MOST, f"{key}: only {inside:.0%} of synthetic trials inside the real 5-95 % range"
 
@@ -99,8 +104,8 @@ def test_outbound_and_return_paths_differ(synthetic_trials):
         hand = t.joints[e["onset"]:e["offset"] + 1, 3]
         split = e["mouth"] - e["onset"]
         areas.append(metrics.hysteresis_area(hand[:split + 1], hand[split:]))
-        frechet.append(metrics.frechet_distance(metrics.resample_by_arc_length(hand[:split + 1]),
-                                                metrics.resample_by_arc_length(hand[split:][::-1])))
+        frechet.append(frechet_distance(metrics.resample_by_arc_length(hand[:split + 1]),
+                                        metrics.resample_by_arc_length(hand[split:][::-1])))
     assert min(areas) > 0.004          # m^2; the real right-hand trials: 5 % 0.007, median 0.013
     assert np.median(frechet) > 0.02   # m
 
@@ -127,15 +132,15 @@ def test_trial_is_a_consistent_arm(synthetic_trials):
     assert 10.0 <= flex[0] < flex[1] <= 145.0 + 1e-9   # the reachable shell of _elbow_ik
     hand_at_grasp = t.joints[t.events["grasp"], 3]
     assert np.linalg.norm(hand_at_grasp[:2] - t.bottle_xyz[:2]) < 0.08
-    assert abs(hand_at_grasp[2] - t.bottle_xyz[2] - synth.GRASP_HEIGHT_M) < 0.03
+    assert abs(hand_at_grasp[2] - t.bottle_xyz[2] - GRASP_HEIGHT_M) < 0.03
 
 
 def test_bottle_grid_layout():
-    style = synth.sample_participant(np.random.default_rng(0), "P01")
-    grid = synth.bottle_grid(style)
+    style = sample_participant(np.random.default_rng(0), "P01")
+    grid = bottle_grid(style)
     assert grid.shape == (6, 3)
-    np.testing.assert_allclose(np.diff(grid[:3, 1]), -synth.GRID_SPACING_M)
-    np.testing.assert_allclose(grid[3:, 0] - grid[:3, 0], synth.GRID_SPACING_M)
+    np.testing.assert_allclose(np.diff(grid[:3, 1]), -GRID_SPACING_M)
+    np.testing.assert_allclose(grid[3:, 0] - grid[:3, 0], GRID_SPACING_M)
     np.testing.assert_allclose(grid[:, 2], style.desk_z_m)
     assert 0.25 <= -style.desk_z_m <= 0.35
 
@@ -195,16 +200,16 @@ def test_deterministic(tmp_path):
 def _reconstruction_errors(result):
     """Per trial: (max error of the joints relative to the shoulder, max absolute joint error,
     RMS hand error relative to the shoulder), m, IMU reconstruction vs truth on the motion clock."""
-    from drinklib.io.metamotion import read_imu_session
+    from drinklib.io.metamotion_session import read_imu_session
     from drinklib.reconstruct.imu import imu_to_joints
+    from drinklib.reconstruct.imu_model import motion_time_s
 
     out = []
     for d in result.trial_dirs:
         truth = synth.read_truth(d)
         rec = read_imu_session(d)
         arm = imu_to_joints(rec)
-        offset = rec.metadata.extra["sensor_model"]["recording_start_in_motion_time_s"]
-        t = rec.time_s + offset
+        t = motion_time_s(rec)
         ok = (t >= 0.0) & (t <= truth.time_s[-1])
         ref = np.stack([np.stack([np.interp(t[ok], truth.time_s, truth.joints[:, j, k]) for k in range(3)], -1)
                         for j in range(4)], axis=1)

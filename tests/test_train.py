@@ -10,13 +10,15 @@ import numpy as np
 import pytest
 import torch
 
-from drinklib.prep.dataset import save_dataset, toy_dataset
+from drinklib.prep.dataset import save_dataset, split_trials, toy_dataset
 from drinklib.errors import DataError
-from drinklib.learn.train import TrainConfig, augment, load_run, split_trials, train
+from drinklib.learn.run import TrainConfig, load_run
+from drinklib.learn.train import augment, train
 
 torch.set_num_threads(1)
 
-CFG = TrainConfig(epochs=3, batch_size=8, patience=10, holdout_participants=("TOY004",),
+CFG = TrainConfig(model="ar-stsgcn", epochs=3, batch_size=8, patience=10,
+                  holdout_participants=("TOY004",),
                   model_config={"channels": (3, 16, 8, 16, 3), "decoder_layers": 2})
 
 
@@ -214,3 +216,31 @@ def test_velocity_term_smooths_generated_drinks(data, tmp_path):
     assert replace(base, smooth_velocity=0.5).velocity_weight() == 0.5
     with pytest.raises(ValueError, match="smooth_velocity -1"):
         replace(CFG, smooth_velocity=-1.0)
+
+
+def test_run_record_is_typed_and_round_trips(run_dir):
+    from drinklib.learn.run import RunRecord, read_record
+    record = read_record(run_dir)
+    assert isinstance(record, RunRecord) and record.condition == "reach"
+    assert record.train_config.to_dict() == json.loads(json.dumps(CFG.to_dict()))
+    assert record.model_config.name == "ar-stsgcn"
+    assert record.to_json() == json.loads((run_dir / "config.json").read_text())
+    assert record.test.ids and all(i.startswith("TOY004") for i in record.test.ids)
+    run = load_run(run_dir)
+    assert run.record == record and run.run_id.startswith(f"{run_dir.name}-")
+
+
+def test_default_model_trains_on_its_knn_template(data, tmp_path):
+    # the default (one-shot, scaled k-NN template, DCT basis) with a tiny network
+    cfg = TrainConfig(epochs=2, holdout_participants=("TOY004",),
+                      model_config={"channels": (3, 8, 4, 8, 3), "decoder_layers": 2,
+                                    "template": "knn-scaled", "dct_coefficients": 16})
+    run = load_run(train(cfg, data, tmp_path / "tmpl", progress=False))
+    mc = run.record.model_config
+    assert mc.template_trials == len(run.record.training.ids) and mc.template_k >= 1
+    assert TrainConfig().model_cfg().template == "knn-scaled"        # it is the default
+    from drinklib.prep.dataset import load_dataset
+    ds = load_dataset(data)
+    again = load_run(train(cfg, data, tmp_path / "tmpl2", progress=False))
+    reach = ds.joints[ds.participant == "TOY004", :30]
+    np.testing.assert_array_equal(run.generate(reach), again.generate(reach))   # same seed

@@ -11,7 +11,7 @@ import pytest
 from drinklib.errors import DataError
 from drinklib.io.ue_adl import (
     MocapTrial,
-    find_drinking_trials,
+    find_trials,
     parse_trial_name,
     read_adl_info,
     read_vicon_csv,
@@ -80,7 +80,7 @@ def test_read_real_left_trial_and_late_first_frame(ue_adl_root):
 
 
 def test_sweep_reads_every_drinking_trial(ue_adl_root):
-    paths = find_drinking_trials(ue_adl_root)
+    paths = find_trials(ue_adl_root)
     # 12 participants x 10 trials + one extra left trial (ADL008DL6) in this copy.
     assert len(paths) == 121
     assert paths == sorted(paths)
@@ -98,17 +98,20 @@ def test_sweep_reads_every_drinking_trial(ue_adl_root):
     assert len(participants) == 12
 
 
-def test_find_drinking_trials_any_participant_count(tmp_path, dr1_lines):
+def test_find_trials_any_participant_count(tmp_path, dr1_lines):
     for rel in ["ADL001/ADL001DR1.csv", "ADL001/ADL001DR1angles.csv", "ADL099/ADL099DL7.csv",
                 "ADL099/ADL099DL12.csv", "ADL099/ADL099FR1.csv", "ADL099/notes.csv", "ADL500/ADL500DR3.csv"]:
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         write(tmp_path / Path(rel).parent, dr1_lines, Path(rel).name)
-    found = [p.relative_to(tmp_path).as_posix() for p in find_drinking_trials(tmp_path)]
+    found = [p.relative_to(tmp_path).as_posix() for p in find_trials(tmp_path)]
     assert found == ["ADL001/ADL001DR1.csv", "ADL099/ADL099DL12.csv", "ADL099/ADL099DL7.csv",
                      "ADL500/ADL500DR3.csv"]
-    assert parse_trial_name("ADL099DL12.csv") == ("ADL099", "L", 12)
+    assert parse_trial_name("ADL099DL12.csv") == ("ADL099", "L", 12, "drink")
+    assert parse_trial_name("ADL099CR3.c3d") == ("ADL099", "R", 3, "comb")
+    assert parse_trial_name("ADL099_static.csv") is None and parse_trial_name("ADL099DL1angles.csv") is None
+    assert read_vicon_csv(tmp_path / "ADL099" / "ADL099DL7.csv").task == "drink"
     with pytest.raises(DataError, match="not a directory"):
-        find_drinking_trials(tmp_path / "nope")
+        find_trials(tmp_path / "nope")
 
 
 def test_other_file_name_needs_explicit_identity(tmp_path, dr1_lines):

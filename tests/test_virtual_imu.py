@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 
 from drinklib.reconstruct.imu_model import SensorModel
-from drinklib.io.metamotion import read_imu_session
-from drinklib.io.ue_adl import find_drinking_trials
+from drinklib.io.metamotion_session import read_imu_session
+from drinklib.io.ue_adl import find_trials
 from drinklib.reconstruct.virtual_imu import make_virtual_session, virtual_imu_errors
 
 
 @pytest.fixture(scope="module")
 def few_trials(ue_adl_root):
-    trials = find_drinking_trials(ue_adl_root)
+    trials = find_trials(ue_adl_root)
     right = [p for p in trials if "DR" in p.name]
     left = [p for p in trials if "DL" in p.name]
     assert right and left

@@ -9,7 +9,8 @@ of arm joints (metres, body frame, ``NODE_NAMES`` order) into a latent graph of 
 * :func:`window_embeddings` embeds sliding 30-frame windows along reach + drink (+ return) so
   that a projection can be coloured by movement phase (:func:`phase_of_frames`).
 * :func:`project` gives 2-D PCA or t-SNE coordinates (scikit-learn, seeded);
-  :func:`latent_figure` draws them with one colouring per dropdown entry (plotly).
+  :func:`drinklib.viz.analysis_plots.latent_figure` draws them with one colouring per dropdown
+  entry (plotly).
 * :func:`ridge_probe` / :func:`classification_probe` are cross-validated linear probes (Alain &
   Bengio 2016, "Understanding intermediate layers using linear classifier probes"): ridge
   regression R^2 of a continuous target (bottle position) and logistic-regression accuracy of a
@@ -19,8 +20,8 @@ of arm joints (metres, body frame, ``NODE_NAMES`` order) into a latent graph of 
   adjacencies of every encoder layer (Sofianos et al. 2021, STS-GCN) into numbers: strongest
   joint pairs, frames with the largest spatial weight, lag profile of the temporal mixing;
   :func:`describe_adjacencies` writes these as sentences (optionally against an untrained model
-  of the same architecture, :func:`untrained_adjacencies`) and :func:`adjacency_figure` draws
-  the heatmaps.
+  of the same architecture, :func:`untrained_adjacencies`) and
+  :func:`drinklib.viz.analysis_plots.adjacency_figure` draws the heatmaps.
 
 Anything computed on synthetic data is labelled so by the caller (titles passed in).
 """
@@ -30,9 +31,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import plotly.graph_objects as go
 import torch
-from plotly.subplots import make_subplots
 from sklearn.decomposition import PCA
 from sklearn.linear_model import LogisticRegression, RidgeCV
 from sklearn.manifold import TSNE
@@ -40,8 +39,9 @@ from sklearn.model_selection import GroupKFold, StratifiedKFold
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
-from drinklib.conventions import MODEL_INPUT_FRAMES, N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
+from drinklib.conventions import MODEL_INPUT_FRAMES, N_REACH, N_SAMPLES, NODE_NAMES
 from drinklib.learn.model import build_model
+from drinklib.prep.segmentation import HAND, mouth_frame
 
 PHASES = ("reach", "to mouth", "back to table", "return")
 """Phase names of :func:`phase_of_frames`: reach (onset -> grasp), drink split at the mouth
@@ -71,29 +71,6 @@ def trial_embeddings(run, joints: np.ndarray) -> np.ndarray:
     return run.embed(joints[:, :MODEL_INPUT_FRAMES])
 
 
-def mouth_frames_normalised(events: np.ndarray) -> np.ndarray:
-    """Mouth event as a (fractional) frame index of the time-normalised 150-frame trial.
-
-    Frame 29 is the grasp and frame 149 the release (:func:`drinklib.prep.segmentation.time_normalise`:
-    the drink is ``linspace(grasp, release, 121)[1:]``), so the mouth event at source sample m
-    lies at ``29 + 120 (m - grasp) / (release - grasp)``.
-
-    Parameters
-    ----------
-    events : ndarray int (N, 5)
-        Source-rate onset, grasp, mouth, release, offset (``EVENT_NAMES``).
-
-    Returns
-    -------
-    ndarray float64 (N,), frame indices in [29, 149].
-    """
-    e = np.asarray(events, dtype=float)
-    if e.ndim != 2 or e.shape[1] != 5:
-        raise ValueError(f"events shape {e.shape}; expected (N, 5)")
-    grasp, mouth, release = e[:, 1], e[:, 2], e[:, 3]
-    return (N_REACH - 1) + N_DRINK * (mouth - grasp) / (release - grasp)
-
-
 def phase_of_frames(frames: np.ndarray, mouth_frame: float) -> np.ndarray:
     """Phase name (:data:`PHASES`) of frame indices of a 150 (+ 30 return) frame trial.
 
@@ -103,7 +80,7 @@ def phase_of_frames(frames: np.ndarray, mouth_frame: float) -> np.ndarray:
     Parameters
     ----------
     frames : array_like (M,), float frame indices (e.g. window centres).
-    mouth_frame : float, the mouth event's frame (:func:`mouth_frames_normalised`).
+    mouth_frame : float, the mouth event's frame (:func:`drinklib.prep.segmentation.mouth_frame`).
 
     Returns
     -------
@@ -134,18 +111,19 @@ class WindowEmbeddings:
     phase: np.ndarray
 
 
-def window_embeddings(run, joints: np.ndarray, mouth_frame: np.ndarray, *, stride: int = 10,
+def window_embeddings(run, joints: np.ndarray, *, stride: int = 10,
                       return_joints: np.ndarray | None = None) -> WindowEmbeddings:
     """Encoder latents of sliding 30-frame windows along each trial.
 
     The model only ever sees reaches, so windows later in the trial probe how the encoder maps
     movement it was not trained to encode; colouring by phase shows whether phases separate.
+    The mouth event that splits the drink is :func:`drinklib.prep.segmentation.mouth_frame` of
+    each trial's hand path.
 
     Parameters
     ----------
     run : drinklib.learn.train.TrainedRun
     joints : ndarray (N, 150, 4, 3), metres, body frame.
-    mouth_frame : ndarray (N,), mouth event frame per trial (:func:`mouth_frames_normalised`).
     stride : int, frames between window starts.
     return_joints : ndarray (N, 30, 4, 3), optional
         The return phase; appended so windows also cover it.
@@ -158,16 +136,16 @@ def window_embeddings(run, joints: np.ndarray, mouth_frame: np.ndarray, *, strid
     if return_joints is not None:
         x = np.concatenate([x, np.asarray(return_joints, dtype=float)], axis=1)
     n, total = x.shape[:2]
-    mouth_frame = np.asarray(mouth_frame, dtype=float)
-    if mouth_frame.shape != (n,):
-        raise ValueError(f"mouth_frame shape {mouth_frame.shape}; expected ({n},)")
+    if x.ndim != 4 or x.shape[1] < N_SAMPLES or x.shape[2] <= HAND:
+        raise ValueError(f"joints shape {np.shape(joints)}; expected (N, {N_SAMPLES}, 4, 3)")
+    mouth = mouth_frame(x[:, :N_SAMPLES, HAND])
     starts = np.arange(0, total - MODEL_INPUT_FRAMES + 1, int(stride))
     windows = np.stack([x[:, s:s + MODEL_INPUT_FRAMES] for s in starts], axis=1)
     latent = run.embed(windows.reshape(n * len(starts), MODEL_INPUT_FRAMES, *x.shape[2:]))
     trial = np.repeat(np.arange(n), len(starts))
     start = np.tile(starts, n)
     centre = start + (MODEL_INPUT_FRAMES - 1) / 2
-    phase = np.concatenate([phase_of_frames(centre[trial == i], mouth_frame[i]) for i in range(n)])
+    phase = np.concatenate([phase_of_frames(centre[trial == i], mouth[i]) for i in range(n)])
     return WindowEmbeddings(latent=latent, trial=trial, start=start, centre=centre, phase=phase)
 
 
@@ -202,60 +180,6 @@ def project(latent: np.ndarray, method: str, rng: np.random.Generator) -> tuple[
         coords = tsne.fit_transform(z)
         return coords, {"perplexity": perplexity, "kl_divergence": float(tsne.kl_divergence_)}
     raise ValueError(f"method {method!r}; expected 'pca' or 'tsne'")
-
-
-def latent_figure(coords: np.ndarray, colourings: dict[str, np.ndarray], *, title: str,
-                  hover: np.ndarray | None = None, axis_names: tuple[str, str] = ("1", "2")
-                  ) -> go.Figure:
-    """Scatter of 2-D latent coordinates with a dropdown choosing the colouring.
-
-    Categorical colourings (strings, bools, few integers) get one trace per value (legend
-    toggles them); a float colouring gets one trace with a colour bar.
-
-    Parameters
-    ----------
-    coords : ndarray (N, 2)
-    colourings : mapping name -> ndarray (N,)
-        E.g. participant, bottle x (m), hand, phase.
-    title : str (say 'SYNTHETIC' where the data are).
-    hover : ndarray of str (N,), optional, text per point (e.g. trial id).
-    axis_names : axis labels.
-
-    Returns
-    -------
-    Figure; the first colouring is visible.
-    """
-    coords = np.asarray(coords, dtype=float)
-    fig = go.Figure()
-    groups = []
-    for name, values in colourings.items():
-        values = np.asarray(values)
-        first = len(fig.data)
-        visible = not groups
-        if values.dtype.kind == "f":
-            fig.add_trace(go.Scattergl(x=coords[:, 0], y=coords[:, 1], mode="markers", name=name,
-                                       text=hover, visible=visible,
-                                       marker={"color": values, "colorscale": "Viridis",
-                                               "showscale": True, "size": 6,
-                                               "colorbar": {"title": name}}))
-        else:
-            for value in np.unique(values.astype(str)):
-                mask = values.astype(str) == value
-                fig.add_trace(go.Scattergl(x=coords[mask, 0], y=coords[mask, 1], mode="markers",
-                                           name=f"{name}: {value}", visible=visible,
-                                           text=None if hover is None else np.asarray(hover)[mask],
-                                           marker={"size": 6}))
-        groups.append((name, first, len(fig.data)))
-    buttons = []
-    for name, lo, hi in groups:
-        mask = [lo <= i < hi for i in range(len(fig.data))]
-        buttons.append({"label": name, "method": "update",
-                        "args": [{"visible": mask}, {"title": f"{title} -- coloured by {name}"}]})
-    fig.update_layout(title=f"{title} -- coloured by {groups[0][0]}",
-                      xaxis_title=axis_names[0], yaxis_title=axis_names[1],
-                      updatemenus=[{"buttons": buttons, "x": 1.0, "y": 1.15,
-                                    "xanchor": "right"}])
-    return fig
 
 
 # --- linear probes ----------------------------------------------------------------------------
@@ -561,7 +485,7 @@ def untrained_adjacencies(run, seed: int | None = None) -> list[dict[str, np.nda
     :meth:`drinklib.learn.train.TrainedRun.adjacencies`.
     """
     if seed is None:
-        seed = run.config["train_config"]["seed"]
+        seed = run.record.train_config.seed
     with torch.random.fork_rng():
         torch.manual_seed(int(seed))
         model = build_model(run.model.config)
@@ -604,33 +528,3 @@ def adjacency_change(trained: list[dict[str, np.ndarray]], initial: list[dict[st
 def _uniform_local_share(t_len: int, width: int = 2) -> float:
     lag = np.abs(np.subtract.outer(np.arange(t_len), np.arange(t_len)))
     return float(np.mean(lag <= width))
-
-
-def adjacency_figure(summary: list[dict], *, node_names=NODE_NAMES, title: str) -> go.Figure:
-    """Heatmaps: per layer the mean |A| over frames (V x V) and mean |B| over joints (T x T).
-
-    Parameters
-    ----------
-    summary : output of :func:`adjacency_summary`.
-    node_names : sequence of str (V,)
-    title : str
-
-    Returns
-    -------
-    Figure with ``len(summary)`` rows and 2 columns of heatmaps.
-    """
-    rows = len(summary)
-    fig = make_subplots(rows=rows, cols=2, subplot_titles=[
-        text for s in summary for text in (f"layer {s['layer']}: spatial mean |A| (source -> target)",
-                                           f"layer {s['layer']}: temporal mean |B| (input t -> output q)")],
-        horizontal_spacing=0.12, vertical_spacing=0.06)
-    for r, s in enumerate(summary, start=1):
-        fig.add_trace(go.Heatmap(z=s["spatial_mean_abs"], x=list(node_names), y=list(node_names),
-                                 colorscale="Viridis", showscale=False), row=r, col=1)
-        fig.add_trace(go.Heatmap(z=s["temporal_mean_abs"], colorscale="Viridis", showscale=False),
-                      row=r, col=2)
-        fig.update_yaxes(autorange="reversed", row=r, col=1)
-        fig.update_yaxes(autorange="reversed", title_text="t", row=r, col=2)
-        fig.update_xaxes(title_text="q", row=r, col=2)
-    fig.update_layout(title=title, height=320 * rows, width=900)
-    return fig

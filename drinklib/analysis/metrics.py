@@ -11,13 +11,14 @@ Smoothness
     (Flash & Hogan 1985), :func:`peak_speed`.
 Path shape
     :func:`curvature`, :func:`straightness`, :func:`hysteresis_area` (area between the outbound
-    and the return path), :func:`frechet_distance`, :func:`dtw_distance` /
-    :func:`dtw_to_nearest`.
+    and the return path); distances between paths (Frechet, DTW) are
+    :mod:`drinklib.analysis.path_distance`.
 One call
-    :func:`trajectory_metrics` computes all of them; :func:`read_trajectory_csv` reads the
-    ``t,x,y,z`` CSV the ``drinklib metrics`` command takes; :func:`human_reference_ranges`
-    gives the 5/50/95 % ranges of phase durations and kinematics over a set of trials (used to
-    calibrate the synthetic data generator against the real UE-ADL trials).
+    :func:`trajectory_metrics` computes all of them, the velocity-based ones from one velocity
+    profile per path (:func:`kinematic_measures`). The
+    ``t,x,y,z`` CSV the ``drinklib metrics`` command takes is read by
+    :func:`drinklib.io.trajectory_csv.read_trajectory_csv`; the 5/50/95 % ranges over a set of
+    trials are :func:`drinklib.analysis.reference_ranges.human_reference_ranges`.
 
 The measures do not filter: pass a path that is already low-passed as the source needs
 (drinklib's reconstructions are).
@@ -25,15 +26,14 @@ The measures do not filter: pass a path that is already low-passed as the source
 
 from __future__ import annotations
 
-import csv
 import math
-from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Sequence
 
 import numpy as np
 from scipy.signal import find_peaks
 
-from drinklib.errors import DataError
+from drinklib.analysis.path_distance import N_RESAMPLE, as_path, dtw_to_nearest, frechet_distance
+from drinklib.signals import minimum_jerk
 
 SPARC_AMPLITUDE_THRESHOLD = 0.05
 SPARC_MAX_CUTOFF_HZ = 10.0
@@ -41,23 +41,16 @@ SPARC_PAD_LEVEL = 4
 MOVING_FRACTION = 0.10
 """Samples faster than this fraction of the peak speed count as 'moving' (curvature)."""
 PEAK_PROMINENCE_FRACTION = 0.10
-N_RESAMPLE = 100
-"""Points per path after arc-length resampling (hysteresis, Frechet, DTW)."""
-
-
-def _as_path(positions, name: str = "positions", min_len: int = 2) -> np.ndarray:
-    p = np.asarray(positions, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 3:
-        raise ValueError(f"{name} must have shape (N, 3), got {p.shape}")
-    if len(p) < min_len:
-        raise ValueError(f"{name} needs at least {min_len} samples, got {len(p)}")
-    if not np.isfinite(p).all():
-        raise ValueError(f"{name} holds NaN or inf")
-    return p
 
 
 def _velocity(p: np.ndarray, rate_hz: float) -> np.ndarray:
+    """(N, 3) m/s by central differences (one-sided at the ends)."""
     return np.gradient(p, 1.0 / rate_hz, axis=0)
+
+
+def _speed(vel: np.ndarray) -> np.ndarray:
+    """(N,) m/s of a velocity profile (N, 3)."""
+    return np.linalg.norm(vel, axis=1)
 
 
 # --- smoothness --------------------------------------------------------------------------
@@ -93,8 +86,8 @@ def sparc(positions, rate_hz: float, *, amplitude_threshold: float = SPARC_AMPLI
     float
         SPARC, dimensionless, <= 0.
     """
-    p = _as_path(positions, min_len=3)
-    return sparc_of_speed(np.linalg.norm(_velocity(p, rate_hz), axis=1), rate_hz,
+    p = as_path(positions, min_len=3)
+    return sparc_of_speed(_speed(_velocity(p, rate_hz)), rate_hz,
                           amplitude_threshold=amplitude_threshold,
                           max_cutoff_hz=max_cutoff_hz, pad_level=pad_level)
 
@@ -159,10 +152,14 @@ def ldlj(positions, rate_hz: float, *, kind: str = "velocity") -> float:
     -------
     float, dimensionless.
     """
-    p = _as_path(positions, min_len=5)
+    p = as_path(positions, min_len=5)
+    return _ldlj(_velocity(p, rate_hz), rate_hz, kind)
+
+
+def _ldlj(vel: np.ndarray, rate_hz: float, kind: str) -> float:
+    """:func:`ldlj` of a velocity profile (N, 3), m/s."""
     dt = 1.0 / rate_hz
-    vel = _velocity(p, rate_hz)
-    spd = np.linalg.norm(vel, axis=1)
+    spd = _speed(vel)
     if kind == "velocity":
         signal = vel
     elif kind == "speed":
@@ -170,7 +167,7 @@ def ldlj(positions, rate_hz: float, *, kind: str = "velocity") -> float:
     else:
         raise ValueError(f"kind must be 'velocity' or 'speed', got {kind!r}")
     jerk = np.gradient(np.gradient(signal, dt, axis=0), dt, axis=0)
-    duration = (len(p) - 1) * dt
+    duration = (len(vel) - 1) * dt
     v_peak = spd.max()
     if v_peak <= 0:
         raise ValueError("LDLJ is undefined for a path that does not move")
@@ -194,8 +191,12 @@ def speed_peaks(positions, rate_hz: float, *,
     -------
     int
     """
-    p = _as_path(positions, min_len=3)
-    spd = np.linalg.norm(_velocity(p, rate_hz), axis=1)
+    p = as_path(positions, min_len=3)
+    return _speed_peaks(_speed(_velocity(p, rate_hz)), prominence_fraction)
+
+
+def _speed_peaks(spd: np.ndarray, prominence_fraction: float) -> int:
+    """:func:`speed_peaks` of a speed profile (N,), m/s."""
     if spd.max() <= 0:
         return 0
     # Padding with zeros lets a peak at either end (a path cut mid-movement) still count.
@@ -220,17 +221,21 @@ def peak_speed(positions, rate_hz: float) -> tuple[float, float]:
         Time of that maximum as a fraction of the path's duration, in [0, 1]
         (0.5 for a minimum-jerk movement, Flash & Hogan 1985).
     """
-    p = _as_path(positions, min_len=3)
-    spd = np.linalg.norm(_velocity(p, rate_hz), axis=1)
+    p = as_path(positions, min_len=3)
+    return _peak_speed(_speed(_velocity(p, rate_hz)))
+
+
+def _peak_speed(spd: np.ndarray) -> tuple[float, float]:
+    """:func:`peak_speed` of a speed profile (N,), m/s."""
     i = int(np.argmax(spd))
-    return float(spd[i]), i / (len(p) - 1)
+    return float(spd[i]), i / (len(spd) - 1)
 
 
 def minimum_jerk_speed(t, start, end) -> np.ndarray:
     """Speed of the minimum-jerk point-to-point movement (Flash & Hogan 1985).
 
-    ``x(tau) = x0 + D (10 tau**3 - 15 tau**4 + 6 tau**5)``, ``tau = (t - t0) / T``, so
-    ``|v| = |D| / T (30 tau**2 - 60 tau**3 + 30 tau**4)``, peak ``1.875 |D| / T`` at tau = 0.5.
+    ``x(tau) = x0 + D s(tau)``, ``tau = (t - t0) / T``, so ``|v| = |D| / T ds/dtau``
+    (:func:`drinklib.signals.minimum_jerk`), peak ``1.875 |D| / T`` at tau = 0.5.
 
     Parameters
     ----------
@@ -247,7 +252,7 @@ def minimum_jerk_speed(t, start, end) -> np.ndarray:
     duration = t[-1] - t[0]
     tau = (t - t[0]) / duration
     distance = np.linalg.norm(np.asarray(end, float) - np.asarray(start, float))
-    return distance / duration * (30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4)
+    return distance / duration * minimum_jerk(tau)[1]
 
 
 def minimum_jerk_fit(positions, rate_hz: float) -> tuple[float, float]:
@@ -269,8 +274,12 @@ def minimum_jerk_fit(positions, rate_hz: float) -> tuple[float, float]:
     rms_m_s : float
         Root-mean-square speed error, m/s.
     """
-    p = _as_path(positions, min_len=3)
-    spd = np.linalg.norm(_velocity(p, rate_hz), axis=1)
+    p = as_path(positions, min_len=3)
+    return _minimum_jerk_fit(p, _speed(_velocity(p, rate_hz)), rate_hz)
+
+
+def _minimum_jerk_fit(p: np.ndarray, spd: np.ndarray, rate_hz: float) -> tuple[float, float]:
+    """:func:`minimum_jerk_fit` of a path (N, 3), m, and its speed (N,), m/s."""
     t = np.arange(len(p)) / rate_hz
     model = minimum_jerk_speed(t, p[0], p[-1])
     residual = spd - model
@@ -294,10 +303,14 @@ def curvature_profile(positions, rate_hz: float) -> np.ndarray:
     -------
     ndarray, shape (N,), 1/m.
     """
-    p = _as_path(positions, min_len=3)
-    vel = _velocity(p, rate_hz)
+    p = as_path(positions, min_len=3)
+    return _curvature_profile(_velocity(p, rate_hz), rate_hz)
+
+
+def _curvature_profile(vel: np.ndarray, rate_hz: float) -> np.ndarray:
+    """:func:`curvature_profile` of a velocity profile (N, 3), m/s."""
     acc = np.gradient(vel, 1.0 / rate_hz, axis=0)
-    spd = np.linalg.norm(vel, axis=1)
+    spd = _speed(vel)
     with np.errstate(divide="ignore", invalid="ignore"):
         kappa = np.linalg.norm(np.cross(vel, acc), axis=1) / spd ** 3
     kappa[spd <= 1e-12] = np.nan
@@ -321,17 +334,22 @@ def curvature(positions, rate_hz: float, *, moving_fraction: float = MOVING_FRAC
     -------
     float, 1/m.
     """
-    p = _as_path(positions, min_len=3)
-    spd = np.linalg.norm(_velocity(p, rate_hz), axis=1)
+    p = as_path(positions, min_len=3)
+    return _curvature(_velocity(p, rate_hz), rate_hz, moving_fraction)
+
+
+def _curvature(vel: np.ndarray, rate_hz: float, moving_fraction: float) -> float:
+    """:func:`curvature` of a velocity profile (N, 3), m/s."""
+    spd = _speed(vel)
     if spd.max() <= 0:
         raise ValueError("curvature is undefined for a path that does not move")
-    kappa = curvature_profile(p, rate_hz)
+    kappa = _curvature_profile(vel, rate_hz)
     return float(np.median(kappa[spd > moving_fraction * spd.max()]))
 
 
 def path_length(positions) -> float:
     """Length of the polyline through ``positions`` (N, 3), metres."""
-    p = _as_path(positions)
+    p = as_path(positions)
     return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
 
 
@@ -349,7 +367,7 @@ def straightness(positions) -> float:
     -------
     float, dimensionless, >= 1.
     """
-    p = _as_path(positions)
+    p = as_path(positions)
     chord = float(np.linalg.norm(p[-1] - p[0]))
     length = path_length(p)
     return length / chord if chord > 1e-9 * length else math.inf
@@ -367,7 +385,7 @@ def resample_by_arc_length(positions, n: int = N_RESAMPLE) -> np.ndarray:
     -------
     ndarray, shape (n, 3), metres; the first and last points are the path's end points.
     """
-    p = _as_path(positions)
+    p = as_path(positions)
     s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))))
     if s[-1] <= 0:
         return np.repeat(p[:1], n, axis=0)
@@ -400,113 +418,52 @@ def hysteresis_area(outbound, return_path, *, n: int = N_RESAMPLE) -> float:
     float, m**2.
     """
     a = resample_by_arc_length(outbound, n)
-    b = resample_by_arc_length(_as_path(return_path, "return_path")[::-1], n)
+    b = resample_by_arc_length(as_path(return_path, "return_path")[::-1], n)
     t1 = 0.5 * np.linalg.norm(np.cross(a[1:] - a[:-1], b[:-1] - a[:-1]), axis=1)
     t2 = 0.5 * np.linalg.norm(np.cross(b[1:] - a[1:], b[:-1] - a[1:]), axis=1)
     return float(np.sum(t1 + t2))
 
 
-def _pairwise(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.linalg.norm(a[:, None, :] - b[None, :, :], axis=-1)
-
-
-def frechet_distance(path_a, path_b) -> float:
-    """Discrete Frechet distance between two point sequences, metres.
-
-    Eiter & Mannila (1994) dynamic programme, O(N M):
-    ``c[i, j] = max(d(a_i, b_j), min(c[i-1, j], c[i-1, j-1], c[i, j-1]))``, evaluated one
-    anti-diagonal at a time.
-
-    Parameters
-    ----------
-    path_a : array_like, shape (N, 3), metres
-    path_b : array_like, shape (M, 3), metres
-
-    Returns
-    -------
-    float, metres.
-    """
-    d = _pairwise(_as_path(path_a, "path_a", 1), _as_path(path_b, "path_b", 1))
-    return float(_antidiagonal_dp(d, np.maximum))
-
-
-def dtw_distance(path_a, path_b) -> float:
-    """Dynamic time warping distance: the smallest sum of Euclidean point distances along a
-    monotone alignment of the two sequences (Sakoe & Chiba 1978; no window), metres.
-
-    ``D[i, j] = d(a_i, b_j) + min(D[i-1, j], D[i-1, j-1], D[i, j-1])``.
-
-    Parameters
-    ----------
-    path_a : array_like, shape (N, 3), metres
-    path_b : array_like, shape (M, 3), metres
-
-    Returns
-    -------
-    float, metres (a sum over the alignment, so it grows with the number of samples).
-    """
-    d = _pairwise(_as_path(path_a, "path_a", 1), _as_path(path_b, "path_b", 1))
-    return float(_antidiagonal_dp(d, np.add))
-
-
-def _antidiagonal_dp(d: np.ndarray, combine) -> float:
-    """``c[i, j] = combine(d[i, j], min(c[i-1, j], c[i-1, j-1], c[i, j-1]))``, c[0, 0] = d[0, 0].
-
-    Cells on one anti-diagonal depend only on the two before it, so each diagonal is one
-    vectorised step instead of N*M Python iterations.
-    """
-    n, m = d.shape
-    c = np.full((n + 1, m + 1), np.inf)
-    c[0, 0] = 0.0 if combine is np.add else -np.inf
-    for k in range(n + m - 1):
-        i = np.arange(max(0, k - m + 1), min(n, k + 1))
-        j = k - i
-        best = np.minimum(np.minimum(c[i, j + 1], c[i, j]), c[i + 1, j])
-        c[i + 1, j + 1] = combine(d[i, j], best)
-    return c[n, m]
-
-
-def dtw_to_nearest(positions, references: Sequence, *, n: int = N_RESAMPLE) -> tuple[float, int]:
-    """DTW distance from a path to the nearest of a set of reference paths.
-
-    Every path is resampled to ``n`` points evenly spaced in time (so paths of different length
-    and sampling rate compare), and the DTW sum (:func:`dtw_distance`) is divided by ``n``: the
-    result is a mean distance per query point, metres.
-
-    Parameters
-    ----------
-    positions : array_like, shape (N, 3), metres
-    references : sequence of array_like, each shape (M_k, 3), metres
-    n : int
-
-    Returns
-    -------
-    distance_m : float
-        Mean per-point DTW distance to the nearest reference, metres.
-    index : int
-        Index of that reference in ``references``.
-    """
-    if len(references) == 0:
-        raise ValueError("references is empty")
-    query = _resample_in_time(_as_path(positions), n)
-    dists = [dtw_distance(query, _resample_in_time(_as_path(r, f"references[{k}]"), n)) / n
-             for k, r in enumerate(references)]
-    k = int(np.argmin(dists))
-    return float(dists[k]), k
-
-
-def _resample_in_time(p: np.ndarray, n: int) -> np.ndarray:
-    src = np.linspace(0.0, 1.0, len(p))
-    dst = np.linspace(0.0, 1.0, n)
-    return np.stack([np.interp(dst, src, p[:, k]) for k in range(3)], axis=1)
-
-
 # --- one call ----------------------------------------------------------------------------
+
+
+def kinematic_measures(positions, rate_hz: float) -> dict[str, float]:
+    """The velocity-based measures of one path, all from a single velocity profile.
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, 3)
+        Path, metres, uniformly sampled at ``rate_hz``, N >= 5.
+    rate_hz : float
+
+    Returns
+    -------
+    dict of str to float
+        ``peak_speed_m_s`` and ``peak_speed_relative_time`` (:func:`peak_speed`),
+        ``n_speed_peaks`` (:func:`speed_peaks`), ``sparc``, ``ldlj`` (velocity-based),
+        ``min_jerk_r2`` and ``min_jerk_rms_m_s`` (:func:`minimum_jerk_fit`),
+        ``curvature_median_1_m`` (:func:`curvature`); defaults of those functions.
+    """
+    p = as_path(positions, min_len=5)
+    vel = _velocity(p, rate_hz)
+    spd = _speed(vel)
+    peak, peak_time = _peak_speed(spd)
+    r2, rms = _minimum_jerk_fit(p, spd, rate_hz)
+    return {
+        "peak_speed_m_s": peak,
+        "peak_speed_relative_time": peak_time,
+        "n_speed_peaks": float(_speed_peaks(spd, PEAK_PROMINENCE_FRACTION)),
+        "sparc": sparc_of_speed(spd, rate_hz),
+        "ldlj": _ldlj(vel, rate_hz, "velocity"),
+        "min_jerk_r2": r2,
+        "min_jerk_rms_m_s": rms,
+        "curvature_median_1_m": _curvature(vel, rate_hz, MOVING_FRACTION),
+    }
 
 
 def default_split(positions) -> int:
     """Index of the turning point of an out-and-back path: the sample farthest from the start."""
-    p = _as_path(positions)
+    p = as_path(positions)
     return int(np.argmax(np.linalg.norm(p - p[0], axis=1)))
 
 
@@ -539,7 +496,7 @@ def trajectory_metrics(t, positions, *, outbound_return_split: int | None = None
         ``references`` is given.
     """
     t = np.asarray(t, dtype=float)
-    p = _as_path(positions, min_len=5)
+    p = as_path(positions, min_len=5)
     if t.shape != (len(p),):
         raise ValueError(f"t must have shape ({len(p)},), got {t.shape}")
     dt = np.diff(t)
@@ -557,19 +514,10 @@ def trajectory_metrics(t, positions, *, outbound_return_split: int | None = None
             raise ValueError(f"outbound_return_split {split} must lie in [1, {len(p) - 2}]")
     out_and_back = 1 <= split <= len(p) - 2
     out, back = p[:split + 1], p[split:]
-    peak, peak_time = peak_speed(p, rate)
-    r2, rms = minimum_jerk_fit(p, rate)
     result = {
         "duration_s": float(t[-1] - t[0]),
         "path_length_m": path_length(p),
-        "peak_speed_m_s": peak,
-        "peak_speed_relative_time": peak_time,
-        "n_speed_peaks": float(speed_peaks(p, rate)),
-        "sparc": sparc(p, rate),
-        "ldlj": ldlj(p, rate),
-        "min_jerk_r2": r2,
-        "min_jerk_rms_m_s": rms,
-        "curvature_median_1_m": curvature(p, rate),
+        **kinematic_measures(p, rate),
         "straightness": straightness(p),
         "split_index": float(split),
     }
@@ -587,147 +535,3 @@ def trajectory_metrics(t, positions, *, outbound_return_split: int | None = None
     if references is not None:
         result["dtw_nearest_m"] = dtw_to_nearest(p, references)[0]
     return result
-
-
-def read_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray]:
-    """Read a path from a CSV with header ``t,x,y,z`` (seconds, metres).
-
-    Parameters
-    ----------
-    path : str or Path
-
-    Returns
-    -------
-    t : ndarray, shape (N,), seconds, strictly increasing and uniform.
-    positions : ndarray, shape (N, 3), metres.
-
-    Raises
-    ------
-    DataError
-        Missing columns, a value that is not a finite number (row and column named), fewer than
-        5 rows, time not strictly increasing or not uniform (row named).
-    """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(path, f"cannot read the file ({exc})") from exc
-    rows = list(csv.reader(text.splitlines()))
-    if not rows:
-        raise DataError(path, "the file is empty", expected="a header t,x,y,z")
-    header = [h.strip() for h in rows[0]]
-    missing = [c for c in ("t", "x", "y", "z") if c not in header]
-    if missing:
-        raise DataError(path, f"missing column(s) {', '.join(missing)}", row=1,
-                        expected="a header with t,x,y,z")
-    index = {c: header.index(c) for c in ("t", "x", "y", "z")}
-    values = []
-    for lineno, row in enumerate(rows[1:], start=2):
-        if not row or all(not cell.strip() for cell in row):
-            continue
-        record = []
-        for name, col in index.items():
-            cell = row[col].strip() if col < len(row) else ""
-            try:
-                value = float(cell)
-            except ValueError:
-                value = math.nan
-            if not math.isfinite(value):
-                raise DataError(path, f"value {cell!r} is not a finite number", row=lineno,
-                                column=name, expected="seconds for t, metres for x, y, z")
-            record.append(value)
-        values.append((lineno, record))
-    if len(values) < 5:
-        raise DataError(path, f"only {len(values)} data rows", expected="at least 5")
-    lines = np.array([v[0] for v in values])
-    data = np.array([v[1] for v in values])
-    t, positions = data[:, 0], data[:, 1:]
-    dt = np.diff(t)
-    bad = np.flatnonzero(dt <= 0)
-    if len(bad):
-        raise DataError(path, f"time {t[bad[0] + 1]} s does not increase", row=int(lines[bad[0] + 1]),
-                        column="t", expected="strictly increasing times")
-    step = float(np.median(dt))
-    uneven = np.flatnonzero(np.abs(dt - step) > 0.01 * step)
-    if len(uneven):
-        k = uneven[0] + 1
-        raise DataError(path, f"time step {dt[k - 1]:.6g} s differs from the median {step:.6g} s",
-                        row=int(lines[k]), column="t", expected="uniformly sampled times")
-    return t, positions
-
-
-# --- reference ranges over real trials --------------------------------------------------
-
-
-def human_reference_ranges(motions: Iterable, *, hand_node: int = 3) -> dict[str, tuple[float, float, float]]:
-    """5th, 50th and 95th percentiles of phase durations and hand kinematics over trials.
-
-    Events come from :func:`drinklib.prep.segmentation.detect_events`; trials it rejects
-    (``DataError``) are left out and counted under ``"n_rejected"``. Run it on the real UE-ADL
-    trials to get the targets, and on synthetic trials to compare.
-
-    Parameters
-    ----------
-    motions : iterable
-        Each item is an ``ArmMotion`` (anything with ``joints`` (N, 4, 3) m, body frame, and
-        ``rate_hz``; an optional ``path`` or ``info["path"]`` names it in errors) or a
-        ``(joints, rate_hz)`` pair.
-    hand_node : int
-        Node index of the hand (``NODE_NAMES``).
-
-    Returns
-    -------
-    dict of str to (p5, p50, p95)
-        ``reach_s``, ``drink_s``, ``return_s``, ``total_s`` (onset -> offset), seconds;
-        ``peak_speed_m_s`` (hand, whole movement); ``sparc`` and ``ldlj`` (hand speed, onset ->
-        offset), ``sparc_reach``; ``curvature_1_m`` (median over the moving part, onset ->
-        offset); ``n_speed_peaks``; ``straightness_reach`` (onset -> grasp);
-        ``mouth_height_m`` (hand z at the mouth event minus hand z at grasp);
-        ``hysteresis_area_m2`` and ``frechet_outbound_return_m`` between the outbound
-        (onset -> mouth) and the return (mouth -> offset) hand paths. Also ``n_trials`` and
-        ``n_rejected`` as (n, n, n).
-    """
-    from drinklib.prep.segmentation import detect_events, phase_durations_s
-
-    rows: dict[str, list[float]] = {}
-    n_ok = n_rejected = 0
-    for item in motions:
-        if isinstance(item, tuple):
-            joints, rate_hz, path = item[0], float(item[1]), None
-        else:
-            joints, rate_hz = item.joints, float(item.rate_hz)
-            info = getattr(item, "info", None) or {}
-            path = getattr(item, "path", None) or (info.get("path") if isinstance(info, Mapping) else None)
-        try:
-            events = detect_events(joints, rate_hz, path=path)
-        except DataError:
-            n_rejected += 1
-            continue
-        n_ok += 1
-        hand = np.asarray(joints, float)[events.onset:events.offset + 1, hand_node]
-        reach = np.asarray(joints, float)[events.onset:events.grasp + 1, hand_node]
-        reach_s, drink_s, return_s = phase_durations_s(events, rate_hz)
-        split = events.mouth - events.onset
-        values = {
-            "reach_s": reach_s, "drink_s": drink_s, "return_s": return_s,
-            "total_s": (events.offset - events.onset) / rate_hz,
-            "peak_speed_m_s": peak_speed(hand, rate_hz)[0],
-            "sparc": sparc(hand, rate_hz),
-            "sparc_reach": sparc(reach, rate_hz),
-            "ldlj": ldlj(hand, rate_hz),
-            "curvature_1_m": curvature(hand, rate_hz),
-            "n_speed_peaks": float(speed_peaks(hand, rate_hz)),
-            "straightness_reach": straightness(reach),
-            "mouth_height_m": float(joints[events.mouth, hand_node, 2] - joints[events.grasp, hand_node, 2]),
-            "hysteresis_area_m2": hysteresis_area(hand[:split + 1], hand[split:]),
-            "frechet_outbound_return_m": frechet_distance(resample_by_arc_length(hand[:split + 1]),
-                                                          resample_by_arc_length(hand[split:][::-1])),
-        }
-        for key, value in values.items():
-            rows.setdefault(key, []).append(float(value))
-    if n_ok == 0:
-        raise ValueError(f"no trial gave drinking events ({n_rejected} rejected)")
-    out = {key: tuple(float(x) for x in np.percentile(vals, [5, 50, 95])) for key, vals in rows.items()}
-    out["n_trials"] = (float(n_ok),) * 3
-    out["n_rejected"] = (float(n_rejected),) * 3
-    return out

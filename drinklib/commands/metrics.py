@@ -6,7 +6,9 @@ import json
 import math
 from pathlib import Path
 
+from drinklib.analysis.metrics import trajectory_metrics
 from drinklib.fileio import atomic_write_text
+from drinklib.io.trajectory_csv import read_trajectory_csv
 
 
 def add_parser(subparsers) -> None:
@@ -15,13 +17,12 @@ def add_parser(subparsers) -> None:
         description="Compute SPARC, LDLJ, speed peaks, minimum-jerk fit, curvature, straightness "
                     "and hysteresis for a CSV with header t,x,y,z (seconds, metres).")
     parser.add_argument("--traj", type=Path, required=True, help="CSV with columns t,x,y,z")
-    parser.add_argument("--json", type=Path, default=None, help="write the metrics here")
+    parser.add_argument("--json", type=Path, default=None,
+                        help="write the metrics here (default: print only)")
     parser.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from drinklib.analysis.metrics import read_trajectory_csv, trajectory_metrics
-
     t, positions = read_trajectory_csv(args.traj)
     metrics = trajectory_metrics(t, positions)
     # Strict JSON has no NaN / Infinity: a metric undefined for this path (e.g. the out-and-back

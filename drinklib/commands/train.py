@@ -1,41 +1,162 @@
-"""``drinklib train``: train an STS-GCN drinking model into a run directory."""
+"""``drinklib train``: train an STS-GCN drinking model into a run directory.
+
+Every :class:`~drinklib.learn.run.TrainConfig` field can be set in a JSON file (``--config``);
+the options below override it, and the resolved config is written to ``OUT/train_config.json``
+with the run's other files, as one set (pass it back with ``--config`` to repeat the run).
+"""
 
 from __future__ import annotations
 
+import argparse
+import json
+from dataclasses import MISSING, fields
+from pathlib import Path
+
+import torch
+
+from drinklib.commands.arguments import float_in, int_in, nonnegative_int, positive_int
+from drinklib.errors import DataError
+from drinklib.learn.landmark_train import LandmarkConfig, train_landmarks
+from drinklib.learn.landmarks import VARIANTS as LANDMARK_VARIANTS
 from drinklib.learn.model import MODEL_NAMES
+from drinklib.learn.run import TrainConfig, paper_config
+from drinklib.learn.train import TRAIN_CONFIG_FILE, train
+
+_DEFAULTS = TrainConfig()
+
+
+def torch_device(text: str) -> str:
+    """Any torch device string (``cpu``, ``cuda``, ``cuda:1``, ``mps``, ...)."""
+    try:
+        return str(torch.device(text))
+    except RuntimeError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a torch device ({exc})") from None
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("train", help="train the autoregressive STS-GCN (or the one-shot "
-                                            "ablation) on a dataset NPZ")
+    p = subparsers.add_parser(
+        "train", help="train the autoregressive STS-GCN (or the one-shot ablation) on a dataset NPZ",
+        description="Train a drinking model on a dataset NPZ into a run directory (model.pt, "
+                    "config.json, log.csv, train_config.json). Settings come from TrainConfig's "
+                    "defaults, then --config, then the options given here.")
     p.add_argument("--data", required=True, help="dataset .npz from drinklib preprocess")
-    p.add_argument("--out", required=True, help="run directory to write")
-    p.add_argument("--model", choices=MODEL_NAMES, default="ar-stsgcn")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--epochs", type=int, default=None, help="maximum epochs")
-    p.add_argument("--batch-size", type=int, default=None)
-    p.add_argument("--lr", type=float, default=None)
-    p.add_argument("--teacher-forcing", type=float, default=None,
-                   help="initial scheduled-sampling probability (0 = pure rollout)")
-    p.add_argument("--holdout-participants", nargs="*", default=[],
-                   help="participants kept out of training and validation (the test set)")
-    p.add_argument("--holdout-bottles", nargs="*", type=int, default=[],
-                   help="bottle grid indices kept out (synthetic grid)")
-    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
-    p.add_argument("--resume", action="store_true", help="continue from RUN_DIR/checkpoint.pt")
+    p.add_argument("--out", required=True, type=Path, help="run directory to write")
+    p.add_argument("--config", type=Path, default=None,
+                   help="JSON object of TrainConfig fields (any of: "
+                        + ", ".join(f.name for f in fields(TrainConfig)) + ")")
+    p.add_argument("--model", choices=MODEL_NAMES, default=None,
+                   help=f"model (default: {_DEFAULTS.model})")
+    p.add_argument("--seed", type=nonnegative_int, default=None,
+                   help=f"seeds init, dropout, shuffling and the validation split "
+                        f"(default: {_DEFAULTS.seed})")
+    p.add_argument("--epochs", type=positive_int, default=None,
+                   help=f"maximum epochs (default: {_DEFAULTS.epochs})")
+    p.add_argument("--batch-size", type=positive_int, default=None,
+                   help=f"trials per batch (default: {_DEFAULTS.batch_size})")
+    p.add_argument("--lr", type=float_in(1e-8, 10.0), default=None,
+                   help=f"Adam learning rate (default: {_DEFAULTS.lr})")
+    p.add_argument("--teacher-forcing", type=float_in(0.0, 1.0), default=None,
+                   help="initial scheduled-sampling probability (0 = pure rollout) "
+                        f"(default: {_DEFAULTS.teacher_forcing})")
+    p.add_argument("--holdout-participants", nargs="*", default=None,
+                   help="participants kept out of training and validation (the test set) "
+                        "(default: none)")
+    p.add_argument("--holdout-bottles", nargs="*", type=int_in(0, 5), default=None,
+                   help="bottle grid indices kept out (synthetic grid) (default: none)")
+    p.add_argument("--device", type=torch_device, default=None,
+                   help=f"any torch device string, e.g. cpu, cuda, cuda:1, mps "
+                        f"(default: {_DEFAULTS.device})")
+    p.add_argument("--condition", choices=("reach", "landmarks"), default="reach",
+                   help="what the model is given: the observed reach (the paper's AR-STS-GCN), or "
+                        "landmarks only (start, grasp, mouth, segment lengths -> all 150 frames "
+                        "and the phase durations, drinklib.learn.landmarks); with landmarks "
+                        "--model, --config, --batch-size, --teacher-forcing, --device and "
+                        "--resume do not apply")
+    p.add_argument("--variant", choices=LANDMARK_VARIANTS, default=LandmarkConfig.variant,
+                   help="landmark generator variant (--condition landmarks; chosen on validation "
+                        "participants, see README)")
+    p.add_argument("--paper-config", action="store_true",
+                   help="start from Lee & Spiers' configuration (autoregressive STS-GCN with "
+                        "BatchNorm and absolute-position output, MPJPE loss only; "
+                        "drinklib.learn.run.paper_config) instead of the default model; "
+                        "--config and the options above still override it")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
-    from drinklib.learn.train import TrainConfig, train
+def _field_error(name: str, value, default) -> str | None:
+    """What TrainConfig field ``name`` (default ``default``) expects when ``value`` does not fit
+    its type, else None."""
+    if isinstance(default, bool):
+        return None if isinstance(value, bool) else "true or false"
+    if isinstance(value, bool):
+        return "a number" if not isinstance(default, (str, tuple, dict)) else None
+    if name == "smooth_velocity":
+        return None if value is None or isinstance(value, (int, float)) else "a number or null"
+    if name == "model_config":
+        return None if value is None or isinstance(value, dict) else \
+            "an object of ModelConfig fields or null"
+    if isinstance(default, int) and not isinstance(default, bool):
+        return None if isinstance(value, int) else "an integer"
+    if isinstance(default, float):
+        return None if isinstance(value, (int, float)) else "a number"
+    if isinstance(default, tuple):
+        return None if isinstance(value, list) else "a list"
+    if isinstance(default, dict):
+        return None if isinstance(value, dict) else "an object of ModelConfig fields"
+    return None if isinstance(value, str) else "a string"
 
-    overrides = {k: v for k, v in {"epochs": args.epochs, "batch_size": args.batch_size,
-                                   "lr": args.lr, "teacher_forcing": args.teacher_forcing}.items()
-                 if v is not None}
-    config = TrainConfig(model=args.model, seed=args.seed, device=args.device,
-                         holdout_participants=tuple(args.holdout_participants),
-                         holdout_bottles=tuple(args.holdout_bottles), **overrides)
+
+def read_config_file(path: Path) -> dict:
+    """The TrainConfig fields in JSON file ``path``, checked: a JSON object, known field names,
+    values of the field's type (lists for tuples)."""
+    try:
+        values = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise DataError(path, f"cannot read JSON ({exc})", expected="a JSON object") from None
+    if not isinstance(values, dict):
+        raise DataError(path, f"holds a JSON {type(values).__name__}",
+                        expected="a JSON object of TrainConfig fields")
+    defaults = {f.name: (f.default if f.default is not MISSING else f.default_factory())
+                for f in fields(TrainConfig)}
+    for name, value in values.items():
+        if name not in defaults:
+            raise DataError(path, f"unknown field {name!r}", column=name,
+                            expected="one of " + ", ".join(defaults))
+        expected = _field_error(name, value, defaults[name])
+        if expected:
+            raise DataError(path, f"field {name!r} is {json.dumps(value)}", column=name,
+                            expected=expected)
+    return values
+
+
+def _train_landmarks(args) -> int:
+    given = {"seed": args.seed, "epochs": args.epochs, "lr": args.lr,
+             "holdout_participants": args.holdout_participants,
+             "holdout_bottles": args.holdout_bottles}
+    config = LandmarkConfig(variant=args.variant,
+                            **{k: v for k, v in given.items() if v is not None})
+    out = train_landmarks(config, args.data, args.out)
+    print(f"landmarks run written to {out} ({config.variant})")
+    return 0
+
+
+def run(args) -> int:
+    if args.condition == "landmarks":
+        return _train_landmarks(args)
+    values = paper_config().to_dict() if args.paper_config else {}
+    values |= read_config_file(args.config) if args.config else {}
+    given = {"model": args.model, "seed": args.seed, "device": args.device, "epochs": args.epochs,
+             "batch_size": args.batch_size, "lr": args.lr, "teacher_forcing": args.teacher_forcing,
+             "holdout_participants": args.holdout_participants,
+             "holdout_bottles": args.holdout_bottles}
+    values |= {k: v for k, v in given.items() if v is not None}
+    try:
+        config = TrainConfig(**values)
+    except (TypeError, ValueError) as exc:
+        raise DataError(args.config or "command line", str(exc),
+                        expected="valid TrainConfig values") from None
     out = train(config, args.data, args.out, resume=args.resume, progress=not args.quiet)
-    print(f"run written to {out}")
+    print(f"run written to {out} (resolved config: {Path(out) / TRAIN_CONFIG_FILE})")
     return 0

@@ -1,2 +1,4 @@
-"""File formats drinklib reads and writes: MetaMotion IMU CSVs (:mod:`drinklib.io.metamotion`) and
-the UE-ADL Vicon database (:mod:`drinklib.io.ue_adl`)."""
+"""File formats drinklib reads and writes: MetaMotion IMU CSVs (:mod:`drinklib.io.metamotion`; a trial's
+session.json and clock alignment: :mod:`drinklib.io.metamotion_session`),
+the UE-ADL Vicon database (:mod:`drinklib.io.ue_adl`), C3D marker files (:mod:`drinklib.io.c3d`) and the plain ``t,x,y,z`` path CSV
+(:mod:`drinklib.io.trajectory_csv`)."""

@@ -22,13 +22,17 @@ z ~ 0.35 m), which :mod:`drinklib.reconstruct.mocap` relies on.
 from __future__ import annotations
 
 import io
+import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+import openpyxl
+import pandas as pd
 
 from drinklib.errors import DataError
+from drinklib.fileio import existing_directory, find_files
 from drinklib.signals import fill_gaps, find_gaps
 
 CLUSTERS = ("SHO", "UAR", "LAR", "HAN")
@@ -39,8 +43,19 @@ CLUSTER_SIZE = 4
 MAX_GAP_S = 0.2
 """Longest run of missing samples of a required marker that is filled (PCHIP); longer -> DataError."""
 
+RATE_RANGE_HZ = (1.0, 10000.0)
+"""Plausible Vicon frame rates, Hz; outside is a damaged rate row."""
+
+MAX_COORDINATE_M = 20.0
+"""m; no marker of a lab recording lies farther from the lab origin."""
+
 _UNIT_SCALE = {"mm": 1e-3, "m": 1.0}
-_TRIAL_NAME = re.compile(r"^(?P<participant>.+?)D(?P<hand>[RL])(?P<trial>\d+)\.csv$", re.IGNORECASE)
+TASK_LETTERS = {"drink": "D", "comb": "C"}
+"""Task -> the letter UE-ADL trial names carry before the hand (``ADL003DR2``, ``ADL003CL1``)."""
+
+_TRIAL_NAME = re.compile(rf"^(?P<participant>.+?)(?P<task>[{''.join(TASK_LETTERS.values())}])(?P<hand>[RL])"
+                         r"(?P<trial>\d+)\.(csv|c3d)$", re.IGNORECASE)
+_STATIC_NAME = re.compile(r"^(?P<participant>.+?)_static\.(csv|c3d)$", re.IGNORECASE)
 _AXES = ("X", "Y", "Z")
 
 
@@ -68,6 +83,9 @@ class MocapTrial:
     filled : dict[str, list[tuple[int, int]]]
         Marker -> filled gaps as Vicon frame ranges ``(first, last)`` (inclusive); only markers
         that had gaps filled appear.
+    task : str
+        ``"drink"`` or ``"comb"`` (:data:`TASK_LETTERS`), or ``"static"`` for a static calibration trial
+        (then ``hand`` is ``"RL"``: both arms, no acting hand).
     """
 
     path: Path
@@ -78,6 +96,7 @@ class MocapTrial:
     frame: np.ndarray
     markers: dict[str, np.ndarray]
     filled: dict[str, list[tuple[int, int]]] = field(default_factory=dict)
+    task: str = "drink"
 
     @property
     def n_frames(self) -> int:
@@ -128,12 +147,42 @@ class ParticipantInfo:
         return self.segment_lengths_m[f"{hand}UA"], self.segment_lengths_m[f"{hand}LA"]
 
 
-def parse_trial_name(path) -> tuple[str, str, int] | None:
-    """``(participant, hand, trial)`` from a name like ``ADL003DL2.csv``; None if it does not match."""
+def parse_trial_name(path) -> tuple[str, str, int, str] | None:
+    """``(participant, hand, trial, task)`` from a name like ``ADL003DL2.csv`` (task ``"drink"``) or
+    ``ADL003CR1.csv`` (``"comb"``), ``.csv`` or ``.c3d``; None if it does not match."""
     m = _TRIAL_NAME.match(Path(path).name)
     if m is None or m.group("participant").lower().endswith("angles"):
         return None
-    return m.group("participant"), m.group("hand").upper(), int(m.group("trial"))
+    task = next(t for t, letter in TASK_LETTERS.items() if letter == m.group("task").upper())
+    return m.group("participant"), m.group("hand").upper(), int(m.group("trial")), task
+
+
+def trial_identity(path: Path, participant: str | None, hand: str | None, trial: int | None, *,
+                   suffix: str = ".csv") -> tuple[str, str, int, str]:
+    """``(participant, hand, trial, task)`` of a trajectory file: from its UE-ADL style name
+    (:func:`parse_trial_name`) unless given (explicit values win); task ``"drink"`` for a name
+    that does not match. ``hand`` comes back upper-case.
+
+    Raises
+    ------
+    DataError
+        The identity cannot be told (``suffix`` is the file type the message's example names), or
+        the hand is not ``"R"``/``"L"``.
+    """
+    parsed = parse_trial_name(path)
+    task = "drink"
+    if parsed is not None:
+        participant = participant or parsed[0]
+        hand = hand or parsed[1]
+        trial = parsed[2] if trial is None else trial
+        task = parsed[3]
+    if participant is None or hand is None or trial is None:
+        raise DataError(path, "cannot tell participant, hand and trial from the file name",
+                        expected=f"a name like ADL003DR2{suffix}, or participant=, hand=, trial= passed")
+    hand = hand.upper()
+    if hand not in ("R", "L"):
+        raise DataError(path, f"hand {hand!r}", expected="'R' or 'L'")
+    return participant, hand, trial, task
 
 
 def required_markers(hand: str) -> tuple[str, ...]:
@@ -183,22 +232,17 @@ def read_vicon_csv(path, *, participant: str | None = None, hand: str | None = N
         (marker and frame range).
     """
     path = Path(path)
-    parsed = parse_trial_name(path)
-    if parsed is not None:
-        participant = participant or parsed[0]
-        hand = hand or parsed[1]
-        trial = parsed[2] if trial is None else trial
-    if participant is None or hand is None or trial is None:
-        raise DataError(path, "cannot tell participant, hand and trial from the file name",
-                        expected="a name like ADL003DR2.csv, or participant=, hand=, trial= passed")
-    hand = hand.upper()
-    if hand not in ("R", "L"):
-        raise DataError(path, f"hand {hand!r}", expected="'R' or 'L'")
+    participant, hand, trial, task = trial_identity(path, participant, hand, trial)
 
     try:
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise DataError(path, f"not UTF-8 text ({exc.reason})", expected="a Vicon Nexus CSV export") from exc
+        raise DataError(path, f"not UTF-8 text ({exc.reason})", expected="a Vicon Nexus CSV export") from None
+    except OSError as exc:
+        raise DataError(path, f"cannot read file ({exc.strerror})", expected="a Vicon Nexus CSV export") from None
+    if "\x00" in text:
+        raise DataError(path, "NUL byte (binary file?)", row=text[:text.index("\x00")].count("\n") + 1,
+                        expected="a Vicon Nexus CSV export")
     lines = text.splitlines()
     start = next((i for i, line in enumerate(lines) if line.strip().strip(",") == "Trajectories"), None)
     if start is None:
@@ -218,8 +262,9 @@ def read_vicon_csv(path, *, participant: str | None = None, hand: str | None = N
         rate_hz = float(rate_field)
     except ValueError:
         rate_hz = float("nan")
-    if not np.isfinite(rate_hz) or rate_hz <= 0:
-        raise DataError(path, f"rate {rate_field!r}", row=row_of(rate_i), expected="a positive sampling rate in Hz")
+    if not RATE_RANGE_HZ[0] <= rate_hz <= RATE_RANGE_HZ[1]:
+        raise DataError(path, f"rate {rate_field!r}", row=row_of(rate_i),
+                        expected=f"a positive sampling rate in Hz, {RATE_RANGE_HZ[0]:g}..{RATE_RANGE_HZ[1]:g}")
 
     name_fields = lines[names_i].split(",")
     axis_fields = lines[axes_i].split(",")
@@ -286,15 +331,54 @@ def read_vicon_csv(path, *, participant: str | None = None, hand: str | None = N
     frame = frame_col.astype(int)
 
     xyz = values[:, 2:] * np.asarray(scales)
+    _check_marker_values(path, xyz, names, frame, first_data)
     markers = {name: xyz[:, 3 * k:3 * k + 3] for k, name in enumerate(names)}
 
     required = required_markers(hand) if required is None else tuple(required)
+    missing = next((name for name in required if name not in markers), None)
+    if missing is not None:
+        raise DataError(path, "required marker not in the file", marker=missing,
+                        row=row_of(names_i), expected=f"all of {', '.join(required)}")
+    filled = fill_required_gaps(path, markers, frame, rate_hz, required, max_gap_s)
+    return MocapTrial(path=path, participant=participant, hand=hand, trial=int(trial), rate_hz=rate_hz,
+                      frame=frame, markers=markers, filled=filled, task=task)
+
+
+def fill_required_gaps(path, markers: dict[str, np.ndarray], frame: np.ndarray, rate_hz: float,
+                       required: tuple[str, ...], max_gap_s: float = MAX_GAP_S) -> dict[str, list[tuple[int, int]]]:
+    """Fill the short gaps of the ``required`` markers in place; refuse a longer one.
+
+    Interior gaps are filled by PCHIP (:func:`drinklib.signals.fill_gaps`); a gap at either end
+    of at most ``max_gap_s`` is held at the nearest recorded sample.  Shared by every marker
+    reader (Vicon CSV, C3D) so all of them treat occlusions alike.
+
+    Parameters
+    ----------
+    path : path
+        The file, named in errors.
+    markers : dict[str, ndarray]
+        Marker -> (N, 3) positions, m, NaN = missing; the required ones are replaced by filled copies.
+    frame : ndarray, shape (N,), int
+        Frame numbers, named in errors.
+    rate_hz : float
+    required : tuple of str
+        Markers that must be complete after filling (all must be keys of ``markers``).
+    max_gap_s : float
+        Longest gap that is filled, seconds.
+
+    Returns
+    -------
+    dict
+        Marker -> filled gaps as frame ranges ``(first, last)`` (inclusive).
+
+    Raises
+    ------
+    DataError
+        A gap longer than ``max_gap_s`` (marker and frame range).
+    """
     max_gap = int(round(max_gap_s * rate_hz))
     filled = {}
     for name in required:
-        if name not in markers:
-            raise DataError(path, "required marker not in the file", marker=name,
-                            row=row_of(names_i), expected=f"all of {', '.join(required)}")
         x = markers[name]
         gaps = find_gaps(x)
         if not gaps:
@@ -310,16 +394,26 @@ def read_vicon_csv(path, *, participant: str | None = None, hand: str | None = N
             x[gap.start:gap.stop] = x[src]
         markers[name] = x
         filled[name] = [(int(frame[g.start]), int(frame[g.stop - 1])) for g in gaps]
+    return filled
 
-    return MocapTrial(path=path, participant=participant, hand=hand, trial=int(trial), rate_hz=rate_hz,
-                      frame=frame, markers=markers, filled=filled)
+
+def _check_marker_values(path: Path, xyz: np.ndarray, names: list[str], frame: np.ndarray,
+                         first_data: int) -> None:
+    """Refuse ``inf`` and positions farther than :data:`MAX_COORDINATE_M` from the lab origin
+    (after the unit row's scaling): the Kabsch SVD of the reconstruction hangs on 1e300 and fails
+    on inf, and millimetre values labelled ``m`` would make a 274 m upper arm."""
+    bad = np.isinf(xyz) | (np.abs(np.nan_to_num(xyz)) > MAX_COORDINATE_M)
+    if bad.any():
+        i, j = (int(v[0]) for v in np.nonzero(bad))
+        raise DataError(path, f"position {xyz[i, j]:.6g} m", row=first_data + i + 1, frame=int(frame[i]),
+                        marker=names[j // 3], column=_AXES[j % 3],
+                        expected=f"finite metres within {MAX_COORDINATE_M:g} m of the lab origin "
+                                 "(millimetres labelled 'm'?)")
 
 
 def _parse_numbers(path: Path, data_lines: list[str], first_data: int, n_cols: int,
                    names: list[str]) -> np.ndarray:
     """(rows, n_cols) float array; empty fields -> NaN; a non-numeric field -> DataError (row, column)."""
-    import pandas as pd
-
     try:
         table = pd.read_csv(io.StringIO("\n".join(data_lines)), header=None, names=range(n_cols),
                             dtype=float, na_values=[""], keep_default_na=False, engine="c")
@@ -340,21 +434,63 @@ def _parse_numbers(path: Path, data_lines: list[str], first_data: int, n_cols: i
                     expected="comma-separated numbers")
 
 
-def find_drinking_trials(root) -> list[Path]:
-    """Every drinking-trial trajectory CSV under ``root``, sorted.
+def find_trials(root, task: str = "drink", suffix: str = ".csv") -> list[Path]:
+    """Every trajectory file of ``task`` (:data:`TASK_LETTERS`) under ``root``, sorted.
 
-    Matches ``*D{R,L}<n>.csv`` at any depth (any number of participants and trials) and skips the
-    processed ``...angles.csv`` files.
+    ``suffix`` is ``.csv`` (Vicon CSV exports) or ``.c3d``.
+
+    Matches ``*D{R,L}<n>.csv`` (drinking) or ``*C{R,L}<n>.csv`` (combing hair) at any depth (any
+    number of participants and trials) and skips the processed ``...angles.csv`` files.
 
     Raises
     ------
     DataError
         ``root`` is not a directory.
     """
-    root = Path(root)
-    if not root.is_dir():
-        raise DataError(root, "not a directory", expected="the UE-ADL data folder")
-    return sorted(p for p in root.rglob("*.csv") if p.is_file() and parse_trial_name(p) is not None)
+    root = existing_directory(root, "the UE-ADL data folder")
+    if task not in TASK_LETTERS:
+        raise ValueError(f"unknown task {task!r}; expected one of {tuple(TASK_LETTERS)}")
+    # find_files, not rglob: a symlinked participant folder must be read, not silently skipped.
+    return [p for p in find_files(root, f"*{suffix}")
+            if (parsed := parse_trial_name(p)) is not None and parsed[3] == task]
+
+
+def static_trial_participant(path) -> str | None:
+    """The participant of a static-trial name ``<participant>_static.csv`` (or ``.c3d``); None otherwise."""
+    m = _STATIC_NAME.match(Path(path).name)
+    return m.group("participant") if m else None
+
+
+def find_static_trial(directory, participant: str, suffix: str = ".csv") -> Path | None:
+    """The static calibration trial ``<participant>_static<suffix>`` in ``directory`` (any case); None if absent."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        return None
+    return next((p for p in sorted(directory.iterdir()) if p.suffix.lower() == suffix
+                 and (static_trial_participant(p) or "").lower() == participant.lower()), None)
+
+
+def read_static_trial(path, participant: str | None = None) -> MocapTrial:
+    """Read a static calibration trial (``ADLxxx_static.csv``): every marker as recorded (NaN gaps).
+
+    Returns
+    -------
+    MocapTrial
+        ``task="static"``, ``hand="RL"`` (both arms), ``trial=0``; positions in metres, lab frame.
+
+    Raises
+    ------
+    DataError
+        The file problems :func:`read_vicon_csv` reports, or a name that is not
+        ``<participant>_static.csv`` when ``participant`` is not given.
+    """
+    path = Path(path)
+    participant = participant or static_trial_participant(path)
+    if participant is None:
+        raise DataError(path, "cannot tell the participant from the file name",
+                        expected="a name like ADL003_static.csv, or participant= passed")
+    trial = read_vicon_csv(path, participant=participant, hand="R", trial=0, required=())
+    return replace(trial, hand="RL", task="static")
 
 
 _INFO_COLUMNS = ("Participant", "Age", "Gender", "Height", "Weight", "HandednessScore",
@@ -372,8 +508,6 @@ def read_adl_info(path) -> dict[str, ParticipantInfo]:
     DataError
         Unreadable workbook, a missing column, or a non-numeric / implausible value (row, column).
     """
-    import openpyxl
-
     path = Path(path)
     try:
         wb = openpyxl.load_workbook(path, read_only=True, data_only=True)
@@ -433,3 +567,32 @@ def read_adl_info(path) -> dict[str, ParticipantInfo]:
             notes=None if notes_col is None or notes_col >= len(row) or row[notes_col] is None else str(row[notes_col]),
         )
     return out
+
+
+DATA_ENV = "DRINKLIB_DATA"
+"""Environment variable naming the UE-ADL folder itself (the one holding ``ADLinfo.xlsx``)."""
+SHARED_ENV = "DRINKLIB_SHARED"
+"""Environment variable naming the folder *above* ``data/ue-adl`` (default: ``../shared`` beside
+the repository, the layout of the project's own machines); kept for the test set-up."""
+GET_DATA_HINT = ("get it with `make data` (clones the public MiaH-kin/UE_ADLdatabase into "
+                 "data/ue-adl) or set DRINKLIB_DATA to your UE-ADL folder")
+_REPO = Path(__file__).resolve().parents[2]
+
+
+def ue_adl_search_path() -> list[Path]:
+    """The places :func:`find_ue_adl_root` looks for the UE-ADL database, in order.
+
+    1. ``$DRINKLIB_DATA`` (the UE-ADL folder itself): when set, the only place (a wrong setting
+       is reported rather than silently replaced by another copy);
+    2. ``data/ue-adl`` in the repository (where ``make data`` clones it);
+    3. ``$DRINKLIB_SHARED/data/ue-adl``, by default ``../shared/data/ue-adl`` beside the repository.
+    """
+    if os.environ.get(DATA_ENV):
+        return [Path(os.environ[DATA_ENV]).expanduser()]
+    shared = Path(os.environ.get(SHARED_ENV) or _REPO.parent / "shared").expanduser()
+    return [_REPO / "data" / "ue-adl", shared / "data" / "ue-adl"]
+
+
+def find_ue_adl_root() -> Path | None:
+    """The first folder of :func:`ue_adl_search_path` that holds ``ADLinfo.xlsx``; None if none does."""
+    return next((p for p in ue_adl_search_path() if (p / "ADLinfo.xlsx").is_file()), None)

@@ -5,6 +5,12 @@ frame (frames 0..29 reach, 30..149 drink), and ``predict(reach) -> drink`` with
 ``reach: (B, 30, 4, 3)`` and ``drink: (B, 120, 4, 3)``, metres, body frame.
 
 * :class:`HoldLastPose` — the grasp pose held for 120 frames (lower bound on effort).
+* :class:`MeanTemplate` — the training drinks' mean displacement from their grasp pose, added
+  to the observed grasp pose (no learning; the reach is used only through its last frame).
+* :class:`KNNTemplate` — the same mean over the k training drinks whose reaches are closest;
+  k is chosen by leave-one-participant-out inside the training trials.
+* :class:`BodyScaledTemplate` — the mean template of arm-length-normalised displacements,
+  rescaled by the trial's own arm length (median segment lengths over its reach).
 * :class:`NearestNeighbour` — the training demo whose reach is closest (Euclidean over all
   30 x 4 x 3 coordinates); its drink, translated by the difference of the grasp poses.
 * :class:`ProMPBaseline` — a ProMP (Paraschos et al. 2013; ``movement_primitives.ProMP``) over the
@@ -22,7 +28,14 @@ import numpy as np
 from movement_primitives.dmp import DMP
 from movement_primitives.promp import ProMP
 
+from sklearn.model_selection import LeaveOneGroupOut
+
 from drinklib.conventions import N_DRINK, N_REACH, N_SAMPLES
+from drinklib.prep.segmentation import HAND, mouth_frame
+
+KNN_CANDIDATES = (1, 2, 3, 5, 8, 13, 21, 34, 55)
+"""Neighbour counts :class:`KNNTemplate` chooses among (Fibonacci, 1 to about half of the ~90
+training trials of a UE-ADL fold)."""
 
 
 def _check(joints: np.ndarray, frames: int, what: str) -> np.ndarray:
@@ -55,6 +68,161 @@ class HoldLastPose(Baseline):
     def predict(self, reach):
         reach = _check(reach, N_REACH, "reach")
         return np.repeat(reach[:, -1:], N_DRINK, axis=1)
+
+
+def grasp_displacements(train_joints: np.ndarray) -> np.ndarray:
+    """Each training drink relative to its own grasp pose (last reach frame), per joint.
+
+    Parameters
+    ----------
+    train_joints : ndarray (N, 150, V, 3), metres, body frame.
+
+    Returns
+    -------
+    ndarray (N, 120, V, 3), metres: ``drink[t, v] - reach[-1, v]``.
+    """
+    j = _check(train_joints, N_SAMPLES, "train_joints")
+    return j[:, N_REACH:] - j[:, N_REACH - 1:N_REACH]
+
+
+def arm_length(joints: np.ndarray) -> np.ndarray:
+    """Arm length per trial: sum of the median shoulder-elbow, elbow-wrist, wrist-hand distances.
+
+    Parameters
+    ----------
+    joints : ndarray (N, T, 4, 3), metres (any frames of the trial, e.g. the 30-frame reach).
+
+    Returns
+    -------
+    ndarray (N,), metres.
+    """
+    j = np.asarray(joints, dtype=np.float64)
+    segments = np.linalg.norm(np.diff(j, axis=2), axis=-1)      # (N, T, 3) consecutive nodes
+    return np.median(segments, axis=1).sum(axis=1)
+
+
+def reach_features(reach: np.ndarray) -> np.ndarray:
+    """Reaches relative to their first-frame shoulder, flattened (the k-NN template's metric).
+
+    Parameters
+    ----------
+    reach : ndarray (N, 30, V, 3), metres, body frame.
+
+    Returns
+    -------
+    ndarray (N, 30 * V * 3), metres (frame, node, xyz order).
+    """
+    r = np.asarray(reach, dtype=np.float64)
+    return (r - r[:, :1, :1]).reshape(len(r), -1)
+
+
+class MeanTemplate(Baseline):
+    """The training drinks' mean displacement from the grasp pose, added to the observed grasp.
+
+    Attributes after ``fit``: ``template_`` (120, V, 3) metres, relative to the grasp pose.
+    """
+
+    name = "mean-template"
+
+    def fit(self, train_joints, **kwargs):
+        self.template_ = grasp_displacements(train_joints).mean(axis=0)
+        return self
+
+    def predict(self, reach):
+        reach = _check(reach, N_REACH, "reach")
+        return reach[:, -1:] + self.template_[None]
+
+
+class KNNTemplate(Baseline):
+    """Mean displacement of the k training drinks with the closest reaches, added to the grasp.
+
+    Reach distance: Euclidean over all 30 x V x 3 coordinates relative to the first-frame
+    shoulder (the frame the learned models see; the body frame's origin is not at the shoulder).
+    ``fit(..., groups=participant)`` chooses k among ``candidates`` by leave-one-participant-out
+    MPJPE inside the training trials (each held-out participant's reaches matched against the
+    other participants' trials); without groups (or with one group) k is ``candidates[0]``
+    unless ``k`` is given.
+
+    Parameters
+    ----------
+    k : int, optional
+        Fixed neighbour count (no selection).
+    candidates : tuple of int
+    scaled : bool
+        Average arm-length-normalised displacements and rescale them by the query's arm length
+        (:func:`arm_length` of its reach), as :class:`BodyScaledTemplate` does for the mean.
+    """
+
+    name = "knn-template"
+
+    def __init__(self, k: int | None = None, candidates: tuple = KNN_CANDIDATES,
+                 scaled: bool = False):
+        self.k = k
+        self.candidates = tuple(candidates)
+        self.scaled = scaled
+        if scaled:
+            self.name = "knn-scaled-template"
+
+    def fit(self, train_joints, *, groups=None, **kwargs):
+        j = _check(train_joints, N_SAMPLES, "train_joints")
+        self.reach_ = reach_features(j[:, :N_REACH])
+        self.disp_ = grasp_displacements(j)
+        if self.scaled:
+            self.disp_ = self.disp_ / arm_length(j[:, :N_REACH])[:, None, None, None]
+        self.validation_mm_ = {}
+        if self.k is not None:
+            self.k_ = int(self.k)
+        elif groups is None or len(set(np.asarray(groups).tolist())) < 2:
+            self.k_ = self.candidates[0]
+        else:
+            self.k_ = self._select_k(j, np.asarray(groups))
+        return self
+
+    def _select_k(self, j: np.ndarray, groups: np.ndarray) -> int:
+        err = {k: 0.0 for k in self.candidates}
+        for tr, va in LeaveOneGroupOut().split(j, groups=groups):
+            order = self._order(self.reach_[va], self.reach_[tr])
+            gain = arm_length(j[va, :N_REACH]) if self.scaled else np.ones(len(va))
+            for k in self.candidates:
+                pred = j[va, N_REACH - 1:N_REACH] + gain[:, None, None, None] * \
+                    self.disp_[tr][order[:, :k]].mean(axis=1)
+                err[k] += np.linalg.norm(pred - j[va, N_REACH:], axis=-1).mean() * len(va)
+        self.validation_mm_ = {k: 1000.0 * e / len(j) for k, e in err.items()}
+        return min(err, key=err.get)
+
+    @staticmethod
+    def _order(query: np.ndarray, bank: np.ndarray) -> np.ndarray:
+        """(B, N_bank) bank indices sorted by distance to each query (flattened reaches)."""
+        d = ((query[:, None, :] - bank[None]) ** 2).sum(axis=-1)
+        return np.argsort(d, axis=1, kind="stable")
+
+    def predict(self, reach):
+        reach = _check(reach, N_REACH, "reach")
+        k = min(self.k_, len(self.disp_))
+        idx = self._order(reach_features(reach), self.reach_)[:, :k]
+        gain = arm_length(reach) if self.scaled else np.ones(len(reach))
+        return reach[:, -1:] + gain[:, None, None, None] * self.disp_[idx].mean(axis=1)
+
+
+class BodyScaledTemplate(Baseline):
+    """Mean template of arm-length-normalised displacements, times the trial's arm length.
+
+    Each training drink's grasp displacement is divided by its trial's arm length
+    (:func:`arm_length` over the reach: the frames known at test time), averaged, and multiplied
+    by the query's arm length from its reach. With equal arm lengths it is :class:`MeanTemplate`.
+    """
+
+    name = "body-scaled-template"
+
+    def fit(self, train_joints, **kwargs):
+        j = _check(train_joints, N_SAMPLES, "train_joints")
+        length = arm_length(j[:, :N_REACH])
+        self.template_ = (grasp_displacements(j) / length[:, None, None, None]).mean(axis=0)
+        return self
+
+    def predict(self, reach):
+        reach = _check(reach, N_REACH, "reach")
+        return reach[:, -1:] + arm_length(reach)[:, None, None, None] * self.template_[None]
 
 
 class NearestNeighbour(Baseline):
@@ -141,8 +309,8 @@ class ProMPBaseline(Baseline):
 class DMPBaseline(Baseline):
     """Two DMPs per query: grasp -> mouth pose of the nearest demo, then back to the grasp pose.
 
-    ``fit`` needs ``mouth_frame``: the mouth event's index in the 120-frame drink of each
-    training trial (see :func:`mouth_frames`).
+    ``fit`` finds each training trial's mouth event with
+    :func:`drinklib.prep.segmentation.mouth_frame`.
 
     Parameters
     ----------
@@ -155,12 +323,11 @@ class DMPBaseline(Baseline):
     def __init__(self, n_weights_per_dim: int = 20):
         self.n_weights_per_dim = n_weights_per_dim
 
-    def fit(self, train_joints, *, mouth_frame=None, **kwargs):
+    def fit(self, train_joints, **kwargs):
         j = _check(train_joints, N_SAMPLES, "train_joints")
-        if mouth_frame is None:
-            raise ValueError("DMPBaseline.fit needs mouth_frame (N,) (see mouth_frames())")
         self.nn_ = NearestNeighbour().fit(j)
-        self.mouth_frame_ = np.clip(np.asarray(mouth_frame, dtype=int), 5, N_DRINK - 6)
+        # (N,) mouth event as an index into the 120-frame drink, kept 5 frames off its ends.
+        self.mouth_frame_ = np.clip(mouth_frame(j[:, :, HAND]) - N_REACH, 5, N_DRINK - 6)
         return self
 
     def _segment(self, demo: np.ndarray, start: np.ndarray, goal: np.ndarray, n: int):
@@ -203,32 +370,15 @@ class TrainedRunBaseline(Baseline):
         return self.run.generate(_check(reach, N_REACH, "reach"))
 
 
-def mouth_frames(events: np.ndarray) -> np.ndarray:
-    """Mouth event index within the time-normalised 120-frame drink.
-
-    Parameters
-    ----------
-    events : ndarray (N, 5) int
-        Source-rate onset, grasp, mouth, release, offset (``EVENT_NAMES`` order).
-
-    Returns
-    -------
-    ndarray (N,) int in [0, 119]: frame of the drink (grasp -> release, 120 samples) closest to
-    the mouth event.
-    """
-    events = np.asarray(events, dtype=float)
-    grasp, mouth, release = events[:, 1], events[:, 2], events[:, 3]
-    frac = (mouth - grasp) / np.maximum(release - grasp, 1.0)
-    return np.clip(np.round(frac * N_DRINK).astype(int) - 1, 0, N_DRINK - 1)
-
-
-def fit_baselines(train_joints: np.ndarray, events: np.ndarray) -> dict[str, Baseline]:
+def fit_baselines(train_joints: np.ndarray, groups=None) -> dict[str, Baseline]:
     """All non-learned baselines fitted on the same training trials.
 
     Parameters
     ----------
     train_joints : ndarray (N, 150, 4, 3), metres, body frame.
-    events : ndarray (N, 5) int, the trials' source-rate events.
+    groups : ndarray (N,) of str, optional
+        Participant of each training trial (k of the k-NN template is chosen by
+        leave-one-participant-out among them).
 
     Returns
     -------
@@ -236,7 +386,10 @@ def fit_baselines(train_joints: np.ndarray, events: np.ndarray) -> dict[str, Bas
     """
     return {
         HoldLastPose.name: HoldLastPose().fit(train_joints),
+        MeanTemplate.name: MeanTemplate().fit(train_joints),
+        KNNTemplate.name: KNNTemplate().fit(train_joints, groups=groups),
+        BodyScaledTemplate.name: BodyScaledTemplate().fit(train_joints),
         NearestNeighbour.name: NearestNeighbour().fit(train_joints),
         ProMPBaseline.name: ProMPBaseline().fit(train_joints),
-        DMPBaseline.name: DMPBaseline().fit(train_joints, mouth_frame=mouth_frames(events)),
+        DMPBaseline.name: DMPBaseline().fit(train_joints),
     }

@@ -1,42 +1,34 @@
-"""STS-GCN (Sofianos et al., ICCV 2021) and its autoregressive drinking variant (Lee & Spiers).
+"""The drinking models: STS-GCN (Sofianos et al., ICCV 2021), its autoregressive drinking variant
+(Lee & Spiers), the one-shot ablation and the siMLPe peer, on one metres-in / metres-out base.
 
-One readable file, in the spirit of nanoGPT. Tensor layout follows the reference implementation:
-``x: (B, C, T, V)`` with C = 3 coordinates, T frames and V = 4 arm nodes
-(``drinklib.conventions.NODE_NAMES``).
+One readable file, in the spirit of nanoGPT. Tensor layout follows the STS-GCN reference:
+``x: (B, C, T, V)``, C = 3 coordinates, T frames, V = 4 arm nodes (``NODE_NAMES``).
 
-* :class:`SpaceTimeGraphConv` — two learned adjacencies, spatial A (T, V, V) and temporal
-  B (V, T, T), no normalisation and no softmax, initialised uniform in +-1/sqrt(size).
-* :class:`EncoderLayer` — residual (1x1 conv + BatchNorm when channels change), graph conv, 1x1
-  conv, BatchNorm, Dropout(0.1), add residual, PReLU. Four of them: channels 3->64->32->64->3.
-* :class:`DecoderLayer` — "TCN": time is the channel axis, Conv2d 3x3 'same' over (C, V),
-  BatchNorm, PReLU; the first layer maps T_in -> T_out frames, later layers add a residual.
-  Five of them, as the paper says.
+* :class:`SpaceTimeGraphConv` — learned spatial A (T, V, V) and temporal B (V, T, T)
+  adjacencies, no normalisation or softmax, initialised uniform in +-1/sqrt(size).
+* :class:`EncoderLayer` — residual (1x1 conv + norm when channels change), graph conv, 1x1 conv,
+  norm, Dropout(0.1), add residual, PReLU; four of them, channels 3->64->32->64->3.
+* :class:`DecoderLayer` — "TCN": time as channels, Conv2d 3x3 'same' over (C, V), norm, PReLU;
+  the first maps T_in -> T_out frames, later ones add a residual; five, as the paper says.
 * :class:`STSGCN` — encoder + decoder, T_in -> T_out frames in one pass.
-* :class:`ARSTSGCN` — the paper's model: a 30 -> 30 STS-GCN rolled out 4 times, the last 30
-  frames (input or generated) being the next input, giving the 120-frame drink.
-* :class:`OneShotSTSGCN` — ablation: the same encoder, a decoder predicting 120 frames at once.
+* :class:`ARSTSGCN` — the paper's model: a 30 -> 30 STS-GCN rolled out 4 times (the last 30
+  frames, input or generated, are the next input) to the 120-frame drink.
+* :class:`OneShotSTSGCN` — the same encoder, a decoder predicting 120 frames at once.
+* :class:`SiMLPe` — the MLP network of :mod:`drinklib.learn.simlpe` (Guo et al. 2023).
 
-Two departures from the reference, both switchable in :class:`ModelConfig` (``norm="batch",
-residual_output=False`` is the reference network exactly):
+Departures from the reference, switchable in :class:`ModelConfig` (``norm="batch",
+residual_output=False`` is the reference network; :func:`drinklib.learn.run.paper_config`):
+``norm`` (BatchNorm trains each rollout step on its own batch statistics but generates with
+running averages of all four, and the generated drinks diverged to metres of validation MPJPE
+on UE-ADL; per-trial or no normalisation behaves alike in training and inference),
+``residual_output`` (the output is added to the last input frame, keeping chunks continuous),
+and, for the one-pass models, ``template`` (predict the residual over the k-NN template of the
+training drinks, :meth:`DrinkingModel.template`) and ``dct_coefficients`` (output projected on
+the lowest DCT frequencies, so jitter cannot be expressed).
 
-* ``norm`` — BatchNorm does not survive the autoregressive rollout: in training each of the four
-  steps is normalised with its own batch statistics, at inference all steps share running
-  averages of a mixture of the four input distributions, and the generated drinks diverged
-  (validation MPJPE of metres on UE-ADL, training loss fine). Per-trial normalisation or none
-  behaves the same in training and inference; the default is chosen on validation participants.
-* ``residual_output`` — the decoder output is added to the last input frame (the network predicts
-  displacements), which keeps consecutive 30-frame chunks continuous.
-
-Normalisation (stored with the model as buffers, so ``generate`` works in metres)
--------------------------------------------------------------------------------
-Positions are translated so that the shoulder of the first input frame is the origin, then
-divided by one scalar ``scale`` (m): the RMS distance of all training joints from that origin.
-Why: the shoulder of the first reach frame is known at test time (it is in the input), so the
-model sees every trial in the same place; the body frame is already aligned with the trunk, so
-no rotation is needed. One scalar, not per-axis statistics, keeps the MPJPE isotropic (an error in
-normalised units times ``scale`` is an error in metres). Per-participant arm-length scaling was
-rejected because it needs the participant's arm length at test time, which a robot user does not
-always provide.
+Normalisation (buffers stored with the model, so ``generate`` works in metres): positions minus
+the shoulder of the first input frame (known at test time), divided by one scalar ``scale`` (m),
+the RMS distance of all training joints from that origin. One scalar keeps the MPJPE isotropic.
 """
 
 from __future__ import annotations
@@ -48,9 +40,11 @@ import torch
 from torch import nn
 
 from drinklib.conventions import MODEL_INPUT_FRAMES, MODEL_OUTPUT_FRAMES, N_NODES, ROLLOUT_STEPS
+from drinklib.learn.simlpe import SiMLPeNet, dct_matrix
 
-MODEL_NAMES = ("ar-stsgcn", "stsgcn-oneshot")
+MODEL_NAMES = ("ar-stsgcn", "stsgcn-oneshot", "simlpe")
 NORMS = ("batch", "group", "none")
+TEMPLATES = ("none", "mean", "knn", "knn-scaled")
 
 
 @dataclass
@@ -79,16 +73,28 @@ class ModelConfig:
     decoder_kernel : int
         Square kernel of the decoder Conv2d (3).
     norm : str
-        Normalisation layers: ``"batch"`` (BatchNorm2d, the reference), ``"group"``
-        (GroupNorm with one group: per-trial statistics, so training and inference behave
-        alike) or ``"none"``. With BatchNorm the autoregressive rollout trains on per-step batch
-        statistics but generates with running averages over all four steps' distributions, and
-        its generated drinks diverged at evaluation (validation MPJPE of metres on UE-ADL).
+        ``"batch"`` (BatchNorm2d, the reference), ``"group"`` (GroupNorm, one group: per-trial
+        statistics) or ``"none"`` (see the module docstring for why not BatchNorm).
     residual_output : bool
         Add the last input frame to the decoder output, so the network predicts displacements
         from the current pose (Martinez et al. 2017's residual connection). Not in the STS-GCN
         reference (False reproduces it); with the autoregressive rollout it keeps the four steps
         continuous and stable (see the training report in the README/issue notes).
+    template : str
+        One-pass models only. ``"none"``; ``"mean"`` / ``"knn"``: the network predicts the
+        residual over the mean displacement from the grasp pose of all / the ``template_k``
+        training drinks whose reaches are closest (:class:`drinklib.learn.baselines.KNNTemplate`);
+        ``"knn-scaled"``: the same with arm-length-normalised displacements rescaled by the
+        trial's arm length (body-size normalisation).
+    template_k, template_trials : int
+        Neighbours and bank size; set by the trainer from the training trials (``"mean"``:
+        k = all of them; ``"knn"``: chosen by leave-one-participant-out inside them).
+    dct_coefficients : int
+        One-pass models only. 0: the network outputs frames; K > 0: its output is projected on
+        the K lowest frequencies of an orthonormal DCT-II over the 120 frames (as LTD / siMLPe
+        predict DCT coefficients), so frame-to-frame jitter cannot be expressed.
+    mlp_blocks : int
+        Temporal blocks of the siMLPe network (``name="simlpe"``).
     """
 
     name: str = "ar-stsgcn"
@@ -103,8 +109,20 @@ class ModelConfig:
     decoder_kernel: int = 3
     norm: str = "none"
     residual_output: bool = True
+    template: str = "none"
+    template_k: int = 0
+    template_trials: int = 0
+    dct_coefficients: int = 0
+    mlp_blocks: int = 6
 
     def __post_init__(self):
+        # A run config is user input (config.json): sizes must be positive integers before any
+        # tensor is shaped with them.
+        for key in ("input_frames", "output_frames", "rollout_steps", "n_nodes", "decoder_layers",
+                    "decoder_kernel", "mlp_blocks"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{key} = {value!r}; expected an integer >= 1")
         self.channels = tuple(int(c) for c in self.channels)
         if self.name not in MODEL_NAMES:
             raise ValueError(f"model name {self.name!r}; expected one of {MODEL_NAMES}")
@@ -112,6 +130,14 @@ class ModelConfig:
             raise ValueError(f"norm {self.norm!r}; expected one of {NORMS}")
         if self.channels[0] != 3 or self.channels[-1] != 3:
             raise ValueError(f"channels {self.channels} must start and end with 3 (x, y, z)")
+        if self.template not in TEMPLATES:
+            raise ValueError(f"template {self.template!r}; expected one of {TEMPLATES}")
+        if self.name == "ar-stsgcn" and (self.template != "none" or self.dct_coefficients):
+            raise ValueError("template and dct_coefficients apply to the one-pass models "
+                             "(stsgcn-oneshot, simlpe), not to the autoregressive rollout")
+        if not 0 <= self.dct_coefficients <= self.total_frames:
+            raise ValueError(f"dct_coefficients {self.dct_coefficients}; expected 0 (frames) "
+                             f"to {self.total_frames}")
 
     @property
     def total_frames(self) -> int:
@@ -153,24 +179,23 @@ class SpaceTimeGraphConv(nn.Module):
         bound_b = 1.0 / math.sqrt(self.B.size(1))
         nn.init.uniform_(self.A, -bound_a, bound_a)
         nn.init.uniform_(self.B, -bound_b, bound_b)
-        # Set only during DrinkingModel.generate, where one rollout calls each layer four times
-        # with the same weights: the operator is then computed once, not four times.
-        self.frozen: torch.Tensor | None = None
 
     def operator(self) -> torch.Tensor:
         """The layer as one (T*V, T*V) matrix M, M[(t, v), (q, w)] = B[v, t, q] * A[q, v, w]."""
         t, v = self.B.shape[1], self.A.shape[1]
         return torch.einsum("vtq,qvw->tvqw", self.B, self.A).reshape(t * v, t * v)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, op: torch.Tensor | None = None) -> torch.Tensor:
         """x: (B, C, T, V) -> (B, C, T, V): mix time per node with B, then space per frame with A.
 
         Equal to the reference's ``einsum('nctv,vtq->ncqv', x, B)`` followed by
         ``einsum('nctv,tvw->nctw', x, A)``, computed as one matmul with :meth:`operator`
         (the two small einsums dispatched to slow strided batched matmuls, ~5x slower on CPU).
+        ``op``: this layer's :meth:`operator`, when the caller computed it already (a rollout
+        calls the layer four times with the same weights).
         """
         n, c, t, v = x.shape
-        op = self.operator() if self.frozen is None else self.frozen
+        op = self.operator() if op is None else op
         return (x.reshape(n, c, t * v) @ op).reshape(n, c, t, v)
 
 
@@ -193,9 +218,10 @@ class EncoderLayer(nn.Module):
             self.residual = nn.Identity()
         self.prelu = nn.PReLU()
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, op: torch.Tensor | None = None) -> torch.Tensor:
+        """``op``: the graph conv's precomputed operator (see :meth:`SpaceTimeGraphConv.forward`)."""
         res = self.residual(x)
-        return self.prelu(self.tcn(self.gcn(x)) + res)
+        return self.prelu(self.tcn(self.gcn(x, op)) + res)
 
 
 class DecoderLayer(nn.Module):
@@ -241,34 +267,111 @@ class STSGCN(nn.Module):
                          config.decoder_dropout, residual=i > 0, norm=config.norm)
             for i in range(config.decoder_layers))
 
-    def embed(self, x: torch.Tensor) -> torch.Tensor:
-        """Encoder output (the latent graph the decoder reads). x: (B, 3, T_in, V) -> (B, 3, T_in, V)."""
-        for layer in self.encoder:
-            x = layer(x)
+    def operators(self) -> list[torch.Tensor]:
+        """Each encoder layer's graph-conv operator (T*V, T*V), for :meth:`forward`'s ``ops``."""
+        return [layer.gcn.operator() for layer in self.encoder]
+
+    def embed(self, x: torch.Tensor, ops: list[torch.Tensor] | None = None) -> torch.Tensor:
+        """Encoder output (the latent graph the decoder reads). x: (B, 3, T_in, V) -> (B, 3, T_in, V).
+
+        ``ops``: :meth:`operators`, when computed once for several calls (else per call).
+        """
+        for i, layer in enumerate(self.encoder):
+            x = layer(x, None if ops is None else ops[i])
         return x
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, ops: list[torch.Tensor] | None = None) -> torch.Tensor:
         """x: (B, 3, T_in, V) normalised positions -> (B, 3, T_out, V) normalised positions."""
-        z = self.embed(x).permute(0, 2, 1, 3)          # (B, T_in, 3, V): time is the channel axis
+        z = self.embed(x, ops).permute(0, 2, 1, 3)     # (B, T_in, 3, V): time is the channel axis
         for layer in self.decoder:
             z = layer(z)
         return z.permute(0, 2, 1, 3)                    # (B, 3, T_out, V)
 
 
 class DrinkingModel(nn.Module):
-    """Common part of both variants: normalisation buffers, metres in / metres out.
+    """Common part of every variant: normalisation, template, output basis; metres in / out.
 
-    Buffers: ``scale`` () metres per normalised unit (see the module docstring).
+    Buffers: ``scale`` () metres per normalised unit (see the module docstring); with a
+    template (``ModelConfig.template``), ``bank_reach`` (N, 3 * 30 * V) and ``bank_drink``
+    (N, 3, 120, V): the training reaches and their drinks' displacements from the grasp pose, in
+    model units (divided by the trial's arm length for ``"knn-scaled"``), set by the trainer
+    with :meth:`set_template`.
+
+    Subclasses define ``forward(x, target=None, teacher_forcing=0.0, generator=None,
+    ops=None, exclude=None) -> (B, 3, 120, V)`` in model space.
     """
 
     def __init__(self, config: ModelConfig):
         super().__init__()
         self.config = config
         self.register_buffer("scale", torch.tensor(1.0))
+        if config.template != "none":
+            v, t_in, t_out = config.n_nodes, config.input_frames, config.total_frames
+            self.register_buffer("bank_reach", torch.zeros(config.template_trials, 3 * t_in * v))
+            self.register_buffer("bank_drink", torch.zeros(config.template_trials, 3, t_out, v))
+        if config.dct_coefficients:
+            basis = dct_matrix(config.total_frames)[:config.dct_coefficients]
+            # Projection onto the lowest DCT frequencies: derived, so not saved with the weights.
+            self.register_buffer("low_pass", basis.T @ basis, persistent=False)
 
     def set_normalisation(self, scale: float) -> None:
         """Set the metres-per-unit scale (computed from the training trials by the trainer)."""
         self.scale.fill_(float(scale))
+
+    def set_template(self, reach: torch.Tensor, drink: torch.Tensor) -> None:
+        """Fill the template bank from the training trials (after :meth:`set_normalisation`).
+
+        Parameters
+        ----------
+        reach : Tensor (N, 30, V, 3), drink : Tensor (N, 120, V, 3)
+            The training trials, metres, body frame; N = ``config.template_trials``.
+        """
+        x, _, y = self.to_model_space(reach, drink)
+        disp = y - x[:, :, -1:]
+        if self.config.template == "knn-scaled":
+            disp = disp / arm_length(x)[:, None, None, None]
+        self.bank_reach.copy_(x.reshape(len(x), -1))
+        self.bank_drink.copy_(disp)
+
+    def template(self, x: torch.Tensor, exclude: torch.Tensor | None = None) -> torch.Tensor:
+        """The k-NN (or mean) template displacement for normalised reaches.
+
+        Parameters
+        ----------
+        x : Tensor (B, 3, 30, V), model space.
+        exclude : Tensor (B,) of int, optional
+            Bank row of each trial itself (training: a trial is not its own neighbour).
+
+        Returns
+        -------
+        Tensor (B, 3, 120, V), model units: the mean displacement from the grasp pose of the
+        ``template_k`` bank trials with the closest reaches (times the trial's arm length for
+        ``"knn-scaled"``). The same as :class:`drinklib.learn.baselines.KNNTemplate`.
+        """
+        d = torch.cdist(x.reshape(len(x), -1), self.bank_reach)
+        if exclude is not None:
+            d = d.scatter(1, exclude[:, None], float("inf"))
+        k = min(self.config.template_k, self.config.template_trials - (exclude is not None))
+        idx = torch.topk(d, k, dim=1, largest=False).indices           # (B, k)
+        out = self.bank_drink[idx].mean(dim=1)
+        if self.config.template == "knn-scaled":
+            out = out * arm_length(x)[:, None, None, None]
+        return out
+
+    def compose(self, x: torch.Tensor, y: torch.Tensor, exclude: torch.Tensor | None = None
+                ) -> torch.Tensor:
+        """Network output -> drink: low-pass ``y`` (DCT basis), add grasp pose and template.
+
+        x : (B, 3, 30, V) normalised reach; y : (B, 3, 120, V) network output. Returns
+        (B, 3, 120, V) normalised positions.
+        """
+        if self.config.dct_coefficients:
+            y = torch.einsum("bctv,ts->bcsv", y, self.low_pass)
+        if self.config.residual_output:
+            y = y + x[:, :, -1:]
+        if self.config.template != "none":
+            y = y + self.template(x, exclude)
+        return y
 
     def to_model_space(self, reach: torch.Tensor, seq: torch.Tensor | None = None):
         """Body-frame metres -> normalised (B, 3, T, V).
@@ -295,12 +398,16 @@ class DrinkingModel(nn.Module):
         """Normalised (B, 3, T, V) -> body-frame metres (B, T, V, 3)."""
         return y.permute(0, 2, 3, 1) * self.scale + origin
 
+    def operators(self) -> list[torch.Tensor] | None:
+        """Precomputed graph-conv operators for one inference call (None: nothing to cache)."""
+        return None
+
     def generate(self, reach: torch.Tensor) -> torch.Tensor:
         """Generate the drink from the observed reach (eval mode, inference mode).
 
-        Each graph-conv operator (:meth:`SpaceTimeGraphConv.operator`) is computed once per call
-        instead of once per rollout step; the result is bitwise the same as ``self(x)`` in eval
-        mode.
+        The graph-conv operators (:meth:`operators`) are computed once per call and passed down
+        explicitly, not once per rollout step; the result is bitwise the same as ``self(x)`` in
+        eval mode.
 
         Parameters
         ----------
@@ -314,26 +421,21 @@ class DrinkingModel(nn.Module):
         was_training = self.training
         if was_training:
             self.eval()
-        gcns = [layer.gcn for layer in self.net.encoder]
         try:
             with torch.inference_mode():
-                for g in gcns:
-                    g.frozen = g.operator()
                 x, origin = self.to_model_space(reach)
-                y = self.to_metres(self(x), origin)
+                y = self.to_metres(self(x, ops=self.operators()), origin)
         finally:
-            for g in gcns:
-                g.frozen = None
             if was_training:
                 self.train()
         return y
 
     def embed(self, x: torch.Tensor) -> torch.Tensor:
-        """Encoder latent of normalised input. x: (B, 3, 30, V) -> (B, 3, 30, V)."""
+        """Encoder latent of normalised input. x: (B, 3, 30, V) -> (B, 3, 30, V) (STS-GCN only)."""
         return self.net.embed(x)
 
     def adjacencies(self) -> list[dict[str, torch.Tensor]]:
-        """Learned adjacencies, one dict per encoder layer.
+        """Learned adjacencies, one dict per encoder layer (STS-GCN only).
 
         Returns
         -------
@@ -354,8 +456,12 @@ class ARSTSGCN(DrinkingModel):
         super().__init__(config)
         self.net = STSGCN(config, config.output_frames)
 
+    def operators(self) -> list[torch.Tensor]:
+        return self.net.operators()
+
     def forward(self, x: torch.Tensor, target: torch.Tensor | None = None,
-                teacher_forcing: float = 0.0, generator: torch.Generator | None = None
+                teacher_forcing: float = 0.0, generator: torch.Generator | None = None,
+                ops: list[torch.Tensor] | None = None, exclude: torch.Tensor | None = None
                 ) -> torch.Tensor:
         """Roll out the drink in model space.
 
@@ -370,6 +476,9 @@ class ARSTSGCN(DrinkingModel):
             the generated one (scheduled sampling, Bengio et al. 2015). 0 = pure rollout.
         generator : torch.Generator, optional
             Source of the scheduled-sampling coin flips (seeded by the trainer).
+        ops : list of Tensor, optional
+            :meth:`STSGCN.operators`, computed once for all rollout steps.
+        exclude : ignored (the AR model has no template).
 
         Returns
         -------
@@ -379,7 +488,7 @@ class ARSTSGCN(DrinkingModel):
         cfg = self.config
         window, outputs = x, []
         for step in range(cfg.rollout_steps):
-            y = self.net(window)
+            y = self.net(window, ops)
             if cfg.residual_output:
                 y = y + window[:, :, -1:]
             outputs.append(y)
@@ -394,23 +503,55 @@ class ARSTSGCN(DrinkingModel):
 
 
 class OneShotSTSGCN(DrinkingModel):
-    """Ablation: the same encoder, a decoder that predicts all 120 frames in one pass."""
+    """The same encoder, a decoder that predicts all 120 frames in one pass (then :meth:`compose`)."""
 
     def __init__(self, config: ModelConfig):
         super().__init__(config)
         self.net = STSGCN(config, config.total_frames)
 
+    def operators(self) -> list[torch.Tensor]:
+        return self.net.operators()
+
     def forward(self, x: torch.Tensor, target: torch.Tensor | None = None,
-                teacher_forcing: float = 0.0, generator: torch.Generator | None = None
+                teacher_forcing: float = 0.0, generator: torch.Generator | None = None,
+                ops: list[torch.Tensor] | None = None, exclude: torch.Tensor | None = None
                 ) -> torch.Tensor:
-        """x: (B, 3, 30, V) normalised -> (B, 3, 120, V); ``target`` etc. are ignored (no rollout)."""
-        y = self.net(x)
-        return y + x[:, :, -1:] if self.config.residual_output else y
+        """x: (B, 3, 30, V) normalised -> (B, 3, 120, V); ``target`` etc. are ignored (no rollout).
+
+        ``exclude``: (B,) template-bank rows of the trials themselves (training only).
+        """
+        return self.compose(x, self.net(x, ops), exclude)
+
+
+class SiMLPe(DrinkingModel):
+    """siMLPe (:mod:`drinklib.learn.simlpe`) in one pass, then :meth:`compose`."""
+
+    def __init__(self, config: ModelConfig):
+        super().__init__(config)
+        self.mlp = SiMLPeNet(config.input_frames, config.total_frames, config.n_nodes,
+                             config.mlp_blocks)
+
+    def forward(self, x: torch.Tensor, target: torch.Tensor | None = None,
+                teacher_forcing: float = 0.0, generator: torch.Generator | None = None,
+                ops: list[torch.Tensor] | None = None, exclude: torch.Tensor | None = None
+                ) -> torch.Tensor:
+        """x: (B, 3, 30, V) normalised -> (B, 3, 120, V); ``target`` etc. are ignored."""
+        return self.compose(x, self.mlp(x), exclude)
+
+
+def arm_length(x: torch.Tensor) -> torch.Tensor:
+    """Arm length per trial in model units: sum over segments of the median length over frames.
+
+    x : (B, 3, T, V) -> (B,). The torch twin of :func:`drinklib.learn.baselines.arm_length`.
+    """
+    seg = torch.linalg.vector_norm(torch.diff(x, dim=3), dim=1)        # (B, T, V - 1)
+    return seg.quantile(0.5, dim=1).sum(dim=1)        # numpy's median (mean of the middle two)
 
 
 def build_model(config: ModelConfig) -> DrinkingModel:
     """The model ``config.name`` names, freshly initialised (uses torch's global RNG)."""
-    return {"ar-stsgcn": ARSTSGCN, "stsgcn-oneshot": OneShotSTSGCN}[config.name](config)
+    return {"ar-stsgcn": ARSTSGCN, "stsgcn-oneshot": OneShotSTSGCN,
+            "simlpe": SiMLPe}[config.name](config)
 
 
 def count_parameters(model: nn.Module) -> int:
@@ -465,6 +606,7 @@ def difference_error(pred: torch.Tensor, true: torch.Tensor, context: torch.Tens
     return torch.linalg.vector_norm(dp - dt, dim=1).mean()
 
 
-__all__ = ["MODEL_NAMES", "ModelConfig", "SpaceTimeGraphConv", "EncoderLayer", "DecoderLayer",
-           "STSGCN", "DrinkingModel", "ARSTSGCN", "OneShotSTSGCN", "build_model",
+__all__ = ["MODEL_NAMES", "TEMPLATES", "ModelConfig", "SpaceTimeGraphConv", "EncoderLayer",
+           "DecoderLayer", "STSGCN", "DrinkingModel", "ARSTSGCN", "OneShotSTSGCN", "SiMLPe",
+           "arm_length", "build_model",
            "count_parameters", "mpjpe", "difference_error"]

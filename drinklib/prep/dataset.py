@@ -1,5 +1,8 @@
 """The dataset NPZ contract (docs/architecture.md): save, load, validate, hash, split.
 
+Splits (:func:`participant_splits`, :func:`bottle_splits`, :func:`validation_split`) are the one
+split API, on scikit-learn's group splitters.
+
 One NPZ holds N time-normalised drinking trials (see :mod:`drinklib.conventions`): ``joints``
 (N, 150, 4, 3) in metres in the body frame (samples 0..29 the reach, 30..149 the drink) plus the
 per-trial metadata of the contract table. :func:`save_dataset` validates every array before it
@@ -10,17 +13,19 @@ with a :class:`~drinklib.errors.DataError` naming the file and the key.
 from __future__ import annotations
 
 import hashlib
-import io
 import zipfile
-from dataclasses import dataclass
+import zlib
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+from sklearn.model_selection import GroupKFold, GroupShuffleSplit, LeaveOneGroupOut, ShuffleSplit
 
 from drinklib.conventions import (EVENT_NAMES, N_DRINK, N_NODES, N_REACH, N_RETURN, N_SAMPLES,
-                                  NODE_NAMES)
+                                  NODE_NAMES, TASK_EVENT_NAMES)
 from drinklib.errors import DataError
-from drinklib.fileio import atomic_write
+from drinklib.fileio import atomic_write_npz
+from drinklib.signals import minimum_jerk
 
 FORMAT_VERSION = 1
 
@@ -44,6 +49,7 @@ _SPEC: dict[str, tuple[str, tuple, str]] = {
     "file": ("U", ("N",), "U"),
     "source": ("U", (), "U"),
     "synthetic": ("b", ("N",), "bool"),
+    "task": ("U", ("N",), "U"),
     "format_version": ("i", (), "int64"),
 }
 KEYS = tuple(_SPEC)
@@ -73,6 +79,9 @@ class Dataset:
     rate_hz : ndarray, float32 (N,)
     node_names, event_names : ndarray of str
     source : str
+    task : ndarray of str (N,)
+        ``"drink"`` or ``"comb"`` (:data:`drinklib.conventions.TASK_EVENT_NAMES`); files written
+        before the key existed load as ``"drink"``.
     format_version : int
     path : Path or None
         File it was loaded from (None when built in memory).
@@ -95,6 +104,7 @@ class Dataset:
     file: np.ndarray
     source: str
     synthetic: np.ndarray
+    task: np.ndarray
     format_version: int
     path: Path | None = None
 
@@ -132,6 +142,9 @@ class Dataset:
 
 def _validate(arrays: dict, path) -> dict[str, np.ndarray]:
     """Check ``arrays`` against the contract; return them cast to the written dtypes."""
+    if "task" not in arrays and "joints" in arrays:
+        # Files written before the task key held drinking trials only.
+        arrays = {**arrays, "task": np.full(len(np.asarray(arrays["joints"])), "drink")}
     missing = [k for k in KEYS if k not in arrays]
     if missing:
         raise DataError(path, f"missing key(s) {missing}", expected=f"all of {list(KEYS)}")
@@ -163,9 +176,14 @@ def _validate(arrays: dict, path) -> dict[str, np.ndarray]:
     if tuple(out["node_names"]) != NODE_NAMES:
         raise DataError(path, f"node_names {list(out['node_names'])}", column="node_names",
                         expected=str(list(NODE_NAMES)))
-    if tuple(out["event_names"]) != EVENT_NAMES:
-        raise DataError(path, f"event_names {list(out['event_names'])}", column="event_names",
-                        expected=str(list(EVENT_NAMES)))
+    tasks = sorted(str(t) for t in set(out["task"]))
+    unknown = [t for t in tasks if t not in TASK_EVENT_NAMES]
+    if unknown:
+        raise DataError(path, f"task {unknown[0]!r}", column="task", expected=f"one of {list(TASK_EVENT_NAMES)}")
+    for task in tasks:
+        if tuple(out["event_names"]) != TASK_EVENT_NAMES[task]:
+            raise DataError(path, f"event_names {out['event_names'].tolist()} for task {task!r}", column="event_names",
+                            expected=str(list(TASK_EVENT_NAMES[task])))
     if int(out["format_version"]) != FORMAT_VERSION:
         raise DataError(path, f"format_version {int(out['format_version'])}",
                         column="format_version", expected=str(FORMAT_VERSION))
@@ -195,14 +213,7 @@ def save_dataset(path, **arrays) -> Path:
     """
     path = Path(path)
     arrays.setdefault("format_version", FORMAT_VERSION)
-    checked = _validate(arrays, path)
-    # np.savez cannot take a key named "file" (its own first parameter), so the NPZ (a zip of
-    # .npy members) is assembled directly.
-    with atomic_write(path, "wb") as f, zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as zf:
-        for key, a in checked.items():
-            buf = io.BytesIO()
-            np.lib.format.write_array(buf, np.asanyarray(a), allow_pickle=False)
-            zf.writestr(f"{key}.npy", buf.getvalue())
+    atomic_write_npz(path, _validate(arrays, path))
     return path
 
 
@@ -228,7 +239,7 @@ def load_dataset(path) -> Dataset:
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError) as exc:
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:  # damaged file
         raise DataError(path, f"not a readable NPZ ({exc})", expected="a dataset .npz") from exc
     checked = _validate(arrays, path)
     checked["source"] = str(checked["source"])
@@ -252,47 +263,150 @@ def data_hash(ds: Dataset) -> str:
     return h.hexdigest()
 
 
-def leave_one_participant_out(ds: Dataset) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    """Leave-one-participant-out folds.
+@dataclass(frozen=True)
+class Split:
+    """One held-out test set: participants and / or bottle grid positions never trained on.
 
-    Returns
-    -------
-    list of (participant, train_index, test_index)
-        One fold per participant (sorted); indices are int arrays into ``ds``.
-    """
-    folds = []
-    for p in sorted(set(ds.participant.tolist())):
-        test = ds.participant == p
-        folds.append((p, np.flatnonzero(~test), np.flatnonzero(test)))
-    return folds
-
-
-def held_out_bottles(ds: Dataset, bottles) -> tuple[np.ndarray, np.ndarray]:
-    """Split by bottle grid position (the paper's unseen-bottle test).
-
-    Parameters
+    Attributes
     ----------
-    ds : Dataset
-    bottles : iterable of int
-        Bottle grid indices to hold out.
+    name : str
+        ``"ADL003"`` (one participant), ``"fold2"`` (a participant fold) or ``"bottle4"``.
+    holdout_participants : tuple of str
+    holdout_bottles : tuple of int
+    test_index : ndarray of int
+        The held-out trials' indices into the dataset the split was made on.
+    """
+
+    name: str
+    holdout_participants: tuple = ()
+    holdout_bottles: tuple = ()
+    test_index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64), repr=False,
+                                   compare=False)
+
+
+def participant_splits(ds: Dataset, n_folds: int | None = None) -> list[Split]:
+    """Participant hold-out splits on scikit-learn's group splitters.
+
+    ``n_folds`` None (or at least the number of participants): ``LeaveOneGroupOut``, one split
+    per participant in sorted order; otherwise ``GroupKFold(n_folds)`` (deterministic: folds
+    balanced by trial count, no shuffling, so nothing is tuned on the test folds).
 
     Returns
     -------
-    (train_index, test_index) : int arrays into ``ds``
+    list of Split, ``holdout_participants`` sorted.
 
     Raises
     ------
     DataError
-        A requested bottle index does not occur in ``ds``.
+        Fewer than two participants (nothing to hold out against).
     """
-    bottles = [int(b) for b in bottles]
-    present = set(ds.bottle_index.tolist())
-    absent = [b for b in bottles if b not in present]
+    parts = np.asarray(ds.participant)
+    names = sorted(set(parts.tolist()))
+    if len(names) < 2:
+        raise DataError(ds.path or "<in-memory dataset>", f"{len(names)} participant(s)",
+                        column="participant", expected="at least 2 participants to hold out")
+    loo = n_folds is None or n_folds >= len(names)
+    splitter = LeaveOneGroupOut() if loo else GroupKFold(n_splits=n_folds)
+    out = []
+    for _, test in splitter.split(parts, groups=parts):
+        held = tuple(sorted(set(parts[test].tolist())))
+        out.append(Split(name=held[0] if loo else "", holdout_participants=held,
+                         test_index=np.sort(test)))
+    if loo:
+        return sorted(out, key=lambda s: s.name)
+    out.sort(key=lambda s: s.holdout_participants)
+    return [replace(s, name=f"fold{i + 1}") for i, s in enumerate(out)]
+
+
+def bottle_splits(ds: Dataset) -> list[Split]:
+    """One split per bottle grid position held out (``LeaveOneGroupOut`` over ``bottle_index``;
+    the synthetic 2-by-3 grid protocol, the paper's unseen-bottle test).
+
+    Raises
+    ------
+    DataError
+        The dataset has no bottle grid (all ``bottle_index`` -1).
+    """
+    grid = np.flatnonzero(ds.bottle_index >= 0)
+    if not len(grid):
+        raise DataError(ds.path or "<in-memory dataset>", "no bottle grid positions",
+                        column="bottle_index", expected="bottle indices >= 0")
+    bottles = ds.bottle_index[grid]
+    out = []
+    for _, test in LeaveOneGroupOut().split(grid, groups=bottles):
+        b = int(bottles[test[0]])
+        out.append(Split(name=f"bottle{b}", holdout_bottles=(b,),
+                         test_index=np.flatnonzero(ds.bottle_index == b)))
+    return sorted(out, key=lambda s: s.holdout_bottles)
+
+
+def validation_split(ds: Dataset, pool: np.ndarray, fraction: float, seed: int
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Training / validation indices within ``pool`` (the trials not held out for testing).
+
+    With at least 3 participants in the pool: ``GroupShuffleSplit`` by participant,
+    ``max(1, round(fraction * participants))`` of them validate; otherwise ``ShuffleSplit`` of
+    the trials (at least one). Seeded by ``seed``.
+
+    Parameters
+    ----------
+    ds : Dataset
+    pool : ndarray of int, indices into ``ds``.
+    fraction : float
+    seed : int
+
+    Returns
+    -------
+    (train_index, val_index) : sorted int arrays into ``ds``.
+    """
+    pool = np.asarray(pool, dtype=np.int64)
+    if len(pool) < 2:
+        return np.sort(pool), np.zeros(0, np.int64)
+    groups = ds.participant[pool]
+    n_groups = len(set(groups.tolist()))
+    if n_groups >= 3:
+        n_val = max(1, int(round(fraction * n_groups)))
+        splitter = GroupShuffleSplit(n_splits=1, test_size=n_val, random_state=seed)
+        tr, va = next(splitter.split(pool, groups=groups))
+        return np.sort(pool[tr]), np.sort(pool[va])
+    n_val = max(1, int(round(fraction * len(pool))))
+    tr, va = next(ShuffleSplit(n_splits=1, test_size=n_val, random_state=seed).split(pool))
+    return np.sort(pool[tr]), np.sort(pool[va])
+
+
+def split_trials(ds: Dataset, config) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Train / validation / test trial indices for a training ``config``.
+
+    ``config`` is any run config with ``holdout_participants``, ``holdout_bottles``,
+    ``val_fraction`` and ``seed`` (:class:`drinklib.learn.run.TrainConfig`,
+    :class:`drinklib.learn.landmark_train.LandmarkConfig`). Test = held-out participants or
+    bottles; validation = ``val_fraction`` of the remaining participants, or of the remaining
+    trials when fewer than 3 participants remain (:func:`validation_split`, seeded with
+    ``config.seed``).
+
+    Returns
+    -------
+    (train_index, val_index, test_index) : sorted int arrays into ``ds``.
+
+    Raises
+    ------
+    DataError
+        A held-out participant is not in the data, or no training trials are left.
+    """
+    where = ds.path or "<in-memory dataset>"
+    present = set(ds.participant.tolist())
+    absent = [p for p in config.holdout_participants if p not in present]
     if absent:
-        raise DataError(ds.path or "<in-memory dataset>", f"bottle index {absent} not present",
-                        column="bottle_index", expected=f"one of {sorted(present)}")
-    test = np.isin(ds.bottle_index, bottles)
-    return np.flatnonzero(~test), np.flatnonzero(test)
+        raise DataError(where, f"held-out participant(s) {absent} not in the data",
+                        column="participant", expected=f"some of {sorted(present)}")
+    test = np.isin(ds.participant, config.holdout_participants)
+    if config.holdout_bottles:
+        test |= np.isin(ds.bottle_index, config.holdout_bottles)
+    train_idx, val_idx = validation_split(ds, np.flatnonzero(~test), config.val_fraction, config.seed)
+    if len(train_idx) == 0:
+        raise DataError(where, "no training trials left after hold-out and validation split",
+                        expected="at least one training trial")
+    return train_idx, val_idx, np.flatnonzero(test)
 
 
 def toy_dataset(rng: np.random.Generator, n_participants: int = 4, trials_per_participant: int = 6,
@@ -314,8 +428,7 @@ def toy_dataset(rng: np.random.Generator, n_participants: int = 4, trials_per_pa
     Dataset with N = n_participants * trials_per_participant trials.
     """
     n_frames = N_SAMPLES + N_RETURN
-    s = np.clip(np.arange(n_frames) / (N_REACH - 1), 0.0, 1.0)
-    min_jerk = 10 * s**3 - 15 * s**4 + 6 * s**5
+    min_jerk, _ = minimum_jerk(np.arange(n_frames) / (N_REACH - 1))
     u = np.clip((np.arange(n_frames) - (N_REACH - 1)) / N_DRINK, 0.0, 1.0)
     joints, parts, trials = [], [], []
     bottles, mouths = [], []

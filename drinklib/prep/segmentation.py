@@ -47,13 +47,13 @@ neighbouring source samples.
 
 from __future__ import annotations
 
-from dataclasses import astuple, dataclass
+from dataclasses import astuple, dataclass, fields
 
 import numpy as np
 
-from drinklib.conventions import N_DRINK, N_REACH, N_RETURN
+from drinklib.conventions import GRASP_FRAME, N_DRINK, N_REACH, N_RETURN, N_SAMPLES
 from drinklib.errors import DataError
-from drinklib.signals import lowpass
+from drinklib import signals
 
 HAND = 3
 """Index of the hand node in ``NODE_NAMES``."""
@@ -75,8 +75,18 @@ PHASE_LIMITS_S = {"reach": (0.2, 6.0), "drink": (0.5, 30.0), "return": (0.2, 6.0
 return (release->offset)."""
 
 
+class TaskEvents:
+    """Base of a task's five-event dataclass (:class:`Events`, ``comb_events.CombEvents``): its
+    fields are sample indices (source rate) in the contract's slot order
+    (:data:`drinklib.conventions.TASK_EVENT_NAMES`)."""
+
+    def as_array(self) -> np.ndarray:
+        """The indices as an int array of shape (5,), in the task's ``TASK_EVENT_NAMES`` order."""
+        return np.array(astuple(self), dtype=int)
+
+
 @dataclass(frozen=True)
-class Events:
+class Events(TaskEvents):
     """Sample indices (at the source rate) of the five events of one drinking trial, in order."""
 
     onset: int
@@ -85,10 +95,6 @@ class Events:
     release: int
     offset: int
 
-    def as_array(self) -> np.ndarray:
-        """The indices as an int array of shape (5,), ``EVENT_NAMES`` order."""
-        return np.array(astuple(self), dtype=int)
-
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """``[start, stop)`` runs where ``mask`` is True."""
@@ -96,7 +102,8 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()))
 
 
-def _run_around(mask: np.ndarray, index: int) -> tuple[int, int]:
+def run_around(mask: np.ndarray, index: int) -> tuple[int, int]:
+    """``[start, stop)`` of the run of True in ``mask`` (N,) holding ``index``; ``(index, index + 1)`` if none."""
     for start, stop in _runs(mask):
         if start <= index < stop:
             return start, stop
@@ -121,9 +128,8 @@ def hand_speed(joints, rate_hz: float, *, cutoff_hz: float = DETECTION_CUTOFF_HZ
     """
     hand = np.asarray(joints, dtype=float)[:, HAND]
     if cutoff_hz < rate_hz / 2 and len(hand) > 15:
-        hand = lowpass(hand, rate_hz, cutoff_hz)
-    speed = np.linalg.norm(np.gradient(hand, 1.0 / rate_hz, axis=0), axis=1)
-    return hand, speed
+        hand = signals.lowpass(hand, rate_hz, cutoff_hz)
+    return hand, signals.speed(hand, rate_hz)
 
 
 def detect_events(joints, rate_hz: float, *, path=None) -> Events:
@@ -150,25 +156,8 @@ def detect_events(joints, rate_hz: float, *, path=None) -> Events:
         (or frame) concerned and what was seen.
     """
     where = path if path is not None else "<joints>"
-    j = np.asarray(joints, dtype=float)
-    if j.ndim != 3 or j.shape[1] <= HAND or j.shape[2] != 3:
-        raise DataError(where, f"joints have shape {j.shape}", expected="(N, 4, 3)")
-    n = len(j)
-    min_len = int(np.ceil(sum(lo for lo, _ in PHASE_LIMITS_S.values()) * rate_hz)) + 3
-    if n < min_len:
-        raise DataError(where, f"only {n} samples", expected=f"at least {min_len} samples for a drinking trial")
-    bad = np.flatnonzero(~np.isfinite(j[:, HAND]).all(axis=1))
-    if len(bad):
-        raise DataError(where, "hand position is NaN or inf", frame=int(bad[0]), expected="finite positions")
-
-    hand, speed = hand_speed(j, rate_hz)
+    hand, speed, peak, onset, offset = detect_movement(where, joints, rate_hz, PHASE_LIMITS_S, "drinking")
     z = hand[:, 2]
-    peak = float(speed.max())
-    if peak < MIN_PEAK_SPEED_M_S:
-        raise DataError(where, f"hand peak speed only {peak:.3f} m/s",
-                        expected=f"a movement faster than {MIN_PEAK_SPEED_M_S} m/s")
-
-    onset, offset = _onset_offset(where, speed, peak, rate_hz)
 
     top = onset + int(np.argmax(z[onset:offset + 1]))
     base = max(z[onset], z[offset])
@@ -176,7 +165,7 @@ def detect_events(joints, rate_hz: float, *, path=None) -> Events:
     if lift < MIN_LIFT_M:
         raise DataError(where, f"mouth: the hand rises only {lift * 100:.1f} cm above its start/end height",
                         frame=top, expected=f"a lift of at least {MIN_LIFT_M * 100:.0f} cm to the mouth")
-    start, stop = _run_around(z >= z[top] - MOUTH_BAND * lift, top)
+    start, stop = run_around(z >= z[top] - MOUTH_BAND * lift, top)
     start, stop = max(start, onset), min(stop, offset + 1)
     mouth = (start + stop - 1) // 2
 
@@ -192,16 +181,111 @@ def detect_events(joints, rate_hz: float, *, path=None) -> Events:
                             f"{label} position", frame=k,
                             expected=f"a cup at least {MIN_REACH_M * 100:.0f} cm away")
     events = Events(onset, grasp, mouth, release, offset)
-    _check_phases(where, events, rate_hz)
+    check_phases(where, events, rate_hz, PHASE_LIMITS_S)
     return events
 
 
-def _onset_offset(where, speed: np.ndarray, peak: float, rate_hz: float) -> tuple[int, int]:
+def detect_movement(where, joints, rate_hz: float, phase_limits_s: dict, task: str):
+    """Checked input, low-passed hand path, speed and movement bounds: the steps every task's
+    event detection (:func:`detect_events`, ``comb_events.detect_comb_events``) starts with.
+
+    Parameters
+    ----------
+    where : str or Path
+        Source named in errors.
+    joints : array_like, shape (N, 4, 3)
+        Joint positions, metres, body frame, ``NODE_NAMES`` order.
+    rate_hz : float
+        Sampling rate, Hz.
+    phase_limits_s : dict
+        The task's accepted phase durations (their minima give the shortest plausible trial).
+    task : str
+        The task's name in the too-short message (``"drinking"``).
+
+    Returns
+    -------
+    hand : ndarray, shape (N, 3)
+        Low-passed hand path, metres, body frame (:func:`hand_speed`).
+    speed : ndarray, shape (N,)
+        Its speed, m/s.
+    peak : float
+        ``speed.max()``, m/s.
+    onset, offset : int
+        Sample indices (:func:`movement_bounds`).
+
+    Raises
+    ------
+    DataError
+        Wrong shape, too few samples, a non-finite hand position (frame), or no movement.
+    """
+    j = np.asarray(joints, dtype=float)
+    if j.ndim != 3 or j.shape[1] <= HAND or j.shape[2] != 3:
+        raise DataError(where, f"joints have shape {j.shape}", expected="(N, 4, 3)")
+    min_len = int(np.ceil(sum(lo for lo, _ in phase_limits_s.values()) * rate_hz)) + 3
+    if len(j) < min_len:
+        raise DataError(where, f"only {len(j)} samples", expected=f"at least {min_len} samples for a {task} trial")
+    bad = np.flatnonzero(~np.isfinite(j[:, HAND]).all(axis=1))
+    if len(bad):
+        raise DataError(where, "hand position is NaN or inf", frame=int(bad[0]), expected="finite positions")
+    hand, speed = hand_speed(j, rate_hz)
+    peak = float(speed.max())
+    if peak < MIN_PEAK_SPEED_M_S:
+        raise DataError(where, f"hand peak speed only {peak:.3f} m/s",
+                        expected=f"a movement faster than {MIN_PEAK_SPEED_M_S} m/s")
+    onset, offset = movement_bounds(where, speed, peak, rate_hz)
+    return hand, speed, peak, onset, offset
+
+
+def mouth_frame(path, *, band: float = MOUTH_BAND) -> np.ndarray:
+    """Mouth event of time-normalised trajectories: the middle of the highest stretch of the drink.
+
+    The one mouth-event rule for motions that have no source-rate events (generated drinks,
+    retargeted tool paths, the app's trials) and, so that every method is split alike, for the
+    dataset's trials too. Over the drink -- frames ``GRASP_FRAME .. N_SAMPLES - 1`` (grasp ..
+    release) of a 150-frame trial, or all frames of a 120-frame drink -- the samples within
+    ``band`` (10 %) of the lift (top height minus the mean of the drink's first and last heights)
+    of the top form runs; the run around the highest sample is the drinking pause and its middle
+    the mouth event: step 3 of :func:`detect_events`, applied to a drink that starts at the grasp
+    and ends at the release instead of a recording from onset to offset. On the 12 UE-ADL
+    participants it lies within about one frame of the detected event mapped through
+    :func:`time_normalise`.
+
+    Parameters
+    ----------
+    path : array_like, shape (..., T, 3)
+        Positions of the point that carries the bottle (the hand node, or the robot's tool point),
+        metres, z up (body frame or robot base frame); ``T = N_SAMPLES`` (150: reach + drink) or
+        ``T = N_DRINK`` (120: the drink alone, frames after the grasp).
+    band : float
+        Share of the lift below the top that still counts as the top stretch.
+
+    Returns
+    -------
+    ndarray of int, shape (...)
+        Frame index into ``path`` along ``T``: in ``[N_REACH, N_SAMPLES - 2]`` for 150 frames,
+        ``[1, N_DRINK - 2]`` for 120.
+    """
+    p = np.asarray(path, dtype=float)
+    if p.ndim < 2 or p.shape[-1] != 3 or p.shape[-2] not in (N_SAMPLES, N_DRINK):
+        raise ValueError(f"path shape {p.shape}; expected (..., {N_SAMPLES} or {N_DRINK}, 3)")
+    first = GRASP_FRAME if p.shape[-2] == N_SAMPLES else 0
+    z_all = p[..., first:, 2].reshape(-1, p.shape[-2] - first)
+    out = np.empty(len(z_all), dtype=int)
+    for k, z in enumerate(z_all):
+        top = int(np.argmax(z))
+        lift = z[top] - 0.5 * (z[0] + z[-1])
+        start, stop = run_around(z >= z[top] - band * max(lift, 0.0), top)
+        out[k] = first + int(np.clip((start + stop - 1) // 2, 1, len(z) - 2))
+    return out.reshape(p.shape[:-2])
+
+
+def movement_bounds(where, speed: np.ndarray, peak: float, rate_hz: float) -> tuple[int, int]:
+    """Onset and offset sample (step 2 of the module docstring) of a hand ``speed`` (N,) m/s."""
     min_run = max(1, int(round(MIN_MOVING_S * rate_hz)))
     moving = [(a, b) for a, b in _runs(speed > MOVING_FRACTION * peak) if b - a >= min_run]
     if not moving:
         raise DataError(where, f"no movement faster than {MOVING_FRACTION:.0%} of the peak speed "
-                        f"for {MIN_MOVING_S} s", expected="a drinking movement")
+                        f"for {MIN_MOVING_S} s", expected="a movement from rest back to rest")
     first, last = moving[0][0], moving[-1][1] - 1
     rest = speed <= ONSET_FRACTION * peak
     before = np.flatnonzero(rest[:first + 1])
@@ -261,29 +345,34 @@ def _slow_point(where, name: str, hand: np.ndarray, speed: np.ndarray, vz: np.nd
                         expected=f"a pause below {SLOW_FRACTION:.0%} of the peak speed")
     slow = np.zeros(len(speed), dtype=bool)
     slow[cand] = speed[cand] <= v_min + SLOW_MARGIN * peak
-    start, stop = _run_around(slow, k)
+    start, stop = run_around(slow, k)
     return (start + stop - 1) // 2
 
 
-def _check_phases(where, events: Events, rate_hz: float) -> None:
+def check_phases(where, events: TaskEvents, rate_hz: float, phase_limits_s: dict) -> None:
+    """Raise :class:`DataError` unless ``events`` are in order and each phase (reach, main
+    movement, return) lasts within its ``phase_limits_s`` entry (seconds); names the frame."""
     e = events.as_array()
     if np.any(np.diff(e) <= 0):
-        raise DataError(where, f"events out of order: onset {events.onset}, grasp {events.grasp}, mouth "
-                        f"{events.mouth}, release {events.release}, offset {events.offset}",
-                        frame=int(e[np.flatnonzero(np.diff(e) <= 0)[0]]),
-                        expected="onset < grasp < mouth < release < offset")
-    for (name, (lo, hi)), value, frame in zip(PHASE_LIMITS_S.items(), phase_durations_s(events, rate_hz),
-                                              (events.onset, events.grasp, events.release)):
+        names = [f.name for f in fields(events)]
+        raise DataError(where, "events out of order: " + ", ".join(f"{n} {k}" for n, k in zip(names, e.tolist())),
+                        frame=int(e[np.flatnonzero(np.diff(e) <= 0)[0]]), expected=" < ".join(names))
+    for (name, (lo, hi)), value, frame in zip(phase_limits_s.items(), phase_durations_s(events, rate_hz),
+                                              e[[0, 1, 3]]):
         if not lo <= value <= hi:
             raise DataError(where, f"{name} phase lasts {value:.2f} s", frame=int(frame),
                             expected=f"{lo}-{hi} s")
 
 
-def phase_durations_s(events: Events, rate_hz: float) -> tuple[float, float, float]:
-    """Durations of reach (onset->grasp), drink (grasp->release) and return (release->offset), s."""
-    return ((events.grasp - events.onset) / rate_hz,
-            (events.release - events.grasp) / rate_hz,
-            (events.offset - events.release) / rate_hz)
+def phase_durations_s(events, rate_hz: float) -> tuple[float, float, float]:
+    """Durations of reach (onset->grasp), drink (grasp->release) and return (release->offset), s.
+
+    ``events`` is any five-event object with ``as_array()`` in the contract's slot order
+    (:data:`drinklib.conventions.TASK_EVENT_NAMES`), e.g. :class:`Events` or
+    :class:`drinklib.prep.comb_events.CombEvents`.
+    """
+    e = events.as_array()
+    return ((e[1] - e[0]) / rate_hz, (e[3] - e[1]) / rate_hz, (e[4] - e[3]) / rate_hz)
 
 
 def _interpolate(x: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -299,8 +388,9 @@ def time_normalise(joints, events: Events) -> tuple[np.ndarray, np.ndarray]:
     ----------
     joints : array_like, shape (N, V, 3)
         Joint positions, metres, body frame.
-    events : Events
-        Sample indices into ``joints``, ordered, ``offset < N``.
+    events : Events or CombEvents
+        Sample indices into ``joints``, ordered, ``offset < N`` (any object with ``as_array()``
+        in the contract's slot order: reach 0 -> 1, main movement 1 -> 3, return 3 -> 4).
 
     Returns
     -------
@@ -313,7 +403,7 @@ def time_normalise(joints, events: Events) -> tuple[np.ndarray, np.ndarray]:
     e = events.as_array()
     if np.any(np.diff(e) <= 0) or e[0] < 0 or e[-1] >= len(x):
         raise ValueError(f"events {e.tolist()} must be increasing sample indices into {len(x)} samples")
-    reach = np.linspace(events.onset, events.grasp, N_REACH)
-    drink = np.linspace(events.grasp, events.release, N_DRINK + 1)[1:]
-    back = np.linspace(events.release, events.offset, N_RETURN + 1)[1:]
+    reach = np.linspace(e[0], e[1], N_REACH)
+    drink = np.linspace(e[1], e[3], N_DRINK + 1)[1:]
+    back = np.linspace(e[3], e[4], N_RETURN + 1)[1:]
     return _interpolate(x, np.concatenate([reach, drink])), _interpolate(x, back)

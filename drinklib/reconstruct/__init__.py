@@ -1,7 +1,8 @@
 """Arm reconstruction: IMU orientations (:mod:`drinklib.reconstruct.imu`) or Vicon marker clusters
 (:mod:`drinklib.reconstruct.mocap`) -> shoulder, elbow, wrist, hand joint paths in the body frame.
 
-Both paths return :class:`ArmMotion`.
+Both paths return :class:`ArmMotion`. :mod:`drinklib.reconstruct.anatomy` checks the mocap elbow and
+wrist centres against a static trial's anatomical markers.
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ from scipy.spatial.transform import Rotation
 
 from drinklib.conventions import SEGMENTS
 from drinklib.errors import DataError
-from drinklib.io.metamotion import IMURecording, rotation_world_body
+from drinklib.io.metamotion_session import IMURecording, rotation_world_body
 from drinklib.orientation import lowpass_orientation, quat_continuous
 from drinklib.reconstruct import ArmMotion
 
@@ -49,7 +49,7 @@ def imu_to_joints(recording: IMURecording, *, cutoff_hz: float = 6.0) -> ArmMoti
     Parameters
     ----------
     recording : IMURecording
-        From :func:`drinklib.io.metamotion.read_imu_session`.
+        From :func:`drinklib.io.metamotion_session.read_imu_session`.
     cutoff_hz : float
         Orientation low-pass cut-off, Hz (4th-order Butterworth, forward-backward).
 

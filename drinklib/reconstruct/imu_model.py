@@ -25,8 +25,10 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from drinklib.conventions import RATE_HZ, SEGMENTS
-from drinklib.io.metamotion import (SessionMetadata, metamotion_filename, rotation_world_body,
-                                    write_metamotion_euler_csv, write_session_metadata)
+from drinklib.errors import DataError
+from drinklib.io.metamotion import metamotion_filename, write_metamotion_euler_csv
+from drinklib.io.metamotion_session import (IMURecording, SessionMetadata, rotation_world_body,
+                                            write_session_metadata)
 from drinklib.orientation import quat_to_euler_deg, slerp_resample
 
 DEFAULT_START_EPOCH_S = 1547548805.0
@@ -80,6 +82,65 @@ class SensorModel:
         """No perturbation at all (for tests of the rest of the chain)."""
         return cls(angle_noise_deg=0.0, heading_offset_sd_deg=0.0, heading_drift_deg_per_min=0.0,
                    mounting_max_deg=0.0, start_delay_max_s=0.0, clock_skew_ppm=0.0, euler_resolution_deg=0.0)
+
+
+def motion_time_s(recording: IMURecording) -> np.ndarray:
+    """Motion time of each sample of a recording read from a :func:`write_imu_session` session.
+
+    The simulated boards start logging at random delays before the motion, so the reader's clock
+    (``time_s == 0`` at the first common sample) is offset from the motion's clock by the
+    ``recording_start_in_motion_time_s`` this module writes into session.json.
+
+    Parameters
+    ----------
+    recording : IMURecording
+        From :func:`drinklib.io.metamotion_session.read_imu_session` on a simulated session.
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        Seconds on the motion clock (``time_s`` passed to :func:`write_imu_session`), one per
+        recording sample.
+
+    Raises
+    ------
+    DataError
+        The session was not written by :func:`write_imu_session` (no ``sensor_model`` record).
+    """
+    try:
+        offset = float(recording.metadata.extra["sensor_model"]["recording_start_in_motion_time_s"])
+    except (KeyError, TypeError, ValueError):
+        raise DataError(recording.directory / "session.json", "no sensor_model.recording_start_in_motion_time_s",
+                        column="sensor_model",
+                        expected="a session simulated by drinklib.reconstruct.imu_model") from None
+    return recording.time_s + offset
+
+
+def motion_sample_index(recording: IMURecording, rate_hz: float, n_samples: int,
+                        start_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Match each recording sample to the nearest sample of the uniformly sampled source motion.
+
+    Parameters
+    ----------
+    recording : IMURecording
+        A simulated session (see :func:`motion_time_s`).
+    rate_hz : float
+        Sampling rate of the source motion, Hz.
+    n_samples : int
+        Number of source-motion samples.
+    start_s : float
+        Motion time of source sample 0, s.
+
+    Returns
+    -------
+    keep : ndarray, shape (M,), bool
+        Recording samples that fall inside the source motion (the others only pad its start or end).
+    index : ndarray, shape (keep.sum(),), int
+        Source-motion sample index of each kept recording sample.
+    """
+    index = np.round((motion_time_s(recording) - start_s) * rate_hz).astype(int)
+    keep = (index >= 0) & (index < n_samples)
+    return keep, index[keep]
 
 
 def _random_mounting(rng: np.random.Generator, max_deg: float) -> Rotation:

@@ -10,14 +10,20 @@ Method
 3. Functional joint centres from the relative motion of two clusters, fitted once per arm
    (:func:`fit_joint_centres`): on the trial itself (:func:`mocap_to_joints` default) or pooled
    over all trials of a participant's arm (:func:`reconstruct_trials`, recommended: it makes a
-   participant's segment lengths agree across trials within 4 mm instead of up to 42 mm):
+   participant's segment lengths agree across trials within 4 mm instead of up to 20 mm):
 
    * shoulder (glenohumeral) centre: SCoRE (Ehrig et al. 2006, J Biomech 39:2798) of the upper-arm
      cluster relative to the acromion cluster;
-   * elbow: SARA flexion axis (Ehrig et al. 2007, J Biomech 40:2150) of forearm vs upper arm; the
-     centre is the axis point nearest the glenohumeral centre (in the upper-arm cluster frame):
-     the humeral long axis runs from the glenohumeral centre perpendicular to the
-     trochlear/flexion axis, so its foot on the axis is the elbow centre;
+   * elbow: SARA flexion axis (Ehrig et al. 2007, J Biomech 40:2150) of forearm vs upper arm
+     (it sets the segment frames' y axis).  The centre: the forearm cluster turns with the
+     forearm's pronation as well as with flexion, and both rotation axes pass close to the elbow
+     centre, so when the recording shows forearm rotation (SARA ``singular_ratio`` at least
+     ``FOREARM_ROTATION_RATIO``: the SCoRE system is determined in every direction) the centre is
+     the SCoRE point of forearm vs upper arm.  For a pure hinge (ratio below it) the centre's
+     place along the axis is not observable and the axis point nearest the glenohumeral centre
+     is used instead (the humeral long axis runs from the glenohumeral centre perpendicular to
+     the flexion axis); on real arms that foot is far off, as a few degrees of axis tilt move it
+     along the axis by the humerus' lever (numbers: :mod:`drinklib.reconstruct.anatomy`);
    * wrist: SCoRE of the hand cluster relative to the forearm cluster.
 
    Each centre is a fixed point in both clusters' frames; per frame, the joint is the mean of the
@@ -54,13 +60,18 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from drinklib.conventions import NODE_NAMES, SEGMENTS, STATIC_WINDOW_S
+from drinklib.conventions import NODE_NAMES, SEGMENT_LENGTH_RANGE_M, SEGMENTS, STATIC_WINDOW_S
 from drinklib.errors import DataError
 from drinklib.io.ue_adl import CLUSTER_SIZE, MocapTrial, ParticipantInfo
 from drinklib.reconstruct import ArmMotion
 from drinklib.signals import lowpass
 
 MIRROR = np.diag([1.0, -1.0, 1.0])
+FOREARM_ROTATION_RATIO = 0.2
+"""SARA singular ratio from which the elbow centre is the SCoRE point (forearm rotation seen);
+below it the elbow moved as a hinge and the centre is the axis point nearest the shoulder centre."""
+MAX_MARKER_COORDINATE_M = 1e3
+"""m; :func:`fit_cluster_frames` refuses larger (or non-finite) positions before its SVD."""
 
 
 def fit_cluster_frames(x: np.ndarray, local: np.ndarray | None = None,
@@ -89,6 +100,12 @@ def fit_cluster_frames(x: np.ndarray, local: np.ndarray | None = None,
     rms : ndarray, shape (N,)
         RMS marker residual of the rigid fit per frame, metres (skin and cluster deformation).
     """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 3 or x.shape[1] < 3 or x.shape[2] != 3:
+        raise ValueError(f"markers have shape {x.shape}; expected (N, M >= 3, 3)")
+    # The SVD below hangs for minutes on 1e300 and fails on inf: bound the input first.
+    if not np.all(np.isfinite(x)) or np.abs(x).max() > MAX_MARKER_COORDINATE_M:
+        raise ValueError(f"marker positions must be finite metres within {MAX_MARKER_COORDINATE_M:g} m")
     t = x.mean(axis=1)
     xc = x - t[:, None, :]
     if local is None:
@@ -214,8 +231,10 @@ class JointCentreModel:
     flexion_axis : dict[str, ndarray]
         ``UAR`` and ``LAR`` -> (3,) unit elbow flexion axis in that cluster frame (SARA), sign arbitrary.
     quality : dict
-        Residuals over the fitting frames: ``shoulder_score_rms_mm``, ``elbow_sara_rms_mm``,
-        ``wrist_score_rms_mm``, ``elbow_sara_singular_ratio``.
+        Residuals over the fitting frames: ``shoulder_score_rms_mm``, ``elbow_sara_rms_mm`` (RMS
+        distance of the two clusters' elbow estimates, whichever method placed it),
+        ``wrist_score_rms_mm``, ``elbow_sara_singular_ratio``, and ``elbow_method``
+        (``"score"`` or ``"sara_shoulder_foot"``, see the module docstring).
     sources : tuple of str
         The trial files fitted.
     n_frames : int
@@ -305,9 +324,14 @@ def _fit_model(trials: list[MocapTrial], smooth: list[dict]) -> tuple[JointCentr
     gh_s, gh_u, gh_rms = score_centre(R_s, t_s, R_u, t_u)
     axis = sara_axis(R_u, t_u, R_l, t_l)
     d = axis["direction"]
-    # Slide along the axis to the foot of the glenohumeral centre (upper-arm cluster coordinates).
-    step = (gh_u - axis["point"][:3]) @ d[:3] / (d[:3] @ d[:3])
-    el = axis["point"] + step * d
+    if axis["singular_ratio"] >= FOREARM_ROTATION_RATIO:
+        el = np.concatenate(score_centre(R_u, t_u, R_l, t_l)[:2])
+        elbow_method = "score"
+    else:
+        # Slide along the axis to the foot of the glenohumeral centre (upper-arm cluster coordinates).
+        step = (gh_u - axis["point"][:3]) @ d[:3] / (d[:3] @ d[:3])
+        el = axis["point"] + step * d
+        elbow_method = "sara_shoulder_foot"
     el_rms = _pair_rms(R_u, t_u, el[:3], R_l, t_l, el[3:])
     wr_l, wr_h, wr_rms = score_centre(R_l, t_l, R_h, t_h)
     model = JointCentreModel(
@@ -317,7 +341,8 @@ def _fit_model(trials: list[MocapTrial], smooth: list[dict]) -> tuple[JointCentr
                  "wrist": {"LAR": wr_l, "HAN": wr_h}},
         flexion_axis={"UAR": _unit(d[:3]), "LAR": _unit(d[3:])},
         quality={"shoulder_score_rms_mm": gh_rms * 1000.0, "elbow_sara_rms_mm": el_rms * 1000.0,
-                 "wrist_score_rms_mm": wr_rms * 1000.0, "elbow_sara_singular_ratio": axis["singular_ratio"]},
+                 "wrist_score_rms_mm": wr_rms * 1000.0, "elbow_sara_singular_ratio": axis["singular_ratio"],
+                 "elbow_method": elbow_method},
         sources=tuple(str(tr.path) for tr in trials), n_frames=len(t_s))
     return model, poses
 
@@ -425,6 +450,12 @@ def mocap_to_joints(trial: MocapTrial, info: ParticipantInfo | None = None, *, c
     segment_orientation = {seg: Rotation.from_matrix(segment_R[seg]).as_quat() for seg in SEGMENTS}
 
     lengths = np.linalg.norm(np.diff(joints, axis=1), axis=-1) * 1000.0
+    for i, seg in enumerate(SEGMENTS[:2]):  # the hand node is a cluster centroid, not a joint
+        lo, hi = SEGMENT_LENGTH_RANGE_M[seg]
+        median_m = float(np.median(lengths[:, i])) / 1000.0
+        if not lo <= median_m <= hi:
+            raise DataError(trial.path, f"reconstructed {seg} length {median_m:.3f} m", marker=f"{side}{CLUSTER_NAMES[i + 1]}",
+                            expected=f"an adult {seg} of {lo:g}..{hi:g} m (marker units wrong, or markers swapped?)")
     out_info = {
         "participant": trial.participant, "trial": trial.trial, "side": side, "path": str(trial.path),
         "cutoff_hz": cutoff_hz, "node_names": NODE_NAMES,
@@ -456,8 +487,8 @@ def reconstruct_trials(trials, info: dict[str, ParticipantInfo] | None = None, *
     All trials of a (participant, hand) pair are pooled in :func:`fit_joint_centres` (more range
     of motion, one consistent set of centres), then each trial goes through
     :func:`mocap_to_joints` with that model.  On the 121 UE-ADL drinking trials this brings the
-    spread of a participant's per-trial median segment lengths from up to 19 mm (upper arm) and
-    42 mm (forearm) with per-trial fits down to 4 mm; it assumes the markers stayed on between
+    spread of a participant's per-trial median segment lengths from up to 16 mm (upper arm) and
+    20 mm (forearm) with per-trial fits down to 4 mm; it assumes the markers stayed on between
     the trials of one hand (one session), as in UE-ADL.
 
     Parameters

@@ -24,11 +24,12 @@ from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+from tqdm.auto import tqdm
 
 from drinklib.conventions import NODE_NAMES, SEGMENTS, STATIC_WINDOW_S
 from drinklib.errors import DataError
-from drinklib.reconstruct.imu_model import SensorModel, write_imu_session
-from drinklib.io.metamotion import Calibration, SessionMetadata, read_imu_session
+from drinklib.reconstruct.imu_model import SensorModel, motion_sample_index, write_imu_session
+from drinklib.io.metamotion_session import Calibration, SessionMetadata, read_imu_session
 from drinklib.io.ue_adl import read_vicon_csv
 from drinklib.reconstruct import ArmMotion
 from drinklib.reconstruct.imu import MIRROR, imu_to_joints
@@ -126,8 +127,6 @@ def virtual_imu_errors(trial_paths, rng: np.random.Generator, model: SensorModel
         ``p95_mm``); ``n_trials``, ``n_samples``; ``failed``: list of (path, message) for trials the
         mocap path rejected; ``sensor_model``: the settings used.
     """
-    from tqdm import tqdm
-
     paths = [Path(p) for p in trial_paths]
     pooled, pooled_rel, per_trial, failed = [], [], [], []
     with tempfile.TemporaryDirectory(prefix="drinklib-virtual-imu-") as tmp:
@@ -139,10 +138,8 @@ def virtual_imu_errors(trial_paths, rng: np.random.Generator, model: SensorModel
                 continue
             rec = read_imu_session(session, rate_hz=arm.rate_hz)
             imu = imu_to_joints(rec)
-            offset = rec.metadata.extra["sensor_model"]["recording_start_in_motion_time_s"]
-            idx = np.round((rec.time_s + offset) * arm.rate_hz).astype(int)
-            keep = (idx >= 0) & (idx < len(arm.joints))
-            truth = arm.joints[idx[keep]]
+            keep, idx = motion_sample_index(rec, arm.rate_hz, len(arm.joints))
+            truth = arm.joints[idx]
             est = imu.joints[keep]
             err = np.linalg.norm(est - truth, axis=-1) * 1000.0
             rel = np.linalg.norm((est - est[:, :1]) - (truth - truth[:, :1]), axis=-1) * 1000.0

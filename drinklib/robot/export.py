@@ -1,18 +1,24 @@
 """Export a checked UR5e trajectory: CSVs, a URScript program and a ur_rtde playback script.
 
-:func:`export_trajectory` runs :func:`drinklib.robot.safety.check_trajectory` first and writes
-nothing if it refuses. Files (all through :func:`drinklib.fileio.atomic_write`):
+:func:`export_trajectory` runs :func:`drinklib.robot.safety.check_trajectory` on the frames and
+on exactly what will be streamed, then writes the files **as one set**
+(:func:`drinklib.fileio.write_file_set`: all or none). A refusal (or a failed write) removes any
+earlier export of the same name in the folder, so the files there are always the checked ones.
 
 * ``<name>_joints.csv``: ``t,q1..q6`` (s, rad), one row per frame.
 * ``<name>_tool.csv``: ``t,x,y,z,qx,qy,qz,qw`` (s, m, unit quaternion scalar-last): the tool
   point pose in the robot base frame (UR ``Base``).
-* ``<name>.script``: URScript; ``servoj`` streams the trajectory linearly interpolated to the 125 Hz
-  controller period, or
-  ``movej`` with ``t=`` visits every ``movej_stride``-th frame; it first moves to the start
-  slowly with ``movej``.
-* ``<name>_rtde_play.py``: a stand-alone ``ur_rtde`` playback of the joints CSV. It is a dry run
-  by default (prints what it would send); it needs ``--execute --ip ADDRESS`` to move a robot,
-  and re-checks the CSV's joint speeds against 180 deg/s before sending anything.
+* ``<name>_servo.csv``: ``t,q1..q6`` (s, rad), the streamed set-points, one every 8 ms (the
+  servo path of :func:`drinklib.robot.timing.servo_path`, or for ``movej`` the sampled moves).
+* ``<name>.script``: URScript; ``servoj`` streams the servo path's set-points at the 125 Hz
+  controller period, or ``movej`` moves rest-to-rest through every ``movej_stride``-th frame with
+  the checked acceleration and speed (:func:`drinklib.robot.timing.movej_segments`); it first
+  moves to the start slowly with ``movej``.
+* ``<name>_rtde_play.py``: a stand-alone ``ur_rtde`` playback of ``<name>_servo.csv``. It is a
+  dry run by default (prints what it would send); it needs ``--execute --ip ADDRESS`` to move a
+  robot. Before sending anything it re-checks every value for finiteness, the joint limits,
+  speed and acceleration against the limits written into it, and a uniform, increasing time
+  column; otherwise it exits with status 2 and sends nothing.
 """
 
 from __future__ import annotations
@@ -27,12 +33,15 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from drinklib import __version__
-from drinklib.fileio import atomic_write_text
+from drinklib.fileio import remove_files, write_file_set
 from drinklib.robot.retarget import tool_point
 from drinklib.robot.safety import SafetyLimits, SafetyReport, check_trajectory
 from drinklib.robot.scene import Scene
-from drinklib.robot.timing import JointTrajectory
+from drinklib.robot.timing import (REST_PAD, SERVO_DT, JointTrajectory, MoveJSegment, ServoPath, movej_path,
+                                   movej_segments, servo_path)
 from drinklib.robot.ur5e import UR5e
+
+MODES = ("servoj", "movej")
 
 
 @dataclass(frozen=True)
@@ -41,9 +50,17 @@ class ExportedFiles:
 
     joints_csv: Path
     tool_csv: Path
+    servo_csv: Path
     urscript: Path
     rtde_script: Path
     report: SafetyReport
+
+
+def export_names(name: str = "drink") -> dict[str, str]:
+    """The file names of one export set: role -> file name."""
+    return {"joints_csv": f"{name}_joints.csv", "tool_csv": f"{name}_tool.csv",
+            "servo_csv": f"{name}_servo.csv", "urscript": f"{name}.script",
+            "rtde_script": f"{name}_rtde_play.py"}
 
 
 def _csv_text(header: list[str], rows: np.ndarray) -> str:
@@ -51,7 +68,9 @@ def _csv_text(header: list[str], rows: np.ndarray) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
     for r in rows:
-        w.writerow([f"{v:.9g}" for v in r])
+        # 12 significant digits: the player's finite-difference re-check must see the values
+        # that were checked (9 digits round set-points by ~1e-9 rad, ~1e-4 rad/s^2 at 8 ms).
+        w.writerow([f"{v:.12g}" for v in r])
     return buf.getvalue()
 
 
@@ -59,36 +78,38 @@ def _vec(v: np.ndarray) -> str:
     return "[" + ", ".join(f"{x:.6f}" for x in v) + "]"
 
 
-def urscript_program(traj: JointTrajectory, report: SafetyReport, *, mode: str = "servoj",
-                     movej_stride: int = 10, servo_dt: float = 0.008, source: str = "") -> str:
-    """URScript text for ``traj`` (rad, s); ``mode`` is ``"servoj"`` (a command every
-    ``servo_dt`` s, UR e-Series controller period 0.008 s at 125 Hz) or ``"movej"``."""
-    if mode not in ("servoj", "movej"):
-        raise ValueError(f"mode {mode!r}; expected 'servoj' or 'movej'")
+def urscript_program(streamed: ServoPath, report: SafetyReport, *, mode: str = "servoj",
+                     segments: list[MoveJSegment] | None = None, source: str = "") -> str:
+    """URScript text (rad, s) for the checked ``streamed`` path.
+
+    ``mode="servoj"``: one ``servoj`` per set-point of ``streamed`` (every ``streamed.dt`` s, the
+    UR e-Series controller period 0.008 s at 125 Hz). ``mode="movej"``: one
+    ``movej(q, a, v, r=0)`` per segment of ``segments`` (:func:`drinklib.robot.timing.movej_segments`),
+    whose sampled motion ``streamed`` is.
+    """
+    if mode not in MODES:
+        raise ValueError(f"mode {mode!r}; expected one of {MODES}")
     stamp = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
     lines = [
         f"# Generated by drinklib {__version__} at {stamp}{' from ' + source if source else ''}.",
-        "# Checked by drinklib.robot.safety before writing: joint limits, joint speed",
-        f"# (peak {report.peak_speed:.3f} rad/s), acceleration (peak {report.peak_accel:.3f} "
-        f"rad/s^2), table clearance (lowest frame {report.lowest_z:.3f} m),",
+        "# Checked by drinklib.robot.safety before writing, on the streamed path: joint limits,",
+        f"# joint speed (peak {report.peak_speed:.3f} rad/s), acceleration (peak {report.peak_accel:.3f} "
+        f"rad/s^2), jerk ({f'peak {report.peak_jerk:.3f} rad/s^3' if mode == 'servoj' else 'the controller profile'}), "
+        f"table clearance (lowest frame "
+        f"{report.lowest_z:.3f} m),",
         f"# mouth stand-off (closest {report.closest_to_mouth:.3f} m) and face slow zone "
         f"(peak {report.peak_face_speed:.3f} m/s).",
-        f"# {len(traj.t)} frames, {traj.duration_s:.3f} s, joint angles in rad.",
+        f"# {len(streamed.t)} set-points, {streamed.t[-1]:.3f} s, joint angles in rad.",
         "def drinklib_drink():",
-        f"  movej({_vec(traj.q[0])}, a=0.5, v=0.3)",
+        f"  movej({_vec(streamed.q[0])}, a=0.5, v=0.3)",
     ]
     if mode == "servoj":
-        # servoj expects the controller's own period; frames are linearly interpolated so
-        # the streamed joint speeds never exceed the checked frame-to-frame speeds.
-        ts = np.arange(0.0, traj.duration_s + 1e-9, servo_dt)
-        qs = np.column_stack([np.interp(ts, traj.t, traj.q[:, j]) for j in range(6)])
-        lines += [f"  servoj({_vec(q)}, t={servo_dt:.4f}, lookahead_time=0.1, gain=300)"
-                  for q in qs[1:]]
+        lines += [f"  servoj({_vec(q)}, t={streamed.dt:.4f}, lookahead_time=0.1, gain=300)"
+                  for q in streamed.q[1:]]
         lines.append("  stopj(2.0)")
     else:
-        idx = np.unique(np.r_[np.arange(0, len(traj.t), movej_stride), len(traj.t) - 1])
-        for a, b in zip(idx[:-1], idx[1:]):
-            lines.append(f"  movej({_vec(traj.q[b])}, t={traj.t[b] - traj.t[a]:.4f}, r=0)")
+        lines += [f"  movej({_vec(seg.q)}, a={seg.accel:.4f}, v={seg.speed:.4f}, r=0)"
+                  for seg in segments or []]
     lines += ["end", "drinklib_drink()", ""]
     return "\n".join(lines)
 
@@ -100,6 +121,11 @@ Dry run by default: prints every servoJ command it would send. To move a robot:
     python {script_name} --execute --ip 192.168.1.10
 Needs `pip install ur_rtde` only with --execute. Stand clear of the robot; keep the
 emergency stop at hand.
+
+Before anything is sent, every row is re-checked against the limits below (the ones drinklib
+checked the export with): finite numbers, a time column starting at 0 and rising by SERVO_DT,
+joint limits, joint speed and acceleration (from rest before the first row, to rest after the
+last). Any failure exits with status 2 and sends nothing.
 """
 import argparse
 import csv
@@ -107,44 +133,77 @@ import math
 import sys
 from pathlib import Path
 
-MAX_SPEED = math.pi  # rad/s, UR5e 180 deg/s
-SERVO_DT = 0.008  # s, e-Series controller period (125 Hz)
+SERVO_DT = {servo_dt!r}  # s, e-Series controller period (125 Hz)
+MAX_SPEED = {max_speed!r}  # rad/s
+MAX_ACCEL = {max_accel!r}  # rad/s^2
+JOINT_LOWER = {lower!r}  # rad
+JOINT_UPPER = {upper!r}  # rad
+REST_PAD = {rest_pad}  # rows of rest assumed before the first and after the last row
+TOLERANCE = 1e-6  # relative slack for the 12-digit rounding of the CSV
+
+
+def refuse(path, row, problem):
+    sys.stderr.write(f"{{path}}: row {{row}}: {{problem}}; refusing to play, nothing sent\\n")
+    sys.exit(2)
 
 
 def load(path):
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    if rows[0] != ["t", "q1", "q2", "q3", "q4", "q5", "q6"]:
-        sys.exit(f"{{path}}: row 1: header {{rows[0]}}; expected t,q1..q6")
-    data = [[float(v) for v in r] for r in rows[1:]]
-    for i in range(1, len(data)):
-        dt = data[i][0] - data[i - 1][0]
-        for j in range(1, 7):
-            if dt <= 0 or abs(data[i][j] - data[i - 1][j]) / dt > MAX_SPEED:
-                sys.exit(f"{{path}}: row {{i + 2}}: joint q{{j}} too fast; refusing to play")
+    """Rows [t, q1..q6] of the CSV, every value checked (see the module docstring)."""
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))
+    except (OSError, UnicodeDecodeError) as exc:
+        refuse(path, 0, f"cannot read ({{exc}})")
+    if not rows or rows[0] != ["t", "q1", "q2", "q3", "q4", "q5", "q6"]:
+        refuse(path, 1, f"header {{rows[0] if rows else 'missing'}}; expected t,q1..q6")
+    if len(rows) < 2:
+        refuse(path, 1, "no set-points")
+    data = []
+    for i, r in enumerate(rows[1:], start=2):
+        if len(r) != 7:
+            refuse(path, i, f"{{len(r)}} fields; expected 7")
+        try:
+            values = [float(v) for v in r]
+        except ValueError:
+            refuse(path, i, f"not a number in {{r}}")
+        for j, v in enumerate(values):
+            if not math.isfinite(v):
+                refuse(path, i, f"{{'t' if j == 0 else 'joint q%d' % j}} is {{v}}; expected a finite number")
+        data.append(values)
+    for i, row in enumerate(data):
+        want = i * SERVO_DT
+        if abs(row[0] - want) > 1e-6:
+            refuse(path, i + 2, f"t = {{row[0]}} s; expected {{want:.6f}} s (a set-point every "
+                                f"{{SERVO_DT}} s from 0, strictly increasing)")
+        for j in range(6):
+            if not JOINT_LOWER[j] <= row[j + 1] <= JOINT_UPPER[j]:
+                refuse(path, i + 2, f"joint q{{j + 1}} = {{row[j + 1]}} rad outside the limits "
+                                    f"[{{JOINT_LOWER[j]}}, {{JOINT_UPPER[j]}}]")
+    q = [data[0][1:]] * REST_PAD + [r[1:] for r in data] + [data[-1][1:]] * REST_PAD
+    for k in range(1, len(q)):
+        row = min(max(k - REST_PAD + 2, 2), len(data) + 1)
+        for j in range(6):
+            v = (q[k][j] - q[k - 1][j]) / SERVO_DT
+            if abs(v) > MAX_SPEED * (1 + TOLERANCE):
+                refuse(path, row, f"joint q{{j + 1}} too fast: speed {{abs(v):.4f}} rad/s exceeds {{MAX_SPEED:.4f}} rad/s")
+            if k >= 2:
+                a = (q[k][j] - 2 * q[k - 1][j] + q[k - 2][j]) / SERVO_DT ** 2
+                if abs(a) > MAX_ACCEL * (1 + TOLERANCE):
+                    refuse(path, min(max(k - REST_PAD + 1, 2), len(data) + 1),
+                           f"joint q{{j + 1}} acceleration {{abs(a):.4f}} rad/s^2 exceeds {{MAX_ACCEL:.4f}} rad/s^2")
     return data
-
-
-def resample(data, dt):
-    """Linear interpolation of the rows to the controller period (never faster than the CSV)."""
-    out, k, t = [], 0, 0.0
-    while t <= data[-1][0] + 1e-9:
-        while k + 2 < len(data) and data[k + 1][0] < t:
-            k += 1
-        a, b = data[k], data[k + 1]
-        w = min(max((t - a[0]) / (b[0] - a[0]), 0.0), 1.0)
-        out.append([t] + [a[j] + w * (b[j] - a[j]) for j in range(1, 7)])
-        t += dt
-    return out
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--csv", default=str(Path(__file__).with_name("{csv_name}")))
+    p.add_argument("--csv", default=str(Path(__file__).with_name("{csv_name}")),
+                   help="set-points t,q1..q6 (s, rad), one every SERVO_DT s")
     p.add_argument("--execute", action="store_true", help="really move the robot")
     p.add_argument("--ip", help="robot IP address (required with --execute)")
     a = p.parse_args()
-    data = resample(load(a.csv), SERVO_DT)
+    if a.execute and not a.ip:
+        sys.exit("--execute needs --ip")
+    data = load(a.csv)
     dt = SERVO_DT
     if not a.execute:
         print(f"DRY RUN: would moveJ to {{data[0][1:]}} then servoJ {{len(data) - 1}} frames "
@@ -152,8 +211,6 @@ def main():
         for row in data[1:]:
             print("servoJ", ["%.6f" % v for v in row[1:]], "dt=%.4f" % dt)
         return 0
-    if not a.ip:
-        sys.exit("--execute needs --ip")
     import rtde_control
     rtde_c = rtde_control.RTDEControlInterface(a.ip)
     try:
@@ -175,35 +232,66 @@ if __name__ == "__main__":
 
 def export_trajectory(out_dir, traj: JointTrajectory, scene: Scene, *, name: str = "drink",
                       limits: SafetyLimits = SafetyLimits(), robot: UR5e | None = None,
-                      mode: str = "servoj", source: str = "") -> ExportedFiles:
-    """Check ``traj`` for safety, then write the four files (module docstring).
+                      mode: str = "servoj", source: str = "", movej_stride: int = 10,
+                      extra_files: dict[str, bytes | str] | None = None) -> ExportedFiles:
+    """Check ``traj`` and what will be streamed, then write the five files as one set.
 
     Parameters
     ----------
     out_dir : directory (created if missing).
-    traj : N frames, q (N, 6) rad, uniform t (N,) s.
+    traj : N frames, q (N, 6) rad, t (N,) s.
     scene : robot-side geometry (tool offset, table, mouth).
     name : file name stem.
-    mode : URScript flavour, ``"servoj"`` or ``"movej"``.
+    mode : ``"servoj"`` (stream the servo path) or ``"movej"`` (rest-to-rest moves through every
+        ``movej_stride``-th frame).
     source : free text recorded in the URScript header (e.g. the run / trajectory file).
+    extra_files : more files (name -> content) written in the same all-or-nothing set and
+        removed with it on a refusal (the command's ``retarget.npz``).
 
     Raises
     ------
-    drinklib.robot.safety.SafetyError, before any file is written.
+    drinklib.robot.safety.SafetyError
+        Before any file is written; earlier files of this set (same ``name``) in ``out_dir`` are
+        removed so that no stale script stays beside the refusal.
+    OSError
+        A failed write (disk full, permission denied): nothing of the new set is left and the
+        earlier set is removed as well.
     """
+    if mode not in MODES:
+        raise ValueError(f"mode {mode!r}; expected one of {MODES}")
     robot = robot or UR5e()
-    report = check_trajectory(traj, scene, limits, robot)
     out = Path(out_dir)
-    xyz, rot = tool_point(robot, traj.q, scene.tcp_offset)
-    quat = Rotation.from_matrix(rot).as_quat()
-    files = ExportedFiles(joints_csv=out / f"{name}_joints.csv", tool_csv=out / f"{name}_tool.csv",
-                          urscript=out / f"{name}.script",
-                          rtde_script=out / f"{name}_rtde_play.py", report=report)
-    atomic_write_text(files.joints_csv, _csv_text(
-        ["t"] + [f"q{i}" for i in range(1, 7)], np.column_stack([traj.t, traj.q])))
-    atomic_write_text(files.tool_csv, _csv_text(
-        ["t", "x", "y", "z", "qx", "qy", "qz", "qw"], np.column_stack([traj.t, xyz, quat])))
-    atomic_write_text(files.urscript, urscript_program(traj, report, mode=mode, source=source))
-    atomic_write_text(files.rtde_script, RTDE_TEMPLATE.format(
-        csv_name=files.joints_csv.name, script_name=files.rtde_script.name, version=__version__))
-    return files
+    names = export_names(name)
+    stale = list(names.values()) + list(extra_files or {})
+    try:
+        if mode == "servoj":
+            segments, streamed = None, servo_path(traj, SERVO_DT)
+        else:
+            segments = movej_segments(traj, movej_stride, max_speed=limits.max_speed,
+                                      max_accel=limits.max_accel)
+            streamed = movej_path(traj.q[0], segments, SERVO_DT)
+        report = check_trajectory(traj, scene, limits, robot, streamed=streamed,
+                                  streamed_jerk=mode == "servoj")
+        xyz, rot = tool_point(robot, traj.q, scene.tcp_offset)
+        quat = Rotation.from_matrix(rot).as_quat()
+        joint_header = ["t"] + [f"q{i}" for i in range(1, 7)]
+        contents = {
+            names["joints_csv"]: _csv_text(joint_header, np.column_stack([traj.t, traj.q])),
+            names["tool_csv"]: _csv_text(["t", "x", "y", "z", "qx", "qy", "qz", "qw"],
+                                         np.column_stack([traj.t, xyz, quat])),
+            names["servo_csv"]: _csv_text(joint_header, np.column_stack([streamed.t, streamed.q])),
+            names["urscript"]: urscript_program(streamed, report, mode=mode, segments=segments,
+                                                source=source),
+            names["rtde_script"]: RTDE_TEMPLATE.format(
+                csv_name=names["servo_csv"], script_name=names["rtde_script"], version=__version__,
+                servo_dt=SERVO_DT, max_speed=float(limits.max_speed), max_accel=float(limits.max_accel),
+                lower=[float(v) for v in robot.lower], upper=[float(v) for v in robot.upper],
+                rest_pad=REST_PAD),
+            **(extra_files or {}),
+        }
+        write_file_set(out, contents)
+    except BaseException:
+        if out.is_dir():
+            remove_files(out, stale)
+        raise
+    return ExportedFiles(**{role: out / n for role, n in names.items()}, report=report)

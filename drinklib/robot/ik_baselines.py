@@ -6,8 +6,9 @@ frames, the same segment durations and the same total duration as the retargeted
 human) motion they are compared with.
 
 * :func:`joint_space_baseline`: IK solution at each key pose (analytic, the branch nearest the
-  retargeted solution there), then per segment a straight line in joint space timed by the
-  trapezoidal velocity profile of :func:`drinklib.robot.timing.trapezoidal_profile` (constant
+  retargeted solution there), then per segment a straight line in joint space
+  (:func:`drinklib.robot.timing.interpolate_key_frames`) timed by the trapezoidal velocity
+  profile of :func:`drinklib.robot.timing.trapezoidal_profile` (constant
   acceleration for ``accel_fraction`` of the segment, cruise, symmetric deceleration; every
   joint shares the profile, so all joints start and stop together).
 * :func:`task_space_baseline`: per segment the tool point moves on the Cartesian straight line
@@ -24,7 +25,8 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from drinklib.robot.retarget import RetargetResult, tool0_targets, tool_point
 from drinklib.robot.scene import Scene
-from drinklib.robot.timing import JointTrajectory, timed, trapezoidal_profile
+from drinklib.robot.timing import (BASELINE_ACCEL_FRACTION, JointTrajectory, interpolate_key_frames,
+                                   key_frame_parameter, timed)
 from drinklib.robot.ur5e import UR5e
 
 
@@ -64,21 +66,8 @@ def _key_times(result: RetargetResult, keys: np.ndarray) -> np.ndarray:
     return np.interp(np.arange(n), keys, result.trajectory.t[keys])
 
 
-def _segment_parameter(n: int, keys: np.ndarray, accel_fraction: float) -> tuple[np.ndarray,
-                                                                                  np.ndarray]:
-    """Per frame: segment index (N,) and trapezoidal path parameter s in [0, 1] (N,)."""
-    seg = np.clip(np.searchsorted(keys, np.arange(n), side="right") - 1, 0, len(keys) - 2)
-    s = np.zeros(n)
-    for k in range(len(keys) - 1):
-        a, b = keys[k], keys[k + 1]
-        idx = np.arange(a, b + 1)
-        s_k, _, _ = trapezoidal_profile(idx - a, float(b - a), accel_fraction)
-        s[idx] = s_k
-    return seg, s
-
-
 def joint_space_baseline(result: RetargetResult, scene: Scene, robot: UR5e | None = None, *,
-                         accel_fraction: float = 0.25) -> BaselineMotion:
+                         accel_fraction: float = BASELINE_ACCEL_FRACTION) -> BaselineMotion:
     """Joint-space interpolation between key-pose IK solutions, trapezoidal timing.
 
     Parameters
@@ -91,8 +80,7 @@ def joint_space_baseline(result: RetargetResult, scene: Scene, robot: UR5e | Non
     T = tool0_targets(result.target_xyz[keys], result.target_rot[keys], scene.tcp_offset)
     q_keys, found = robot.ik_nearest(T, result.trajectory.q[keys])
     n = len(result.trajectory.t)
-    seg, s = _segment_parameter(n, keys, accel_fraction)
-    q = q_keys[seg] + s[:, None] * (q_keys[seg + 1] - q_keys[seg])
+    q = interpolate_key_frames(q_keys, keys, n, accel_fraction)
     xyz, rot = tool_point(robot, q, scene.tcp_offset)
     return BaselineMotion(name="joint-space IK", trajectory=timed(q, _key_times(result, keys)),
                           tool_xyz=xyz, tool_rot=rot, key_frames=keys,
@@ -100,7 +88,7 @@ def joint_space_baseline(result: RetargetResult, scene: Scene, robot: UR5e | Non
 
 
 def task_space_baseline(result: RetargetResult, scene: Scene, robot: UR5e | None = None, *,
-                        accel_fraction: float = 0.25) -> BaselineMotion:
+                        accel_fraction: float = BASELINE_ACCEL_FRACTION) -> BaselineMotion:
     """Cartesian straight lines between key poses (slerped orientation), IK per frame.
 
     Parameters
@@ -113,8 +101,8 @@ def task_space_baseline(result: RetargetResult, scene: Scene, robot: UR5e | None
     p_keys = result.target_xyz[keys]
     r_keys = Rotation.from_matrix(result.target_rot[keys])
     n = len(result.trajectory.t)
-    seg, s = _segment_parameter(n, keys, accel_fraction)
-    xyz = p_keys[seg] + s[:, None] * (p_keys[seg + 1] - p_keys[seg])
+    xyz = interpolate_key_frames(p_keys, keys, n, accel_fraction)
+    seg, s = key_frame_parameter(n, keys, accel_fraction)
     rot = np.empty((n, 3, 3))
     for k in range(len(keys) - 1):
         idx = np.flatnonzero(seg == k)

@@ -15,6 +15,8 @@ origin.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import subprocess
 import sys
 from pathlib import Path
@@ -84,10 +86,16 @@ class MeshcatServer:
         return int(self.web_url.rsplit(":", 1)[1].split("/")[0])
 
     def visualizer(self):
-        """A ``meshcat.Visualizer`` connected to this server."""
+        """A ``meshcat.Visualizer`` connected to this server.
+
+        meshcat prints the viewer URL on connecting; it is swallowed here because callers show
+        :attr:`web_url` while the server runs (a URL printed after an export has stopped the
+        server is a dead link).
+        """
         import meshcat
 
-        return meshcat.Visualizer(zmq_url=self.zmq_url)
+        with contextlib.redirect_stdout(io.StringIO()):
+            return meshcat.Visualizer(zmq_url=self.zmq_url)
 
     def stop(self) -> None:
         """Terminate the server process (kill after 5 s) and close its pipe."""
@@ -157,15 +165,25 @@ def build_scene(vis, scene: Scene, *, bottle: np.ndarray | None = None,
                              g.MeshLambertMaterial(color=0x8b6f47))
     root["table"].set_transform(tf.translation_matrix(
         [(x0 + x1) / 2, (y0 + y1) / 2, scene.table_height - 0.01]))
-    for i, b in enumerate(scene.bottles):
-        active = bottle is not None and np.allclose(b[:2], np.asarray(bottle)[:2])
-        cyl = g.Cylinder(scene.bottle_height, scene.bottle_radius)
-        root[f"bottles/{i}"].set_object(cyl, g.MeshLambertMaterial(
-            color=0x2e86de if active else 0xbdc3c7, opacity=1.0 if active else 0.4,
+    # The active bottle full size and blue; the other grid positions as slim, faint markers
+    # (full-size grey bottles on a grid tighter than the view's depth overlap into one blob). A
+    # bottle off the grid (the app's sliders) gets its own cylinder.
+    on_grid = [bottle is not None and np.allclose(b[:2], np.asarray(bottle)[:2])
+               for b in scene.bottles]
+    places = [(f"bottles/{i}", b, active) for i, (b, active) in enumerate(zip(scene.bottles,
+                                                                           on_grid))]
+    if bottle is not None and not any(on_grid):
+        places.append(("bottles/active", np.asarray(bottle, dtype=float), True))
+    for key, b, active in places:
+        cyl = g.Cylinder(scene.bottle_height if active else scene.bottle_height / 2,
+                         scene.bottle_radius if active else scene.bottle_radius / 3)
+        root[key].set_object(cyl, g.MeshLambertMaterial(
+            color=0x2e86de if active else 0x7f8c8d, opacity=1.0 if active else 0.35,
             transparent=not active))
         # meshcat cylinders run along their y axis; stand them up on the desk.
-        T = tf.translation_matrix([b[0], b[1], scene.table_height + scene.bottle_height / 2])
-        root[f"bottles/{i}"].set_transform(T @ tf.rotation_matrix(np.pi / 2, [1, 0, 0]))
+        height = scene.bottle_height if active else scene.bottle_height / 2
+        T = tf.translation_matrix([b[0], b[1], scene.table_height + height / 2])
+        root[key].set_transform(T @ tf.rotation_matrix(np.pi / 2, [1, 0, 0]))
     root["mouth"].set_object(g.Sphere(0.02), g.MeshLambertMaterial(color=0xe74c3c))
     root["mouth"].set_transform(tf.translation_matrix(scene.mouth_xyz))
     # Look at the workspace (between robot, bottles and mouth) from in front of the user and
@@ -196,12 +214,16 @@ def set_configuration(vis, robot: UR5e, q: np.ndarray) -> None:
 
 
 def draw_path(vis, name: str, xyz: np.ndarray, color: int) -> None:
-    """A polyline (N, 3) m (robot base frame) under ``drinklib/paths/<name>``."""
+    """A path (N, 3) m (robot base frame) under ``drinklib/paths/<name>``: a polyline plus 8 mm
+    points on it (browsers draw WebGL lines 1 pixel wide whatever ``linewidth`` says, a hairline
+    in a figure)."""
     import meshcat.geometry as g
 
     points = g.PointsGeometry(np.asarray(xyz, dtype=np.float32).T)
-    vis[f"{ROOT}/paths/{name}"].set_object(
+    vis[f"{ROOT}/paths/{name}/line"].set_object(
         g.Line(points, g.LineBasicMaterial(color=color, linewidth=3)))
+    vis[f"{ROOT}/paths/{name}/points"].set_object(
+        g.Points(points, g.PointsMaterial(color=color, size=0.008)))
 
 
 def animate(vis, robot: UR5e, t: np.ndarray, q: np.ndarray, fps: float = 25.0) -> None:

@@ -32,8 +32,16 @@ trajectory to the robot arm's end-effector workspace, safely reaching the user's
    optimised jointly with L-BFGS through pytorch-kinematics FK: position and orientation
    error, joint velocity and jerk (third difference) smoothness, a joint-limit barrier, and a
    self-consistency term that keeps each frame on its warm-start IK branch.
-4. **Timing**: uniform over ``duration_s`` then slowed down (:mod:`drinklib.robot.timing`)
-   until the UR5e speed (180 deg/s) and acceleration bounds and the face slow zone hold.
+4. **Timing** (:mod:`drinklib.robot.timing`): the shortest timing within the UR5e speed
+   (180 deg/s), acceleration and streamed-jerk bounds and the face slow zone; a requested
+   ``duration_s`` is honoured exactly by stretching it uniformly (slower is always within the
+   bounds) and refused when it is shorter than that minimum.
+
+The scene is checked before any solving (:func:`drinklib.robot.safety.check_scene`) and the
+result after it: a tool that misses the requested bottle or mouth target by more than
+:data:`TARGET_TOLERANCE_M` (a target moved by the soft floor or the stand-off push, or a
+configuration clipped at a joint limit) is refused as out of reach, never exported as if it
+had got there.
 """
 
 from __future__ import annotations
@@ -46,14 +54,23 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from drinklib.conventions import N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
-from drinklib.robot.safety import SafetyLimits
+from drinklib.prep.segmentation import mouth_frame
+from drinklib.errors import SafetyError
+from drinklib.robot.safety import SafetyLimits, check_scene
 from drinklib.robot.scene import Scene
-from drinklib.robot.timing import JointTrajectory, retime_within_limits, time_parameterise
+from drinklib.robot.timing import (JointTrajectory, on_servo_grid, retime_within_limits, stretch_to,
+                                   time_parameterise)
 from drinklib.robot.ur5e import UR5e
 from drinklib.signals import lowpass
 
 WRIST, HAND = NODE_NAMES.index("wrist"), NODE_NAMES.index("hand")
 UP = np.array([0.0, 0.0, 1.0])
+TARGET_TOLERANCE_M = 0.005
+"""m; the tool point must come this close to the requested bottle grasp point and mouth target.
+The stand-off push moves the mouth landmark by under 2 mm and the solver's error is ~0.01 mm,
+so anything farther is a target the robot did not reach."""
+NOMINAL_DURATION_S = 1.0
+"""s; the frames are first spread over this (fast) duration, then slowed to the bounds."""
 
 
 @dataclass(frozen=True)
@@ -138,7 +155,7 @@ def key_frames(traj: np.ndarray) -> tuple[int, int]:
     Returns
     -------
     grasp : ``N_REACH - 1`` for 150 frames (end of the reach), 0 for 120.
-    mouth : drink-phase frame where the hand node is highest (the mouth event).
+    mouth : the mouth event of the hand node (:func:`drinklib.prep.segmentation.mouth_frame`).
     """
     n = traj.shape[0]
     if n == N_SAMPLES:
@@ -147,8 +164,7 @@ def key_frames(traj: np.ndarray) -> tuple[int, int]:
         grasp = 0
     else:
         raise ValueError(f"trajectory has {n} frames; expected {N_SAMPLES} or {N_DRINK}")
-    mouth = grasp + int(np.argmax(traj[grasp:, HAND, 2]))
-    return grasp, mouth
+    return grasp, int(mouth_frame(traj[:, HAND]))
 
 
 def tilt_angles(traj: np.ndarray, grasp: int, mouth: int, *, tilt_inner: float = 0.05,
@@ -328,7 +344,7 @@ def solve_trajectory(robot: UR5e, xyz: np.ndarray, rot: np.ndarray, q_init: np.n
 
 
 def retarget(traj: np.ndarray, scene: Scene, *, bottle: np.ndarray | None = None,
-             robot: UR5e | None = None, duration_s: float = 6.0, max_iter: int = 10,
+             robot: UR5e | None = None, duration_s: float | None = None, max_iter: int = 10,
              limits: SafetyLimits = SafetyLimits(), floor_clearance: float = 0.03,
              **solver_kwargs) -> RetargetResult:
     """Retarget one human drinking trajectory onto the UR5e (module docstring).
@@ -338,18 +354,32 @@ def retarget(traj: np.ndarray, scene: Scene, *, bottle: np.ndarray | None = None
     traj : (150, 4, 3) or (120, 4, 3) m, human body frame, ``NODE_NAMES`` order.
     scene : robot-side geometry (robot base frame).
     bottle : (3,) m, robot bottle grasp point; default the centre-front grid bottle.
-    duration_s : s, the nominal duration of the N frames before limit retiming.
+    duration_s : s, the duration of the motion; None: the shortest within the limits.
+        A requested duration is honoured exactly (rounded up to the 8 ms servo grid).
     limits : speed/acceleration bounds and face slow zone the timing is stretched to meet.
     floor_clearance : m; scaled targets lower than ``table_height + table_margin +
         floor_clearance`` are lifted with :func:`lift_above` (the human hand may start below
         the desk top, e.g. in the lap; the robot must not).
     solver_kwargs : forwarded to :func:`solve_trajectory`.
+
+    Raises
+    ------
+    ValueError
+        A trajectory that is not (150|120, 4, 3) finite metres, or whose wrist does not move
+        between the grasp and the mouth (a constant trajectory).
+    drinklib.robot.safety.SafetyError
+        The scene (:func:`drinklib.robot.safety.check_scene`), a target the tool misses by more
+        than :data:`TARGET_TOLERANCE_M` (out of reach, with the distance), or a ``duration_s``
+        shorter than the limits allow.
     """
     traj = np.asarray(traj, dtype=float)
     if traj.ndim != 3 or traj.shape[1:] != (len(NODE_NAMES), 3):
         raise ValueError(f"trajectory has shape {traj.shape}; expected (N, 4, 3)")
+    if not np.all(np.isfinite(traj)):
+        raise ValueError("trajectory has non-finite positions; expected finite metres")
     robot = robot or UR5e()
     rb = scene.bottles[1] if bottle is None else np.asarray(bottle, dtype=float)
+    check_scene(scene, rb, limits=limits, floor_clearance=floor_clearance)
     start = time.perf_counter()
     grasp, mouth = key_frames(traj)
     scaling = fit_landmark_scaling(traj[grasp, WRIST], traj[mouth, WRIST], rb,
@@ -371,13 +401,35 @@ def retarget(traj: np.ndarray, scene: Scene, *, bottle: np.ndarray | None = None
     tool_xyz, tool_rot = tool_point(robot, q, scene.tcp_offset)
     rel = np.einsum("nji,njk->nik", rot, tool_rot)
     rot_err = np.linalg.norm(Rotation.from_matrix(rel).as_rotvec(), axis=1)
-    traj_t = time_parameterise(q, duration_s)
-    traj_t = retime_within_limits(traj_t, max_speed=limits.max_speed,
-                                  max_accel=limits.max_accel, tool_xyz=tool_xyz,
-                                  face_xyz=scene.mouth_xyz, face_radius=limits.face_radius,
-                                  face_speed=limits.face_speed)
+    _check_targets(tool_xyz, grasp, mouth, rb, scene)
+    traj_t = retime_within_limits(time_parameterise(q, NOMINAL_DURATION_S), max_speed=limits.max_speed,
+                                  max_accel=limits.max_accel, max_jerk=limits.max_jerk,
+                                  tool_xyz=tool_xyz, face_xyz=scene.mouth_xyz,
+                                  face_radius=limits.face_radius, face_speed=limits.face_speed)
+    if duration_s is not None:
+        wanted = on_servo_grid(stretch_to(traj_t, max(duration_s, traj_t.duration_s)))
+        if duration_s < traj_t.duration_s - 1e-9:
+            raise SafetyError(f"a duration of {duration_s:g} s is shorter than the {traj_t.duration_s:.2f} s "
+                              "this motion needs within the joint speed, acceleration and jerk bounds and "
+                              "the face slow zone; refused (ask for at least that, or leave the duration "
+                              "out for the shortest)", quantity="duration", value=float(duration_s),
+                              limit=traj_t.duration_s, unit="s")
+        traj_t = wanted
     return RetargetResult(trajectory=traj_t, target_xyz=xyz, target_rot=rot, tool_xyz=tool_xyz,
                           tool_rot=tool_rot, pos_error_m=np.linalg.norm(tool_xyz - xyz, axis=1),
                           rot_error_rad=rot_err, tilt=tilt, grasp=grasp, mouth=mouth,
                           scaling=scaling, human_wrist_robot=scaled, ik_found=found,
                           solve_time_s=solve_time)
+
+
+def _check_targets(tool_xyz: np.ndarray, grasp: int, mouth: int, bottle: np.ndarray, scene: Scene) -> None:
+    """Refuse a solution whose tool point (N, 3) m misses the requested bottle grasp point or
+    mouth target by more than :data:`TARGET_TOLERANCE_M` at the grasp / mouth frame."""
+    for name, frame, target in (("bottle grasp point", grasp, bottle), ("mouth target", mouth, scene.mouth_target)):
+        miss = float(np.linalg.norm(tool_xyz[frame] - target))
+        if miss > TARGET_TOLERANCE_M:
+            raise SafetyError(
+                f"frame {frame}: the {name} {np.round(target, 4).tolist()} m is out of reach: the tool "
+                f"gets no closer than {miss:.4f} m (tolerance {TARGET_TOLERANCE_M:.3f} m; the target "
+                "would have been moved or a joint clipped at its limit); refused",
+                frame=frame, quantity=f"distance to the {name}", value=miss, limit=TARGET_TOLERANCE_M, unit="m")

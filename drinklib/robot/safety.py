@@ -1,19 +1,28 @@
-"""Safety checks a UR5e trajectory must pass before drinklib exports it.
+"""Safety checks a UR5e trajectory (and its scene) must pass before drinklib exports it.
 
-:func:`check_trajectory` refuses (raises :class:`SafetyError`) a trajectory that
+:func:`check_scene` refuses (raises :class:`SafetyError`), before any solving, a scene whose
+bottle grasp point lies below the lowest height the tool may go (the target would have to be
+lifted), whose mouth stand-off is shorter than the cup radius, whose mouth is not above the
+table, or whose bottle or mouth target is out of the arm's reach (with the distance).
 
-* leaves the joint position limits,
-* exceeds the joint speed bound (UR5e: 180 deg/s) or the acceleration bound
-  (:data:`drinklib.robot.ur5e.MAX_JOINT_ACCEL`),
-* puts any moving link frame or the tool point below ``table_height + table_margin``,
-* brings the tool point closer to the mouth than the scene's stand-off (minus a 1 mm
+:func:`check_trajectory` refuses a trajectory whose frames **or whose streamed path** (what the
+robot is sent: the servo path of :func:`drinklib.robot.timing.servo_path` every 8 ms for
+``servoj``, the sampled rest-to-rest trapezoids of :func:`drinklib.robot.timing.movej_path` for
+``movej``)
+
+* leave the joint position limits or are not finite,
+* exceed the joint speed bound (UR5e: 180 deg/s) or the acceleration bound
+  (:data:`drinklib.robot.ur5e.MAX_JOINT_ACCEL`), or (servo path only: ``movej`` profiles are the
+  controller's own) the jerk bound :data:`drinklib.robot.timing.MAX_JOINT_JERK`,
+* put any moving link frame or the tool point below ``table_height + table_margin``,
+* bring the tool point closer to the mouth than the scene's stand-off (minus a 1 mm
   numerical tolerance),
-* moves the tool point faster than ``face_speed`` inside ``face_radius`` of the mouth (slow
+* move the tool point faster than ``face_speed`` inside ``face_radius`` of the mouth (slow
   approach near the face).
 
-The error names the first offending frame, its time, the quantity, the value and the limit.
-Link frames are checked as points (no mesh volumes): keep ``table_margin`` above the link
-radius you care about.
+The error names the first offending frame (or streamed sample), its time, the quantity, the
+value and the limit. Link frames are checked as points (no mesh volumes): keep ``table_margin``
+above the link radius you care about.
 """
 
 from __future__ import annotations
@@ -22,28 +31,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drinklib.errors import SafetyError
 from drinklib.robot.scene import Scene
-from drinklib.robot.timing import JointTrajectory
-from drinklib.robot.ur5e import JOINT_NAMES, LINK_FRAMES, MAX_JOINT_ACCEL, MAX_JOINT_SPEED, UR5e
+from drinklib.robot.timing import (MAX_JOINT_JERK, JointTrajectory, ServoPath, servo_derivatives,
+                                   servo_path, servo_sample_of)
+from drinklib.robot.ur5e import (DH_A, DH_D, JOINT_NAMES, LINK_FRAMES, MAX_JOINT_ACCEL, MAX_JOINT_SPEED,
+                                 UR5e)
 
 STANDOFF_TOLERANCE_M = 1e-3
-
-
-class SafetyError(ValueError):
-    """A trajectory breaks a safety limit.
-
-    Attributes
-    ----------
-    frame : int, index of the first offending frame; t : its time (s)
-    quantity : str, what was checked; value, limit : floats in SI units
-    """
-
-    def __init__(self, frame: int, t: float, quantity: str, value: float, limit: float,
-                 unit: str, relation: str):
-        self.frame, self.t, self.quantity = frame, t, quantity
-        self.value, self.limit, self.unit = value, limit, unit
-        super().__init__(f"frame {frame} (t = {t:.3f} s): {quantity} = {value:.4f} {unit} "
-                         f"{relation} the limit {limit:.4f} {unit}; trajectory refused")
+ARM_SPAN_M = abs(DH_A[1]) + abs(DH_A[2])
+"""m, shoulder joint -> wrist centre at full stretch (upper arm + forearm, UR5e DH)."""
 
 
 @dataclass(frozen=True)
@@ -52,13 +49,14 @@ class SafetyLimits:
 
     Attributes
     ----------
-    max_speed : rad/s; max_accel : rad/s^2
+    max_speed : rad/s; max_accel : rad/s^2; max_jerk : rad/s^3 (streamed servo path)
     table_margin : m above the table top every link frame and the tool point must stay.
     face_radius : m around the mouth inside which ``face_speed`` (m/s, tool point) applies.
     """
 
     max_speed: float = MAX_JOINT_SPEED
     max_accel: float = MAX_JOINT_ACCEL
+    max_jerk: float = MAX_JOINT_JERK
     table_margin: float = 0.02
     face_radius: float = 0.15
     face_speed: float = 0.10
@@ -70,9 +68,10 @@ class SafetyReport:
 
     Attributes
     ----------
-    peak_speed : rad/s; peak_accel : rad/s^2; lowest_z : m (link frames and tool point);
-    closest_to_mouth : m (tool point); peak_face_speed : m/s inside the face radius (0 if the
-    tool never enters it).
+    peak_speed : rad/s; peak_accel : rad/s^2; peak_jerk : rad/s^3 (streamed path; NaN for movej,
+    whose profile the controller makes); lowest_z : m (link frames and tool point); closest_to_mouth
+    : m (tool point); peak_face_speed : m/s inside the face radius (0 if the tool never enters it).
+    Speeds and accelerations are the larger of the frames' and the streamed path's.
     """
 
     peak_speed: float
@@ -80,46 +79,91 @@ class SafetyReport:
     lowest_z: float
     closest_to_mouth: float
     peak_face_speed: float
+    peak_jerk: float = float("nan")
 
 
 def _first(mask: np.ndarray) -> int:
     return int(np.flatnonzero(mask)[0])
 
 
-def check_trajectory(traj: JointTrajectory, scene: Scene, limits: SafetyLimits = SafetyLimits(),
-                     robot: UR5e | None = None) -> SafetyReport:
-    """Refuse an unsafe trajectory (module docstring); return its margins otherwise.
+def check_scene(scene: Scene, bottle: np.ndarray, *, limits: SafetyLimits = SafetyLimits(),
+                floor_clearance: float = 0.03) -> None:
+    """Refuse a scene that cannot be served without altering a target (module docstring).
 
     Parameters
     ----------
-    traj : N frames, q (N, 6) rad with its time stamps.
-    scene : table, mouth, stand-off and tool offset (robot base frame).
+    scene : the scene (robot base frame).
+    bottle : (3,) m, the requested bottle grasp point (robot base frame).
+    floor_clearance : m, as :func:`drinklib.robot.retarget.retarget`: targets below
+        ``table_height + table_margin + floor_clearance`` would be lifted.
 
     Raises
     ------
-    SafetyError naming the frame, the quantity, the value and the limit.
+    SafetyError naming the target, its value and the bound.
     """
-    robot = robot or UR5e()
-    q, t = traj.q, traj.t
+    bottle = np.asarray(bottle, dtype=float)
+    if bottle.shape != (3,) or not np.all(np.isfinite(bottle)):
+        raise SafetyError(f"bottle grasp point {bottle.tolist()} is not a finite 3-vector (m); refused")
+    lowest = scene.table_height + limits.table_margin + floor_clearance
+    if bottle[2] < lowest - 1e-9:
+        raise SafetyError(
+            f"bottle grasp point z = {bottle[2]:.4f} m is below the lowest target height {lowest:.4f} m "
+            f"(table {scene.table_height:.4f} + margin {limits.table_margin:.3f} + clearance "
+            f"{floor_clearance:.3f} m): the bottle must stand on or above the table; refused",
+            quantity="bottle height", value=float(bottle[2]), limit=lowest, unit="m")
+    if scene.mouth_standoff < scene.bottle_radius:
+        raise SafetyError(
+            f"mouth stand-off {scene.mouth_standoff:.4f} m is shorter than the cup radius "
+            f"{scene.bottle_radius:.4f} m: the cup would hit the face; refused",
+            quantity="mouth stand-off", value=scene.mouth_standoff, limit=scene.bottle_radius, unit="m")
+    mouth_floor = scene.table_height + limits.table_margin + floor_clearance
+    if scene.mouth_xyz[2] < mouth_floor:
+        raise SafetyError(
+            f"mouth z = {scene.mouth_xyz[2]:.4f} m is not above the table (lowest target height "
+            f"{mouth_floor:.4f} m); refused", quantity="mouth height", value=float(scene.mouth_xyz[2]),
+            limit=mouth_floor, unit="m")
+    for name, target in (("bottle", bottle), ("mouth target", scene.mouth_target)):
+        # The wrist centre lies within tcp_offset + the flange offset d6 of the tool point; the
+        # shoulder joint sits d1 above the base. Farther than the arm span plus those offsets (and
+        # the shoulder's lateral offset d4) no joint configuration can reach it.
+        shoulder = np.array([0.0, 0.0, DH_D[0]])
+        reach = np.hypot(ARM_SPAN_M, DH_D[3]) + scene.tcp_offset + DH_D[5] + DH_D[4]
+        dist = float(np.linalg.norm(target - shoulder))
+        if dist > reach:
+            raise SafetyError(
+                f"{name} at {np.round(target, 4).tolist()} m is out of reach: {dist:.3f} m from the "
+                f"shoulder joint, the UR5e with a {scene.tcp_offset:.3f} m tool reaches at most "
+                f"{reach:.3f} m; refused", quantity=f"{name} distance", value=dist, limit=reach, unit="m")
+
+
+def _check_joints(q: np.ndarray, t: np.ndarray, robot: UR5e, where: str) -> None:
     if not np.all(np.isfinite(q)):
         i = _first(~np.isfinite(q).all(axis=1))
-        raise SafetyError(i, t[i], "joint angle (not finite)", float("nan"), 0.0, "rad", "breaks")
+        raise SafetyError.bound(i, t[i], "joint angle (not finite)", float("nan"), 0.0, "rad", "breaks", where)
     for j, name in enumerate(JOINT_NAMES):
         lo, hi = robot.lower[j], robot.upper[j]
         bad = (q[:, j] < lo) | (q[:, j] > hi)
         if bad.any():
             i = _first(bad)
             below = q[i, j] < lo
-            raise SafetyError(i, t[i], f"joint {name!r} position", q[i, j], lo if below else hi,
-                              "rad", "is below" if below else "exceeds")
-    for arr, what, lim, unit in ((traj.qd, "speed", limits.max_speed, "rad/s"),
-                                 (traj.qdd, "acceleration", limits.max_accel, "rad/s^2")):
+            raise SafetyError.bound(i, t[i], f"joint {name!r} position", q[i, j], lo if below else hi,
+                                    "rad", "is below" if below else "exceeds", where)
+
+
+def _check_rates(arrays, t: np.ndarray, where: str, to_index=lambda i: i) -> None:
+    for arr, what, lim, unit in arrays:
         over = np.abs(arr) > lim
         if over.any():
-            i = _first(over.any(axis=1))
-            j = int(np.argmax(np.abs(arr[i])))
-            raise SafetyError(i, t[i], f"joint {JOINT_NAMES[j]!r} {what}", abs(arr[i, j]), lim,
-                              unit, "exceeds")
+            row = _first(over.any(axis=1))
+            j = int(np.argmax(np.abs(arr[row])))
+            i = to_index(row)
+            raise SafetyError.bound(i, t[i], f"joint {JOINT_NAMES[j]!r} {what}", abs(arr[row, j]), lim,
+                                    unit, "exceeds", where)
+
+
+def _check_geometry(q: np.ndarray, t: np.ndarray, scene: Scene, limits: SafetyLimits, robot: UR5e,
+                    where: str) -> tuple[float, float, float]:
+    """Table clearance, mouth stand-off and face slow zone; returns (lowest z, closest, face speed)."""
     links = robot.fk_links_np(q)
     tool = links[:, -1, :3, 3] + scene.tcp_offset * links[:, -1, :3, 2]
     z = np.concatenate([links[:, :, 2, 3], tool[:, None, 2]], axis=1)
@@ -129,22 +173,65 @@ def check_trajectory(traj: JointTrajectory, scene: Scene, limits: SafetyLimits =
         i = _first(low.any(axis=1))
         k = int(np.argmin(z[i]))
         name = (LINK_FRAMES + ("tool point",))[k]
-        raise SafetyError(i, t[i], f"height of {name!r}", z[i, k], floor, "m", "is below")
+        raise SafetyError.bound(i, t[i], f"height of {name!r}", z[i, k], floor, "m", "is below", where)
     dist = np.linalg.norm(tool - scene.mouth_xyz, axis=1)
     min_dist = scene.mouth_standoff - STANDOFF_TOLERANCE_M
     close = dist < min_dist
     if close.any():
         i = _first(close)
-        raise SafetyError(i, t[i], "tool point distance to the mouth", dist[i], min_dist, "m",
-                          "is below")
+        raise SafetyError.bound(i, t[i], "tool point distance to the mouth", dist[i], min_dist, "m",
+                                "is below", where)
     v = np.linalg.norm(np.gradient(tool, t, axis=0), axis=1)
     near = dist <= limits.face_radius
     fast = near & (v > limits.face_speed)
     if fast.any():
         i = _first(fast)
-        raise SafetyError(i, t[i], f"tool speed within {limits.face_radius:.3f} m of the mouth",
-                          v[i], limits.face_speed, "m/s", "exceeds")
-    return SafetyReport(peak_speed=float(np.abs(traj.qd).max()),
-                        peak_accel=float(np.abs(traj.qdd).max()), lowest_z=float(z.min()),
-                        closest_to_mouth=float(dist.min()),
-                        peak_face_speed=float(v[near].max()) if near.any() else 0.0)
+        raise SafetyError.bound(i, t[i], f"tool speed within {limits.face_radius:.3f} m of the mouth",
+                                v[i], limits.face_speed, "m/s", "exceeds", where)
+    return float(z.min()), float(dist.min()), float(v[near].max()) if near.any() else 0.0
+
+
+def check_trajectory(traj: JointTrajectory, scene: Scene, limits: SafetyLimits = SafetyLimits(),
+                     robot: UR5e | None = None, *, streamed: ServoPath | None = None,
+                     streamed_jerk: bool = True) -> SafetyReport:
+    """Refuse an unsafe trajectory (module docstring); return its margins otherwise.
+
+    The frames are checked first (errors name ``frame i``), then the streamed path (errors name
+    ``streamed sample i``).
+
+    Parameters
+    ----------
+    traj : N frames, q (N, 6) rad with their time stamps t (N,) s.
+    scene : table, mouth, stand-off and tool offset (robot base frame).
+    streamed : what the robot is sent, q (M, 6) rad every ``dt`` s; default the ``servoj`` path
+        :func:`drinklib.robot.timing.servo_path` of ``traj``. Pass
+        :func:`drinklib.robot.timing.movej_path` for a ``movej`` program.
+    streamed_jerk : check the jerk bound on the streamed path (``servoj``; a ``movej`` profile's
+        jerk is the controller's and is not checked).
+
+    Raises
+    ------
+    SafetyError naming the frame or sample, the quantity, the value and the limit.
+    """
+    robot = robot or UR5e()
+    q, t = traj.q, traj.t
+    _check_joints(q, t, robot, "frame")
+    _check_rates(((traj.qd, "speed", limits.max_speed, "rad/s"),
+                  (traj.qdd, "acceleration", limits.max_accel, "rad/s^2")), t, "frame")
+    lowest, closest, face = _check_geometry(q, t, scene, limits, robot, "frame")
+
+    path = servo_path(traj) if streamed is None else streamed
+    where = "streamed sample"
+    _check_joints(path.q, path.t, robot, where)
+    v, a, j = servo_derivatives(path.q, path.dt)
+    rates = [(v, "speed (streamed)", limits.max_speed, "rad/s"),
+             (a, "acceleration (streamed)", limits.max_accel, "rad/s^2")]
+    if streamed_jerk:
+        rates.append((j, "jerk (streamed)", limits.max_jerk, "rad/s^3"))
+    _check_rates(rates, path.t, where, lambda row: servo_sample_of(row, len(path.t)))
+    s_lowest, s_closest, s_face = _check_geometry(path.q, path.t, scene, limits, robot, where)
+    return SafetyReport(peak_speed=float(max(np.abs(traj.qd).max(), np.abs(v).max())),
+                        peak_accel=float(max(np.abs(traj.qdd).max(), np.abs(a).max())),
+                        lowest_z=min(lowest, s_lowest), closest_to_mouth=min(closest, s_closest),
+                        peak_face_speed=max(face, s_face),
+                        peak_jerk=float(np.abs(j).max()) if streamed_jerk else float("nan"))

@@ -3,8 +3,9 @@
 Default layout (a desk-mounted assistive arm beside a seated user, both facing +x): the
 robot's base sits on the desk top (``table_height = 0``), the user sits to the robot's left
 (+y) and faces +x like the robot; the 2-by-3 bottle grid (2 rows in depth x 3 columns across,
-10 cm pitch, as in the paper's protocol) lies on the desk in front of the user; the mouth is
-42 cm above the desk. All lengths are metres, angles radians, frame = robot base frame.
+10 cm pitch, as in the paper's protocol, :mod:`drinklib.desk`) lies on the desk in front of the
+user; the mouth is 42 cm above the desk. All lengths are metres, angles radians, frame = robot
+base frame.
 """
 
 from __future__ import annotations
@@ -15,13 +16,27 @@ from pathlib import Path
 
 import numpy as np
 
+from drinklib.desk import DeskFrame
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_text
 
 
+DEFAULT_DESK = DeskFrame(origin=(0.35, 0.47, 0.08), forward=(1.0, 0.0, 0.0))
+"""Desk frame of the default scene: grid centre 35 cm ahead of and 47 cm left of the robot base,
+at the 8 cm grasp height (so its grid rows are the default ``bottle_grasp_xyz`` points)."""
+
+
 def _default_grid() -> tuple[tuple[float, float, float], ...]:
-    xs, ys = (0.30, 0.40), (0.37, 0.47, 0.57)
-    return tuple((x, y, 0.08) for x in xs for y in ys)
+    return tuple(tuple(float(v) for v in p) for p in DEFAULT_DESK.grid())
+
+
+_SCENE_SHAPES = {"robot_base_xyz": (3,), "robot_base_yaw": (), "table_height": (), "table_extent": (4,),
+                 "bottle_grid": (6, 3), "bottle_height": (), "bottle_radius": (), "mouth": (3,),
+                 "user_forward": (3,), "mouth_standoff": (), "tcp_offset": (), "home_q": (6,)}
+_SCENE_BOUND = 10.0
+"""m / rad; no scene coordinate of a desk-mounted UR5e lies farther (millimetres given as metres?)."""
+_SCENE_RANGES = {"bottle_height": (0.01, 1.0), "bottle_radius": (0.005, 0.2), "mouth_standoff": (0.0, 0.5),
+                 "tcp_offset": (0.0, 0.5)}
 
 
 @dataclass(frozen=True)
@@ -34,8 +49,9 @@ class Scene:
         viewer places the whole scene with it. Every other field is in the robot base frame.
     table_height : desk-top height z (m).
     table_extent : (x_min, x_max, y_min, y_max) of the desk top (m).
-    bottle_grid : (6, 3) grasp points of the 2-by-3 bottle grid (m), row-major (depth row,
-        then lateral column); the grasp point is ``bottle_grasp_height`` above the desk.
+    bottle_grid : (6, 3) tool grasp points (``bottle_grasp_xyz``) of the 2-by-3 bottle grid
+        (m), index ``3 * row + column`` as :func:`drinklib.desk.grid_xy` (near row first,
+        column 0 on the user's left); each is the grasp height above the desk.
     bottle_height, bottle_radius : bottle cylinder (m) for the viewer.
     mouth : (3,) the user's mouth (m).
     user_forward : (3,) unit vector, the direction the user faces (robot base frame).
@@ -60,19 +76,38 @@ class Scene:
     home_q: tuple[float, ...] = (1.2, -1.9, 1.9, -1.6, -1.57, 0.0)
 
     def __post_init__(self):
-        grid = np.asarray(self.bottle_grid, dtype=float)
-        if grid.shape != (6, 3):
-            raise ValueError(f"bottle_grid has shape {grid.shape}; expected (6, 3)")
+        # Types, shapes, finiteness and plausible ranges of every field (a scene JSON is user
+        # input); whether the geometry is safe to serve is drinklib.robot.safety.check_scene.
+        for name, shape in _SCENE_SHAPES.items():
+            value = getattr(self, name)
+            try:
+                arr = np.asarray(value, dtype=float)
+            except (TypeError, ValueError, OverflowError):
+                raise ValueError(f"{name} is {value!r:.60}; expected numbers of shape {shape}") from None
+            if (isinstance(value, bool) or any(isinstance(v, bool) for v in np.ravel(np.asarray(value, dtype=object)))):
+                raise ValueError(f"{name} is {value!r}; expected numbers, not true/false")
+            if arr.shape != shape:
+                raise ValueError(f"{name} has shape {arr.shape}; expected {shape}")
+            if not np.all(np.abs(arr) <= _SCENE_BOUND):
+                raise ValueError(f"{name} is {arr.tolist()}; expected finite values within +-{_SCENE_BOUND:g} (m, rad)")
         f = np.asarray(self.user_forward, dtype=float)
-        if f.shape != (3,) or not np.isclose(np.linalg.norm(f), 1.0, atol=1e-6):
+        if not np.isclose(np.linalg.norm(f), 1.0, atol=1e-6):
             raise ValueError(f"user_forward {self.user_forward} is not a unit 3-vector")
-        if self.mouth_standoff < 0 or self.tcp_offset < 0:
-            raise ValueError("mouth_standoff and tcp_offset must be >= 0 m")
+        for name, (lo, hi) in _SCENE_RANGES.items():
+            if not lo <= getattr(self, name) <= hi:
+                raise ValueError(f"{name} = {getattr(self, name)!r} m; expected {lo:g}..{hi:g} m")
 
     @property
     def bottles(self) -> np.ndarray:
         """(6, 3) float array, bottle grasp points (m)."""
         return np.asarray(self.bottle_grid, dtype=float)
+
+    @property
+    def desk(self) -> DeskFrame:
+        """The desk frame (:mod:`drinklib.desk`) in the robot base frame: origin at the centre of
+        ``bottle_grid`` (grasp height), x along the horizontal ``user_forward``."""
+        return DeskFrame(origin=tuple(float(v) for v in self.bottles.mean(axis=0)),
+                         forward=self.user_forward)
 
     @property
     def mouth_xyz(self) -> np.ndarray:
@@ -99,9 +134,9 @@ class Scene:
         path = Path(path)
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise DataError(path, f"cannot read scene JSON ({exc})",
-                            expected="a JSON object with Scene fields") from exc
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+            raise DataError(path, f"cannot read scene JSON ({type(exc).__name__}: {exc})",
+                            expected="a UTF-8 JSON object with Scene fields") from None
         if not isinstance(data, dict):
             raise DataError(path, "top level is not an object", expected="a JSON object")
         known = {f.name for f in fields(cls)}

@@ -2,7 +2,7 @@
 
 IMU Euler angles through the cleaning steps, the reconstructed arm as an animation, the phase
 split of a hand speed profile with its 30 + 120 + 30 sample mapping, real-vs-synthetic hand paths
-and speed profiles, the calibration ranges of :func:`drinklib.analysis.metrics.human_reference_ranges`,
+and speed profiles, the calibration ranges of :func:`drinklib.analysis.reference_ranges.human_reference_ranges`,
 and the batch-preprocessing report. The general 3D / speed / table builders live in
 :mod:`drinklib.viz.plots` and are reused here (e.g. per-joint error curves are
 :func:`drinklib.viz.plots.speed_figure` with ``y_title="error (mm)"``).
@@ -23,8 +23,10 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 from drinklib.conventions import EVENT_NAMES, N_DRINK, N_REACH, N_RETURN, NODE_NAMES
-from drinklib.viz.plots import ARM_COLOUR, PALETTE, cube_ranges, table_figure
-from drinklib.prep.segmentation import Events, time_normalise
+from drinklib.errors import DataError
+from drinklib.prep.segmentation import HAND, Events, detect_events, hand_speed, time_normalise
+from drinklib.viz.plots import (ARM_COLOUR, HEIGHT_3D, PALETTE, cube_ranges, layout_3d, scene_layout,
+                                table_figure)
 
 EULER_NAMES = ("pitch", "roll", "heading")
 """Column order of MetaMotion Euler arrays ``[pitch, roll, heading]`` (deg)."""
@@ -34,10 +36,6 @@ JUMP_DEG = 90.0
 motion: it is a wrap (heading 360 -> 0, pitch +-180) or a gimbal-lock branch flip."""
 
 PHASE_COLOURS = {"reach": PALETTE[0], "drink": PALETTE[1], "return": PALETTE[2]}
-
-CAMERA_EYE = {"x": 1.4, "y": -1.4, "z": 0.8}
-"""Default 3D view: from in front of and to the right of the participant, so a right arm is seen
-from its own side."""
 
 
 def euler_jumps(euler_deg, threshold_deg: float = JUMP_DEG) -> np.ndarray:
@@ -112,12 +110,6 @@ def euler_figure(stages: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]
     return fig
 
 
-def _scene(frame: str, ranges: np.ndarray) -> dict:
-    axes = {f"{a}axis": {"title": f"{a} (m, {frame})", "range": [float(ranges[0, i]), float(ranges[1, i])]}
-            for i, a in enumerate("xyz")}
-    return {**axes, "aspectmode": "cube", "camera": {"eye": CAMERA_EYE}}
-
-
 def arm_animation_figure(motions: Mapping[str, np.ndarray], time_s, *, step: int = 5,
                          frame: str = "body frame", title: str = "",
                          ranges: np.ndarray | None = None) -> go.Figure:
@@ -187,9 +179,8 @@ def arm_animation_figure(motions: Mapping[str, np.ndarray], time_s, *, step: int
               "steps": [{"label": f"{t[k]:.2f}", "method": "animate",
                          "args": [[str(k)], {"frame": {"duration": 0, "redraw": True}, "mode": "immediate"}]}
                         for k in samples]}
-    fig.update_layout(title=title, scene=_scene(frame, ranges), margin={"l": 0, "r": 0, "t": 40, "b": 0},
-                      legend={"x": 0, "y": 1},
-                      updatemenus=[{"type": "buttons", "buttons": [play, pause], "x": 0.05, "y": 0.05,
+    layout_3d(fig, title=title, frame=frame, ranges=ranges, height=HEIGHT_3D + 60)
+    fig.update_layout(updatemenus=[{"type": "buttons", "buttons": [play, pause], "x": 0.05, "y": 0.05,
                                     "xanchor": "left", "yanchor": "bottom", "direction": "left"}],
                       sliders=[slider])
     return fig
@@ -281,6 +272,30 @@ def phase_split_figure(time_s, speed, events: Events, *, title: str = "") -> go.
     return fig
 
 
+def moving_part(joints, rate_hz: float) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]] | None:
+    """The hand path and speed of a trial from movement onset to offset, for
+    :func:`hand_paths_figure` / :func:`speed_profiles_figure`.
+
+    Parameters
+    ----------
+    joints : ndarray (N, 4, 3)
+        Joint positions, metres, body frame, ``NODE_NAMES`` order.
+    rate_hz : float
+
+    Returns
+    -------
+    (hand path (M, 3) m, (t (M,) s from onset, speed (M,) m/s)), or None where
+    :func:`drinklib.prep.segmentation.detect_events` finds no drinking events.
+    """
+    try:
+        events = detect_events(joints, rate_hz)
+    except DataError:
+        return None
+    _, speed = hand_speed(joints, rate_hz)
+    part = slice(events.onset, events.offset + 1)
+    return np.asarray(joints)[part, HAND], (np.arange(part.stop - part.start) / rate_hz, speed[part])
+
+
 def hand_paths_figure(groups: Mapping[str, Mapping[str, np.ndarray]], *, frame: str = "body frame",
                       title: str = "") -> go.Figure:
     """Hand paths side by side, one 3D scene per group, all on the same axis ranges.
@@ -307,8 +322,9 @@ def hand_paths_figure(groups: Mapping[str, Mapping[str, np.ndarray]], *, frame: 
                                        name=f"{group}: {label}", legendgroup=group, showlegend=(i == 0),
                                        line={"color": PALETTE[(c - 1) % len(PALETTE)], "width": 3}),
                           row=1, col=c)
-        fig.update_layout({f"scene{c if c > 1 else ''}": _scene(frame, ranges)})
-    fig.update_layout(title=title, height=500, margin={"l": 0, "r": 0, "t": 60, "b": 0})
+        fig.update_layout({f"scene{c if c > 1 else ''}": scene_layout(frame, ranges)})
+    fig.update_layout(title={"text": title, "subtitle": {"text": f"{frame}, metres"}},
+                      height=HEIGHT_3D, margin={"l": 30, "r": 0, "t": 110, "b": 0})
     return fig
 
 

@@ -10,17 +10,45 @@ Anything synthetic must say so in ``title`` (the callers pass it).
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+import plotly
 import plotly.graph_objects as go
+from plotly.offline import get_plotlyjs
+from scipy import stats
+from plotly.subplots import make_subplots
 
-from drinklib.conventions import NODE_NAMES
+from drinklib.conventions import N_REACH, N_SAMPLES, NODE_NAMES
 from drinklib.fileio import atomic_write, atomic_write_text
 
 PALETTE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf")
 ARM_COLOUR = "#444444"
+POSE_COLOURS = ("#b8de29", "#35b779", "#26828e", "#3e4a89", "#440154", "#000000")
+"""Skeleton colours in time order (light = early), so the poses of one motion read as a sequence."""
+
+
+def pose_label(frame: int) -> str:
+    """Name of a frame of a time-normalised reach + drink (150 samples): start, grasp, release,
+    or the percentage of the drink."""
+    if frame == 0:
+        return "start"
+    if frame == N_REACH - 1:
+        return "grasp"
+    if frame == N_SAMPLES - 1:
+        return "release"
+    if N_REACH <= frame < N_SAMPLES:
+        return f"drink {100 * (frame - N_REACH + 1) / (N_SAMPLES - N_REACH):.0f} %"
+    return f"frame {frame}"
+
+
+def _pose_trace(points, frame: int, k: int, *, width: int) -> go.Scatter3d:
+    colour = POSE_COLOURS[k % len(POSE_COLOURS)]
+    return go.Scatter3d(**_xyz(points), mode="lines+markers", name=f"pose: {pose_label(frame)}",
+                        line={"color": colour, "width": width},
+                        marker={"size": 3, "color": colour})
 
 
 def _xyz(points) -> dict[str, np.ndarray]:
@@ -28,14 +56,36 @@ def _xyz(points) -> dict[str, np.ndarray]:
     return {"x": p[:, 0], "y": p[:, 1], "z": p[:, 2]}
 
 
-def _scene_layout(frame: str, ranges: np.ndarray | None) -> dict:
+HEIGHT_3D = 560
+"""Pixel height of a 3D figure: a JupyterLab output cell of ~900 px width shows it whole."""
+MARGIN_3D = {"l": 20, "r": 0, "t": 70, "b": 0}
+CAMERA_EYE = {"x": 1.6, "y": -1.6, "z": 0.9}
+"""Default 3D view: from in front of and to the right of the person (x forward, y left), far
+enough out that the whole cube and its tick labels stay inside the figure."""
+
+
+def scene_layout(frame: str, ranges: np.ndarray | None = None, *, camera_eye=None) -> dict:
+    """A plotly ``scene`` for positions in metres: short axis titles (the frame is named in the
+    figure's subtitle, see :func:`layout_3d`, so titles are not clipped), legible ticks, and
+    ``aspectmode`` ``"cube"`` on fixed ``ranges`` ((2, 3) m, :func:`cube_ranges`) or ``"data"``."""
     axes = {}
     for i, axis in enumerate("xyz"):
-        spec = {"title": f"{axis} (m, {frame})"}
+        spec = {"title": {"text": f"{axis} (m)", "font": {"size": 13}}, "tickfont": {"size": 10}}
         if ranges is not None:
             spec["range"] = [float(ranges[0, i]), float(ranges[1, i])]
         axes[f"{axis}axis"] = spec
-    return {**axes, "aspectmode": "cube" if ranges is not None else "data"}
+    return {**axes, "aspectmode": "cube" if ranges is not None else "data",
+            "camera": {"eye": camera_eye or CAMERA_EYE}}
+
+
+def layout_3d(fig: go.Figure, *, title: str, frame: str, ranges: np.ndarray | None = None,
+              height: int = HEIGHT_3D, camera_eye=None) -> go.Figure:
+    """Size and label a one-scene 3D figure for JupyterLab and PNG export (explicit height and
+    margins, the frame as subtitle, legend inside the top left); returns ``fig``."""
+    fig.update_layout(title={"text": title, "subtitle": {"text": f"{frame}, metres"}},
+                      scene=scene_layout(frame, ranges, camera_eye=camera_eye), height=height,
+                      margin=MARGIN_3D, legend={"x": 0, "y": 0.98, "bgcolor": "rgba(255,255,255,0.7)"})
+    return fig
 
 
 def cube_ranges(*point_sets, margin: float = 0.05) -> np.ndarray:
@@ -94,7 +144,8 @@ def arm_figure(reach: np.ndarray, drink: np.ndarray, *, bottle=None, mouth=None,
     extra_paths : mapping name -> ndarray (M, 3), optional
         Further point paths (e.g. a baseline's tool path), metres, drawn dashed.
     poses : sequence of int
-        Frame indices into ``concatenate([reach, drink])`` at which the skeleton is drawn.
+        Frame indices into ``concatenate([reach, drink])`` at which the skeleton is drawn, each
+        in its own colour (light = early) and named in the legend (:func:`pose_label`).
     frame : str
         Name of the coordinate frame, shown on the axes.
     title : str
@@ -113,19 +164,20 @@ def arm_figure(reach: np.ndarray, drink: np.ndarray, *, bottle=None, mouth=None,
                                line={"color": PALETTE[0], "width": 5}))
     fig.add_trace(go.Scatter3d(**_xyz(drink[:, hand]), mode="lines", name="drink (hand)",
                                line={"color": PALETTE[1], "width": 5}))
-    for k in poses:
-        fig.add_trace(go.Scatter3d(**_xyz(motion[k]), mode="lines+markers",
-                                   name=f"arm, frame {k}", showlegend=False,
-                                   line={"color": ARM_COLOUR, "width": 4},
-                                   marker={"size": 3, "color": ARM_COLOUR}))
+    for i, k in enumerate(poses):
+        fig.add_trace(_pose_trace(motion[k], k, i, width=4))
     _add_landmarks(fig, grid, bottle, mouth)
     for i, (name, path) in enumerate((extra_paths or {}).items()):
         fig.add_trace(go.Scatter3d(**_xyz(path), mode="lines", name=name,
                                    line={"color": PALETTE[(4 + i) % len(PALETTE)], "width": 4,
                                          "dash": "dash"}))
-    fig.update_layout(title=title, scene=_scene_layout(frame, ranges),
-                      margin={"l": 0, "r": 0, "t": 40, "b": 0}, legend={"x": 0, "y": 1})
-    return fig
+    return layout_3d(fig, title=title, frame=frame, ranges=ranges)
+
+
+def _nested_widths(n: int, widest: float, thinnest: float) -> list[float]:
+    """Line widths from wide (first path) to thin (last), so paths that coincide (a target and
+    the tool point that tracks it) stay visible as nested lines."""
+    return [widest] if n == 1 else list(np.linspace(widest, thinnest, n))
 
 
 def paths_figure(paths: Mapping[str, np.ndarray], *, markers: Mapping[str, np.ndarray] | None = None,
@@ -143,21 +195,21 @@ def paths_figure(paths: Mapping[str, np.ndarray], *, markers: Mapping[str, np.nd
 
     Returns
     -------
-    Figure with one line trace per path, then one marker trace per marker entry.
+    Figure with one line trace per path (the first widest, so coinciding paths stay visible),
+    then one marker trace per marker entry.
     """
     fig = go.Figure()
+    widths = _nested_widths(len(paths), 10.0, 4.0)
     for i, (name, path) in enumerate(paths.items()):
         colour = PALETTE[i % len(PALETTE)]
         p = np.asarray(path, dtype=float)
         fig.add_trace(go.Scatter3d(**_xyz(p), mode="lines", name=name,
-                                   line={"color": colour, "width": 5}))
+                                   line={"color": colour, "width": widths[i]}))
     for i, (name, point) in enumerate((markers or {}).items()):
         fig.add_trace(go.Scatter3d(**_xyz(point), mode="markers", name=name,
                                    marker={"size": 6, "color": PALETTE[(i + 2) % len(PALETTE)],
                                            "symbol": "diamond"}))
-    fig.update_layout(title=title, scene=_scene_layout(frame, ranges),
-                      margin={"l": 0, "r": 0, "t": 40, "b": 0}, legend={"x": 0, "y": 1})
-    return fig
+    return layout_3d(fig, title=title, frame=frame, ranges=ranges)
 
 
 def robot_figure(links: np.ndarray, tool_path: np.ndarray, *, poses: Sequence[int] = (),
@@ -172,7 +224,7 @@ def robot_figure(links: np.ndarray, tool_path: np.ndarray, *, poses: Sequence[in
     tool_path : ndarray (N, 3)
         Tool-point path, metres, robot base frame.
     poses : sequence of int
-        Frames at which the link chain is drawn.
+        Frames at which the link chain is drawn (coloured and named as in :func:`arm_figure`).
     bottle, mouth : array_like (3,), optional
     grid : array_like (G, 3), optional
         Bottle grid positions, metres.
@@ -187,13 +239,99 @@ def robot_figure(links: np.ndarray, tool_path: np.ndarray, *, poses: Sequence[in
     fig = go.Figure()
     fig.add_trace(go.Scatter3d(**_xyz(tool_path), mode="lines", name="tool path",
                                line={"color": PALETTE[1], "width": 5}))
-    for k in poses:
-        fig.add_trace(go.Scatter3d(**_xyz(links[k]), mode="lines+markers", showlegend=False,
-                                   name=f"UR5e, frame {k}", line={"color": ARM_COLOUR, "width": 6},
-                                   marker={"size": 3, "color": ARM_COLOUR}))
+    for i, k in enumerate(poses):
+        fig.add_trace(_pose_trace(links[k], k, i, width=6))
     _add_landmarks(fig, grid, bottle, mouth)
-    fig.update_layout(title=title, scene=_scene_layout("robot base frame", ranges),
-                      margin={"l": 0, "r": 0, "t": 40, "b": 0}, legend={"x": 0, "y": 1})
+    return layout_3d(fig, title=title, frame="robot base frame", ranges=ranges)
+
+
+PLANES = {"sagittal": ("forward", "up"), "frontal": ("left", "up"), "top": ("forward", "left")}
+"""Side projections of a person's space: axis names of each view."""
+
+
+def _plane_basis(forward) -> dict[str, np.ndarray]:
+    """Unit ``forward`` (horizontal part of the given direction), ``left`` and ``up`` (z) axes."""
+    f = np.asarray(forward, dtype=float).copy()
+    f[2] = 0.0
+    f /= np.linalg.norm(f)
+    up = np.array([0.0, 0.0, 1.0])
+    return {"forward": f, "left": np.cross(up, f), "up": up}
+
+
+def projections_figure(paths: Mapping[str, np.ndarray | Sequence[np.ndarray]], *,
+                       splits: Mapping[str, int | Sequence[int]] | None = None,
+                       markers: Mapping[str, np.ndarray] | None = None, forward=(1.0, 0.0, 0.0),
+                       planes: Sequence[str] = ("sagittal", "frontal"), frame: str = "body frame",
+                       title: str = "", note: str = "", height: int = 480) -> go.Figure:
+    """2D side projections of 3D paths, one panel per plane, with hysteresis loops shaded.
+
+    Where a 3D view hides the shape (is the way back different from the way out?), the sagittal
+    (forward-up) and frontal (left-up) projections of the person show it directly.
+
+    Parameters
+    ----------
+    paths : mapping name -> ndarray (N, 3) or sequence of them
+        Paths in metres in ``frame``. A sequence draws several trials of one method in one
+        colour under one legend entry.
+    splits : mapping name -> int or sequence of int, optional
+        The outbound/return split (the mouth event) per path: the loop between the outbound part
+        ``p[:split + 1]`` and the return part ``p[split:]`` (closed by joining its ends) is
+        shaded in the method's colour.
+    markers : mapping name -> array_like (3,) or (M, 3), optional
+        Labelled points (bottle, mouth, ...), metres.
+    forward : array_like (3,)
+        The person's forward direction in ``frame`` (only its horizontal part is used);
+        ``left`` = up x forward, ``up`` = +z.
+    planes : sequence of ``"sagittal"``, ``"frontal"``, ``"top"``
+    frame, title : str
+    note : str
+        Appended to the subtitle (which names the frame), e.g. which trials are drawn.
+    height : int, pixels
+
+    Returns
+    -------
+    Figure with one column per plane; traces per plane, in order: for each path name, its shade
+    loops (if a split is given) and its lines; then the markers.
+    """
+    basis = _plane_basis(forward)
+    groups = {name: [np.asarray(p, float)] if np.asarray(p[0]).ndim == 1 else
+              [np.asarray(q, float) for q in p] for name, p in paths.items()}
+    split_lists = {name: ([v] if np.ndim(v) == 0 else list(v)) for name, v in (splits or {}).items()}
+    widths = _nested_widths(len(groups), 4.0, 1.8)
+    fig = make_subplots(rows=1, cols=len(planes), horizontal_spacing=0.08,
+                        subplot_titles=[f"{plane} ({a} / {b})" for plane in planes
+                                        for a, b in [PLANES[plane]]])
+    for c, plane in enumerate(planes, start=1):
+        ax, ay = (basis[k] for k in PLANES[plane])
+        for i, (name, group) in enumerate(groups.items()):
+            colour = PALETTE[i % len(PALETTE)]
+            for k, p in enumerate(group):
+                if name in split_lists:
+                    loop = np.concatenate([p, p[:1]])   # outbound + return, closed
+                    fig.add_trace(go.Scatter(x=loop @ ax, y=loop @ ay, mode="none", fill="toself",
+                                             fillcolor=colour, opacity=0.15, hoverinfo="skip",
+                                             showlegend=False, legendgroup=name), row=1, col=c)
+                fig.add_trace(go.Scatter(x=p @ ax, y=p @ ay, mode="lines", name=name,
+                                         legendgroup=name, showlegend=(c == 1 and k == 0),
+                                         line={"color": colour, "width": widths[i]}),
+                              row=1, col=c)
+        for i, (name, point) in enumerate((markers or {}).items()):
+            q = np.asarray(point, float).reshape(-1, 3)
+            fig.add_trace(go.Scatter(x=q @ ax, y=q @ ay, mode="markers", name=name,
+                                     legendgroup=f"marker {name}", showlegend=(c == 1),
+                                     marker={"size": 11, "color": "black",
+                                             "symbol": ("diamond", "star", "square")[i % 3]}),
+                          row=1, col=c)
+        a_name, b_name = PLANES[plane]
+        fig.update_xaxes(title_text=f"{a_name} (m)", row=1, col=c)
+        fig.update_yaxes(title_text=f"{b_name} (m)", scaleanchor=f"x{c if c > 1 else ''}",
+                         scaleratio=1, row=1, col=c)
+    shading = "; shaded: the loop between the way out and the way back" if split_lists else ""
+    fig.update_layout(title={"text": title,
+                             "subtitle": {"text": f"{frame}, metres{shading}{note}"}},
+                      height=height, margin={"l": 60, "r": 10, "t": 100 + 22 * note.count("<br>"),
+                                             "b": 50},
+                      legend={"orientation": "h", "y": -0.18})
     return fig
 
 
@@ -228,6 +366,52 @@ def speed_figure(curves: Mapping[str, tuple[np.ndarray, np.ndarray]], *, limit: 
         fig.add_vline(x=float(edge), line_dash="dot", line_color="grey")
     fig.update_layout(title=title, xaxis_title="time (s)", yaxis_title=y_title,
                       margin={"l": 50, "r": 10, "t": 40, "b": 40})
+    return fig
+
+
+def spread_figure(values: Mapping[str, Mapping[str, float]], *, y_title: str, title: str = "",
+                  height: int = 480) -> go.Figure:
+    """Per-group points (e.g. one per held-out participant) of each method, with the mean and
+    its 95 % t-interval across groups.
+
+    Parameters
+    ----------
+    values : mapping method -> mapping group -> value
+        E.g. MPJPE (mm) per participant; methods are drawn left to right in this order.
+    y_title, title : str
+    height : int, pixels
+
+    Returns
+    -------
+    Figure: per method one marker trace of the group values (hover names the group), then one
+    trace of the means with the 95 % interval as error bars (and the value as text).
+    """
+    methods = list(values)
+    fig = go.Figure()
+    for k, method in enumerate(methods):
+        groups = list(values[method])
+        v = np.array([values[method][g] for g in groups], float)
+        jitter = np.linspace(-0.15, 0.15, len(v)) if len(v) > 1 else np.zeros(1)
+        fig.add_trace(go.Scatter(x=k + jitter, y=v, mode="markers", name=method, text=groups,
+                                 hovertemplate="%{text}: %{y:.1f}<extra>" + method + "</extra>",
+                                 marker={"size": 8, "color": PALETTE[k % len(PALETTE)],
+                                         "opacity": 0.75}, showlegend=False))
+    means = np.array([np.mean(list(values[m].values())) for m in methods])
+    half = np.array([stats.t.ppf(0.975, len(values[m]) - 1) * np.std(list(values[m].values()), ddof=1)
+                     / np.sqrt(len(values[m])) if len(values[m]) > 1 else 0.0 for m in methods])
+    fig.add_trace(go.Scatter(x=np.arange(len(methods)) + 0.3, y=means, mode="markers+text",
+                             name="mean, 95 % CI", text=[f"{m:.1f}" for m in means],
+                             textposition="middle right",
+                             error_y={"type": "data", "array": half, "visible": True,
+                                      "thickness": 2, "width": 6, "color": "black"},
+                             marker={"symbol": "line-ew-open", "size": 18, "color": "black",
+                                     "line": {"width": 3}}))
+    fig.update_layout(title=title, height=height, yaxis_title=y_title,
+                      xaxis={"tickmode": "array", "tickvals": list(range(len(methods))),
+                             "ticktext": [textwrap.fill(m, 14).replace("\n", "<br>")
+                                          for m in methods],
+                             "range": [-0.6, len(methods) - 0.1]},
+                      margin={"l": 60, "r": 20, "t": 80, "b": 90}, legend={"x": 1, "xanchor": "right"})
     return fig
 
 
@@ -288,34 +472,37 @@ PLOTLY_JS = "plotly.min.js"
 
 
 def write_figure(fig, figures_dir, stem: str, *, width: int = 900, height: int = 700,
-                 png: bool = True) -> tuple[Path | None, Path]:
-    """Write a plotly figure as ``<stem>.png`` (kaleido) and ``<stem>.html`` (both atomically).
+                 png: bool = True, scale: float = 2.0) -> tuple[Path | None, Path]:
+    """Write a plotly figure as ``<stem>.png`` + ``<stem>.svg`` (kaleido) and ``<stem>.html``.
 
-    The HTML loads ``plotly.min.js`` from its own directory (:data:`PLOTLY_JS`, written there if
-    missing or from another plotly version), so the figures open offline.
+    All files are written atomically. The PNG is rendered at ``scale`` times the layout size
+    (``2`` = print / high-DPI quality); the SVG is the vector version (3D WebGL scenes are
+    embedded in it as an image, which is how plotly exports them). The HTML loads
+    ``plotly.min.js`` from its own directory (:data:`PLOTLY_JS`, written there if missing or
+    from another plotly version), so the figures open offline.
 
     Parameters
     ----------
     fig : plotly Figure
     figures_dir : directory (created)
     stem : file name without suffix
-    width, height : PNG size, pixels
-    png : also write the PNG
+    width, height : layout size in CSS pixels (the PNG has ``scale`` times as many)
+    png : also write the PNG and SVG (needs Chromium for kaleido)
+    scale : PNG pixel density
 
     Returns
     -------
-    (png path or None, html path)
+    (png path or None, html path); the SVG lies beside the PNG.
     """
-    import plotly
-    from plotly.offline import get_plotlyjs
-
     figures_dir = Path(figures_dir)
     png_path = None
     if png:
         png_path = figures_dir / f"{stem}.png"
-        data = fig.to_image(format="png", width=width, height=height)
-        with atomic_write(png_path, "wb") as f:
-            f.write(data)
+        for path, options in ((png_path, {"format": "png", "scale": scale}),
+                              (figures_dir / f"{stem}.svg", {"format": "svg"})):
+            data = fig.to_image(width=width, height=height, **options)
+            with atomic_write(path, "wb") as f:
+                f.write(data)
     bundle = figures_dir / PLOTLY_JS
     version_stamp = figures_dir / f"{PLOTLY_JS}.version"
     if not bundle.is_file() or not version_stamp.is_file() \
@@ -325,3 +512,11 @@ def write_figure(fig, figures_dir, stem: str, *, width: int = 900, height: int =
     html = figures_dir / f"{stem}.html"
     atomic_write_text(html, fig.to_html(include_plotlyjs=PLOTLY_JS, full_html=True))
     return png_path, html
+
+
+def show_figure(fig, stem: str, export_dir=None) -> None:
+    """Show ``fig`` in the notebook and, when ``export_dir`` is given, also write it there with
+    :func:`write_figure` (PNG at 2x, SVG, HTML) at its layout height."""
+    if export_dir is not None:
+        write_figure(fig, export_dir, stem, width=1000, height=int(fig.layout.height or 600))
+    fig.show()

@@ -1,0 +1,55 @@
+"""Slider update time of the bottle app: human side (landmark generator) and full (+ UR5e).
+
+Targets (issue "Deployment without a human reach"): human-side update < 100 ms, full update
+with retargeting and the safety check < 300 ms, one thread. Trains a landmarks run on a SYNTHETIC
+toy dataset first (the generator's cost does not depend on how well it is trained), then times
+``BottleApp.update`` at random desk positions (seeded) and prints the medians, the share of the
+update spent in each step, and the ratio to the targets.
+
+    .venv/bin/python benchmarks/bench_app.py [--repeats 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from drinklib.app.bottle_app import DESK_X_RANGE_M, DESK_Y_RANGE_M, BottleApp
+from drinklib.learn.landmark_train import LandmarkConfig, train_landmarks
+from drinklib.prep.dataset import save_dataset, toy_dataset
+
+HUMAN_TARGET_S, FULL_TARGET_S = 0.100, 0.300
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=30, help="updates per measurement")
+    parser.add_argument("--seed", type=int, default=0, help="seeds data, run and positions")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    with tempfile.TemporaryDirectory() as tmp:
+        data = save_dataset(Path(tmp) / "toy.npz",
+                            **toy_dataset(np.random.default_rng(args.seed), 4, 6).arrays())
+        app = BottleApp(train_landmarks(LandmarkConfig(epochs=50, seed=args.seed), data,
+                                        Path(tmp) / "run"))
+        rng = np.random.default_rng(args.seed)
+        app.update((0.0, 0.0))                      # URDF load, first-call allocations
+        for robot, target, label in ((False, HUMAN_TARGET_S, "human side"),
+                                     (True, FULL_TARGET_S, "full (+ retarget + safety)")):
+            rows = []
+            for _ in range(args.repeats):
+                xy = (rng.uniform(*DESK_X_RANGE_M), rng.uniform(*DESK_Y_RANGE_M))
+                rows.append(app.update(xy, robot=robot).timings_s)
+            total = float(np.median([r["total"] for r in rows]))
+            steps = ", ".join(f"{k} {1e3 * np.median([r[k] for r in rows]):.1f} ms"
+                              for k in rows[0] if k != "total")
+            print(f"{label}: median {1e3 * total:.1f} ms over {args.repeats} updates "
+                  f"({steps}); target {1e3 * target:.0f} ms, ratio {total / target:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,324 @@
+"""Cross-validated study of the landmark generator against its baselines on unseen people.
+
+For every split (participant-grouped folds, or one synthetic bottle position held out) and seed:
+
+1. every :data:`drinklib.learn.landmarks.VARIANTS` generator is fitted on the training
+   participants and early-stopped on validation participants among them; the variant with the lowest
+   validation MPJPE is the split's **selected** generator (the test trials play no part);
+2. the duration model's ridge penalty (or the training median, ``None``) is chosen the same way
+   on the validation participants, then refitted on all non-test trials;
+3. the baselines of :func:`drinklib.learn.landmarks.fit_landmark_baselines` are fitted on all
+   non-test trials; with ``proxy_epochs`` a reach-conditioned AR-STS-GCN is trained per split
+   (``drinklib.learn.train``) for the proxy pipeline;
+4. the test trials are generated from their landmarks alone.
+
+Reported (:func:`summarise_study`): MPJPE over the 150 frames and per phase (mean over
+participants of the per-participant mean, then mean and SD over seeds), the median relative
+reach / drink duration error, naturalness of the drink hand paths of the first seed against the
+human ones (median and human IQR of ``n_speed_peaks``, ``sparc``, ``hysteresis_closed_m2`` from
+:func:`drinklib.analysis.comparison.metrics_long`, raw output, no filtering; grouped
+discriminator accuracy from :func:`drinklib.analysis.comparison.discriminate_methods`), and the
+extrapolation curve: error against the distance of the test grasp from the nearest training
+grasp.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from drinklib.analysis.comparison import discriminate_methods, metrics_long, summary_table
+from drinklib.analysis.drink_paths import DrinkPath, drink_time
+from drinklib.conventions import N_REACH, N_SAMPLES
+from drinklib.errors import DataError
+from drinklib.fileio import write_file_set
+from drinklib.learn.landmark_train import LandmarkConfig, fit_generator, load_landmark_run
+from drinklib.learn.landmarks import (HAND, VARIANTS, DurationModel, Landmarks,
+                                      fit_landmark_baselines)
+from drinklib.learn.run import TrainConfig, load_run
+from drinklib.learn.train import train
+from drinklib.prep.dataset import load_dataset, split_trials
+from drinklib.prep.segmentation import mouth_frame
+
+SELECTED = "landmark generator (selected)"
+DURATION_ALPHAS = (None, 1.0, 10.0, 100.0)
+NATURALNESS = ("n_speed_peaks", "sparc", "hysteresis_closed_m2")
+
+
+def _errors_mm(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
+    """(N, 150) per-frame MPJPE (mean over the 4 nodes), mm."""
+    return 1000.0 * np.linalg.norm(pred - true, axis=-1).mean(axis=-1)
+
+
+def _rel(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
+    return np.abs(pred / true - 1.0)
+
+
+def run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
+              base_config: LandmarkConfig | None = None, proxy_epochs: int | None = None,
+              progress: bool = False) -> dict:
+    """Run the study (module docstring); write ``study.json`` and ``predictions.npz``.
+
+    Parameters
+    ----------
+    data_path : dataset NPZ.
+    out_dir : directory for the outputs (and the proxy's reach-conditioned runs).
+    splits : list of drinklib.prep.dataset.Split
+        (:func:`drinklib.prep.dataset.participant_splits` / ``bottle_splits``).
+    seeds : seeds of every fitted model and of the validation choice.
+    base_config : LandmarkConfig, optional; its variant is overridden per candidate.
+    proxy_epochs : int, optional; train the proxy pipeline's reach model for this many epochs.
+
+    Returns
+    -------
+    dict: ``predictions`` {method: (S, N, 150, 4, 3)} (NaN outside test), ``durations``
+    {method: (S, N, 2)}, ``selected`` [{split, seed, variant, val_mm, duration_alpha}],
+    ``validation_mm`` {variant: list}, plus the dataset.
+    """
+    ds = load_dataset(data_path)
+    lm = Landmarks.from_dataset(ds)
+    joints = np.asarray(ds.joints, dtype=float)
+    dur = np.asarray(ds.phase_durations_s[:, :2], dtype=float)
+    base_config = base_config or LandmarkConfig()
+    out_dir = Path(out_dir)
+    preds: dict[str, np.ndarray] = {}
+    durs: dict[str, np.ndarray] = {}
+    selected, val_log = [], {v: [] for v in VARIANTS}
+
+    def put(store, name, s, index, value, shape):
+        if name not in store:
+            store[name] = np.full((len(seeds),) + shape, np.nan)
+        store[name][s, index] = value
+
+    for s, seed in enumerate(seeds):
+        for sp in splits:
+            over = {"holdout_participants": sp.holdout_participants,
+                    "holdout_bottles": sp.holdout_bottles}
+            cfg0 = replace(base_config, seed=seed, **over)
+            tr, va, te = split_trials(ds, cfg0)
+            fit = np.sort(np.concatenate([tr, va]))
+            best = None
+            for variant in VARIANTS:
+                cfg = replace(cfg0, variant=variant)
+                model, _, _, val_mm = fit_generator(cfg, ds, tr, va)
+                val_log[variant].append(val_mm)
+                pred = model.generate(lm.subset(te))
+                put(preds, f"landmarks: {variant}", s, te, pred, joints.shape)
+                if best is None or val_mm < best[1]:
+                    best = (variant, val_mm, pred)
+            put(preds, SELECTED, s, te, best[2], joints.shape)
+            # Duration model: penalty chosen on the validation participants.
+            f_tr, f_va = lm.subset(tr).features(), lm.subset(va).features()
+            scores = {a: np.median(_rel(DurationModel(a).fit(f_tr, dur[tr]).predict(f_va),
+                                        dur[va])[:, 1]) for a in DURATION_ALPHAS}
+            alpha = min(scores, key=scores.get)
+            f_fit, f_te = lm.subset(fit).features(), lm.subset(te).features()
+            put(durs, SELECTED, s, te, DurationModel(alpha).fit(f_fit, dur[fit]).predict(f_te),
+                dur.shape)
+            put(durs, "training median", s, te,
+                DurationModel(None).fit(f_fit, dur[fit]).predict(f_te), dur.shape)
+            selected.append({"split": sp.name, "seed": seed, "variant": best[0],
+                             "val_mm": best[1], "duration_alpha": alpha})
+            reach_run = None
+            if proxy_epochs:
+                run_dir = out_dir / "proxy_runs" / f"{sp.name}_seed{seed}"
+                if not (run_dir / "model.pt").is_file():
+                    train(TrainConfig(seed=seed, epochs=proxy_epochs, **over), data_path, run_dir,
+                          progress=progress)
+                reach_run = load_run(run_dir)
+            for name, b in fit_landmark_baselines(joints[fit], lm.subset(fit), reach_run).items():
+                put(preds, name, s, te, b.predict(lm.subset(te)), joints.shape)
+            if progress:
+                print(f"seed {seed} {sp.name}: selected {best[0]} (val {best[1]:.1f} mm), "
+                      f"duration alpha {alpha}", flush=True)
+    predictions = io.BytesIO()
+    np.savez_compressed(predictions, **{f"joints/{k}": v for k, v in preds.items()},
+                        **{f"durations/{k}": v for k, v in durs.items()})
+    study = {"predictions": preds, "durations": durs, "selected": selected,
+             "validation_mm": val_log, "dataset": ds, "splits": splits, "seeds": list(seeds)}
+    summary = summarise_study(study)
+    # One set: the summary always describes the predictions beside it.
+    write_file_set(out_dir, {"predictions.npz": predictions.getvalue(),
+                             "study.json": json.dumps(summary, indent=2, default=float)})
+    return study | {"summary": summary}
+
+
+def _participant_mean(values: np.ndarray, participants: np.ndarray) -> float:
+    ok = np.isfinite(values)
+    return float(np.mean([values[ok & (participants == p)].mean()
+                          for p in np.unique(participants[ok])]))
+
+
+def drink_paths(ds, predictions: dict, durations_s: np.ndarray | None = None) -> list[DrinkPath]:
+    """Drink-phase hand paths (frames 29..149, raw) of the human trials and each method.
+
+    Parameters
+    ----------
+    ds : Dataset; predictions : {method: (N, 150, 4, 3) m, NaN where not generated}.
+    durations_s : ignored for timing: every path is timed with its trial's human drink duration,
+        so the measures compare shapes, not durations (durations are scored separately).
+
+    Returns
+    -------
+    list of DrinkPath (method ``"human"`` plus one per method and generated trial).
+    """
+    out = []
+    for i in range(len(ds)):
+        t = drink_time(ds.phase_durations_s[i, 1], N_SAMPLES - N_REACH + 1)
+        common = dict(trial=i, participant=str(ds.participant[i]), t=t,
+                      synthetic=bool(ds.synthetic[i]))
+        for method, p in [("human", np.asarray(ds.joints[i], float)),
+                          *((m, v[i]) for m, v in predictions.items())]:
+            if not np.all(np.isfinite(p)):
+                continue
+            out.append(DrinkPath(method=method, positions=p[N_REACH - 1:, HAND],
+                                 split=int(mouth_frame(p[:, HAND])) - (N_REACH - 1), **common))
+    return out
+
+
+def summarise_study(study: dict) -> dict:
+    """The study's numbers (module docstring) as a JSON-ready dict."""
+    ds = study["dataset"]
+    true = np.asarray(ds.joints, dtype=float)
+    parts = ds.participant
+    mpjpe = {}
+    for method, pred in study["predictions"].items():
+        rows = []
+        for s in range(pred.shape[0]):
+            e = _errors_mm(pred[s], true)
+            rows.append([_participant_mean(e.mean(axis=1), parts),
+                         _participant_mean(e[:, :N_REACH].mean(axis=1), parts),
+                         _participant_mean(e[:, N_REACH:].mean(axis=1), parts)])
+        r = np.asarray(rows)
+        mpjpe[method] = {"mpjpe_mm": r[:, 0].mean(), "mpjpe_sd_over_seeds_mm": r[:, 0].std(),
+                         "reach_mm": r[:, 1].mean(), "drink_mm": r[:, 2].mean(),
+                         "per_seed_mm": r[:, 0].tolist()}
+    true_d = np.asarray(ds.phase_durations_s[:, :2], dtype=float)
+    durations = {}
+    for method, d in study["durations"].items():
+        rel = _rel(d, true_d[None])
+        durations[method] = {"reach_median_rel_error": float(np.nanmedian(rel[..., 0])),
+                             "drink_median_rel_error": float(np.nanmedian(rel[..., 1]))}
+    first = {m: v[0] for m, v in study["predictions"].items()}
+    long = metrics_long(drink_paths(ds, first))
+    table = summary_table(long, list(NATURALNESS))
+    human = table.loc["human"]
+    natural = {}
+    for method in pd.unique(long["method"]):
+        row = {}
+        for metric in NATURALNESS:
+            med = float(table.loc[(method, metric), "median"])
+            lo, hi = float(human.loc[metric, "q25"]), float(human.loc[metric, "q75"])
+            row[metric] = {"median": med, "human_iqr": [lo, hi], "inside": lo <= med <= hi}
+        natural[method] = row
+    rng = np.random.default_rng(0)
+    for res in discriminate_methods(long, "human", rng=rng, n_repeats=3):
+        natural[res.method]["discriminator_accuracy"] = res.accuracy
+    return {"mpjpe": mpjpe, "durations": durations, "naturalness": natural,
+            "selected": study["selected"],
+            "validation_mm_mean": {k: float(np.mean(v)) for k, v in study["validation_mm"].items()},
+            "extrapolation": extrapolation_curve(study),
+            "splits": [{"name": sp.name, "holdout_participants": list(sp.holdout_participants),
+                        "holdout_bottles": list(sp.holdout_bottles)} for sp in study["splits"]],
+            "seeds": study["seeds"], "n_trials": len(ds),
+            "synthetic": bool(ds.synthetic.any())}
+
+
+def extrapolation_curve(study: dict, methods=(SELECTED, "warped mean", "nearest-landmark demo"),
+                        n_bins: int = 4) -> dict:
+    """Test MPJPE against the distance of the test grasp from the nearest training grasp.
+
+    The training grasps of a test trial are those of every trial outside its split's test set.
+    Distances are binned at their quartiles (pooled over seeds).
+
+    Returns
+    -------
+    dict {"bin_edges_m": [n_bins + 1], "n": [n_bins], method: [n_bins] mean MPJPE mm}.
+    """
+    ds = study["dataset"]
+    true = np.asarray(ds.joints, dtype=float)
+    grasp = np.asarray(ds.bottle, dtype=float)
+    dist = np.full(len(ds), np.nan)
+    for sp in study["splits"]:
+        over = {"holdout_participants": sp.holdout_participants,
+                "holdout_bottles": sp.holdout_bottles}
+        _, _, te = split_trials(ds, LandmarkConfig(**over))
+        train = np.setdiff1d(np.arange(len(ds)), te)
+        dist[te] = np.linalg.norm(grasp[te, None] - grasp[None, train], axis=-1).min(axis=1)
+    edges = np.quantile(dist, np.linspace(0, 1, n_bins + 1))
+    which = np.clip(np.searchsorted(edges, dist, side="right") - 1, 0, n_bins - 1)
+    out = {"bin_edges_m": edges.tolist(), "n": np.bincount(which, minlength=n_bins).tolist()}
+    for m in methods:
+        if m in study["predictions"]:
+            e = np.nanmean(np.stack([_errors_mm(p, true).mean(axis=1)
+                                     for p in study["predictions"][m]]), axis=0)
+            out[m] = [float(np.mean(e[which == b])) for b in range(n_bins)]
+    return out
+
+
+def evaluate_landmark_run(run_dir, data_path) -> dict:
+    """MPJPE (150 frames, reach, drink) and duration error of a landmarks run on its test trials,
+    against the baselines fitted on its training + validation trials (same trials, same data).
+
+    Returns
+    -------
+    dict {"condition": "landmarks", "model": {name, mpjpe_mm, reach_mm, drink_mm,
+    reach_duration_rel_error, drink_duration_rel_error}, "baselines": {name: {...}},
+    "n_trials", "participants", "synthetic"}; the duration errors are medians of
+    ``|predicted / true - 1|`` (baselines: the training median).
+
+    Raises
+    ------
+    DataError
+        The run has no test trials in ``data_path`` or the dataset is not the run's own.
+    """
+    run = load_landmark_run(run_dir)
+    ds = load_dataset(data_path)
+    ids = ds.trial_ids
+    test = np.flatnonzero(np.isin(ids, list(run.record.test.ids)))
+    fit = np.flatnonzero(np.isin(ids, list(run.record.training.ids)
+                                 + list(run.record.validation.ids)))
+    if not len(test) or not len(fit):
+        raise DataError(data_path, f"none of the run's {'test' if not len(test) else 'training'} "
+                                   "trials are in this dataset", column="trial ids",
+                        expected=f"the dataset {run_dir} was trained on, with held-out trials")
+    lm = Landmarks.from_dataset(ds)
+    true = np.asarray(ds.joints, dtype=float)[test]
+    true_d = np.asarray(ds.phase_durations_s[test, :2], dtype=float)
+
+    def scores(name, pred, durations):
+        e = _errors_mm(pred, true)
+        rel = _rel(durations, true_d)
+        return {"name": name, "mpjpe_mm": float(e.mean()), "reach_mm": float(e[:, :N_REACH].mean()),
+                "drink_mm": float(e[:, N_REACH:].mean()),
+                "reach_duration_rel_error": float(np.median(rel[:, 0])),
+                "drink_duration_rel_error": float(np.median(rel[:, 1]))}
+
+    pred, durations = run.generate(lm.subset(test))
+    median = DurationModel(None).fit(lm.subset(fit).features(), ds.phase_durations_s[fit, :2])
+    median_d = median.predict(lm.subset(test).features())
+    baselines = {name: scores(name, b.predict(lm.subset(test)), median_d) for name, b in
+                 fit_landmark_baselines(np.asarray(ds.joints, float)[fit], lm.subset(fit)).items()}
+    return {"condition": "landmarks", "model": scores(run.name, pred, durations),
+            "baselines": baselines, "n_trials": int(len(test)),
+            "participants": sorted(set(ds.participant[test].tolist())),
+            "synthetic": bool(ds.synthetic[test].any())}
+
+
+def markdown_landmark_table(result: dict) -> str:
+    """The :func:`evaluate_landmark_run` result as a markdown table (model first)."""
+    rows = [result["model"], *sorted(result["baselines"].values(), key=lambda r: r["mpjpe_mm"])]
+    head = ("| method | MPJPE 150 frames (mm) | reach (mm) | drink (mm) | reach duration error "
+            "| drink duration error |\n|---|---|---|---|---|---|\n")
+    return head + "".join(
+        f"| {r['name']} | {r['mpjpe_mm']:.1f} | {r['reach_mm']:.1f} | {r['drink_mm']:.1f} | "
+        f"{100 * r['reach_duration_rel_error']:.0f} % | "
+        f"{100 * r['drink_duration_rel_error']:.0f} % |\n"
+        for r in rows) + (f"\n{result['n_trials']} held-out trials"
+                          f"{' (SYNTHETIC)' if result['synthetic'] else ''}; baselines' durations: "
+                          "the training median.\n")

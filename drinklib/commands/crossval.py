@@ -1,0 +1,49 @@
+"""``drinklib crossval``: every method on the same participant splits, several seeds, statistics."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from drinklib.commands.arguments import positive_int
+from drinklib.learn.crossval import crossval
+
+
+def folds_argument(text: str) -> int | None:
+    """``loo`` (None) or a fold count >= 2."""
+    if text == "loo":
+        return None
+    try:
+        k = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected 'loo' or an integer >= 2") from None
+    if k < 2:
+        raise argparse.ArgumentTypeError(f"{k}: expected 'loo' or an integer >= 2")
+    return k
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "crossval", help="cross-validate the default model, the paper config, the siMLPe peer "
+                         "and every baseline on held-out participants",
+        description="Leave-one-participant-out (or K participant folds) over several seeds, all "
+                    "methods on the same splits, in parallel: per-trial errors, per-participant "
+                    "means, paired Wilcoxon tests and cluster-bootstrap CIs against the model, "
+                    "naturalness beside the human IQR and the grouped discriminator. Writes "
+                    "OUT/crossval.json and OUT/crossval.md (the README table).")
+    p.add_argument("--data", required=True, type=Path, help="dataset .npz")
+    p.add_argument("--out", required=True, type=Path, help="output directory")
+    p.add_argument("--folds", type=folds_argument, default=None,
+                   help="'loo' or K participant folds (default: loo)")
+    p.add_argument("--seeds", type=positive_int, default=3, help="training seeds per split")
+    p.add_argument("--jobs", type=positive_int, default=1,
+                   help="parallel processes (joblib; -1 = all cores)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    result = crossval(args.data, args.out, folds=args.folds, seeds=args.seeds, jobs=args.jobs)
+    print(f"model MPJPE {result['model']['mpjpe_mm']:.1f} mm; "
+          f"{result['ratio_to_best_non_learned']:.3f} x {result['best_non_learned']}")
+    print(f"wrote {args.out / 'crossval.json'} and {args.out / 'crossval.md'}")
+    return 0

@@ -1,0 +1,126 @@
+"""Figures of the analysis stage: the paper's Fig. 3 and the latent-space figures (plotly).
+
+* :func:`fig3_figure` -- the GNN drinking path vs the joint-space IK trapezoid path in 3D
+  (:mod:`drinklib.analysis.drink_paths`), written with :func:`drinklib.viz.plots.write_figure`.
+* :func:`latent_figure` -- 2-D projections of encoder latents (:mod:`drinklib.analysis.latent`),
+  one colouring per dropdown entry.
+* :func:`adjacency_figure` -- heatmaps of the learned spatial and temporal adjacencies
+  (:func:`drinklib.analysis.latent.adjacency_summary`).
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+import plotly.graph_objects as go
+from plotly.subplots import make_subplots
+
+from drinklib.conventions import NODE_NAMES
+from drinklib.viz.plots import cube_ranges, paths_figure
+
+
+def fig3_figure(gnn_path: np.ndarray, ik_path: np.ndarray, *, markers: Mapping | None = None,
+                frame: str, title: str, extra: Mapping[str, np.ndarray] | None = None):
+    """The paper's Fig. 3: the GNN drinking path vs the joint-space IK trapezoid path, in 3D.
+
+    Parameters
+    ----------
+    gnn_path, ik_path : ndarray (N, 3), metres, both in ``frame``.
+    markers : mapping name -> (3,), optional (bottle, mouth).
+    frame : str, the frame's name (axes titles).
+    title : str (say SYNTHETIC where the data are).
+    extra : further named paths, optional (e.g. the human demonstration).
+
+    Returns
+    -------
+    plotly Figure (:func:`drinklib.viz.plots.paths_figure`, cube axes).
+    """
+    paths = {"GNN": np.asarray(gnn_path, float), "joint-space IK (trapezoid)":
+             np.asarray(ik_path, float), **{k: np.asarray(v, float) for k, v in (extra or {}).items()}}
+    ranges = cube_ranges(*paths.values(), margin=0.02)
+    return paths_figure(paths, markers=markers, frame=frame, title=title, ranges=ranges)
+
+
+def latent_figure(coords: np.ndarray, colourings: dict[str, np.ndarray], *, title: str,
+                  hover: np.ndarray | None = None, axis_names: tuple[str, str] = ("1", "2")
+                  ) -> go.Figure:
+    """Scatter of 2-D latent coordinates with a dropdown choosing the colouring.
+
+    Categorical colourings (strings, bools, few integers) get one trace per value (legend
+    toggles them); a float colouring gets one trace with a colour bar.
+
+    Parameters
+    ----------
+    coords : ndarray (N, 2)
+    colourings : mapping name -> ndarray (N,)
+        E.g. participant, bottle x (m), hand, phase.
+    title : str (say 'SYNTHETIC' where the data are).
+    hover : ndarray of str (N,), optional, text per point (e.g. trial id).
+    axis_names : axis labels.
+
+    Returns
+    -------
+    Figure; the first colouring is visible.
+    """
+    coords = np.asarray(coords, dtype=float)
+    fig = go.Figure()
+    groups = []
+    for name, values in colourings.items():
+        values = np.asarray(values)
+        first = len(fig.data)
+        visible = not groups
+        if values.dtype.kind == "f":
+            fig.add_trace(go.Scattergl(x=coords[:, 0], y=coords[:, 1], mode="markers", name=name,
+                                       text=hover, visible=visible,
+                                       marker={"color": values, "colorscale": "Viridis",
+                                               "showscale": True, "size": 6,
+                                               "colorbar": {"title": name}}))
+        else:
+            for value in np.unique(values.astype(str)):
+                mask = values.astype(str) == value
+                fig.add_trace(go.Scattergl(x=coords[mask, 0], y=coords[mask, 1], mode="markers",
+                                           name=f"{name}: {value}", visible=visible,
+                                           text=None if hover is None else np.asarray(hover)[mask],
+                                           marker={"size": 6}))
+        groups.append((name, first, len(fig.data)))
+    buttons = []
+    for name, lo, hi in groups:
+        mask = [lo <= i < hi for i in range(len(fig.data))]
+        buttons.append({"label": name, "method": "update",
+                        "args": [{"visible": mask}, {"title": f"{title} -- coloured by {name}"}]})
+    fig.update_layout(title=f"{title} -- coloured by {groups[0][0]}",
+                      xaxis_title=axis_names[0], yaxis_title=axis_names[1],
+                      updatemenus=[{"buttons": buttons, "x": 1.0, "y": 1.15,
+                                    "xanchor": "right"}])
+    return fig
+
+
+def adjacency_figure(summary: list[dict], *, node_names=NODE_NAMES, title: str) -> go.Figure:
+    """Heatmaps: per layer the mean |A| over frames (V x V) and mean |B| over joints (T x T).
+
+    Parameters
+    ----------
+    summary : output of :func:`adjacency_summary`.
+    node_names : sequence of str (V,)
+    title : str
+
+    Returns
+    -------
+    Figure with ``len(summary)`` rows and 2 columns of heatmaps.
+    """
+    rows = len(summary)
+    fig = make_subplots(rows=rows, cols=2, subplot_titles=[
+        text for s in summary for text in (f"layer {s['layer']}: spatial mean |A| (source -> target)",
+                                           f"layer {s['layer']}: temporal mean |B| (input t -> output q)")],
+        horizontal_spacing=0.12, vertical_spacing=0.06)
+    for r, s in enumerate(summary, start=1):
+        fig.add_trace(go.Heatmap(z=s["spatial_mean_abs"], x=list(node_names), y=list(node_names),
+                                 colorscale="Viridis", showscale=False), row=r, col=1)
+        fig.add_trace(go.Heatmap(z=s["temporal_mean_abs"], colorscale="Viridis", showscale=False),
+                      row=r, col=2)
+        fig.update_yaxes(autorange="reversed", row=r, col=1)
+        fig.update_yaxes(autorange="reversed", title_text="t", row=r, col=2)
+        fig.update_xaxes(title_text="q", row=r, col=2)
+    fig.update_layout(title=title, height=320 * rows, width=900)
+    return fig

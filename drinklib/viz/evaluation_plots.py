@@ -1,0 +1,108 @@
+"""Plots of an evaluation: generated vs true paths (static PNG and plotly 3D), training curves.
+
+The numbers behind them come from :mod:`drinklib.learn.evaluate`; this module only draws.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+import plotly.graph_objects as go
+from matplotlib.figure import Figure
+
+from drinklib.conventions import NODE_NAMES
+from drinklib.fileio import atomic_write
+from drinklib.prep.segmentation import mouth_frame
+from drinklib.viz.plots import layout_3d
+
+
+def plot_trajectories(true: np.ndarray, preds: dict[str, np.ndarray], reach: np.ndarray,
+                      path, *, title: str, node: int = 3, max_trials: int = 3) -> Path:
+    """Static PNG of generated vs true paths of one node (default: hand), 3D, a few trials.
+
+    Parameters
+    ----------
+    true : ndarray (B, 120, V, 3), metres, body frame.
+    preds : dict name -> ndarray (B, 120, V, 3).
+    reach : ndarray (B, 30, V, 3), the observed input (drawn grey).
+    path : str or Path
+        Output PNG (written atomically).
+    title : str
+        Figure title (say "synthetic" for synthetic data).
+    """
+    n = min(max_trials, len(true))
+    # A bare Figure (no pyplot): no global backend switch, nothing left open in a notebook.
+    fig = Figure(figsize=(5 * n, 5))
+    colours = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i in range(n):
+        ax = fig.add_subplot(1, n, i + 1, projection="3d")
+        ax.plot(*reach[i, :, node].T, color="0.6", label="observed reach")
+        ax.plot(*true[i, :, node].T, color="k", lw=2, label="true drink")
+        for c, (name, p) in zip(colours, preds.items()):
+            ax.plot(*p[i, :, node].T, color=c, label=name)
+        ax.set_xlabel("x forward (m)")
+        ax.set_ylabel("y left (m)")
+        ax.set_zlabel("z up (m)")
+        ax.set_title(f"trial {i + 1}, {NODE_NAMES[node]}")
+        if i == 0:
+            ax.legend(fontsize=7, loc="upper left")
+    fig.suptitle(title)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
+    path = Path(path)
+    with atomic_write(path, "wb") as f:
+        f.write(buf.getvalue())
+    return path
+
+
+def loss_figure(run_dirs: dict):
+    """Plotly figure of training / validation MPJPE (mm) per epoch from each run's ``log.csv``.
+
+    Parameters
+    ----------
+    run_dirs : dict label -> run directory
+    """
+    fig = go.Figure()
+    for label, run_dir in run_dirs.items():
+        rows = list(csv.DictReader(open(Path(run_dir) / "log.csv", encoding="utf-8")))
+        epoch = [int(r["epoch"]) for r in rows]
+        for col, dash in (("train_loss_mm", "solid"), ("val_loss_mm", "dot")):
+            fig.add_scatter(x=epoch, y=[float(r[col]) for r in rows], mode="lines",
+                            line={"dash": dash}, name=f"{label} {col.split('_')[0]}")
+    fig.update_layout(xaxis_title="epoch", yaxis_title="MPJPE (mm)", yaxis_type="log",
+                      title="training curves (validation = held-out training participants)")
+    return fig
+
+
+def trajectory_figure(true: np.ndarray, preds: dict, reach: np.ndarray, *, title: str,
+                      node: int = 3):
+    """Plotly 3D figure of one trial: observed reach, true drink and each method's drink.
+
+    Parameters
+    ----------
+    true : ndarray (120, V, 3), metres, body frame.
+    preds : dict name -> ndarray (120, V, 3).
+    reach : ndarray (30, V, 3).
+    title : str
+        Say "synthetic" for synthetic data.
+    node : int
+        Node drawn (3 = hand); the true arm is drawn at its mouth event
+        (:func:`drinklib.prep.segmentation.mouth_frame`).
+    """
+    fig = go.Figure()
+
+    def line(p, name, **kw):
+        fig.add_scatter3d(x=p[:, 0], y=p[:, 1], z=p[:, 2], mode="lines", name=name, **kw)
+
+    line(reach[:, node], "observed reach", line={"color": "grey", "width": 4})
+    line(true[:, node], "true drink", line={"color": "black", "width": 6})
+    for name, p in preds.items():
+        line(p[:, node], name, line={"width": 3})
+    top = int(mouth_frame(true[:, node]))
+    line(true[top], "true arm at the mouth event", line={"color": "black", "width": 2, "dash": "dot"})
+    # One size for every 3D view in the notebooks (height, margins, axis titles, camera).
+    return layout_3d(fig, title=title, frame="body frame (x forward, y left, z up)")

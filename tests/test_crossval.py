@@ -1,0 +1,126 @@
+"""``drinklib crossval`` on a SYNTHETIC toy dataset: JSON content, statistics, determinism."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from scipy import stats
+
+from drinklib.cli import main
+from drinklib.learn.crossval import ENSEMBLE, MODEL, cluster_bootstrap_ci, crossval, learned_methods
+from drinklib.learn.run import TrainConfig, load_run
+from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
+
+torch.set_num_threads(1)
+TINY = {"channels": (3, 8, 4, 8, 3), "decoder_layers": 2}
+BASE = TrainConfig(model="stsgcn-oneshot", epochs=1, batch_size=8,
+                   model_config=TINY | {"template": "knn", "dct_coefficients": 12})
+METHODS = {MODEL: BASE,
+           "ar-stsgcn (paper config)": TrainConfig(model="ar-stsgcn", epochs=1, batch_size=8,
+                                                   model_config=TINY | {"norm": "batch"}),
+           "simlpe (peer)": TrainConfig(model="simlpe", epochs=1, batch_size=8,
+                                        model_config={"mlp_blocks": 1})}
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    ds = toy_dataset(np.random.default_rng(2), n_participants=4, trials_per_participant=3)
+    return save_dataset(tmp_path_factory.mktemp("cv") / "toy.npz", **ds.arrays())
+
+
+RUN_ROOTS = []
+
+
+@pytest.fixture(scope="module")
+def result(data, tmp_path_factory):
+    out = tmp_path_factory.mktemp("out")
+    RUN_ROOTS.append(out / "runs" / "m0")          # the default model's run directories
+    return crossval(data, out, folds=2, seeds=2, jobs=2, methods=METHODS), data
+
+
+def test_crossval_json_and_table(result, tmp_path):
+    res, data = result
+    ds = load_dataset(data)
+    assert res["protocol"]["folds"] == 2 and res["protocol"]["seeds"] == 2
+    assert res["data"]["synthetic"] is True and res["data"]["n_trials"] == 12
+    names = {"mean-template", "knn-template", "body-scaled-template", "nearest-neighbour", "promp",
+             "dmp", "hold-last-pose", "ar-stsgcn (paper config)", "simlpe (peer)", ENSEMBLE}
+    assert set(res["baselines"]) == names
+    per = res["per_trial_mm"]
+    assert sorted(per["trial_ids"]) == sorted(ds.trial_ids.tolist())
+    assert np.asarray(per[MODEL]).shape == (2, 12)
+    # per-participant means and the paired test are recomputable from the per-trial errors
+    parts = np.array([t.split("/")[0] for t in per["trial_ids"]])
+    people = sorted(set(parts))
+    model = np.array([np.asarray(per[MODEL])[:, parts == p].mean() for p in people])
+    mean_t = np.array([np.asarray(per["mean-template"])[:, parts == p].mean() for p in people])
+    entry = res["baselines"]["mean-template"]
+    assert entry["per_participant_mm"] == pytest.approx(dict(zip(people, mean_t)))
+    assert entry["wilcoxon_p"] == pytest.approx(stats.wilcoxon(mean_t, model).pvalue)
+    assert entry["diff_to_model_mm"] == pytest.approx((mean_t - model).mean())
+    lo, hi = entry["diff_ci95_mm"]
+    assert lo <= entry["diff_to_model_mm"] <= hi
+    assert res["ratio_to_best_non_learned"] == pytest.approx(
+        res["model"]["mpjpe_mm"] / res["baselines"][res["best_non_learned"]]["mpjpe_mm"])
+    assert res["baselines"]["hold-last-pose"]["sparc_median"] is None     # does not move
+    for e in [res["model"], *res["baselines"].values()]:
+        if e["name"] == "hold-last-pose":
+            continue
+        assert 0.0 <= e["discriminator_balanced_accuracy"] <= 1.0
+        assert e["n_speed_peaks_median"] >= 1
+    lo, hi = res["human"]["sparc_iqr"]
+    assert lo <= res["human"]["sparc_median"] <= hi
+    md = (RUN_ROOTS[0].parents[1] / "crossval.md").read_text()
+    assert md.startswith("SYNTHETIC data; 12 trials of 4 participants")
+    assert "| human (median [IQR]) |" in md and "| model |" in md and "| mean-template |" in md
+    on_disk = json.loads((RUN_ROOTS[0].parents[1] / "crossval.json").read_text())
+    assert on_disk["model"] == json.loads(json.dumps(res["model"]))
+
+
+def test_crossval_model_errors_are_those_of_its_runs(result):
+    res, data = result
+    ds = load_dataset(data)
+    per = res["per_trial_mm"]
+    for split in res["protocol"]["splits"]:
+        held = split["holdout_participants"]
+        test = np.flatnonzero(np.isin(ds.participant, held))
+        for seed in (0, 1):
+            run_dir = next(p for p in RUN_ROOTS if (p / f"{split['name']}_s{seed}").is_dir())
+            run = load_run(run_dir / f"{split['name']}_s{seed}")
+            assert set(run.record.train_config.holdout_participants) == set(held)
+            assert not set(run.training_trials) & set(ds.trial_ids[test])
+            gen = run.generate(ds.joints[test, :30])
+            err = 1000 * np.linalg.norm(gen - ds.joints[test, 30:], axis=-1).mean(axis=(1, 2))
+            where = [per["trial_ids"].index(t) for t in ds.trial_ids[test]]
+            np.testing.assert_allclose(np.asarray(per[MODEL])[seed, where], err, rtol=1e-6)
+
+
+def test_crossval_is_deterministic_and_independent_of_jobs(result, tmp_path):
+    res, data = result
+    again = crossval(data, tmp_path / "again", folds=2, seeds=2, jobs=1, methods=METHODS)
+    assert again["per_trial_mm"] == res["per_trial_mm"]
+    assert again["model"] == res["model"] and again["human"] == res["human"]
+
+
+def test_cluster_bootstrap_ci():
+    rng = np.random.default_rng(0)
+    lo, hi = cluster_bootstrap_ci(np.full(6, 2.5), rng)
+    assert lo == hi == 2.5
+    lo, hi = cluster_bootstrap_ci(np.array([-1.0, 0.0, 1.0, 2.0, 3.0, 4.0]), rng)
+    assert lo < 1.5 < hi and lo > -1.0 and hi < 4.0
+
+
+def test_learned_methods_and_cli(data, tmp_path, capsys):
+    methods = learned_methods(TrainConfig())
+    assert list(methods) == [MODEL, "ar-stsgcn (paper config)", "simlpe (peer)"]
+    paper = methods["ar-stsgcn (paper config)"]
+    assert paper.model == "ar-stsgcn" and paper.velocity_weight() == 0.0
+    assert paper.model_cfg().norm == "batch" and not paper.model_cfg().residual_output
+    assert main(["crossval", "--data", str(tmp_path / "none.npz"), "--out",
+                 str(tmp_path / "o")]) == 2
+    assert "none.npz" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["crossval", "--data", str(data), "--out", str(tmp_path / "o"), "--folds", "1"])
