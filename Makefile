@@ -48,10 +48,12 @@ lab: $(STAMP)
 	$(VENV)/bin/jupyter lab --ip=127.0.0.1 --notebook-dir=notebooks $(if $(filter 0,$(shell id -u)),--allow-root)
 
 ## figures: regenerate every figure (PNG at 2x + SVG + HTML) into figures/. Default: a run
-## trained on the SYNTHETIC protocol. The committed figures come from real UE-ADL runs:
-##   make figures RUN=outputs/notebooks/04_hysteresis_vs_ik/crossfit/fold1 DATA=outputs/ue_adl.npz \
-##       RESULTS_RUNS='outputs/notebooks/04_hysteresis_vs_ik/crossfit/fold*'
-## (the six participant folds notebook 04 trains on first use).
+## trained on the SYNTHETIC protocol. The committed figures come from real UE-ADL runs, the
+## seed-0 runs of the README's cross-validation (4 participant folds):
+##   drinklib preprocess --source ue-adl --input ../shared/data/ue-adl --out outputs/final/ue_adl.npz
+##   drinklib crossval --data outputs/final/ue_adl.npz --out outputs/final/crossval --folds 4 --seeds 2
+##   make figures RUN=outputs/final/crossval/runs/m0/fold1_s0 DATA=outputs/final/ue_adl.npz \
+##       RESULTS_RUNS='outputs/final/crossval/runs/m0/fold*_s0'
 RUN ?=
 DATA ?= outputs/ue_adl.npz
 RESULTS_RUNS ?=

@@ -44,7 +44,7 @@ OUTPUT_DIR = "../outputs/notebooks/02_training"
 DATA = "../outputs/ue_adl.npz"   # real UE-ADL dataset; built from ../shared on first use if missing
 HOLDOUT = None          # participants to hold out; None = the last one in sorted order
 SEED = 0
-CROSSVAL = "../outputs/crossval_ue_adl/crossval.json"   # from drinklib crossval (README table)
+CROSSVAL = "../outputs/final/crossval/crossval.json"   # from drinklib crossval (README table)
 
 # %%
 import json
@@ -131,7 +131,7 @@ trajectory_figure(true[i], {k: preds[k][i] for k in (model_name, best_other)}, r
 # participant folds and seeds; per-participant means, paired Wilcoxon tests and cluster-bootstrap
 # CIs against the default model; naturalness (raw output) beside the human interquartile range;
 # the participant-grouped discriminator (0.5 = indistinguishable from human). Produce it with
-# `drinklib crossval --data outputs/ue_adl.npz --out outputs/crossval_ue_adl --folds 4 --seeds 2`.
+# `drinklib crossval --data outputs/final/ue_adl.npz --out outputs/final/crossval --folds 4 --seeds 2`.
 
 # %%
 crossval_path = Path(CROSSVAL)
