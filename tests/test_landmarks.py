@@ -195,7 +195,7 @@ def test_a_truncated_landmarks_run_is_named(toy, tmp_path, capsys):
     shutil.copytree(run_dir, broken)
     data = (broken / "model.pt").read_bytes()
     (broken / "model.pt").write_bytes(data[: len(data) // 2])
-    with pytest.raises(DataError, match=r"model\.pt: unreadable or mismatched weights"):
+    with pytest.raises(DataError, match=r"model\.pt: unreadable"):
         load_landmark_run(broken)
     assert main(["retarget", "--run", str(broken), "--out", str(tmp_path / "out")]) == 2
     assert "model.pt" in capsys.readouterr().err

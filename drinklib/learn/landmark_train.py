@@ -35,7 +35,7 @@ from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_text, write_file_set
 from drinklib.learn.landmarks import (VARIANTS, DurationModel, LandmarkGCN, Landmarks,
                                       WarpedMean)
-from drinklib.learn.run import TrialSet
+from drinklib.learn.run import TrialSet, load_torch_file, load_weights, read_config_json
 from drinklib.prep.dataset import Dataset, load_dataset, split_trials
 
 CONDITION = "landmarks"
@@ -373,32 +373,14 @@ def load_landmark_run(run_dir) -> LandmarkRun:
         ``model.pt`` or weights that do not fit the configured variant; names the file.
     """
     run_dir = Path(run_dir)
-    cfg_path = run_dir / "config.json"
-    if not cfg_path.is_file():
-        raise DataError(cfg_path, "no such file", expected="a run directory from drinklib train")
-    try:
-        meta = json.loads(cfg_path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise DataError(cfg_path, f"not a valid landmarks run config ({type(exc).__name__}: {exc})",
-                        expected="config.json written by drinklib train") from exc
-    if not isinstance(meta, dict):
-        raise DataError(cfg_path, f"a JSON {type(meta).__name__}",
-                        expected="config.json written by drinklib train")
-    record = LandmarkRunRecord.from_json(meta, cfg_path)
+    record = LandmarkRunRecord.from_json(*read_config_json(run_dir))
     cfg = record.landmark_config
-    durations = record.duration_model()
     model = LandmarkGCN(cfg.variant, dct_k=cfg.dct_k, embed=cfg.embed)
     weights = run_dir / "model.pt"
-    if not weights.is_file():
-        raise DataError(weights, "no such file", expected="model.pt written by drinklib train")
-    try:
-        model.load_state_dict(torch.load(weights, map_location="cpu", weights_only=True))
-    except Exception as exc:  # torch raises several unrelated types for a bad file
-        raise DataError(weights, f"unreadable or mismatched weights ({type(exc).__name__}: "
-                                 f"{str(exc).splitlines()[0] if str(exc) else ''})",
-                        expected=f"weights of the {cfg.variant} variant") from exc
+    load_weights(model, load_torch_file(weights), weights)
     model.eval()
-    return LandmarkRun(run_dir=run_dir, model=model, durations=durations, record=record)
+    return LandmarkRun(run_dir=run_dir, model=model, durations=record.duration_model(),
+                       record=record)
 
 
 def run_condition(run_dir) -> str:
@@ -409,15 +391,8 @@ def run_condition(run_dir) -> str:
     DataError
         Missing or unparsable ``config.json``.
     """
-    cfg_path = Path(run_dir) / "config.json"
-    if not cfg_path.is_file():
-        raise DataError(cfg_path, "no such file", expected="a run directory from drinklib train")
-    try:
-        meta = json.loads(cfg_path.read_text(encoding="utf-8"))
-        return str(meta.get("condition", "reach"))
-    except (json.JSONDecodeError, UnicodeDecodeError, AttributeError) as exc:
-        raise DataError(cfg_path, f"not a valid run config ({type(exc).__name__}: {exc})",
-                        expected="config.json written by drinklib train") from exc
+    meta, _ = read_config_json(run_dir)
+    return str(meta.get("condition", "reach"))
 
 
 def run_id(run: LandmarkRun) -> str:

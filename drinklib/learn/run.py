@@ -319,13 +319,13 @@ class RunRecord:
         return replace(self, **changes)
 
 
-def read_record(run_dir) -> RunRecord:
-    """:class:`RunRecord` of ``run_dir/config.json``.
+def read_config_json(run_dir) -> tuple[dict, Path]:
+    """The parsed ``run_dir/config.json`` object of any run (either condition) and its path.
 
     Raises
     ------
     DataError
-        Missing, unparsable or incomplete config.
+        Missing file, not UTF-8 JSON, or not a JSON object.
     """
     path = Path(run_dir) / "config.json"
     if not path.is_file():
@@ -338,7 +338,18 @@ def read_record(run_dir) -> RunRecord:
     if not isinstance(meta, dict):
         raise DataError(path, "not a valid run config (not a JSON object)",
                         expected="config.json written by drinklib train")
-    return RunRecord.from_json(meta, path)
+    return meta, path
+
+
+def read_record(run_dir) -> RunRecord:
+    """:class:`RunRecord` of ``run_dir/config.json``.
+
+    Raises
+    ------
+    DataError
+        Missing, unparsable or incomplete config.
+    """
+    return RunRecord.from_json(*read_config_json(run_dir))
 
 
 def load_torch_file(path: Path):
