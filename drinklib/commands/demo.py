@@ -7,7 +7,7 @@ which would make the CLI import itself):
 1. ``drinklib synth`` — the paper's 5 participants x 6 bottles x 10 demonstrations, SYNTHETIC,
    as MetaMotion CSVs;
 2. ``drinklib preprocess --source metamotion`` — IMU path -> 150-sample dataset + report;
-3. ``drinklib train`` — the autoregressive STS-GCN, with one bottle position held out;
+3. ``drinklib train`` — the reach-conditioned STS-GCN (default configuration), with one bottle position held out;
 4. ``drinklib evaluate`` — MPJPE of the model and the baselines on the held-out bottle;
 5. ``drinklib train --condition landmarks`` and ``drinklib evaluate`` — the landmark generator
    (the whole motion from start, bottle, mouth and segment lengths, no human reach), same
@@ -91,7 +91,7 @@ def run(args) -> int:
     for name, what in [
         ("synthetic/", "SYNTHETIC MetaMotion CSVs + ground truth, one directory per trial"),
         ("synth.npz", "the preprocessed dataset (150 samples per trial); synth.report.json"),
-        ("run/", "trained autoregressive STS-GCN: model.pt, config.json, log.csv"),
+        ("run/", "trained STS-GCN (default config): model.pt, config.json, log.csv"),
         ("evaluation.json", "MPJPE (mm) of the model and baselines on the held-out bottle"),
         ("landmarks_run/", "landmark generator (whole motion from the landmarks): model.pt, ..."),
         ("evaluation_landmarks.json", "its MPJPE and duration error vs the landmark baselines"),

@@ -35,7 +35,7 @@ def torch_device(text: str) -> str:
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
-        "train", help="train the autoregressive STS-GCN (or the one-shot ablation) on a dataset NPZ",
+        "train", help="train a drinking generator (STS-GCN, siMLPe, or the landmark generator) on a dataset NPZ",
         description="Train a drinking model on a dataset NPZ into a run directory (model.pt, "
                     "config.json, log.csv, train_config.json). Settings come from TrainConfig's "
                     "defaults, then --config, then the options given here.")
