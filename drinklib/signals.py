@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import PchipInterpolator
 from scipy.signal import butter, sosfiltfilt
 
 
@@ -56,8 +57,6 @@ def fill_gaps(x: np.ndarray, max_gap: int) -> tuple[np.ndarray, list[Gap]]:
     unfilled : list of Gap
         The gaps left NaN (the caller decides whether that rejects the data).
     """
-    from scipy.interpolate import PchipInterpolator
-
     out = np.array(x, dtype=float, copy=True)
     flat = out.reshape(len(out), -1)
     gaps = find_gaps(out)

@@ -23,6 +23,9 @@ from drinklib.fileio import remove_files
 from drinklib.commands.arguments import WORKSPACE_M, float_in, nonnegative_int
 from drinklib.app.bottle_app import generate_for_scene
 from drinklib.learn.landmark_train import POPULATION, load_landmark_run
+from drinklib.robot.export import export_names, export_trajectory
+from drinklib.robot.retarget import retarget
+from drinklib.robot.safety import check_scene
 from drinklib.robot.scene import Scene
 
 RESULT_NPZ = "retarget.npz"
@@ -116,11 +119,6 @@ def _generate(args, scene) -> tuple[np.ndarray, str]:
 
 
 def run(args) -> int:
-    from drinklib.robot.export import export_names, export_trajectory
-    from drinklib.robot.retarget import retarget
-    from drinklib.robot.safety import check_scene
-    from drinklib.robot.scene import Scene
-
     out = Path(args.out)
     stale = [*export_names().values(), RESULT_NPZ]
     try:

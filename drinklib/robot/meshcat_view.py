@@ -92,6 +92,7 @@ class MeshcatServer:
         :attr:`web_url` while the server runs (a URL printed after an export has stopped the
         server is a dead link).
         """
+        # Lazy: meshcat pulls in zmq and tornado; only a viewer needs it, not every CLI start.
         import meshcat
 
         with contextlib.redirect_stdout(io.StringIO()):
@@ -152,6 +153,7 @@ def build_scene(vis, scene: Scene, *, bottle: np.ndarray | None = None,
                 detail: str = "collision") -> None:
     """Draw table, bottle grid (the active ``bottle`` (3,) m highlighted), mouth, the UR5e
     meshes (posed later by :func:`set_configuration` / :func:`animate`) and a gripper box."""
+    # Lazy: meshcat pulls in zmq and tornado; only drawing needs it, not every CLI start.
     import meshcat.geometry as g
     import meshcat.transformations as tf
 
@@ -217,6 +219,7 @@ def draw_path(vis, name: str, xyz: np.ndarray, color: int) -> None:
     """A path (N, 3) m (robot base frame) under ``drinklib/paths/<name>``: a polyline plus 8 mm
     points on it (browsers draw WebGL lines 1 pixel wide whatever ``linewidth`` says, a hairline
     in a figure)."""
+    # Lazy: meshcat pulls in zmq and tornado; only drawing needs it, not every CLI start.
     import meshcat.geometry as g
 
     points = g.PointsGeometry(np.asarray(xyz, dtype=np.float32).T)
@@ -228,6 +231,7 @@ def draw_path(vis, name: str, xyz: np.ndarray, color: int) -> None:
 
 def animate(vis, robot: UR5e, t: np.ndarray, q: np.ndarray, fps: float = 25.0) -> None:
     """Set a meshcat animation of the joint trajectory ``q`` (N, 6) rad at times ``t`` (N,) s."""
+    # Lazy: meshcat pulls in zmq and tornado; only drawing needs it, not every CLI start.
     import meshcat.animation
 
     t = np.asarray(t, dtype=float)

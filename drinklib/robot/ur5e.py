@@ -56,6 +56,7 @@ BASE_FROM_BASE_LINK = np.array([[-1.0, 0.0, 0.0, 0.0], [0.0, -1.0, 0.0, 0.0],
 
 def urdf_path() -> Path:
     """Path of the UR5e URDF inside the installed ``airo-models`` package (read only)."""
+    # Lazy: only building a robot needs the URDF package, not `import drinklib.robot`.
     import airo_models
 
     return Path(airo_models.__file__).parent / "arms" / "ur5e" / "ur5e.urdf"
@@ -140,6 +141,8 @@ class UR5e:
     max_joint_accel = MAX_JOINT_ACCEL
 
     def __init__(self, dtype: torch.dtype = torch.float64):
+        # Lazy: pytorch-kinematics and its URDF parser load only when a UR5e is built, so the
+        # CLI and the modules that merely name robot types start without them.
         import pytorch_kinematics as pk
 
         self.dtype = dtype
