@@ -18,6 +18,7 @@ from drinklib import __version__
 from drinklib.commands import (crossval, demo, evaluate, figures, generate, metrics, preprocess,
                                retarget, synth, train)
 from drinklib.errors import DataError, SafetyError
+from drinklib.fileio import TERMINATION_REQUESTED, request_termination
 
 COMMANDS = (demo, synth, preprocess, train, evaluate, generate, crossval, retarget, metrics,
             figures)
@@ -64,6 +65,7 @@ permission denied) 4; anything else is a bug, exit 1. Argparse's own usage error
 
 
 def _interrupt(signum, frame):
+    request_termination()
     raise KeyboardInterrupt
 
 
@@ -76,8 +78,16 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _interrupt) if main_thread else None
+    if main_thread:
+        # A parent may have started us with SIGTERM blocked (the mask survives exec): unblock it,
+        # or a `kill` would stay pending until the command had finished.
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
+    TERMINATION_REQUESTED.clear()
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        if TERMINATION_REQUESTED.is_set():   # the interrupt was swallowed before it reached us
+            raise KeyboardInterrupt
+        return code
     except KeyboardInterrupt:
         print(f"drinklib {args.command}: interrupted", file=sys.stderr)
         return 130

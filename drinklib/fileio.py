@@ -9,6 +9,7 @@ import io
 import os
 import shutil
 import tempfile
+import threading
 import zipfile
 from pathlib import Path
 
@@ -23,6 +24,21 @@ def _plain_file_mode(path) -> None:
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(path, 0o666 & ~umask)
+
+
+TERMINATION_REQUESTED = threading.Event()
+"""Set by :func:`request_termination` (the CLI's SIGTERM handler): no output set commits after it."""
+
+
+def request_termination() -> None:
+    """Mark this process as terminating: every later :meth:`FileSet.commit` discards its set and
+    every later :func:`atomic_write` its file.
+
+    The CLI also raises KeyboardInterrupt from its signal handler; this flag holds even where
+    that exception is swallowed on the way (a C extension that clears a pending error), so a
+    terminated command never writes a complete-looking set.
+    """
+    TERMINATION_REQUESTED.set()
 
 
 @contextlib.contextmanager
@@ -44,6 +60,8 @@ def atomic_write(path, mode: str = "w", **open_kwargs):
             yield f
             f.flush()
             os.fsync(f.fileno())
+        if TERMINATION_REQUESTED.is_set():
+            raise KeyboardInterrupt   # a terminated command leaves nothing new behind
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -138,7 +156,14 @@ class FileSet:
         return pairs
 
     def commit(self) -> list[Path]:
-        """Move every written file into place; returns the targets (files first, then staged)."""
+        """Move every written file into place; returns the targets (files first, then staged).
+
+        Raises KeyboardInterrupt (after discarding the set) when a termination was requested
+        (:func:`request_termination`), even if the interrupt the request raised was lost on the way.
+        """
+        if TERMINATION_REQUESTED.is_set():
+            self.discard()
+            raise KeyboardInterrupt
         pairs = self._pending()
         folders = sorted({d for _, target in pairs for d in (target.parent, *target.parent.parents)
                           if not d.exists()}, key=lambda d: len(d.parts))

@@ -28,7 +28,8 @@ import pytest
 import torch
 
 from drinklib.cli import main
-from drinklib.fileio import FileSet
+from drinklib.commands import metrics as metrics_command
+from drinklib.fileio import TERMINATION_REQUESTED, FileSet, request_termination
 from drinklib.learn import crossval as crossval_module
 from drinklib.learn.crossval import MODEL
 from drinklib.learn.run import TrainConfig
@@ -300,3 +301,35 @@ def test_failed_commit_removes_the_folders_it_created(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         files.commit()
     assert not list(tmp_path.iterdir())
+
+
+def test_no_set_commits_after_a_termination_request(tmp_path):
+    # The SIGTERM handler both raises KeyboardInterrupt and sets the flag; the flag alone must stop
+    # the commit, for the case where the exception is swallowed before it unwinds the command.
+    files = FileSet()
+    files.write(tmp_path / "a.json", "{}")
+    request_termination()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            files.commit()
+    finally:
+        TERMINATION_REQUESTED.clear()
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_swallowed_interrupt_still_ends_as_interrupted(tmp_path, monkeypatch, capsys):
+    real_metrics = metrics_command.trajectory_metrics
+
+    def swallowing_metrics(*args, **kwargs):
+        request_termination()   # as the handler would, with its exception lost on the way
+        return real_metrics(*args, **kwargs)
+
+    monkeypatch.setattr(metrics_command, "trajectory_metrics", swallowing_metrics)
+    path = tmp_path / "path.csv"
+    path.write_text("t,x,y,z\n" + "".join(f"{i / 100},{i / 1000},0,0\n" for i in range(50)))
+    try:
+        code = main(["metrics", "--traj", str(path), "--json", str(tmp_path / "m.json")])
+    finally:
+        TERMINATION_REQUESTED.clear()
+    assert code == 130 and "interrupted" in capsys.readouterr().err
+    assert not (tmp_path / "m.json").exists()
