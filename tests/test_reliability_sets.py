@@ -275,10 +275,14 @@ def test_synth_terminated_midway_leaves_nothing(tmp_path):
         time.sleep(0.05)
     staged = len(list(out.glob(".staged.*.tmp/**/*.csv")))
     assert proc.poll() is None, "synth finished before it could be terminated"
+    # The child's blocked / ignored / caught signal masks, for the message if it ignores the kill.
+    status = Path(f"/proc/{proc.pid}/status")
+    masks = [line for line in status.read_text().splitlines() if line.startswith("Sig")] \
+        if status.exists() else []
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, \
-        (proc.returncode, staged, err)
+        (proc.returncode, staged, err, masks)
     assert not out.exists() and not _leftovers(tmp_path), sorted(_files(tmp_path))
 
 
