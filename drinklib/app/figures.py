@@ -162,6 +162,19 @@ def _arrow(fig, x0, y0, x1, y1, text: str = "") -> None:
                        arrowcolor="#333333", text=text, font={"size": 11})
 
 
+def _stage_panel(fig, x0: float, x1: float, title: str, labels: list[str], *, fill: str,
+                 line: str) -> None:
+    """One model stage of Fig. 2: a coloured panel from x0 to x1 titled ``title``, one white box
+    per layer label stacked top to bottom inside it (axis units of the 100 x 60 canvas)."""
+    fig.add_shape(type="rect", x0=x0, x1=x1, y0=14, y1=57, fillcolor=fill,
+                  line={"color": line, "width": 2}, layer="below")
+    fig.add_annotation(x=(x0 + x1) / 2, y=55, text=title, showarrow=False, font={"size": 12})
+    step = 38 / max(1, len(labels))
+    for k, text in enumerate(labels):
+        y1 = 52 - k * step
+        _box(fig, x0 + 2, x1 - 2, y1 - step + 1.2, y1, text, fill="#ffffff", line=line, size=10)
+
+
 def architecture_figure(rows: list[list[str]], config, *, title: str):
     """Block diagram of the run's STS-GCN with the shapes :func:`architecture_rows` recorded:
     reach in, encoder layers, latent, decoder layers, frames out and, for the autoregressive
@@ -192,29 +205,18 @@ def architecture_figure(rows: list[list[str]], config, *, title: str):
     _box(fig, 1, 14, 30, 42, f"<b>reach</b><br>30 frames<br>{whole[1]}<br>(B, T, V, xyz) m",
          fill="#f0f0f0")
     _arrow(fig, 14, 36, 18, 36)
-    fig.add_shape(type="rect", x0=18, x1=44, y0=14, y1=57, fillcolor="#deebf7",
-                  line={"color": "#3182bd", "width": 2}, layer="below")
-    fig.add_annotation(x=31, y=55, text="<b>STS-GCN encoder</b> (space-time graph conv.)",
-                       showarrow=False, font={"size": 12})
-    step = 38 / max(1, len(encoder))
-    for k, (name, shape_in, shape_out, _, params) in enumerate(encoder):
-        y1 = 52 - k * step
-        _box(fig, 20, 42, y1 - step + 1.2, y1,
-             f"GCN layer {k + 1}: {shape_in} -> {shape_out}<br>{params} parameters",
-             fill="#ffffff", line="#3182bd", size=10)
+    _stage_panel(fig, 18, 44, "<b>STS-GCN encoder</b> (space-time graph conv.)",
+                 [f"GCN layer {k + 1}: {shape_in} -> {shape_out}<br>{params} parameters"
+                  for k, (_, shape_in, shape_out, _, params) in enumerate(encoder)],
+                 fill="#deebf7", line="#3182bd")
     _arrow(fig, 44, 36, 48, 36)
     _box(fig, 48, 58, 30, 42, f"<b>latent</b><br>{encoder[-1][2] if encoder else ''}<br>"
          "(B, C, T, V)", fill="#f0f0f0")
     _arrow(fig, 58, 36, 62, 36)
-    fig.add_shape(type="rect", x0=62, x1=84, y0=14, y1=57, fillcolor="#fee6ce",
-                  line={"color": "#e6550d", "width": 2}, layer="below")
-    fig.add_annotation(x=73, y=55, text="<b>TCN decoder</b> (time as channels)",
-                       showarrow=False, font={"size": 12})
-    step = 38 / max(1, len(decoder))
-    for k, (name, shape_in, shape_out, _, params) in enumerate(decoder):
-        y1 = 52 - k * step
-        _box(fig, 64, 82, y1 - step + 1.2, y1, f"TCN layer {k + 1}: {shape_out}<br>{params} "
-             "parameters", fill="#ffffff", line="#e6550d", size=10)
+    _stage_panel(fig, 62, 84, "<b>TCN decoder</b> (time as channels)",
+                 [f"TCN layer {k + 1}: {shape_out}<br>{params} parameters"
+                  for k, (_, _, shape_out, _, params) in enumerate(decoder)],
+                 fill="#fee6ce", line="#e6550d")
     _arrow(fig, 84, 36, 87, 36)
     if autoregressive:
         _box(fig, 87, 99, 30, 42, "<b>next 30 frames</b><br>(B, 30, V, xyz) m", fill="#f0f0f0")

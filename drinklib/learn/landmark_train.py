@@ -35,7 +35,8 @@ from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_text, write_file_set
 from drinklib.learn.landmarks import (VARIANTS, DurationModel, LandmarkGCN, Landmarks,
                                       WarpedMean)
-from drinklib.learn.run import TrialSet, load_torch_file, load_weights, read_config_json
+from drinklib.learn.run import (TrialSet, load_torch_file, load_weights, read_config_json,
+                               run_fields_from_json)
 from drinklib.prep.dataset import Dataset, load_dataset, split_trials
 
 CONDITION = "landmarks"
@@ -304,14 +305,7 @@ class LandmarkRunRecord:
                 landmark_config=LandmarkConfig.from_dict(meta["landmark_config"]),
                 durations={k: meta["durations"][k] for k in ("alpha", "mu", "sd", "intercept",
                                                              "coef")},
-                data_path=str(meta["data"]["path"]), data_hash=str(meta["data"]["hash"]),
-                n_trials=int(meta["data"]["n_trials"]), data_source=str(meta["data"]["source"]),
-                synthetic=bool(meta["data"]["synthetic"]),
-                training=TrialSet.from_json(meta["training_trials"]),
-                validation=TrialSet.from_json(meta["validation_trials"]),
-                test=TrialSet.from_json(meta["test_trials"]), profiles=dict(meta["profiles"]),
-                best_epoch=meta["best_epoch"], best_val_mm=meta["best_val_mm"],
-                finished=bool(meta["finished"]), version=str(meta["version"]))
+                profiles=dict(meta["profiles"]), **run_fields_from_json(meta))
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise DataError(path, f"not a valid landmarks run config ({type(exc).__name__}: "
                                   f"{exc})",

@@ -222,6 +222,21 @@ class TrialSet:
         return np.asarray(self.index, dtype=np.int64)
 
 
+def run_fields_from_json(meta: dict) -> dict:
+    """The fields every run record shares (training data, trial sets, progress, version), parsed
+    from a ``config.json`` object; KeyError / TypeError / ValueError on a bad one (the record's
+    ``from_json`` names the file)."""
+    data = meta["data"]
+    return dict(
+        data_path=str(data["path"]), data_hash=str(data["hash"]), n_trials=int(data["n_trials"]),
+        data_source=str(data["source"]), synthetic=bool(data["synthetic"]),
+        training=TrialSet.from_json(meta["training_trials"]),
+        validation=TrialSet.from_json(meta["validation_trials"]),
+        test=TrialSet.from_json(meta["test_trials"]), best_epoch=meta["best_epoch"],
+        best_val_mm=meta["best_val_mm"], finished=bool(meta["finished"]),
+        version=str(meta["version"]))
+
+
 @dataclass(frozen=True)
 class RunRecord:
     """The typed ``config.json`` of a run directory.
@@ -302,14 +317,7 @@ class RunRecord:
                 velocity_weight=float(meta["objective"]["velocity"]),
                 acceleration_weight=float(meta["objective"]["acceleration"]),
                 scale_m=float(meta["normalisation"]["scale_m"]),
-                data_path=str(meta["data"]["path"]), data_hash=str(meta["data"]["hash"]),
-                n_trials=int(meta["data"]["n_trials"]), data_source=str(meta["data"]["source"]),
-                synthetic=bool(meta["data"]["synthetic"]),
-                training=TrialSet.from_json(meta["training_trials"]),
-                validation=TrialSet.from_json(meta["validation_trials"]),
-                test=TrialSet.from_json(meta["test_trials"]), best_epoch=meta["best_epoch"],
-                best_val_mm=meta["best_val_mm"], finished=bool(meta["finished"]),
-                version=str(meta["version"]))
+                **run_fields_from_json(meta))
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise DataError(path, f"not a valid run config ({type(exc).__name__}: {exc})",
                             expected="config.json written by drinklib train") from exc
