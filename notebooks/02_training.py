@@ -27,6 +27,12 @@
 #   closest reaches, rescaled by the trial's arm length), in a 16-coefficient DCT basis so that
 #   frame-to-frame jitter cannot be expressed. Chosen on validation participants inside the
 #   training folds (`drinklib.learn.run.DEFAULT_MODEL_CONFIG` lists the ablation numbers).
+#   At generation a share (the *texture* weight, 0.45 by default) of the nearest training
+#   drink's deviation from that template is added back: the error-optimal average is smaller
+#   and straighter than any person's drink (about half the human hysteresis), so without it a
+#   classifier tells the model's drinks from human ones 91 % of the time. The weight trades
+#   accuracy for naturalness; `drinklib crossval --select-texture` chooses it per fold on the
+#   training participants alone and draws the whole trade-off.
 # * Paper (`drinklib train --paper-config`): Lee & Spiers' autoregressive STS-GCN (30 -> 30
 #   frames rolled out 4 times, BatchNorm, MPJPE loss only).
 # * Baselines: hold last pose, the mean template, the k-NN template, the body-size-scaled
@@ -59,7 +65,7 @@ from drinklib.learn.crossval import markdown_table as crossval_table
 from drinklib.learn.evaluate import errors_mm, evaluate_run, markdown_table
 from drinklib.learn.run import DEFAULT_MODEL_CONFIG, TrainConfig, paper_config
 from drinklib.learn.train import train
-from drinklib.viz.evaluation_plots import loss_figure, trajectory_figure
+from drinklib.viz.evaluation_plots import loss_figure, tradeoff_figure, trajectory_figure
 
 out = Path(OUTPUT_DIR)
 data = notebook_dataset(SMOKE, DATA, out, seed=SEED)
@@ -131,7 +137,11 @@ trajectory_figure(true[i], {k: preds[k][i] for k in (model_name, best_other)}, r
 # participant folds and seeds; per-participant means, paired Wilcoxon tests and cluster-bootstrap
 # CIs against the default model; naturalness (raw output) beside the human interquartile range;
 # the participant-grouped discriminator (0.5 = indistinguishable from human). Produce it with
-# `drinklib crossval --data outputs/final/ue_adl.npz --out outputs/final/crossval --folds 4 --seeds 2`.
+# `drinklib crossval --data outputs/final/ue_adl.npz --out outputs/final/crossval --folds 4 --seeds 2
+# --select-texture`. The second table and the figure after it are the accuracy / naturalness
+# trade-off: the same model weights at each texture weight, beside every other method. On the
+# 12 UE-ADL participants no point reaches both targets: the texture that brings the
+# discriminator under 0.75 (0.8) costs the model its accuracy lead over the k-NN template.
 
 # %%
 crossval_path = Path(CROSSVAL)
@@ -147,5 +157,6 @@ if crossval_path.is_file() and not SMOKE:
           f"{cv['human']['n_speed_peaks_iqr']}; SPARC: model {model_cv['sparc_median']:.2f}, "
           f"human IQR {[round(v, 2) for v in cv['human']['sparc_iqr']]}; discriminator "
           f"{model_cv['discriminator_balanced_accuracy']:.3f} (target <= 0.75)")
+    tradeoff_figure(cv).show()
 else:
     print(f"{crossval_path} not found (or smoke run): run drinklib crossval to see the table")

@@ -10,9 +10,11 @@ import torch
 from scipy import stats
 
 from drinklib.cli import main
-from drinklib.learn.crossval import ENSEMBLE, MODEL, cluster_bootstrap_ci, crossval, learned_methods
+from drinklib.learn.crossval import (ENSEMBLE, MODEL, TEXTURE_GRID, choose_texture, cluster_bootstrap_ci,
+                                     crossval, human_like, learned_methods, select_texture)
 from drinklib.learn.run import TrainConfig, load_run
 from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
+from drinklib.viz.evaluation_plots import tradeoff_figure
 
 torch.set_num_threads(1)
 TINY = {"channels": (3, 8, 4, 8, 3), "decoder_layers": 2}
@@ -124,3 +126,88 @@ def test_learned_methods_and_cli(data, tmp_path, capsys):
     assert "none.npz" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["crossval", "--data", str(data), "--out", str(tmp_path / "o"), "--folds", "1"])
+
+
+def test_crossval_traces_the_texture_tradeoff_with_the_same_weights(result):
+    res, _ = result
+    trade = res["texture_tradeoff"]
+    assert [r["texture"] for r in trade["rows"]] == list(TEXTURE_GRID)
+    at_model = next(r for r in trade["rows"] if r["texture"] == res["model_texture"])
+    # the grid row of the model's own weight is the model's row of the main table
+    assert at_model["mpjpe_mm"] == pytest.approx(res["model"]["mpjpe_mm"])
+    assert at_model["discriminator_balanced_accuracy"] == pytest.approx(
+        res["model"]["discriminator_balanced_accuracy"])
+    # texture 1 adds the nearest demonstration's deviation from the k-NN mean: nothing when the
+    # runs' template is a single neighbour, a change otherwise
+    ks = {load_run(d).record.model_config.template_k for d in RUN_ROOTS[0].iterdir()}
+    changed = trade["rows"][-1]["mpjpe_mm"] != pytest.approx(trade["rows"][0]["mpjpe_mm"])
+    assert changed == (ks != {1})
+    md = (RUN_ROOTS[0].parents[1] / "crossval.md").read_text()
+    assert "Accuracy against naturalness" in md and md.count("| 0.5 |") == 1
+
+
+def _row(t, mm, disc, peaks=2.0, sparc=-3.0):
+    return {"texture": t, "mpjpe_mm": mm, "discriminator_balanced_accuracy": disc,
+            "n_speed_peaks_median": peaks, "sparc_median": sparc}
+
+
+def test_choose_texture_rule():
+    human = {"n_speed_peaks_iqr": [2.0, 3.0], "sparc_iqr": [-3.4, -2.7]}
+    rows = [_row(0.0, 40.0, 0.95), _row(0.5, 43.0, 0.74), _row(0.8, 47.0, 0.60),
+            _row(1.0, 52.0, 0.50)]
+    assert choose_texture({"rows": rows, "human": human}) == 0.5     # most accurate passing
+    assert not human_like(_row(0.5, 43.0, 0.70, peaks=5.0), human)   # too many speed peaks
+    assert not human_like(_row(0.5, 43.0, 0.70, sparc=-2.0), human)  # outside the SPARC IQR
+    rows[1] = _row(0.5, 43.0, 0.76)                                   # just over the bar
+    assert choose_texture({"rows": rows, "human": human}) == 0.8
+    none_pass = [_row(0.0, 40.0, 0.95), _row(1.0, 52.0, 0.85)]
+    assert choose_texture({"rows": none_pass, "human": human}) == 1.0  # least discriminable
+
+
+def test_select_texture_never_generates_the_outer_test_participants(data, tmp_path, capsys):
+    ds = load_dataset(data)
+    res = select_texture(data, tmp_path / "sel", folds=2, jobs=2, config=BASE)
+    assert len(res["folds"]) == 2 and len(res["chosen"]) == 2
+    for fold in res["folds"]:
+        held = set(fold["holdout_participants"])
+        assert not held & set(fold["inner_participants"])
+        assert set(fold["inner_participants"]) | held == set(ds.participant.tolist())
+        assert fold["chosen"] in TEXTURE_GRID
+        assert fold["chosen"] == choose_texture(fold)
+    for run_dir in (tmp_path / "sel" / "runs").iterdir():
+        run = load_run(run_dir)
+        fold = next(f for f in res["folds"] if run_dir.name.startswith(f["name"] + "-"))
+        assert set(fold["holdout_participants"]) <= set(run.record.train_config.holdout_participants)
+    on_disk = json.loads((tmp_path / "sel" / "texture_selection.json").read_text())
+    assert on_disk["chosen"] == res["chosen"]
+    md = (tmp_path / "sel" / "texture_selection.md").read_text()
+    assert md.startswith("SYNTHETIC data.") and "### fold" in md
+
+
+def test_crossval_with_selection_scores_each_split_at_its_own_weight(data, tmp_path):
+    ds = load_dataset(data)
+    out = tmp_path / "cv"
+    res = crossval(data, out, folds=2, seeds=1, jobs=1, methods=METHODS, select=True)
+    chosen = res["model_texture"]
+    selection = json.loads((out / "texture_selection.json").read_text())
+    assert chosen == {f["name"]: f["chosen"] for f in selection["folds"]}
+    per = res["per_trial_mm"]
+    for split in res["protocol"]["splits"]:
+        test = np.flatnonzero(np.isin(ds.participant, split["holdout_participants"]))
+        run = load_run(out / "runs" / "m0" / f"{split['name']}_s0")
+        gen = run.generate(ds.joints[test, :30], texture=chosen[split["name"]])
+        err = 1000 * np.linalg.norm(gen - ds.joints[test, 30:], axis=-1).mean(axis=(1, 2))
+        where = [per["trial_ids"].index(t) for t in ds.trial_ids[test]]
+        np.testing.assert_allclose(np.asarray(per[MODEL])[0, where], err, rtol=1e-6)
+    assert "chosen on each fold's training participants" in (out / "crossval.md").read_text()
+
+
+def test_tradeoff_figure_draws_the_curve_the_methods_and_the_model(result):
+    res, _ = result
+    fig = tradeoff_figure(res)
+    curve, others, model = fig.data
+    assert list(curve.x) == [r["mpjpe_mm"] for r in res["texture_tradeoff"]["rows"]]
+    assert list(curve.text) == [f"{t:g}" for t in TEXTURE_GRID]
+    assert "hold-last-pose" not in others.text and "knn-template" in others.text
+    assert model.x[0] == res["model"]["mpjpe_mm"]
+    assert fig.layout.title.text.startswith("SYNTHETIC data")

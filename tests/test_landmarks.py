@@ -11,7 +11,7 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
-from drinklib.analysis.landmark_study import SELECTED, run_study
+from drinklib.analysis.landmark_study import NO_TEXTURE, SELECTED, run_study
 from drinklib.cli import main
 from drinklib.errors import DataError
 from drinklib.learn.landmark_train import (POPULATION, LandmarkConfig, generate_landmark_dataset,
@@ -202,3 +202,36 @@ def test_a_truncated_landmarks_run_is_named(toy, tmp_path, capsys):
     (broken / "config.json").write_text("{not json")
     with pytest.raises(DataError, match=r"config\.json: not a valid"):
         load_landmark_run(broken)
+
+
+def test_full_texture_at_a_training_motion_s_landmarks_gives_that_motion_back():
+    # ridge-dct before fitting has a zero residual: the output is the warped mean, and texture 1
+    # adds the nearest training motion's deviation from the warped mean at its own landmarks.
+    ds = toy_dataset(np.random.default_rng(4), 3, 4)
+    lm = Landmarks.from_dataset(ds)
+    warp = WarpedMean().fit(ds.joints)
+    model = LandmarkGCN("ridge-dct", dct_k=8, bank_size=len(ds))
+    model.set_statistics(warp, lm.features(), 0.1)
+    model.set_texture_bank(np.asarray(ds.joints, float), lm)
+    np.testing.assert_allclose(model.generate(lm), warp.predict(lm), atol=1e-5)
+    np.testing.assert_allclose(model.generate(lm, texture=1.0), ds.joints, atol=1e-5)
+    half = model.generate(lm, texture=0.5)
+    np.testing.assert_allclose(half, 0.5 * (warp.predict(lm) + ds.joints), atol=1e-5)
+    with pytest.raises(ValueError, match="no texture bank"):
+        LandmarkGCN("ridge-dct", dct_k=8).generate(lm, texture=0.5)
+    with pytest.raises(ValueError, match="texture"):
+        LandmarkConfig(texture=1.5)
+
+
+def test_study_can_choose_the_texture_without_the_test_participants(toy, tmp_path):
+    data, _ = toy
+    splits = participant_splits(load_dataset(data), 2)
+    cfg = LandmarkConfig(epochs=5, patience=5)
+    study = run_study(data, tmp_path / "study", splits, seeds=(0,), base_config=cfg, select=True)
+    chosen = study["summary"]["texture_selection"]
+    assert set(chosen) == {sp.name for sp in splits}
+    for entry, sp in zip(study["selected"], splits):
+        assert entry["texture"] == chosen[sp.name]["chosen"]
+        assert chosen[sp.name]["rows"][0]["texture"] == 0.0
+    # the generator without texture is reported beside exactly when some split uses texture
+    assert (NO_TEXTURE in study["summary"]["mpjpe"]) == any(e["texture"] for e in study["selected"])

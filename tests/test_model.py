@@ -233,3 +233,44 @@ def test_dct_output_basis_removes_high_frequencies():
         ModelConfig(name="ar-stsgcn", template="knn")
     with pytest.raises(ValueError, match="template"):
         ModelConfig(name="simlpe", template="median")
+
+
+@pytest.mark.parametrize("template", ["knn", "knn-scaled"])
+def test_full_texture_on_an_untrained_simlpe_is_the_nearest_demonstration(template):
+    # Untrained siMLPe = its template (above); texture 1 adds the nearest drink's deviation from
+    # the k-NN mean, so the drink becomes the nearest demonstration's displacement at the grasp.
+    joints = _bank()
+    cfg = ModelConfig(name="simlpe", template=template, template_k=4, template_trials=9,
+                      dct_coefficients=16)
+    m = build_model(cfg)
+    m.set_normalisation(0.3)
+    m.set_template(joints[:9, :30], joints[:9, 30:])
+    nearest = KNNTemplate(k=1, scaled=template == "knn-scaled").fit(joints[:9].double().numpy())
+    expected = torch.from_numpy(nearest.predict(joints[9:, :30].double().numpy()))
+    torch.testing.assert_close(m.generate(joints[9:, :30], texture=1.0).double(), expected,
+                               rtol=0, atol=1e-5)
+    half = m.generate(joints[9:, :30], texture=0.5).double()
+    torch.testing.assert_close(half, 0.5 * (expected + m.generate(joints[9:, :30]).double()),
+                               rtol=0, atol=1e-5)
+    configured = build_model(ModelConfig(**{**cfg.to_dict(), "texture": 1.0}))
+    configured.load_state_dict(m.state_dict())
+    torch.testing.assert_close(configured.generate(joints[9:, :30]).double(), expected,
+                               rtol=0, atol=1e-5)
+
+
+def test_texture_of_a_dataset_of_one_motion_is_zero_and_needs_a_template():
+    one = _bank()[:1].repeat(6, 1, 1, 1)
+    m = build_model(ModelConfig(name="stsgcn-oneshot", template="knn", template_k=3,
+                                template_trials=6, texture=1.0))
+    m.set_normalisation(0.3)
+    m.set_template(one[:, :30], one[:, 30:])
+    x, _ = m.to_model_space(one[:, :30])
+    assert m.texture_offset(x).abs().max() < 1e-6          # float32 rounding of the mean only
+    for bad in (-0.1, 1.5, True, "0.5"):
+        with pytest.raises(ValueError, match="texture"):
+            ModelConfig(name="stsgcn-oneshot", template="knn", texture=bad)
+    with pytest.raises(ValueError, match="needs a template"):
+        ModelConfig(name="stsgcn-oneshot", texture=0.5)
+    plain = build_model(ModelConfig(name="stsgcn-oneshot"))
+    with pytest.raises(ValueError, match="needs a template"):
+        plain.generate(one[:1, :30], texture=0.5)

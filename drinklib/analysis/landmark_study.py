@@ -10,7 +10,12 @@ For every split (participant-grouped folds, or one synthetic bottle position hel
 3. the baselines of :func:`drinklib.learn.landmarks.fit_landmark_baselines` are fitted on all
    non-test trials; with ``proxy_epochs`` a reach-conditioned AR-STS-GCN is trained per split
    (``drinklib.learn.train``) for the proxy pipeline;
-4. the test trials are generated from their landmarks alone.
+4. the test trials are generated from their landmarks alone;
+5. with ``select_texture``, the selected generator's texture weight
+   (``LandmarkConfig.texture``) is chosen per split on its non-test participants only
+   (:func:`select_texture`: leave-one-participant-out among them, seed 0, the rule of
+   :func:`drinklib.learn.crossval.choose_texture`) and applied to its test drinks; the
+   generator without texture is reported beside (``NO_TEXTURE``).
 
 Reported (:func:`summarise_study`): MPJPE over the 150 frames and per phase (mean over
 participants of the per-participant mean, then mean and SD over seeds), the median relative
@@ -37,6 +42,7 @@ from drinklib.analysis.drink_paths import DrinkPath, drink_time
 from drinklib.conventions import N_REACH, N_SAMPLES
 from drinklib.errors import DataError
 from drinklib.fileio import write_file_set
+from drinklib.learn.crossval import choose_texture, texture_tradeoff
 from drinklib.learn.landmark_train import LandmarkConfig, fit_generator, load_landmark_run
 from drinklib.learn.landmarks import (HAND, VARIANTS, DurationModel, Landmarks,
                                       fit_landmark_baselines)
@@ -46,6 +52,7 @@ from drinklib.prep.dataset import load_dataset, split_trials
 from drinklib.prep.segmentation import mouth_frame
 
 SELECTED = "landmark generator (selected)"
+NO_TEXTURE = "landmark generator (selected, no texture)"
 DURATION_ALPHAS = (None, 1.0, 10.0, 100.0)
 NATURALNESS = ("n_speed_peaks", "sparc", "hysteresis_closed_m2")
 
@@ -59,9 +66,40 @@ def _rel(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
     return np.abs(pred / true - 1.0)
 
 
+def select_texture(ds, config: LandmarkConfig, rng: np.random.Generator) -> dict:
+    """Texture weight of ``config``'s generator chosen without its test trials (step 5).
+
+    Each participant with non-test trials is held out in turn (besides the test set); the
+    generator fitted without them (early-stopped on validation participants among the rest)
+    generates their non-test trials; :func:`drinklib.learn.crossval.texture_tradeoff` over the
+    pooled inner motions (150 frames) and :func:`drinklib.learn.crossval.choose_texture` pick
+    the weight.
+
+    Returns
+    -------
+    dict: ``chosen`` (float), ``rows`` and ``human`` of the inner trade-off.
+    """
+    lm = Landmarks.from_dataset(ds)
+    _, _, test = split_trials(ds, config)
+    inner = np.setdiff1d(np.arange(len(ds)), test)
+    index, base, offset = [], [], []
+    for q in sorted(set(ds.participant[inner].tolist())):
+        cfg = replace(config, holdout_participants=tuple(sorted(
+            {*config.holdout_participants, q})))
+        tr, va, te = split_trials(ds, cfg)
+        mine = np.intersect1d(te, inner)
+        model, _, _, _ = fit_generator(cfg, ds, tr, va)
+        index.append(mine)
+        base.append(model.generate(lm.subset(mine)))
+        offset.append(model.generate(lm.subset(mine), texture=1.0) - base[-1])
+    trade = texture_tradeoff(ds, np.concatenate(index), np.concatenate(base)[None],
+                             np.concatenate(offset)[None], rng)
+    return {"chosen": choose_texture(trade), **trade}
+
+
 def run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
               base_config: LandmarkConfig | None = None, proxy_epochs: int | None = None,
-              progress: bool = False) -> dict:
+              progress: bool = False, select: bool = False) -> dict:
     """Run the study (module docstring); write ``study.json`` and ``predictions.npz``.
 
     Parameters
@@ -73,6 +111,9 @@ def run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
     seeds : seeds of every fitted model and of the validation choice.
     base_config : LandmarkConfig, optional; its variant is overridden per candidate.
     proxy_epochs : int, optional; train the proxy pipeline's reach model for this many epochs.
+    select : bool
+        Step 5: choose the selected generator's texture weight per split (seed 0's choice is
+        used for every seed of the split); otherwise ``base_config.texture``.
 
     Returns
     -------
@@ -89,6 +130,7 @@ def run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
     preds: dict[str, np.ndarray] = {}
     durs: dict[str, np.ndarray] = {}
     selected, val_log = [], {v: [] for v in VARIANTS}
+    texture, rng = {}, np.random.default_rng(0)
 
     def put(store, name, s, index, value, shape):
         if name not in store:
@@ -110,8 +152,14 @@ def run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
                 pred = model.generate(lm.subset(te))
                 put(preds, f"landmarks: {variant}", s, te, pred, joints.shape)
                 if best is None or val_mm < best[1]:
-                    best = (variant, val_mm, pred)
-            put(preds, SELECTED, s, te, best[2], joints.shape)
+                    best = (variant, val_mm, pred, model)
+            if sp.name not in texture:
+                texture[sp.name] = (select_texture(ds, replace(cfg0, variant=best[0]), rng)
+                                    if select else {"chosen": base_config.texture})
+            weight = texture[sp.name]["chosen"]
+            put(preds, SELECTED, s, te, best[3].generate(lm.subset(te), weight), joints.shape)
+            if weight:
+                put(preds, NO_TEXTURE, s, te, best[2], joints.shape)
             # Duration model: penalty chosen on the validation participants.
             f_tr, f_va = lm.subset(tr).features(), lm.subset(va).features()
             scores = {a: np.median(_rel(DurationModel(a).fit(f_tr, dur[tr]).predict(f_va),
@@ -123,7 +171,7 @@ def run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
             put(durs, "training median", s, te,
                 DurationModel(None).fit(f_fit, dur[fit]).predict(f_te), dur.shape)
             selected.append({"split": sp.name, "seed": seed, "variant": best[0],
-                             "val_mm": best[1], "duration_alpha": alpha})
+                             "val_mm": best[1], "duration_alpha": alpha, "texture": weight})
             reach_run = None
             if proxy_epochs:
                 run_dir = out_dir / "proxy_runs" / f"{sp.name}_seed{seed}"
@@ -135,11 +183,12 @@ def run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
                 put(preds, name, s, te, b.predict(lm.subset(te)), joints.shape)
             if progress:
                 print(f"seed {seed} {sp.name}: selected {best[0]} (val {best[1]:.1f} mm), "
-                      f"duration alpha {alpha}", flush=True)
+                      f"texture {weight:g}, duration alpha {alpha}", flush=True)
     predictions = io.BytesIO()
     np.savez_compressed(predictions, **{f"joints/{k}": v for k, v in preds.items()},
                         **{f"durations/{k}": v for k, v in durs.items()})
     study = {"predictions": preds, "durations": durs, "selected": selected,
+             "texture_selection": {k: v for k, v in texture.items() if "rows" in v},
              "validation_mm": val_log, "dataset": ds, "splits": splits, "seeds": list(seeds)}
     summary = summarise_study(study)
     # One set: the summary always describes the predictions beside it.
@@ -221,6 +270,7 @@ def summarise_study(study: dict) -> dict:
         natural[res.method]["discriminator_accuracy"] = res.accuracy
     return {"mpjpe": mpjpe, "durations": durations, "naturalness": natural,
             "selected": study["selected"],
+            "texture_selection": study.get("texture_selection", {}),
             "validation_mm_mean": {k: float(np.mean(v)) for k, v in study["validation_mm"].items()},
             "extrapolation": extrapolation_curve(study),
             "splits": [{"name": sp.name, "holdout_participants": list(sp.holdout_participants),

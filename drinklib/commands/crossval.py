@@ -30,7 +30,9 @@ def add_parser(subparsers) -> None:
                     "methods on the same splits, in parallel: per-trial errors, per-participant "
                     "means, paired Wilcoxon tests and cluster-bootstrap CIs against the model, "
                     "naturalness beside the human IQR and the grouped discriminator. Writes "
-                    "OUT/crossval.json and OUT/crossval.md (the README table).")
+                    "OUT/crossval.json and OUT/crossval.md (the README table). With "
+                    "--select-texture the model's texture weight is first chosen per fold on "
+                    "its training participants only (OUT/texture_selection.json and .md).")
     p.add_argument("--data", required=True, type=Path, help="dataset .npz")
     p.add_argument("--out", required=True, type=Path, help="output directory")
     p.add_argument("--folds", type=folds_argument, default=None,
@@ -38,11 +40,17 @@ def add_parser(subparsers) -> None:
     p.add_argument("--seeds", type=positive_int, default=3, help="training seeds per split")
     p.add_argument("--jobs", type=positive_int, default=1,
                    help="parallel processes (joblib; -1 = all cores)")
+    p.add_argument("--select-texture", action="store_true",
+                   help="choose the model's texture weight per fold by leave-one-participant-out "
+                        "inside its training participants (seed 0) before the comparison")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    result = crossval(args.data, args.out, folds=args.folds, seeds=args.seeds, jobs=args.jobs)
+    result = crossval(args.data, args.out, folds=args.folds, seeds=args.seeds, jobs=args.jobs,
+                      select=args.select_texture)
+    if args.select_texture:
+        print(f"texture chosen per fold: {result['model_texture']}")
     print(f"model MPJPE {result['model']['mpjpe_mm']:.1f} mm; "
           f"{result['ratio_to_best_non_learned']:.3f} x {result['best_non_learned']}")
     print(f"wrote {args.out / 'crossval.json'} and {args.out / 'crossval.md'}")

@@ -47,6 +47,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--proxy-epochs", type=positive_int, default=None,
                    help="--landmark-study: also train a reach-conditioned run per split for this "
                         "many epochs, for the proxy baseline (min-jerk reach + reach model)")
+    p.add_argument("--select-texture", action="store_true",
+                   help="--landmark-study: choose the generator's texture weight per split by "
+                        "leave-one-participant-out among its non-test participants")
     p.set_defaults(func=run)
 
 
@@ -55,7 +58,8 @@ def _landmark_study(args) -> int:
     splits = participant_splits(ds, args.folds) if args.study_split == "participants" \
         else bottle_splits(ds)
     study = run_study(args.data, args.landmark_study, splits, seeds=tuple(range(args.seeds)),
-                      proxy_epochs=args.proxy_epochs, progress=True)
+                      proxy_epochs=args.proxy_epochs, progress=True,
+                      select=args.select_texture)
     for method, row in sorted(study["summary"]["mpjpe"].items(), key=lambda kv: kv[1]["mpjpe_mm"]):
         print(f"{method:<45} MPJPE {row['mpjpe_mm']:6.1f} mm (reach {row['reach_mm']:.1f}, "
               f"drink {row['drink_mm']:.1f})")

@@ -46,7 +46,7 @@ from threadpoolctl import threadpool_limits
 
 from drinklib.analysis.comparison import discriminate_methods, metrics_long
 from drinklib.analysis.drink_paths import DrinkPath, drink_time
-from drinklib.conventions import N_REACH, NODE_NAMES
+from drinklib.conventions import N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
 from drinklib.errors import DataError
 from drinklib.fileio import write_file_set
 from drinklib.learn.baselines import fit_baselines
@@ -68,12 +68,24 @@ def learned_methods(config: TrainConfig) -> dict[str, TrainConfig]:
             "simlpe (peer)": simlpe_config(config)}
 
 
+def texture_parts(run, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """A run's drinks without texture and its texture offset (None for a model without template).
+
+    reach: (B, 30, 4, 3) metres, body frame. Returns ``(base, offset)``, each (B, 120, 4, 3)
+    metres: the drink at texture ``t`` is ``base + t * offset`` (the same weights for every t).
+    """
+    if run.record.model_config.template == "none":
+        return None
+    base = run.generate(reach, texture=0.0)
+    return base, run.generate(reach, texture=1.0) - base
+
+
 def _job(data_path, out_dir: Path, split: Split, seed: int, methods: dict) -> dict:
     """Train every learned method on one split and seed; predict the split's test trials."""
     ds = load_dataset(data_path)
     test = split.test_index
     reach = ds.joints[test, :N_REACH]
-    preds, train_index = {}, None
+    preds, train_index, texture = {}, None, None
     for i, (name, cfg) in enumerate(methods.items()):
         cfg = replace(cfg, seed=seed, holdout_participants=split.holdout_participants,
                       holdout_bottles=split.holdout_bottles)
@@ -82,13 +94,14 @@ def _job(data_path, out_dir: Path, split: Split, seed: int, methods: dict) -> di
         preds[name] = run.generate(reach)
         if name == MODEL:
             train_index = run.training_index
+            texture = texture_parts(run, reach)
     # One BLAS thread, as in a joblib worker: the baselines' linear algebra then gives the same
     # bits whether this job runs in-process (jobs=1) or in a worker process (jobs>1).
     with threadpool_limits(limits=1):
         for name, b in fit_baselines(ds.joints[train_index],
                                      groups=ds.participant[train_index]).items():
             preds[name] = b.predict(reach)
-    return {"split": split.name, "seed": seed, "test": test, "preds": preds}
+    return {"split": split.name, "seed": seed, "test": test, "preds": preds, "texture": texture}
 
 
 def cluster_bootstrap_ci(diff_by_participant: np.ndarray, rng: np.random.Generator,
@@ -130,7 +143,7 @@ def _paths(ds, index: np.ndarray, preds: dict) -> list[DrinkPath]:
 
 def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jobs: int = 1,
              config: TrainConfig | None = None, methods: dict | None = None,
-             seed: int = 0) -> dict:
+             seed: int = 0, select: bool = False) -> dict:
     """Run the protocol of the module docstring; write ``crossval.json`` and ``crossval.md``.
 
     Parameters
@@ -151,6 +164,9 @@ def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jo
         Learned methods (default :func:`learned_methods` of ``config``); must contain ``"model"``.
     seed : int
         Seeds the bootstrap and the discriminator's folds.
+    select : bool
+        Choose the model's texture weight per split by :func:`select_texture` first (also
+        writes ``texture_selection.json`` / ``.md``); otherwise the config's weight is used.
 
     Returns
     -------
@@ -164,9 +180,18 @@ def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jo
     if seeds < 1:
         raise DataError(data_path, f"seeds {seeds}", expected="at least 1 seed")
     splits = participant_splits(ds, folds)
+    chosen = None
+    if select:
+        selection = select_texture(data_path, out_dir, folds=folds, jobs=jobs,
+                                   config=methods[MODEL], seed=seed)
+        chosen = {f["name"]: f["chosen"] for f in selection["folds"]}
     work = [(s, k) for k in range(seeds) for s in splits]
     results = Parallel(n_jobs=jobs)(delayed(_job)(data_path, out_dir, s, k, methods)
                                     for s, k in work)
+    if chosen is not None:
+        for r in results:           # the same weights, the split's own texture weight
+            base, offset = r["texture"]
+            r["preds"][MODEL] = base + chosen[r["split"]] * offset
     names = list(results[0]["preds"])
     pred = {name: np.full((seeds, len(ds), 120, len(NODE_NAMES), 3), np.nan) for name in names}
     for r in results:
@@ -197,6 +222,12 @@ def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jo
                                  if np.any(diff != 0) else 1.0)
         accuracy[n] = row
     nat = _naturalness(ds, tested, {n: pred[n][0, tested] for n in names}, rng)
+    tradeoff = None
+    if all(r["texture"] is not None for r in results):
+        base, offset = (np.full((seeds, len(ds), 120, len(NODE_NAMES), 3), np.nan) for _ in "ab")
+        for r in results:
+            base[r["seed"], r["test"]], offset[r["seed"], r["test"]] = r["texture"]
+        tradeoff = texture_tradeoff(ds, tested, base[:, tested], offset[:, tested], rng)
     non_learned = [n for n in names if n not in methods and n != ENSEMBLE]
     best_baseline = min(non_learned, key=lambda n: accuracy[n]["mpjpe_mm"])
     result = {
@@ -213,6 +244,8 @@ def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jo
         "best_non_learned": best_baseline,
         "ratio_to_best_non_learned": accuracy[MODEL]["mpjpe_mm"]
         / accuracy[best_baseline]["mpjpe_mm"],
+        "model_texture": chosen or float(methods[MODEL].model_cfg().texture),
+        "texture_tradeoff": tradeoff,
         "per_trial_mm": {"trial_ids": ds.trial_ids[tested].tolist(),
                          **{n: e.tolist() for n, e in err.items()}},
     }
@@ -239,6 +272,161 @@ def _naturalness(ds, index: np.ndarray, preds: dict, rng: np.random.Generator) -
             entry["discriminator_balanced_accuracy"] = disc[method].accuracy
         out[method] = entry
     return out
+
+
+TEXTURE_GRID = (0.0, 0.2, 0.4, 0.5, 0.6, 0.8, 1.0)
+"""Texture weights traced by :func:`texture_tradeoff` (``ModelConfig.texture``)."""
+DISCRIMINATOR_BAR = 0.75
+"""Balanced accuracy at or under which generated drinks count as human-like (issue 9's bar)."""
+
+
+def texture_tradeoff(ds, index: np.ndarray, base: np.ndarray, offset: np.ndarray,
+                     rng: np.random.Generator, grid=TEXTURE_GRID) -> dict:
+    """Accuracy and naturalness of one set of model weights at each texture weight.
+
+    Parameters
+    ----------
+    ds : Dataset, index : ndarray (N,) of its trials.
+    base, offset : ndarray (S, N, F, 4, 3), metres, F = 120 (the drink) or 150 (the whole
+        motion): per seed, the motions without texture and the texture offset
+        (:func:`texture_parts`).
+    grid : texture weights.
+
+    Returns
+    -------
+    dict: ``rows``, one per weight: ``texture``, ``mpjpe_mm`` over the F frames (mean over
+    participants of their mean over trials and seeds) and the naturalness medians and
+    discriminator of seed 0's drinks (the last 120 frames, as :func:`crossval` reports them);
+    ``human``: the human medians and IQRs.
+    """
+    parts = ds.participant[index]
+    true = ds.joints[index, N_SAMPLES - base.shape[2]:].astype(float)
+    preds = {f"texture {t:g}": base + t * offset for t in grid}
+    nat = _naturalness(ds, index, {n: p[0, :, -N_DRINK:] for n, p in preds.items()}, rng)
+    rows = []
+    for t, (name, p) in zip(grid, preds.items()):
+        err = 1000.0 * np.linalg.norm(p - true[None], axis=-1).mean(axis=(2, 3))   # (S, N)
+        rows.append({"texture": float(t), "mpjpe_mm": float(np.mean(
+            [err[:, parts == q].mean() for q in sorted(set(parts.tolist()))]))} | nat[name])
+    return {"rows": rows, "human": nat["human"]}
+
+
+def human_like(row: dict, human: dict, bar: float = DISCRIMINATOR_BAR) -> bool:
+    """Whether a method's naturalness passes issue 9's bars: median speed peaks and SPARC inside
+    the human interquartile range and a discriminator balanced accuracy of at most ``bar``."""
+    inside = all(human[f"{m}_iqr"][0] <= row[f"{m}_median"] <= human[f"{m}_iqr"][1]
+                 for m in ("n_speed_peaks", "sparc"))
+    return inside and row["discriminator_balanced_accuracy"] <= bar
+
+
+def choose_texture(tradeoff: dict, bar: float = DISCRIMINATOR_BAR) -> float:
+    """The most accurate texture weight whose drinks the discriminator tells from human ones
+    with a balanced accuracy of at most ``bar``; if none, the one hardest to discriminate.
+
+    The texture moves the discriminator; the speed-peak count and SPARC are set by the base
+    model and barely move with it (they are reported beside, in :func:`tradeoff_table`)."""
+    rows = tradeoff["rows"]
+    passing = [r for r in rows if r["discriminator_balanced_accuracy"] <= bar]
+    if passing:
+        return min(passing, key=lambda r: r["mpjpe_mm"])["texture"]
+    return min(rows, key=lambda r: r["discriminator_balanced_accuracy"])["texture"]
+
+
+def _inner_job(data_path, out_dir: Path, split: Split, config: TrainConfig) -> dict:
+    """Train the model without one inner participant; its texture parts on that participant."""
+    ds = load_dataset(data_path)
+    cfg = replace(config, holdout_participants=split.holdout_participants,
+                  holdout_bottles=split.holdout_bottles)
+    run = load_run(train(cfg, data_path, out_dir / "runs" / f"{split.name}_s{cfg.seed}",
+                         progress=False))
+    parts = texture_parts(run, ds.joints[split.test_index, :N_REACH])
+    if parts is None:
+        raise ValueError(f"model {cfg.model} with template 'none' has no texture to select")
+    return {"split": split.name, "test": split.test_index, "texture": parts}
+
+
+def select_texture(data_path, out_dir, *, folds: int | None = None, jobs: int = 1,
+                   config: TrainConfig | None = None, seed: int = 0, grid=TEXTURE_GRID,
+                   bar: float = DISCRIMINATOR_BAR) -> dict:
+    """Choose ``ModelConfig.texture`` on training participants only (nested cross-validation).
+
+    For each outer split of :func:`crossval` (the same ``folds``), every training participant is
+    held out in turn (leave-one-participant-out inside the fold, the outer test participants
+    always held out too); the model trained without them generates their drinks. On these inner
+    predictions (all training participants of the fold) :func:`texture_tradeoff` traces the
+    grid and :func:`choose_texture` picks the weight. The outer test participants are never
+    generated or scored.
+
+    Returns
+    -------
+    dict, also written as ``texture_selection.json`` and ``texture_selection.md`` in
+    ``out_dir``: ``folds`` (per outer split: ``holdout_participants``, ``inner_participants``,
+    the trade-off ``rows`` and ``human``, ``chosen``), ``chosen`` (per split) and ``agreed``.
+    """
+    out_dir = Path(out_dir)
+    ds = load_dataset(data_path)
+    config = config or TrainConfig()
+    outer = participant_splits(ds, folds)
+    work = []
+    for o in outer:
+        for q in sorted(set(ds.participant.tolist()) - set(o.holdout_participants)):
+            work.append((o, Split(name=f"{o.name}-{q}",
+                                  holdout_participants=tuple(sorted((*o.holdout_participants, q))),
+                                  test_index=np.flatnonzero(ds.participant == q))))
+    results = Parallel(n_jobs=jobs)(delayed(_inner_job)(data_path, out_dir, inner, config)
+                                    for _, inner in work)
+    rng = np.random.default_rng(seed)
+    per_fold = []
+    for o in outer:
+        mine = [r for (oo, _), r in zip(work, results) if oo is o]
+        index = np.concatenate([r["test"] for r in mine])
+        base = np.concatenate([r["texture"][0] for r in mine])[None]
+        offset = np.concatenate([r["texture"][1] for r in mine])[None]
+        trade = texture_tradeoff(ds, index, base, offset, rng, grid)
+        per_fold.append({"name": o.name, "holdout_participants": list(o.holdout_participants),
+                         "inner_participants": sorted(set(ds.participant[index].tolist())),
+                         **trade, "chosen": choose_texture(trade, bar)})
+    chosen = [f["chosen"] for f in per_fold]
+    result = {"data": {"path": str(Path(data_path).resolve()), "hash": ds.data_hash,
+                       "synthetic": bool(ds.synthetic.any())},
+              "protocol": {"folds": "loo" if folds is None else int(folds), "seed": config.seed,
+                           "grid": list(map(float, grid)), "discriminator_bar": bar,
+                           "config": config.to_dict()},
+              "folds": per_fold, "chosen": chosen, "agreed": len(set(chosen)) == 1}
+    write_file_set(out_dir, {"texture_selection.json": json.dumps(result, indent=2),
+                             "texture_selection.md": texture_markdown(result)})
+    return result
+
+
+def tradeoff_table(tradeoff: dict) -> str:
+    """Markdown rows of a texture trade-off: weight, MPJPE and naturalness, human IQR first."""
+    h = tradeoff["human"]
+    lines = ["| texture | MPJPE mm | speed peaks | SPARC | hysteresis cm^2 | discriminator "
+             "bal. acc. | human-like |", "|---|---|---|---|---|---|---|",
+             f"| human (median [IQR]) | - | {h['n_speed_peaks_median']:.1f} "
+             f"[{h['n_speed_peaks_iqr'][0]:.1f}, {h['n_speed_peaks_iqr'][1]:.1f}] | "
+             f"{h['sparc_median']:.2f} [{h['sparc_iqr'][0]:.2f}, {h['sparc_iqr'][1]:.2f}] | "
+             f"{h['hysteresis_closed_m2_median'] * 1e4:.1f} | - | - |"]
+    for r in tradeoff["rows"]:
+        lines.append(f"| {r['texture']:g} | {r['mpjpe_mm']:.1f} | {r['n_speed_peaks_median']:.1f} "
+                     f"| {r['sparc_median']:.2f} | {r['hysteresis_closed_m2_median'] * 1e4:.1f} | "
+                     f"{r['discriminator_balanced_accuracy']:.3f} | "
+                     f"{'yes' if human_like(r, h) else 'no'} |")
+    return "\n".join(lines) + "\n"
+
+
+def texture_markdown(result: dict) -> str:
+    """``texture_selection.md``: per outer fold, the inner trade-off and the weight chosen."""
+    label = "SYNTHETIC data. " if result["data"]["synthetic"] else ""
+    out = [f"{label}Texture weight chosen on training participants only: per outer fold, each "
+           "training participant generated by a model trained without them (nested "
+           f"leave-one-participant-out); rule: the most accurate weight whose drinks are human-"
+           f"like (speed peaks and SPARC inside the human IQR, discriminator <= "
+           f"{result['protocol']['discriminator_bar']}). Chosen: {result['chosen']}.\n"]
+    for f in result["folds"]:
+        out.append(f"### {f['name']} (test {', '.join(f['holdout_participants'])} never "
+                   f"generated): chosen {f['chosen']:g}\n\n" + tradeoff_table(f))
+    return "\n".join(out)
 
 
 def markdown_table(result: dict) -> str:
@@ -279,8 +467,18 @@ def markdown_table(result: dict) -> str:
                f"{result['ratio_to_best_non_learned']:.3f}. Naturalness on seed 0's raw drinks "
                "(hand node); discriminator: participant-grouped logistic regression, 0.5 = "
                "indistinguishable from human.")
-    return caption + "\n\n" + "\n".join(lines) + "\n"
+    table = caption + "\n\n" + "\n".join(lines) + "\n"
+    if result.get("texture_tradeoff"):
+        used = result["model_texture"]
+        used = (", ".join(f"{k} {v:g}" for k, v in used.items()) + ", chosen on each fold's "
+                "training participants") if isinstance(used, dict) else f"{used:g}"
+        table += (f"\nAccuracy against naturalness: the same model weights at each texture "
+                  f"weight (the model above uses {used}).\n\n"
+                  + tradeoff_table(result["texture_tradeoff"]))
+    return table
 
 
-__all__ = ["MODEL", "ENSEMBLE", "NATURALNESS", "learned_methods", "cluster_bootstrap_ci",
-           "crossval", "markdown_table"]
+__all__ = ["MODEL", "ENSEMBLE", "NATURALNESS", "TEXTURE_GRID", "DISCRIMINATOR_BAR",
+           "learned_methods", "cluster_bootstrap_ci", "crossval", "markdown_table",
+           "texture_parts", "texture_tradeoff", "human_like", "choose_texture", "select_texture",
+           "tradeoff_table", "texture_markdown"]

@@ -76,6 +76,9 @@ class LandmarkConfig:
         Never used for training or validation (the test set).
     holdout_bottles : tuple of int
         Bottle grid indices never used (synthetic grid hold-out).
+    texture : float
+        In [0, 1]: share of the nearest-landmark training motion's deviation from the warped
+        mean added at generation (:meth:`LandmarkGCN.generate`); 0 = the error-optimal average.
     """
 
     variant: str = "gcn-dct-noembed"
@@ -91,12 +94,16 @@ class LandmarkConfig:
     val_fraction: float = 0.2
     holdout_participants: tuple = ()
     holdout_bottles: tuple = ()
+    texture: float = 0.0
 
     def __post_init__(self):
         self.holdout_participants = tuple(str(p) for p in self.holdout_participants)
         self.holdout_bottles = tuple(int(b) for b in self.holdout_bottles)
         if self.variant not in VARIANTS:
             raise ValueError(f"variant {self.variant!r}; expected one of {VARIANTS}")
+        if isinstance(self.texture, bool) or not isinstance(self.texture, (int, float)) \
+                or not 0.0 <= self.texture <= 1.0:
+            raise ValueError(f"texture {self.texture!r}; expected a number in [0, 1]")
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -142,10 +149,12 @@ def fit_generator(config: LandmarkConfig, ds: Dataset, train_idx, val_idx
     lm = Landmarks.from_dataset(ds)
     joints = np.asarray(ds.joints, dtype=float)
     warp = WarpedMean().fit(joints[train_idx])
-    model = LandmarkGCN(config.variant, dct_k=config.dct_k, embed=config.embed)
+    model = LandmarkGCN(config.variant, dct_k=config.dct_k, embed=config.embed,
+                        bank_size=len(train_idx))
     centred = joints[train_idx] - warp.mean
     model.set_statistics(warp, lm.features()[train_idx], float(np.sqrt(np.mean(
         np.sum(centred ** 2, axis=-1)))))
+    model.set_texture_bank(joints[train_idx], lm.subset(train_idx))
     watch = val_idx if len(val_idx) else train_idx
 
     def tensors(index):
@@ -346,15 +355,20 @@ class LandmarkRun:
         p = self.profiles[participant]
         return Landmarks(p["start"], p["grasp"], p["mouth"], p["lengths"])
 
-    def generate(self, landmarks: Landmarks) -> tuple[np.ndarray, np.ndarray]:
+    def generate(self, landmarks: Landmarks, texture: float | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
         """The whole motion and its phase durations from landmarks alone.
+
+        ``texture`` overrides the run's ``LandmarkConfig.texture``.
 
         Returns
         -------
         joints : ndarray (N, 150, 4, 3) float64, metres, body frame (reach 0..29, drink 30..149).
         phase_durations_s : ndarray (N, 2): reach, drink, seconds.
         """
-        return self.model.generate(landmarks), self.durations.predict(landmarks.features())
+        weight = self.record.landmark_config.texture if texture is None else texture
+        return (self.model.generate(landmarks, weight),
+                self.durations.predict(landmarks.features()))
 
 
 def load_landmark_run(run_dir) -> LandmarkRun:
@@ -369,7 +383,8 @@ def load_landmark_run(run_dir) -> LandmarkRun:
     run_dir = Path(run_dir)
     record = LandmarkRunRecord.from_json(*read_config_json(run_dir))
     cfg = record.landmark_config
-    model = LandmarkGCN(cfg.variant, dct_k=cfg.dct_k, embed=cfg.embed)
+    model = LandmarkGCN(cfg.variant, dct_k=cfg.dct_k, embed=cfg.embed,
+                        bank_size=len(record.training.index))
     weights = run_dir / "model.pt"
     load_weights(model, load_torch_file(weights), weights)
     model.eval()

@@ -315,10 +315,15 @@ class LandmarkGCN(nn.Module):
 
     The ``ridge-dct`` variant replaces steps 3-4 by a linear map (buffer ``ridge``, (13, k*12))
     from the features (and 1) to the residual coefficients, fitted in closed form.
+
+    Texture (:meth:`generate` with ``texture > 0``): the buffers ``bank_features`` (N, 12) and
+    ``bank_deviation`` (N, 150, 4, 3) m hold the training motions' landmarks and their deviation
+    from step 1's base at their own landmarks; ``texture`` times the deviation of the motion with
+    the nearest landmarks is added, restoring the individual variation the mean averages away.
     """
 
     def __init__(self, variant: str, dct_k: int = 12, embed: int = 16,
-                 channels: tuple = (64, 32, 64), dropout: float = 0.1):
+                 channels: tuple = (64, 32, 64), dropout: float = 0.1, bank_size: int = 0):
         super().__init__()
         if variant not in VARIANTS:
             raise ValueError(f"variant {variant!r}; expected one of {VARIANTS}")
@@ -334,6 +339,8 @@ class LandmarkGCN(nn.Module):
                                                       dtype=torch.float32))
         self.register_buffer("ridge", torch.zeros(n_feat + 1, self.dct_k * N_NODES * 3))
         self.register_buffer("node_weights", torch.as_tensor(NODE_WEIGHTS, dtype=torch.float32))
+        self.register_buffer("bank_features", torch.zeros(int(bank_size), n_feat))
+        self.register_buffer("bank_deviation", torch.zeros(int(bank_size), N_SAMPLES, N_NODES, 3))
         use_embed = variant in ("gcn-dct", "gcn-dct-nowarp")
         self.embedding = (nn.Sequential(nn.Linear(n_feat, 64), nn.PReLU(), nn.Linear(64, embed))
                           if use_embed else None)
@@ -352,6 +359,24 @@ class LandmarkGCN(nn.Module):
         self.feat_mu.copy_(torch.as_tensor(features.mean(axis=0), dtype=torch.float32))
         self.feat_sd.copy_(torch.as_tensor(features.std(axis=0) + 1e-6, dtype=torch.float32))
         self.scale.fill_(float(scale))
+
+    def set_texture_bank(self, joints: np.ndarray, lm: Landmarks) -> None:
+        """Fill the texture bank (after :meth:`set_statistics`) from the training motions.
+
+        joints : (N, 150, 4, 3) metres, body frame; lm : their landmarks (N = ``bank_size``).
+        """
+        with torch.no_grad():
+            deviation = torch.as_tensor(joints, dtype=torch.float32) - self.base(lm)
+        self.bank_features.copy_(torch.as_tensor(lm.features(), dtype=torch.float32))
+        self.bank_deviation.copy_(deviation)
+
+    def texture_offset(self, lm: Landmarks) -> torch.Tensor:
+        """(B, 150, 4, 3) float32 m: the bank deviation of the motion with the nearest landmarks
+        (Euclidean over the 12 features in metres, as :class:`NearestLandmark`)."""
+        if len(self.bank_features) == 0:
+            raise ValueError("this generator has no texture bank (bank_size 0)")
+        f = torch.as_tensor(lm.features(), dtype=torch.float32)
+        return self.bank_deviation[torch.cdist(f, self.bank_features).argmin(dim=1)]
 
     def warp(self) -> WarpedMean:
         """The :class:`WarpedMean` held in the buffers."""
@@ -402,13 +427,16 @@ class LandmarkGCN(nn.Module):
         reg[-1, -1] = 0.0                          # the intercept is not shrunk
         self.ridge.copy_(torch.linalg.solve(x.T @ x + reg, x.T @ y).float())
 
-    def generate(self, lm: Landmarks) -> np.ndarray:
-        """Landmarks -> (N, 150, 4, 3) float64 metres, body frame (eval + inference mode)."""
+    def generate(self, lm: Landmarks, texture: float = 0.0) -> np.ndarray:
+        """Landmarks -> (N, 150, 4, 3) float64 metres, body frame (eval + inference mode), plus
+        ``texture`` (in [0, 1]) times :meth:`texture_offset`."""
         was = self.training
         self.eval()
         try:
             with torch.inference_mode():
                 out = self(self.base(lm), self.standardised(lm))
+                if texture:
+                    out = out + float(texture) * self.texture_offset(lm)
         finally:
             self.train(was)
         return out.double().numpy()

@@ -24,7 +24,9 @@ on UE-ADL; per-trial or no normalisation behaves alike in training and inference
 ``residual_output`` (the output is added to the last input frame, keeping chunks continuous),
 and, for the one-pass models, ``template`` (predict the residual over the k-NN template of the
 training drinks, :meth:`DrinkingModel.template`) and ``dct_coefficients`` (output projected on
-the lowest DCT frequencies, so jitter cannot be expressed).
+the lowest DCT frequencies, so jitter cannot be expressed) and ``texture`` (at generation, a
+share of the nearest demonstration's deviation from the template is added back: the average that
+minimises the error is smoother and smaller than any person's drink).
 
 Normalisation (buffers stored with the model, so ``generate`` works in metres): positions minus
 the shoulder of the first input frame (known at test time), divided by one scalar ``scale`` (m),
@@ -95,6 +97,12 @@ class ModelConfig:
         predict DCT coefficients), so frame-to-frame jitter cannot be expressed.
     mlp_blocks : int
         Temporal blocks of the siMLPe network (``name="simlpe"``).
+    texture : float
+        Template models only, in [0, 1]: weight of the nearest bank drink's deviation from the
+        k-NN template (:meth:`DrinkingModel.texture_offset`), added at generation and not in
+        training. 0 gives the error-optimal output, an average smoother and smaller than any
+        person's drink; 1 restores the full individual variation of the nearest demonstration.
+        Chosen by :func:`drinklib.learn.crossval.select_texture`.
     """
 
     name: str = "ar-stsgcn"
@@ -114,6 +122,7 @@ class ModelConfig:
     template_trials: int = 0
     dct_coefficients: int = 0
     mlp_blocks: int = 6
+    texture: float = 0.0
 
     def __post_init__(self):
         # A run config is user input (config.json): sizes must be positive integers before any
@@ -135,6 +144,11 @@ class ModelConfig:
         if self.name == "ar-stsgcn" and (self.template != "none" or self.dct_coefficients):
             raise ValueError("template and dct_coefficients apply to the one-pass models "
                              "(stsgcn-oneshot, simlpe), not to the autoregressive rollout")
+        if isinstance(self.texture, bool) or not isinstance(self.texture, (int, float)) \
+                or not 0.0 <= self.texture <= 1.0:
+            raise ValueError(f"texture {self.texture!r}; expected a number in [0, 1]")
+        if self.texture and self.template == "none":
+            raise ValueError("texture needs a template (the nearest drink's deviation from it)")
         if not 0 <= self.dct_coefficients <= self.total_frames:
             raise ValueError(f"dct_coefficients {self.dct_coefficients}; expected 0 (frames) "
                              f"to {self.total_frames}")
@@ -333,6 +347,20 @@ class DrinkingModel(nn.Module):
         self.bank_reach.copy_(x.reshape(len(x), -1))
         self.bank_drink.copy_(disp)
 
+    def _neighbours(self, x: torch.Tensor, exclude: torch.Tensor | None = None) -> torch.Tensor:
+        """(B, k) bank rows of the ``template_k`` closest reaches, nearest first."""
+        d = torch.cdist(x.reshape(len(x), -1), self.bank_reach)
+        if exclude is not None:
+            d = d.scatter(1, exclude[:, None], float("inf"))
+        k = min(self.config.template_k, self.config.template_trials - (exclude is not None))
+        return torch.topk(d, k, dim=1, largest=False).indices
+
+    def _gain(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, 1, 1, 1) factor from bank to trial units: the arm length for ``"knn-scaled"``."""
+        if self.config.template == "knn-scaled":
+            return arm_length(x)[:, None, None, None]
+        return torch.ones(len(x), 1, 1, 1, dtype=x.dtype)
+
     def template(self, x: torch.Tensor, exclude: torch.Tensor | None = None) -> torch.Tensor:
         """The k-NN (or mean) template displacement for normalised reaches.
 
@@ -348,15 +376,18 @@ class DrinkingModel(nn.Module):
         ``template_k`` bank trials with the closest reaches (times the trial's arm length for
         ``"knn-scaled"``). The same as :class:`drinklib.learn.baselines.KNNTemplate`.
         """
-        d = torch.cdist(x.reshape(len(x), -1), self.bank_reach)
-        if exclude is not None:
-            d = d.scatter(1, exclude[:, None], float("inf"))
-        k = min(self.config.template_k, self.config.template_trials - (exclude is not None))
-        idx = torch.topk(d, k, dim=1, largest=False).indices           # (B, k)
-        out = self.bank_drink[idx].mean(dim=1)
-        if self.config.template == "knn-scaled":
-            out = out * arm_length(x)[:, None, None, None]
-        return out
+        return self.bank_drink[self._neighbours(x, exclude)].mean(dim=1) * self._gain(x)
+
+    def texture_offset(self, x: torch.Tensor) -> torch.Tensor:
+        """The nearest bank drink's deviation from the k-NN template (what averaging removed).
+
+        x : (B, 3, 30, V) model space. Returns (B, 3, 120, V) model units: nearest displacement
+        minus the mean of the ``template_k`` nearest, times the gain of :meth:`template`. Zero
+        where all neighbours move alike (a dataset of one motion).
+        """
+        idx = self._neighbours(x)
+        bank = self.bank_drink
+        return (bank[idx[:, 0]] - bank[idx].mean(dim=1)) * self._gain(x)
 
     def compose(self, x: torch.Tensor, y: torch.Tensor, exclude: torch.Tensor | None = None
                 ) -> torch.Tensor:
@@ -402,17 +433,20 @@ class DrinkingModel(nn.Module):
         """Precomputed graph-conv operators for one inference call (None: nothing to cache)."""
         return None
 
-    def generate(self, reach: torch.Tensor) -> torch.Tensor:
+    def generate(self, reach: torch.Tensor, texture: float | None = None) -> torch.Tensor:
         """Generate the drink from the observed reach (eval mode, inference mode).
 
         The graph-conv operators (:meth:`operators`) are computed once per call and passed down
-        explicitly, not once per rollout step; the result is bitwise the same as ``self(x)`` in
-        eval mode.
+        explicitly, not once per rollout step; without texture the result is bitwise the same
+        as ``self(x)`` in eval mode. Then ``texture`` times :meth:`texture_offset` is added.
 
         Parameters
         ----------
         reach : Tensor (B, 30, 4, 3)
             Reach-to-grasp, metres, body frame.
+        texture : float, optional
+            Overrides ``config.texture`` (e.g. to trace the accuracy/naturalness trade-off with
+            one set of weights); a template model is needed for a non-zero value.
 
         Returns
         -------
@@ -424,7 +458,13 @@ class DrinkingModel(nn.Module):
         try:
             with torch.inference_mode():
                 x, origin = self.to_model_space(reach)
-                y = self.to_metres(self(x, ops=self.operators()), origin)
+                y = self(x, ops=self.operators())
+                weight = self.config.texture if texture is None else float(texture)
+                if weight:
+                    if self.config.template == "none":
+                        raise ValueError("texture needs a template model")
+                    y = y + weight * self.texture_offset(x)
+                y = self.to_metres(y, origin)
         finally:
             if was_training:
                 self.train()

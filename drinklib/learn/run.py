@@ -31,7 +31,7 @@ CONDITIONS = ("reach",)
 DEFAULT_SMOOTH_VELOCITY = {"ar-stsgcn": 3.0, "stsgcn-oneshot": 0.0, "simlpe": 0.0}
 DEFAULT_MODEL_CONFIG = {
     "ar-stsgcn": {}, "simlpe": {},
-    "stsgcn-oneshot": {"template": "knn-scaled", "dct_coefficients": 16},
+    "stsgcn-oneshot": {"template": "knn-scaled", "dct_coefficients": 16, "texture": 0.45},
 }
 """Per-model :class:`ModelConfig` overrides used when ``TrainConfig.model_config`` is None.
 
@@ -43,7 +43,14 @@ hand speed peaks / median SPARC: one-shot + k-NN + DCT16 34.1 mm / 3 / -2.85; on
 k-NN + DCT16 34.1 / 2 / -2.79 (kept: equal error, fewer peaks); siMLPe + k-NN + DCT16 34.7 / 3 /
 -2.72; one-shot + k-NN, frame output 35.4 / 19 / -3.33 (the DCT basis removes the jitter);
 one-shot, no template, frame output, velocity weight 3: 34.4 / 2.5 / -2.73; AR, velocity weight
-0: 37.8 / 8.5 / -5.12 (AR with weight 3 had not converged in 40 epochs: 71.7 mm)."""
+0: 37.8 / 8.5 / -5.12 (AR with weight 3 had not converged in 40 epochs: 71.7 mm).
+
+Texture 0.45 (``ModelConfig.texture``): the median of the weights that
+:func:`drinklib.learn.crossval.select_texture` chose in the 4 UE-ADL participant folds (0.6, 0,
+0.4, 0.5), each on its 9 training participants only (nested leave-one-participant-out, seed 0):
+the most accurate weight whose drinks a participant-grouped discriminator tells from human ones
+with at most 0.75 balanced accuracy. Without texture the same models' inner drinks were told
+apart at 0.70-0.93."""
 LOG_COLUMNS = ("epoch", "train_loss_mm", "val_loss_mm", "lr", "seconds")
 
 
@@ -417,13 +424,15 @@ class TrainedRun:
         """(N,) int64 indices of the training trials in the training dataset."""
         return self.record.training.array()
 
-    def generate(self, reach: np.ndarray) -> np.ndarray:
+    def generate(self, reach: np.ndarray, texture: float | None = None) -> np.ndarray:
         """Generate drinking trajectories from observed reaches.
 
         Parameters
         ----------
         reach : ndarray (B, 30, 4, 3) or (30, 4, 3)
             Reach-to-grasp (onset -> grasp), metres, body frame.
+        texture : float, optional
+            Overrides the run's ``ModelConfig.texture`` (see :meth:`DrinkingModel.generate`).
 
         Returns
         -------
@@ -439,7 +448,7 @@ class TrainedRun:
             raise ValueError(f"reach shape {reach.shape}; expected (B, {cfg.input_frames}, "
                              f"{cfg.n_nodes}, 3)")
         with torch.inference_mode():
-            out = self.model.generate(torch.from_numpy(reach)).numpy().astype(np.float64)
+            out = self.model.generate(torch.from_numpy(reach), texture).numpy().astype(np.float64)
         return out[0] if single else out
 
     def embed(self, reach: np.ndarray) -> np.ndarray:

@@ -106,3 +106,44 @@ def trajectory_figure(true: np.ndarray, preds: dict, reach: np.ndarray, *, title
     line(true[top], "true arm at the mouth event", line={"color": "black", "width": 2, "dash": "dot"})
     # One size for every 3D view in the notebooks (height, margins, axis titles, camera).
     return layout_3d(fig, title=title, frame="body frame (x forward, y left, z up)")
+
+
+def tradeoff_figure(result: dict, *, bar: float = 0.75) -> go.Figure:
+    """Accuracy against naturalness: MPJPE (x) and discriminator balanced accuracy (y).
+
+    Parameters
+    ----------
+    result : dict, a ``crossval.json`` (:func:`drinklib.learn.crossval.crossval`): the model's
+        ``texture_tradeoff`` rows are drawn as a line labelled with their texture weight, every
+        other method with a discriminator as one point, the model itself as a star.
+    bar : the discriminator bar drawn dashed (0.5 = indistinguishable from human).
+
+    Returns
+    -------
+    plotly Figure; lower-left is better on both axes.
+    """
+    fig = go.Figure()
+    trade = result.get("texture_tradeoff")
+    if trade:
+        rows = trade["rows"]
+        fig.add_trace(go.Scatter(
+            x=[r["mpjpe_mm"] for r in rows], y=[r["discriminator_balanced_accuracy"] for r in rows],
+            mode="lines+markers+text", text=[f"{r['texture']:g}" for r in rows],
+            textposition="top right", name="model weights, texture weight"))
+    others = [e for e in result["baselines"].values()
+              if e.get("discriminator_balanced_accuracy") is not None]
+    fig.add_trace(go.Scatter(x=[e["mpjpe_mm"] for e in others],
+                             y=[e["discriminator_balanced_accuracy"] for e in others],
+                             mode="markers+text", text=[e["name"] for e in others],
+                             textposition="bottom center", name="other methods"))
+    model = result["model"]
+    fig.add_trace(go.Scatter(x=[model["mpjpe_mm"]], y=[model["discriminator_balanced_accuracy"]],
+                             mode="markers", marker={"symbol": "star", "size": 14},
+                             name="model (reported)"))
+    fig.add_hline(y=bar, line_dash="dash", annotation_text=f"discriminator bar {bar:g}")
+    label = "SYNTHETIC data: " if result["data"]["synthetic"] else ""
+    fig.update_layout(title=f"{label}accuracy against naturalness on held-out participants",
+                      xaxis_title="MPJPE on unseen participants, mm",
+                      yaxis_title="human-vs-method discriminator, balanced accuracy",
+                      yaxis_range=[0.3, 1.05])
+    return fig
