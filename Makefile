@@ -51,7 +51,7 @@ lab: $(STAMP)
 ## trained on the SYNTHETIC protocol. The committed figures come from real UE-ADL runs, the
 ## seed-0 runs of the README's cross-validation (4 participant folds):
 ##   drinklib preprocess --source ue-adl --input ../shared/data/ue-adl --out outputs/final/ue_adl.npz
-##   drinklib crossval --data outputs/final/ue_adl.npz --out outputs/final/crossval --folds 4 --seeds 2
+##   drinklib crossval --data outputs/final/ue_adl.npz --out outputs/final/crossval --folds 4 --seeds 2 --select-texture
 ##   make figures RUN=outputs/final/crossval/runs/m0/fold1_s0 DATA=outputs/final/ue_adl.npz \
 ##       RESULTS_RUNS='outputs/final/crossval/runs/m0/fold*_s0'
 RUN ?=

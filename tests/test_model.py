@@ -265,7 +265,8 @@ def test_texture_of_a_dataset_of_one_motion_is_zero_and_needs_a_template():
     m.set_normalisation(0.3)
     m.set_template(one[:, :30], one[:, 30:])
     x, _ = m.to_model_space(one[:, :30])
-    assert m.texture_offset(x).abs().max() < 1e-6          # float32 rounding of the mean only
+    offset = m.template(x, texture=1.0) - m.template(x)
+    assert offset.abs().max() < 1e-6                       # float32 rounding of the mean only
     for bad in (-0.1, 1.5, True, "0.5"):
         with pytest.raises(ValueError, match="texture"):
             ModelConfig(name="stsgcn-oneshot", template="knn", texture=bad)

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from drinklib.app.workflows import (broken_session_copy, cached_run, notebook_dataset,
-                                    tiny_train_config)
+from drinklib.app.workflows import (broken_session_copy, cached_landmark_run, cached_run,
+                                    notebook_dataset, tiny_train_config)
 from drinklib.errors import DataError
 from drinklib.io.ue_adl import find_ue_adl_root, ue_adl_search_path
 from drinklib.prep.dataset import save_dataset, toy_dataset
@@ -61,6 +63,25 @@ def test_cached_run_reuses_its_run_and_refuses_another_config(tmp_path):
     with pytest.raises(DataError, match=r"config\.json: a run of another config \(differs in seed\)"):
         cached_run(tiny_train_config(holdout_participants=("TOY003",), epochs=1, seed=5), data,
                    tmp_path / "run", progress=False)
+    # the same TrainConfig naming another architecture (e.g. after a change of the defaults)
+    other = replace(config, model_config={**config.model_config, "dct_coefficients": 8})
+    with pytest.raises(DataError, match=r"differs in architecture, model_config"):
+        cached_run(other, data, tmp_path / "run", progress=False)
+
+
+def test_cached_landmark_run_reuses_its_run_and_refuses_another_config(tmp_path):
+    data = save_dataset(tmp_path / "toy.npz", **toy_dataset(np.random.default_rng(0), 3, 3).arrays())
+    run = cached_landmark_run(data, tmp_path / "lm", smoke=True)
+    stamp = (run / "model.pt").stat().st_mtime_ns
+    assert cached_landmark_run(data, tmp_path / "lm", smoke=True) == run
+    assert (run / "model.pt").stat().st_mtime_ns == stamp
+    with pytest.raises(DataError, match=r"differs in epochs"):
+        cached_landmark_run(data, tmp_path / "lm", smoke=False)
+    meta = json.loads((run / "config.json").read_text())
+    del meta["landmark_config"]["texture"]                 # a run from before the setting
+    (run / "config.json").write_text(json.dumps(meta))
+    with pytest.raises(DataError, match=r"differs in texture"):
+        cached_landmark_run(data, tmp_path / "lm", smoke=True)
 
 
 @pytest.mark.parametrize("fault, message", [("bad_value", r"'n/a' is not a number"),

@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import torch
 
 from drinklib.analysis.comparison import discriminate_methods, metrics_long, summary_table
 from drinklib.analysis.drink_paths import DrinkPath, drink_time
@@ -102,6 +103,9 @@ def run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
               progress: bool = False, select: bool = False) -> dict:
     """Run the study (module docstring); write ``study.json`` and ``predictions.npz``.
 
+    On one torch thread, as :func:`drinklib.learn.landmark_train.train_landmarks` trains: the
+    fitted weights, hence every number, then do not depend on the machine's core count.
+
     Parameters
     ----------
     data_path : dataset NPZ.
@@ -121,6 +125,19 @@ def run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
     {method: (S, N, 2)}, ``selected`` [{split, seed, variant, val_mm, duration_alpha}],
     ``validation_mm`` {variant: list}, plus the dataset.
     """
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _run_study(data_path, out_dir, splits, seeds=seeds, base_config=base_config,
+                          proxy_epochs=proxy_epochs, progress=progress, select=select)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
+               base_config: LandmarkConfig | None = None, proxy_epochs: int | None = None,
+               progress: bool = False, select: bool = False) -> dict:
+    """The body of :func:`run_study`."""
     ds = load_dataset(data_path)
     lm = Landmarks.from_dataset(ds)
     joints = np.asarray(ds.joints, dtype=float)

@@ -19,7 +19,7 @@ from drinklib.errors import DataError
 from drinklib.fileio import atomic_write
 from drinklib.io.ue_adl import GET_DATA_HINT, find_ue_adl_root
 from drinklib.learn.landmark_train import LandmarkConfig, train_landmarks
-from drinklib.learn.run import TrainConfig, read_record
+from drinklib.learn.run import TrainConfig, read_config_json, read_record
 from drinklib.learn.train import train
 from drinklib.prep.dataset import Dataset, load_dataset, save_dataset, toy_dataset
 from drinklib.prep.pipeline import preprocess_directory
@@ -127,16 +127,27 @@ def cached_run(config: TrainConfig, data, run_dir, *, progress: bool = True) -> 
     """
     run_dir = Path(run_dir)
     if (run_dir / "model.pt").is_file() and (run_dir / "config.json").is_file():
-        # Compared as JSON (what config.json holds): tuples and lists are the same setting.
-        stored = json.loads(json.dumps(read_record(run_dir).train_config.to_dict()))
-        wanted = json.loads(json.dumps(config.to_dict()))
-        if stored != wanted:
-            changed = sorted(k for k, v in wanted.items() if stored.get(k) != v)
-            raise DataError(run_dir / "config.json", f"a run of another config (differs in "
-                            f"{', '.join(changed)})", expected="the requested config; delete the "
-                            "directory or choose another to retrain")
+        record = read_record(run_dir)
+        # The architecture too: a config that leaves model_config to the defaults names another
+        # model when the defaults change (the trainer's own template_k / template_trials aside).
+        trainer_set = ("template_k", "template_trials")
+        model = {k: v for k, v in record.model_config.to_dict().items() if k not in trainer_set}
+        wanted = {k: v for k, v in config.model_cfg().to_dict().items() if k not in trainer_set}
+        _refuse_other_config(run_dir, record.train_config.to_dict() | {"architecture": model},
+                             config.to_dict() | {"architecture": wanted})
         return run_dir
     return train(config, data, run_dir, progress=progress)
+
+
+def _refuse_other_config(run_dir: Path, stored: dict, wanted: dict) -> None:
+    """DataError unless a cached run's stored config is the wanted one."""
+    # Compared as JSON (what config.json holds): tuples and lists are the same setting.
+    stored, wanted = json.loads(json.dumps(stored)), json.loads(json.dumps(wanted))
+    if stored != wanted:
+        changed = sorted(k for k, v in wanted.items() if stored.get(k) != v)
+        raise DataError(run_dir / "config.json", f"a run of another config (differs in "
+                        f"{', '.join(changed)})", expected="the requested config; delete the "
+                        "directory or choose another to retrain")
 
 
 def default_run(work_dir, *, smoke: bool = False, seed: int = 0,
@@ -178,17 +189,25 @@ def _default_dataset(work: Path, protocol: dict, seed: int, progress: bool) -> P
 
 
 def cached_landmark_run(data, run_dir, *, smoke: bool = False, seed: int = 0) -> Path:
-    """``run_dir`` when it holds a landmarks run, else train one on ``data`` there.
+    """``run_dir`` when it holds a landmarks run of these settings, else train one on ``data``.
 
     Settings of ``drinklib train --condition landmarks`` (bottle :data:`HELD_OUT_BOTTLE` held
     out on a bottle grid); ``smoke``: :data:`SMOKE_LANDMARK_EPOCHS` epochs (about a second).
+
+    Raises
+    ------
+    DataError
+        ``run_dir`` holds a landmarks run of other settings (as :func:`cached_run`).
     """
     run_dir = Path(run_dir)
-    if (run_dir / "model.pt").is_file():
-        return run_dir
     grid = bool((load_dataset(data).bottle_index >= 0).any())
     config = LandmarkConfig(seed=seed, holdout_bottles=(HELD_OUT_BOTTLE,) if grid else (),
                             **({"epochs": SMOKE_LANDMARK_EPOCHS} if smoke else {}))
+    if (run_dir / "model.pt").is_file() and (run_dir / "config.json").is_file():
+        # As stored, not as parsed: a run from before a setting existed lacks it.
+        stored = read_config_json(run_dir)[0].get("landmark_config", {})
+        _refuse_other_config(run_dir, stored, config.to_dict())
+        return run_dir
     return train_landmarks(config, data, run_dir)
 
 

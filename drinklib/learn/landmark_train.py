@@ -79,6 +79,9 @@ class LandmarkConfig:
     texture : float
         In [0, 1]: share of the nearest-landmark training motion's deviation from the warped
         mean added at generation (:meth:`LandmarkGCN.generate`); 0 = the error-optimal average.
+        Default 0.6: the median of the weights the landmark study chose in the 4 UE-ADL
+        participant folds (0.8, 0.8, 0.4, 0.2), each on the fold's non-test participants only
+        (:func:`drinklib.analysis.landmark_study.select_texture`; README).
     """
 
     variant: str = "gcn-dct-noembed"
@@ -94,7 +97,7 @@ class LandmarkConfig:
     val_fraction: float = 0.2
     holdout_participants: tuple = ()
     holdout_bottles: tuple = ()
-    texture: float = 0.0
+    texture: float = 0.6
 
     def __post_init__(self):
         self.holdout_participants = tuple(str(p) for p in self.holdout_participants)

@@ -99,7 +99,7 @@ class ModelConfig:
         Temporal blocks of the siMLPe network (``name="simlpe"``).
     texture : float
         Template models only, in [0, 1]: weight of the nearest bank drink's deviation from the
-        k-NN template (:meth:`DrinkingModel.texture_offset`), added at generation and not in
+        k-NN template (:meth:`DrinkingModel.template`), added at generation and not in
         training. 0 gives the error-optimal output, an average smoother and smaller than any
         person's drink; 1 restores the full individual variation of the nearest demonstration.
         Chosen by :func:`drinklib.learn.crossval.select_texture`.
@@ -361,7 +361,8 @@ class DrinkingModel(nn.Module):
             return arm_length(x)[:, None, None, None]
         return torch.ones(len(x), 1, 1, 1, dtype=x.dtype)
 
-    def template(self, x: torch.Tensor, exclude: torch.Tensor | None = None) -> torch.Tensor:
+    def template(self, x: torch.Tensor, exclude: torch.Tensor | None = None,
+                 texture: float = 0.0) -> torch.Tensor:
         """The k-NN (or mean) template displacement for normalised reaches.
 
         Parameters
@@ -369,6 +370,10 @@ class DrinkingModel(nn.Module):
         x : Tensor (B, 3, 30, V), model space.
         exclude : Tensor (B,) of int, optional
             Bank row of each trial itself (training: a trial is not its own neighbour).
+        texture : float
+            Share of the nearest bank drink's deviation from the k-NN mean added back
+            (``ModelConfig.texture``; generation only): the neighbours' mean plus ``texture``
+            times (nearest - mean). Adds nothing where all neighbours move alike.
 
         Returns
         -------
@@ -376,32 +381,25 @@ class DrinkingModel(nn.Module):
         ``template_k`` bank trials with the closest reaches (times the trial's arm length for
         ``"knn-scaled"``). The same as :class:`drinklib.learn.baselines.KNNTemplate`.
         """
-        return self.bank_drink[self._neighbours(x, exclude)].mean(dim=1) * self._gain(x)
+        rows = self._neighbours(x, exclude)
+        out = self.bank_drink[rows].mean(dim=1)
+        if texture:
+            out = out + texture * (self.bank_drink[rows[:, 0]] - out)
+        return out * self._gain(x)
 
-    def texture_offset(self, x: torch.Tensor) -> torch.Tensor:
-        """The nearest bank drink's deviation from the k-NN template (what averaging removed).
-
-        x : (B, 3, 30, V) model space. Returns (B, 3, 120, V) model units: nearest displacement
-        minus the mean of the ``template_k`` nearest, times the gain of :meth:`template`. Zero
-        where all neighbours move alike (a dataset of one motion).
-        """
-        idx = self._neighbours(x)
-        bank = self.bank_drink
-        return (bank[idx[:, 0]] - bank[idx].mean(dim=1)) * self._gain(x)
-
-    def compose(self, x: torch.Tensor, y: torch.Tensor, exclude: torch.Tensor | None = None
-                ) -> torch.Tensor:
+    def compose(self, x: torch.Tensor, y: torch.Tensor, exclude: torch.Tensor | None = None,
+                texture: float = 0.0) -> torch.Tensor:
         """Network output -> drink: low-pass ``y`` (DCT basis), add grasp pose and template.
 
-        x : (B, 3, 30, V) normalised reach; y : (B, 3, 120, V) network output. Returns
-        (B, 3, 120, V) normalised positions.
+        x : (B, 3, 30, V) normalised reach; y : (B, 3, 120, V) network output; ``exclude`` and
+        ``texture`` as in :meth:`template`. Returns (B, 3, 120, V) normalised positions.
         """
         if self.config.dct_coefficients:
             y = torch.einsum("bctv,ts->bcsv", y, self.low_pass)
         if self.config.residual_output:
             y = y + x[:, :, -1:]
         if self.config.template != "none":
-            y = y + self.template(x, exclude)
+            y = y + self.template(x, exclude, texture)
         return y
 
     def to_model_space(self, reach: torch.Tensor, seq: torch.Tensor | None = None):
@@ -437,8 +435,8 @@ class DrinkingModel(nn.Module):
         """Generate the drink from the observed reach (eval mode, inference mode).
 
         The graph-conv operators (:meth:`operators`) are computed once per call and passed down
-        explicitly, not once per rollout step; without texture the result is bitwise the same
-        as ``self(x)`` in eval mode. Then ``texture`` times :meth:`texture_offset` is added.
+        explicitly, not once per rollout step; the result is bitwise the same as
+        ``self(x, texture=...)`` in eval mode (the texture enters through :meth:`template`).
 
         Parameters
         ----------
@@ -458,13 +456,11 @@ class DrinkingModel(nn.Module):
         try:
             with torch.inference_mode():
                 x, origin = self.to_model_space(reach)
-                y = self(x, ops=self.operators())
                 weight = self.config.texture if texture is None else float(texture)
-                if weight:
-                    if self.config.template == "none":
-                        raise ValueError("texture needs a template model")
-                    y = y + weight * self.texture_offset(x)
-                y = self.to_metres(y, origin)
+                if weight and self.config.template == "none":
+                    raise ValueError("texture needs a template model")
+                extra = {"texture": weight} if weight else {}
+                y = self.to_metres(self(x, ops=self.operators(), **extra), origin)
         finally:
             if was_training:
                 self.train()
@@ -554,13 +550,14 @@ class OneShotSTSGCN(DrinkingModel):
 
     def forward(self, x: torch.Tensor, target: torch.Tensor | None = None,
                 teacher_forcing: float = 0.0, generator: torch.Generator | None = None,
-                ops: list[torch.Tensor] | None = None, exclude: torch.Tensor | None = None
-                ) -> torch.Tensor:
+                ops: list[torch.Tensor] | None = None, exclude: torch.Tensor | None = None,
+                texture: float = 0.0) -> torch.Tensor:
         """x: (B, 3, 30, V) normalised -> (B, 3, 120, V); ``target`` etc. are ignored (no rollout).
 
-        ``exclude``: (B,) template-bank rows of the trials themselves (training only).
+        ``exclude``: (B,) template-bank rows of the trials themselves (training only);
+        ``texture``: see :meth:`DrinkingModel.template` (generation only).
         """
-        return self.compose(x, self.net(x, ops), exclude)
+        return self.compose(x, self.net(x, ops), exclude, texture)
 
 
 class SiMLPe(DrinkingModel):
@@ -573,10 +570,11 @@ class SiMLPe(DrinkingModel):
 
     def forward(self, x: torch.Tensor, target: torch.Tensor | None = None,
                 teacher_forcing: float = 0.0, generator: torch.Generator | None = None,
-                ops: list[torch.Tensor] | None = None, exclude: torch.Tensor | None = None
-                ) -> torch.Tensor:
-        """x: (B, 3, 30, V) normalised -> (B, 3, 120, V); ``target`` etc. are ignored."""
-        return self.compose(x, self.mlp(x), exclude)
+                ops: list[torch.Tensor] | None = None, exclude: torch.Tensor | None = None,
+                texture: float = 0.0) -> torch.Tensor:
+        """x: (B, 3, 30, V) normalised -> (B, 3, 120, V); ``target`` etc. are ignored;
+        ``exclude`` and ``texture`` as in :meth:`DrinkingModel.template`."""
+        return self.compose(x, self.mlp(x), exclude, texture)
 
 
 def arm_length(x: torch.Tensor) -> torch.Tensor:
