@@ -91,7 +91,12 @@ class TrainConfig:
     augment_yaw_deg, augment_scale : float
         Training-time augmentation per trial: rotation about the vertical axis through the
         first-frame shoulder, uniform in +-``augment_yaw_deg``, and isotropic scaling uniform in
-        1 +- ``augment_scale`` (other bodies, other seat orientations). 0 disables each.
+        1 +- ``augment_scale`` (other bodies, other seat orientations). 0 disables each. Off by
+        default: on the training participants of the 4 UE-ADL folds (nested
+        leave-one-participant-out, seed 0, :func:`drinklib.learn.crossval.select_texture`'s
+        inner runs) scale +-10 % changed the mean inner MPJPE by -0.4 mm without texture (worse
+        in 1 of 4 folds) and +0.1 mm at the chosen texture, yaw +-15 deg by -0.1 mm (worse in 2
+        of 4) and -0.4 mm: less than the folds' own differences (up to +-2.5 mm).
     smooth_velocity : float or None
         Weight (dimensionless) of the velocity-matching term added to the MPJPE loss (metres per
         frame, see :func:`drinklib.learn.model.difference_error`); 0 = MPJPE only. None (default) = the
