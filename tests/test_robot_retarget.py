@@ -15,7 +15,8 @@ from drinklib.robot.retarget import (HAND, WRIST, fit_landmark_scaling, keep_awa
                                      lift_above, retarget, tilt_angles, yaw_rotation)
 from drinklib.robot.safety import check_trajectory
 from drinklib.robot.scene import Scene
-from drinklib.robot.timing import retime_within_limits, time_parameterise, trapezoidal_profile
+from drinklib.robot.timing import (retime_within_limits, servo_path, time_parameterise,
+                                   trapezoidal_profile)
 from drinklib.signals import minimum_jerk
 
 torch.set_num_threads(1)
@@ -140,6 +141,29 @@ def test_retime_within_limits_scales_time():
     assert np.abs(slow.qdd).max() <= 2.0 + 1e-9
     assert slow.duration_s > fast.duration_s
     assert retime_within_limits(slow, max_speed=10, max_accel=100, max_jerk=1e3) is slow
+
+
+def test_retime_slows_the_streamed_tool_point_in_the_face_zone_not_only_the_frames():
+    # A tool point that follows joints 0-2 and enters the face zone (radius 0.25 m round the
+    # origin) between two coarse frames: the frames' tool speed misses the spline in between.
+    tool_of = lambda q: q[:, :3]                                          # noqa: E731
+    q = np.zeros((12, 6))
+    q[:, 0] = np.r_[np.linspace(-1.0, -0.3, 6), np.linspace(0.3, 1.0, 6)]
+    traj = time_parameterise(q, 3.0)
+    face = dict(face_xyz=np.zeros(3), face_radius=0.25, face_speed=0.1, max_speed=10.0,
+                max_accel=100.0, max_jerk=1e4, tool_xyz=tool_of(q))
+
+    def streamed_face_speed(t):
+        path = servo_path(t)
+        tool = tool_of(path.q)
+        v = np.linalg.norm(np.gradient(tool, path.t, axis=0), axis=1)
+        return v[np.linalg.norm(tool, axis=1) <= 0.25].max()
+
+    frames_only = retime_within_limits(traj, **face)
+    assert streamed_face_speed(frames_only) > 0.1           # what the old retiming streamed
+    both = retime_within_limits(traj, **face, tool_of=tool_of)
+    assert streamed_face_speed(both) <= 0.9 * 0.1 + 1e-9    # the safety factor holds streamed
+    assert both.duration_s > frames_only.duration_s
 
 
 def test_baselines_share_key_poses_and_duration(result, robot):

@@ -137,7 +137,7 @@ def test_rtde_script_dry_run_and_guards(result, robot, tmp_path):
                          text=True, timeout=30)
     assert run.returncode == 0
     assert run.stdout.startswith("DRY RUN: would moveJ")
-    assert run.stdout.count("\nservoJ") == int(np.floor(result.trajectory.duration_s / 0.008))
+    assert run.stdout.count("\nservoJ") == int(round(result.trajectory.duration_s / 0.008))
     no_ip = subprocess.run([sys.executable, str(files.rtde_script), "--execute"],
                            capture_output=True, text=True, timeout=30)
     assert no_ip.returncode != 0 and "--execute needs --ip" in no_ip.stderr

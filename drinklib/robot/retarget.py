@@ -405,7 +405,8 @@ def retarget(traj: np.ndarray, scene: Scene, *, bottle: np.ndarray | None = None
     traj_t = retime_within_limits(time_parameterise(q, NOMINAL_DURATION_S), max_speed=limits.max_speed,
                                   max_accel=limits.max_accel, max_jerk=limits.max_jerk,
                                   tool_xyz=tool_xyz, face_xyz=scene.mouth_xyz,
-                                  face_radius=limits.face_radius, face_speed=limits.face_speed)
+                                  face_radius=limits.face_radius, face_speed=limits.face_speed,
+                                  tool_of=lambda qs: tool_point(robot, qs, scene.tcp_offset)[0])
     if duration_s is not None:
         wanted = on_servo_grid(stretch_to(traj_t, max(duration_s, traj_t.duration_s)))
         if duration_s < traj_t.duration_s - 1e-9:

@@ -174,6 +174,26 @@ def _servo_excess(traj: JointTrajectory, max_speed: float, max_accel: float,
     return k_interval, max(1.0, float(r_end.max()), max(float(r.max()) for r in ratios))
 
 
+def _streamed_face_excess(traj: JointTrajectory, tool_of, face_xyz: np.ndarray,
+                          face_radius: float, limit: float) -> tuple[np.ndarray, float]:
+    """Per-interval stretch factors (N-1,) that bring the *streamed* tool point under ``limit``
+    m/s inside the face zone, and the uniform factor that would do it (1 when it holds).
+
+    The frames' tool speed (:func:`_face_stretch`) misses the spline between two frames and a
+    zone entered between frames; ``tool_of`` maps set-points (M, 6) rad to tool points (M, 3) m.
+    """
+    path = servo_path(on_servo_grid(traj))
+    tool = tool_of(path.q)
+    v = np.linalg.norm(np.gradient(tool, path.t, axis=0), axis=1)
+    near = np.linalg.norm(tool - face_xyz, axis=1) <= face_radius
+    ratio = np.where(near, v / limit, 1.0)
+    k_interval = np.ones(len(traj.t) - 1)
+    for sample in np.flatnonzero(ratio > 1.0):
+        i = int(np.clip(np.searchsorted(traj.t, path.t[sample]) - 1, 0, len(k_interval) - 1))
+        k_interval[i] = max(k_interval[i], ratio[sample])
+    return k_interval, max(1.0, float(ratio.max()))
+
+
 def _taper(k: np.ndarray, taper: int) -> np.ndarray:
     """Widen stretch factors over ``taper`` intervals each side so the slow-down is gradual."""
     if taper <= 0:
@@ -186,14 +206,16 @@ def retime_within_limits(traj: JointTrajectory, *, max_speed: float = MAX_JOINT_
                          max_accel: float = MAX_JOINT_ACCEL, max_jerk: float = MAX_JOINT_JERK,
                          safety: float = 0.9, tool_xyz: np.ndarray | None = None,
                          face_xyz: np.ndarray | None = None, face_radius: float = 0.0,
-                         face_speed: float = np.inf, taper: int = 5, max_rounds: int = 12,
-                         dt: float = SERVO_DT) -> JointTrajectory:
+                         face_speed: float = np.inf, tool_of=None, taper: int = 5,
+                         max_rounds: int = 12, dt: float = SERVO_DT) -> JointTrajectory:
     """Slow ``traj`` down (never speed it up) until the bounds hold with a ``safety`` factor.
 
     Each round: (1) the whole trajectory is stretched uniformly (speed scales with 1/k,
     acceleration with 1/k^2) for the frame bounds ``max_speed`` rad/s and ``max_accel`` rad/s^2;
     (2) inside the face zone (``tool_xyz`` (N, 3) m within ``face_radius`` m of ``face_xyz``)
-    time is stretched locally so the tool point moves at most ``safety * face_speed`` m/s;
+    time is stretched locally so the tool point moves at most ``safety * face_speed`` m/s, at
+    the frames and, with ``tool_of`` (set-points (M, 6) rad -> tool points (M, 3) m), along the
+    streamed path too (the spline between frames, a zone entered between frames);
     (3) where the streamed servo path (:func:`servo_path`) breaks the speed, acceleration or
     jerk bound (``max_jerk`` rad/s^3; typically where the robot starts or stops), or its first or
     last step moves faster than :data:`REST_SPEED`, the intervals concerned are stretched
@@ -224,10 +246,21 @@ def retime_within_limits(traj: JointTrajectory, *, max_speed: float = MAX_JOINT_
         if (k_interval > 1.0 + 1e-9).any():
             traj = timed(traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_interval, taper))])
             changed = True
+        # The streamed tool point needs forward kinematics of every set-point: checked only once
+        # the cheaper bounds hold, so once or twice per motion rather than every round.
+        if not changed and use_face and tool_of is not None:
+            k_face, _ = _streamed_face_excess(traj, tool_of, face_xyz, face_radius,
+                                              safety * face_speed)
+            if (k_face > 1.0 + 1e-9).any():
+                traj = timed(traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_face, taper))])
+                changed = True
         if not changed:
             break
     _, k = _servo_excess(traj, *limits)
     k = max(k, np.abs(traj.qd).max() / limits[0], float(np.sqrt(np.abs(traj.qdd).max() / limits[1])))
+    if use_face and tool_of is not None:
+        k = max(k, _streamed_face_excess(traj, tool_of, face_xyz, face_radius,
+                                         safety * face_speed)[1])
     if k > 1.0 + 1e-9:
         traj = timed(traj.q, traj.t * k)
     return on_servo_grid(traj, dt)
