@@ -35,6 +35,7 @@ from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_text, write_file_set
 from drinklib.learn.landmarks import (VARIANTS, DurationModel, LandmarkGCN, Landmarks,
                                       WarpedMean)
+from drinklib.learn.model import check_texture
 from drinklib.learn.run import (TrialSet, load_torch_file, load_weights, read_config_json,
                                run_fields_from_json)
 from drinklib.prep.dataset import Dataset, load_dataset, split_trials
@@ -104,9 +105,7 @@ class LandmarkConfig:
         self.holdout_bottles = tuple(int(b) for b in self.holdout_bottles)
         if self.variant not in VARIANTS:
             raise ValueError(f"variant {self.variant!r}; expected one of {VARIANTS}")
-        if isinstance(self.texture, bool) or not isinstance(self.texture, (int, float)) \
-                or not 0.0 <= self.texture <= 1.0:
-            raise ValueError(f"texture {self.texture!r}; expected a number in [0, 1]")
+        check_texture(self.texture)
 
     def to_dict(self) -> dict:
         d = asdict(self)

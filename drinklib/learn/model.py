@@ -49,6 +49,12 @@ NORMS = ("batch", "group", "none")
 TEMPLATES = ("none", "mean", "knn", "knn-scaled")
 
 
+def check_texture(value) -> None:
+    """ValueError unless ``value`` is a texture weight: a number (not a bool) in [0, 1]."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
+        raise ValueError(f"texture {value!r}; expected a number in [0, 1]")
+
+
 @dataclass
 class ModelConfig:
     """Architecture of an STS-GCN drinking model.
@@ -144,9 +150,7 @@ class ModelConfig:
         if self.name == "ar-stsgcn" and (self.template != "none" or self.dct_coefficients):
             raise ValueError("template and dct_coefficients apply to the one-pass models "
                              "(stsgcn-oneshot, simlpe), not to the autoregressive rollout")
-        if isinstance(self.texture, bool) or not isinstance(self.texture, (int, float)) \
-                or not 0.0 <= self.texture <= 1.0:
-            raise ValueError(f"texture {self.texture!r}; expected a number in [0, 1]")
+        check_texture(self.texture)
         if self.texture and self.template == "none":
             raise ValueError("texture needs a template (the nearest drink's deviation from it)")
         if not 0 <= self.dct_coefficients <= self.total_frames:

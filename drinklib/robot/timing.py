@@ -148,6 +148,14 @@ def servo_sample_of(row: int, n_samples: int) -> int:
     return int(min(max(row - REST_PAD + 1, 0), n_samples - 1))
 
 
+def _interval_factors(frame_t: np.ndarray, at_t: np.ndarray, ratio: np.ndarray) -> np.ndarray:
+    """Per-interval stretch factors (N-1,) of frames at ``frame_t`` (N,) s: each interval gets
+    the largest ``ratio`` (K,) of the streamed samples at ``at_t`` (K,) s inside it, at least 1."""
+    k = np.ones(len(frame_t) - 1)
+    np.maximum.at(k, np.clip(np.searchsorted(frame_t, at_t) - 1, 0, len(k) - 1), ratio)
+    return k
+
+
 def _servo_excess(traj: JointTrajectory, max_speed: float, max_accel: float,
                   max_jerk: float, rest_speed: float) -> tuple[np.ndarray, float]:
     """Per-interval stretch factors (N-1,) that bring the servo path under the bounds locally,
@@ -162,10 +170,8 @@ def _servo_excess(traj: JointTrajectory, max_speed: float, max_accel: float,
     k_interval = np.ones(len(traj.t) - 1)
     for r in ratios:
         rows = np.flatnonzero(r > 1.0)
-        for row in rows:
-            ts = path.t[servo_sample_of(row, len(path.t))]
-            i = int(np.clip(np.searchsorted(traj.t, ts) - 1, 0, len(k_interval) - 1))
-            k_interval[i] = max(k_interval[i], r[row])
+        at = path.t[[servo_sample_of(row, len(path.t)) for row in rows]]
+        k_interval = np.maximum(k_interval, _interval_factors(traj.t, at, r[rows]))
     # Leaving and reaching rest: the end steps move at ~ a dt / 2, and a stretch k of the end
     # intervals scales the spline's end acceleration a by 1 / k^2.
     end_steps = np.abs(path.q[[1, -1]] - path.q[[0, -2]]).max(axis=1) / np.diff(path.t)[[0, -1]]
@@ -187,11 +193,8 @@ def _streamed_face_excess(traj: JointTrajectory, tool_of, face_xyz: np.ndarray,
     v = np.linalg.norm(np.gradient(tool, path.t, axis=0), axis=1)
     near = np.linalg.norm(tool - face_xyz, axis=1) <= face_radius
     ratio = np.where(near, v / limit, 1.0)
-    k_interval = np.ones(len(traj.t) - 1)
-    for sample in np.flatnonzero(ratio > 1.0):
-        i = int(np.clip(np.searchsorted(traj.t, path.t[sample]) - 1, 0, len(k_interval) - 1))
-        k_interval[i] = max(k_interval[i], ratio[sample])
-    return k_interval, max(1.0, float(ratio.max()))
+    over = np.flatnonzero(ratio > 1.0)
+    return _interval_factors(traj.t, path.t[over], ratio[over]), max(1.0, float(ratio.max()))
 
 
 def _taper(k: np.ndarray, taper: int) -> np.ndarray:
