@@ -53,14 +53,16 @@ lab: $(STAMP)
 ##   drinklib preprocess --source ue-adl --input ../shared/data/ue-adl --out outputs/final/ue_adl.npz
 ##   drinklib crossval --data outputs/final/ue_adl.npz --out outputs/final/crossval --folds 4 --seeds 2 --select-texture
 ##   make figures RUN=outputs/final/crossval/runs/m0/fold1_s0 DATA=outputs/final/ue_adl.npz \
-##       RESULTS_RUNS='outputs/final/crossval/runs/m0/fold*_s0'
+##       RESULTS_RUNS='outputs/final/crossval/runs/m0/fold*_s0' CROSSVAL=outputs/final/crossval/crossval.json
 RUN ?=
 DATA ?= outputs/ue_adl.npz
 RESULTS_RUNS ?=
 RESULTS_DATA ?= $(DATA)
+CROSSVAL ?=
 figures: $(STAMP) chromium
 	$(VENV)/bin/drinklib figures --out figures $(if $(RUN),--run $(RUN) --data $(DATA)) \
-	    $(if $(RESULTS_RUNS),--results-runs '$(RESULTS_RUNS)' --results-data $(RESULTS_DATA))
+	    $(if $(RESULTS_RUNS),--results-runs '$(RESULTS_RUNS)' --results-data $(RESULTS_DATA)) \
+	    $(if $(CROSSVAL),--crossval $(CROSSVAL))
 
 clean-venv:
 	rm -rf $(VENV)

@@ -141,7 +141,11 @@ trajectory_figure(true[i], {k: preds[k][i] for k in (model_name, best_other)}, r
 # --select-texture`. The second table and the figure after it are the accuracy / naturalness
 # trade-off: the same model weights at each texture weight, beside every other method. On the
 # 12 UE-ADL participants no point reaches both targets: the texture that brings the
-# discriminator under 0.75 (0.8) costs the model its accuracy lead over the k-NN template.
+# discriminator under 0.75 (0.8) costs the model its accuracy lead over the plain k-NN template.
+# The third and fourth tables, and the dotted curve, put the same texture on the k-NN template
+# itself: at every weight the learned model is the more accurate (at 0.8, where both are about
+# equally human-like, by 4.5 mm, 10 of 12 participants), so learning pays once both are made
+# equally natural.
 
 # %%
 crossval_path = Path(CROSSVAL)

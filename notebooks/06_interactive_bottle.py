@@ -26,9 +26,9 @@
 # 120 frames) and the reach and drink durations; the participant choice sets the rest position,
 # the segment lengths and where the grid centre and the mouth are for that person (the run's
 # training participants, or the population median). The generator is a learned correction of the
-# mean motion warped onto these landmarks, plus a share (the run's texture weight, 0.6 by
-# default) of how the training motion with the nearest landmarks differs from that mean: the
-# average alone is smoother and smaller than any person's drink. That share comes from one
+# mean motion warped onto these landmarks, plus a share (the run's texture weight, 0.45 by
+# default) of what it misses of the training motion with the nearest landmarks: the average
+# alone is smoother and smaller than any person's drink. That share comes from one
 # demonstration, so the motion can change shape where the nearest demonstration changes as the
 # bottle moves. The motion is retargeted onto the UR5e and
 # safety-checked; the robot side follows a short moment after the last change (retargeting takes

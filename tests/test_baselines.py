@@ -125,3 +125,20 @@ def test_knn_template_averages_the_k_closest_reaches_and_selects_k_by_participan
     everything = KNNTemplate(k=len(j)).fit(j)
     np.testing.assert_allclose(everything.predict(j[:3, :30]),
                                MeanTemplate().fit(j).predict(j[:3, :30]), atol=1e-12)
+
+
+def test_knn_template_texture_moves_from_the_mean_to_the_nearest_neighbour():
+    toy = toy_dataset(np.random.default_rng(4), n_participants=3, trials_per_participant=8)
+    j = toy.joints.astype(float)
+    knn = KNNTemplate(k=5).fit(j[2:])
+    reach = j[:2, :30]
+    nearest = KNNTemplate(k=1).fit(j[2:]).predict(reach)
+    np.testing.assert_allclose(knn.predict(reach, texture=1.0), nearest, atol=1e-12)
+    np.testing.assert_allclose(knn.predict(reach, texture=0.5),
+                               (knn.predict(reach) + nearest) / 2, atol=1e-12)
+    assert _mpjpe_mm(knn.predict(reach), nearest) > 1.0     # texture does change the drink
+    # the texture of the template the model starts from (DrinkingModel.template): the same rule
+    scaled = KNNTemplate(k=5, scaled=True).fit(j[2:])
+    np.testing.assert_allclose(scaled.predict(reach, texture=1.0),
+                               KNNTemplate(k=1, scaled=True).fit(j[2:]).predict(reach),
+                               atol=1e-12)

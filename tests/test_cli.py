@@ -52,6 +52,8 @@ def test_train_config_file_sets_fields_and_the_resolved_config_is_written(toy_np
     ('[1, 2]', r"c\.json: holds a JSON list; expected a JSON object"),
     ('{"epochs": ', r"c\.json: cannot read JSON"),
     ('{"model": "gpt"}', r"c\.json: model 'gpt'"),
+    ('{"pretrain_data": 3}', r"c\.json: column 'pretrain_data': .* expected a path string or null"),
+    ('{"pretrain_data": "nowhere.npz"}', r"nowhere\.npz"),
 ])
 def test_train_config_file_errors_are_one_line(toy_npz, tmp_path, capsys, content, message):
     (tmp_path / "c.json").write_text(content)

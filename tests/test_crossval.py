@@ -10,8 +10,10 @@ import torch
 from scipy import stats
 
 from drinklib.cli import main
+from drinklib.errors import DataError
 from drinklib.learn.crossval import (ENSEMBLE, MODEL, TEXTURE_GRID, choose_texture, cluster_bootstrap_ci,
-                                     crossval, human_like, learned_methods, select_texture)
+                                     crossval, human_like, learned_methods,
+                                     paired_at_equal_texture, select_texture)
 from drinklib.learn.run import TrainConfig, load_run
 from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
 from drinklib.viz.evaluation_plots import tradeoff_figure
@@ -72,6 +74,8 @@ def test_crossval_json_and_table(result, tmp_path):
         if e["name"] == "hold-last-pose":
             continue
         assert 0.0 <= e["discriminator_balanced_accuracy"] <= 1.0
+        lo, hi = e["discriminator_ci95"]
+        assert 0.0 <= lo <= e["discriminator_balanced_accuracy"] <= hi <= 1.0
         assert e["n_speed_peaks_median"] >= 1
     lo, hi = res["human"]["sparc_iqr"]
     assert lo <= res["human"]["sparc_median"] <= hi
@@ -105,6 +109,19 @@ def test_crossval_is_deterministic_and_independent_of_jobs(result, tmp_path):
     again = crossval(data, tmp_path / "again", folds=2, seeds=2, jobs=1, methods=METHODS)
     assert again["per_trial_mm"] == res["per_trial_mm"]
     assert again["model"] == res["model"] and again["human"] == res["human"]
+
+
+def test_crossval_reuses_its_finished_runs_and_refuses_another_config(result, tmp_path):
+    res, data = result
+    out = RUN_ROOTS[0].parents[1]
+    logs = {p: p.stat().st_mtime_ns for p in (out / "runs").rglob("log.csv")}
+    again = crossval(data, out, folds=2, seeds=2, jobs=1, methods=METHODS)
+    assert {p: p.stat().st_mtime_ns for p in logs} == logs        # nothing was retrained
+    assert again["per_trial_mm"] == res["per_trial_mm"]
+    other = METHODS | {MODEL: TrainConfig(model="stsgcn-oneshot", epochs=1, batch_size=4,
+                                          model_config=BASE.model_config)}
+    with pytest.raises(DataError, match="train config differs"):
+        crossval(data, out, folds=2, seeds=2, jobs=1, methods=other)
 
 
 def test_cluster_bootstrap_ci():
@@ -143,7 +160,43 @@ def test_crossval_traces_the_texture_tradeoff_with_the_same_weights(result):
     changed = trade["rows"][-1]["mpjpe_mm"] != pytest.approx(trade["rows"][0]["mpjpe_mm"])
     assert changed == (ks != {1})
     md = (RUN_ROOTS[0].parents[1] / "crossval.md").read_text()
-    assert "Accuracy against naturalness" in md and md.count("| 0.5 |") == 1
+    assert "Accuracy against naturalness" in md
+    assert md.count("| 0.5 |") == 3      # the model's, the template's and the paired table
+
+
+def test_template_tradeoff_starts_at_the_knn_baseline_and_uses_its_neighbours(result, data):
+    res, _ = result
+    rows = res["template_texture_tradeoff"]["rows"]
+    assert [r["texture"] for r in rows] == list(TEXTURE_GRID)
+    knn = res["baselines"]["knn-template"]
+    assert rows[0]["mpjpe_mm"] == pytest.approx(knn["mpjpe_mm"])
+    assert rows[0]["discriminator_balanced_accuracy"] == pytest.approx(
+        knn["discriminator_balanced_accuracy"])
+    md = (RUN_ROOTS[0].parents[1] / "crossval.md").read_text()
+    assert "The same texture on the knn-template" in md and "learned residual at equal" in md
+    versus = res["template_texture_tradeoff"]["versus_model"]
+    model_rows = res["texture_tradeoff"]["rows"]
+    for v, m, t in zip(versus, model_rows, rows):
+        assert v["texture"] == m["texture"] == t["texture"]
+        assert v["model_mpjpe_mm"] == m["mpjpe_mm"] and v["other_mpjpe_mm"] == t["mpjpe_mm"]
+        assert v["diff_to_model_mm"] == pytest.approx(t["mpjpe_mm"] - m["mpjpe_mm"])
+        better = sum(t["per_participant_mm"][q] > m["per_participant_mm"][q]
+                     for q in m["per_participant_mm"])
+        assert v["participants_model_better"] == better
+
+
+def test_paired_at_equal_texture_on_hand_made_rows():
+    def trade(per):
+        return {"rows": [{"texture": 0.0, "mpjpe_mm": float(np.mean(list(per.values()))),
+                          "per_participant_mm": per}]}
+    model = trade({"A": 40.0, "B": 50.0, "C": 45.0, "D": 41.0, "E": 52.0, "F": 47.0})
+    worse = trade({q: v + 3.0 + i for i, (q, v) in
+                   enumerate(model["rows"][0]["per_participant_mm"].items())})
+    row, = paired_at_equal_texture(model, worse, np.random.default_rng(0))
+    assert row["participants_model_better"] == 6 and row["diff_to_model_mm"] == pytest.approx(5.5)
+    assert row["wilcoxon_p"] == pytest.approx(0.03125) and row["diff_ci95_mm"][0] > 3.0
+    same, = paired_at_equal_texture(model, model, np.random.default_rng(0))
+    assert same["wilcoxon_p"] == 1.0 and same["participants_model_better"] == 0
 
 
 def _row(t, mm, disc, peaks=2.0, sparc=-3.0):
@@ -205,8 +258,9 @@ def test_crossval_with_selection_scores_each_split_at_its_own_weight(data, tmp_p
 def test_tradeoff_figure_draws_the_curve_the_methods_and_the_model(result):
     res, _ = result
     fig = tradeoff_figure(res)
-    curve, others, model = fig.data
+    curve, template, others, model = fig.data
     assert list(curve.x) == [r["mpjpe_mm"] for r in res["texture_tradeoff"]["rows"]]
+    assert list(template.x) == [r["mpjpe_mm"] for r in res["template_texture_tradeoff"]["rows"]]
     assert list(curve.text) == [f"{t:g}" for t in TEXTURE_GRID]
     assert "hold-last-pose" not in others.text and "knn-template" in others.text
     assert model.x[0] == res["model"]["mpjpe_mm"]

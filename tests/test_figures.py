@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -13,14 +15,31 @@ from drinklib.learn.train import train
 from drinklib.prep.dataset import save_dataset, toy_dataset
 
 EXPECTED = ("fig1_human_space", "fig1_robot_space", "fig1_speed", "fig2_architecture",
-            "fig3_gnn_vs_joint_space", "results_table")
+            "fig3_gnn_vs_joint_space", "results_table", "accuracy_vs_naturalness")
+
+
+def _row(texture, mm, disc):
+    return {"texture": texture, "mpjpe_mm": mm, "discriminator_balanced_accuracy": disc}
+
+
+def toy_crossval_json(path):
+    """A hand-made SYNTHETIC crossval.json with what the trade-off figure reads."""
+    result = {"data": {"synthetic": True, "participants": ["TOY001", "TOY002"]},
+              "model": _row(0.5, 40.0, 0.8) | {"name": "model"},
+              "baselines": {"knn-template": _row(0.0, 42.0, 0.95) | {"name": "knn-template"}},
+              "texture_tradeoff": {"rows": [_row(0.0, 38.0, 0.9), _row(1.0, 45.0, 0.6)]},
+              "template_texture_tradeoff": {"rows": [_row(0.0, 42.0, 0.95),
+                                                     _row(1.0, 50.0, 0.55)]}}
+    path.write_text(json.dumps(result))
+    return path
 
 
 @pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_figures_command_smoke(tmp_path, capsys, chromium_path):
     out = tmp_path / "figures"
-    assert main(["figures", "--out", str(out), "--smoke", "--work", str(tmp_path / "work")]) == 0
+    assert main(["figures", "--out", str(out), "--smoke", "--work", str(tmp_path / "work"),
+                 "--crossval", str(toy_crossval_json(tmp_path / "crossval.json"))]) == 0
     index = (out / "README.md").read_text()
     for stem in EXPECTED:
         png, html = out / f"{stem}.png", out / f"{stem}.html"
@@ -40,7 +59,18 @@ def test_figures_command_smoke(tmp_path, capsys, chromium_path):
     assert "`ur5e_drinking_meshcat.html`" in index
     assert "smoke setting" in index
     printed = capsys.readouterr().out
-    assert "6 figures" in printed
+    assert "7 figures" in printed
+
+
+def test_a_bad_crossval_result_stops_the_figures_before_any_is_written(tmp_path, capsys):
+    bad = tmp_path / "crossval.json"
+    bad.write_text('{"model": {}}')
+    out = tmp_path / "figures"
+    assert main(["figures", "--out", str(out), "--smoke", "--work", str(tmp_path / "w"),
+                 "--crossval", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "crossval.json" in err and "lacks" in err
+    assert not out.exists()
 
 
 def test_figures_command_needs_run_and_data_together(tmp_path, capsys):

@@ -3,22 +3,27 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import shutil
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
-from drinklib.analysis.landmark_study import NO_TEXTURE, SELECTED, run_study
+from drinklib.analysis.landmark_study import (BASE_TEXTURE, NO_TEXTURE, SELECTED,
+                                             duration_ceiling, run_study)
 from drinklib.cli import main
 from drinklib.errors import DataError
-from drinklib.learn.landmark_train import (POPULATION, LandmarkConfig, generate_landmark_dataset,
+from drinklib.learn.landmark_train import (POPULATION, LandmarkConfig, fit_generator,
+                                           generate_landmark_dataset,
                                            load_landmark_run, train_landmarks)
 from drinklib.learn.landmarks import (HAND, VARIANTS, DurationModel, LandmarkGCN, Landmarks,
                                       WarpedMean, dct_basis, fit_landmark_baselines)
 from drinklib.prep.dataset import (KEYS, Dataset, load_dataset, participant_splits, save_dataset,
+                                   split_trials,
                                    toy_dataset)
 
 torch.set_num_threads(1)
@@ -223,6 +228,24 @@ def test_full_texture_at_a_training_motion_s_landmarks_gives_that_motion_back():
         LandmarkConfig(texture=1.5)
 
 
+@pytest.mark.parametrize("variant", ["ridge-dct", "gcn-dct"])
+def test_a_fitted_generator_s_texture_is_what_it_misses_not_its_deviation_from_the_base(variant):
+    ds = toy_dataset(np.random.default_rng(6), 4, 4)
+    lm = Landmarks.from_dataset(ds)
+    train_idx, val_idx = np.arange(12), np.arange(12, 16)
+    model, _, _, _ = fit_generator(LandmarkConfig(variant=variant, epochs=5, patience=5), ds,
+                                   train_idx, val_idx)
+    sub = lm.subset(train_idx)
+    plain = model.generate(sub)
+    with torch.inference_mode():
+        residual = plain - model.base(sub).double().numpy()
+    assert np.abs(residual).max() > 1e-3                  # the learned part is not nothing
+    # texture 1 at a training motion's landmarks: that motion, residual included once
+    np.testing.assert_allclose(model.generate(sub, texture=1.0), ds.joints[train_idx], atol=1e-5)
+    np.testing.assert_allclose(model.generate(sub, texture=0.5),
+                               0.5 * (plain + ds.joints[train_idx]), atol=1e-5)
+
+
 def test_study_can_choose_the_texture_without_the_test_participants(toy, tmp_path):
     data, _ = toy
     splits = participant_splits(load_dataset(data), 2)
@@ -235,3 +258,39 @@ def test_study_can_choose_the_texture_without_the_test_participants(toy, tmp_pat
         assert chosen[sp.name]["rows"][0]["texture"] == 0.0
     # the generator without texture is reported beside exactly when some split uses texture
     assert (NO_TEXTURE in study["summary"]["mpjpe"]) == any(e["texture"] for e in study["selected"])
+
+
+def test_study_reports_the_warped_mean_with_the_same_texture_and_no_residual(toy, tmp_path):
+    data, _ = toy
+    ds = load_dataset(data)
+    splits = participant_splits(ds, 2)
+    cfg = LandmarkConfig(epochs=3, patience=3, texture=0.6)
+    study = run_study(data, tmp_path / "study", splits, seeds=(0,), base_config=cfg)
+    p = {k: v[0] for k, v in study["predictions"].items()}
+    assert BASE_TEXTURE in study["summary"]["naturalness"]
+    lm = Landmarks.from_dataset(ds)
+    feats = lm.features()
+    for sp in splits:
+        tr, _, te = split_trials(ds, replace(cfg, holdout_participants=sp.holdout_participants))
+        warp = WarpedMean().fit(ds.joints[tr])
+        # the nearest training motion by landmarks, and its deviation from the same warp
+        nearest = tr[np.argmin(((feats[te, None] - feats[None, tr]) ** 2).sum(-1), axis=1)]
+        deviation = ds.joints[nearest] - warp.predict(lm.subset(nearest))
+        np.testing.assert_allclose(p[BASE_TEXTURE][te],
+                                   warp.predict(lm.subset(te)) + 0.6 * deviation, atol=1e-5)
+        assert not np.allclose(p[BASE_TEXTURE][te], p[SELECTED][te], atol=1e-4)
+
+
+def test_duration_ceiling_separates_who_moves_from_how_each_trial_goes():
+    participant = np.repeat(["P1", "P2", "P3", "P4"], 5)
+    pace = np.repeat([1.0, 1.5, 2.0, 3.0], 5)             # each person their own pace, exactly
+    trials = SimpleNamespace(participant=participant,
+                             phase_durations_s=np.stack([pace, 2 * pace, pace], axis=1))
+    ceiling = duration_ceiling(trials)
+    for phase in ("reach", "drink"):
+        assert ceiling[phase]["between_share"] == pytest.approx(1.0)
+        assert ceiling[phase]["own_median_rel_error"] == 0.0      # knowing the person is exact
+        assert ceiling[phase]["others_median_rel_error"] > 0.3
+    noisy = SimpleNamespace(participant=participant, phase_durations_s=np.stack(
+        [np.tile([1.0, 2.0, 3.0, 4.0, 5.0], 4)] * 3, axis=1))     # everyone alike
+    assert duration_ceiling(noisy)["drink"]["between_share"] == pytest.approx(0.0, abs=1e-12)

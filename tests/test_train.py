@@ -244,3 +244,78 @@ def test_default_model_trains_on_its_knn_template(data, tmp_path):
     again = load_run(train(cfg, data, tmp_path / "tmpl2", progress=False))
     reach = ds.joints[ds.participant == "TOY004", :30]
     np.testing.assert_array_equal(run.generate(reach), again.generate(reach))   # same seed
+
+
+TINY_DEFAULT = TrainConfig(epochs=2, holdout_participants=("TOY004",),
+                           model_config={"channels": (3, 8, 4, 8, 3), "decoder_layers": 2,
+                                         "template": "knn-scaled", "dct_coefficients": 16})
+
+
+@pytest.fixture(scope="module")
+def other_task(tmp_path_factory):
+    """A second SYNTHETIC toy task of the same participants and one more (TOY005)."""
+    ds = toy_dataset(np.random.default_rng(8), n_participants=5, trials_per_participant=4)
+    return save_dataset(tmp_path_factory.mktemp("other") / "other.npz", **ds.arrays())
+
+
+def test_pretraining_sees_only_the_training_participants_and_initialises_the_model(
+        data, other_task, tmp_path):
+    from drinklib.learn.model import build_model
+    from drinklib.learn.train import NOT_PRETRAINED, PRETRAIN_DIR, initialise_from
+    from drinklib.prep.dataset import load_dataset
+    run_dir = train(replace(TINY_DEFAULT, pretrain_data=str(other_task)), data,
+                    tmp_path / "pre", progress=False)
+    run, pre = load_run(run_dir), load_run(run_dir / PRETRAIN_DIR)
+    ds, other = load_dataset(data), load_dataset(other_task)
+    training = set(ds.participant[run.training_index].tolist())
+    unseen = set(ds.participant.tolist()) - training        # validation and test participants
+    assert unseen and training
+    pre_seen = set(other.participant[np.concatenate([pre.record.training.array(),
+                                                     pre.record.validation.array()])].tolist())
+    assert pre_seen <= training and not pre_seen & unseen and "TOY005" not in pre_seen
+    # the pretrained weights, all but the normalisation and the template bank, start the model
+    fresh = build_model(run.record.model_config)
+    initialise_from(fresh, run_dir / PRETRAIN_DIR)
+    pretrained = torch.load(run_dir / PRETRAIN_DIR / "model.pt", weights_only=True)
+    for k, v in fresh.state_dict().items():
+        if k not in NOT_PRETRAINED:
+            torch.testing.assert_close(v, pretrained[k], rtol=0, atol=0)
+    scratch = train(TINY_DEFAULT, data, tmp_path / "scratch", progress=False)
+    reach = ds.joints[ds.participant == "TOY004", :30]
+    assert not np.array_equal(run.generate(reach), load_run(scratch).generate(reach))
+    assert run.record.train_config.pretrain_data == str(other_task)
+
+
+def test_pretraining_refuses_other_architectures_and_foreign_data(data, other_task, tmp_path):
+    from drinklib.learn.model import build_model
+    from drinklib.learn.train import PRETRAIN_DIR, initialise_from
+    run_dir = train(replace(TINY_DEFAULT, pretrain_data=str(other_task)), data,
+                    tmp_path / "pre", progress=False)
+    wider = replace(load_run(run_dir).record.model_config, channels=(3, 16, 4, 16, 3))
+    with pytest.raises(DataError, match="another architecture"):
+        initialise_from(build_model(wider), run_dir / PRETRAIN_DIR)
+    ds = toy_dataset(np.random.default_rng(9), n_participants=3, trials_per_participant=4)
+    arrays = ds.arrays() | {"participant": np.char.replace(ds.participant, "TOY", "OTH")}
+    foreign = save_dataset(tmp_path / "foreign.npz", **arrays)
+    with pytest.raises(DataError, match="no trials of the run's training participants"):
+        train(replace(TINY_DEFAULT, pretrain_data=str(foreign)), data, tmp_path / "f",
+              progress=False)
+    with pytest.raises(DataError, match="missing.npz"):
+        train(replace(TINY_DEFAULT, pretrain_data=str(tmp_path / "missing.npz")), data,
+              tmp_path / "m", progress=False)
+
+
+def test_resume_accepts_a_run_written_before_a_config_field_existed(run_dir, data, tmp_path):
+    import shutil
+    old = tmp_path / "old"
+    shutil.copytree(run_dir, old)
+    ck = torch.load(old / "checkpoint.pt", weights_only=True)
+    stored = json.loads(ck["train_config"])
+    del stored["pretrain_data"]                 # a run of the library before pretraining
+    ck["train_config"] = json.dumps(stored)
+    torch.save(ck, old / "checkpoint.pt")
+    log = (old / "log.csv").read_text()
+    train(CFG, data, old, resume=True, progress=False)       # finished: reused as it is
+    assert (old / "log.csv").read_text() == log
+    with pytest.raises(DataError, match="train config differs"):
+        train(replace(CFG, lr=0.5), data, old, resume=True, progress=False)

@@ -15,7 +15,9 @@ For every split (participant-grouped folds, or one synthetic bottle position hel
    (``LandmarkConfig.texture``) is chosen per split on its non-test participants only
    (:func:`select_texture`: leave-one-participant-out among them, seed 0, the rule of
    :func:`drinklib.learn.crossval.choose_texture`) and applied to its test drinks; the
-   generator without texture is reported beside (``NO_TEXTURE``).
+   generator without texture is reported beside (``NO_TEXTURE``), and so is its warped mean
+   plus the same share of the nearest training motion's deviation from the warped mean, without
+   anything learned (``BASE_TEXTURE``, :func:`warped_with_texture`).
 
 Reported (:func:`summarise_study`): MPJPE over the 150 frames and per phase (mean over
 participants of the per-participant mean, then mean and SD over seeds), the median relative
@@ -24,7 +26,7 @@ human ones (median and human IQR of ``n_speed_peaks``, ``sparc``, ``hysteresis_c
 :func:`drinklib.analysis.comparison.metrics_long`, raw output, no filtering; grouped
 discriminator accuracy from :func:`drinklib.analysis.comparison.discriminate_methods`), and the
 extrapolation curve: error against the distance of the test grasp from the nearest training
-grasp.
+grasp; and how much of the duration is who moves (:func:`duration_ceiling`).
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ from drinklib.prep.segmentation import mouth_frame
 
 SELECTED = "landmark generator (selected)"
 NO_TEXTURE = "landmark generator (selected, no texture)"
+BASE_TEXTURE = "warped mean + texture (no learned residual)"
 DURATION_ALPHAS = (None, 1.0, 10.0, 100.0)
 NATURALNESS = ("n_speed_peaks", "sparc", "hysteresis_closed_m2")
 
@@ -96,6 +99,20 @@ def select_texture(ds, config: LandmarkConfig, rng: np.random.Generator) -> dict
     trade = texture_tradeoff(ds, np.concatenate(index), np.concatenate(base)[None],
                              np.concatenate(offset)[None], rng)
     return {"chosen": choose_texture(trade), **trade}
+
+
+def warped_with_texture(model, lm: Landmarks, joints: np.ndarray, train_idx: np.ndarray,
+                        test_idx: np.ndarray, weight: float) -> np.ndarray:
+    """The generator's own warped mean plus ``weight`` times the nearest-landmark training
+    motion's deviation from the warped mean at its landmarks: texture without a learned part.
+
+    Returns (len(test_idx), 150, 4, 3) float64 metres, body frame (``BASE_TEXTURE``).
+    """
+    with torch.inference_mode():
+        nearest = train_idx[model.nearest_in_bank(lm.subset(test_idx)).numpy()]
+        base = model.base(lm.subset(test_idx)).double().numpy()
+        deviation = joints[nearest] - model.base(lm.subset(nearest)).double().numpy()
+    return base + weight * deviation
 
 
 def run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
@@ -177,6 +194,8 @@ def _run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
             put(preds, SELECTED, s, te, best[3].generate(lm.subset(te), weight), joints.shape)
             if weight:
                 put(preds, NO_TEXTURE, s, te, best[2], joints.shape)
+                put(preds, BASE_TEXTURE, s, te, warped_with_texture(best[3], lm, joints, tr, te,
+                                                                    weight), joints.shape)
             # Duration model: penalty chosen on the validation participants.
             f_tr, f_va = lm.subset(tr).features(), lm.subset(va).features()
             scores = {a: np.median(_rel(DurationModel(a).fit(f_tr, dur[tr]).predict(f_va),
@@ -247,6 +266,40 @@ def drink_paths(ds, predictions: dict, durations_s: np.ndarray | None = None) ->
     return out
 
 
+def duration_ceiling(ds) -> dict:
+    """How far any generator of durations can get without knowing who moves (per phase).
+
+    On the dataset's own trials, per phase (reach, drink): ``between_share``, the share of the
+    variance of log duration that lies between the participants' means; ``own_median``, the
+    median relative error of a trial's duration predicted by the median of the *same*
+    participant's other trials (an oracle that knows the person); ``others_median``, that of the
+    median of the other participants' trials (what a generator without person-specific input
+    can do at best, roughly).
+
+    Returns
+    -------
+    dict phase -> {``between_share``, ``own_median_rel_error``, ``others_median_rel_error``}.
+    """
+    dur = np.asarray(ds.phase_durations_s[:, :2], dtype=float)
+    parts = np.asarray(ds.participant)
+    out = {}
+    for j, phase in enumerate(("reach", "drink")):
+        log = np.log(dur[:, j])
+        means = {p: log[parts == p].mean() for p in np.unique(parts)}
+        between = np.var([means[p] for p in parts]) / max(np.var(log), 1e-300)
+        own, others = [], []
+        for i in range(len(dur)):
+            mine = (parts == parts[i]) & (np.arange(len(dur)) != i)
+            if mine.any():
+                own.append(abs(np.median(dur[mine, j]) / dur[i, j] - 1.0))
+            if (parts != parts[i]).any():
+                others.append(abs(np.median(dur[parts != parts[i], j]) / dur[i, j] - 1.0))
+        out[phase] = {"between_share": float(between),
+                      "own_median_rel_error": float(np.median(own)) if own else None,
+                      "others_median_rel_error": float(np.median(others)) if others else None}
+    return out
+
+
 def summarise_study(study: dict) -> dict:
     """The study's numbers (module docstring) as a JSON-ready dict."""
     ds = study["dataset"]
@@ -290,6 +343,7 @@ def summarise_study(study: dict) -> dict:
             "texture_selection": study.get("texture_selection", {}),
             "validation_mm_mean": {k: float(np.mean(v)) for k, v in study["validation_mm"].items()},
             "extrapolation": extrapolation_curve(study),
+            "duration_ceiling": duration_ceiling(ds),
             "splits": [{"name": sp.name, "holdout_participants": list(sp.holdout_participants),
                         "holdout_bottles": list(sp.holdout_bottles)} for sp in study["splits"]],
             "seeds": study["seeds"], "n_trials": len(ds),

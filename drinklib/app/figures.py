@@ -20,6 +20,10 @@ on the SYNTHETIC protocol (:func:`drinklib.app.workflows.default_run`, the setti
   mean and its 95 % interval (:func:`held_out_mpjpe`, from
   :func:`drinklib.learn.evaluate.evaluate_run`), of the run or of ``results_runs`` (e.g. a
   participant cross-fit on real data); the numbers in ``results_per_participant.json``.
+* ``accuracy_vs_naturalness`` -- with ``crossval_json`` (a ``drinklib crossval`` result): MPJPE
+  against the human-vs-method discriminator on unseen participants, the model's texture curve,
+  the k-NN template with the same texture, every other method
+  (:func:`drinklib.viz.evaluation_plots.tradeoff_figure`).
 * ``ur5e_drinking_meshcat.html`` -- the Fig. 1b motion animated in meshcat, titled and labelled.
 
 ``figures/README.md`` lists each file, what it shows, the command that made it and whether the
@@ -49,12 +53,14 @@ from drinklib.app.workflows import cached_landmark_run, default_run
 from drinklib.conventions import N_REACH
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_text
+from drinklib.learn.crossval import read_result
 from drinklib.learn.evaluate import errors_mm, evaluate_run
 from drinklib.learn.model import count_parameters
 from drinklib.learn.run import load_run
 from drinklib.prep.dataset import load_dataset
 from drinklib.robot.meshcat_view import MeshcatServer, save_static_html, show_trajectory
 from drinklib.viz import plots
+from drinklib.viz.evaluation_plots import tradeoff_figure
 
 DEFAULT_WORK_DIR = Path("outputs") / "figures_run"
 """Relative to the working directory (the repository root under ``make figures``)."""
@@ -339,7 +345,8 @@ def held_out_mpjpe(run_dirs, data_path) -> dict[str, dict[str, float]]:
 
 
 def make_figures(out_dir, run_dir=None, data_path=None, *, smoke: bool = False, seed: int = 0,
-                 work_dir=None, results_runs=None, results_data=None) -> list[FigureEntry]:
+                 work_dir=None, results_runs=None, results_data=None,
+                 crossval_json=None) -> list[FigureEntry]:
     """Write every figure and ``README.md`` (the index) into ``out_dir``.
 
     Parameters
@@ -359,12 +366,16 @@ def make_figures(out_dir, run_dir=None, data_path=None, *, smoke: bool = False, 
         participant cross-fit on UE-ADL); default ``[run_dir]``.
     results_data : Path, optional
         The dataset ``results_runs`` were trained on; default ``data_path``.
+    crossval_json : Path, optional
+        A ``crossval.json`` (:func:`drinklib.learn.crossval.crossval`): adds the accuracy /
+        naturalness figure. Read before any figure is made, so a bad file writes nothing.
 
     Returns
     -------
     list of FigureEntry, in index order.
     """
     torch.set_num_threads(1)
+    crossval_result = read_result(crossval_json) if crossval_json is not None else None
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     work = Path(work_dir) if work_dir else DEFAULT_WORK_DIR / ("smoke" if smoke else "full")
@@ -443,6 +454,16 @@ def make_figures(out_dir, run_dir=None, data_path=None, *, smoke: bool = False, 
                               f"participants ({results_path.name}, {len(runs)} run(s)).",
                               "SYNTHETIC" if results_tag.startswith("SYN") else "real (UE-ADL)",
                               start, width=1100, height=520))
+        if crossval_result is not None:
+            start = time.perf_counter()
+            synthetic_cv = crossval_result["data"].get("synthetic", True)
+            entries.append(_write(
+                tradeoff_figure(crossval_result), out, "accuracy_vs_naturalness",
+                "Accuracy against naturalness on unseen participants: MPJPE and the "
+                "human-vs-method discriminator of the model at each texture weight (same "
+                "weights), of the k-NN template with the same texture, and of every other "
+                f"method (`{Path(crossval_json)}`).",
+                "SYNTHETIC" if synthetic_cv else "real (UE-ADL)", start, width=1000, height=650))
     write_index(entries, out, run_dir=Path(run_dir), data_path=Path(data_path), smoke=smoke,
                 meshcat_html=meshcat_html, results_runs=runs, results_data=results_path)
     return entries

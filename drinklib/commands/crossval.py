@@ -7,6 +7,7 @@ from pathlib import Path
 
 from drinklib.commands.arguments import positive_int
 from drinklib.learn.crossval import crossval
+from drinklib.learn.run import TrainConfig
 
 
 def folds_argument(text: str) -> int | None:
@@ -32,7 +33,9 @@ def add_parser(subparsers) -> None:
                     "naturalness beside the human IQR and the grouped discriminator. Writes "
                     "OUT/crossval.json and OUT/crossval.md (the README table). With "
                     "--select-texture the model's texture weight is first chosen per fold on "
-                    "its training participants only (OUT/texture_selection.json and .md).")
+                    "its training participants only (OUT/texture_selection.json and .md). Runs "
+                    "already in OUT/runs of the same config and data are continued or reused, "
+                    "so an interrupted command picks up where it stopped.")
     p.add_argument("--data", required=True, type=Path, help="dataset .npz")
     p.add_argument("--out", required=True, type=Path, help="output directory")
     p.add_argument("--folds", type=folds_argument, default=None,
@@ -43,12 +46,18 @@ def add_parser(subparsers) -> None:
     p.add_argument("--select-texture", action="store_true",
                    help="choose the model's texture weight per fold by leave-one-participant-out "
                         "inside its training participants (seed 0) before the comparison")
+    p.add_argument("--pretrain-data", type=Path, default=None,
+                   help="dataset .npz of another arm task (e.g. drinklib preprocess --task comb): "
+                        "the default model is pretrained on its trials of each run's training "
+                        "participants first (TrainConfig.pretrain_data); the other learned "
+                        "methods are not")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    config = TrainConfig(pretrain_data=args.pretrain_data)
     result = crossval(args.data, args.out, folds=args.folds, seeds=args.seeds, jobs=args.jobs,
-                      select=args.select_texture)
+                      config=config, select=args.select_texture)
     if args.select_texture:
         print(f"texture chosen per fold: {result['model_texture']}")
     print(f"model MPJPE {result['model']['mpjpe_mm']:.1f} mm; "

@@ -27,6 +27,9 @@ def add_parser(subparsers) -> None:
                              "figure shows (default: --run / the default run)")
     parser.add_argument("--results-data", type=Path, default=None,
                         help="the dataset NPZ the --results-runs were trained on (default: --data)")
+    parser.add_argument("--crossval", type=Path, default=None, metavar="CROSSVAL_JSON",
+                        help="a drinklib crossval result (OUT/crossval.json): adds the accuracy "
+                             "vs naturalness figure (default: none)")
     parser.add_argument("--work", type=Path, default=None,
                         help="where the default run is trained (default: outputs/figures_run/"
                              "{smoke,full})")
@@ -46,7 +49,7 @@ def run(args) -> int:
     start = time.perf_counter()
     entries = make_figures(args.out, args.run, args.data, smoke=args.smoke, seed=args.seed,
                            work_dir=args.work, results_runs=results_runs,
-                           results_data=args.results_data)
+                           results_data=args.results_data, crossval_json=args.crossval)
     for e in entries:
         print(f"{e.png}  ({e.seconds:.1f} s, {e.data})")
     print(f"{len(entries)} figures and {args.out / 'README.md'} in {time.perf_counter() - start:.1f} s")

@@ -70,8 +70,8 @@ def add_parser(subparsers) -> None:
                    help="what the model is given: the observed reach (the paper's AR-STS-GCN), or "
                         "landmarks only (start, grasp, mouth, segment lengths -> all 150 frames "
                         "and the phase durations, drinklib.learn.landmarks); with landmarks "
-                        "--model, --config, --batch-size, --teacher-forcing, --device and "
-                        "--resume do not apply")
+                        "--model, --config, --batch-size, --teacher-forcing, --device, "
+                        "--pretrain-data and --resume do not apply")
     p.add_argument("--variant", choices=LANDMARK_VARIANTS, default=LandmarkConfig.variant,
                    help="landmark generator variant (--condition landmarks; chosen on validation "
                         "participants, see README)")
@@ -80,6 +80,10 @@ def add_parser(subparsers) -> None:
                         "BatchNorm and absolute-position output, MPJPE loss only; "
                         "drinklib.learn.run.paper_config) instead of the default model; "
                         "--config and the options above still override it")
+    p.add_argument("--pretrain-data", default=None,
+                   help="dataset .npz of another arm task (e.g. drinklib preprocess --task comb) "
+                        "to pretrain on first, using only its trials of this run's training "
+                        "participants (OUT/pretrain/) (default: none)")
     p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -94,6 +98,8 @@ def _field_error(name: str, value, default) -> str | None:
         return "a number" if not isinstance(default, (str, tuple, dict)) else None
     if name == "smooth_velocity":
         return None if value is None or isinstance(value, (int, float)) else "a number or null"
+    if name == "pretrain_data":
+        return None if value is None or isinstance(value, str) else "a path string or null"
     if name == "model_config":
         return None if value is None or isinstance(value, dict) else \
             "an object of ModelConfig fields or null"
@@ -150,7 +156,7 @@ def run(args) -> int:
     given = {"model": args.model, "seed": args.seed, "device": args.device, "epochs": args.epochs,
              "batch_size": args.batch_size, "lr": args.lr, "teacher_forcing": args.teacher_forcing,
              "holdout_participants": args.holdout_participants,
-             "holdout_bottles": args.holdout_bottles}
+             "holdout_bottles": args.holdout_bottles, "pretrain_data": args.pretrain_data}
     values |= {k: v for k, v in given.items() if v is not None}
     try:
         config = TrainConfig(**values)

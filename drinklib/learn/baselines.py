@@ -196,12 +196,19 @@ class KNNTemplate(Baseline):
         d = ((query[:, None, :] - bank[None]) ** 2).sum(axis=-1)
         return np.argsort(d, axis=1, kind="stable")
 
-    def predict(self, reach):
+    def predict(self, reach, texture: float = 0.0):
+        """(B, 120, V, 3) metres, body frame: the grasp pose plus the neighbours' mean
+        displacement, plus ``texture`` times the nearest neighbour's deviation from that mean
+        (the texture of :meth:`drinklib.learn.model.DrinkingModel.template`, without the learned
+        residual: 0 = the template, 1 = the nearest demonstration's displacement)."""
         reach = _check(reach, N_REACH, "reach")
         k = min(self.k_, len(self.disp_))
         idx = self._order(reach_features(reach), self.reach_)[:, :k]
         gain = arm_length(reach) if self.scaled else np.ones(len(reach))
-        return reach[:, -1:] + gain[:, None, None, None] * self.disp_[idx].mean(axis=1)
+        disp = self.disp_[idx].mean(axis=1)
+        if texture:
+            disp = disp + texture * (self.disp_[idx[:, 0]] - disp)
+        return reach[:, -1:] + gain[:, None, None, None] * disp
 
 
 class BodyScaledTemplate(Baseline):

@@ -22,7 +22,9 @@ Protocol (:func:`crossval`)
    discriminator (:func:`drinklib.analysis.comparison.discriminate_methods`, balanced accuracy).
 
 Outputs in ``out_dir``: ``crossval.json`` (everything, per-trial errors included),
-``crossval.md`` (the README table), and the run directories under ``runs/``.
+``crossval.md`` (the README table), and the run directories under ``runs/``; a run already
+there of the same config and data is continued where it stopped or reused when finished
+(training is deterministic, so the numbers do not change), one of another config is refused.
 
 Scaling out
 -----------
@@ -49,7 +51,7 @@ from drinklib.analysis.drink_paths import DrinkPath, drink_time
 from drinklib.conventions import N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
 from drinklib.errors import DataError
 from drinklib.fileio import write_file_set
-from drinklib.learn.baselines import fit_baselines
+from drinklib.learn.baselines import KNNTemplate, fit_baselines
 from drinklib.learn.run import TrainConfig, load_run, paper_config, simlpe_config
 from drinklib.learn.train import train
 from drinklib.prep.dataset import Split, load_dataset, participant_splits
@@ -80,6 +82,15 @@ def texture_parts(run, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray] | Non
     return base, run.generate(reach, texture=1.0) - base
 
 
+def _train_or_continue(config: TrainConfig, data_path, run_dir: Path) -> Path:
+    """Train ``run_dir``, or continue it where a run of the same config and data stopped (a
+    finished one is reused as it is): an interrupted cross-validation picks up its runs.
+    Training is deterministic, so either way the weights are the same; a run directory of
+    another config or dataset is refused (a ``DataError`` naming it)."""
+    return train(config, data_path, run_dir, progress=False,
+                 resume=(run_dir / "checkpoint.pt").is_file())
+
+
 def _job(data_path, out_dir: Path, split: Split, seed: int, methods: dict) -> dict:
     """Train every learned method on one split and seed; predict the split's test trials."""
     ds = load_dataset(data_path)
@@ -90,7 +101,7 @@ def _job(data_path, out_dir: Path, split: Split, seed: int, methods: dict) -> di
         cfg = replace(cfg, seed=seed, holdout_participants=split.holdout_participants,
                       holdout_bottles=split.holdout_bottles)
         run_dir = out_dir / "runs" / f"m{i}" / f"{split.name}_s{seed}"
-        run = load_run(train(cfg, data_path, run_dir, progress=False))
+        run = load_run(_train_or_continue(cfg, data_path, run_dir))
         preds[name] = run.generate(reach)
         if name == MODEL:
             train_index = run.training_index
@@ -98,10 +109,14 @@ def _job(data_path, out_dir: Path, split: Split, seed: int, methods: dict) -> di
     # One BLAS thread, as in a joblib worker: the baselines' linear algebra then gives the same
     # bits whether this job runs in-process (jobs=1) or in a worker process (jobs>1).
     with threadpool_limits(limits=1):
-        for name, b in fit_baselines(ds.joints[train_index],
-                                     groups=ds.participant[train_index]).items():
+        baselines = fit_baselines(ds.joints[train_index], groups=ds.participant[train_index])
+        for name, b in baselines.items():
             preds[name] = b.predict(reach)
-    return {"split": split.name, "seed": seed, "test": test, "preds": preds, "texture": texture}
+        template = preds[KNNTemplate.name]
+        template_texture = (template,
+                            baselines[KNNTemplate.name].predict(reach, texture=1.0) - template)
+    return {"split": split.name, "seed": seed, "test": test, "preds": preds, "texture": texture,
+            "template_texture": template_texture}
 
 
 def cluster_bootstrap_ci(diff_by_participant: np.ndarray, rng: np.random.Generator,
@@ -224,10 +239,15 @@ def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jo
     nat = _naturalness(ds, tested, {n: pred[n][0, tested] for n in names}, rng)
     tradeoff = None
     if all(r["texture"] is not None for r in results):
-        base, offset = (np.full((seeds, len(ds), 120, len(NODE_NAMES), 3), np.nan) for _ in "ab")
-        for r in results:
-            base[r["seed"], r["test"]], offset[r["seed"], r["test"]] = r["texture"]
-        tradeoff = texture_tradeoff(ds, tested, base[:, tested], offset[:, tested], rng)
+        tradeoff = texture_tradeoff(ds, tested, *_stacked_parts(results, "texture", seeds, ds,
+                                                                tested), rng)
+    # The same texture on the k-NN template (the best non-learned baseline on UE-ADL): is the
+    # learned residual still worth having once both are made equally human-like?
+    template_tradeoff = texture_tradeoff(
+        ds, tested, *_stacked_parts(results, "template_texture", seeds, ds, tested), rng)
+    if tradeoff is not None:
+        template_tradeoff["versus_model"] = paired_at_equal_texture(tradeoff, template_tradeoff,
+                                                                    rng)
     non_learned = [n for n in names if n not in methods and n != ENSEMBLE]
     best_baseline = min(non_learned, key=lambda n: accuracy[n]["mpjpe_mm"])
     result = {
@@ -246,6 +266,7 @@ def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jo
         / accuracy[best_baseline]["mpjpe_mm"],
         "model_texture": chosen or float(methods[MODEL].model_cfg().texture),
         "texture_tradeoff": tradeoff,
+        "template_texture_tradeoff": template_tradeoff,
         "per_trial_mm": {"trial_ids": ds.trial_ids[tested].tolist(),
                          **{n: e.tolist() for n, e in err.items()}},
     }
@@ -253,6 +274,16 @@ def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jo
     write_file_set(out_dir, {"crossval.json": json.dumps(result, indent=2),
                              "crossval.md": markdown_table(result)})
     return result
+
+
+def _stacked_parts(results: list, key: str, seeds: int, ds, tested: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Each job's ``(base, offset)`` under ``key`` gathered into two (seeds, len(tested), 120,
+    4, 3) arrays, metres, in the order of ``tested``."""
+    base, offset = (np.full((seeds, len(ds), N_DRINK, len(NODE_NAMES), 3), np.nan) for _ in "ab")
+    for r in results:
+        base[r["seed"], r["test"]], offset[r["seed"], r["test"]] = r[key]
+    return base[:, tested], offset[:, tested]
 
 
 def _naturalness(ds, index: np.ndarray, preds: dict, rng: np.random.Generator) -> dict:
@@ -270,6 +301,7 @@ def _naturalness(ds, index: np.ndarray, preds: dict, rng: np.random.Generator) -
                       for m in NATURALNESS}
         else:
             entry["discriminator_balanced_accuracy"] = disc[method].accuracy
+            entry["discriminator_ci95"] = [disc[method].ci_low, disc[method].ci_high]
         out[method] = entry
     return out
 
@@ -304,11 +336,41 @@ def texture_tradeoff(ds, index: np.ndarray, base: np.ndarray, offset: np.ndarray
     preds = {f"texture {t:g}": base + t * offset for t in grid}
     nat = _naturalness(ds, index, {n: p[0, :, -N_DRINK:] for n, p in preds.items()}, rng)
     rows = []
+    people = sorted(set(parts.tolist()))
     for t, (name, p) in zip(grid, preds.items()):
         err = 1000.0 * np.linalg.norm(p - true[None], axis=-1).mean(axis=(2, 3))   # (S, N)
-        rows.append({"texture": float(t), "mpjpe_mm": float(np.mean(
-            [err[:, parts == q].mean() for q in sorted(set(parts.tolist()))]))} | nat[name])
+        per = {q: float(err[:, parts == q].mean()) for q in people}
+        rows.append({"texture": float(t), "mpjpe_mm": float(np.mean(list(per.values()))),
+                     "per_participant_mm": per} | nat[name])
     return {"rows": rows, "human": nat["human"]}
+
+
+def paired_at_equal_texture(model: dict, other: dict, rng: np.random.Generator) -> list[dict]:
+    """The model against another generator at each texture weight of both trade-offs.
+
+    Parameters
+    ----------
+    model, other : :func:`texture_tradeoff` results over the same trials and grid.
+
+    Returns
+    -------
+    list of dict, one per weight: ``texture``, both ``mpjpe_mm``, ``diff_to_model_mm`` (other
+    minus model, mean over participants) with its cluster-bootstrap ``diff_ci95_mm``,
+    ``participants_model_better`` and the paired Wilcoxon ``wilcoxon_p`` across participants.
+    """
+    out = []
+    for a, b in zip(model["rows"], other["rows"]):
+        people = sorted(a["per_participant_mm"])
+        mine = np.array([a["per_participant_mm"][q] for q in people])
+        theirs = np.array([b["per_participant_mm"][q] for q in people])
+        diff = theirs - mine
+        out.append({"texture": a["texture"], "model_mpjpe_mm": a["mpjpe_mm"],
+                    "other_mpjpe_mm": b["mpjpe_mm"], "diff_to_model_mm": float(diff.mean()),
+                    "diff_ci95_mm": list(cluster_bootstrap_ci(diff, rng)),
+                    "participants_model_better": int((diff > 0).sum()),
+                    "wilcoxon_p": (float(stats.wilcoxon(theirs, mine).pvalue)
+                                   if np.any(diff != 0) else 1.0)})
+    return out
 
 
 def human_like(row: dict, human: dict, bar: float = DISCRIMINATOR_BAR) -> bool:
@@ -337,8 +399,8 @@ def _inner_job(data_path, out_dir: Path, split: Split, config: TrainConfig) -> d
     ds = load_dataset(data_path)
     cfg = replace(config, holdout_participants=split.holdout_participants,
                   holdout_bottles=split.holdout_bottles)
-    run = load_run(train(cfg, data_path, out_dir / "runs" / f"{split.name}_s{cfg.seed}",
-                         progress=False))
+    run = load_run(_train_or_continue(cfg, data_path,
+                                      out_dir / "runs" / f"{split.name}_s{cfg.seed}"))
     parts = texture_parts(run, ds.joints[split.test_index, :N_REACH])
     if parts is None:
         raise ValueError(f"model {cfg.model} with template 'none' has no texture to select")
@@ -398,6 +460,28 @@ def select_texture(data_path, out_dir, *, folds: int | None = None, jobs: int = 
     return result
 
 
+def read_result(path) -> dict:
+    """A ``crossval.json`` written by :func:`crossval`, checked for what the figures read.
+
+    Raises
+    ------
+    DataError
+        Missing or unreadable file, not JSON, or without ``model``, ``baselines`` and ``data``.
+    """
+    path = Path(path)
+    try:
+        result = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise DataError(path, f"cannot read it as JSON ({type(exc).__name__})",
+                        expected="a crossval.json written by drinklib crossval") from None
+    missing = [k for k in ("model", "baselines", "data") if not isinstance(result, dict)
+               or k not in result]
+    if missing:
+        raise DataError(path, f"lacks {missing}",
+                        expected="a crossval.json written by drinklib crossval")
+    return result
+
+
 def tradeoff_table(tradeoff: dict) -> str:
     """Markdown rows of a texture trade-off: weight, MPJPE and naturalness, human IQR first."""
     h = tradeoff["human"]
@@ -435,7 +519,7 @@ def markdown_table(result: dict) -> str:
     h = result["human"]
     cols = ["method", "MPJPE mm", "diff to model mm [95 % CI]", "Wilcoxon p",
             "participants model better", "speed peaks", "SPARC", "LDLJ", "hysteresis cm^2",
-            "discriminator bal. acc."]
+            "discriminator bal. acc. [95 % CI]"]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
 
     def iqr(m, f=1.0):
@@ -456,6 +540,8 @@ def markdown_table(result: dict) -> str:
                e["hysteresis_closed_m2_median"], e["discriminator_balanced_accuracy"]]
         nat = ["-" if v is None else f"{v * f:{fmt}}"
                for v, f, fmt in zip(nat, (1, 1, 1, 1e4, 1), (".1f", ".2f", ".2f", ".1f", ".3f"))]
+        if e.get("discriminator_ci95"):
+            nat[-1] += " [{:.2f}, {:.2f}]".format(*e["discriminator_ci95"])
         lines.append(f"| {e['name']} | {e['mpjpe_mm']:.1f} | " + " | ".join(stat) + " | "
                      + " | ".join(nat) + " |")
     p = result["protocol"]
@@ -467,7 +553,8 @@ def markdown_table(result: dict) -> str:
                f"seeds). Model / best non-learned baseline ({result['best_non_learned']}): "
                f"{result['ratio_to_best_non_learned']:.3f}. Naturalness on seed 0's raw drinks "
                "(hand node); discriminator: participant-grouped logistic regression, 0.5 = "
-               "indistinguishable from human.")
+               "indistinguishable from human; its CI: t-interval over the cross-validation "
+               "folds, averaged over the repeats.")
     table = caption + "\n\n" + "\n".join(lines) + "\n"
     if result.get("texture_tradeoff"):
         used = result["model_texture"]
@@ -476,10 +563,35 @@ def markdown_table(result: dict) -> str:
         table += (f"\nAccuracy against naturalness: the same model weights at each texture "
                   f"weight (the model above uses {used}).\n\n"
                   + tradeoff_table(result["texture_tradeoff"]))
+    if result.get("template_texture_tradeoff"):
+        best = (" (the best non-learned baseline here)"
+                if result["best_non_learned"] == KNNTemplate.name else "")
+        table += (f"\nThe same texture on the {KNNTemplate.name}{best}: its neighbours' mean "
+                  "plus the texture weight times the nearest neighbour's deviation from it "
+                  "(0 = the baseline above; no learned residual).\n\n"
+                  + tradeoff_table(result["template_texture_tradeoff"]))
+        versus = result["template_texture_tradeoff"].get("versus_model")
+        if versus:
+            table += ("\nThe learned residual at equal texture: the model against the "
+                      f"{KNNTemplate.name} with the same weight, paired by participant.\n\n"
+                      + equal_texture_table(versus, n_people))
     return table
+
+
+def equal_texture_table(rows: list[dict], n_people: int) -> str:
+    """Markdown rows of :func:`paired_at_equal_texture`."""
+    lines = ["| texture | model MPJPE mm | template MPJPE mm | template - model mm [95 % CI] | "
+             "participants model better | Wilcoxon p |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['texture']:g} | {r['model_mpjpe_mm']:.1f} | {r['other_mpjpe_mm']:.1f} "
+                     f"| {r['diff_to_model_mm']:+.1f} [{r['diff_ci95_mm'][0]:+.1f}, "
+                     f"{r['diff_ci95_mm'][1]:+.1f}] | {r['participants_model_better']}/{n_people} "
+                     f"| {r['wilcoxon_p']:.3g} |")
+    return "\n".join(lines) + "\n"
 
 
 __all__ = ["MODEL", "ENSEMBLE", "NATURALNESS", "TEXTURE_GRID", "DISCRIMINATOR_BAR",
            "learned_methods", "cluster_bootstrap_ci", "crossval", "markdown_table",
            "texture_parts", "texture_tradeoff", "human_like", "choose_texture", "select_texture",
-           "tradeoff_table", "texture_markdown"]
+           "tradeoff_table", "texture_markdown", "paired_at_equal_texture", "read_result",
+           "equal_texture_table"]

@@ -78,11 +78,11 @@ class LandmarkConfig:
     holdout_bottles : tuple of int
         Bottle grid indices never used (synthetic grid hold-out).
     texture : float
-        In [0, 1]: share of the nearest-landmark training motion's deviation from the warped
-        mean added at generation (:meth:`LandmarkGCN.generate`); 0 = the error-optimal average.
-        Default 0.6: the median of the weights the landmark study chose in the 4 UE-ADL
-        participant folds (0.8, 0.8, 0.4, 0.2), each on the fold's non-test participants only
-        (:func:`drinklib.analysis.landmark_study.select_texture`; README).
+        In [0, 1]: share of what the fitted generator misses of the nearest-landmark training
+        motion added at generation (:meth:`LandmarkGCN.generate`); 0 = the error-optimal
+        average. Default 0.45: the median of the weights the landmark study chose in the 4
+        UE-ADL participant folds (0.8, 0.5, 0.4, 0.2), each on the fold's non-test participants
+        only (:func:`drinklib.analysis.landmark_study.select_texture`; README).
     """
 
     variant: str = "gcn-dct-noembed"
@@ -98,7 +98,7 @@ class LandmarkConfig:
     val_fraction: float = 0.2
     holdout_participants: tuple = ()
     holdout_bottles: tuple = ()
-    texture: float = 0.6
+    texture: float = 0.45
 
     def __post_init__(self):
         self.holdout_participants = tuple(str(p) for p in self.holdout_participants)
@@ -156,7 +156,6 @@ def fit_generator(config: LandmarkConfig, ds: Dataset, train_idx, val_idx
     centred = joints[train_idx] - warp.mean
     model.set_statistics(warp, lm.features()[train_idx], float(np.sqrt(np.mean(
         np.sum(centred ** 2, axis=-1)))))
-    model.set_texture_bank(joints[train_idx], lm.subset(train_idx))
     watch = val_idx if len(val_idx) else train_idx
 
     def tensors(index):
@@ -177,6 +176,7 @@ def fit_generator(config: LandmarkConfig, ds: Dataset, train_idx, val_idx
     if config.variant == "ridge-dct":
         model.fit_ridge(base_tr, feat_tr, true_tr, config.ridge_alpha)
         model.eval()
+        model.set_texture_bank(joints[train_idx], lm.subset(train_idx))
         return model, [], 0, val_mm()
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr,
                                  weight_decay=config.weight_decay)
@@ -197,6 +197,7 @@ def fit_generator(config: LandmarkConfig, ds: Dataset, train_idx, val_idx
             break
     model.load_state_dict(best_state)
     model.eval()
+    model.set_texture_bank(joints[train_idx], lm.subset(train_idx))   # of the final weights
     return model, rows, best_epoch, best
 
 

@@ -119,6 +119,17 @@ class TrainConfig:
         Overrides of :class:`ModelConfig` fields (other than ``name``); None (default) = the
         validated architecture for ``model`` in ``DEFAULT_MODEL_CONFIG``
         (:meth:`model_overrides`).
+    pretrain_data : str or None
+        A dataset NPZ of another arm task (e.g. the combing-hair trials, ``drinklib preprocess
+        --task comb``) to pretrain on before the drinks: the same architecture is first trained
+        on its trials of this run's *training* participants only (``RUN/pretrain/``, a run
+        directory of its own) and its weights, all but the normalisation and the template bank,
+        initialise the drink model (:func:`drinklib.learn.train.train`). None (default): no
+        pretraining. With the 120 UE-ADL combing trials, on the training participants of the 4
+        folds (nested leave-one-participant-out, seed 0, 36 inner runs) the mean inner MPJPE
+        without texture went from 55.8 to 55.3 mm (lower in 4 of 4 folds); on the outer test
+        participants it was 54.0 against 53.6 mm with a discriminator of 0.882 against 0.781.
+        Off by default: it needs a second task of the same people, and did not carry over.
     """
 
     model: str = "stsgcn-oneshot"
@@ -142,8 +153,11 @@ class TrainConfig:
     device: str = "cpu"
     threads: int = 1
     model_config: dict | None = None
+    pretrain_data: str | None = None
 
     def __post_init__(self):
+        if self.pretrain_data is not None:
+            self.pretrain_data = str(self.pretrain_data)
         self.milestones = tuple(float(m) for m in self.milestones)
         self.holdout_participants = tuple(str(p) for p in self.holdout_participants)
         self.holdout_bottles = tuple(int(b) for b in self.holdout_bottles)
@@ -190,19 +204,19 @@ def paper_config(base: TrainConfig | None = None) -> TrainConfig:
     """Lee & Spiers' configuration: the autoregressive STS-GCN exactly as the reference network
     (BatchNorm, absolute-position output) trained on MPJPE alone (velocity weight 0) for 80
     epochs, with ``base``'s other settings, seed and hold-outs (``drinklib train
-    --paper-config``).
+    --paper-config``); no pretraining.
     """
     base = base or TrainConfig()
     return replace(base, model="ar-stsgcn", epochs=80, smooth_velocity=0.0,
-                   smooth_acceleration=0.0,
+                   smooth_acceleration=0.0, pretrain_data=None,
                    model_config={"norm": "batch", "residual_output": False})
 
 
 def simlpe_config(base: TrainConfig | None = None) -> TrainConfig:
     """The siMLPe peer (Guo et al. 2023) as published: frames out, no template, same data,
-    loss (MPJPE + ``base``'s velocity term) and trainer as ``base``."""
+    loss (MPJPE + ``base``'s velocity term) and trainer as ``base``, no pretraining."""
     base = base or TrainConfig()
-    return replace(base, model="simlpe", model_config={})
+    return replace(base, model="simlpe", model_config={}, pretrain_data=None)
 
 
 @dataclass(frozen=True)

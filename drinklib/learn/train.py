@@ -28,7 +28,11 @@ A run directory holds
 * ``checkpoint.pt`` — the last epoch's model, optimiser, scheduler, epoch, early-stopping state
   and every RNG state, for ``resume``.
 
-All five are written after every epoch as one set (:func:`drinklib.fileio.write_file_set`): they
+* ``pretrain/`` — with ``TrainConfig.pretrain_data``: the pretraining run on the other task's
+  trials of the training participants (:func:`pretrain`), a run directory of the same layout
+  whose weights initialise this one (:func:`initialise_from`).
+
+All five files are written after every epoch as one set (:func:`drinklib.fileio.write_file_set`): they
 always belong to the same epoch, and a kill or a full disk never leaves a partial set.
 
 Same seed, same data, same config -> bitwise identical weights on CPU (deterministic algorithms,
@@ -189,6 +193,62 @@ def template_config(mcfg: ModelConfig, ds: Dataset, train_idx: np.ndarray) -> Mo
     return replace(mcfg, template_trials=n, template_k=int(knn.k_))
 
 
+PRETRAIN_DIR = "pretrain"
+"""Sub-directory of a run that holds its pretraining run (``TrainConfig.pretrain_data``)."""
+NOT_PRETRAINED = ("scale", "bank_reach", "bank_drink")
+"""State-dict entries a pretrained model does not pass on: each task has its own normalisation
+and its own template bank (the drink model's neighbours must be drinks)."""
+
+
+def pretrain(config: TrainConfig, ds: Dataset, train_idx: np.ndarray, out_dir: Path,
+             resume: bool, progress: bool) -> Path:
+    """Train ``config``'s architecture on ``config.pretrain_data``'s trials of the training
+    participants of ``ds[train_idx]`` (all others held out, validation drawn among those
+    participants as usual); return the pretraining run directory ``out_dir/pretrain``.
+
+    Only training participants are used, so a run's validation and test participants stay
+    unseen in every task.
+
+    Raises
+    ------
+    DataError
+        The other dataset cannot be read, or shares no participant with the training trials.
+    """
+    other = load_dataset(config.pretrain_data)
+    training = set(ds.participant[train_idx].tolist())
+    if not training & set(other.participant.tolist()):
+        raise DataError(config.pretrain_data, "has no trials of the run's training participants "
+                        f"{sorted(training)}", column="participant",
+                        expected="trials of some of the same participants")
+    # Every other participant is the pretraining run's "test" set, so split_trials never lets
+    # it train or validate on them; held-out bottles stay held out too.
+    holdout = tuple(sorted(set(other.participant.tolist()) - training))
+    sub = replace(config, pretrain_data=None, holdout_participants=holdout)
+    run_dir = out_dir / PRETRAIN_DIR
+    train(sub, config.pretrain_data, run_dir, progress=progress,
+          resume=resume and (run_dir / "checkpoint.pt").exists())
+    return run_dir
+
+
+def initialise_from(model: DrinkingModel, run_dir: Path) -> None:
+    """Copy ``run_dir/model.pt``'s weights into ``model``, all but :data:`NOT_PRETRAINED`.
+
+    Raises
+    ------
+    DataError
+        The weights are of another architecture (other keys or shapes).
+    """
+    path = Path(run_dir) / "model.pt"
+    state = {k: v for k, v in load_torch_file(path).items() if k not in NOT_PRETRAINED}
+    own = model.state_dict()
+    wrong = sorted(k for k in state if k not in own or own[k].shape != state[k].shape)
+    missing = sorted(set(own) - set(state) - set(NOT_PRETRAINED))
+    if wrong or missing:
+        raise DataError(path, f"weights of another architecture (differs in {(wrong + missing)[:4]})",
+                        expected="a model of the same TrainConfig architecture")
+    model.load_state_dict(state, strict=False)
+
+
 @dataclass
 class TrainingState:
     """Where a run stands after an epoch (restored by :func:`_resume`).
@@ -229,6 +289,8 @@ def _train(config: TrainConfig, data_path, out_dir: Path, resume: bool, progress
     reach_tr, drink_tr = _tensors(ds.joints[train_idx], device)
     if mcfg.template != "none":
         model.set_template(reach_tr, drink_tr)
+    if config.pretrain_data is not None:
+        initialise_from(model, pretrain(config, ds, train_idx, out_dir, resume, progress))
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr,
                                  weight_decay=config.weight_decay)
     scheduler = torch.optim.lr_scheduler.MultiStepLR(optimiser, _milestones(config), config.gamma)
@@ -357,7 +419,9 @@ def _resume(out_dir, config, digest, model, optimiser, scheduler, generators,
     ckpt_path = out_dir / "checkpoint.pt"
     ck = load_torch_file(ckpt_path)
     try:
-        stored_cfg = json.loads(ck["train_config"])
+        # Through TrainConfig: a field added since the run was written takes its default.
+        stored_cfg = json.loads(json.dumps(_resume_key(TrainConfig.from_dict(
+            json.loads(ck["train_config"])))))
         if ck["data_hash"] != digest:
             raise DataError(ckpt_path, f"data hash {ck['data_hash'][:12]}... differs from the "
                                        f"dataset's {digest[:12]}...",

@@ -114,8 +114,9 @@ def tradeoff_figure(result: dict, *, bar: float = 0.75) -> go.Figure:
     Parameters
     ----------
     result : dict, a ``crossval.json`` (:func:`drinklib.learn.crossval.crossval`): the model's
-        ``texture_tradeoff`` rows are drawn as a line labelled with their texture weight, every
-        other method with a discriminator as one point, the model itself as a star.
+        ``texture_tradeoff`` rows are drawn as a line labelled with their texture weight, the
+        k-NN template's (``template_texture_tradeoff``) as a dotted one, every other method
+        with a discriminator as one point, the model itself as a star.
     bar : the discriminator bar drawn dashed (0.5 = indistinguishable from human).
 
     Returns
@@ -123,13 +124,17 @@ def tradeoff_figure(result: dict, *, bar: float = 0.75) -> go.Figure:
     plotly Figure; lower-left is better on both axes.
     """
     fig = go.Figure()
-    trade = result.get("texture_tradeoff")
-    if trade:
-        rows = trade["rows"]
-        fig.add_trace(go.Scatter(
-            x=[r["mpjpe_mm"] for r in rows], y=[r["discriminator_balanced_accuracy"] for r in rows],
-            mode="lines+markers+text", text=[f"{r['texture']:g}" for r in rows],
-            textposition="top right", name="model weights, texture weight"))
+    curves = (("texture_tradeoff", "model weights, texture weight", "bottom right", None),
+              ("template_texture_tradeoff", "k-NN template, texture weight (no learning)",
+               "middle right", "dot"))
+    for key, name, where, dash in curves:
+        if result.get(key):
+            rows = result[key]["rows"]
+            fig.add_trace(go.Scatter(
+                x=[r["mpjpe_mm"] for r in rows],
+                y=[r["discriminator_balanced_accuracy"] for r in rows],
+                mode="lines+markers+text", text=[f"{r['texture']:g}" for r in rows],
+                textposition=where, line={"dash": dash}, name=name))
     others = [e for e in result["baselines"].values()
               if e.get("discriminator_balanced_accuracy") is not None]
     fig.add_trace(go.Scatter(x=[e["mpjpe_mm"] for e in others],
