@@ -6,6 +6,7 @@ e.g. a full disk, to 4)."""
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 
@@ -42,6 +43,13 @@ class DataError(ValueError):
         self.row, self.column, self.sensor = row, column, sensor
         self.marker, self.frame, self.expected = marker, frame, expected
         super().__init__(self._format())
+
+    def __reduce__(self):
+        # Rebuilt from the fields when pickled (a joblib worker's error reaching the parent):
+        # the default would call DataError(message) and fail there.
+        return (partial(DataError, row=self.row, column=self.column, sensor=self.sensor,
+                        marker=self.marker, frame=self.frame, expected=self.expected),
+                (self.path, self.problem))
 
     def _format(self) -> str:
         place = []
@@ -82,6 +90,11 @@ class SafetyError(ValueError):
         self.frame, self.t, self.quantity = frame, t, quantity
         self.value, self.limit, self.unit = value, limit, unit
         super().__init__(message)
+
+    def __reduce__(self):
+        # As DataError: keep the fields across a process boundary.
+        return (partial(SafetyError, frame=self.frame, t=self.t, quantity=self.quantity,
+                        value=self.value, limit=self.limit, unit=self.unit), (str(self),))
 
     @classmethod
     def bound(cls, frame: int, t: float, quantity: str, value: float, limit: float, unit: str,

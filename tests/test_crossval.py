@@ -122,6 +122,16 @@ def test_crossval_reuses_its_finished_runs_and_refuses_another_config(result, tm
                                           model_config=BASE.model_config)}
     with pytest.raises(DataError, match="train config differs"):
         crossval(data, out, folds=2, seeds=2, jobs=1, methods=other)
+    with pytest.raises(DataError, match="train config differs"):     # from a worker process
+        crossval(data, out, folds=2, seeds=2, jobs=2, methods=other)
+
+
+def test_crossval_with_a_missing_pretraining_file_is_one_line(data, tmp_path, capsys):
+    code = main(["crossval", "--data", str(data), "--out", str(tmp_path / "o"), "--folds", "2",
+                 "--seeds", "1", "--jobs", "2", "--pretrain-data", str(tmp_path / "none.npz")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "none.npz: no such file" in err
+    assert not (tmp_path / "o" / "runs").exists()              # stopped before any job
 
 
 def test_cluster_bootstrap_ci():

@@ -91,6 +91,25 @@ def _train_or_continue(config: TrainConfig, data_path, run_dir: Path) -> Path:
                  resume=(run_dir / "checkpoint.pt").is_file())
 
 
+def _run_jobs(jobs: int, function, arguments: list) -> list:
+    """``function(*a)`` for each ``a`` of ``arguments`` in parallel (joblib); a ``DataError``
+    in a job comes back as a value and is raised here once every job has ended, so the pool
+    shuts down normally and the command ends on the error's one line (an aborted pool makes
+    Python's resource tracker print warnings about leaked semaphores at exit)."""
+    results = Parallel(n_jobs=jobs)(delayed(_captured)(function, a) for a in arguments)
+    for r in results:
+        if isinstance(r, DataError):
+            raise r
+    return results
+
+
+def _captured(function, arguments):
+    try:
+        return function(*arguments)
+    except DataError as exc:
+        return exc
+
+
 def _job(data_path, out_dir: Path, split: Split, seed: int, methods: dict) -> dict:
     """Train every learned method on one split and seed; predict the split's test trials."""
     ds = load_dataset(data_path)
@@ -194,6 +213,9 @@ def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jo
         raise ValueError(f"methods {list(methods)} lack {MODEL!r}")
     if seeds < 1:
         raise DataError(data_path, f"seeds {seeds}", expected="at least 1 seed")
+    for cfg in methods.values():   # a bad pretraining file stops here, before any job starts
+        if cfg.pretrain_data is not None:
+            load_dataset(cfg.pretrain_data)
     splits = participant_splits(ds, folds)
     chosen = None
     if select:
@@ -201,8 +223,7 @@ def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jo
                                    config=methods[MODEL], seed=seed)
         chosen = {f["name"]: f["chosen"] for f in selection["folds"]}
     work = [(s, k) for k in range(seeds) for s in splits]
-    results = Parallel(n_jobs=jobs)(delayed(_job)(data_path, out_dir, s, k, methods)
-                                    for s, k in work)
+    results = _run_jobs(jobs, _job, [(data_path, out_dir, s, k, methods) for s, k in work])
     if chosen is not None:
         for r in results:           # the same weights, the split's own texture weight
             base, offset = r["texture"]
@@ -435,8 +456,8 @@ def select_texture(data_path, out_dir, *, folds: int | None = None, jobs: int = 
             work.append((o, Split(name=f"{o.name}-{q}",
                                   holdout_participants=tuple(sorted((*o.holdout_participants, q))),
                                   test_index=np.flatnonzero(ds.participant == q))))
-    results = Parallel(n_jobs=jobs)(delayed(_inner_job)(data_path, out_dir, inner, config)
-                                    for _, inner in work)
+    results = _run_jobs(jobs, _inner_job, [(data_path, out_dir, inner, config)
+                                           for _, inner in work])
     rng = np.random.default_rng(seed)
     per_fold = []
     for o in outer:
