@@ -148,6 +148,10 @@ def test_learned_methods_and_cli(data, tmp_path, capsys):
     paper = methods["ar-stsgcn (paper config)"]
     assert paper.model == "ar-stsgcn" and paper.velocity_weight() == 0.0
     assert paper.model_cfg().norm == "batch" and not paper.model_cfg().residual_output
+    pretrained = learned_methods(TrainConfig(pretrain_data="comb.npz"))
+    assert pretrained[MODEL].pretrain_data == "comb.npz"       # only the default model pretrains
+    assert pretrained["ar-stsgcn (paper config)"].pretrain_data is None
+    assert pretrained["simlpe (peer)"].pretrain_data is None
     assert main(["crossval", "--data", str(tmp_path / "none.npz"), "--out",
                  str(tmp_path / "o")]) == 2
     assert "none.npz" in capsys.readouterr().err
