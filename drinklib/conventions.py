@@ -54,3 +54,7 @@ TASK_EVENT_NAMES = {"drink": EVENT_NAMES, "comb": COMB_EVENT_NAMES}
 """Task -> its event names. Every task fills the same contract: event 0 -> 1 is the reach
 (``N_REACH`` samples), 1 -> 3 the main movement (``N_DRINK``), 3 -> 4 the return (``N_RETURN``);
 event 2 marks the middle of the main movement."""
+
+DISCRIMINATOR_BAR = 0.75
+"""Balanced accuracy of the participant-grouped human-vs-generated discriminator at or under which
+generated motions count as human-like (issue 9's bar; 0.5 = indistinguishable)."""

@@ -50,7 +50,7 @@ from drinklib.learn.landmark_train import LandmarkConfig, fit_generator, load_la
 from drinklib.learn.landmarks import (HAND, VARIANTS, DurationModel, Landmarks,
                                       fit_landmark_baselines)
 from drinklib.learn.run import TrainConfig, load_run
-from drinklib.learn.train import train
+from drinklib.learn.train import train_or_continue
 from drinklib.prep.dataset import load_dataset, split_trials
 from drinklib.prep.segmentation import mouth_frame
 
@@ -210,11 +210,9 @@ def _run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
                              "val_mm": best[1], "duration_alpha": alpha, "texture": weight})
             reach_run = None
             if proxy_epochs:
-                run_dir = out_dir / "proxy_runs" / f"{sp.name}_seed{seed}"
-                if not (run_dir / "model.pt").is_file():
-                    train(TrainConfig(seed=seed, epochs=proxy_epochs, **over), data_path, run_dir,
-                          progress=progress)
-                reach_run = load_run(run_dir)
+                reach_run = load_run(train_or_continue(
+                    TrainConfig(seed=seed, epochs=proxy_epochs, **over), data_path,
+                    out_dir / "proxy_runs" / f"{sp.name}_seed{seed}", progress=progress))
             for name, b in fit_landmark_baselines(joints[fit], lm.subset(fit), reach_run).items():
                 put(preds, name, s, te, b.predict(lm.subset(te)), joints.shape)
             if progress:

@@ -48,12 +48,12 @@ from threadpoolctl import threadpool_limits
 
 from drinklib.analysis.comparison import discriminate_methods, metrics_long
 from drinklib.analysis.drink_paths import DrinkPath, drink_time
-from drinklib.conventions import N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
+from drinklib.conventions import DISCRIMINATOR_BAR, N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
 from drinklib.errors import DataError
 from drinklib.fileio import write_file_set
 from drinklib.learn.baselines import KNNTemplate, fit_baselines
 from drinklib.learn.run import TrainConfig, load_run, paper_config, simlpe_config
-from drinklib.learn.train import train
+from drinklib.learn.train import train_or_continue
 from drinklib.prep.dataset import Split, load_dataset, participant_splits
 from drinklib.prep.segmentation import mouth_frame
 
@@ -80,15 +80,6 @@ def texture_parts(run, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray] | Non
         return None
     base = run.generate(reach, texture=0.0)
     return base, run.generate(reach, texture=1.0) - base
-
-
-def _train_or_continue(config: TrainConfig, data_path, run_dir: Path) -> Path:
-    """Train ``run_dir``, or continue it where a run of the same config and data stopped (a
-    finished one is reused as it is): an interrupted cross-validation picks up its runs.
-    Training is deterministic, so either way the weights are the same; a run directory of
-    another config or dataset is refused (a ``DataError`` naming it)."""
-    return train(config, data_path, run_dir, progress=False,
-                 resume=(run_dir / "checkpoint.pt").is_file())
 
 
 def _run_jobs(jobs: int, function, arguments: list) -> list:
@@ -120,7 +111,7 @@ def _job(data_path, out_dir: Path, split: Split, seed: int, methods: dict) -> di
         cfg = replace(cfg, seed=seed, holdout_participants=split.holdout_participants,
                       holdout_bottles=split.holdout_bottles)
         run_dir = out_dir / "runs" / f"m{i}" / f"{split.name}_s{seed}"
-        run = load_run(_train_or_continue(cfg, data_path, run_dir))
+        run = load_run(train_or_continue(cfg, data_path, run_dir))
         preds[name] = run.generate(reach)
         if name == MODEL:
             train_index = run.training_index
@@ -250,12 +241,7 @@ def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jo
                "mpjpe_mm_per_seed": [float(e.mean()) for e in err[n]],
                "per_participant_mm": dict(zip(people, map(float, per_part[n])))}
         if n != MODEL:
-            diff = per_part[n] - per_part[MODEL]
-            row["diff_to_model_mm"] = float(diff.mean())
-            row["diff_ci95_mm"] = list(cluster_bootstrap_ci(diff, rng))
-            row["participants_model_better"] = int((diff > 0).sum())
-            row["wilcoxon_p"] = (float(stats.wilcoxon(per_part[n], per_part[MODEL]).pvalue)
-                                 if np.any(diff != 0) else 1.0)
+            row |= paired_to_model(per_part[n], per_part[MODEL], rng)
         accuracy[n] = row
     nat = _naturalness(ds, tested, {n: pred[n][0, tested] for n in names}, rng)
     tradeoff = None
@@ -329,8 +315,6 @@ def _naturalness(ds, index: np.ndarray, preds: dict, rng: np.random.Generator) -
 
 TEXTURE_GRID = (0.0, 0.2, 0.4, 0.5, 0.6, 0.8, 1.0)
 """Texture weights traced by :func:`texture_tradeoff` (``ModelConfig.texture``)."""
-DISCRIMINATOR_BAR = 0.75
-"""Balanced accuracy at or under which generated drinks count as human-like (issue 9's bar)."""
 
 
 def texture_tradeoff(ds, index: np.ndarray, base: np.ndarray, offset: np.ndarray,
@@ -375,23 +359,39 @@ def paired_at_equal_texture(model: dict, other: dict, rng: np.random.Generator) 
 
     Returns
     -------
-    list of dict, one per weight: ``texture``, both ``mpjpe_mm``, ``diff_to_model_mm`` (other
-    minus model, mean over participants) with its cluster-bootstrap ``diff_ci95_mm``,
-    ``participants_model_better`` and the paired Wilcoxon ``wilcoxon_p`` across participants.
+    list of dict, one per weight: ``texture``, ``model_mpjpe_mm``, ``other_mpjpe_mm`` and the
+    statistics of :func:`paired_to_model`.
     """
     out = []
     for a, b in zip(model["rows"], other["rows"]):
         people = sorted(a["per_participant_mm"])
         mine = np.array([a["per_participant_mm"][q] for q in people])
         theirs = np.array([b["per_participant_mm"][q] for q in people])
-        diff = theirs - mine
         out.append({"texture": a["texture"], "model_mpjpe_mm": a["mpjpe_mm"],
-                    "other_mpjpe_mm": b["mpjpe_mm"], "diff_to_model_mm": float(diff.mean()),
-                    "diff_ci95_mm": list(cluster_bootstrap_ci(diff, rng)),
-                    "participants_model_better": int((diff > 0).sum()),
-                    "wilcoxon_p": (float(stats.wilcoxon(theirs, mine).pvalue)
-                                   if np.any(diff != 0) else 1.0)})
+                    "other_mpjpe_mm": b["mpjpe_mm"]} | paired_to_model(theirs, mine, rng))
     return out
+
+
+def paired_to_model(other_mm: np.ndarray, model_mm: np.ndarray, rng: np.random.Generator
+                    ) -> dict:
+    """Another method against the model, paired by participant.
+
+    Parameters
+    ----------
+    other_mm, model_mm : ndarray (P,), per-participant MPJPE (mm) in the same participant order.
+
+    Returns
+    -------
+    dict: ``diff_to_model_mm`` (other minus model, mean over participants), its cluster-bootstrap
+    ``diff_ci95_mm``, ``participants_model_better`` and the paired Wilcoxon ``wilcoxon_p``
+    (1 when the two agree everywhere).
+    """
+    diff = other_mm - model_mm
+    return {"diff_to_model_mm": float(diff.mean()),
+            "diff_ci95_mm": list(cluster_bootstrap_ci(diff, rng)),
+            "participants_model_better": int((diff > 0).sum()),
+            "wilcoxon_p": (float(stats.wilcoxon(other_mm, model_mm).pvalue)
+                           if np.any(diff != 0) else 1.0)}
 
 
 def human_like(row: dict, human: dict, bar: float = DISCRIMINATOR_BAR) -> bool:
@@ -420,7 +420,7 @@ def _inner_job(data_path, out_dir: Path, split: Split, config: TrainConfig) -> d
     ds = load_dataset(data_path)
     cfg = replace(config, holdout_participants=split.holdout_participants,
                   holdout_bottles=split.holdout_bottles)
-    run = load_run(_train_or_continue(cfg, data_path,
+    run = load_run(train_or_continue(cfg, data_path,
                                       out_dir / "runs" / f"{split.name}_s{cfg.seed}"))
     parts = texture_parts(run, ds.joints[split.test_index, :N_REACH])
     if parts is None:
@@ -614,5 +614,6 @@ def equal_texture_table(rows: list[dict], n_people: int) -> str:
 __all__ = ["MODEL", "ENSEMBLE", "NATURALNESS", "TEXTURE_GRID", "DISCRIMINATOR_BAR",
            "learned_methods", "cluster_bootstrap_ci", "crossval", "markdown_table",
            "texture_parts", "texture_tradeoff", "human_like", "choose_texture", "select_texture",
-           "tradeoff_table", "texture_markdown", "paired_at_equal_texture", "read_result",
+           "tradeoff_table", "texture_markdown", "paired_at_equal_texture", "paired_to_model",
+           "read_result",
            "equal_texture_table"]

@@ -176,6 +176,17 @@ def train(config: TrainConfig, data_path, out_dir, *, resume: bool = False,
         torch.set_num_threads(threads)
 
 
+def train_or_continue(config: TrainConfig, data_path, run_dir, *, progress: bool = False
+                      ) -> Path:
+    """:func:`train` into ``run_dir``, or continue there where a run of the same config and data
+    stopped (a finished one is reused as it is), so an interrupted study picks up its runs.
+    Training is deterministic, so either way the weights are the same; a run directory of
+    another config or dataset is refused (a ``DataError`` naming it)."""
+    run_dir = Path(run_dir)
+    return train(config, data_path, run_dir, progress=progress,
+                 resume=(run_dir / "checkpoint.pt").is_file())
+
+
 def template_config(mcfg: ModelConfig, ds: Dataset, train_idx: np.ndarray) -> ModelConfig:
     """``mcfg`` with its template bank size and neighbour count set from the training trials.
 

@@ -14,7 +14,7 @@ import numpy as np
 import plotly.graph_objects as go
 from matplotlib.figure import Figure
 
-from drinklib.conventions import NODE_NAMES
+from drinklib.conventions import DISCRIMINATOR_BAR, NODE_NAMES
 from drinklib.fileio import atomic_write
 from drinklib.prep.segmentation import mouth_frame
 from drinklib.viz.plots import layout_3d
@@ -108,7 +108,7 @@ def trajectory_figure(true: np.ndarray, preds: dict, reach: np.ndarray, *, title
     return layout_3d(fig, title=title, frame="body frame (x forward, y left, z up)")
 
 
-def tradeoff_figure(result: dict, *, bar: float = 0.75) -> go.Figure:
+def tradeoff_figure(result: dict, *, bar: float = DISCRIMINATOR_BAR) -> go.Figure:
     """Accuracy against naturalness: MPJPE (x) and discriminator balanced accuracy (y).
 
     Parameters
