@@ -15,13 +15,13 @@ import threading
 import traceback
 
 from drinklib import __version__
-from drinklib.commands import (crossval, demo, evaluate, figures, generate, metrics, preprocess,
-                               retarget, synth, train)
+from drinklib.commands import (crossval, demo, evaluate, figures, generate, headroom, metrics,
+                               preprocess, retarget, synth, train)
 from drinklib.errors import DataError, SafetyError
 from drinklib.fileio import TERMINATION_REQUESTED, request_termination
 
-COMMANDS = (demo, synth, preprocess, train, evaluate, generate, crossval, retarget, metrics,
-            figures)
+COMMANDS = (demo, synth, preprocess, train, evaluate, generate, crossval, headroom, retarget,
+            metrics, figures)
 
 
 class DefaultsHelpFormatter(argparse.ArgumentDefaultsHelpFormatter):

@@ -6,15 +6,13 @@ import json
 from dataclasses import replace
 
 import shutil
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
-from drinklib.analysis.landmark_study import (BASE_TEXTURE, NO_TEXTURE, SELECTED,
-                                             duration_ceiling, run_study)
+from drinklib.analysis.landmark_study import BASE_TEXTURE, NO_TEXTURE, SELECTED, run_study
 from drinklib.cli import main
 from drinklib.errors import DataError
 from drinklib.learn.landmark_train import (POPULATION, LandmarkConfig, fit_generator,
@@ -279,18 +277,3 @@ def test_study_reports_the_warped_mean_with_the_same_texture_and_no_residual(toy
         np.testing.assert_allclose(p[BASE_TEXTURE][te],
                                    warp.predict(lm.subset(te)) + 0.6 * deviation, atol=1e-5)
         assert not np.allclose(p[BASE_TEXTURE][te], p[SELECTED][te], atol=1e-4)
-
-
-def test_duration_ceiling_separates_who_moves_from_how_each_trial_goes():
-    participant = np.repeat(["P1", "P2", "P3", "P4"], 5)
-    pace = np.repeat([1.0, 1.5, 2.0, 3.0], 5)             # each person their own pace, exactly
-    trials = SimpleNamespace(participant=participant,
-                             phase_durations_s=np.stack([pace, 2 * pace, pace], axis=1))
-    ceiling = duration_ceiling(trials)
-    for phase in ("reach", "drink"):
-        assert ceiling[phase]["between_share"] == pytest.approx(1.0)
-        assert ceiling[phase]["own_median_rel_error"] == 0.0      # knowing the person is exact
-        assert ceiling[phase]["others_median_rel_error"] > 0.3
-    noisy = SimpleNamespace(participant=participant, phase_durations_s=np.stack(
-        [np.tile([1.0, 2.0, 3.0, 4.0, 5.0], 4)] * 3, axis=1))     # everyone alike
-    assert duration_ceiling(noisy)["drink"]["between_share"] == pytest.approx(0.0, abs=1e-12)

@@ -227,6 +227,21 @@ def test_crossval_disk_full_writes_no_table_without_its_json(tmp_path, monkeypat
         not _leftovers(tmp_path), sorted(left)
 
 
+def test_headroom_disk_full_writes_no_table_without_its_json(tmp_path, monkeypatch, capsys):
+    data = save_dataset(tmp_path / "toy.npz", **toy_dataset(
+        np.random.default_rng(3), n_participants=4, trials_per_participant=3).arrays())
+
+    def argv(out):
+        return ["headroom", "--data", str(data), "--out", str(out), "--sizes", "2", "--draws", "1"]
+
+    n = _writes(monkeypatch, argv(tmp_path / "ok"))
+    assert set(_files(tmp_path / "ok")) == {"headroom.json", "headroom.md"}
+    for k in _checkpoints(n):
+        out = tmp_path / f"full{k}"
+        _disk_full_at(monkeypatch, capsys, k, argv(out))
+        assert not _files(out) and not _leftovers(tmp_path), (k, sorted(_files(out)))
+
+
 def _synth_argv(out, bottles=1, demos=2):
     return ["synth", "--out", str(out), "--participants", "1", "--bottles", str(bottles),
             "--demos", str(demos)]

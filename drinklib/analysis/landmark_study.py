@@ -26,7 +26,8 @@ human ones (median and human IQR of ``n_speed_peaks``, ``sparc``, ``hysteresis_c
 :func:`drinklib.analysis.comparison.metrics_long`, raw output, no filtering; grouped
 discriminator accuracy from :func:`drinklib.analysis.comparison.discriminate_methods`), and the
 extrapolation curve: error against the distance of the test grasp from the nearest training
-grasp; and how much of the duration is who moves (:func:`duration_ceiling`).
+grasp; and how much of the duration is who moves
+(:func:`drinklib.analysis.headroom.duration_ceiling`).
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ import torch
 
 from drinklib.analysis.comparison import discriminate_methods, metrics_long, summary_table
 from drinklib.analysis.drink_paths import DrinkPath, drink_time
+from drinklib.analysis.headroom import duration_ceiling
 from drinklib.conventions import N_REACH, N_SAMPLES
 from drinklib.errors import DataError
 from drinklib.fileio import write_file_set
@@ -261,40 +263,6 @@ def drink_paths(ds, predictions: dict, durations_s: np.ndarray | None = None) ->
                 continue
             out.append(DrinkPath(method=method, positions=p[N_REACH - 1:, HAND],
                                  split=int(mouth_frame(p[:, HAND])) - (N_REACH - 1), **common))
-    return out
-
-
-def duration_ceiling(ds) -> dict:
-    """How far any generator of durations can get without knowing who moves (per phase).
-
-    On the dataset's own trials, per phase (reach, drink): ``between_share``, the share of the
-    variance of log duration that lies between the participants' means; ``own_median``, the
-    median relative error of a trial's duration predicted by the median of the *same*
-    participant's other trials (an oracle that knows the person); ``others_median``, that of the
-    median of the other participants' trials (what a generator without person-specific input
-    can do at best, roughly).
-
-    Returns
-    -------
-    dict phase -> {``between_share``, ``own_median_rel_error``, ``others_median_rel_error``}.
-    """
-    dur = np.asarray(ds.phase_durations_s[:, :2], dtype=float)
-    parts = np.asarray(ds.participant)
-    out = {}
-    for j, phase in enumerate(("reach", "drink")):
-        log = np.log(dur[:, j])
-        means = {p: log[parts == p].mean() for p in np.unique(parts)}
-        between = np.var([means[p] for p in parts]) / max(np.var(log), 1e-300)
-        own, others = [], []
-        for i in range(len(dur)):
-            mine = (parts == parts[i]) & (np.arange(len(dur)) != i)
-            if mine.any():
-                own.append(abs(np.median(dur[mine, j]) / dur[i, j] - 1.0))
-            if (parts != parts[i]).any():
-                others.append(abs(np.median(dur[parts != parts[i], j]) / dur[i, j] - 1.0))
-        out[phase] = {"between_share": float(between),
-                      "own_median_rel_error": float(np.median(own)) if own else None,
-                      "others_median_rel_error": float(np.median(others)) if others else None}
     return out
 
 

@@ -82,7 +82,7 @@ def texture_parts(run, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray] | Non
     return base, run.generate(reach, texture=1.0) - base
 
 
-def _run_jobs(jobs: int, function, arguments: list) -> list:
+def run_jobs(jobs: int, function, arguments: list) -> list:
     """``function(*a)`` for each ``a`` of ``arguments`` in parallel (joblib); a ``DataError``
     in a job comes back as a value and is raised here once every job has ended, so the pool
     shuts down normally and the command ends on the error's one line (an aborted pool makes
@@ -214,7 +214,7 @@ def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jo
                                    config=methods[MODEL], seed=seed)
         chosen = {f["name"]: f["chosen"] for f in selection["folds"]}
     work = [(s, k) for k in range(seeds) for s in splits]
-    results = _run_jobs(jobs, _job, [(data_path, out_dir, s, k, methods) for s, k in work])
+    results = run_jobs(jobs, _job, [(data_path, out_dir, s, k, methods) for s, k in work])
     if chosen is not None:
         for r in results:           # the same weights, the split's own texture weight
             base, offset = r["texture"]
@@ -456,7 +456,7 @@ def select_texture(data_path, out_dir, *, folds: int | None = None, jobs: int = 
             work.append((o, Split(name=f"{o.name}-{q}",
                                   holdout_participants=tuple(sorted((*o.holdout_participants, q))),
                                   test_index=np.flatnonzero(ds.participant == q))))
-    results = _run_jobs(jobs, _inner_job, [(data_path, out_dir, inner, config)
+    results = run_jobs(jobs, _inner_job, [(data_path, out_dir, inner, config)
                                            for _, inner in work])
     rng = np.random.default_rng(seed)
     per_fold = []
@@ -615,5 +615,4 @@ __all__ = ["MODEL", "ENSEMBLE", "NATURALNESS", "TEXTURE_GRID", "DISCRIMINATOR_BA
            "learned_methods", "cluster_bootstrap_ci", "crossval", "markdown_table",
            "texture_parts", "texture_tradeoff", "human_like", "choose_texture", "select_texture",
            "tradeoff_table", "texture_markdown", "paired_at_equal_texture", "paired_to_model",
-           "read_result",
-           "equal_texture_table"]
+           "read_result", "run_jobs", "equal_texture_table"]

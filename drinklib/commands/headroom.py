@@ -1,0 +1,58 @@
+"""``drinklib headroom``: what the data allow on unseen people -- oracles and a learning curve."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from drinklib.analysis.headroom import CURVE_SIZES, headroom
+from drinklib.commands.arguments import positive_int
+from drinklib.conventions import ACCURACY_BAR
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "headroom", help="oracles and a participant learning curve: how far any generator can "
+                         "get on people it never saw",
+        description="Leave-one-participant-out oracles beside the plain baselines (the person's "
+                    "own other trials; the single drink and the convex mixture of the other "
+                    "people's drinks closest to the truth, in hindsight), the duration ceiling, "
+                    "and the error on each held-out participant against the number of training "
+                    "participants (templates, warped mean and, with --model-epochs / "
+                    "--landmark-epochs, the default model and landmark generator), with each "
+                    "learned method's ratio to its best non-learned baseline extrapolated in "
+                    "log(people). Writes OUT/headroom.json and OUT/headroom.md; "
+                    "the model's runs go to OUT/runs and are reused when finished.")
+    p.add_argument("--data", required=True, type=Path, help="dataset .npz")
+    p.add_argument("--out", required=True, type=Path, help="output directory")
+    p.add_argument("--sizes", type=positive_int, nargs="*", default=list(CURVE_SIZES),
+                   help="training participants per learning-curve fit (none: oracles only)")
+    p.add_argument("--draws", type=positive_int, default=2,
+                   help="random subsets of the other participants per size")
+    p.add_argument("--model-epochs", type=positive_int, default=None,
+                   help="also train the default model on each subset for this many epochs")
+    p.add_argument("--landmark-epochs", type=positive_int, default=None,
+                   help="also train the default landmark generator on each subset for this "
+                        "many epochs")
+    p.add_argument("--seed", type=int, default=0, help="subsets and model training seed")
+    p.add_argument("--jobs", type=positive_int, default=1, help="parallel processes (joblib)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    result = headroom(args.data, args.out, sizes=args.sizes, draws=args.draws,
+                      model_epochs=args.model_epochs, landmark_epochs=args.landmark_epochs,
+                      seed=args.seed, jobs=args.jobs)
+    for key, rows in result["oracles"].items():
+        if key == "durations":
+            continue
+        for method, row in rows.items():
+            print(f"{key}: {method:<66} {row['mpjpe_mm']:6.1f} mm")
+    curve = result.get("curve", {})
+    for learned, trend in curve.get("ratio_trend", {}).items():
+        ratios = " ".join(f"{r:.3f}" for r in curve["ratio"][learned])
+        crossing = "never, on this trend" if trend["crossing_n"] is None \
+            else f"at about {trend['crossing_n']:.2g} participants (extrapolated)"
+        print(f"{learned} / its best non-learned baseline: {ratios} at {curve['sizes']} "
+              f"training people; {ACCURACY_BAR} {crossing}")
+    print(f"wrote {args.out / 'headroom.json'} and {args.out / 'headroom.md'}")
+    return 0
