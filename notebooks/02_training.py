@@ -51,6 +51,7 @@ DATA = "../outputs/ue_adl.npz"   # real UE-ADL dataset; built from ../shared on 
 HOLDOUT = None          # participants to hold out; None = the last one in sorted order
 SEED = 0
 CROSSVAL = "../outputs/final/crossval/crossval.json"   # from drinklib crossval (README table)
+HEADROOM = "../outputs/final/headroom/headroom.json"   # from drinklib headroom
 
 # %%
 import json
@@ -60,6 +61,7 @@ from pathlib import Path
 import numpy as np
 from IPython.display import Markdown, display
 
+from drinklib.analysis.headroom import markdown as headroom_tables
 from drinklib.app.workflows import TINY_MODEL, notebook_dataset, tiny_train_config
 from drinklib.learn.crossval import markdown_table as crossval_table
 from drinklib.learn.evaluate import errors_mm, evaluate_run, markdown_table
@@ -164,3 +166,21 @@ if crossval_path.is_file() and not SMOKE:
     tradeoff_figure(cv).show()
 else:
     print(f"{crossval_path} not found (or smoke run): run drinklib crossval to see the table")
+
+# %% [markdown]
+# ## What the data allow: `drinklib headroom`
+# Why the 0.75x target is not reached: oracles that know what no generator can know, leave one
+# participant out, and the error on each held-out participant against the number of training
+# participants. A person's drinks repeat closely (the mean of their own other trials is at about
+# 24 mm) and the other people's drinks, mixed in the right proportions chosen in hindsight,
+# would be at about 33 mm; but from the reach every method stays within a few percent of the
+# k-NN template, and the model's ratio to it does not fall from 5 to 11 training people.
+# Produce it with `drinklib headroom --data outputs/final/ue_adl.npz --out
+# outputs/final/headroom --model-epochs 40 --landmark-epochs 400 --jobs 2`.
+
+# %%
+headroom_path = Path(HEADROOM)
+if headroom_path.is_file() and not SMOKE:
+    display(Markdown(headroom_tables(json.loads(headroom_path.read_text()))))
+else:
+    print(f"{headroom_path} not found (or smoke run): run drinklib headroom to see the tables")
