@@ -132,6 +132,11 @@ def test_headroom_command_with_the_model(tmp_path, capsys):
     assert "wrote" in capsys.readouterr().out
     assert main(argv) == 0                                    # the runs are reused
     assert json.loads((out / "headroom.json").read_text())["curve"] == curve
+    one = json.loads((out / "headroom.json").read_text())
+    assert main(argv[:5] + ["--sizes", "3", "--draws", "1", "--model-epochs", "2"]) == 0
+    single = json.loads((out / "headroom.json").read_text())["curve"]    # no line through 1 size
+    assert single["ratio"][MODEL] == one["curve"]["ratio"][MODEL][-1:] and not single["ratio_trend"]
+    assert "training people" in capsys.readouterr().out
     assert main(["headroom", "--data", str(data), "--out", str(tmp_path / "bad"),
                  "--sizes", "4"]) == 2
     err = capsys.readouterr().err.strip()

@@ -286,7 +286,8 @@ def learning_curve(data_path, out_dir=None, *, sizes=CURVE_SIZES, draws: int = 2
     dict: ``sizes``; ``mpjpe_mm`` method -> per size the mean over held-out participants (of
     the mean over their trials and the draws); ``ratio`` learned method -> per size its MPJPE
     over its best non-learned baseline's at that size, and ``ratio_trend`` learned method ->
-    :func:`log_line_crossing` at :data:`ACCURACY_BAR`; ``fits`` the plan with per-trial errors.
+    :func:`log_line_crossing` at :data:`ACCURACY_BAR` (with two sizes or more); ``fits`` the plan
+    with per-trial errors.
     """
     ds = load_dataset(data_path)
     if model_epochs and out_dir is None:
@@ -315,8 +316,9 @@ def learning_curve(data_path, out_dir=None, *, sizes=CURVE_SIZES, draws: int = 2
         if learned in curve:
             ratio = np.asarray(curve[learned]) / best
             out["ratio"][learned] = ratio.tolist()
-            out["ratio_trend"][learned] = log_line_crossing(np.asarray(sizes), ratio,
-                                                            ACCURACY_BAR)
+            if len(sizes) > 1:     # a line needs two sizes
+                out["ratio_trend"][learned] = log_line_crossing(np.asarray(sizes), ratio,
+                                                                ACCURACY_BAR)
     return out
 
 

@@ -48,11 +48,14 @@ def run(args) -> int:
         for method, row in rows.items():
             print(f"{key}: {method:<66} {row['mpjpe_mm']:6.1f} mm")
     curve = result.get("curve", {})
-    for learned, trend in curve.get("ratio_trend", {}).items():
-        ratios = " ".join(f"{r:.3f}" for r in curve["ratio"][learned])
-        crossing = "never, on this trend" if trend["crossing_n"] is None \
-            else f"at about {trend['crossing_n']:.2g} participants (extrapolated)"
-        print(f"{learned} / its best non-learned baseline: {ratios} at {curve['sizes']} "
-              f"training people; {ACCURACY_BAR} {crossing}")
+    for learned, ratio in curve.get("ratio", {}).items():
+        line = f"{learned} / its best non-learned baseline: " \
+            f"{' '.join(f'{r:.3f}' for r in ratio)} at {curve['sizes']} training people"
+        trend = curve["ratio_trend"].get(learned)
+        if trend:
+            line += f"; {ACCURACY_BAR} " + ("never, on this trend" if trend["crossing_n"] is None
+                                            else f"at about {trend['crossing_n']:.2g} "
+                                                 f"participants (extrapolated)")
+        print(line)
     print(f"wrote {args.out / 'headroom.json'} and {args.out / 'headroom.md'}")
     return 0
