@@ -13,7 +13,7 @@ from drinklib.analysis.headroom import (BEST_DEMO, BEST_MIXTURE, KNN, LANDMARK, 
                                         OTHERS_WARPED, OWN_MEAN, OWN_WARPED, best_mixture,
                                         curve_plan, duration_ceiling, learning_curve,
                                         log_line_crossing, motion_headroom)
-from drinklib.cli import main
+from drinklib.cli import build_parser, main
 from drinklib.errors import DataError
 from drinklib.learn.baselines import MeanTemplate
 from drinklib.learn.landmarks import HAND
@@ -142,3 +142,20 @@ def test_headroom_command_with_the_model(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "sizes between 2 and 3" in err
     assert not (tmp_path / "bad" / "headroom.json").exists()
+
+
+@pytest.mark.parametrize("command", ["headroom", "crossval"])
+def test_jobs_take_minus_one_for_all_cores_and_refuse_other_non_positive_counts(command, capsys):
+    parser = build_parser()
+    base = [command, "--data", "d.npz", "--out", "o"]
+    assert parser.parse_args(base + ["--jobs", "-1"]).jobs == -1
+    assert parser.parse_args(base + ["--jobs", "2"]).jobs == 2
+    for bad in ("0", "-2"):
+        with pytest.raises(SystemExit) as exit_:
+            parser.parse_args(base + ["--jobs", bad])
+        assert exit_.value.code == 2
+        assert "neither >= 1 nor -1" in capsys.readouterr().err
+    if command == "headroom":
+        with pytest.raises(SystemExit):
+            parser.parse_args(base + ["--seed", "-1"])
+        assert "expected an integer >= 0" in capsys.readouterr().err

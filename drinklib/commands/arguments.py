@@ -53,6 +53,14 @@ def positive_int(text: str) -> int:
     return value
 
 
+def job_count(text: str) -> int:
+    """Parallel processes: an integer >= 1, or -1 for all cores (joblib's convention)."""
+    value = _number(text, int)
+    if value < 1 and value != -1:
+        raise argparse.ArgumentTypeError(f"{text} is neither >= 1 nor -1 (all cores)")
+    return value
+
+
 def float_in(lo: float, hi: float, unit: str = ""):
     """Type: a finite number in ``[lo, hi]`` (``unit`` is only shown in the message)."""
     def parse(text: str) -> float:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from drinklib.commands.arguments import positive_int
+from drinklib.commands.arguments import job_count, positive_int
 from drinklib.learn.crossval import crossval
 from drinklib.learn.run import TrainConfig
 
@@ -41,7 +41,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--folds", type=folds_argument, default=None,
                    help="'loo' or K participant folds (default: loo)")
     p.add_argument("--seeds", type=positive_int, default=3, help="training seeds per split")
-    p.add_argument("--jobs", type=positive_int, default=1,
+    p.add_argument("--jobs", type=job_count, default=1,
                    help="parallel processes (joblib; -1 = all cores)")
     p.add_argument("--select-texture", action="store_true",
                    help="choose the model's texture weight per fold by leave-one-participant-out "

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from drinklib.analysis.headroom import CURVE_SIZES, headroom
-from drinklib.commands.arguments import positive_int
+from drinklib.commands.arguments import job_count, nonnegative_int, positive_int
 from drinklib.conventions import ACCURACY_BAR
 
 
@@ -33,8 +33,10 @@ def add_parser(subparsers) -> None:
     p.add_argument("--landmark-epochs", type=positive_int, default=None,
                    help="also train the default landmark generator on each subset for this "
                         "many epochs")
-    p.add_argument("--seed", type=int, default=0, help="subsets and model training seed")
-    p.add_argument("--jobs", type=positive_int, default=1, help="parallel processes (joblib)")
+    p.add_argument("--seed", type=nonnegative_int, default=0,
+                   help="subsets and model training seed")
+    p.add_argument("--jobs", type=job_count, default=1,
+                   help="parallel processes (joblib; -1 = all cores)")
     p.set_defaults(func=run)
 
 
