@@ -13,6 +13,7 @@ import signal
 import sys
 import threading
 import traceback
+from pathlib import Path
 
 from drinklib import __version__
 from drinklib.commands import (crossval, demo, evaluate, figures, generate, headroom, metrics,
@@ -98,6 +99,9 @@ def main(argv: list[str] | None = None) -> int:
         if code == 4:
             where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
             text = f"{where}{exc.strerror or exc}"
+            if isinstance(exc, FileExistsError) and exc.filename \
+                    and not Path(exc.filename).is_dir():   # mkdir onto a file
+                text = f"{exc.filename}: is a file; expected a folder there"
         elif code == 1:
             text = (f"internal error {type(exc).__name__}: {exc} (a bug: rerun with "
                     "drinklib --debug and report the traceback)")

@@ -4,6 +4,7 @@ files) and file discovery."""
 from __future__ import annotations
 
 import contextlib
+import errno
 import fnmatch
 import io
 import os
@@ -24,6 +25,28 @@ def _plain_file_mode(path) -> None:
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(path, 0o666 & ~umask)
+
+
+def check_writable_target(target: Path, folder: bool = False) -> None:
+    """Refuse, before anything is written, an output path that cannot become what it should.
+
+    ``target`` is a file to write (``folder=False``; an existing directory is refused) or a
+    folder to write into (``folder=True``; an existing file is refused); either way, a file where
+    one of its parent folders should be is refused. Raises ``IsADirectoryError`` /
+    ``NotADirectoryError`` naming the offending path and what was expected (the CLI prints it as
+    one line, exit 4).
+    """
+    target = Path(target)
+    if not folder and target.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "is a directory; expected a file path to write",
+                                str(target))
+    for path in ((target,) if folder else ()) + tuple(target.parents):
+        if path.exists():
+            if not path.is_dir():
+                what = "" if path == target else f" to write {target} into"
+                raise NotADirectoryError(errno.ENOTDIR, f"is a file; expected a folder{what}",
+                                         str(path))
+            return
 
 
 TERMINATION_REQUESTED = threading.Event()
@@ -51,6 +74,7 @@ def atomic_write(path, mode: str = "w", **open_kwargs):
             np.savez(f, ...)
     """
     path = Path(path)
+    check_writable_target(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
@@ -124,6 +148,7 @@ class FileSet:
     def write(self, target, content: bytes | str) -> Path:
         """Write ``content`` (``str`` as UTF-8) to a temporary beside ``target``; returns ``target``."""
         target = Path(target)
+        check_writable_target(target)
         self._make_folder(target.parent)
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
         self._files.append((Path(tmp), target))
@@ -138,6 +163,7 @@ class FileSet:
         """An empty hidden folder in ``directory`` whose files (any depth) :meth:`commit` moves to
         the same relative paths under ``directory``."""
         directory = Path(directory)
+        check_writable_target(directory, folder=True)
         self._make_folder(directory)
         stage = Path(tempfile.mkdtemp(prefix=".staged.", suffix=".tmp", dir=directory))
         self._stages.append((stage, directory))
@@ -219,6 +245,7 @@ def write_file_set(directory, files: dict[str, bytes | str]) -> list[Path]:
     list of Path, the written files in the order of ``files``.
     """
     directory = Path(directory)
+    check_writable_target(directory, folder=True)
     directory.mkdir(parents=True, exist_ok=True)
     with FileSet() as file_set:
         for name, content in files.items():

@@ -51,7 +51,7 @@ DATA = "../outputs/ue_adl.npz"   # real UE-ADL dataset; built from ../shared on 
 HOLDOUT = None          # participants to hold out; None = the last one in sorted order
 SEED = 0
 CROSSVAL = "../outputs/final/crossval/crossval.json"   # from drinklib crossval (README table)
-HEADROOM = "../outputs/final/headroom/headroom.json"   # from drinklib headroom
+HEADROOM = "../outputs/final/headroom_d4/headroom.json"   # from drinklib headroom
 
 # %%
 import json
@@ -176,7 +176,7 @@ else:
 # would be at about 33 mm; but from the reach every method stays within a few percent of the
 # k-NN template, and the model's ratio to it does not fall from 5 to 11 training people.
 # Produce it with `drinklib headroom --data outputs/final/ue_adl.npz --out
-# outputs/final/headroom --model-epochs 40 --landmark-epochs 400 --jobs 2`.
+# outputs/final/headroom_d4 --draws 4 --model-epochs 40 --landmark-epochs 400 --jobs 2`.
 
 # %%
 headroom_path = Path(HEADROOM)

@@ -142,6 +142,10 @@ def test_headroom_command_with_the_model(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "sizes between 2 and 3" in err
     assert not (tmp_path / "bad" / "headroom.json").exists()
+    (tmp_path / "a_file").write_text("keep")     # --out on a file: refused before any fitting
+    assert main(argv[:4] + [str(tmp_path / "a_file")] + argv[5:]) == 4
+    err = capsys.readouterr().err.strip()
+    assert err == f"drinklib headroom: {tmp_path / 'a_file'}: is a file; expected a folder"
 
 
 @pytest.mark.parametrize("command", ["headroom", "crossval"])

@@ -40,3 +40,17 @@ def test_bad_csv_names_the_row(tmp_path, capsys):
     assert main(["metrics", "--traj", str(csv)]) == 2
     err = capsys.readouterr().err
     assert str(csv) in err and "row 3" in err
+
+
+def test_metrics_json_onto_a_directory_or_under_a_file_is_one_line(tmp_path, capsys):
+    t = np.arange(100) / 100.0
+    path = tmp_path / "path.csv"
+    path.write_text("t,x,y,z\n" + "".join(f"{a:.2f},{0.1 * a},0,0.3\n" for a in t))
+    (tmp_path / "a_file").write_text("keep")
+    for out, message in ((tmp_path, "is a directory; expected a file path to write"),
+                         (tmp_path / "a_file" / "m.json", "is a file; expected a folder to write")):
+        capsys.readouterr()
+        assert main(["metrics", "--traj", str(path), "--json", str(out)]) == 4
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err and ".tmp" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "path.csv"]

@@ -43,7 +43,7 @@ from threadpoolctl import threadpool_limits
 
 from drinklib.conventions import ACCURACY_BAR, N_REACH
 from drinklib.errors import DataError
-from drinklib.fileio import write_file_set
+from drinklib.fileio import check_writable_target, write_file_set
 from drinklib.learn.baselines import KNNTemplate, MeanTemplate, grasp_displacements
 from drinklib.learn.crossval import run_jobs
 from drinklib.learn.landmark_train import LandmarkConfig, fit_generator
@@ -368,6 +368,7 @@ def headroom(data_path, out_dir, *, sizes=CURVE_SIZES, draws: int = 2,
              seed: int = 0, jobs: int = 1) -> dict:
     """:func:`motion_headroom` and, with ``sizes``, :func:`learning_curve`; writes
     ``out_dir/headroom.json`` and ``headroom.md`` together. Returns the JSON content."""
+    check_writable_target(Path(out_dir), folder=True)   # before minutes of fitting, not after
     ds = load_dataset(data_path)
     result = {"data": str(data_path), "oracles": motion_headroom(ds)}
     if sizes:
