@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
             text = f"{where}{exc.strerror or exc}"
             if isinstance(exc, FileExistsError) and exc.filename \
                     and not Path(exc.filename).is_dir():   # mkdir onto a file
-                text = f"{exc.filename}: is a file; expected a folder there"
+                text = f"{exc.filename}: is a file; expected a folder"
         elif code == 1:
             text = (f"internal error {type(exc).__name__}: {exc} (a bug: rerun with "
                     "drinklib --debug and report the traceback)")

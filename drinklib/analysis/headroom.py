@@ -46,6 +46,7 @@ from drinklib.errors import DataError
 from drinklib.fileio import check_writable_target, write_file_set
 from drinklib.learn.baselines import KNNTemplate, MeanTemplate, grasp_displacements
 from drinklib.learn.crossval import run_jobs
+from drinklib.learn.evaluate import errors_mm
 from drinklib.learn.landmark_train import LandmarkConfig, fit_generator
 from drinklib.learn.landmarks import Landmarks, WarpedMean
 from drinklib.learn.run import TrainConfig, load_run
@@ -68,8 +69,8 @@ bank (the solver's weights then sum to 1 within ~1e-4 before they are normalised
 
 
 def _mm(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
-    """MPJPE in mm over every axis but the first: pred, true (N, T, V, 3) metres -> (N,)."""
-    return 1000.0 * np.linalg.norm(pred - true, axis=-1).reshape(len(true), -1).mean(axis=1)
+    """Per-motion MPJPE: pred, true (N, T, V, 3) metres (broadcast) -> (N,) mm."""
+    return errors_mm(pred, true).mean(axis=(1, 2))
 
 
 def participant_mean(values: np.ndarray, participants: np.ndarray) -> tuple[float, dict]:
@@ -127,20 +128,22 @@ def motion_headroom(ds) -> dict:
                                                        BEST_MIXTURE)}
     whole = {m: np.full(len(joints), np.nan) for m in (OTHERS_WARPED, OWN_WARPED)}
     with threadpool_limits(limits=1):    # the same bits on any machine's BLAS
-        for i in range(len(joints)):
-            others = parts != parts[i]
-            own = (parts == parts[i]) & (np.arange(len(joints)) != i)
-            drink[OTHERS_MEAN][i] = _mm(disp[others].mean(0)[None], disp[i:i + 1])[0]
-            drink[BEST_DEMO][i] = _mm(disp[others], np.repeat(disp[i:i + 1], others.sum(), 0)).min()
-            w = best_mixture(disp[others], disp[i])
-            drink[BEST_MIXTURE][i] = _mm(np.tensordot(w, disp[others], 1)[None], disp[i:i + 1])[0]
-            one = lm.subset([i])
-            whole[OTHERS_WARPED][i] = _mm(WarpedMean().fit(joints[others]).predict(one),
-                                          joints[i:i + 1])[0]
-            if own.any():
-                drink[OWN_MEAN][i] = _mm(disp[own].mean(0)[None], disp[i:i + 1])[0]
-                whole[OWN_WARPED][i] = _mm(WarpedMean().fit(joints[own]).predict(one),
-                                           joints[i:i + 1])[0]
+        for person in np.unique(parts):
+            others = parts != person   # the same for each of the person's trials: fitted once
+            others_mean = disp[others].mean(0)
+            others_warp = WarpedMean().fit(joints[others])
+            for i in np.flatnonzero(~others):
+                truth, one = disp[i:i + 1], lm.subset([i])
+                own = ~others & (np.arange(len(joints)) != i)
+                drink[OTHERS_MEAN][i] = _mm(others_mean[None], truth)[0]
+                drink[BEST_DEMO][i] = _mm(disp[others], truth).min()
+                mixture = np.tensordot(best_mixture(disp[others], disp[i]), disp[others], 1)
+                drink[BEST_MIXTURE][i] = _mm(mixture[None], truth)[0]
+                whole[OTHERS_WARPED][i] = _mm(others_warp.predict(one), joints[i:i + 1])[0]
+                if own.any():
+                    drink[OWN_MEAN][i] = _mm(disp[own].mean(0)[None], truth)[0]
+                    whole[OWN_WARPED][i] = _mm(WarpedMean().fit(joints[own]).predict(one),
+                                               joints[i:i + 1])[0]
 
     def table(errors: dict) -> dict:
         out = {}

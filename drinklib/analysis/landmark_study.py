@@ -43,7 +43,7 @@ import torch
 
 from drinklib.analysis.comparison import discriminate_methods, metrics_long, summary_table
 from drinklib.analysis.drink_paths import DrinkPath, drink_time
-from drinklib.analysis.headroom import duration_ceiling
+from drinklib.analysis.headroom import duration_ceiling, participant_mean
 from drinklib.conventions import N_REACH, N_SAMPLES
 from drinklib.errors import DataError
 from drinklib.fileio import write_file_set
@@ -233,12 +233,6 @@ def _run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
     return study | {"summary": summary}
 
 
-def _participant_mean(values: np.ndarray, participants: np.ndarray) -> float:
-    ok = np.isfinite(values)
-    return float(np.mean([values[ok & (participants == p)].mean()
-                          for p in np.unique(participants[ok])]))
-
-
 def drink_paths(ds, predictions: dict, durations_s: np.ndarray | None = None) -> list[DrinkPath]:
     """Drink-phase hand paths (frames 29..149, raw) of the human trials and each method.
 
@@ -276,9 +270,9 @@ def summarise_study(study: dict) -> dict:
         rows = []
         for s in range(pred.shape[0]):
             e = _errors_mm(pred[s], true)
-            rows.append([_participant_mean(e.mean(axis=1), parts),
-                         _participant_mean(e[:, :N_REACH].mean(axis=1), parts),
-                         _participant_mean(e[:, N_REACH:].mean(axis=1), parts)])
+            rows.append([participant_mean(e.mean(axis=1), parts)[0],
+                         participant_mean(e[:, :N_REACH].mean(axis=1), parts)[0],
+                         participant_mean(e[:, N_REACH:].mean(axis=1), parts)[0]])
         r = np.asarray(rows)
         mpjpe[method] = {"mpjpe_mm": r[:, 0].mean(), "mpjpe_sd_over_seeds_mm": r[:, 0].std(),
                          "reach_mm": r[:, 1].mean(), "drink_mm": r[:, 2].mean(),
