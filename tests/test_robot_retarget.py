@@ -95,7 +95,11 @@ def test_retarget_accuracy_timing_and_safety(result, robot):
     traj = result.trajectory
     assert traj.q.shape == (150, 6) and traj.duration_s >= 6.0
     assert np.abs(traj.qd).max() <= np.pi * 0.9 + 1e-9
-    assert np.abs(traj.qdd).max() <= robot.max_joint_accel * 0.9 + 1e-9
+    # The acceleration bound grows with the clearance to the user (drinklib.robot.separation).
+    from drinklib.robot.separation import SeparationLaw, separation_accel
+
+    bound = separation_accel(traj.q, Scene(), robot, SeparationLaw())
+    assert np.all(np.abs(traj.qdd).max(axis=1) <= bound * 0.9 + 1e-9)
     scene = Scene()
     # landmarks: the scaled wrist hits bottle and mouth target exactly ...
     np.testing.assert_allclose(result.human_wrist_robot[result.grasp], scene.bottles[1],

@@ -72,7 +72,9 @@ def test_joint_speed_refused(still, robot):
 def test_joint_acceleration_refused(still, robot):
     q = still.copy()
     q[40:, 4] += 0.5
-    err = _refusal(time_parameterise(q, 9.9), robot=robot)
+    # The single bound (the speed-and-separation law off; with it the bound depends on the
+    # clearance, tests/test_separation.py).
+    err = _refusal(time_parameterise(q, 9.9), limits=SafetyLimits(max_accel=2.5, separation=None), robot=robot)
     assert err.frame == 38 and err.limit == pytest.approx(2.5)
     assert "joint 'wrist_2_joint' acceleration = 12.5000 rad/s^2 exceeds the limit 2.5000" \
         in str(err)

@@ -296,8 +296,10 @@ def export_trajectory(out_dir, traj: JointTrajectory, scene: Scene, *, name: str
         if mode == "servoj":
             segments, streamed = None, servo_path(traj, SERVO_DT)
         else:
+            # The controller's trapezoids know nothing of the clearance: the law's near-body bound.
+            near = limits.max_accel if limits.separation is None else limits.separation.near_accel
             segments = movej_segments(traj, movej_stride, max_speed=limits.max_speed,
-                                      max_accel=limits.max_accel)
+                                      max_accel=min(limits.max_accel, near))
             segments = _movej_face_slowdown(traj.q[0], segments, scene, limits, robot)
             streamed = movej_path(traj.q[0], segments, SERVO_DT)
         report = check_trajectory(traj, scene, limits, robot, streamed=streamed,

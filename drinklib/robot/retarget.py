@@ -33,7 +33,8 @@ trajectory to the robot arm's end-effector workspace, safely reaching the user's
    error, joint velocity and jerk (third difference) smoothness, a joint-limit barrier, and a
    self-consistency term that keeps each frame on its warm-start IK branch.
 4. **Timing** (:mod:`drinklib.robot.timing`): the shortest timing within the UR5e speed
-   (180 deg/s), acceleration and streamed-jerk bounds and the face slow zone; a requested
+   (180 deg/s), acceleration and streamed-jerk bounds, the face slow zone and (with the user's
+   body in the scene) the speed-and-separation law of :mod:`drinklib.robot.separation`; a requested
    ``duration_s`` is honoured exactly by stretching it uniformly (slower is always within the
    bounds) and refused when it is shorter than that minimum.
 
@@ -57,8 +58,9 @@ from scipy.spatial.transform import Rotation
 from drinklib.conventions import N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
 from drinklib.prep.segmentation import mouth_frame
 from drinklib.errors import SafetyError
-from drinklib.robot.safety import SafetyLimits, check_scene
+from drinklib.robot.safety import SafetyLimits, check_scene, joint_accel_bound
 from drinklib.robot.scene import Scene
+from drinklib.robot.separation import separation_caps
 from drinklib.robot.timing import (JointTrajectory, on_servo_grid, retime_within_limits, stretch_to,
                                    time_parameterise)
 from drinklib.robot.body import user_body
@@ -445,11 +447,14 @@ def retarget(traj: np.ndarray, scene: Scene, *, bottle: np.ndarray | None = None
     rel = np.einsum("nji,njk->nik", rot, tool_rot)
     rot_err = np.linalg.norm(Rotation.from_matrix(rel).as_rotvec(), axis=1)
     _check_targets(tool_xyz, grasp, mouth, rb, scene)
+    caps = None
+    if limits.separation is not None and scene.user_body:
+        caps = separation_caps(q, scene, robot, limits.separation, limits.face_radius, limits.face_speed)
     traj_t = retime_within_limits(time_parameterise(q, NOMINAL_DURATION_S), max_speed=limits.max_speed,
-                                  max_accel=limits.max_accel, max_jerk=limits.max_jerk,
+                                  max_accel=joint_accel_bound(limits, scene), max_jerk=limits.max_jerk,
                                   tool_xyz=tool_xyz, face_xyz=scene.mouth_xyz,
                                   face_radius=limits.face_radius, face_speed=limits.face_speed,
-                                  tool_of=lambda qs: tool_point(robot, qs, scene.tcp_offset)[0])
+                                  tool_of=lambda qs: tool_point(robot, qs, scene.tcp_offset)[0], caps=caps)
     if duration_s is None and pace_s is not None:
         duration_s = max(float(pace_s), traj_t.duration_s)
     if duration_s is not None:

@@ -11,9 +11,13 @@ robot is sent: the servo path of :func:`drinklib.robot.timing.servo_path` every 
 ``movej``)
 
 * leave the joint position limits or are not finite,
-* exceed the joint speed bound (UR5e: 180 deg/s) or the acceleration bound
-  (:data:`drinklib.robot.ur5e.MAX_JOINT_ACCEL`), or (servo path only: ``movej`` profiles are the
-  controller's own) the jerk bound :data:`drinklib.robot.timing.MAX_JOINT_JERK`,
+* exceed the joint speed bound (UR5e: 180 deg/s) or the acceleration bound (``max_accel``, far
+  from the user :data:`drinklib.robot.separation.FAR_JOINT_ACCEL`; with the user's body in the
+  scene lowered near it by the speed-and-separation law, without it the law's near-body figure
+  :data:`drinklib.robot.ur5e.MAX_JOINT_ACCEL` everywhere), or (servo path only: ``movej``
+  profiles are the controller's own) the jerk bound :data:`drinklib.robot.timing.MAX_JOINT_JERK`,
+* (``scene.user_body``, streamed path) move a robot capsule or the tool point faster than the
+  speed-and-separation law allows at its clearance (:func:`drinklib.robot.separation.check_separation`),
 * put any moving link frame or the tool point below ``table_height + table_margin``,
 * bring the tool point closer to the mouth than the scene's stand-off (minus a 1 mm
   numerical tolerance),
@@ -39,8 +43,8 @@ from drinklib.errors import SafetyError
 from drinklib.robot.scene import Scene
 from drinklib.robot.timing import (MAX_JOINT_JERK, JointTrajectory, ServoPath, servo_derivatives,
                                    servo_path, servo_sample_of)
-from drinklib.robot.ur5e import (DH_A, DH_D, JOINT_NAMES, LINK_FRAMES, MAX_JOINT_ACCEL, MAX_JOINT_SPEED,
-                                 UR5e)
+from drinklib.robot.separation import FAR_JOINT_ACCEL, SeparationLaw, check_separation, separation_accel
+from drinklib.robot.ur5e import DH_A, DH_D, JOINT_NAMES, LINK_FRAMES, MAX_JOINT_SPEED, UR5e
 
 STANDOFF_TOLERANCE_M = 1e-3
 ARM_SPAN_M = abs(DH_A[1]) + abs(DH_A[2])
@@ -56,14 +60,18 @@ class SafetyLimits:
     max_speed : rad/s; max_accel : rad/s^2; max_jerk : rad/s^3 (streamed servo path)
     table_margin : m above the table top every link frame and the tool point must stay.
     face_radius : m around the mouth inside which ``face_speed`` (m/s, tool point) applies.
+    separation : the speed-and-separation law (:mod:`drinklib.robot.separation`) checked on the
+        streamed path when ``scene.user_body`` is on; it lowers ``max_accel`` (the bound far from
+        the user) near the body and bounds link and tool speeds by their clearance. None: off.
     """
 
     max_speed: float = MAX_JOINT_SPEED
-    max_accel: float = MAX_JOINT_ACCEL
+    max_accel: float = FAR_JOINT_ACCEL
     max_jerk: float = MAX_JOINT_JERK
     table_margin: float = 0.02
     face_radius: float = 0.15
     face_speed: float = 0.10
+    separation: SeparationLaw | None = SeparationLaw()
 
 
 @dataclass(frozen=True)
@@ -92,6 +100,14 @@ class SafetyReport:
     desk_clearance: float = float("nan")
     self_clearance: float = float("nan")
     gripper_head_clearance: float = float("nan")
+
+
+def joint_accel_bound(limits: SafetyLimits, scene: Scene) -> float:
+    """rad/s^2, the acceleration bound of every sample: ``limits.max_accel``, or without the user's
+    body in the scene (nowhere is known to be far from the person) the law's ``near_accel``."""
+    if limits.separation is None or scene.user_body:
+        return limits.max_accel
+    return min(limits.max_accel, limits.separation.near_accel)
 
 
 def _first(mask: np.ndarray) -> int:
@@ -163,14 +179,16 @@ def _check_joints(q: np.ndarray, t: np.ndarray, robot: UR5e, where: str) -> None
 
 
 def _check_rates(arrays, t: np.ndarray, where: str, to_index=lambda i: i) -> None:
+    """Each (array (R, 6), what, limit: scalar or one per row (R,), unit)."""
     for arr, what, lim, unit in arrays:
-        over = np.abs(arr) > lim
+        lim = np.broadcast_to(np.asarray(lim, dtype=float), (len(arr),))
+        over = np.abs(arr) > lim[:, None]
         if over.any():
             row = _first(over.any(axis=1))
             j = int(np.argmax(np.abs(arr[row])))
             i = to_index(row)
-            raise SafetyError.bound(i, t[i], f"joint {JOINT_NAMES[j]!r} {what}", abs(arr[row, j]), lim,
-                                    unit, "exceeds", where)
+            raise SafetyError.bound(i, t[i], f"joint {JOINT_NAMES[j]!r} {what}", abs(arr[row, j]),
+                                    float(lim[row]), unit, "exceeds", where)
 
 
 def _check_geometry(q: np.ndarray, t: np.ndarray, scene: Scene, limits: SafetyLimits, robot: UR5e,
@@ -240,9 +258,13 @@ def check_trajectory(traj: JointTrajectory, scene: Scene, limits: SafetyLimits =
     """
     robot = robot or UR5e()
     q, t = traj.q, traj.t
+    max_accel = joint_accel_bound(limits, scene)
+    frame_accel = max_accel
+    if limits.separation is not None and scene.user_body:
+        frame_accel = np.minimum(max_accel, separation_accel(q, scene, robot, limits.separation))
     _check_joints(q, t, robot, "frame")
     _check_rates(((traj.qd, "speed", limits.max_speed, "rad/s"),
-                  (traj.qdd, "acceleration", limits.max_accel, "rad/s^2")), t, "frame")
+                  (traj.qdd, "acceleration", frame_accel, "rad/s^2")), t, "frame")
     lowest, closest, face = _check_geometry(q, t, scene, limits, robot, "frame")
     _check_clearance(q, t, traj.grasp_s, scene, robot, "frame")
 
@@ -251,12 +273,15 @@ def check_trajectory(traj: JointTrajectory, scene: Scene, limits: SafetyLimits =
     _check_joints(path.q, path.t, robot, where)
     v, a, j = servo_derivatives(path.q, path.dt)
     rates = [(v, "speed (streamed)", limits.max_speed, "rad/s"),
-             (a, "acceleration (streamed)", limits.max_accel, "rad/s^2")]
+             (a, "acceleration (streamed)", max_accel, "rad/s^2")]
     if streamed_jerk:
         rates.append((j, "jerk (streamed)", limits.max_jerk, "rad/s^3"))
     _check_rates(rates, path.t, where, lambda row: servo_sample_of(row, len(path.t)))
     s_lowest, s_closest, s_face = _check_geometry(path.q, path.t, scene, limits, robot, where)
     clear = _check_clearance(path.q, path.t, traj.grasp_s, scene, robot, where)
+    if limits.separation is not None and scene.user_body:
+        check_separation(path.q, path.t, scene, robot, limits.separation, limits.face_radius,
+                         limits.face_speed, a, where, lambda row: servo_sample_of(row, len(path.t)))
     return SafetyReport(peak_speed=float(max(np.abs(traj.qd).max(), np.abs(v).max())),
                         peak_accel=float(max(np.abs(traj.qdd).max(), np.abs(a).max())),
                         lowest_z=min(lowest, s_lowest), closest_to_mouth=min(closest, s_closest),

@@ -30,6 +30,13 @@ BASELINE_ACCEL_FRACTION = 0.25
 """Share of each key-frame segment of the paper's IK baselines spent accelerating (and as much
 decelerating): :func:`trapezoidal_profile`'s ``accel_fraction``."""
 
+SMOOTH_FRAMES = 2
+"""Half-width (frames) of the windowed minimum and mean that smooth :func:`planned_profile`."""
+
+SEPARATION_TAPER = 2
+"""Intervals each side over which :func:`retime_within_limits` widens a local stretch when it
+starts from :func:`planned_profile` (a wider taper slows more of an already tight profile)."""
+
 REST_PAD = 3
 """Samples of rest held before and after the servo path when differencing it: the robot is still
 before the first set-point and after the last, so starting and stopping count as motion."""
@@ -165,16 +172,28 @@ def _interval_factors(frame_t: np.ndarray, at_t: np.ndarray, ratio: np.ndarray) 
     return k
 
 
-def _servo_excess(traj: JointTrajectory, max_speed: float, max_accel: float,
+def _frame_bound_at(frame_t: np.ndarray, at_t: np.ndarray, bound) -> np.ndarray:
+    """A per-frame bound (N, ...) at times ``at_t`` (K,) s: the smaller of the two frames
+    bracketing each time (K, ...); a scalar ``bound`` is returned as is."""
+    if np.ndim(bound) == 0:
+        return bound
+    i = np.clip(np.searchsorted(frame_t, at_t) - 1, 0, len(frame_t) - 2)
+    return np.minimum(bound[i], bound[i + 1])
+
+
+def _servo_excess(traj: JointTrajectory, max_speed: float, max_accel,
                   max_jerk: float, rest_speed: float) -> tuple[np.ndarray, float]:
     """Per-interval stretch factors (N-1,) that bring the servo path under the bounds locally,
-    and the uniform factor that would do it globally (1 when everything holds)."""
+    and the uniform factor that would do it globally (1 when everything holds). ``max_accel``:
+    rad/s^2, a scalar or one bound per frame (N,)."""
     # Checked as it will be streamed: on the servo grid (a shorter final step would understate
     # the end's speed, acceleration and jerk, all differenced over one full period).
     traj = on_servo_grid(traj)
     path = servo_path(traj)
     v, a, j = servo_derivatives(path.q, path.dt)
-    ratios = [np.abs(v).max(axis=1) / max_speed, np.sqrt(np.abs(a).max(axis=1) / max_accel),
+    rows_t = path.t[[servo_sample_of(row, len(path.t)) for row in range(len(a))]]
+    ratios = [np.abs(v).max(axis=1) / max_speed,
+              np.sqrt(np.abs(a).max(axis=1) / _frame_bound_at(traj.t, rows_t, max_accel)),
               np.cbrt(np.abs(j).max(axis=1) / max_jerk)]
     k_interval = np.ones(len(traj.t) - 1)
     for r in ratios:
@@ -187,6 +206,58 @@ def _servo_excess(traj: JointTrajectory, max_speed: float, max_accel: float,
     r_end = np.sqrt(end_steps / rest_speed)
     k_interval[0], k_interval[-1] = max(k_interval[0], r_end[0]), max(k_interval[-1], r_end[1])
     return k_interval, max(1.0, float(r_end.max()), max(float(r.max()) for r in ratios))
+
+
+def _streamed_point_excess(traj: JointTrajectory, caps, safety: float) -> tuple[np.ndarray, float]:
+    """Per-interval stretch factors (N-1,) that bring every tracked point of ``caps``
+    (:class:`drinklib.robot.separation.SpeedCaps`) on the streamed path under ``safety`` times its
+    per-frame speed bound, and the uniform factor that would do it (1 when it holds)."""
+    path = servo_path(on_servo_grid(traj))
+    pts = caps.points_of(path.q)
+    v = np.linalg.norm(np.gradient(pts, path.t, axis=0), axis=-1)
+    ratio = (v / (safety * _frame_bound_at(traj.t, path.t, caps.point_speed))).max(axis=1)
+    over = np.flatnonzero(ratio > 1.0)
+    return _interval_factors(traj.t, path.t[over], ratio[over]), max(1.0, float(ratio.max()))
+
+
+def _path_accel_range(qs: np.ndarray, qss: np.ndarray, u: float, accel: float) -> tuple[float, float]:
+    """The path accelerations ``d2s/dt2`` that keep every joint within ``accel`` rad/s^2 at path
+    speed squared ``u``: joint ``j`` accelerates at ``qss_j u + qs_j d2s/dt2`` (rad per frame, per
+    frame^2)."""
+    moving = np.abs(qs) > 1e-9
+    lo = (-accel - qss[moving] * u) / qs[moving]
+    hi = (accel - qss[moving] * u) / qs[moving]
+    return float(np.minimum(lo, hi).max(initial=-np.inf)), float(np.maximum(lo, hi).min(initial=np.inf))
+
+
+def planned_profile(q: np.ndarray, caps, max_speed: float, safety: float = 0.9) -> JointTrajectory:
+    """A first timing of the path ``q`` (N, 6) rad within per-frame bounds ``caps``
+    (:class:`drinklib.robot.separation.SpeedCaps`), time-optimal path parameterisation on the
+    frame grid (s = frame index): the fastest path speed ``ds/dt`` each frame allows (joint speed
+    ``max_speed``, every tracked point's speed bound, every joint's acceleration ``q'' (ds/dt)^2``
+    on the curvature alone), then a forward pass accelerating and a backward pass decelerating as
+    hard as every joint's acceleration bound allows (``q'' (ds/dt)^2 + q' d2s/dt2``), from rest to
+    rest, then a windowed minimum and mean (a smoother profile that stays under the bound). All
+    bounds times ``safety``; jerk and the streamed path are left to :func:`retime_within_limits`."""
+    qs = np.gradient(q, axis=0)
+    qss = np.gradient(qs, axis=0)
+    acc = safety * np.asarray(caps.accel, float)
+    pts = np.gradient(caps.points_of(q), axis=0)
+    sd = np.minimum(safety * max_speed / (np.abs(qs).max(axis=1) + 1e-12),
+                    (safety * caps.point_speed / (np.linalg.norm(pts, axis=-1) + 1e-12)).min(axis=1))
+    u = np.minimum(sd ** 2, acc / (np.abs(qss).max(axis=1) + 1e-12))
+    u[0] = min(u[0], 2.0 * max(_path_accel_range(qs[0], qss[0], 0.0, acc[0])[1], 0.0))
+    u[-1] = min(u[-1], -2.0 * min(_path_accel_range(qs[-1], qss[-1], 0.0, acc[-1])[0], 0.0))
+    for i in range(1, len(u)):
+        hi = _path_accel_range(qs[i - 1], qss[i - 1], u[i - 1], acc[i - 1])[1]
+        u[i] = min(u[i], max(u[i - 1] + 2.0 * hi, 0.0))
+    for i in range(len(u) - 2, -1, -1):
+        lo = _path_accel_range(qs[i + 1], qss[i + 1], u[i + 1], acc[i + 1])[0]
+        u[i] = min(u[i], max(u[i + 1] - 2.0 * lo, 0.0))
+    w = SMOOTH_FRAMES
+    low = np.array([np.sqrt(u[max(0, i - w):i + w + 1]).min() for i in range(len(u))])
+    smooth = np.maximum(np.array([low[max(0, i - w):i + w + 1].mean() for i in range(len(u))]), 1e-3)
+    return timed(q, np.r_[0.0, np.cumsum(2.0 / (smooth[:-1] + smooth[1:]))])
 
 
 def _streamed_face_excess(traj: JointTrajectory, tool_of, face_xyz: np.ndarray,
@@ -206,12 +277,18 @@ def _streamed_face_excess(traj: JointTrajectory, tool_of, face_xyz: np.ndarray,
     return _interval_factors(traj.t, path.t[over], ratio[over]), max(1.0, float(ratio.max()))
 
 
-def _taper(k: np.ndarray, taper: int) -> np.ndarray:
-    """Widen stretch factors over ``taper`` intervals each side so the slow-down is gradual."""
+def _taper(k: np.ndarray, taper: int, smooth: bool = False) -> np.ndarray:
+    """Widen stretch factors over ``taper`` intervals each side so the slow-down is gradual; with
+    ``smooth`` then a moving mean over as many (still at least ``k`` everywhere: each mean is over
+    maxima of windows holding the interval itself), so the interval lengths change without steps."""
     if taper <= 0:
         return k
     pad = np.pad(k, taper, mode="edge")
-    return np.array([pad[i:i + 2 * taper + 1].max() for i in range(len(k))])
+    wide = np.array([pad[i:i + 2 * taper + 1].max() for i in range(len(k))])
+    if not smooth:
+        return wide
+    pad = np.pad(wide, taper, mode="edge")
+    return np.array([pad[i:i + 2 * taper + 1].mean() for i in range(len(k))])
 
 
 def retime_within_limits(traj: JointTrajectory, *, max_speed: float = MAX_JOINT_SPEED,
@@ -219,7 +296,7 @@ def retime_within_limits(traj: JointTrajectory, *, max_speed: float = MAX_JOINT_
                          safety: float = 0.9, tool_xyz: np.ndarray | None = None,
                          face_xyz: np.ndarray | None = None, face_radius: float = 0.0,
                          face_speed: float = np.inf, tool_of=None, taper: int = 5,
-                         max_rounds: int = 12, dt: float = SERVO_DT) -> JointTrajectory:
+                         max_rounds: int = 12, dt: float = SERVO_DT, caps=None) -> JointTrajectory:
     """Slow ``traj`` down (never speed it up) until the bounds hold with a ``safety`` factor.
 
     Each round: (1) the whole trajectory is stretched uniformly (speed scales with 1/k,
@@ -237,18 +314,38 @@ def retime_within_limits(traj: JointTrajectory, *, max_speed: float = MAX_JOINT_
     uniform stretch comes first so that intervals already slowed for the face are not slowed
     again by a later uniform factor. The duration is finally rounded up to the ``dt`` grid.
 
+    With ``caps`` (:class:`drinklib.robot.separation.SpeedCaps`: per-frame acceleration bounds
+    and speed bounds of tracked points, the speed-and-separation law) the trajectory is first
+    re-timed by :func:`planned_profile` (faster or slower), the acceleration bound is the per-frame
+    one (``max_accel`` stays the bound of the frames), step (1) stretches locally instead of
+    uniformly, and the streamed tracked points are held under ``safety`` times their bounds
+    like the face zone.
+
     Returns
     -------
     JointTrajectory with the same q (N, 6) rad and new t (N,) s.
     """
     use_face = tool_xyz is not None and face_xyz is not None and np.isfinite(face_speed)
+    smooth = caps is not None
+    if caps is not None:
+        traj = planned_profile(traj.q, caps, max_speed, safety)
+        max_accel = np.minimum(caps.accel, max_accel)
+        taper = SEPARATION_TAPER
     limits = (safety * max_speed, safety * max_accel, safety * max_jerk, REST_SPEED)
     for _ in range(max_rounds):
         changed = False
-        k = max(1.0, np.abs(traj.qd).max() / limits[0], float(np.sqrt(np.abs(traj.qdd).max() / limits[1])))
-        if k > 1.0 + 1e-9:
-            traj = timed(traj.q, traj.t * k)
-            changed = True
+        if caps is not None:
+            k_frame = np.maximum(np.abs(traj.qd).max(axis=1) / limits[0],
+                                 np.sqrt(np.abs(traj.qdd).max(axis=1) / limits[1]))
+            k_int = np.maximum(np.maximum(k_frame[:-1], k_frame[1:]), 1.0)
+            if (k_int > 1.0 + 1e-9).any():
+                traj = timed(traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_int, taper, smooth))])
+                changed = True
+        else:
+            k = max(1.0, np.abs(traj.qd).max() / limits[0], float(np.sqrt(np.abs(traj.qdd).max() / limits[1])))
+            if k > 1.0 + 1e-9:
+                traj = timed(traj.q, traj.t * k)
+                changed = True
         if use_face:
             step = _face_stretch(traj, tool_xyz, face_xyz, face_radius, safety * face_speed, taper)
             if not np.allclose(step, np.diff(traj.t)):
@@ -256,23 +353,29 @@ def retime_within_limits(traj: JointTrajectory, *, max_speed: float = MAX_JOINT_
                 changed = True
         k_interval, _ = _servo_excess(traj, *limits)
         if (k_interval > 1.0 + 1e-9).any():
-            traj = timed(traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_interval, taper))])
+            traj = timed(traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_interval, taper, smooth))])
             changed = True
         # The streamed tool point needs forward kinematics of every set-point: checked only once
         # the cheaper bounds hold, so once or twice per motion rather than every round.
-        if not changed and use_face and tool_of is not None:
-            k_face, _ = _streamed_face_excess(traj, tool_of, face_xyz, face_radius,
-                                              safety * face_speed)
+        if not changed and ((use_face and tool_of is not None) or caps is not None):
+            k_face = np.ones(len(traj.t) - 1)
+            if use_face and tool_of is not None:
+                k_face = _streamed_face_excess(traj, tool_of, face_xyz, face_radius, safety * face_speed)[0]
+            if caps is not None:
+                k_face = np.maximum(k_face, _streamed_point_excess(traj, caps, safety)[0])
             if (k_face > 1.0 + 1e-9).any():
-                traj = timed(traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_face, taper))])
+                traj = timed(traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_face, taper, smooth))])
                 changed = True
         if not changed:
             break
     _, k = _servo_excess(traj, *limits)
-    k = max(k, np.abs(traj.qd).max() / limits[0], float(np.sqrt(np.abs(traj.qdd).max() / limits[1])))
+    k = max(k, np.abs(traj.qd).max() / limits[0],
+            float(np.sqrt((np.abs(traj.qdd).max(axis=1) / limits[1]).max())))
     if use_face and tool_of is not None:
         k = max(k, _streamed_face_excess(traj, tool_of, face_xyz, face_radius,
                                          safety * face_speed)[1])
+    if caps is not None:
+        k = max(k, _streamed_point_excess(traj, caps, safety)[1])
     if k > 1.0 + 1e-9:
         traj = timed(traj.q, traj.t * k)
     return on_servo_grid(traj, dt)

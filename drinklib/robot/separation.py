@@ -1,0 +1,195 @@
+"""Speed and separation (ISO/TS 15066 style): the allowed speeds grow with the clearance to the user.
+
+One speed law (:class:`SeparationLaw`), used by the retiming (:mod:`drinklib.robot.timing`, via
+:func:`separation_caps`) and by the safety check (:func:`check_separation`, called from
+:func:`drinklib.robot.safety.check_trajectory`):
+
+* **link speed**: every end point of every moving robot capsule (:mod:`drinklib.robot.volumes`)
+  moves at most ``v(d) = clip(near_speed + (d - near_clearance) / stop_time, near_speed, far_speed)``
+  m/s, ``d`` the capsule's clearance to the user's body (:mod:`drinklib.robot.clearance`). The
+  slope ``1 / stop_time`` is speed and separation monitoring's rule: the robot must be able to stop
+  within the separation it has left. The gripper, the fingers and the bottle are measured without
+  the head (they bring the drink to the mouth; near it the face zone below bounds them).
+* **tool speed**: the tool point moves at most ``face_speed`` m/s within ``face_radius`` m of the
+  mouth (the face slow zone of :class:`drinklib.robot.safety.SafetyLimits`), and beyond it
+  ``face_speed + (r - face_radius) / stop_time`` up to ``far_speed``, ``r`` its distance to the mouth.
+* **joint acceleration**: every joint at most ``near_accel`` rad/s^2 while the smallest capsule
+  clearance is at most ``near_clearance``, rising linearly with it to ``far_accel`` at
+  ``far_clearance`` and beyond.
+* joint speed: the UR5e's 180 deg/s everywhere (the link speeds above do the slowing).
+
+The figures and their sources are in ``docs/body_and_clearance.md`` ("Speed and separation").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from drinklib.errors import SafetyError
+from drinklib.robot.body import user_body
+from drinklib.robot.clearance import ClearanceLimits, _distances
+from drinklib.robot.scene import Scene
+from drinklib.robot.ur5e import MAX_JOINT_ACCEL
+from drinklib.robot.volumes import capsules_from_links, robot_capsule_set
+
+FAR_JOINT_ACCEL = 5.0
+"""rad/s^2, the joint acceleration bound far from the user (:class:`SeparationLaw`'s ``far_accel``);
+not a UR figure (UR publishes none), see ``docs/body_and_clearance.md``."""
+MOUTH_TOOLS = ("gripper",) + ClearanceLimits().mouth_tools
+"""Capsules whose clearance for the link-speed law leaves the head out (the face zone bounds them)."""
+
+
+@dataclass(frozen=True)
+class SeparationLaw:
+    """Clearance-dependent speed and acceleration bounds (module docstring); SI units.
+
+    Attributes
+    ----------
+    near_clearance : m, at or below it links move at ``near_speed`` and joints accelerate at
+        ``near_accel``.
+    far_clearance : m, at or beyond it joints may accelerate at ``far_accel``.
+    near_speed, far_speed : m/s, link and tool point speed near the body / far from it.
+    stop_time : s, slope of the speed law: each ``stop_time * 1 m/s`` of extra clearance allows
+        1 m/s more.
+    near_accel, far_accel : rad/s^2, joint acceleration bound near / far from the body.
+    margin : m taken off the frames' clearance when the retiming plans (the streamed spline
+        between two frames may pass a little closer than either).
+    """
+
+    near_clearance: float = 0.05
+    far_clearance: float = 0.10
+    near_speed: float = 0.25
+    far_speed: float = 1.0
+    stop_time: float = 0.15
+    near_accel: float = MAX_JOINT_ACCEL
+    far_accel: float = FAR_JOINT_ACCEL
+    margin: float = 0.01
+
+    def link_speed(self, d) -> np.ndarray:
+        """m/s allowed for a capsule with clearance ``d`` (any shape, m) to the body."""
+        v = self.near_speed + (np.asarray(d, float) - self.near_clearance) / self.stop_time
+        return np.clip(v, self.near_speed, self.far_speed)
+
+    def tool_speed(self, r, face_radius: float, face_speed: float) -> np.ndarray:
+        """m/s allowed for the tool point at distance ``r`` (any shape, m) from the mouth."""
+        v = face_speed + (np.asarray(r, float) - face_radius) / self.stop_time
+        return np.clip(v, face_speed, max(face_speed, self.far_speed))
+
+    def accel(self, d) -> np.ndarray:
+        """rad/s^2 allowed on every joint when the smallest capsule clearance is ``d`` (any shape, m)."""
+        x = np.clip((np.asarray(d, float) - self.near_clearance)
+                    / (self.far_clearance - self.near_clearance), 0.0, 1.0)
+        return self.near_accel + x * (self.far_accel - self.near_accel)
+
+
+def law_clearance(q: np.ndarray, scene: Scene, robot) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """Per-capsule clearance the law uses and the capsule end points of configurations ``q`` (M, 6) rad.
+
+    The held bottle is always included (conservative: it only lowers clearances).
+
+    Returns
+    -------
+    d : (M, L) m, each moving capsule's clearance to the nearest body part (head left out for
+        :data:`MOUTH_TOOLS`).
+    points : (M, L, 2, 3) m, the capsules' end points (robot base frame).
+    names : (L,) the capsule names.
+    """
+    caps, body = robot_capsule_set(scene, holding=True), user_body(scene)
+    with torch.no_grad():
+        links = robot.fk_links(torch.as_tensor(np.atleast_2d(q), dtype=robot.dtype))
+        a, b = capsules_from_links(links, caps)
+        d_body = _distances(a, b, caps.r, caps, body, scene.table_height)[0].numpy()
+    head = np.array(body.names) == "head"
+    tools = np.isin(caps.names, MOUTH_TOOLS)
+    d_body = np.where((tools[:, None] & head[None])[None], np.inf, d_body)
+    moving = np.array([n != "base" for n in caps.names])
+    pts = np.stack([a.numpy(), b.numpy()], axis=2)
+    return d_body.min(axis=2)[:, moving], pts[:, moving], tuple(np.array(caps.names)[moving])
+
+
+def separation_accel(q: np.ndarray, scene: Scene, robot, law: SeparationLaw) -> np.ndarray:
+    """(M,) rad/s^2, the law's joint acceleration bound at configurations ``q`` (M, 6) rad."""
+    return law.accel(law_clearance(q, scene, robot)[0].min(axis=1))
+
+
+@dataclass(frozen=True)
+class SpeedCaps:
+    """Per-frame bounds of one joint path for :func:`drinklib.robot.timing.retime_within_limits`.
+
+    Attributes
+    ----------
+    accel : (N,) rad/s^2, the joint acceleration bound at each frame.
+    point_speed : (N, P) m/s, the speed bound of each tracked point at each frame.
+    points_of : maps set-points (M, 6) rad to the tracked points (M, P, 3) m.
+    """
+
+    accel: np.ndarray
+    point_speed: np.ndarray
+    points_of: object
+
+
+def separation_caps(q: np.ndarray, scene: Scene, robot, law: SeparationLaw, face_radius: float,
+                    face_speed: float) -> SpeedCaps:
+    """The law's bounds (:class:`SpeedCaps`) at the frames ``q`` (N, 6) rad; tracked points: every
+    moving capsule's two end points, then the tool point. Clearances less ``law.margin``."""
+    d, _, _ = law_clearance(q, scene, robot)
+    d = d - law.margin
+    tool = _tool_points(q, scene, robot)
+    r = np.linalg.norm(tool - scene.mouth_xyz, axis=1) - law.margin
+    caps = np.concatenate([np.repeat(law.link_speed(d), 2, axis=1),
+                           law.tool_speed(r, face_radius, face_speed)[:, None]], axis=1)
+
+    def points_of(qs):
+        _, pts, _ = law_clearance(qs, scene, robot)
+        return np.concatenate([pts.reshape(len(qs), -1, 3), _tool_points(qs, scene, robot)[:, None]], axis=1)
+
+    return SpeedCaps(accel=law.accel(d.min(axis=1)), point_speed=caps, points_of=points_of)
+
+
+def _tool_points(q, scene: Scene, robot) -> np.ndarray:
+    T = robot.fk_np(np.atleast_2d(q))
+    return T[:, :3, 3] + scene.tcp_offset * T[:, :3, 2]
+
+
+def check_separation(q: np.ndarray, t: np.ndarray, scene: Scene, robot, law: SeparationLaw,
+                     face_radius: float, face_speed: float, accel: np.ndarray, where: str = "streamed sample",
+                     accel_index=lambda i: i) -> dict[str, float]:
+    """Refuse (SafetyError) the first sample of ``q`` (M, 6) rad at ``t`` (M,) s whose capsule or tool
+    point moves faster than the law allows, or whose joint acceleration ``accel`` (K, 6) rad/s^2
+    (row ``i`` belongs to sample ``accel_index(i)``) exceeds the law's bound at that sample.
+
+    Returns the largest ratio of speed to its bound (``link``, ``tool``) and of acceleration (``accel``).
+    """
+    d, pts, names = law_clearance(q, scene, robot)
+    tool = _tool_points(q, scene, robot)
+    v_pts = np.linalg.norm(np.gradient(pts, t, axis=0), axis=-1).max(axis=2)
+    v_tool = np.linalg.norm(np.gradient(tool, t, axis=0), axis=1)
+    r = np.linalg.norm(tool - scene.mouth_xyz, axis=1)
+    lim_link, lim_tool = law.link_speed(d), law.tool_speed(r, face_radius, face_speed)
+    rows = np.array([accel_index(i) for i in range(len(accel))], dtype=int)
+    lim_acc = law.accel(d.min(axis=1))[rows]
+    out = {}
+    for key, ratio in (("link", v_pts / lim_link), ("tool", (v_tool / lim_tool)[:, None]),
+                       ("accel", np.abs(accel).max(axis=1, keepdims=True) / lim_acc[:, None])):
+        out[key] = float(ratio.max())
+        bad = ratio > 1.0 + 1e-9
+        if not bad.any():
+            continue
+        i = int(np.flatnonzero(bad.any(axis=1))[0])
+        k = int(np.argmax(ratio[i]))
+        if key == "link":
+            what, val, lim, unit = f"speed of {names[k]!r} ({d[i, k]:.3f} m from the body)", v_pts[i, k], lim_link[i, k], "m/s"
+        elif key == "tool":
+            what, val, lim, unit = f"tool speed ({r[i]:.3f} m from the mouth)", v_tool[i], lim_tool[i], "m/s"
+        else:
+            i_s = rows[i]
+            what, val, lim, unit = (f"joint acceleration ({d[i_s].min():.3f} m from the body)",
+                                    float(np.abs(accel[i]).max()), lim_acc[i], "rad/s^2")
+            i = i_s
+        raise SafetyError(f"{where} {i} (t = {t[i]:.3f} s): {what} is {val:.4f} {unit}, above the "
+                          f"speed-and-separation bound {lim:.4f} {unit}; trajectory refused", frame=i,
+                          t=float(t[i]), quantity=what, value=float(val), limit=float(lim), unit=unit)
+    return out
