@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-
 from drinklib.app.bottle_app import DESK_X_RANGE_M, DESK_Y_RANGE_M, BottleApp
 from drinklib.learn.landmark_train import LandmarkConfig, train_landmarks
 from drinklib.prep.dataset import save_dataset, toy_dataset
@@ -32,23 +31,32 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as tmp:
-        data = save_dataset(Path(tmp) / "toy.npz",
-                            **toy_dataset(np.random.default_rng(args.seed), 4, 6).arrays())
-        app = BottleApp(train_landmarks(LandmarkConfig(epochs=50, seed=args.seed), data,
-                                        Path(tmp) / "run"))
+        data = save_dataset(
+            Path(tmp) / "toy.npz", **toy_dataset(np.random.default_rng(args.seed), 4, 6).arrays()
+        )
+        app = BottleApp(
+            train_landmarks(LandmarkConfig(epochs=50, seed=args.seed), data, Path(tmp) / "run")
+        )
         rng = np.random.default_rng(args.seed)
-        app.update((0.0, 0.0))                      # URDF load, first-call allocations
-        for robot, target, label in ((False, HUMAN_TARGET_S, "human side"),
-                                     (True, FULL_TARGET_S, "full (+ retarget + safety)")):
+        app.update((0.0, 0.0))  # URDF load, first-call allocations
+        for robot, target, label in (
+            (False, HUMAN_TARGET_S, "human side"),
+            (True, FULL_TARGET_S, "full (+ retarget + safety)"),
+        ):
             rows = []
             for _ in range(args.repeats):
                 xy = (rng.uniform(*DESK_X_RANGE_M), rng.uniform(*DESK_Y_RANGE_M))
                 rows.append(app.update(xy, robot=robot).timings_s)
             total = float(np.median([r["total"] for r in rows]))
-            steps = ", ".join(f"{k} {1e3 * np.median([r[k] for r in rows]):.1f} ms"
-                              for k in rows[0] if k != "total")
-            print(f"{label}: median {1e3 * total:.1f} ms over {args.repeats} updates "
-                  f"({steps}); target {1e3 * target:.0f} ms, ratio {total / target:.2f}")
+            steps = ", ".join(
+                f"{k} {1e3 * np.median([r[k] for r in rows]):.1f} ms"
+                for k in rows[0]
+                if k != "total"
+            )
+            print(
+                f"{label}: median {1e3 * total:.1f} ms over {args.repeats} updates "
+                f"({steps}); target {1e3 * target:.0f} ms, ratio {total / target:.2f}"
+            )
 
 
 if __name__ == "__main__":

@@ -86,19 +86,38 @@ def main() -> None:
             'python -c "import drinklib" (baseline)': [py, "-c", "import drinklib"],
             'python -c "import torch" (floor)': [py, "-c", "import torch"],
             "drinklib --help": [*cli, "--help"],
-            "drinklib retarget --traj (one motion)": [*cli, "retarget", "--traj", str(traj),
-                                                      "--out", str(work / "out_traj")],
-            "drinklib retarget --run (one motion)": [*cli, "retarget", "--run", str(run),
-                                                     *SCENE, "--out", str(work / "out_run")],
+            "drinklib retarget --traj (one motion)": [
+                *cli,
+                "retarget",
+                "--traj",
+                str(traj),
+                "--out",
+                str(work / "out_traj"),
+            ],
+            "drinklib retarget --run (one motion)": [
+                *cli,
+                "retarget",
+                "--run",
+                str(run),
+                *SCENE,
+                "--out",
+                str(work / "out_run"),
+            ],
         }
-        print(f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the start; "
-              f"medians of {args.repeats} runs", flush=True)
+        print(
+            f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the start; "
+            f"medians of {args.repeats} runs",
+            flush=True,
+        )
         medians = {}
         for name, argv in commands.items():
             medians[name] = wall, cpu = timed(argv, args.repeats)
             base = next(iter(medians.values()))
-            print(f"{name:<42} wall {wall:7.2f} s ({wall / base[0]:6.1f}x baseline)  "
-                  f"CPU {cpu:7.2f} s ({cpu / max(base[1], 1e-3):6.1f}x)", flush=True)
+            print(
+                f"{name:<42} wall {wall:7.2f} s ({wall / base[0]:6.1f}x baseline)  "
+                f"CPU {cpu:7.2f} s ({cpu / max(base[1], 1e-3):6.1f}x)",
+                flush=True,
+            )
         print(f"load average {os.getloadavg()[0]:.1f} at the end")
     worst = max(v[0] for k, v in medians.items() if "retarget" in k)
     print(f"retarget: {worst:.2f} s wall (target < {TARGET_S:g} s on a quiet machine)")

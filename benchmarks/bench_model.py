@@ -25,11 +25,10 @@ from dataclasses import replace
 from pathlib import Path
 
 import torch
-
-from drinklib.prep.dataset import load_dataset
 from drinklib.learn.model import build_model, count_parameters
 from drinklib.learn.run import TrainConfig, paper_config, read_record
 from drinklib.learn.train import train
+from drinklib.prep.dataset import load_dataset
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -64,9 +63,13 @@ def built(config: TrainConfig, n_bank: int = 90, k: int = 21):
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(REPO / "outputs" / "ue_adl.npz"))
-    ap.add_argument("--threads", type=int, default=1,
-                    help="threads for the training timing (on the shared 2-core machine two "
-                         "threads were far slower than one)")
+    ap.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="threads for the training timing (on the shared 2-core machine two "
+        "threads were far slower than one)",
+    )
     ap.add_argument("--repeats", type=int, default=500)
     args = ap.parse_args(argv)
 
@@ -78,12 +81,16 @@ def main(argv=None) -> None:
         lat = latency_ms(model, 1, args.repeats)
         big = latency_ms(model, 1024, 5, warmup=1)
         medians[label] = statistics.median(lat)
-        print(f"{label} ({config.model}): {count_parameters(model)} parameters; latency batch 1, "
-              f"1 thread: median {medians[label]:.3f} ms (p10 {sorted(lat)[len(lat) // 10]:.3f}, "
-              f"p90 {sorted(lat)[9 * len(lat) // 10]:.3f}; {args.repeats} calls); throughput "
-              f"batch 1024: {1024 / (statistics.median(big) / 1000):.0f} trajectories/s")
-    print(f"latency default / paper: {medians['default'] / medians['paper']:.2f} "
-          f"(target: default < 2 ms)")
+        print(
+            f"{label} ({config.model}): {count_parameters(model)} parameters; latency batch 1, "
+            f"1 thread: median {medians[label]:.3f} ms (p10 {sorted(lat)[len(lat) // 10]:.3f}, "
+            f"p90 {sorted(lat)[9 * len(lat) // 10]:.3f}; {args.repeats} calls); throughput "
+            f"batch 1024: {1024 / (statistics.median(big) / 1000):.0f} trajectories/s"
+        )
+    print(
+        f"latency default / paper: {medians['default'] / medians['paper']:.2f} "
+        f"(target: default < 2 ms)"
+    )
 
     data = Path(args.data)
     if not data.is_file():
@@ -98,13 +105,15 @@ def main(argv=None) -> None:
         record = read_record(run)
         rows = list(csv.DictReader(open(run / "log.csv")))
         to_best = sum(float(r["seconds"]) for r in rows[: record.best_epoch])
-    print(f"training the default model on {data.name} ({len(ds)} trials, "
-          f"{len(set(ds.participant))} participants, source {ds.source}"
-          f"{', SYNTHETIC' if ds.synthetic.any() else ''}; {len(record.training.ids)} training "
-          f"trials, validation {sorted(set(p.split('/')[0] for p in record.validation.ids))}; "
-          f"{args.threads} threads): {to_best:.1f} s of epochs to the best checkpoint (epoch "
-          f"{record.best_epoch}, val {record.best_val_mm:.1f} mm), {total:.1f} s in all for "
-          f"{len(rows)} epochs (target < 180 s)")
+    print(
+        f"training the default model on {data.name} ({len(ds)} trials, "
+        f"{len(set(ds.participant))} participants, source {ds.source}"
+        f"{', SYNTHETIC' if ds.synthetic.any() else ''}; {len(record.training.ids)} training "
+        f"trials, validation {sorted(set(p.split('/')[0] for p in record.validation.ids))}; "
+        f"{args.threads} threads): {to_best:.1f} s of epochs to the best checkpoint (epoch "
+        f"{record.best_epoch}, val {record.best_val_mm:.1f} mm), {total:.1f} s in all for "
+        f"{len(rows)} epochs (target < 180 s)"
+    )
 
 
 if __name__ == "__main__":

@@ -25,16 +25,19 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from threadpoolctl import threadpool_limits
-
 from drinklib.learn.landmark_train import LandmarkConfig, load_landmark_run, train_landmarks
 from drinklib.learn.landmarks import Landmarks
-from drinklib.learn.personal_generate import (Style, fit_run_prior, match_demos,
-                                              personal_reach_drinks)
+from drinklib.learn.personal_generate import (
+    Style,
+    fit_run_prior,
+    match_demos,
+    personal_reach_drinks,
+)
 from drinklib.learn.personalise import load_prior
 from drinklib.learn.run import TrainConfig, load_run
 from drinklib.learn.train import train
 from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
+from threadpoolctl import threadpool_limits
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -77,27 +80,38 @@ def main() -> None:
         with_demos = Style(load_prior(lm_dir), demos)
         sampled = Style(load_prior(lm_dir), None, seed=1)
         blind = median_ms(lambda: run.generate(lm), args.repeats)
-        rows = [("landmarks: person-blind", blind),
-                ("landmarks: K=3 demos", median_ms(lambda: with_demos.generate(run, lm),
-                                                   args.repeats)),
-                ("landmarks: sampled style", median_ms(lambda: sampled.generate(run, lm),
-                                                       args.repeats))]
+        rows = [
+            ("landmarks: person-blind", blind),
+            ("landmarks: K=3 demos", median_ms(lambda: with_demos.generate(run, lm), args.repeats)),
+            (
+                "landmarks: sampled style",
+                median_ms(lambda: sampled.generate(run, lm), args.repeats),
+            ),
+        ]
         reach_run, prior = load_run(reach_dir), load_prior(reach_dir)
         one = ds.subset([0])
         reach = np.asarray(one.joints[:, :30], float)
         match = match_demos(one, demos)
         reach_blind = median_ms(lambda: reach_run.generate(reach), args.repeats)
-        rows += [("reach: person-blind", reach_blind),
-                 ("reach: K=3 demos", median_ms(
-                     lambda: personal_reach_drinks(reach_run, prior, reach, demos, match),
-                     args.repeats))]
+        rows += [
+            ("reach: person-blind", reach_blind),
+            (
+                "reach: K=3 demos",
+                median_ms(
+                    lambda: personal_reach_drinks(reach_run, prior, reach, demos, match),
+                    args.repeats,
+                ),
+            ),
+        ]
     print(f"one motion, one thread, median of {args.repeats} calls ({data.name}):")
     for name, ms in rows:
         base = blind if name.startswith("landmarks") else reach_blind
         print(f"  {name:28s} {ms:7.3f} ms   x{ms / base:5.2f} of the person-blind call")
     worst = max(ms for name, ms in rows if "K=3" in name or "sampled" in name)
-    print(f"slowest personalised call {worst:.3f} ms (target < 5 ms): "
-          f"{'met' if worst < 5.0 else 'missed'}")
+    print(
+        f"slowest personalised call {worst:.3f} ms (target < 5 ms): "
+        f"{'met' if worst < 5.0 else 'missed'}"
+    )
 
 
 if __name__ == "__main__":

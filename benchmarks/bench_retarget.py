@@ -25,7 +25,6 @@ import time
 
 import numpy as np
 import torch
-
 from drinklib.prep.dataset import load_dataset, toy_dataset
 from drinklib.robot.retarget import retarget, tool0_targets
 from drinklib.robot.scene import Scene
@@ -41,8 +40,14 @@ def pseudo_inverse_ik(robot: UR5e, T_tool0: np.ndarray, seed: int) -> tuple[np.n
     limits = torch.as_tensor(np.stack([robot.lower, robot.upper], axis=1), dtype=robot.dtype)
     torch.manual_seed(seed)
     start = time.perf_counter()
-    ik = pk.PseudoInverseIK(robot.chain, max_iterations=50, num_retries=10, joint_limits=limits,
-                            early_stopping_any_converged=True, lr=0.2)
+    ik = pk.PseudoInverseIK(
+        robot.chain,
+        max_iterations=50,
+        num_retries=10,
+        joint_limits=limits,
+        early_stopping_any_converged=True,
+        lr=0.2,
+    )
     goal = pk.Transform3d(matrix=torch.as_tensor(T_bl, dtype=robot.dtype))
     sol = ik.solve(goal)
     err = sol.err_pos + sol.err_rot
@@ -84,20 +89,28 @@ def main() -> None:
     ik_step = np.abs(wrap_to_pi(np.diff(q_ik, axis=0))).max()
     t_rt, t_ik = float(np.median(times)), float(np.median(ik_times))
     print(f"input: {label}")
-    print(f"retarget (150 frames): median {t_rt * 1e3:.1f} ms over "
-          f"{args.repeats}; position error mean {err.mean():.4f} mm, max {err.max():.4f} mm; "
-          f"largest joint step {step:.3f} rad")
-    print(f"PseudoInverseIK per frame (10 retries): median {t_ik * 1e3:.1f} ms; position error "
-          f"mean {ik_err.mean():.4f} mm, max {ik_err.max():.4f} mm; largest joint step "
-          f"{ik_step:.3f} rad")
+    print(
+        f"retarget (150 frames): median {t_rt * 1e3:.1f} ms over "
+        f"{args.repeats}; position error mean {err.mean():.4f} mm, max {err.max():.4f} mm; "
+        f"largest joint step {step:.3f} rad"
+    )
+    print(
+        f"PseudoInverseIK per frame (10 retries): median {t_ik * 1e3:.1f} ms; position error "
+        f"mean {ik_err.mean():.4f} mm, max {ik_err.max():.4f} mm; largest joint step "
+        f"{ik_step:.3f} rad"
+    )
     t_free = float(np.median(free_times))
     print(f"ratio PseudoInverseIK / retarget: {t_ik / t_rt:.2f}x")
-    print(f"clearance (body model, keep-out targets, branch choice, barrier): retarget median "
-          f"{t_rt * 1e3:.1f} ms vs {t_free * 1e3:.1f} ms without the body model in the same process: "
-          f"+{(t_rt - t_free) * 1e3:.1f} ms, ratio {t_rt / t_free:.2f}x")
-    print(f"targets met: time with the clearance barrier < 100 ms {'yes' if t_rt < 0.1 else 'NO'}, "
-          f"median error < 1 mm {'yes' if np.median(err) < 1.0 else 'NO'} (max {err.max():.2f} mm: the "
-          "barrier's detour)")
+    print(
+        f"clearance (body model, keep-out targets, branch choice, barrier): retarget median "
+        f"{t_rt * 1e3:.1f} ms vs {t_free * 1e3:.1f} ms without the body model in the same process: "
+        f"+{(t_rt - t_free) * 1e3:.1f} ms, ratio {t_rt / t_free:.2f}x"
+    )
+    print(
+        f"targets met: time with the clearance barrier < 100 ms {'yes' if t_rt < 0.1 else 'NO'}, "
+        f"median error < 1 mm {'yes' if np.median(err) < 1.0 else 'NO'} (max {err.max():.2f} mm: the "
+        "barrier's detour)"
+    )
 
 
 if __name__ == "__main__":

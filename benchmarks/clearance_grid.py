@@ -22,7 +22,6 @@ import time
 
 import numpy as np
 import torch
-
 from drinklib.app.bottle_app import generate_for_scene
 from drinklib.errors import SafetyError
 from drinklib.learn.landmark_train import POPULATION, load_landmark_run
@@ -35,7 +34,9 @@ from drinklib.robot.ur5e import UR5e
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--run", required=True, help="landmarks run directory")
-    parser.add_argument("--participants", nargs="*", help="default: all of the run and the population")
+    parser.add_argument(
+        "--participants", nargs="*", help="default: all of the run and the population"
+    )
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     run, scene, robot = load_landmark_run(args.run), Scene(), UR5e()
@@ -44,10 +45,13 @@ def main(argv=None) -> None:
     start = time.perf_counter()
     for who in people:
         for b in range(len(scene.bottles)):
-            motion, _, _ = generate_for_scene(run, scene, who, scene.desk.to_desk(scene.bottles[b]),
-                                              scene.mouth_xyz)
+            motion, _, _ = generate_for_scene(
+                run, scene, who, scene.desk.to_desk(scene.bottles[b]), scene.mouth_xyz
+            )
             try:
-                res = retarget(np.asarray(motion, dtype=float), scene, bottle=scene.bottles[b], robot=robot)
+                res = retarget(
+                    np.asarray(motion, dtype=float), scene, bottle=scene.bottles[b], robot=robot
+                )
                 with tempfile.TemporaryDirectory() as out:
                     rep = export_trajectory(out, res.trajectory, scene, robot=robot).report
             except SafetyError as exc:
@@ -56,15 +60,21 @@ def main(argv=None) -> None:
                 continue
             exported[who] += 1
             durations.append(res.trajectory.duration_s)
-            print(f"{who} bottle {b}: exported, body {rep.body_clearance:.3f} m, gripper-head "
-                  f"{rep.gripper_head_clearance:.3f} m, fingers/bottle "
-                  f"{rep.tool_clearance:.3f} m, desk {rep.desk_clearance:.3f} m, self {rep.self_clearance:.3f} m, "
-                  f"duration {res.trajectory.duration_s:.1f} s, tool error {res.pos_error_m.max() * 1e3:.2f} mm")
+            print(
+                f"{who} bottle {b}: exported, body {rep.body_clearance:.3f} m, gripper-head "
+                f"{rep.gripper_head_clearance:.3f} m, fingers/bottle "
+                f"{rep.tool_clearance:.3f} m, desk {rep.desk_clearance:.3f} m, self {rep.self_clearance:.3f} m, "
+                f"duration {res.trajectory.duration_s:.1f} s, tool error {res.pos_error_m.max() * 1e3:.2f} mm"
+            )
     total = sum(exported.values()) + sum(refused.values())
-    print(f"{sum(exported.values())}/{total} exported in {time.perf_counter() - start:.0f} s; "
-          f"population refused {refused[POPULATION]}/6")
+    print(
+        f"{sum(exported.values())}/{total} exported in {time.perf_counter() - start:.0f} s; "
+        f"population refused {refused[POPULATION]}/6"
+    )
     if durations:
-        print(f"duration median {np.median(durations):.1f} s [{min(durations):.1f}, {max(durations):.1f}]")
+        print(
+            f"duration median {np.median(durations):.1f} s [{min(durations):.1f}, {max(durations):.1f}]"
+        )
     for who in people:
         print(f"  {who}: {exported[who]} exported, {refused[who]} refused")
 

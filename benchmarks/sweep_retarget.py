@@ -19,7 +19,6 @@ import time
 
 import numpy as np
 import torch
-
 from drinklib.errors import SafetyError
 from drinklib.prep.dataset import load_dataset
 from drinklib.robot.export import export_trajectory
@@ -43,8 +42,9 @@ def main(argv=None) -> None:
         try:
             result = retarget(np.asarray(ds.joints[i], dtype=float), scene, bottle=bottle)
             with tempfile.TemporaryDirectory() as out:
-                export_trajectory(out, result.trajectory, scene, mode="servoj",
-                                  source=f"{args.data} [{i}]")
+                export_trajectory(
+                    out, result.trajectory, scene, mode="servoj", source=f"{args.data} [{i}]"
+                )
         except SafetyError as exc:
             # The reason without the sample and value: refusals of one kind count together.
             refused[str(exc).split(": ", 1)[-1].split(" = ")[0]] += 1
@@ -52,11 +52,15 @@ def main(argv=None) -> None:
         durations.append(result.trajectory.duration_s)
         errors_mm.append(float(result.pos_error_m.max()) * 1e3)
     label = "SYNTHETIC " if ds.synthetic.any() else ""
-    print(f"{len(durations)}/{len(ds)} {label}trials exported in {time.perf_counter() - start:.0f} s")
+    print(
+        f"{len(durations)}/{len(ds)} {label}trials exported in {time.perf_counter() - start:.0f} s"
+    )
     if durations:
-        print(f"shortest safe duration: median {np.median(durations):.1f} s "
-              f"[{min(durations):.1f}, {max(durations):.1f}]; largest tool error "
-              f"{max(errors_mm):.3f} mm")
+        print(
+            f"shortest safe duration: median {np.median(durations):.1f} s "
+            f"[{min(durations):.1f}, {max(durations):.1f}]; largest tool error "
+            f"{max(errors_mm):.3f} mm"
+        )
     for reason, n in refused.most_common():
         print(f"refused {n}: {reason}")
 

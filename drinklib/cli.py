@@ -30,15 +30,15 @@ COMMANDS = {
     "synth": "write the SYNTHETIC 5 x 6 x 10 drinking protocol as MetaMotion CSVs",
     "preprocess": "reconstruct, segment and time-normalise a directory of recordings",
     "train": "train a drinking generator (STS-GCN, siMLPe, or the landmark generator) on a "
-             "dataset NPZ",
+    "dataset NPZ",
     "evaluate": "evaluate a trained run against the baselines",
     "generate": "generate the drink of every trial of a dataset with a trained run",
     "personalise": "fit a trained run's personalisation prior (for generate / retarget --demos, "
-                   "--style-seed)",
+    "--style-seed)",
     "crossval": "cross-validate the default model, the paper config, the siMLPe peer and every "
-                "baseline on held-out participants",
+    "baseline on held-out participants",
     "headroom": "oracles and a participant learning curve: how far any generator can get on "
-                "people it never saw",
+    "people it never saw",
     "retarget": "retarget a drinking trajectory onto the UR5e",
     "metrics": "smoothness / path-shape metrics of a trajectory CSV",
     "figures": "regenerate the paper's figures (PNG + SVG + HTML) and figures/README.md",
@@ -57,8 +57,12 @@ class DefaultsHelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     that are off, and ``None`` defaults, whose meaning the help text states)."""
 
     def _get_help_string(self, action):
-        if action.required or action.default is None or action.default is False \
-                or action.default == []:
+        if (
+            action.required
+            or action.default is None
+            or action.default is False
+            or action.default == []
+        ):
             return action.help
         return super()._get_help_string(action)
 
@@ -76,15 +80,21 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     one-line entry (name and help, no options) for every other, so that only its module is
     imported."""
     parser = CommandParser(
-        prog="drinklib", description="Learn human-like robot drinking motion from human "
+        prog="drinklib",
+        description="Learn human-like robot drinking motion from human "
         "demonstrations (IMU or mocap), generate it with a one-shot STS-GCN and retarget "
-        "it to a UR5e.")
+        "it to a UR5e.",
+    )
     parser.add_argument("--version", action="version", version=f"drinklib {__version__}")
-    parser.add_argument("--debug", action="store_true",
-                        help="show the Python traceback of an error (before the command: "
-                             "drinklib --debug COMMAND ...)")
-    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
-                                       parser_class=CommandParser)
+    parser.add_argument(
+        "--debug",
+        action="store_true",
+        help="show the Python traceback of an error (before the command: "
+        "drinklib --debug COMMAND ...)",
+    )
+    subparsers = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", parser_class=CommandParser
+    )
     for name, text in COMMANDS.items():
         if only is None or name == only:
             command_module(name).add_parser(subparsers)
@@ -127,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     TERMINATION_REQUESTED.clear()
     try:
         code = int(args.func(args) or 0)
-        if TERMINATION_REQUESTED.is_set():   # the interrupt was swallowed before it reached us
+        if TERMINATION_REQUESTED.is_set():  # the interrupt was swallowed before it reached us
             raise KeyboardInterrupt
         return code
     except KeyboardInterrupt:
@@ -140,12 +150,17 @@ def main(argv: list[str] | None = None) -> int:
         if code == 4:
             where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
             text = f"{where}{exc.strerror or exc}"
-            if isinstance(exc, FileExistsError) and exc.filename \
-                    and not Path(exc.filename).is_dir():   # mkdir onto a file
+            if (
+                isinstance(exc, FileExistsError)
+                and exc.filename
+                and not Path(exc.filename).is_dir()
+            ):  # mkdir onto a file
                 text = f"{exc.filename}: is a file; expected a folder"
         elif code == 1:
-            text = (f"internal error {type(exc).__name__}: {exc} (a bug: rerun with "
-                    "drinklib --debug and report the traceback)")
+            text = (
+                f"internal error {type(exc).__name__}: {exc} (a bug: rerun with "
+                "drinklib --debug and report the traceback)"
+            )
         else:
             text = str(exc)
         print(f"drinklib {args.command}: {text}", file=sys.stderr)

@@ -71,8 +71,10 @@ class DeskFrame:
         o = np.asarray(self.origin, dtype=float)
         f = np.asarray(self.forward, dtype=float)
         if o.shape != (3,) or f.shape != (3,) or np.linalg.norm(f[:2]) < 1e-9:
-            raise ValueError(f"DeskFrame origin {self.origin} / forward {self.forward}: expected "
-                             "3-vectors with a horizontal forward direction")
+            raise ValueError(
+                f"DeskFrame origin {self.origin} / forward {self.forward}: expected "
+                "3-vectors with a horizontal forward direction"
+            )
 
     @property
     def rotation(self) -> np.ndarray:

@@ -37,9 +37,19 @@ class DataError(ValueError):
         What was expected instead.
     """
 
-    def __init__(self, path, problem: str, *, row: int | None = None, column: str | None = None,
-                 sensor: str | None = None, marker: str | None = None, frame: int | None = None,
-                 expected: str | None = None, key: str | None = None):
+    def __init__(
+        self,
+        path,
+        problem: str,
+        *,
+        row: int | None = None,
+        column: str | None = None,
+        sensor: str | None = None,
+        marker: str | None = None,
+        frame: int | None = None,
+        expected: str | None = None,
+        key: str | None = None,
+    ):
         self.path = Path(path)
         self.problem = problem
         self.row, self.column, self.sensor, self.key = row, column, sensor, key
@@ -49,10 +59,19 @@ class DataError(ValueError):
     def __reduce__(self):
         # Rebuilt from the fields when pickled (a joblib worker's error reaching the parent):
         # the default would call DataError(message) and fail there.
-        return (partial(DataError, row=self.row, column=self.column, sensor=self.sensor,
-                        marker=self.marker, frame=self.frame, expected=self.expected,
-                        key=self.key),
-                (self.path, self.problem))
+        return (
+            partial(
+                DataError,
+                row=self.row,
+                column=self.column,
+                sensor=self.sensor,
+                marker=self.marker,
+                frame=self.frame,
+                expected=self.expected,
+                key=self.key,
+            ),
+            (self.path, self.problem),
+        )
 
     def _format(self) -> str:
         place = []
@@ -89,22 +108,56 @@ class SafetyError(ValueError):
         is not a single number against a bound)
     """
 
-    def __init__(self, message: str, *, frame: int | None = None, t: float | None = None,
-                 quantity: str = "", value: float | None = None, limit: float | None = None,
-                 unit: str = ""):
+    def __init__(
+        self,
+        message: str,
+        *,
+        frame: int | None = None,
+        t: float | None = None,
+        quantity: str = "",
+        value: float | None = None,
+        limit: float | None = None,
+        unit: str = "",
+    ):
         self.frame, self.t, self.quantity = frame, t, quantity
         self.value, self.limit, self.unit = value, limit, unit
         super().__init__(message)
 
     def __reduce__(self):
         # As DataError: keep the fields across a process boundary.
-        return (partial(SafetyError, frame=self.frame, t=self.t, quantity=self.quantity,
-                        value=self.value, limit=self.limit, unit=self.unit), (str(self),))
+        return (
+            partial(
+                SafetyError,
+                frame=self.frame,
+                t=self.t,
+                quantity=self.quantity,
+                value=self.value,
+                limit=self.limit,
+                unit=self.unit,
+            ),
+            (str(self),),
+        )
 
     @classmethod
-    def bound(cls, frame: int, t: float, quantity: str, value: float, limit: float, unit: str,
-              relation: str, where: str = "frame") -> "SafetyError":
+    def bound(
+        cls,
+        frame: int,
+        t: float,
+        quantity: str,
+        value: float,
+        limit: float,
+        unit: str,
+        relation: str,
+        where: str = "frame",
+    ) -> SafetyError:
         """``<where> <frame> (t = ..): <quantity> = <value> <relation> the limit <limit>``."""
-        return cls(f"{where} {frame} (t = {t:.3f} s): {quantity} = {value:.4f} {unit} {relation} the "
-                   f"limit {limit:.4f} {unit}; trajectory refused", frame=frame, t=t, quantity=quantity,
-                   value=value, limit=limit, unit=unit)
+        return cls(
+            f"{where} {frame} (t = {t:.3f} s): {quantity} = {value:.4f} {unit} {relation} the "
+            f"limit {limit:.4f} {unit}; trajectory refused",
+            frame=frame,
+            t=t,
+            quantity=quantity,
+            value=value,
+            limit=limit,
+            unit=unit,
+        )

@@ -40,26 +40,29 @@ def check_writable_target(target: Path, folder: bool = False) -> None:
     """
     target = Path(target)
     if not folder and target.is_dir():
-        raise IsADirectoryError(errno.EISDIR, "is a directory; expected a file path to write",
-                                str(target))
+        raise IsADirectoryError(
+            errno.EISDIR, "is a directory; expected a file path to write", str(target)
+        )
     for path in ((target,) if folder else ()) + tuple(target.parents):
         if path.exists():
             if not path.is_dir():
                 what = "" if path == target else f" to write {target} into"
-                raise NotADirectoryError(errno.ENOTDIR, f"is a file; expected a folder{what}",
-                                         str(path))
+                raise NotADirectoryError(
+                    errno.ENOTDIR, f"is a file; expected a folder{what}", str(path)
+                )
             return
 
 
-_JSON_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"?', re.DOTALL)   # an unclosed one runs to the end
+_JSON_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"?', re.DOTALL)  # an unclosed one runs to the end
 
 
 def json_depth(raw: bytes) -> int:
     """The deepest nesting of arrays / objects in the JSON text ``raw`` (brackets inside strings
     do not count); 0 for a scalar. Counted without parsing, so no depth raises RecursionError."""
     brackets = np.frombuffer(_JSON_STRING.sub(b'""', raw), dtype=np.uint8)
-    step = (np.isin(brackets, (ord("["), ord("{"))).astype(np.int64)
-            - np.isin(brackets, (ord("]"), ord("}"))))
+    step = np.isin(brackets, (ord("["), ord("{"))).astype(np.int64) - np.isin(
+        brackets, (ord("]"), ord("}"))
+    )
     return int(np.cumsum(step).max(initial=0))
 
 
@@ -96,13 +99,15 @@ def read_json(path, *, what: str, max_bytes: int = 1_000_000, max_depth: int = 3
         raise DataError(path, f"not UTF-8 text (byte {exc.start})", expected=what) from None
     depth = json_depth(raw)
     if depth > max_depth:
-        raise DataError(path, f"JSON nested {depth} levels deep (more than {max_depth})",
-                        expected=what)
+        raise DataError(
+            path, f"JSON nested {depth} levels deep (more than {max_depth})", expected=what
+        )
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
-        raise DataError(path, f"not JSON ({exc.msg})", row=exc.lineno, column=str(exc.colno),
-                        expected=what) from None
+        raise DataError(
+            path, f"not JSON ({exc.msg})", row=exc.lineno, column=str(exc.colno), expected=what
+        ) from None
 
 
 TERMINATION_REQUESTED = threading.Event()
@@ -141,7 +146,7 @@ def atomic_write(path, mode: str = "w", **open_kwargs):
             f.flush()
             os.fsync(f.fileno())
         if TERMINATION_REQUESTED.is_set():
-            raise KeyboardInterrupt   # a terminated command leaves nothing new behind
+            raise KeyboardInterrupt  # a terminated command leaves nothing new behind
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -190,10 +195,10 @@ class FileSet:
     """
 
     def __init__(self) -> None:
-        self._files: list[tuple[Path, Path]] = []   # (temporary, target)
+        self._files: list[tuple[Path, Path]] = []  # (temporary, target)
         self._stages: list[tuple[Path, Path]] = []  # (staging folder, target folder)
         self._removed: list[Path] = []
-        self._created: list[Path] = []              # folders made for the set
+        self._created: list[Path] = []  # folders made for the set
         self.written: list[Path] = []
 
     def _make_folder(self, folder: Path) -> None:
@@ -233,8 +238,11 @@ class FileSet:
     def _pending(self) -> list[tuple[Path, Path]]:
         pairs = list(self._files)
         for stage, directory in self._stages:
-            pairs += [(p, directory / p.relative_to(stage))
-                      for p in sorted(stage.rglob("*")) if p.is_file()]
+            pairs += [
+                (p, directory / p.relative_to(stage))
+                for p in sorted(stage.rglob("*"))
+                if p.is_file()
+            ]
         return pairs
 
     def commit(self) -> list[Path]:
@@ -247,8 +255,15 @@ class FileSet:
             self.discard()
             raise KeyboardInterrupt
         pairs = self._pending()
-        folders = sorted({d for _, target in pairs for d in (target.parent, *target.parent.parents)
-                          if not d.exists()}, key=lambda d: len(d.parts))
+        folders = sorted(
+            {
+                d
+                for _, target in pairs
+                for d in (target.parent, *target.parent.parents)
+                if not d.exists()
+            },
+            key=lambda d: len(d.parts),
+        )
         for target in [t for _, t in pairs] + self._removed:
             with contextlib.suppress(FileNotFoundError):
                 target.unlink()
@@ -266,7 +281,7 @@ class FileSet:
                     path.unlink()
             self.discard()
             raise
-        self._created = []   # they hold the set now
+        self._created = []  # they hold the set now
         self.discard()
         self.written = done
         return done
@@ -279,11 +294,11 @@ class FileSet:
         for stage, _ in self._stages:
             shutil.rmtree(stage, ignore_errors=True)
         for folder in sorted(self._created, key=lambda d: len(d.parts), reverse=True):
-            with contextlib.suppress(OSError):   # not empty: something else lives there
+            with contextlib.suppress(OSError):  # not empty: something else lives there
                 folder.rmdir()
         self._files, self._stages, self._created = [], [], []
 
-    def __enter__(self) -> "FileSet":
+    def __enter__(self) -> FileSet:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -366,6 +381,9 @@ def find_files(root, pattern: str) -> list[Path]:
             dirnames[:] = []
             continue
         seen.add(real)
-        found += [Path(dirpath) / f for f in filenames
-                  if fnmatch.fnmatchcase(f, pattern) and os.path.isfile(os.path.join(dirpath, f))]
+        found += [
+            Path(dirpath) / f
+            for f in filenames
+            if fnmatch.fnmatchcase(f, pattern) and os.path.isfile(os.path.join(dirpath, f))
+        ]
     return sorted(found)

@@ -74,7 +74,9 @@ def quat_to_euler_deg(q: np.ndarray) -> np.ndarray:
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # gimbal lock: the split is documented above
-        hrp = Rotation.from_quat(np.asarray(q, dtype=float).reshape(-1, 4)).as_euler(_SEQ, degrees=True)
+        hrp = Rotation.from_quat(np.asarray(q, dtype=float).reshape(-1, 4)).as_euler(
+            _SEQ, degrees=True
+        )
     pitch = _wrap180(hrp[:, 2])
     roll = hrp[:, 1]
     heading = np.mod(hrp[:, 0], 360.0)
@@ -146,7 +148,10 @@ def unwrap_euler_deg(euler_deg: np.ndarray, lock_tol_deg: float = 0.05) -> np.nd
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)
                 h_, r_, _ = rest.as_euler(_SEQ, degrees=True)
-            cands = [np.array([prev[0], r_, h_]), np.array([prev[0] + 180.0, 180.0 - r_, h_ + 180.0])]
+            cands = [
+                np.array([prev[0], r_, h_]),
+                np.array([prev[0] + 180.0, 180.0 - r_, h_ + 180.0]),
+            ]
         else:
             cands = [np.array([p, r, h]), np.array([p + 180.0, 180.0 - r, h + 180.0])]
         best, best_d = None, np.inf
@@ -177,7 +182,9 @@ def slerp_resample(t_src: np.ndarray, q_src: np.ndarray, t_new: np.ndarray) -> n
     return quat_continuous(slerp(np.asarray(t_new, dtype=float)).as_quat())
 
 
-def lowpass_orientation(q: np.ndarray, rate_hz: float, cutoff_hz: float, order: int = 4) -> np.ndarray:
+def lowpass_orientation(
+    q: np.ndarray, rate_hz: float, cutoff_hz: float, order: int = 4
+) -> np.ndarray:
     """Zero-phase low-pass of an orientation series.
 
     The series is made sign-continuous, expressed relative to its chordal mean rotation

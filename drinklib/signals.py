@@ -72,7 +72,7 @@ def fill_gaps(x: np.ndarray, max_gap: int) -> tuple[np.ndarray, list[Gap]]:
         t = np.arange(len(out))
         interp = PchipInterpolator(t[good], flat[good], axis=0)
         for gap in fillable:
-            flat[gap.start:gap.stop] = interp(t[gap.start:gap.stop])
+            flat[gap.start : gap.stop] = interp(t[gap.start : gap.stop])
     return out, unfilled
 
 
@@ -101,8 +101,9 @@ def lowpass(x: np.ndarray, rate_hz: float, cutoff_hz: float, order: int = 4) -> 
     return sosfiltfilt(sos, x, axis=0, padlen=padlen)
 
 
-def resample_uniform(t: np.ndarray, values: np.ndarray, step_s: float | None = None
-                     ) -> tuple[np.ndarray, np.ndarray]:
+def resample_uniform(
+    t: np.ndarray, values: np.ndarray, step_s: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Samples at strictly increasing, possibly uneven times onto a uniform time grid.
 
     A cubic spline through every sample (not-a-knot ends: no end condition is invented), so
@@ -162,8 +163,7 @@ def minimum_jerk(tau) -> tuple[np.ndarray, np.ndarray]:
     ds_dtau : ndarray, shape (...), its derivative with respect to ``tau``.
     """
     tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
-    return (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5,
-            30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4)
+    return (10 * tau**3 - 15 * tau**4 + 6 * tau**5, 30 * tau**2 - 60 * tau**3 + 30 * tau**4)
 
 
 def dct_basis(n: int, k: int | None = None) -> np.ndarray:

@@ -47,12 +47,12 @@
 # %% tags=["parameters"]
 SMOKE = False
 OUTPUT_DIR = "../outputs/notebooks/02_training"
-DATA = "../outputs/ue_adl.npz"   # real UE-ADL dataset; built from ../shared on first use if missing
-HOLDOUT = None          # participants to hold out; None = the last one in sorted order
+DATA = "../outputs/ue_adl.npz"  # real UE-ADL dataset; built from ../shared on first use if missing
+HOLDOUT = None  # participants to hold out; None = the last one in sorted order
 SEED = 0
-CROSSVAL = "../outputs/final/crossval/crossval.json"   # from drinklib crossval (docs/results.md)
-RECORDED = "../figures/results_per_participant.json"   # committed: the seed-0 crossval runs
-HEADROOM = "../outputs/final/headroom_d4/headroom.json"   # from drinklib headroom
+CROSSVAL = "../outputs/final/crossval/crossval.json"  # from drinklib crossval (docs/results.md)
+RECORDED = "../figures/results_per_participant.json"  # committed: the seed-0 crossval runs
+HEADROOM = "../outputs/final/headroom_d4/headroom.json"  # from drinklib headroom
 
 # %%
 import json
@@ -60,21 +60,24 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from IPython.display import Markdown, display
-
-from drinklib.app.results_doc import (SOURCES, crossval_section, headroom_section,
-                                      per_participant_file)
+from drinklib.app.results_doc import (
+    SOURCES,
+    crossval_section,
+    headroom_section,
+    per_participant_file,
+)
 from drinklib.app.workflows import TINY_MODEL, notebook_dataset, tiny_train_config
 from drinklib.learn.evaluate import errors_mm, evaluate_run, markdown_table
 from drinklib.learn.run import DEFAULT_MODEL_CONFIG, TrainConfig, paper_config
 from drinklib.learn.train import train
 from drinklib.viz.evaluation_plots import loss_figure, tradeoff_figure, trajectory_figure
 from drinklib.viz.plots import spread_figure
+from IPython.display import Markdown, display
 
 out = Path(OUTPUT_DIR)
 data = notebook_dataset(SMOKE, DATA, out, seed=SEED)
 DATA, ds, label = data.path, data.dataset, data.label
-tag = label or "real UE-ADL: "   # every title says which data it shows
+tag = label or "real UE-ADL: "  # every title says which data it shows
 command = {s.flag: s.command for s in SOURCES}
 holdout = tuple(HOLDOUT) if HOLDOUT else (sorted(set(ds.participant))[-1],)
 print(f"{data.description}; held out: {', '.join(holdout)}")
@@ -88,13 +91,17 @@ print(f"{data.description}; held out: {', '.join(holdout)}")
 config = TrainConfig(seed=SEED, holdout_participants=holdout)
 paper = paper_config(config)
 if SMOKE:
-    config = tiny_train_config(seed=SEED, holdout_participants=holdout,
-                               model_config=TINY_MODEL | DEFAULT_MODEL_CONFIG[config.model])
+    config = tiny_train_config(
+        seed=SEED,
+        holdout_participants=holdout,
+        model_config=TINY_MODEL | DEFAULT_MODEL_CONFIG[config.model],
+    )
     paper = replace(paper, epochs=2, batch_size=8, model_config=paper.model_config | TINY_MODEL)
 model_dir = train(config, DATA, out / "default", progress=not SMOKE)
 paper_dir = train(paper, DATA, out / "paper", progress=not SMOKE)
-loss_figure({"default (one-shot, k-NN residual, DCT)": model_dir,
-             "paper (AR STS-GCN)": paper_dir}).show()
+loss_figure(
+    {"default (one-shot, k-NN residual, DCT)": model_dir, "paper (AR STS-GCN)": paper_dir}
+).show()
 
 # %% [markdown]
 # ## Evaluation on the held-out participant(s)
@@ -111,11 +118,17 @@ model_name = result["model"]["name"]
 mine = result["model"]["mpjpe_mm"]
 templates = {k: v["mpjpe_mm"] for k, v in result["baselines"].items() if "template" in k}
 better = [k for k, v in templates.items() if v < mine]
-print(f"{tag}default model {mine:.1f} mm on {', '.join(holdout)}; templates: "
-      + ", ".join(f"{k} {v:.1f}" for k, v in templates.items())
-      + (f". Here {len(better)} of {len(templates)} templates beat the model: one held-out "
-         "participant is one draw, and people differ more than methods do (see the "
-         "cross-validation below)." if better else ". The model beats every template here."))
+print(
+    f"{tag}default model {mine:.1f} mm on {', '.join(holdout)}; templates: "
+    + ", ".join(f"{k} {v:.1f}" for k, v in templates.items())
+    + (
+        f". Here {len(better)} of {len(templates)} templates beat the model: one held-out "
+        "participant is one draw, and people differ more than methods do (see the "
+        "cross-validation below)."
+        if better
+        else ". The model beats every template here."
+    )
+)
 
 # %% [markdown]
 # **Read this table as one draw.** It scores the models on the trials of one held-out person.
@@ -135,8 +148,12 @@ reach = ds.joints[index, :30]
 ids = ds.trial_ids[index]
 shown = [model_name, "ar-stsgcn", "knn-template", "mean-template"]
 for i in range(min(2, len(index))):
-    trajectory_figure(true[i], {k: preds[k][i] for k in shown}, reach[i],
-                      title=f"{tag}{ids[i]}: generated vs true (unseen participant)").show()
+    trajectory_figure(
+        true[i],
+        {k: preds[k][i] for k in shown},
+        reach[i],
+        title=f"{tag}{ids[i]}: generated vs true (unseen participant)",
+    ).show()
 
 # %% [markdown]
 # ## Failure cases
@@ -148,11 +165,17 @@ per_trial = {k: errors_mm(p, true).mean(axis=(1, 2)) for k, p in preds.items()}
 best_other = min((v["mpjpe_mm"], k) for k, v in result["baselines"].items())[1]
 worst = np.argsort(per_trial[model_name])[::-1][:3]
 for i in worst:
-    print(f"{ids[i]}: default {per_trial[model_name][i]:.1f} mm, "
-          f"{best_other} {per_trial[best_other][i]:.1f} mm")
+    print(
+        f"{ids[i]}: default {per_trial[model_name][i]:.1f} mm, "
+        f"{best_other} {per_trial[best_other][i]:.1f} mm"
+    )
 i = worst[0]
-trajectory_figure(true[i], {k: preds[k][i] for k in (model_name, best_other)}, reach[i],
-                  title=f"{tag}worst trial of the default model: {ids[i]}").show()
+trajectory_figure(
+    true[i],
+    {k: preds[k][i] for k in (model_name, best_other)},
+    reach[i],
+    title=f"{tag}worst trial of the default model: {ids[i]}",
+).show()
 
 # %% [markdown]
 # ## All participants: `drinklib crossval`
@@ -176,24 +199,29 @@ if crossval_path.is_file() and not SMOKE:
     display(Markdown(crossval_section(crossval_path)))
     cv = json.loads(crossval_path.read_text())
     model_cv, best = cv["model"], cv["baselines"][cv["best_non_learned"]]
-    print(f"default model {model_cv['mpjpe_mm']:.1f} mm vs {cv['best_non_learned']} "
-          f"{best['mpjpe_mm']:.1f} mm: ratio {cv['ratio_to_best_non_learned']:.3f} (target 0.75); "
-          f"participants where the model is better: {best['participants_model_better']}/"
-          f"{len(cv['data']['participants'])}, Wilcoxon p = {best['wilcoxon_p']:.3g}")
+    print(
+        f"default model {model_cv['mpjpe_mm']:.1f} mm vs {cv['best_non_learned']} "
+        f"{best['mpjpe_mm']:.1f} mm: ratio {cv['ratio_to_best_non_learned']:.3f} (target 0.75); "
+        f"participants where the model is better: {best['participants_model_better']}/"
+        f"{len(cv['data']['participants'])}, Wilcoxon p = {best['wilcoxon_p']:.3g}"
+    )
     tradeoff_figure(cv).show()
 else:
-    print(f"{crossval_path} is not there{' (smoke run)' if SMOKE else ''}. To make it (real "
-          "UE-ADL data, about 7 min on 2 cores), from the repository root:\n"
-          "    drinklib preprocess --source ue-adl --input ../shared/data/ue-adl "
-          "--out outputs/final/ue_adl.npz\n"
-          f"    {command['crossval']}\n"
-          f"Meanwhile, the committed result of its seed-0 runs ({RECORDED}):")
+    print(
+        f"{crossval_path} is not there{' (smoke run)' if SMOKE else ''}. To make it (real "
+        "UE-ADL data, about 7 min on 2 cores), from the repository root:\n"
+        "    drinklib preprocess --source ue-adl --input ../shared/data/ue-adl "
+        "--out outputs/final/ue_adl.npz\n"
+        f"    {command['crossval']}\n"
+        f"Meanwhile, the committed result of its seed-0 runs ({RECORDED}):"
+    )
     recorded = Path(RECORDED)
     display(Markdown(per_participant_file(recorded)))
-    spread_figure(json.loads(recorded.read_text())["mpjpe_mm"],
-                  y_title="MPJPE (mm), 120-frame drink",
-                  title="real UE-ADL (recorded seed-0 crossval runs): held-out MPJPE per "
-                        "participant").show()
+    spread_figure(
+        json.loads(recorded.read_text())["mpjpe_mm"],
+        y_title="MPJPE (mm), 120-frame drink",
+        title="real UE-ADL (recorded seed-0 crossval runs): held-out MPJPE per participant",
+    ).show()
 
 # %% [markdown]
 # ## What the data allow: `drinklib headroom`
@@ -211,7 +239,9 @@ headroom_path = Path(HEADROOM)
 if headroom_path.is_file() and not SMOKE:
     display(Markdown(headroom_section(headroom_path)))
 else:
-    print(f"{headroom_path} is not there{' (smoke run)' if SMOKE else ''}. To make it (real "
-          "UE-ADL data, about 22 min on 2 cores), from the repository root, after the "
-          f"preprocess command above:\n    {command['headroom']}\nIts tables as recorded: "
-          "docs/studies.md, 'What the data allow'.")
+    print(
+        f"{headroom_path} is not there{' (smoke run)' if SMOKE else ''}. To make it (real "
+        "UE-ADL data, about 22 min on 2 cores), from the repository root, after the "
+        f"preprocess command above:\n    {command['headroom']}\nIts tables as recorded: "
+        "docs/studies.md, 'What the data allow'."
+    )

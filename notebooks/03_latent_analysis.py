@@ -40,13 +40,13 @@
 # %% tags=["parameters"]
 SMOKE = False
 OUTPUT_DIR = "../outputs/notebooks/03_latent_analysis"
-DATA = "../outputs/ue_adl.npz"   # preprocessed UE-ADL dataset; built on first use if missing
-RUN_DIR = None           # a run of drinklib train; None: trained on first use, cached in OUTPUT_DIR/run
-HOLDOUT = ("ADL011", "ADL012")   # participants the run never sees (the last two if not in the data)
+DATA = "../outputs/ue_adl.npz"  # preprocessed UE-ADL dataset; built on first use if missing
+RUN_DIR = None  # a run of drinklib train; None: trained on first use, cached in OUTPUT_DIR/run
+HOLDOUT = ("ADL011", "ADL012")  # participants the run never sees (the last two if not in the data)
 SEED = 0
 WINDOW_STRIDE = 10
-PHASE_WINDOW_STEP = 4    # the phase probe fits every 4th window (1: all, about 4x its time)
-WRITE_PNG = False        # True: also PNG + SVG of every figure (kaleido, ~10 s each); HTML always
+PHASE_WINDOW_STEP = 4  # the phase probe fits every 4th window (1: all, about 4x its time)
+WRITE_PNG = False  # True: also PNG + SVG of every figure (kaleido, ~10 s each); HTML always
 
 # %%
 import json
@@ -55,15 +55,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import torch
-from IPython.display import Markdown, display
-from tqdm.std import tqdm   # text bars: a saved notebook keeps the final state, not "0 %"
-
 from drinklib.analysis import latent as L
 from drinklib.app.workflows import cached_run, notebook_dataset, tiny_train_config
 from drinklib.fileio import atomic_write_text
 from drinklib.learn.run import TrainConfig, load_run
 from drinklib.viz.analysis_plots import adjacency_figure, latent_figure
 from drinklib.viz.plots import write_figure
+from IPython.display import Markdown, display
+from tqdm.std import tqdm  # text bars: a saved notebook keeps the final state, not "0 %"
 
 torch.set_num_threads(1)
 out = Path(OUTPUT_DIR)
@@ -73,10 +72,14 @@ rng = np.random.default_rng(SEED)
 
 data = notebook_dataset(SMOKE, DATA, out, seed=SEED, toy_participants=4, toy_trials=6)
 DATA, ds, label = data.path, data.dataset, data.label
-tag = label or "real UE-ADL: "   # every title says which data it shows
+tag = label or "real UE-ADL: "  # every title says which data it shows
 png = WRITE_PNG and not SMOKE
 people = sorted(set(ds.participant))
-holdout = tuple(HOLDOUT) if set(HOLDOUT) <= set(people) else tuple(people[-2:] if len(people) > 3 else people[-1:])
+holdout = (
+    tuple(HOLDOUT)
+    if set(HOLDOUT) <= set(people)
+    else tuple(people[-2:] if len(people) > 3 else people[-1:])
+)
 if RUN_DIR is None:
     config = (tiny_train_config if SMOKE else TrainConfig)(holdout_participants=holdout, seed=SEED)
     cache = out / ("run_" + "_".join(holdout))
@@ -86,8 +89,10 @@ if RUN_DIR is None:
 run = load_run(RUN_DIR)
 tc = run.record.train_config
 print(data.description)
-print(f"run {RUN_DIR}: {run.name}, {tc.epochs} epochs max, best epoch {run.record.best_epoch}, "
-      f"best validation MPJPE {run.record.best_val_mm:.1f} mm, held out {', '.join(tc.holdout_participants)}")
+print(
+    f"run {RUN_DIR}: {run.name}, {tc.epochs} epochs max, best epoch {run.record.best_epoch}, "
+    f"best validation MPJPE {run.record.best_val_mm:.1f} mm, held out {', '.join(tc.holdout_participants)}"
+)
 
 # %% [markdown]
 # ## Trial latents (the reach the decoder reads)
@@ -95,23 +100,36 @@ print(f"run {RUN_DIR}: {run.name}, {tc.epochs} epochs max, best epoch {run.recor
 # %%
 z = L.trial_embeddings(run, ds.joints)
 ids = ds.trial_ids
-split = np.where(np.isin(ids, run.record.test.ids), "test (held out)",
-                 np.where(np.isin(ids, run.record.validation.ids), "validation",
-                          "train"))
-colourings = {"participant": ds.participant, "bottle x (m)": ds.bottle[:, 0].astype(float),
-              "bottle y (m)": ds.bottle[:, 1].astype(float),
-              "hand": np.where(ds.mirrored, "left (mirrored)", "right"), "split": split}
+split = np.where(
+    np.isin(ids, run.record.test.ids),
+    "test (held out)",
+    np.where(np.isin(ids, run.record.validation.ids), "validation", "train"),
+)
+colourings = {
+    "participant": ds.participant,
+    "bottle x (m)": ds.bottle[:, 0].astype(float),
+    "bottle y (m)": ds.bottle[:, 1].astype(float),
+    "hand": np.where(ds.mirrored, "left (mirrored)", "right"),
+    "split": split,
+}
 projections = {}
 for method in ("pca", "tsne"):
     coords, info = L.project(z, method, rng)
     projections[method] = info
-    names = (("PC1", "PC2") if method == "pca" else ("t-SNE 1", "t-SNE 2"))
-    fig = latent_figure(coords, colourings, hover=ids, axis_names=names,
-                        title=f"{tag}encoder latent of the reach, {method.upper()}")
+    names = ("PC1", "PC2") if method == "pca" else ("t-SNE 1", "t-SNE 2")
+    fig = latent_figure(
+        coords,
+        colourings,
+        hover=ids,
+        axis_names=names,
+        title=f"{tag}encoder latent of the reach, {method.upper()}",
+    )
     write_figure(fig, figures, f"latent_trials_{method}", height=fig.layout.height, png=png)
     fig.show()
-print("PCA explained variance ratio (PC1, PC2):",
-      np.round(projections["pca"]["explained_variance_ratio"], 3))
+print(
+    "PCA explained variance ratio (PC1, PC2):",
+    np.round(projections["pca"]["explained_variance_ratio"], 3),
+)
 
 # %% [markdown]
 # ## Window latents coloured by phase
@@ -120,13 +138,20 @@ print("PCA explained variance ratio (PC1, PC2):",
 
 # %%
 win = L.window_embeddings(run, ds.joints, stride=WINDOW_STRIDE, return_joints=ds.return_joints)
-win_colours = {"phase": win.phase, "participant": ds.participant[win.trial],
-               "window centre frame": win.centre.astype(float)}
+win_colours = {
+    "phase": win.phase,
+    "participant": ds.participant[win.trial],
+    "window centre frame": win.centre.astype(float),
+}
 for method in ("pca", "tsne"):
     coords, _ = L.project(win.latent, method, rng)
-    names = (("PC1", "PC2") if method == "pca" else ("t-SNE 1", "t-SNE 2"))
-    fig = latent_figure(coords, win_colours, axis_names=names,
-                        title=f"{tag}encoder latent of sliding windows, {method.upper()}")
+    names = ("PC1", "PC2") if method == "pca" else ("t-SNE 1", "t-SNE 2")
+    fig = latent_figure(
+        coords,
+        win_colours,
+        axis_names=names,
+        title=f"{tag}encoder latent of sliding windows, {method.upper()}",
+    )
     write_figure(fig, figures, f"latent_windows_{method}", height=fig.layout.height, png=png)
     fig.show()
 
@@ -149,13 +174,21 @@ specs = [
     (L.ridge_probe, raw, ds.bottle, {"groups": groups, "name": "bottle position (raw reach)"}),
     (L.classification_probe, z, ds.participant, {"name": "participant (latent)"}),
     (L.classification_probe, raw, ds.participant, {"name": "participant (raw reach)"}),
-    (L.classification_probe, win.latent[::step], win.phase[::step],
-     {"groups": ds.participant[win.trial[::step]], "name": "phase (window latent)"}),
+    (
+        L.classification_probe,
+        win.latent[::step],
+        win.phase[::step],
+        {"groups": ds.participant[win.trial[::step]], "name": "phase (window latent)"},
+    ),
 ]
-if len(set(ds.mirrored.tolist())) == 2:   # the toy stand-in has right-hand trials only
-    specs.append((L.classification_probe, z, ds.mirrored, {"groups": groups, "name": "hand (latent)"}))
-probes = [probe(x, y, rng=rng, **kwargs)
-          for probe, x, y, kwargs in tqdm(specs, desc="linear probes", unit="probe")]
+if len(set(ds.mirrored.tolist())) == 2:  # the toy stand-in has right-hand trials only
+    specs.append(
+        (L.classification_probe, z, ds.mirrored, {"groups": groups, "name": "hand (latent)"})
+    )
+probes = [
+    probe(x, y, rng=rng, **kwargs)
+    for probe, x, y, kwargs in tqdm(specs, desc="linear probes", unit="probe")
+]
 probe_table = pd.DataFrame([p.as_row() for p in probes])
 display(probe_table.round(3))
 
@@ -164,13 +197,17 @@ display(probe_table.round(3))
 
 # %%
 summary = L.adjacency_summary(run.adjacencies())
-initial = L.untrained_adjacencies(run)      # the run's own weights before training
+initial = L.untrained_adjacencies(run)  # the run's own weights before training
 untrained = L.adjacency_summary(initial)
 reading = L.describe_adjacencies(summary, reference=untrained)
 change = pd.DataFrame(L.adjacency_change(run.adjacencies(), initial))
 display(Markdown("\n".join(f"* {line}" for line in reading)))
-display(Markdown("**Trained vs initial adjacencies** (correlation 1 = pattern unchanged; "
-                 "scale < 1 = shrunk):"))
+display(
+    Markdown(
+        "**Trained vs initial adjacencies** (correlation 1 = pattern unchanged; "
+        "scale < 1 = shrunk):"
+    )
+)
 display(change.round(3))
 fig = adjacency_figure(summary, title=f"{tag}learned STS-GCN adjacencies ({run.name})")
 write_figure(fig, figures, "adjacencies", height=320 * len(summary), png=png)
@@ -178,11 +215,16 @@ fig.show()
 
 # %%
 results = {
-    "synthetic": bool(ds.synthetic.any()), "data": str(DATA), "run": str(RUN_DIR),
-    "n_trials": len(ds), "n_participants": int(len(set(ds.participant))),
+    "synthetic": bool(ds.synthetic.any()),
+    "data": str(DATA),
+    "run": str(RUN_DIR),
+    "n_trials": len(ds),
+    "n_participants": int(len(set(ds.participant))),
     "pca_explained_variance_ratio": projections["pca"]["explained_variance_ratio"].tolist(),
-    "probes": [{k: (v if not isinstance(v, np.floating) else float(v)) for k, v in p.as_row().items()}
-               for p in probes],
+    "probes": [
+        {k: (v if not isinstance(v, np.floating) else float(v)) for k, v in p.as_row().items()}
+        for p in probes
+    ],
     "adjacency_reading": reading,
     "adjacency_change": change.to_dict(orient="records"),
 }

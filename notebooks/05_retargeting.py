@@ -37,11 +37,11 @@
 # %% tags=["parameters"]
 SMOKE = False
 OUTPUT_DIR = "../outputs/notebooks/05_retargeting"
-DATA = "../outputs/ue_adl.npz"   # preprocessed UE-ADL dataset; built on first use if missing
-RUN = None            # a run directory of drinklib train (None: retarget the recording)
+DATA = "../outputs/ue_adl.npz"  # preprocessed UE-ADL dataset; built on first use if missing
+RUN = None  # a run directory of drinklib train (None: retarget the recording)
 TRIAL = 0
-BOTTLE = 1            # index into the scene's 2-by-3 bottle grid
-DURATION_S = None      # seconds; None: the shortest the joint and face-zone limits allow
+BOTTLE = 1  # index into the scene's 2-by-3 bottle grid
+DURATION_S = None  # seconds; None: the shortest the joint and face-zone limits allow
 SEED = 0
 
 # %%
@@ -50,26 +50,25 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from IPython.display import HTML, Markdown, display
-
 from drinklib.analysis.comparison import close_return
 from drinklib.analysis.metrics import hysteresis_area, path_length
 from drinklib.app.workflows import notebook_dataset
+from drinklib.errors import SafetyError
 from drinklib.learn.run import load_run
-from drinklib.viz.plots import joint_trajectory_figure, paths_figure, projections_figure
+from drinklib.robot.body import user_body
+from drinklib.robot.clearance import ClearanceLimits, clearance, margins
 from drinklib.robot.export import export_trajectory
 from drinklib.robot.ik_baselines import joint_space_baseline, task_space_baseline
 from drinklib.robot.meshcat_view import MeshcatServer, save_static_html, show_trajectory
 from drinklib.robot.retarget import HAND, WRIST, retarget
-from drinklib.errors import SafetyError
 from drinklib.robot.safety import check_trajectory
 from drinklib.robot.scene import Scene
-from drinklib.robot.ur5e import JOINT_NAMES, UR5e
-from drinklib.robot.body import user_body
-from drinklib.robot.clearance import ClearanceLimits, clearance, margins
 from drinklib.robot.timing import servo_path
+from drinklib.robot.ur5e import JOINT_NAMES, UR5e
 from drinklib.robot.volumes import robot_capsule_set, robot_capsules_world
 from drinklib.viz.capsules import capsules_figure, clearance_figure
+from drinklib.viz.plots import joint_trajectory_figure, paths_figure, projections_figure
+from IPython.display import HTML, Markdown, display
 
 torch.set_num_threads(1)
 out = Path(OUTPUT_DIR)
@@ -96,22 +95,40 @@ robot, scene = UR5e(), Scene()
 bottle = scene.bottles[BOTTLE]
 res = retarget(human, scene, bottle=bottle, robot=robot, duration_s=DURATION_S)
 err = res.pos_error_m * 1e3
-display(Markdown(
-    f"Solved {len(res.trajectory.t)} frames in **{res.solve_time_s * 1e3:.0f} ms**; tool "
-    f"position error mean **{err.mean():.3f} mm**, max **{err.max():.3f} mm**; orientation "
-    f"error max {np.rad2deg(res.rot_error_rad.max()):.2f} deg; timed to "
-    f"{res.trajectory.duration_s:.1f} s. Scale per axis {np.round(res.scaling.scale, 3)}, "
-    f"fitted from landmarks on axes {res.scaling.exact_axes.tolist()}."))
+display(
+    Markdown(
+        f"Solved {len(res.trajectory.t)} frames in **{res.solve_time_s * 1e3:.0f} ms**; tool "
+        f"position error mean **{err.mean():.3f} mm**, max **{err.max():.3f} mm**; orientation "
+        f"error max {np.rad2deg(res.rot_error_rad.max()):.2f} deg; timed to "
+        f"{res.trajectory.duration_s:.1f} s. Scale per axis {np.round(res.scaling.scale, 3)}, "
+        f"fitted from landmarks on axes {res.scaling.exact_axes.tolist()}."
+    )
+)
 
-paths_figure({"human wrist": human[:, WRIST], "human hand": human[:, HAND]}, frame="body frame",
-             title=f"Human wrist and hand ({label})").show()
-robot_paths = {"scaled wrist": res.human_wrist_robot, "target (desk floor, stand-off)": res.target_xyz,
-               "UR5e tool point": res.tool_xyz}
+paths_figure(
+    {"human wrist": human[:, WRIST], "human hand": human[:, HAND]},
+    frame="body frame",
+    title=f"Human wrist and hand ({label})",
+).show()
+robot_paths = {
+    "scaled wrist": res.human_wrist_robot,
+    "target (desk floor, stand-off)": res.target_xyz,
+    "UR5e tool point": res.tool_xyz,
+}
 robot_marks = {"bottle": bottle, "mouth": scene.mouth_xyz}
-paths_figure(robot_paths, markers=robot_marks, frame="UR5e base frame",
-             title="Scaled wrist, IK target and UR5e tool point").show()
-projections_figure(robot_paths, markers=robot_marks, forward=scene.user_forward, frame="UR5e base frame",
-                   title="The same paths in the user's sagittal and frontal planes").show()
+paths_figure(
+    robot_paths,
+    markers=robot_marks,
+    frame="UR5e base frame",
+    title="Scaled wrist, IK target and UR5e tool point",
+).show()
+projections_figure(
+    robot_paths,
+    markers=robot_marks,
+    forward=scene.user_forward,
+    frame="UR5e base frame",
+    title="The same paths in the user's sagittal and frontal planes",
+).show()
 
 # %% [markdown]
 # ## Joint trajectory, speed and limits
@@ -121,16 +138,27 @@ projections_figure(robot_paths, markers=robot_marks, forward=scene.user_forward,
 
 # %%
 tr = res.trajectory
-fig = joint_trajectory_figure(tr.t, tr.q, tr.qd, names=JOINT_NAMES, lower=robot.lower,
-                              upper=robot.upper, speed_limit=robot.max_joint_speed,
-                              title=f"UR5e joint trajectory ({label})")
+fig = joint_trajectory_figure(
+    tr.t,
+    tr.q,
+    tr.qd,
+    names=JOINT_NAMES,
+    lower=robot.lower,
+    upper=robot.upper,
+    speed_limit=robot.max_joint_speed,
+    title=f"UR5e joint trajectory ({label})",
+)
 fig.show()
 report = check_trajectory(tr, scene, robot=robot)
 files = export_trajectory(out / "export", tr, scene, robot=robot, source=label)
-display(Markdown(f"Safety check passed: peak speed {report.peak_speed:.2f} rad/s, peak "
-                 f"acceleration {report.peak_accel:.2f} rad/s^2, lowest link frame "
-                 f"{report.lowest_z:.3f} m, closest to the mouth "
-                 f"{report.closest_to_mouth * 100:.1f} cm. Exported to `{files.urscript.parent}`."))
+display(
+    Markdown(
+        f"Safety check passed: peak speed {report.peak_speed:.2f} rad/s, peak "
+        f"acceleration {report.peak_accel:.2f} rad/s^2, lowest link frame "
+        f"{report.lowest_z:.3f} m, closest to the mouth "
+        f"{report.closest_to_mouth * 100:.1f} cm. Exported to `{files.urscript.parent}`."
+    )
+)
 
 # %% [markdown]
 # ## Retargeted motion vs joint-space IK vs straight line
@@ -139,27 +167,44 @@ display(Markdown(f"Safety check passed: peak speed {report.peak_speed:.2f} rad/s
 # paths after closing the grasp-release gap.
 
 # %%
-motions = {"retargeted": (res.tool_xyz, tr),
-           **{b.name: (b.tool_xyz, b.trajectory) for b in
-              (joint_space_baseline(res, scene, robot), task_space_baseline(res, scene, robot))}}
-rows = ["| motion | path length (m) | hysteresis, closed (cm²) | peak joint speed (rad/s) | safety |",
-        "|---|---|---|---|---|"]
+motions = {
+    "retargeted": (res.tool_xyz, tr),
+    **{
+        b.name: (b.tool_xyz, b.trajectory)
+        for b in (joint_space_baseline(res, scene, robot), task_space_baseline(res, scene, robot))
+    },
+}
+rows = [
+    "| motion | path length (m) | hysteresis, closed (cm²) | peak joint speed (rad/s) | safety |",
+    "|---|---|---|---|---|",
+]
 for name, (xyz, traj) in motions.items():
     try:
         check_trajectory(traj, scene, robot=robot)
         verdict = "passes"
     except SafetyError as exc:
         verdict = f"refused: {exc}"
-    drink = close_return(xyz[res.grasp:], res.mouth - res.grasp)
-    hyst = hysteresis_area(drink[:res.mouth - res.grasp + 1], drink[res.mouth - res.grasp:])
-    rows.append(f"| {name} | {path_length(xyz):.3f} | {hyst * 1e4:.1f} | "
-                f"{np.abs(traj.qd).max():.2f} | {verdict} |")
-tool_paths = {name: xyz[res.grasp:] for name, (xyz, _) in motions.items()}
-paths_figure(tool_paths, markers=robot_marks, frame="UR5e base frame",
-             title=f"UR5e tool paths, grasp -> mouth -> release ({label})").show()
-projections_figure(tool_paths, splits={name: res.mouth - res.grasp for name in tool_paths},
-                   markers=robot_marks, forward=scene.user_forward, frame="UR5e base frame",
-                   title="Tool paths in the user's sagittal and frontal planes").show()
+    drink = close_return(xyz[res.grasp :], res.mouth - res.grasp)
+    hyst = hysteresis_area(drink[: res.mouth - res.grasp + 1], drink[res.mouth - res.grasp :])
+    rows.append(
+        f"| {name} | {path_length(xyz):.3f} | {hyst * 1e4:.1f} | "
+        f"{np.abs(traj.qd).max():.2f} | {verdict} |"
+    )
+tool_paths = {name: xyz[res.grasp :] for name, (xyz, _) in motions.items()}
+paths_figure(
+    tool_paths,
+    markers=robot_marks,
+    frame="UR5e base frame",
+    title=f"UR5e tool paths, grasp -> mouth -> release ({label})",
+).show()
+projections_figure(
+    tool_paths,
+    splits={name: res.mouth - res.grasp for name in tool_paths},
+    markers=robot_marks,
+    forward=scene.user_forward,
+    frame="UR5e base frame",
+    title="Tool paths in the user's sagittal and frontal planes",
+).show()
 display(Markdown("\n".join(rows)))
 
 # %% [markdown]
@@ -169,13 +214,24 @@ display(Markdown("\n".join(rows)))
 # %%
 with MeshcatServer() as server:
     vis = server.visualizer()
-    colours = {"retargeted": 0x1f77b4, "joint-space IK": 0xff7f0e, "task-space line": 0x2ca02c}
-    show_trajectory(vis, robot, scene, tr.t, tr.q, bottle=bottle,
-                    paths={n: (m[0], colours[n]) for n, m in motions.items()})
+    colours = {"retargeted": 0x1F77B4, "joint-space IK": 0xFF7F0E, "task-space line": 0x2CA02C}
+    show_trajectory(
+        vis,
+        robot,
+        scene,
+        tr.t,
+        tr.q,
+        bottle=bottle,
+        paths={n: (m[0], colours[n]) for n, m in motions.items()},
+    )
     page = save_static_html(vis, figures, "05_ur5e_drinking.html")
 print(f"wrote {page} ({page.stat().st_size / 1e6:.1f} MB)")
-display(HTML(f'<div><iframe srcdoc="{escape(page.read_text())}" width="100%" height="480" '
-             f'style="border:none"></iframe></div>'))
+display(
+    HTML(
+        f'<div><iframe srcdoc="{escape(page.read_text())}" width="100%" height="480" '
+        f'style="border:none"></iframe></div>'
+    )
+)
 
 # %% [markdown]
 # ## Clearance to the user, the desk and itself (issue 21)
@@ -190,14 +246,21 @@ display(HTML(f'<div><iframe srcdoc="{escape(page.read_text())}" width="100%" hei
 streamed = servo_path(tr)
 clear = clearance(streamed.q, scene, robot, holding=streamed.t >= tr.grasp_s)
 per_link = clear.per_link_body()
-clearance_figure(streamed.t, {name: per_link[:, k] for k, name in enumerate(clear.robot_names)},
-                 limit=ClearanceLimits().body,
-                 title=f"Clearance of each UR5e capsule to the nearest body part ({label})").show()
+clearance_figure(
+    streamed.t,
+    {name: per_link[:, k] for k, name in enumerate(clear.robot_names)},
+    limit=ClearanceLimits().body,
+    title=f"Clearance of each UR5e capsule to the nearest body part ({label})",
+).show()
 m = margins(clear)
-display(Markdown(f"Smallest clearances on the streamed path: arm to body **{m['body'] * 100:.1f} cm**, "
-                 f"gripper to head {m['gripper_head'] * 100:.1f} cm, fingers / bottle to anything but "
-                 f"the head {m['mouth_tools'] * 100:.1f} cm, to the desk {m['desk'] * 100:.1f} cm, "
-                 f"between non-adjacent links {m['self'] * 100:.1f} cm."))
+display(
+    Markdown(
+        f"Smallest clearances on the streamed path: arm to body **{m['body'] * 100:.1f} cm**, "
+        f"gripper to head {m['gripper_head'] * 100:.1f} cm, fingers / bottle to anything but "
+        f"the head {m['mouth_tools'] * 100:.1f} cm, to the desk {m['desk'] * 100:.1f} cm, "
+        f"between non-adjacent links {m['self'] * 100:.1f} cm."
+    )
+)
 
 # %% [markdown]
 # ### The arm beside the user in 3D, at the grasp and at the mouth
@@ -206,8 +269,13 @@ display(Markdown(f"Smallest clearances on the streamed path: arm to body **{m['b
 body = user_body(scene)
 for frame_index, moment in ((res.grasp, "grasp"), (res.mouth, "mouth")):
     a, b, r = robot_capsules_world(tr.q[[frame_index]], scene, robot)
-    fig = capsules_figure({"user (ANSUR II, large adult)": (body.a, body.b, body.r, body.names, "#e59866"),
-                           "UR5e capsules": (a[0], b[0], r, robot_capsule_set(scene).names, "#5d6d7e")},
-                          paths={"tool path": res.tool_xyz}, title=f"UR5e at the {moment} ({label})")
+    fig = capsules_figure(
+        {
+            "user (ANSUR II, large adult)": (body.a, body.b, body.r, body.names, "#e59866"),
+            "UR5e capsules": (a[0], b[0], r, robot_capsule_set(scene).names, "#5d6d7e"),
+        },
+        paths={"tool path": res.tool_xyz},
+        title=f"UR5e at the {moment} ({label})",
+    )
     fig.show()
     fig.write_image(figures / f"05_body_{moment}.png", scale=2)

@@ -71,24 +71,31 @@ UE_ADL_DATA = "../outputs/ue_adl.npz"
 from pathlib import Path
 
 import torch
-
 from drinklib.app.bottle_app import BottleApp
 from drinklib.app.bottle_view import BottleView
-from drinklib.app.workflows import (default_landmark_run, demos_dataset, first_arms,
-                                    notebook_dataset)
+from drinklib.app.workflows import default_landmark_run, demos_dataset, first_arms, notebook_dataset
 
 # Two CPU cores are shared with the rest of the machine: one thread keeps the UI responsive.
 torch.set_num_threads(1)
-run = RUN_DIR if (Path(RUN_DIR) / "model.pt").is_file() else \
-    default_landmark_run(Path(OUTPUT_DIR) / "default_run", smoke=SMOKE)[0]
+run = (
+    RUN_DIR
+    if (Path(RUN_DIR) / "model.pt").is_file()
+    else default_landmark_run(Path(OUTPUT_DIR) / "default_run", smoke=SMOKE)[0]
+)
 app = BottleApp(run)
 app.add_style_samples(STYLE_SAMPLES)
 if DEMOS is not None:
-    print("your demonstrations:", app.add_demos(demos_dataset(DEMOS, OUTPUT_DIR,
-                                                              source=DEMOS_SOURCE), label="yours"))
+    print(
+        "your demonstrations:",
+        app.add_demos(demos_dataset(DEMOS, OUTPUT_DIR, source=DEMOS_SOURCE), label="yours"),
+    )
 shared = notebook_dataset(SMOKE, UE_ADL_DATA, OUTPUT_DIR, progress=False)
-print("demonstrations offered:", app.add_demos(first_arms(shared.dataset, SHARED_ARMS),
-                                               label=f"{shared.label}{shared.dataset.source}"))
+print(
+    "demonstrations offered:",
+    app.add_demos(
+        first_arms(shared.dataset, SHARED_ARMS), label=f"{shared.label}{shared.dataset.source}"
+    ),
+)
 view = BottleView(app, BOTTLE_XY, PARTICIPANT, export_dir=Path(OUTPUT_DIR) / "export")
 print(f"generator: {app.generator_label}")
 view.widget
@@ -107,8 +114,10 @@ for label, value in view.state.readouts().items():
 # %%
 for style in [list(app.styles)[-1], "sampled style 0"]:
     state = app.update(BOTTLE_XY, None, PARTICIPANT, robot=False, style=style)
-    print(f"{style:>40}: drink {state.readouts()['durations (generated)']}, "
-          f"path {state.readouts()['hand path length (drink)']}")
+    print(
+        f"{style:>40}: drink {state.readouts()['durations (generated)']}, "
+        f"path {state.readouts()['hand path length (drink)']}"
+    )
 
 # %% [markdown]
 # ## The UR5e with its meshes (meshcat)
@@ -119,15 +128,19 @@ for style in [list(app.styles)[-1], "sampled style 0"]:
 
 # %%
 if SHOW_MESHCAT:
-    from IPython.display import IFrame, display
-
     from drinklib.robot.meshcat_view import MeshcatServer, show_trajectory
+    from IPython.display import IFrame, display
 
     meshcat_server = MeshcatServer().start()
     robot_state = app.with_robot(view.state).robot
-    show_trajectory(meshcat_server.visualizer(), app.robot, app.scene,
-                    robot_state.retarget.trajectory.t, robot_state.retarget.trajectory.q,
-                    bottle=robot_state.bottle_grasp_xyz)
+    show_trajectory(
+        meshcat_server.visualizer(),
+        app.robot,
+        app.scene,
+        robot_state.retarget.trajectory.t,
+        robot_state.retarget.trajectory.q,
+        bottle=robot_state.bottle_grasp_xyz,
+    )
     display(IFrame(meshcat_server.web_url, width=900, height=600))
 else:
     print("meshcat view off (SHOW_MESHCAT = False)")

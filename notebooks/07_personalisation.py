@@ -49,14 +49,13 @@ UE_ADL_DATA = "../outputs/ue_adl.npz"
 import json
 from pathlib import Path
 
-from IPython.display import Markdown, display
-
 from drinklib.app.workflows import notebook_dataset, tiny_train_config
 from drinklib.learn.landmark_train import LandmarkConfig
 from drinklib.studies.shots import shots_study
 from drinklib.studies.shots_report import shots_markdown
 from drinklib.viz.personal_plots import error_vs_k_figure
 from drinklib.viz.plots import show_figure
+from IPython.display import Markdown, display
 
 finished = Path(SHOTS_DIR) / "shots.json"
 if not SMOKE and finished.is_file():
@@ -66,9 +65,15 @@ else:
     data = notebook_dataset(SMOKE, UE_ADL_DATA, OUTPUT_DIR, progress=False)
     print(f"{finished} not found: a small study on {data.description}")
     # Leave-one-participant-out on the few toy people (each training fold keeps two of them).
-    summary = shots_study(data.path, Path(OUTPUT_DIR) / "shots", folds=None if SMOKE else 2,
-                          seeds=1, draws=1,
-                          train=tiny_train_config(), landmark=LandmarkConfig(epochs=20))
+    summary = shots_study(
+        data.path,
+        Path(OUTPUT_DIR) / "shots",
+        folds=None if SMOKE else 2,
+        seeds=1,
+        draws=1,
+        train=tiny_train_config(),
+        landmark=LandmarkConfig(epochs=20),
+    )
 display(Markdown(shots_markdown(summary)))
 
 # %% [markdown]
@@ -79,5 +84,4 @@ display(Markdown(shots_markdown(summary)))
 # is small next to the gain over the person-blind methods.
 
 # %%
-show_figure(error_vs_k_figure(summary), "error_vs_k",
-            export_dir=Path(OUTPUT_DIR) / "figures")
+show_figure(error_vs_k_figure(summary), "error_vs_k", export_dir=Path(OUTPUT_DIR) / "figures")

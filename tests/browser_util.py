@@ -27,8 +27,14 @@ from pathlib import Path
 
 from conftest import CHROMIUM  # one lookup; tests skip through the chromium_path fixture
 
-CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
 LOOPBACK = "127.0.0.1"
 
 
@@ -111,10 +117,14 @@ def start_lab(root: Path, *, timeout_s: float = 90.0) -> LabServer:
     root = Path(root)
     private = root.parent / f"{root.name}.jupyter"
     env = dict(os.environ)
-    for var, sub in (("JUPYTER_CONFIG_DIR", "config"), ("JUPYTER_RUNTIME_DIR", "runtime"),
-                     ("JUPYTER_DATA_DIR", "data"), ("IPYTHONDIR", "ipython"),
-                     ("JUPYTERLAB_SETTINGS_DIR", "lab-settings"),
-                     ("JUPYTERLAB_WORKSPACES_DIR", "lab-workspaces")):
+    for var, sub in (
+        ("JUPYTER_CONFIG_DIR", "config"),
+        ("JUPYTER_RUNTIME_DIR", "runtime"),
+        ("JUPYTER_DATA_DIR", "data"),
+        ("IPYTHONDIR", "ipython"),
+        ("JUPYTERLAB_SETTINGS_DIR", "lab-settings"),
+        ("JUPYTERLAB_WORKSPACES_DIR", "lab-workspaces"),
+    ):
         (private / sub).mkdir(parents=True, exist_ok=True)
         env[var] = str(private / sub)
     env["JUPYTER_PLATFORM_DIRS"] = "1"
@@ -127,29 +137,46 @@ def start_lab(root: Path, *, timeout_s: float = 90.0) -> LabServer:
     port, token = free_port(), secrets.token_hex(24)
     jupyter = Path(sys.executable).with_name("jupyter")
     log = private / "server.log"
-    cmd = [str(jupyter), "lab", "--no-browser", f"--ServerApp.ip={LOOPBACK}",
-           f"--ServerApp.port={port}", "--ServerApp.port_retries=0",
-           f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={root}",
-           "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
-           "--LabApp.news_url=None", "--LabApp.extension_manager=readonly",
-           "--ServerApp.terminals_enabled=False",
-           # window.jupyterapp lets the test run JupyterLab commands instead of aiming at menus.
-           "--LabApp.expose_app_in_browser=True"]
+    cmd = [
+        str(jupyter),
+        "lab",
+        "--no-browser",
+        f"--ServerApp.ip={LOOPBACK}",
+        f"--ServerApp.port={port}",
+        "--ServerApp.port_retries=0",
+        f"--IdentityProvider.token={token}",
+        f"--ServerApp.root_dir={root}",
+        "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
+        "--LabApp.news_url=None",
+        "--LabApp.extension_manager=readonly",
+        "--ServerApp.terminals_enabled=False",
+        # window.jupyterapp lets the test run JupyterLab commands instead of aiming at menus.
+        "--LabApp.expose_app_in_browser=True",
+    ]
     if os.geteuid() == 0:
         # CI runs as root; the server refuses to start there without this flag.
         cmd.append("--allow-root")
     with open(log, "wb") as out:
         # A new session lets the finaliser signal the server and the kernels it spawned together.
-        proc = subprocess.Popen(cmd, cwd=root, env=env, stdout=out, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, start_new_session=True,
-                                preexec_fn=_die_with_parent)
+        proc = subprocess.Popen(
+            cmd,
+            cwd=root,
+            env=env,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+            preexec_fn=_die_with_parent,
+        )
     server = LabServer(proc=proc, port=port, token=token, root=root, log=log)
     deadline = time.monotonic() + timeout_s
     while not _answers(server):
         if proc.poll() is not None or time.monotonic() > deadline:
             stop_lab(server)
-            raise RuntimeError(f"JupyterLab did not answer on port {port} within {timeout_s} s "
-                               f"(exit code {proc.returncode}); log:\n{log.read_text()[-3000:]}")
+            raise RuntimeError(
+                f"JupyterLab did not answer on port {port} within {timeout_s} s "
+                f"(exit code {proc.returncode}); log:\n{log.read_text()[-3000:]}"
+            )
         time.sleep(0.2)
     return server
 
@@ -187,8 +214,7 @@ def chromium():
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True,
-                                     args=CHROMIUM_ARGS)
+        browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
         try:
             yield browser
         finally:
@@ -206,11 +232,17 @@ def py_percent_to_ipynb(source: Path, target: Path, parameters: dict | None = No
     import nbformat
 
     notebook = jupytext.read(source)
-    notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3 (ipykernel)",
-                                       "language": "python"}
+    notebook.metadata["kernelspec"] = {
+        "name": "python3",
+        "display_name": "Python 3 (ipykernel)",
+        "language": "python",
+    }
     if parameters:
-        tagged = [i for i, cell in enumerate(notebook.cells)
-                  if "parameters" in cell.metadata.get("tags", [])]
+        tagged = [
+            i
+            for i, cell in enumerate(notebook.cells)
+            if "parameters" in cell.metadata.get("tags", [])
+        ]
         if not tagged:
             raise ValueError(f"{source}: no cell tagged 'parameters' to inject {parameters} after")
         code = "\n".join(f"{name} = {value!r}" for name, value in parameters.items())
@@ -259,25 +291,31 @@ def run_all_cells(page, *, timeout_ms: float = 120_000) -> None:
             """() => {
                 const prompts = [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')];
                 return prompts.length > 0 && prompts.every(p => /\\[\\d+\\]/.test(p.textContent));
-            }""", timeout=timeout_ms)
+            }""",
+            timeout=timeout_ms,
+        )
     except PlaywrightTimeout:
         prompts = page.locator(".jp-CodeCell .jp-InputPrompt").all_inner_texts()
-        raise AssertionError(f"cells did not finish within {timeout_ms / 1000:.0f} s: prompts "
-                             f"{prompts}; errors {cell_errors(page)}") from None
+        raise AssertionError(
+            f"cells did not finish within {timeout_ms / 1000:.0f} s: prompts "
+            f"{prompts}; errors {cell_errors(page)}"
+        ) from None
     page.wait_for_selector(KERNEL_IDLE, timeout=timeout_ms)
 
 
 def cell_errors(page) -> list[str]:
     """Texts of error outputs shown in the notebook (tracebacks)."""
-    return page.locator(".jp-OutputArea-output[data-mime-type='application/vnd.jupyter.stderr'],"
-                        " .jp-RenderedText[data-mime-type='application/vnd.jupyter.error']"
-                        ).all_inner_texts()
+    return page.locator(
+        ".jp-OutputArea-output[data-mime-type='application/vnd.jupyter.stderr'],"
+        " .jp-RenderedText[data-mime-type='application/vnd.jupyter.error']"
+    ).all_inner_texts()
 
 
 def press_slider(page, description: str, key: str, times: int) -> None:
     """Focus the handle of the slider labelled ``description`` and press ``key`` ``times`` times."""
-    slider = page.locator(".widget-slider", has=page.locator(
-        f".widget-label:text-is('{description}')"))
+    slider = page.locator(
+        ".widget-slider", has=page.locator(f".widget-label:text-is('{description}')")
+    )
     handle = slider.locator(".noUi-handle")
     handle.focus()
     for _ in range(times):
@@ -286,6 +324,7 @@ def press_slider(page, description: str, key: str, times: int) -> None:
 
 def slider_readout(page, description: str) -> str:
     """Text of the readout beside the slider labelled ``description``."""
-    slider = page.locator(".widget-slider", has=page.locator(
-        f".widget-label:text-is('{description}')"))
+    slider = page.locator(
+        ".widget-slider", has=page.locator(f".widget-label:text-is('{description}')")
+    )
     return slider.locator(".widget-readout").inner_text().strip()

@@ -33,7 +33,7 @@ import pytest  # noqa: E402
 import torch  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
-threadpool_limits(limits=1)      # in case numpy was loaded before this file (a plugin)
+threadpool_limits(limits=1)  # in case numpy was loaded before this file (a plugin)
 torch.set_num_threads(1)
 
 from drinklib.io.ue_adl import GET_DATA_HINT, find_ue_adl_root, ue_adl_search_path  # noqa: E402
@@ -74,8 +74,10 @@ def ue_adl_root() -> Path:
 def chromium_path() -> Path:
     """Debian's Chromium executable; skips when it is not installed."""
     if CHROMIUM is None:
-        pytest.skip("needs Debian chromium: `make test` installs it as root, otherwise run "
-                    "`sudo apt-get install chromium`")
+        pytest.skip(
+            "needs Debian chromium: `make test` installs it as root, otherwise run "
+            "`sudo apt-get install chromium`"
+        )
     return Path(CHROMIUM)
 
 
@@ -98,11 +100,11 @@ def shared_across_workers(tmp_path_factory, name: str, build):
     is simply built once. ``build`` writes only into the folder it is given; its result must
     pickle (paths into that folder, reports, arrays).
     """
-    from filelock import FileLock   # installed with torch
+    from filelock import FileLock  # installed with torch
 
     root = tmp_path_factory.getbasetemp()
     if os.environ.get("PYTEST_XDIST_WORKER"):
-        root = root.parent           # xdist: every worker's base temp sits in the run's folder
+        root = root.parent  # xdist: every worker's base temp sits in the run's folder
     folder, done = root / f"shared-{name}", root / f"shared-{name}.pickle"
     with FileLock(str(root / f"shared-{name}.lock")):
         if done.is_file():
@@ -115,6 +117,7 @@ def shared_across_workers(tmp_path_factory, name: str, build):
 
 def _preprocess_real(tmp_path_factory, root: Path, task: str):
     """The whole real folder through ``preprocess_directory`` once per run: (npz path, report)."""
+
     def build(folder: Path):
         out = folder / f"{task}.npz"
         return out, preprocess_directory("ue-adl", root, out, progress=False, task=task)
@@ -143,8 +146,10 @@ def toy_datasets(tmp_path_factory):
     from drinklib.prep.dataset import save_dataset, toy_dataset
 
     root = tmp_path_factory.mktemp("toy-datasets")
-    return (save_dataset(root / "own.npz", **toy_dataset(np.random.default_rng(5), 3, 5).arrays()),
-            save_dataset(root / "other.npz", **toy_dataset(np.random.default_rng(6), 2, 4).arrays()))
+    return (
+        save_dataset(root / "own.npz", **toy_dataset(np.random.default_rng(5), 3, 5).arrays()),
+        save_dataset(root / "other.npz", **toy_dataset(np.random.default_rng(6), 2, 4).arrays()),
+    )
 
 
 @pytest.fixture(scope="session")
@@ -155,8 +160,9 @@ def tiny_reach_run(toy_datasets, tmp_path_factory):
     from drinklib.learn.train import train
 
     out = tmp_path_factory.mktemp("tiny-reach") / "run"
-    return train(tiny_train_config(holdout_participants=("TOY003",)), toy_datasets[0], out,
-                 progress=False)
+    return train(
+        tiny_train_config(holdout_participants=("TOY003",)), toy_datasets[0], out, progress=False
+    )
 
 
 @pytest.fixture(scope="session")
@@ -166,5 +172,6 @@ def tiny_landmarks_run(toy_datasets, tmp_path_factory):
     from drinklib.learn.landmark_train import LandmarkConfig, train_landmarks
 
     out = tmp_path_factory.mktemp("tiny-landmarks") / "run"
-    return train_landmarks(LandmarkConfig(epochs=30, holdout_participants=("TOY003",)),
-                           toy_datasets[0], out)
+    return train_landmarks(
+        LandmarkConfig(epochs=30, holdout_participants=("TOY003",)), toy_datasets[0], out
+    )

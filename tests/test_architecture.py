@@ -16,8 +16,20 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1] / "drinklib"
 SHARED = ("__init__", "conventions", "errors", "fileio", "signals", "orientation", "desk")
 """Modules at the top of ``drinklib/`` that any package may import."""
-LAYERS = ("io", "reconstruct", "prep", "synth", "robot", "viz", "learn", "analysis", "studies",
-          "app", "commands", "cli")
+LAYERS = (
+    "io",
+    "reconstruct",
+    "prep",
+    "synth",
+    "robot",
+    "viz",
+    "learn",
+    "analysis",
+    "studies",
+    "app",
+    "commands",
+    "cli",
+)
 """Bottom to top: each may import the shared modules and the packages before it."""
 MAX_FILE_LINES = 600
 MAX_FUNCTION_LINES = 80
@@ -56,7 +68,7 @@ def _imports(path: Path, *, top_level_only: bool = False) -> list[tuple[int, str
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
-                up = package.split(".")[:len(package.split(".")) - node.level + 1]
+                up = package.split(".")[: len(package.split(".")) - node.level + 1]
                 base = ".".join(up + ([node.module] if node.module else []))
             out.append((node.lineno, base))
             out += [(node.lineno, f"{base}.{a.name}") for a in node.names]
@@ -80,25 +92,32 @@ def test_no_package_imports_one_above_it():
             parts = module.split(".")
             target = parts[1] if len(parts) > 1 else "__init__"
             if target not in set(SHARED) | set(LAYERS):
-                continue           # a name imported from drinklib/__init__ (``__version__``)
-            if target != mine and _rank(target) >= max(_rank(mine), 0) and \
-                    not (mine in SHARED and target in SHARED):
+                continue  # a name imported from drinklib/__init__ (``__version__``)
+            if (
+                target != mine
+                and _rank(target) >= max(_rank(mine), 0)
+                and not (mine in SHARED and target in SHARED)
+            ):
                 wrong.append(f"{_rel(path)}:{line} ({mine}) imports {module} ({target})")
     assert not wrong, "imports against the layering:\n" + "\n".join(wrong)
 
 
 def test_no_import_cycle_between_modules_at_import_time():
-    names = {".".join(p.relative_to(ROOT.parent).with_suffix("").parts).removesuffix(".__init__"):
-             p for p in _modules()}
-    graph = {name: {m for _, m in _imports(path, top_level_only=True) if m in names and m != name}
-             for name, path in names.items()}
+    names = {
+        ".".join(p.relative_to(ROOT.parent).with_suffix("").parts).removesuffix(".__init__"): p
+        for p in _modules()
+    }
+    graph = {
+        name: {m for _, m in _imports(path, top_level_only=True) if m in names and m != name}
+        for name, path in names.items()
+    }
     state: dict[str, int] = {}
 
     def visit(node, trail):
         state[node] = 1
         for nxt in sorted(graph[node]):
             if state.get(nxt) == 1:
-                pytest.fail("import cycle: " + " -> ".join(trail[trail.index(nxt):] + [nxt]))
+                pytest.fail("import cycle: " + " -> ".join(trail[trail.index(nxt) :] + [nxt]))
             if nxt not in state:
                 visit(nxt, trail + [nxt])
         state[node] = 2
@@ -109,8 +128,11 @@ def test_no_import_cycle_between_modules_at_import_time():
 
 
 def _long_files() -> dict[str, int]:
-    return {_rel(p): n for p in _modules()
-            if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_FILE_LINES}
+    return {
+        _rel(p): n
+        for p in _modules()
+        if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_FILE_LINES
+    }
 
 
 def test_no_library_file_over_the_line_limit():
@@ -141,12 +163,15 @@ def test_the_pending_lists_name_only_what_is_still_too_long():
     assert not done, f"now within {MAX_FILE_LINES} lines, remove from PENDING_FILES: {done}"
 
 
-@pytest.mark.parametrize("source, bad", [
-    ("from drinklib.studies.crossval import crossval\n", True),     # learn -> studies: up
-    ("from drinklib.prep.dataset import load_dataset\n", False),   # learn -> prep: down
-    ("def f():\n    from drinklib.app import figures\n", True),   # a lazy import counts too
-    ("from drinklib import errors\n", False),                      # shared
-])
+@pytest.mark.parametrize(
+    "source, bad",
+    [
+        ("from drinklib.studies.crossval import crossval\n", True),  # learn -> studies: up
+        ("from drinklib.prep.dataset import load_dataset\n", False),  # learn -> prep: down
+        ("def f():\n    from drinklib.app import figures\n", True),  # a lazy import counts too
+        ("from drinklib import errors\n", False),  # shared
+    ],
+)
 def test_the_layer_check_sees_an_upward_import(tmp_path, source, bad):
     fake = tmp_path / "drinklib"
     (fake / "learn").mkdir(parents=True)

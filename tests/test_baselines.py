@@ -4,10 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from drinklib.learn.baselines import (BodyScaledTemplate, DMPBaseline, HoldLastPose,
-                                     KNNTemplate, MeanTemplate, NearestNeighbour, ProMPBaseline,
-                                     arm_length, fit_baselines)
+from drinklib.learn.baselines import (
+    BodyScaledTemplate,
+    DMPBaseline,
+    HoldLastPose,
+    KNNTemplate,
+    MeanTemplate,
+    NearestNeighbour,
+    ProMPBaseline,
+    arm_length,
+    fit_baselines,
+)
 from drinklib.prep.dataset import toy_dataset
 
 
@@ -30,7 +37,7 @@ def test_hold_last_pose(toy):
 def test_nearest_neighbour_returns_translated_demo(toy):
     nn = NearestNeighbour().fit(toy.joints[1:])
     shift = np.array([0.001, -0.002, 0.0005])
-    query = toy.joints[1:2, :30] + shift          # a training reach, moved
+    query = toy.joints[1:2, :30] + shift  # a training reach, moved
     out = nn.predict(query)
     np.testing.assert_allclose(out[0], toy.joints[1, 30:] + shift, atol=1e-6)
     assert nn.neighbours(query)[0] == 0
@@ -39,8 +46,12 @@ def test_nearest_neighbour_returns_translated_demo(toy):
 def test_promp_recovers_low_rank_family():
     # trajectories = mean + a * mode: conditioning on the first 30 frames identifies a
     t = np.linspace(0, 1, 150)
-    mean = np.stack([np.sin(np.pi * t), t**2, np.cos(t)], 1)[:, None, :] * [[1], [0.5], [0.3],
-                                                                          [0.2]]
+    mean = np.stack([np.sin(np.pi * t), t**2, np.cos(t)], 1)[:, None, :] * [
+        [1],
+        [0.5],
+        [0.3],
+        [0.2],
+    ]
     mode = np.stack([t, np.sin(2 * np.pi * t), t**3], 1)[:, None, :] * 0.1
     a = np.random.default_rng(0).normal(size=40)
     demos = mean[None] + a[:, None, None, None] * mode[None]
@@ -69,8 +80,15 @@ def test_dmp_goes_to_demo_mouth_and_back_to_grasp(toy):
 def test_baselines_on_unseen_participant_beat_hold(toy):
     train = toy.participant != "TOY003"
     fitted = fit_baselines(toy.joints[train])
-    assert set(fitted) == {"hold-last-pose", "mean-template", "knn-template",
-                           "body-scaled-template", "nearest-neighbour", "promp", "dmp"}
+    assert set(fitted) == {
+        "hold-last-pose",
+        "mean-template",
+        "knn-template",
+        "body-scaled-template",
+        "nearest-neighbour",
+        "promp",
+        "dmp",
+    }
     true = toy.joints[~train, 30:]
     errs = {n: _mpjpe_mm(b.predict(toy.joints[~train, :30]), true) for n, b in fitted.items()}
     for name in ("nearest-neighbour", "promp", "dmp"):
@@ -94,8 +112,10 @@ def _one_motion(n=12, scale=None):
     return (base[None] - base[None, :1, :1]) * factors[:, None, None, None] + shifts
 
 
-@pytest.mark.parametrize("make", [MeanTemplate, lambda: KNNTemplate(k=3),
-                                  lambda: KNNTemplate(scaled=True), BodyScaledTemplate])
+@pytest.mark.parametrize(
+    "make",
+    [MeanTemplate, lambda: KNNTemplate(k=3), lambda: KNNTemplate(scaled=True), BodyScaledTemplate],
+)
 def test_templates_reproduce_a_one_motion_dataset_exactly(make):
     demos = _one_motion()
     groups = np.repeat(["A", "B", "C"], 4)
@@ -104,7 +124,7 @@ def test_templates_reproduce_a_one_motion_dataset_exactly(make):
 
 
 def test_body_scaled_template_follows_arm_length_and_mean_does_not():
-    demos = _one_motion(scale=0.2)                 # one motion, bodies 0.8x to 1.2x
+    demos = _one_motion(scale=0.2)  # one motion, bodies 0.8x to 1.2x
     body = BodyScaledTemplate().fit(demos[:9])
     np.testing.assert_allclose(body.predict(demos[9:, :30]), demos[9:, 30:], atol=1e-12)
     mean_err = _mpjpe_mm(MeanTemplate().fit(demos[:9]).predict(demos[9:, :30]), demos[9:, 30:])
@@ -123,8 +143,9 @@ def test_knn_template_averages_the_k_closest_reaches_and_selects_k_by_participan
     assert picked.k_ == min(picked.validation_mm_, key=picked.validation_mm_.get)
     # k = all trials is the mean template
     everything = KNNTemplate(k=len(j)).fit(j)
-    np.testing.assert_allclose(everything.predict(j[:3, :30]),
-                               MeanTemplate().fit(j).predict(j[:3, :30]), atol=1e-12)
+    np.testing.assert_allclose(
+        everything.predict(j[:3, :30]), MeanTemplate().fit(j).predict(j[:3, :30]), atol=1e-12
+    )
 
 
 def test_knn_template_texture_moves_from_the_mean_to_the_nearest_neighbour():
@@ -134,11 +155,14 @@ def test_knn_template_texture_moves_from_the_mean_to_the_nearest_neighbour():
     reach = j[:2, :30]
     nearest = KNNTemplate(k=1).fit(j[2:]).predict(reach)
     np.testing.assert_allclose(knn.predict(reach, texture=1.0), nearest, atol=1e-12)
-    np.testing.assert_allclose(knn.predict(reach, texture=0.5),
-                               (knn.predict(reach) + nearest) / 2, atol=1e-12)
-    assert _mpjpe_mm(knn.predict(reach), nearest) > 1.0     # texture does change the drink
+    np.testing.assert_allclose(
+        knn.predict(reach, texture=0.5), (knn.predict(reach) + nearest) / 2, atol=1e-12
+    )
+    assert _mpjpe_mm(knn.predict(reach), nearest) > 1.0  # texture does change the drink
     # the texture of the template the model starts from (DrinkingModel.template): the same rule
     scaled = KNNTemplate(k=5, scaled=True).fit(j[2:])
-    np.testing.assert_allclose(scaled.predict(reach, texture=1.0),
-                               KNNTemplate(k=1, scaled=True).fit(j[2:]).predict(reach),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        scaled.predict(reach, texture=1.0),
+        KNNTemplate(k=1, scaled=True).fit(j[2:]).predict(reach),
+        atol=1e-12,
+    )

@@ -13,14 +13,22 @@ import time
 import numpy as np
 import pytest
 
-from browser_util import (cell_errors, chromium, lab_server, listening_addresses,
-                          open_notebook, press_slider, py_percent_to_ipynb, run_all_cells,
-                          slider_readout)
+from browser_util import (
+    cell_errors,
+    chromium,
+    lab_server,
+    listening_addresses,
+    open_notebook,
+    press_slider,
+    py_percent_to_ipynb,
+    run_all_cells,
+    slider_readout,
+)
 from conftest import REPO
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.timeout(300)]
 
-MINIMAL = '''# %% tags=["parameters"]
+MINIMAL = """# %% tags=["parameters"]
 START = 2
 
 # %%
@@ -29,7 +37,7 @@ slider = w.IntSlider(value=START, min=0, max=10, description="n")
 out = w.HTML(f"<b class='doubled'>{2 * START}</b>")
 slider.observe(lambda ch: setattr(out, "value", f"<b class='doubled'>{2 * ch['new']}</b>"), "value")
 w.VBox([slider, out])
-'''
+"""
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -66,11 +74,12 @@ def test_harness_drives_a_slider_in_jupyterlab(tmp_path):
         _assert_loopback_only(server)
         page = open_notebook(browser, server, "minimal.ipynb")
         run_all_cells(page)
-        assert page.inner_text(".doubled") == "6"     # the injected parameter took effect
+        assert page.inner_text(".doubled") == "6"  # the injected parameter took effect
         assert slider_readout(page, "n") == "3"
         press_slider(page, "n", "ArrowRight", 4)
-        page.wait_for_function("() => document.querySelector('.doubled').textContent === '14'",
-                               timeout=15_000)
+        page.wait_for_function(
+            "() => document.querySelector('.doubled').textContent === '14'", timeout=15_000
+        )
         assert slider_readout(page, "n") == "7"
         assert not cell_errors(page)
     _assert_gone(server)
@@ -95,28 +104,39 @@ def _wait_or_report(page, tmp_path, js: str, *, arg, timeout: float) -> None:
     except PlaywrightTimeout:
         page.screenshot(path=str(tmp_path / "timeout.png"))
         outputs = page.locator(".jp-OutputArea-output").all_inner_texts()
-        raise AssertionError(f"timed out; readouts {_readouts(page)}; outputs {outputs}; "
-                             f"screenshot {tmp_path / 'timeout.png'}") from None
+        raise AssertionError(
+            f"timed out; readouts {_readouts(page)}; outputs {outputs}; "
+            f"screenshot {tmp_path / 'timeout.png'}"
+        ) from None
 
 
 def _readouts(page) -> dict[str, str]:
     cells = page.locator(".drinklib-readouts td[data-key]")
-    return {cells.nth(i).get_attribute("data-key"): cells.nth(i).inner_text().strip()
-            for i in range(cells.count())}
+    return {
+        cells.nth(i).get_attribute("data-key"): cells.nth(i).inner_text().strip()
+        for i in range(cells.count())
+    }
 
 
 def test_interactive_notebook_follows_the_bottle_slider(tmp_path, tiny_run):
     import torch
-
     from drinklib.app.bottle_app import BottleApp
 
-    torch.set_num_threads(1)    # as the notebook does: identical float reductions
+    torch.set_num_threads(1)  # as the notebook does: identical float reductions
     root = tmp_path / "root"
     root.mkdir()
-    params = {"SMOKE": True, "OUTPUT_DIR": str(tmp_path / "out"), "RUN_DIR": str(tiny_run),
-              "BOTTLE_XY": (0.0, 0.0), "PARTICIPANT": "population"}
-    py_percent_to_ipynb(REPO / "notebooks" / "06_interactive_bottle.py",
-                        root / "06_interactive_bottle.ipynb", params)
+    params = {
+        "SMOKE": True,
+        "OUTPUT_DIR": str(tmp_path / "out"),
+        "RUN_DIR": str(tiny_run),
+        "BOTTLE_XY": (0.0, 0.0),
+        "PARTICIPANT": "population",
+    }
+    py_percent_to_ipynb(
+        REPO / "notebooks" / "06_interactive_bottle.py",
+        root / "06_interactive_bottle.ipynb",
+        params,
+    )
     app = BottleApp(tiny_run)
     assert app.generator_label.startswith("landmarks (")
     start = time.perf_counter()
@@ -133,16 +153,22 @@ def test_interactive_notebook_follows_the_bottle_slider(tmp_path, tiny_run):
         assert slider_readout(page, "bottle x (m)") == "0.03"
         expected = app.update((0.03, 0.0)).readouts()
         # Human side first, the robot side ROBOT_DEBOUNCE_S later: wait for both, then compare.
-        _wait_or_report(page, tmp_path,
+        _wait_or_report(
+            page,
+            tmp_path,
             """(desk) => { const q = k => document.querySelector(
                    `.drinklib-readouts td[data-key="${k}"]`);
                 return q('bottle (desk frame)') && q('bottle (desk frame)').textContent === desk
                     && q('safety verdict') !== null; }""",
-            arg=expected["bottle (desk frame)"], timeout=60_000)
+            arg=expected["bottle (desk frame)"],
+            timeout=60_000,
+        )
         after = _readouts(page)
         assert after == expected
-        assert after["mouth approach (body frame)"] != before["mouth approach (body frame)"] or \
-            after["hand at grasp (body frame)"] != before["hand at grasp (body frame)"]
+        assert (
+            after["mouth approach (body frame)"] != before["mouth approach (body frame)"]
+            or after["hand at grasp (body frame)"] != before["hand at grasp (body frame)"]
+        )
         plot = page.evaluate(HUMAN_BOTTLE_JS)
         state = app.update((0.03, 0.0), robot=False)
         np.testing.assert_allclose(np.ravel(plot["bottle"]), state.human.grasp_hand_xyz, atol=1e-9)

@@ -8,7 +8,6 @@ from dataclasses import replace
 import ezc3d
 import numpy as np
 import pytest
-
 from drinklib.cli import main
 from drinklib.errors import DataError
 from drinklib.io.c3d import read_c3d, read_c3d_static, read_marker_map, write_c3d
@@ -53,7 +52,9 @@ def test_labels_without_prefix_metres_and_occlusions(tmp_path, ue_adl_root):
     raw = ezc3d.c3d(str(path))
     assert raw["parameters"]["POINT"]["UNITS"]["value"][0] == "m"
     assert raw["parameters"]["POINT"]["LABELS"]["value"][0] == next(iter(markers))  # no prefix
-    assert (raw["data"]["meta_points"]["residuals"][0, list(markers).index("LUAR2"), 100:110] < 0).all()
+    assert (
+        raw["data"]["meta_points"]["residuals"][0, list(markers).index("LUAR2"), 100:110] < 0
+    ).all()
     trial = read_c3d(path)
     assert trial.rate_hz == 120.0
     assert trial.filled["LUAR2"] == [(int(src.frame[100]), int(src.frame[109]))]
@@ -70,9 +71,15 @@ def test_preprocess_c3d_matches_csv(c3d_tree, ue_adl_root, tmp_path):
             (csv_root / PARTICIPANT / src.name).symlink_to(src)
     a = preprocess_directory("ue-adl", csv_root, tmp_path / "csv.npz", progress=False)
     b = preprocess_directory("c3d", c3d_tree, tmp_path / "c3d.npz", progress=False)
-    assert b["source"] == "c3d" and b["n_accepted"] == a["n_accepted"] > 0 and b["n_rejected"] == a["n_rejected"]
+    assert (
+        b["source"] == "c3d"
+        and b["n_accepted"] == a["n_accepted"] > 0
+        and b["n_rejected"] == a["n_rejected"]
+    )
     da, db = load_dataset(tmp_path / "csv.npz"), load_dataset(tmp_path / "c3d.npz")
-    assert [f.rsplit("/", 1)[-1][:-4] for f in da.file] == [f.rsplit("/", 1)[-1][:-4] for f in db.file]
+    assert [f.rsplit("/", 1)[-1][:-4] for f in da.file] == [
+        f.rsplit("/", 1)[-1][:-4] for f in db.file
+    ]
     np.testing.assert_array_equal(da.events, db.events)
     assert np.abs(da.joints - db.joints).max() < 1e-3
     ca = {(r["arm"], r["joint"]): r["distance_mm"] for r in a["anatomical_check"]}
@@ -84,11 +91,17 @@ def test_preprocess_c3d_matches_csv(c3d_tree, ue_adl_root, tmp_path):
 def test_marker_map_for_another_lab(tmp_path, ue_adl_root, capsys):
     """Another lab's labels, mapped onto drinklib's by a JSON file (``--markers``), give the same joints."""
     src = read_vicon_csv(ue_adl_root / PARTICIPANT / f"{PARTICIPANT}DR3.csv", required=())
-    theirs = {f"{name}": f"lab_{name.lower()}" for name in src.markers if name[1:4] in ("SHO", "UAR", "LAR")}
+    theirs = {
+        f"{name}": f"lab_{name.lower()}"
+        for name in src.markers
+        if name[1:4] in ("SHO", "UAR", "LAR")
+    }
     renamed = replace(src, markers={theirs.get(k, k): v for k, v in src.markers.items()})
     root = tmp_path / "lab"
     write_c3d(root / "P1" / f"{PARTICIPANT}DR3.c3d", renamed, subject="Lab01")
-    with pytest.raises(DataError, match=r"marker 'RSHO1', column 'POINT:LABELS': required marker not in the file"):
+    with pytest.raises(
+        DataError, match=r"marker 'RSHO1', column 'POINT:LABELS': required marker not in the file"
+    ):
         read_c3d(root / "P1" / f"{PARTICIPANT}DR3.c3d")
     mapping = tmp_path / "map.json"
     mapping.write_text(json.dumps({"markers": theirs}))
@@ -98,21 +111,54 @@ def test_marker_map_for_another_lab(tmp_path, ue_adl_root, capsys):
     want = read_vicon_csv(ue_adl_root / PARTICIPANT / f"{PARTICIPANT}DR3.csv")
     assert np.abs(mocap_to_joints(got).joints - mocap_to_joints(want).joints).max() < 1e-3
     out = tmp_path / "lab.npz"
-    assert main(["preprocess", "--source", "c3d", "--input", str(root), "--out", str(out),
-                 "--markers", str(mapping), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "preprocess",
+                "--source",
+                "c3d",
+                "--input",
+                str(root),
+                "--out",
+                str(out),
+                "--markers",
+                str(mapping),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     assert "1 of 1 drink trials written" in capsys.readouterr().out
-    assert main(["preprocess", "--source", "ue-adl", "--input", str(root), "--out", str(out),
-                 "--markers", str(mapping), "--no-progress"]) == 2
+    assert (
+        main(
+            [
+                "preprocess",
+                "--source",
+                "ue-adl",
+                "--input",
+                str(root),
+                "--out",
+                str(out),
+                "--markers",
+                str(mapping),
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
     assert "a marker mapping with source 'ue-adl'" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("doc, match", [
-    ("{not json", r"map\.json: row 1, column '2': not JSON"),
-    ('{"mapping": {}}', r"column 'markers': no 'markers' object"),
-    ('{"markers": {"RSHOULDER": "x"}}', r"column 'markers.RSHOULDER': unknown drinklib marker"),
-    ('{"markers": {"RSHO1": ""}}', r"column 'markers.RSHO1': label ''"),
-    ('{"markers": {"RSHO1": "a", "RSHO2": "a"}}', r"label 'a' used for RSHO1 and RSHO2"),
-])
+@pytest.mark.parametrize(
+    "doc, match",
+    [
+        ("{not json", r"map\.json: row 1, column '2': not JSON"),
+        ('{"mapping": {}}', r"column 'markers': no 'markers' object"),
+        ('{"markers": {"RSHOULDER": "x"}}', r"column 'markers.RSHOULDER': unknown drinklib marker"),
+        ('{"markers": {"RSHO1": ""}}', r"column 'markers.RSHO1': label ''"),
+        ('{"markers": {"RSHO1": "a", "RSHO2": "a"}}', r"label 'a' used for RSHO1 and RSHO2"),
+    ],
+)
 def test_bad_marker_map(tmp_path, doc, match):
     path = tmp_path / "map.json"
     path.write_text(doc)
@@ -132,15 +178,32 @@ def test_bad_c3d_files(tmp_path, ue_adl_root, capsys):
     raw = ezc3d.c3d(str(path))
     raw["parameters"]["POINT"]["UNITS"]["value"] = ["inch"]
     raw.write(str(path))
-    with pytest.raises(DataError, match=r"column 'POINT:UNITS': unit 'inch'; expected mm or cm or m"):
+    with pytest.raises(
+        DataError, match=r"column 'POINT:UNITS': unit 'inch'; expected mm or cm or m"
+    ):
         read_c3d(path)
     # Nothing usable: the batch run says so in one line (non-zero exit), no traceback.
-    assert main(["preprocess", "--source", "c3d", "--input", str(tmp_path), "--out", str(tmp_path / "x.npz"),
-                 "--no-progress"]) != 0
+    assert (
+        main(
+            [
+                "preprocess",
+                "--source",
+                "c3d",
+                "--input",
+                str(tmp_path),
+                "--out",
+                str(tmp_path / "x.npz"),
+                "--no-progress",
+            ]
+        )
+        != 0
+    )
     err = capsys.readouterr().err
     assert "none of the 2 recordings could be used" in err and "Traceback" not in err
 
 
 def test_c3d_static_trial(c3d_tree):
     static = read_c3d_static(c3d_tree / PARTICIPANT / f"{PARTICIPANT}_static.c3d")
-    assert static.task == "static" and static.participant == PARTICIPANT and "RLEP" in static.markers
+    assert (
+        static.task == "static" and static.participant == PARTICIPANT and "RLEP" in static.markers
+    )

@@ -9,14 +9,18 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 import torch
-from scipy.spatial.transform import Rotation
-
 from drinklib.errors import DataError, SafetyError
 from drinklib.robot.body import PART_NAMES, user_body
 from drinklib.robot.clearance import ClearanceLimits, body_limits, check_clearance, clearance
 from drinklib.robot.scene import Scene
 from drinklib.robot.ur5e import UR5e, urdf_path, urdf_text
-from drinklib.robot.volumes import ROBOT_CAPSULES, robot_capsule_set, robot_capsules_world, segment_distance
+from drinklib.robot.volumes import (
+    ROBOT_CAPSULES,
+    robot_capsule_set,
+    robot_capsules_world,
+    segment_distance,
+)
+from scipy.spatial.transform import Rotation
 
 
 @pytest.fixture(scope="module")
@@ -36,29 +40,57 @@ def _mesh_points(link: str) -> np.ndarray:
                 continue
             o = col.find("origin")
             R = Rotation.from_euler("xyz", [float(v) for v in o.get("rpy").split()]).as_matrix()
-            V = np.array([[float(x) for x in line.split()[1:4]]
-                          for line in open(urdf_path().parent / mesh.get("filename")) if line.startswith("v ")])
+            V = np.array(
+                [
+                    [float(x) for x in line.split()[1:4]]
+                    for line in open(urdf_path().parent / mesh.get("filename"))
+                    if line.startswith("v ")
+                ]
+            )
             return V @ R.T + np.array([float(v) for v in o.get("xyz").split()])
     raise KeyError(link)
 
 
-@pytest.mark.parametrize("link", ["shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link",
-                                  "wrist_2_link", "wrist_3_link"])
+@pytest.mark.parametrize(
+    "link",
+    [
+        "shoulder_link",
+        "upper_arm_link",
+        "forearm_link",
+        "wrist_1_link",
+        "wrist_2_link",
+        "wrist_3_link",
+    ],
+)
 def test_link_capsules_contain_the_collision_mesh(link):
     V = torch.as_tensor(_mesh_points(link))
     rows = [r for r in ROBOT_CAPSULES if r[1] == link]
     assert rows
-    inside = torch.stack([segment_distance(V, V, torch.tensor(a, dtype=V.dtype), torch.tensor(b, dtype=V.dtype)) - r
-                          for _, _, a, b, r in rows]).min(dim=0).values
+    inside = (
+        torch.stack(
+            [
+                segment_distance(
+                    V, V, torch.tensor(a, dtype=V.dtype), torch.tensor(b, dtype=V.dtype)
+                )
+                - r
+                for _, _, a, b, r in rows
+            ]
+        )
+        .min(dim=0)
+        .values
+    )
     assert float(inside.max()) < 1e-3  # every vertex within 1 mm of the capsules' union
 
 
-@pytest.mark.parametrize("p0,p1,q0,q1,want", [
-    ((0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), 1.0),          # parallel
-    ((0, 0, 0), (1, 0, 0), (0.5, -1, 1), (0.5, 1, 1), 1.0),     # crossing above
-    ((0, 0, 0), (1, 0, 0), (2, 0, 0), (3, 0, 0), 1.0),          # collinear, apart
-    ((0, 0, 0), (0, 0, 0), (0, 2, 0), (0, 2, 0), 2.0),          # two points
-])
+@pytest.mark.parametrize(
+    "p0,p1,q0,q1,want",
+    [
+        ((0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), 1.0),  # parallel
+        ((0, 0, 0), (1, 0, 0), (0.5, -1, 1), (0.5, 1, 1), 1.0),  # crossing above
+        ((0, 0, 0), (1, 0, 0), (2, 0, 0), (3, 0, 0), 1.0),  # collinear, apart
+        ((0, 0, 0), (0, 0, 0), (0, 2, 0), (0, 2, 0), 2.0),  # two points
+    ],
+)
 def test_segment_distance_table(p0, p1, q0, q1, want):
     t = [torch.tensor(v, dtype=torch.float64) for v in (p0, p1, q0, q1)]
     assert float(segment_distance(*t)) == pytest.approx(want, abs=1e-9)
@@ -72,9 +104,11 @@ def test_bottle_capsule_follows_the_tool(robot):
     T = robot.fk_np(q)[0]
     tool = T[:3, 3] + scene.tcp_offset * T[:3, 2]
     axis = (b[0, k] - a[0, k]) / np.linalg.norm(b[0, k] - a[0, k])
-    assert np.allclose(axis, -T[:3, 1])                      # bottle up = tool -y
+    assert np.allclose(axis, -T[:3, 1])  # bottle up = tool -y
     assert np.linalg.norm(b[0, k] - a[0, k]) + 2 * r[k] == pytest.approx(scene.bottle_height)
-    assert np.linalg.norm(np.cross(tool - a[0, k], axis)) < 1e-9  # the axis passes through the tool point
+    assert (
+        np.linalg.norm(np.cross(tool - a[0, k], axis)) < 1e-9
+    )  # the axis passes through the tool point
 
 
 def test_body_parts_placed_from_mouth_and_forward():
@@ -83,7 +117,12 @@ def test_body_parts_placed_from_mouth_and_forward():
     assert body.names == PART_NAMES
     head = body.names.index("head")
     # The mouth lies on the head's surface, the head behind it.
-    d = segment_distance(*[torch.as_tensor(v) for v in (scene.mouth_xyz, scene.mouth_xyz, body.a[head], body.b[head])])
+    d = segment_distance(
+        *[
+            torch.as_tensor(v)
+            for v in (scene.mouth_xyz, scene.mouth_xyz, body.a[head], body.b[head])
+        ]
+    )
     assert float(d) == pytest.approx(body.r[head], abs=1e-9)
     assert body.a[head][0] < scene.mouth_xyz[0]
     turned = dataclasses.replace(scene, user_forward=(0.0, -1.0, 0.0))
@@ -93,10 +132,15 @@ def test_body_parts_placed_from_mouth_and_forward():
     assert np.allclose(big.r, 1.2 * body.r)
 
 
-@pytest.mark.parametrize("key,value,words", [
-    ("body_size", 3.0, "body_size"), ("body_size", True, "body_size"),
-    ("user_shoulder", [0.0, 0.5], "user_shoulder"), ("user_body", "yes", "user_body"),
-])
+@pytest.mark.parametrize(
+    "key,value,words",
+    [
+        ("body_size", 3.0, "body_size"),
+        ("body_size", True, "body_size"),
+        ("user_shoulder", [0.0, 0.5], "user_shoulder"),
+        ("user_body", "yes", "user_body"),
+    ],
+)
 def test_scene_body_fields_validated(tmp_path, key, value, words):
     path = tmp_path / "scene.json"
     path.write_text(json.dumps({key: value}))
@@ -168,10 +212,10 @@ def test_user_in_the_way_gets_a_detour_or_a_refusal(robot, toy):
 
     free = retarget(toy[0], Scene(user_body=False), robot=robot)
     links = robot.fk_links_np(free.trajectory.q)
-    wrist = links[free.mouth - 20, 4, :3, 3]           # wrist 2 on the way to the mouth
+    wrist = links[free.mouth - 20, 4, :3, 3]  # wrist 2 on the way to the mouth
     scene = Scene(user_shoulder=tuple(wrist - np.array([0.0, 0.0, 0.04])))
     before = clearance(free.trajectory.q, scene, robot).per_link_body()
-    assert before[:, :9].min() < ClearanceLimits().body   # the old path breaks the limit
+    assert before[:, :9].min() < ClearanceLimits().body  # the old path breaks the limit
     try:
         res = retarget(toy[0], scene, robot=robot)
         rep = check_trajectory(res.trajectory, scene, robot=robot)
@@ -187,6 +231,8 @@ def test_capsule_mesh_lies_on_the_capsule_surface():
 
     a, b, r = np.array([0.1, 0.2, 0.3]), np.array([0.4, 0.0, 0.5]), 0.05
     v, f = capsule_mesh(a, b, r)
-    d = segment_distance(torch.as_tensor(v), torch.as_tensor(v), torch.as_tensor(a), torch.as_tensor(b))
+    d = segment_distance(
+        torch.as_tensor(v), torch.as_tensor(v), torch.as_tensor(a), torch.as_tensor(b)
+    )
     assert np.allclose(d.numpy(), r, atol=1e-9)
     assert f.min() == 0 and f.max() == len(v) - 1

@@ -6,7 +6,6 @@ import re
 
 import numpy as np
 import pytest
-
 from drinklib.cli import main
 from drinklib.conventions import COMB_EVENT_NAMES, N_RETURN, N_SAMPLES, NODE_NAMES
 from drinklib.errors import DataError
@@ -27,8 +26,12 @@ def _segment(a, b, n):
     return a + (b - a) * s[:, None]
 
 
-def synthetic_comb(rest=(0.30, -0.08, -0.25), head=(0.15, 0.05, 0.25), top=(0.02, 0.06, 0.36),
-                   neck=(-0.08, 0.05, 0.20)):
+def synthetic_comb(
+    rest=(0.30, -0.08, -0.25),
+    head=(0.15, 0.05, 0.25),
+    top=(0.02, 0.06, 0.36),
+    neck=(-0.08, 0.05, 0.20),
+):
     """SYNTHETIC combing-hair hand path (body frame, m) and its true head / neck sample indices.
 
     Rest 1 s, fast lift to the forehead (0.6 s), slow stroke over the top (1.2 s) down to the neck,
@@ -36,9 +39,15 @@ def synthetic_comb(rest=(0.30, -0.08, -0.25), head=(0.15, 0.05, 0.25), top=(0.02
     on a line to the hand (only the hand node drives the events).
     """
     rest, head, top, neck = (np.asarray(p) for p in (rest, head, top, neck))
-    parts = [np.repeat(rest[None], 100, 0), _segment(rest, head, 60), _segment(head, top, 60)[1:],
-             _segment(top, neck, 60)[1:], np.repeat(neck[None], 50, 0), _segment(neck, rest, 70)[1:],
-             np.repeat(rest[None], 100, 0)]
+    parts = [
+        np.repeat(rest[None], 100, 0),
+        _segment(rest, head, 60),
+        _segment(head, top, 60)[1:],
+        _segment(top, neck, 60)[1:],
+        np.repeat(neck[None], 50, 0),
+        _segment(neck, rest, 70)[1:],
+        np.repeat(rest[None], 100, 0),
+    ]
     hand = np.concatenate(parts)
     true_head = 100 + 59
     true_neck = true_head + 59 + 59 + 25  # middle of the pause at the neck
@@ -54,16 +63,22 @@ def test_synthetic_comb_events_found():
     assert (np.diff(e) > 0).all()
     assert true_head - 25 <= ev.head <= true_head + 5, (ev, true_head)  # slowing into the forehead
     assert abs(ev.neck - true_neck) <= 5, (ev, true_neck)
-    assert joints[ev.top, 3, 2] == pytest.approx(joints[ev.head:ev.neck, 3, 2].max())
+    assert joints[ev.top, 3, 2] == pytest.approx(joints[ev.head : ev.neck, 3, 2].max())
     trial, back = time_normalise(joints, ev)
     assert trial.shape == (N_SAMPLES, 4, 3) and back.shape == (N_RETURN, 4, 3)
     np.testing.assert_allclose(trial[29], joints[ev.head])
 
 
-@pytest.mark.parametrize("change, match", [
-    (dict(head=(0.25, 0.0, -0.05), top=(0.2, 0.0, 0.0), neck=(0.1, 0.0, -0.02)), r"head: the hand rises only"),
-    (dict(neck=(0.13, 0.05, 0.26)), r"neck: the hand moves only .* from the head"),
-])
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (
+            dict(head=(0.25, 0.0, -0.05), top=(0.2, 0.0, 0.0), neck=(0.1, 0.0, -0.02)),
+            r"head: the hand rises only",
+        ),
+        (dict(neck=(0.13, 0.05, 0.26)), r"neck: the hand moves only .* from the head"),
+    ],
+)
 def test_synthetic_not_a_comb_is_refused(change, match):
     """SYNTHETIC: a hand that stays below the head, or never strokes back over it, is no combing trial."""
     joints, *_ = synthetic_comb(**change)
@@ -93,15 +108,25 @@ def test_task_key_in_the_dataset_contract(tmp_path):
     assert list(load_dataset(save_dataset(tmp_path / "old.npz", **old)).task) == ["drink"] * 6
     with pytest.raises(DataError, match=r"column 'task': task 'brush'"):
         save_dataset(tmp_path / "x.npz", **{**arrays, "task": np.full(6, "brush")})
-    with pytest.raises(DataError, match=r"column 'event_names': .* for task 'comb'; expected \['onset', 'head'"):
+    with pytest.raises(
+        DataError, match=r"column 'event_names': .* for task 'comb'; expected \['onset', 'head'"
+    ):
         save_dataset(tmp_path / "x.npz", **{**arrays, "task": np.full(6, "comb")})
-    comb = save_dataset(tmp_path / "comb.npz", **{**arrays, "task": np.full(6, "comb"),
-                                                   "event_names": np.array(COMB_EVENT_NAMES)})
+    comb = save_dataset(
+        tmp_path / "comb.npz",
+        **{**arrays, "task": np.full(6, "comb"), "event_names": np.array(COMB_EVENT_NAMES)},
+    )
     assert set(load_dataset(comb).task) == {"comb"}
 
 
 def test_find_trials_by_task(tmp_path):
-    for name in ("ADL001DR1.csv", "ADL001CR1.csv", "ADL001CL12.csv", "ADL001DR1angles.csv", "ADL001_static.csv"):
+    for name in (
+        "ADL001DR1.csv",
+        "ADL001CR1.csv",
+        "ADL001CL12.csv",
+        "ADL001DR1angles.csv",
+        "ADL001_static.csv",
+    ):
         (tmp_path / name).write_text("x")
     assert [p.name for p in find_trials(tmp_path, "comb")] == ["ADL001CL12.csv", "ADL001CR1.csv"]
     assert [p.name for p in find_trials(tmp_path)] == ["ADL001DR1.csv"]
@@ -124,7 +149,9 @@ def test_real_tasks_are_told_apart(ue_adl_root):
 def test_real_every_comb_trial_segmented_or_rejected_with_reason(ue_adl_comb_run, ue_adl_root):
     """All shared combing-hair trials: each read and segmented, or its rejection reported (measured: 120 of 120)."""
     out, report = ue_adl_comb_run
-    on_disk = sorted(p for p in ue_adl_root.rglob("*.csv") if re.fullmatch(r".+C[RL]\d+\.csv", p.name))
+    on_disk = sorted(
+        p for p in ue_adl_root.rglob("*.csv") if re.fullmatch(r".+C[RL]\d+\.csv", p.name)
+    )
     assert report["task"] == "comb" and report["n_found"] == len(on_disk) > 0
     assert report["n_accepted"] + report["n_rejected"] == len(on_disk)
     for item in report["rejected"]:
@@ -141,10 +168,10 @@ def test_real_comb_events_are_where_the_task_says(ue_adl_comb_run):
     movement goes backwards over the top of the head and ends lower, at the neck; phases in their limits."""
     out, _ = ue_adl_comb_run
     ds = load_dataset(out)
-    hand = ds.joints[:, :, 3]                         # (N, 150, 3) body frame
+    hand = ds.joints[:, :, 3]  # (N, 150, 3) body frame
     at_head, at_neck = hand[:, 29], hand[:, -1]
     assert (at_head[:, 2] > 0.0).all() and (at_head[:, 2] - hand[:, 0, 2] > 0.25).all()
-    assert (at_neck[:, 0] < at_head[:, 0]).all()     # backwards over the head
+    assert (at_neck[:, 0] < at_head[:, 0]).all()  # backwards over the head
     top = hand[:, 30:, 2].max(axis=1)
     assert (top >= at_head[:, 2] - 1e-3).all() and (top > at_neck[:, 2]).all()
     assert np.allclose(ds.bottle, at_head, atol=1e-5)  # event-1 hand position = the head
@@ -157,7 +184,22 @@ def test_cli_comb_task(tmp_path, ue_adl_root, capsys):
     (root / "ADL003").mkdir(parents=True)
     for name in ("ADL003CR1.csv", "ADL003CR2.csv", "ADL003DR1.csv"):
         (root / "ADL003" / name).symlink_to(ue_adl_root / "ADL003" / name)
-    assert main(["preprocess", "--source", "ue-adl", "--task", "comb", "--input", str(root),
-                 "--out", str(tmp_path / "c.npz"), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "preprocess",
+                "--source",
+                "ue-adl",
+                "--task",
+                "comb",
+                "--input",
+                str(root),
+                "--out",
+                str(tmp_path / "c.npz"),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     assert "2 of 2 comb trials written" in capsys.readouterr().out
     assert list(load_dataset(tmp_path / "c.npz").task) == ["comb", "comb"]

@@ -10,17 +10,29 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
-
-from drinklib.analysis.comparison import (DISCRIMINATOR_FEATURES, close_return, discriminate,
-                                          discriminate_methods, hysteresis_test, metrics_long,
-                                          rollout_discontinuity, summary_table, wide_table)
+from drinklib.analysis.comparison import (
+    DISCRIMINATOR_FEATURES,
+    close_return,
+    discriminate,
+    discriminate_methods,
+    hysteresis_test,
+    metrics_long,
+    rollout_discontinuity,
+    summary_table,
+    wide_table,
+)
 from drinklib.analysis.drink_paths import DrinkPath, human_space_paths, robot_space_paths
-from drinklib.analysis.human_baselines import (arm_angles, arm_fk, arm_ik, joint_space_drink,
-                                               straight_line_drink)
+from drinklib.analysis.human_baselines import (
+    arm_angles,
+    arm_fk,
+    arm_ik,
+    joint_space_drink,
+    straight_line_drink,
+)
+from drinklib.analysis.metrics import hysteresis_area
+from drinklib.prep.dataset import toy_dataset
 from drinklib.viz.analysis_plots import fig3_figure
 from drinklib.viz.plots import write_figure
-from drinklib.prep.dataset import toy_dataset
-from drinklib.analysis.metrics import hysteresis_area
 
 torch.set_num_threads(1)
 
@@ -118,7 +130,7 @@ def test_close_return_removes_endpoint_gap():
     line = np.linspace(semi[-1], semi[0], 200)[1:]
     loop = np.r_[semi, line]
     c = close_return(loop, 199)
-    assert hysteresis_area(c[:200], c[199:]) == pytest.approx(math.pi * r ** 2 / 2, rel=0.02)
+    assert hysteresis_area(c[:200], c[199:]) == pytest.approx(math.pi * r**2 / 2, rel=0.02)
 
 
 @pytest.fixture(scope="module")
@@ -134,13 +146,20 @@ def toy_long():
 
 def test_table_has_every_metric_for_every_method(toy_long):
     ds, long = toy_long
-    methods = ["human (synthetic)", "GNN", "GNN (low-passed)", "joint-space IK",
-               "task-space line"]
+    methods = ["human (synthetic)", "GNN", "GNN (low-passed)", "joint-space IK", "task-space line"]
     assert pd.unique(long["method"]).tolist() == methods
     summary = summary_table(long)
     metrics = set(summary.index.get_level_values(1))
-    for key in ("sparc", "ldlj", "curvature_median_1_m", "straightness_outbound",
-                "hysteresis_area_m2", "hysteresis_closed_m2", "frechet_closed_m", "min_jerk_r2"):
+    for key in (
+        "sparc",
+        "ldlj",
+        "curvature_median_1_m",
+        "straightness_outbound",
+        "hysteresis_area_m2",
+        "hysteresis_closed_m2",
+        "frechet_closed_m",
+        "min_jerk_r2",
+    ):
         assert key in metrics
     for method in methods:
         part = summary.loc[method]
@@ -174,8 +193,12 @@ def test_robot_space_paths_one_trial():
     ds = toy_dataset(np.random.default_rng(1), n_participants=1, trials_per_participant=1)
     generated = ds.joints[:, 30:].astype(float)
     paths = robot_space_paths(ds, generated, [0], max_iter=3)
-    assert [p.method for p in paths] == ["human (robot)", "GNN (robot)",
-                                         "joint-space IK (robot)", "task-space line (robot)"]
+    assert [p.method for p in paths] == [
+        "human (robot)",
+        "GNN (robot)",
+        "joint-space IK (robot)",
+        "task-space line (robot)",
+    ]
     assert all(p.positions.shape == (121, 3) and isinstance(p, DrinkPath) for p in paths)
     # GNN == human here, so their retargeted tool paths agree.
     np.testing.assert_allclose(paths[0].positions, paths[1].positions, atol=1e-6)
@@ -196,10 +219,15 @@ def test_rollout_discontinuity_finds_planted_jumps():
 
 def test_fig3_writer_produces_png_and_html(tmp_path, chromium_path):
     t = np.linspace(0, 1, 50)
-    gnn = np.stack([t, 0.1 * np.sin(np.pi * t), t ** 2], axis=1)
+    gnn = np.stack([t, 0.1 * np.sin(np.pi * t), t**2], axis=1)
     ik = np.stack([t, np.zeros_like(t), t], axis=1)
-    fig = fig3_figure(gnn, ik, markers={"bottle": gnn[0]}, frame="robot base frame",
-                      title="test paths (SYNTHETIC)")
+    fig = fig3_figure(
+        gnn,
+        ik,
+        markers={"bottle": gnn[0]},
+        frame="robot base frame",
+        title="test paths (SYNTHETIC)",
+    )
     assert [d.name for d in fig.data] == ["GNN", "joint-space IK (trapezoid)", "bottle"]
     png, html = write_figure(fig, tmp_path / "figs", "fig3")
     data = png.read_bytes()
@@ -209,8 +237,13 @@ def test_fig3_writer_produces_png_and_html(tmp_path, chromium_path):
 
 
 def test_html_figures_share_one_offline_plotly_bundle(tmp_path):
-    fig = fig3_figure(np.eye(3), np.eye(3)[::-1], markers={}, frame="robot base frame",
-                      title="two tiny paths (SYNTHETIC)")
+    fig = fig3_figure(
+        np.eye(3),
+        np.eye(3)[::-1],
+        markers={},
+        frame="robot base frame",
+        title="two tiny paths (SYNTHETIC)",
+    )
     _, first = write_figure(fig, tmp_path, "a", png=False)
     _, second = write_figure(fig, tmp_path, "b", png=False)
     bundle = tmp_path / "plotly.min.js"
@@ -224,12 +257,16 @@ def test_dtw_to_the_nearest_human_of_another_participant():
     ds = toy_dataset(np.random.default_rng(4), n_participants=3, trials_per_participant=3)
     human = [p for p in human_space_paths(ds, human_label="human") if p.method == "human"]
     copies = [dataclasses.replace(p, method="copy") for p in human]
-    shifted = [dataclasses.replace(p, method="shifted", positions=p.positions + [0.05, 0, 0])
-               for p in human]
+    shifted = [
+        dataclasses.replace(p, method="shifted", positions=p.positions + [0.05, 0, 0])
+        for p in human
+    ]
     long = metrics_long(human + copies + shifted, reference_method="human")
-    dtw = {m: long[long["method"] == m]["dtw_nearest_reference_m"].to_numpy()
-           for m in ("human", "copy", "shifted")}
-    assert (dtw["human"] > 0).all()           # never matched with itself or its own participant
+    dtw = {
+        m: long[long["method"] == m]["dtw_nearest_reference_m"].to_numpy()
+        for m in ("human", "copy", "shifted")
+    }
+    assert (dtw["human"] > 0).all()  # never matched with itself or its own participant
     np.testing.assert_allclose(dtw["copy"], dtw["human"])
     assert (dtw["shifted"] > dtw["human"]).mean() > 0.5
     assert "dtw_nearest_reference_m" not in metrics_long(human).columns

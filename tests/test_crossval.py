@@ -7,28 +7,40 @@ import json
 import numpy as np
 import pytest
 import torch
-from scipy import stats
-
 from drinklib.cli import main
 from drinklib.errors import DataError
-from drinklib.studies.crossval import (ENSEMBLE, MODEL, crossval, learned_methods,
-                                       nested_texture_selection)
-from drinklib.studies.naturalness import TEXTURE_GRID, choose_texture, human_like
-from drinklib.studies.results import CrossvalResult, read_crossval
-from drinklib.studies.statistics import cluster_bootstrap_ci, paired_at_equal_texture
 from drinklib.learn.run import TrainConfig, load_run
 from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
+from drinklib.studies.crossval import (
+    ENSEMBLE,
+    MODEL,
+    crossval,
+    learned_methods,
+    nested_texture_selection,
+)
+from drinklib.studies.naturalness import TEXTURE_GRID, choose_texture, human_like
+from drinklib.studies.results import read_crossval
+from drinklib.studies.statistics import cluster_bootstrap_ci, paired_at_equal_texture
 from drinklib.viz.evaluation_plots import tradeoff_figure
+from scipy import stats
 
 torch.set_num_threads(1)
 TINY = {"channels": (3, 8, 4, 8, 3), "decoder_layers": 2}
-BASE = TrainConfig(model="stsgcn-oneshot", epochs=1, batch_size=8,
-                   model_config=TINY | {"template": "knn", "dct_coefficients": 12})
-METHODS = {MODEL: BASE,
-           "ar-stsgcn (paper config)": TrainConfig(model="ar-stsgcn", epochs=1, batch_size=8,
-                                                   model_config=TINY | {"norm": "batch"}),
-           "simlpe (peer)": TrainConfig(model="simlpe", epochs=1, batch_size=8,
-                                        model_config={"mlp_blocks": 1})}
+BASE = TrainConfig(
+    model="stsgcn-oneshot",
+    epochs=1,
+    batch_size=8,
+    model_config=TINY | {"template": "knn", "dct_coefficients": 12},
+)
+METHODS = {
+    MODEL: BASE,
+    "ar-stsgcn (paper config)": TrainConfig(
+        model="ar-stsgcn", epochs=1, batch_size=8, model_config=TINY | {"norm": "batch"}
+    ),
+    "simlpe (peer)": TrainConfig(
+        model="simlpe", epochs=1, batch_size=8, model_config={"mlp_blocks": 1}
+    ),
+}
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +55,7 @@ RUN_ROOTS = []
 @pytest.fixture(scope="module")
 def result(data, tmp_path_factory):
     out = tmp_path_factory.mktemp("out")
-    RUN_ROOTS.append(out / "runs" / "m0")          # the default model's run directories
+    RUN_ROOTS.append(out / "runs" / "m0")  # the default model's run directories
     return crossval(data, out, folds=2, seeds=2, jobs=2, methods=METHODS), data
 
 
@@ -52,8 +64,18 @@ def test_crossval_json_and_table(result, tmp_path):
     ds = load_dataset(data)
     assert res["protocol"]["folds"] == 2 and res["protocol"]["seeds"] == 2
     assert res["data"]["synthetic"] is True and res["data"]["n_trials"] == 12
-    names = {"mean-template", "knn-template", "body-scaled-template", "nearest-neighbour", "promp",
-             "dmp", "hold-last-pose", "ar-stsgcn (paper config)", "simlpe (peer)", ENSEMBLE}
+    names = {
+        "mean-template",
+        "knn-template",
+        "body-scaled-template",
+        "nearest-neighbour",
+        "promp",
+        "dmp",
+        "hold-last-pose",
+        "ar-stsgcn (paper config)",
+        "simlpe (peer)",
+        ENSEMBLE,
+    }
     assert set(res["baselines"]) == names
     per = res["per_trial_mm"]
     assert sorted(per["trial_ids"]) == sorted(ds.trial_ids.tolist())
@@ -70,8 +92,9 @@ def test_crossval_json_and_table(result, tmp_path):
     lo, hi = entry["diff_ci95_mm"]
     assert lo <= entry["diff_to_model_mm"] <= hi
     assert res["ratio_to_best_non_learned"] == pytest.approx(
-        res["model"]["mpjpe_mm"] / res["baselines"][res["best_non_learned"]]["mpjpe_mm"])
-    assert res["baselines"]["hold-last-pose"]["sparc_median"] is None     # does not move
+        res["model"]["mpjpe_mm"] / res["baselines"][res["best_non_learned"]]["mpjpe_mm"]
+    )
+    assert res["baselines"]["hold-last-pose"]["sparc_median"] is None  # does not move
     for e in [res["model"], *res["baselines"].values()]:
         if e["name"] == "hold-last-pose":
             continue
@@ -118,22 +141,40 @@ def test_crossval_reuses_its_finished_runs_and_refuses_another_config(result, tm
     out = RUN_ROOTS[0].parents[1]
     logs = {p: p.stat().st_mtime_ns for p in (out / "runs").rglob("log.csv")}
     again = crossval(data, out, folds=2, seeds=2, jobs=1, methods=METHODS).to_json()
-    assert {p: p.stat().st_mtime_ns for p in logs} == logs        # nothing was retrained
+    assert {p: p.stat().st_mtime_ns for p in logs} == logs  # nothing was retrained
     assert again["per_trial_mm"] == res["per_trial_mm"]
-    other = METHODS | {MODEL: TrainConfig(model="stsgcn-oneshot", epochs=1, batch_size=4,
-                                          model_config=BASE.model_config)}
+    other = METHODS | {
+        MODEL: TrainConfig(
+            model="stsgcn-oneshot", epochs=1, batch_size=4, model_config=BASE.model_config
+        )
+    }
     with pytest.raises(DataError, match="train config differs"):
         crossval(data, out, folds=2, seeds=2, jobs=1, methods=other)
-    with pytest.raises(DataError, match="train config differs"):     # from a worker process
+    with pytest.raises(DataError, match="train config differs"):  # from a worker process
         crossval(data, out, folds=2, seeds=2, jobs=2, methods=other)
 
 
 def test_crossval_with_a_missing_pretraining_file_is_one_line(data, tmp_path, capsys):
-    code = main(["crossval", "--data", str(data), "--out", str(tmp_path / "o"), "--folds", "2",
-                 "--seeds", "1", "--jobs", "2", "--pretrain-data", str(tmp_path / "none.npz")])
+    code = main(
+        [
+            "crossval",
+            "--data",
+            str(data),
+            "--out",
+            str(tmp_path / "o"),
+            "--folds",
+            "2",
+            "--seeds",
+            "1",
+            "--jobs",
+            "2",
+            "--pretrain-data",
+            str(tmp_path / "none.npz"),
+        ]
+    )
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "none.npz: no such file" in err
-    assert not (tmp_path / "o" / "runs").exists()              # stopped before any job
+    assert not (tmp_path / "o" / "runs").exists()  # stopped before any job
 
 
 def test_cluster_bootstrap_ci():
@@ -151,11 +192,12 @@ def test_learned_methods_and_cli(data, tmp_path, capsys):
     assert paper.model == "ar-stsgcn" and paper.velocity_weight() == 0.0
     assert paper.model_cfg().norm == "batch" and not paper.model_cfg().residual_output
     pretrained = learned_methods(TrainConfig(pretrain_data="comb.npz"))
-    assert pretrained[MODEL].pretrain_data == "comb.npz"       # only the default model pretrains
+    assert pretrained[MODEL].pretrain_data == "comb.npz"  # only the default model pretrains
     assert pretrained["ar-stsgcn (paper config)"].pretrain_data is None
     assert pretrained["simlpe (peer)"].pretrain_data is None
-    assert main(["crossval", "--data", str(tmp_path / "none.npz"), "--out",
-                 str(tmp_path / "o")]) == 2
+    assert (
+        main(["crossval", "--data", str(tmp_path / "none.npz"), "--out", str(tmp_path / "o")]) == 2
+    )
     assert "none.npz" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["crossval", "--data", str(data), "--out", str(tmp_path / "o"), "--folds", "1"])
@@ -169,7 +211,8 @@ def test_crossval_traces_the_texture_tradeoff_with_the_same_weights(result):
     # the grid row of the model's own weight is the model's row of the main table
     assert at_model["mpjpe_mm"] == pytest.approx(res["model"]["mpjpe_mm"])
     assert at_model["discriminator_balanced_accuracy"] == pytest.approx(
-        res["model"]["discriminator_balanced_accuracy"])
+        res["model"]["discriminator_balanced_accuracy"]
+    )
     # texture 1 adds the nearest demonstration's deviation from the k-NN mean: nothing when the
     # runs' template is a single neighbour, a change otherwise
     ks = {load_run(d).record.model_config.template_k for d in RUN_ROOTS[0].iterdir()}
@@ -177,7 +220,7 @@ def test_crossval_traces_the_texture_tradeoff_with_the_same_weights(result):
     assert changed == (ks != {1})
     md = (RUN_ROOTS[0].parents[1] / "crossval.md").read_text()
     assert "Accuracy against naturalness" in md
-    assert md.count("| 0.5 |") == 3      # the model's, the template's and the paired table
+    assert md.count("| 0.5 |") == 3  # the model's, the template's and the paired table
 
 
 def test_template_tradeoff_starts_at_the_knn_baseline_and_uses_its_neighbours(result, data):
@@ -187,7 +230,8 @@ def test_template_tradeoff_starts_at_the_knn_baseline_and_uses_its_neighbours(re
     knn = res["baselines"]["knn-template"]
     assert rows[0]["mpjpe_mm"] == pytest.approx(knn["mpjpe_mm"])
     assert rows[0]["discriminator_balanced_accuracy"] == pytest.approx(
-        knn["discriminator_balanced_accuracy"])
+        knn["discriminator_balanced_accuracy"]
+    )
     md = (RUN_ROOTS[0].parents[1] / "crossval.md").read_text()
     assert "The same texture on the knn-template" in md and "learned residual at equal" in md
     versus = res["template_texture_tradeoff"]["versus_model"]
@@ -196,44 +240,65 @@ def test_template_tradeoff_starts_at_the_knn_baseline_and_uses_its_neighbours(re
         assert v["texture"] == m["texture"] == t["texture"]
         assert v["model_mpjpe_mm"] == m["mpjpe_mm"] and v["other_mpjpe_mm"] == t["mpjpe_mm"]
         assert v["diff_to_model_mm"] == pytest.approx(t["mpjpe_mm"] - m["mpjpe_mm"])
-        better = sum(t["per_participant_mm"][q] > m["per_participant_mm"][q]
-                     for q in m["per_participant_mm"])
+        better = sum(
+            t["per_participant_mm"][q] > m["per_participant_mm"][q] for q in m["per_participant_mm"]
+        )
         assert v["participants_model_better"] == better
 
 
 def test_paired_at_equal_texture_on_hand_made_rows():
     def trade(per):
-        return {"rows": [{"texture": 0.0, "mpjpe_mm": float(np.mean(list(per.values()))),
-                          "per_participant_mm": per}]}
+        return {
+            "rows": [
+                {
+                    "texture": 0.0,
+                    "mpjpe_mm": float(np.mean(list(per.values()))),
+                    "per_participant_mm": per,
+                }
+            ]
+        }
+
     model = trade({"A": 40.0, "B": 50.0, "C": 45.0, "D": 41.0, "E": 52.0, "F": 47.0})
-    worse = trade({q: v + 3.0 + i for i, (q, v) in
-                   enumerate(model["rows"][0]["per_participant_mm"].items())})
-    row, = paired_at_equal_texture(model, worse, np.random.default_rng(0))
+    worse = trade(
+        {q: v + 3.0 + i for i, (q, v) in enumerate(model["rows"][0]["per_participant_mm"].items())}
+    )
+    (row,) = paired_at_equal_texture(model, worse, np.random.default_rng(0))
     assert row["participants_model_better"] == 6 and row["diff_to_model_mm"] == pytest.approx(5.5)
     assert row["wilcoxon_p"] == pytest.approx(0.03125) and row["diff_ci95_mm"][0] > 3.0
-    same, = paired_at_equal_texture(model, model, np.random.default_rng(0))
+    (same,) = paired_at_equal_texture(model, model, np.random.default_rng(0))
     assert same["wilcoxon_p"] == 1.0 and same["participants_model_better"] == 0
 
 
 def _row(t, mm, disc, peaks=2.0, sparc=-3.0):
-    return {"texture": t, "mpjpe_mm": mm, "discriminator_balanced_accuracy": disc,
-            "n_speed_peaks_median": peaks, "sparc_median": sparc}
+    return {
+        "texture": t,
+        "mpjpe_mm": mm,
+        "discriminator_balanced_accuracy": disc,
+        "n_speed_peaks_median": peaks,
+        "sparc_median": sparc,
+    }
 
 
 def test_choose_texture_rule():
     human = {"n_speed_peaks_iqr": [2.0, 3.0], "sparc_iqr": [-3.4, -2.7]}
-    rows = [_row(0.0, 40.0, 0.95), _row(0.5, 43.0, 0.74), _row(0.8, 47.0, 0.60),
-            _row(1.0, 52.0, 0.50)]
-    assert choose_texture({"rows": rows, "human": human}) == 0.5     # most accurate passing
-    assert not human_like(_row(0.5, 43.0, 0.70, peaks=5.0), human)   # too many speed peaks
+    rows = [
+        _row(0.0, 40.0, 0.95),
+        _row(0.5, 43.0, 0.74),
+        _row(0.8, 47.0, 0.60),
+        _row(1.0, 52.0, 0.50),
+    ]
+    assert choose_texture({"rows": rows, "human": human}) == 0.5  # most accurate passing
+    assert not human_like(_row(0.5, 43.0, 0.70, peaks=5.0), human)  # too many speed peaks
     assert not human_like(_row(0.5, 43.0, 0.70, sparc=-2.0), human)  # outside the SPARC IQR
-    rows[1] = _row(0.5, 43.0, 0.76)                                   # just over the bar
+    rows[1] = _row(0.5, 43.0, 0.76)  # just over the bar
     assert choose_texture({"rows": rows, "human": human}) == 0.8
     none_pass = [_row(0.0, 40.0, 0.95), _row(1.0, 52.0, 0.85)]
     assert choose_texture({"rows": none_pass, "human": human}) == 1.0  # least discriminable
 
 
-def test_nested_texture_selection_never_generates_the_outer_test_participants(data, tmp_path, capsys):
+def test_nested_texture_selection_never_generates_the_outer_test_participants(
+    data, tmp_path, capsys
+):
     ds = load_dataset(data)
     res = nested_texture_selection(data, tmp_path / "sel", folds=2, jobs=2, config=BASE)
     assert len(res["folds"]) == 2 and len(res["chosen"]) == 2
@@ -246,7 +311,9 @@ def test_nested_texture_selection_never_generates_the_outer_test_participants(da
     for run_dir in (tmp_path / "sel" / "runs").iterdir():
         run = load_run(run_dir)
         fold = next(f for f in res["folds"] if run_dir.name.startswith(f["name"] + "-"))
-        assert set(fold["holdout_participants"]) <= set(run.record.train_config.holdout_participants)
+        assert set(fold["holdout_participants"]) <= set(
+            run.record.train_config.holdout_participants
+        )
     on_disk = json.loads((tmp_path / "sel" / "texture_selection.json").read_text())
     assert on_disk["chosen"] == res["chosen"]
     md = (tmp_path / "sel" / "texture_selection.md").read_text()
@@ -280,7 +347,7 @@ def test_tradeoff_figure_draws_the_curve_the_methods_and_the_model(result):
     assert list(template.x) == [r["mpjpe_mm"] for r in res["template_texture_tradeoff"]["rows"]]
     # coinciding weights share one label ("0, 0.2"): every weight is named once, in order
     assert ", ".join(t for t in curve.text if t).split(", ") == [f"{t:g}" for t in TEXTURE_GRID]
-    names = [o.name for o in others]   # one legend entry per other method
+    names = [o.name for o in others]  # one legend entry per other method
     assert "hold-last-pose" not in names and "knn-template" in names
     assert model.x[0] == res["model"]["mpjpe_mm"]
     assert fig.layout.title.text.startswith("SYNTHETIC data")
@@ -291,24 +358,32 @@ def test_the_typed_result_is_the_json_on_disk_and_reads_back(result):
     out = RUN_ROOTS[0].parents[1]
     assert typed.model.name == MODEL and typed.model.diff_to_model_mm is None
     knn = typed.baselines["knn-template"]
-    assert knn.wilcoxon_p is not None and knn.mpjpe_mm == typed.to_json()["baselines"][
-        "knn-template"]["mpjpe_mm"]
+    assert (
+        knn.wilcoxon_p is not None
+        and knn.mpjpe_mm == typed.to_json()["baselines"]["knn-template"]["mpjpe_mm"]
+    )
     again = read_crossval(out / "crossval.json")
     assert again.to_json() == json.loads(json.dumps(typed.to_json()))
     assert again.model == typed.model and again.best_non_learned == typed.best_non_learned
 
 
-@pytest.mark.parametrize("edit, key", [
-    (lambda d: d.pop("human"), "human"),
-    (lambda d: d["data"].pop("synthetic"), "synthetic"),
-    (lambda d: d["model"].pop("mpjpe_mm"), "mpjpe_mm"),
-    (lambda d: d["model"].update(mpjpe_mm="41"), "mpjpe_mm"),
-    (lambda d: d["baselines"]["dmp"].pop("name"), "name"),
-    (lambda d: d["texture_tradeoff"]["rows"][0].pop("texture"), "texture"),
-    (lambda d: d["template_texture_tradeoff"].update(rows=[]), "template_texture_tradeoff.rows"),
-    (lambda d: d.update(ratio_to_best_non_learned=float("nan")), "ratio_to_best_non_learned"),
-    (lambda d: d.update(extra=1), "extra"),
-])
+@pytest.mark.parametrize(
+    "edit, key",
+    [
+        (lambda d: d.pop("human"), "human"),
+        (lambda d: d["data"].pop("synthetic"), "synthetic"),
+        (lambda d: d["model"].pop("mpjpe_mm"), "mpjpe_mm"),
+        (lambda d: d["model"].update(mpjpe_mm="41"), "mpjpe_mm"),
+        (lambda d: d["baselines"]["dmp"].pop("name"), "name"),
+        (lambda d: d["texture_tradeoff"]["rows"][0].pop("texture"), "texture"),
+        (
+            lambda d: d["template_texture_tradeoff"].update(rows=[]),
+            "template_texture_tradeoff.rows",
+        ),
+        (lambda d: d.update(ratio_to_best_non_learned=float("nan")), "ratio_to_best_non_learned"),
+        (lambda d: d.update(extra=1), "extra"),
+    ],
+)
 def test_an_edited_crossval_json_is_refused_naming_the_key(result, tmp_path, edit, key):
     d = json.loads(json.dumps(result[0].to_json()))
     edit(d)

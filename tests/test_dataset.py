@@ -4,10 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from drinklib.prep.dataset import (KEYS, Dataset, bottle_splits, load_dataset, participant_splits,
-                                   save_dataset, toy_dataset, validation_split)
 from drinklib.errors import DataError
+from drinklib.prep.dataset import (
+    KEYS,
+    Dataset,
+    bottle_splits,
+    load_dataset,
+    participant_splits,
+    save_dataset,
+    toy_dataset,
+    validation_split,
+)
 
 
 @pytest.fixture
@@ -32,8 +39,9 @@ def test_hash_changes_with_content(toy):
     arrays["joints"] = arrays["joints"].copy()
     arrays["joints"][3, 40, 2, 1] += 1e-3
     other = toy_dataset(np.random.default_rng(1234), 3, 4)
-    assert other.data_hash == toy.data_hash        # same seed, same data
+    assert other.data_hash == toy.data_hash  # same seed, same data
     from drinklib.prep.dataset import Dataset
+
     changed = Dataset(**{k: arrays[k] for k in KEYS})
     assert changed.data_hash != toy.data_hash
 
@@ -46,13 +54,20 @@ def test_missing_key_names_file_and_key(toy, tmp_path):
     assert not (tmp_path / "bad.npz").exists()
 
 
-@pytest.mark.parametrize("key,value,pattern", [
-    ("joints", np.zeros((12, 149, 4, 3), np.float32), r"column 'joints'.*shape \(12, 149, 4, 3\)"
-                                                      r".*expected shape \(12, 150, 4, 3\)"),
-    ("trial", np.zeros(12, np.float32), r"column 'trial'.*float32.*expected integer"),
-    ("participant", np.zeros(11, "U6"), r"column 'participant'.*shape \(11,\)"),
-    ("node_names", np.array(["a", "b", "c", "d"]), r"column 'node_names'"),
-])
+@pytest.mark.parametrize(
+    "key,value,pattern",
+    [
+        (
+            "joints",
+            np.zeros((12, 149, 4, 3), np.float32),
+            r"column 'joints'.*shape \(12, 149, 4, 3\)"
+            r".*expected shape \(12, 150, 4, 3\)",
+        ),
+        ("trial", np.zeros(12, np.float32), r"column 'trial'.*float32.*expected integer"),
+        ("participant", np.zeros(11, "U6"), r"column 'participant'.*shape \(11,\)"),
+        ("node_names", np.array(["a", "b", "c", "d"]), r"column 'node_names'"),
+    ],
+)
 def test_wrong_shape_or_dtype_rejected_on_load(toy, tmp_path, key, value, pattern):
     arrays = toy.arrays()
     arrays[key] = value
@@ -95,9 +110,9 @@ def test_participant_splits_loo_and_group_folds(toy):
     folds = participant_splits(big, n_folds=2)
     assert [s.name for s in folds] == ["fold1", "fold2"]
     held = [p for s in folds for p in s.holdout_participants]
-    assert sorted(held) == sorted(set(big.participant))            # each participant once
+    assert sorted(held) == sorted(set(big.participant))  # each participant once
     assert sum(len(s.test_index) for s in folds) == len(big)
-    assert participant_splits(big, n_folds=9) == participant_splits(big)   # K >= P: LOO
+    assert participant_splits(big, n_folds=9) == participant_splits(big)  # K >= P: LOO
     with pytest.raises(DataError, match="participant.*at least 2"):
         participant_splits(toy.subset(toy.participant == "TOY001"))
 
@@ -120,6 +135,6 @@ def test_validation_split_by_participant_or_trial(toy):
     assert not set(toy.participant[va]) & set(toy.participant[tr])
     assert sorted(np.r_[tr, va]) == list(pool)
     np.testing.assert_array_equal(validation_split(toy, pool, 0.34, seed=0)[1], va)
-    two = np.flatnonzero(toy.participant != "TOY003")              # 2 participants: by trial
+    two = np.flatnonzero(toy.participant != "TOY003")  # 2 participants: by trial
     tr2, va2 = validation_split(toy, two, 0.25, seed=1)
     assert len(va2) == 2 and not set(tr2) & set(va2)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from drinklib.desk import GRID_SPACING_M, DeskFrame, grid_xy
 from drinklib.robot.scene import Scene
 from drinklib.synth.participants import bottle_grid, desk_frame, sample_participant
@@ -14,8 +13,8 @@ def test_grid_numbering_near_row_first_left_column_first():
     g = grid_xy()
     assert g.shape == (6, 2)
     np.testing.assert_allclose(g.mean(axis=0), 0.0, atol=1e-12)
-    np.testing.assert_allclose(g[:3, 0], -GRID_SPACING_M / 2)        # near row
-    np.testing.assert_allclose(g[3:, 0], +GRID_SPACING_M / 2)        # far row
+    np.testing.assert_allclose(g[:3, 0], -GRID_SPACING_M / 2)  # near row
+    np.testing.assert_allclose(g[3:, 0], +GRID_SPACING_M / 2)  # far row
     np.testing.assert_allclose(g[:3, 1], [GRID_SPACING_M, 0.0, -GRID_SPACING_M])  # left -> right
 
 

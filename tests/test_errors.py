@@ -8,8 +8,9 @@ from drinklib.errors import DataError, SafetyError
 
 
 def test_data_error_keeps_its_message_and_fields_across_processes():
-    err = DataError("trials/ADL001DR1.csv", "no number", row=12, column="RWRA_X",
-                    expected="a float")
+    err = DataError(
+        "trials/ADL001DR1.csv", "no number", row=12, column="RWRA_X", expected="a float"
+    )
     back = pickle.loads(pickle.dumps(err))
     assert type(back) is DataError and str(back) == str(err)
     assert (back.path, back.row, back.column, back.expected) == (err.path, 12, "RWRA_X", "a float")
@@ -20,7 +21,13 @@ def test_safety_error_keeps_its_message_and_fields_across_processes():
     back = pickle.loads(pickle.dumps(err))
     assert type(back) is SafetyError and str(back) == str(err)
     assert (back.frame, back.t, back.quantity, back.value, back.limit, back.unit) == (
-        7, 0.056, "joint speed", 3.4, 3.14, "rad/s")
+        7,
+        0.056,
+        "joint speed",
+        3.4,
+        3.14,
+        "rad/s",
+    )
 
 
 def test_a_json_key_is_named_as_a_key_and_survives_pickling():

@@ -5,16 +5,14 @@ from __future__ import annotations
 import os
 
 import pytest
-
 from drinklib.fileio import FileSet, atomic_write, atomic_write_text, write_file_set
 
 
 def test_failed_write_leaves_neither_target_nor_temporary(tmp_path):
     target = tmp_path / "out.txt"
-    with pytest.raises(RuntimeError):
-        with atomic_write(target) as f:
-            f.write("half")
-            raise RuntimeError("interrupted")
+    with pytest.raises(RuntimeError), atomic_write(target) as f:
+        f.write("half")
+        raise RuntimeError("interrupted")
     assert not target.exists()
     assert list(tmp_path.iterdir()) == []
 
@@ -22,10 +20,9 @@ def test_failed_write_leaves_neither_target_nor_temporary(tmp_path):
 def test_failed_rewrite_keeps_the_old_content(tmp_path):
     target = tmp_path / "out.txt"
     atomic_write_text(target, "old\n")
-    with pytest.raises(RuntimeError):
-        with atomic_write(target) as f:
-            f.write("new")
-            raise RuntimeError("interrupted")
+    with pytest.raises(RuntimeError), atomic_write(target) as f:
+        f.write("new")
+        raise RuntimeError("interrupted")
     assert target.read_text() == "old\n"
 
 
@@ -47,8 +44,9 @@ def test_an_output_path_that_cannot_be_written_is_refused_before_anything_is_wri
     with pytest.raises(IsADirectoryError, match="expected a file path") as exc:
         atomic_write_text(folder, "x")
     assert exc.value.filename == str(folder)
-    with pytest.raises(NotADirectoryError, match=f"expected a folder to write {a_file}/x/y.json "
-                                                 "into") as exc:
+    with pytest.raises(
+        NotADirectoryError, match=f"expected a folder to write {a_file}/x/y.json into"
+    ) as exc:
         atomic_write_text(a_file / "x" / "y.json", "x")
     assert exc.value.filename == str(a_file)
     with pytest.raises(NotADirectoryError, match="is a file; expected a folder: '"):

@@ -8,19 +8,30 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-
-from drinklib.studies.headroom import (BEST_DEMO, BEST_MIXTURE, KNN, LANDMARK, MODEL, OTHERS_MEAN,
-                                       OTHERS_WARPED, OWN_MEAN, OWN_WARPED, best_mixture,
-                                       curve_plan, duration_ceiling, learning_curve,
-                                       motion_headroom)
-from drinklib.studies.results import HeadroomResult, LearningCurve, read_headroom
-from drinklib.studies.statistics import log_line_crossing
 from drinklib.cli import build_parser, main
 from drinklib.errors import DataError
 from drinklib.learn.baselines import MeanTemplate
 from drinklib.learn.landmarks import HAND
 from drinklib.prep.dataset import save_dataset, toy_dataset
 from drinklib.prep.segmentation import mouth_frame
+from drinklib.studies.headroom import (
+    BEST_DEMO,
+    BEST_MIXTURE,
+    KNN,
+    LANDMARK,
+    MODEL,
+    OTHERS_MEAN,
+    OTHERS_WARPED,
+    OWN_MEAN,
+    OWN_WARPED,
+    best_mixture,
+    curve_plan,
+    duration_ceiling,
+    learning_curve,
+    motion_headroom,
+)
+from drinklib.studies.results import HeadroomResult, LearningCurve, read_headroom
+from drinklib.studies.statistics import log_line_crossing
 
 
 def _repeating_people(n_people: int = 4, trials: int = 3):
@@ -35,20 +46,24 @@ def _repeating_people(n_people: int = 4, trials: int = 3):
     for i, p in enumerate(ds.participant):
         j[i] = motion[p]
     mouth = j[np.arange(len(j)), mouth_frame(j[:, :, HAND]), HAND]
-    return replace(ds, joints=j.astype(np.float32), bottle=j[:, 29, HAND].astype(np.float32),
-                   mouth=mouth.astype(np.float32)), names
+    return replace(
+        ds,
+        joints=j.astype(np.float32),
+        bottle=j[:, 29, HAND].astype(np.float32),
+        mouth=mouth.astype(np.float32),
+    ), names
 
 
 def test_oracles_are_exact_where_the_data_make_them_exact():
     ds, names = _repeating_people()
     res = motion_headroom(ds)
     drink, whole = res["drink_from_reach"], res["motion_from_landmarks"]
-    assert drink[OWN_MEAN]["mpjpe_mm"] == pytest.approx(0.0, abs=1e-3)    # knows the person
+    assert drink[OWN_MEAN]["mpjpe_mm"] == pytest.approx(0.0, abs=1e-3)  # knows the person
     assert whole[OWN_WARPED]["mpjpe_mm"] == pytest.approx(0.0, abs=1e-3)
     # person 3 is a mixture of persons 0 and 1: the mixture oracle finds it, one demo does not
     assert drink[BEST_MIXTURE]["per_participant"][names[3]] == pytest.approx(0.0, abs=0.05)
     assert drink[BEST_DEMO]["per_participant"][names[3]] > 1.0
-    for p in names:   # one demonstration and the mean are both convex mixtures
+    for p in names:  # one demonstration and the mean are both convex mixtures
         row = {m: drink[m]["per_participant"][p] for m in drink}
         assert row[BEST_MIXTURE] <= min(row[BEST_DEMO], row[OTHERS_MEAN]) + 1e-3
     assert drink[OTHERS_MEAN]["mpjpe_mm"] > 5.0 and whole[OTHERS_WARPED]["mpjpe_mm"] > 1.0
@@ -58,30 +73,35 @@ def test_best_mixture_recovers_known_convex_weights():
     bank = np.random.default_rng(0).normal(size=(5, 40, 3))
     w = best_mixture(bank, 0.2 * bank[0] + 0.8 * bank[3])
     np.testing.assert_allclose(w, [0.2, 0, 0, 0.8, 0], atol=1e-5)
-    outside = best_mixture(bank, 3.0 * bank[1])      # outside the hull: still convex weights
+    outside = best_mixture(bank, 3.0 * bank[1])  # outside the hull: still convex weights
     assert np.all(outside >= 0) and outside.sum() == pytest.approx(1.0, abs=1e-5)
 
 
 def test_duration_ceiling_separates_who_moves_from_how_each_trial_goes():
     participant = np.repeat(["P1", "P2", "P3", "P4"], 5)
-    pace = np.repeat([1.0, 1.5, 2.0, 3.0], 5)             # each person their own pace, exactly
-    trials = SimpleNamespace(participant=participant,
-                             phase_durations_s=np.stack([pace, 2 * pace, pace], axis=1))
+    pace = np.repeat([1.0, 1.5, 2.0, 3.0], 5)  # each person their own pace, exactly
+    trials = SimpleNamespace(
+        participant=participant, phase_durations_s=np.stack([pace, 2 * pace, pace], axis=1)
+    )
     ceiling = duration_ceiling(trials)
     for phase in ("reach", "drink"):
         assert ceiling[phase]["between_share"] == pytest.approx(1.0)
-        assert ceiling[phase]["own_median_rel_error"] == 0.0      # knowing the person is exact
+        assert ceiling[phase]["own_median_rel_error"] == 0.0  # knowing the person is exact
         assert ceiling[phase]["others_median_rel_error"] > 0.3
-    noisy = SimpleNamespace(participant=participant, phase_durations_s=np.stack(
-        [np.tile([1.0, 2.0, 3.0, 4.0, 5.0], 4)] * 3, axis=1))     # everyone alike
+    noisy = SimpleNamespace(
+        participant=participant,
+        phase_durations_s=np.stack([np.tile([1.0, 2.0, 3.0, 4.0, 5.0], 4)] * 3, axis=1),
+    )  # everyone alike
     assert duration_ceiling(noisy)["drink"]["between_share"] == pytest.approx(0.0, abs=1e-12)
 
 
 def test_curve_plan_never_trains_on_the_test_person_and_is_seeded():
     people = np.repeat(["A", "B", "C", "D", "E"], 2)
     plan = curve_plan(people, (2, 4), draws=3, seed=1)
-    assert all(item.test not in item.train and len(item.train) == item.n and not item.errors
-               for item in plan)
+    assert all(
+        item.test not in item.train and len(item.train) == item.n and not item.errors
+        for item in plan
+    )
     # 3 draws of 2 people, 1 of all 4 others, for each of 5 test people
     assert len(plan) == 5 * (3 + 1)
     assert plan == curve_plan(people, (4, 2), draws=3, seed=1)
@@ -105,24 +125,44 @@ def test_learning_curve_at_all_other_people_is_the_leave_one_out_baseline(tmp_pa
     typed = learning_curve(data, sizes=(2, 3), draws=2, seed=0)
     assert isinstance(typed, LearningCurve) and LearningCurve.from_json(typed.to_json()) == typed
     curve = typed.to_json()
-    assert curve["sizes"] == [2, 3] and set(curve["mpjpe_mm"]) == {MeanTemplate.name, KNN,
-                                                                   OTHERS_WARPED}
+    assert curve["sizes"] == [2, 3] and set(curve["mpjpe_mm"]) == {
+        MeanTemplate.name,
+        KNN,
+        OTHERS_WARPED,
+    }
     assert curve["ratio"] == {} and curve["ratio_trend"] == {}
     oracles = motion_headroom(ds)
     # trained on all 3 other people = leave one participant out, a second code path
     assert curve["mpjpe_mm"][MeanTemplate.name][-1] == pytest.approx(
-        oracles["drink_from_reach"][OTHERS_MEAN]["mpjpe_mm"], rel=1e-9)
+        oracles["drink_from_reach"][OTHERS_MEAN]["mpjpe_mm"], rel=1e-9
+    )
     assert curve["mpjpe_mm"][OTHERS_WARPED][-1] == pytest.approx(
-        oracles["motion_from_landmarks"][OTHERS_WARPED]["mpjpe_mm"], rel=1e-9)
-    assert curve == learning_curve(data, sizes=(2, 3), draws=2, seed=0).to_json()   # deterministic
+        oracles["motion_from_landmarks"][OTHERS_WARPED]["mpjpe_mm"], rel=1e-9
+    )
+    assert curve == learning_curve(data, sizes=(2, 3), draws=2, seed=0).to_json()  # deterministic
 
 
 def test_headroom_command_with_the_model(tmp_path, capsys):
-    data = save_dataset(tmp_path / "toy.npz",
-                        **toy_dataset(np.random.default_rng(7), 4, 3).arrays())
+    data = save_dataset(
+        tmp_path / "toy.npz", **toy_dataset(np.random.default_rng(7), 4, 3).arrays()
+    )
     out = tmp_path / "head"
-    argv = ["headroom", "--data", str(data), "--out", str(out), "--sizes", "2", "3",
-            "--draws", "1", "--model-epochs", "2", "--landmark-epochs", "3"]
+    argv = [
+        "headroom",
+        "--data",
+        str(data),
+        "--out",
+        str(out),
+        "--sizes",
+        "2",
+        "3",
+        "--draws",
+        "1",
+        "--model-epochs",
+        "2",
+        "--landmark-epochs",
+        "3",
+    ]
     assert main(argv) == 0
     res = json.loads((out / "headroom.json").read_text())
     curve = res["curve"]
@@ -131,25 +171,28 @@ def test_headroom_command_with_the_model(tmp_path, capsys):
     assert typed.curve.fits[0].train and typed.curve.sizes == [2, 3]
     best = np.minimum(curve["mpjpe_mm"][MeanTemplate.name], curve["mpjpe_mm"][KNN])
     np.testing.assert_allclose(curve["ratio"][MODEL], np.asarray(curve["mpjpe_mm"][MODEL]) / best)
-    np.testing.assert_allclose(curve["ratio"][LANDMARK], np.asarray(
-        curve["mpjpe_mm"][LANDMARK]) / curve["mpjpe_mm"][OTHERS_WARPED])
-    assert len(list((out / "runs").iterdir())) == 4 * 2      # 4 test people x 2 sizes x 1 draw
+    np.testing.assert_allclose(
+        curve["ratio"][LANDMARK],
+        np.asarray(curve["mpjpe_mm"][LANDMARK]) / curve["mpjpe_mm"][OTHERS_WARPED],
+    )
+    assert len(list((out / "runs").iterdir())) == 4 * 2  # 4 test people x 2 sizes x 1 draw
     md = (out / "headroom.md").read_text()
     assert "Learning curve" in md and f"Ratio trend of the {LANDMARK}" in md and OWN_MEAN in md
     assert "wrote" in capsys.readouterr().out
-    assert main(argv) == 0                                    # the runs are reused
+    assert main(argv) == 0  # the runs are reused
     assert json.loads((out / "headroom.json").read_text())["curve"] == curve
     one = json.loads((out / "headroom.json").read_text())
     assert main(argv[:5] + ["--sizes", "3", "--draws", "1", "--model-epochs", "2"]) == 0
-    single = json.loads((out / "headroom.json").read_text())["curve"]    # no line through 1 size
+    single = json.loads((out / "headroom.json").read_text())["curve"]  # no line through 1 size
     assert single["ratio"][MODEL] == one["curve"]["ratio"][MODEL][-1:] and not single["ratio_trend"]
     assert "training people" in capsys.readouterr().out
-    assert main(["headroom", "--data", str(data), "--out", str(tmp_path / "bad"),
-                 "--sizes", "4"]) == 2
+    assert (
+        main(["headroom", "--data", str(data), "--out", str(tmp_path / "bad"), "--sizes", "4"]) == 2
+    )
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "sizes between 2 and 3" in err
     assert not (tmp_path / "bad" / "headroom.json").exists()
-    (tmp_path / "a_file").write_text("keep")     # --out on a file: refused before any fitting
+    (tmp_path / "a_file").write_text("keep")  # --out on a file: refused before any fitting
     assert main(argv[:4] + [str(tmp_path / "a_file")] + argv[5:]) == 4
     err = capsys.readouterr().err.strip()
     assert err == f"drinklib headroom: {tmp_path / 'a_file'}: is a file; expected a folder"

@@ -8,9 +8,14 @@ import time
 import numpy as np
 import pytest
 import torch
-
-from drinklib.app.bottle_app import (DESK_X_RANGE_M, N_REACH, BottleApp, export_stem,
-                                     generate_for_scene, median_update_time)
+from drinklib.app.bottle_app import (
+    DESK_X_RANGE_M,
+    N_REACH,
+    BottleApp,
+    export_stem,
+    generate_for_scene,
+    median_update_time,
+)
 from drinklib.app.bottle_view import BottleView, readouts_html, speed_figure
 from drinklib.app.workflows import default_landmark_run
 from drinklib.cli import main
@@ -34,19 +39,21 @@ def test_robot_grasp_point_keeps_its_place_relative_to_the_grid(app):
     np.testing.assert_allclose(state.robot.bottle_grasp_xyz, centre, atol=1e-12)
     # user faces +x in the default scene: desk x -> base x, desk y -> base y
     moved = app.update((0.05, -0.10))
-    np.testing.assert_allclose(moved.robot.bottle_grasp_xyz - centre, [0.05, -0.10, 0.0],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        moved.robot.bottle_grasp_xyz - centre, [0.05, -0.10, 0.0], atol=1e-12
+    )
     np.testing.assert_allclose(app.scene.desk.to_host(grid_xy()), app.scene.bottles, atol=1e-12)
 
 
 def test_the_generator_is_given_the_slider_landmarks(app):
     a = app.update((0.0, 0.0), robot=False)
-    b = app.update((0.05, -0.10), robot=False)          # a grid position
-    unseen = app.update((0.012, 0.137), robot=False)    # between and beyond grid positions
+    b = app.update((0.05, -0.10), robot=False)  # a grid position
+    unseen = app.update((0.012, 0.137), robot=False)  # between and beyond grid positions
     profile = app.run.profile_landmarks(POPULATION)
     np.testing.assert_allclose(a.human.landmarks.grasp[0], profile.grasp[0])
-    np.testing.assert_allclose(b.human.landmarks.grasp[0] - a.human.landmarks.grasp[0],
-                               [0.05, -0.10, 0.0], atol=1e-12)
+    np.testing.assert_allclose(
+        b.human.landmarks.grasp[0] - a.human.landmarks.grasp[0], [0.05, -0.10, 0.0], atol=1e-12
+    )
     for s in (a, b, unseen):
         assert s.human.reach.shape == (30, 4, 3) and s.human.drink.shape == (120, 4, 3)
         assert np.isfinite(s.human.drink).all()
@@ -65,8 +72,9 @@ def test_the_generator_is_given_the_slider_landmarks(app):
 def test_the_mouth_slider_moves_the_mouth_landmark_in_the_desk_axes(app):
     a = app.update((0.0, 0.0), robot=False)
     up = app.update((0.0, 0.0), mouth_xyz=app.scene.mouth_xyz + [0.0, 0.0, 0.05], robot=False)
-    np.testing.assert_allclose(up.human.landmarks.mouth[0] - a.human.landmarks.mouth[0],
-                               [0.0, 0.0, 0.05], atol=1e-12)
+    np.testing.assert_allclose(
+        up.human.landmarks.mouth[0] - a.human.landmarks.mouth[0], [0.0, 0.0, 0.05], atol=1e-12
+    )
     assert np.abs(up.human.drink - a.human.drink).max() > 1e-3
 
 
@@ -108,8 +116,12 @@ def test_robot_side_reports_a_verdict_and_follows_the_mouth(app):
     moved = app.update((0.0, 0.0), mouth_xyz=state.mouth_xyz + [0.0, 0.0, 0.05])
     assert moved.robot.mouth_xyz[2] == pytest.approx(state.mouth_xyz[2] + 0.05)
     assert moved.robot.retarget.tool_xyz[:, 2].max() > tool[:, 2].max() + 0.02
-    for key in ("robot bottle grasp (base frame)", "robot duration", "max tool tracking error",
-                "safety verdict"):
+    for key in (
+        "robot bottle grasp (base frame)",
+        "robot duration",
+        "max tool tracking error",
+        "safety verdict",
+    ):
         assert key in state.readouts()
 
 
@@ -126,7 +138,8 @@ def test_view_updates_readouts_and_figures_in_place(app, tmp_path):
     assert view.readouts.value == readouts_html(expected.readouts())
     assert view.readouts.value != first
     assert [t for t in view.human_fig.data if t.name == "bottle"][0].y[0] == pytest.approx(
-        expected.human.grasp_hand_xyz[1])
+        expected.human.grasp_hand_xyz[1]
+    )
     np.testing.assert_allclose(view.robot_fig.data[0].x, expected.robot.retarget.tool_xyz[:, 0])
     files = view.export()
     if expected.robot.safe:
@@ -143,14 +156,14 @@ def test_update_is_fast_enough_to_drag(app):
     app.update((0.0, 0.0), robot=False)
     median = median_update_time(app, 20)
     print(f"median human-side update: {1000 * median:.1f} ms")
-    assert median < 0.2     # the < 100 ms target is measured by benchmarks/bench_app.py
+    assert median < 0.2  # the < 100 ms target is measured by benchmarks/bench_app.py
     assert DESK_X_RANGE_M[0] < -0.05 and DESK_X_RANGE_M[1] > 0.05
 
 
 def test_debounced_robot_update_follows_the_last_change(app):
     view = BottleView(app, debounce_s=0.05)
     view.sliders["bottle x"].value = 0.02
-    view.sliders["bottle x"].value = -0.04      # supersedes the first before its timer fires
+    view.sliders["bottle x"].value = -0.04  # supersedes the first before its timer fires
     assert view.state.robot is None
     assert "retargeting..." in view.readouts.value
     deadline = time.monotonic() + 30
@@ -158,8 +171,9 @@ def test_debounced_robot_update_follows_the_last_change(app):
         time.sleep(0.05)
     assert view.state.robot is not None, "debounced robot update never ran"
     np.testing.assert_allclose(view.state.bottle_desk_xy, [-0.04, 0.0])
-    np.testing.assert_allclose(view.state.robot.bottle_grasp_xyz,
-                               app.scene.desk.to_host((-0.04, 0.0)))
+    np.testing.assert_allclose(
+        view.state.robot.bottle_grasp_xyz, app.scene.desk.to_host((-0.04, 0.0))
+    )
     assert view.readouts.value == readouts_html(app.update((-0.04, 0.0)).readouts())
 
 
@@ -187,14 +201,21 @@ def test_refused_speed_plot_keeps_the_human_time_axis(app):
     assert state.robot.safe, state.robot.verdict
     safe = speed_figure(state)
     robot_t_end = state.robot.retarget.trajectory.duration_s
-    assert robot_t_end > state.human.time_s[-1] + 1.0    # what would rescale the plot
+    assert robot_t_end > state.human.time_s[-1] + 1.0  # what would rescale the plot
     assert max(np.max(t.x) for t in safe.data) == pytest.approx(robot_t_end)
     # The same trajectory refused by the trajectory check (as the app does when
     # check_trajectory raises: retarget kept, safe False, no report).
-    refused = dataclasses.replace(state, robot=dataclasses.replace(
-        state.robot, safe=False, safety=None, verdict="REFUSED: tool point too fast near the face"))
+    refused = dataclasses.replace(
+        state,
+        robot=dataclasses.replace(
+            state.robot,
+            safe=False,
+            safety=None,
+            verdict="REFUSED: tool point too fast near the face",
+        ),
+    )
     fig = speed_figure(refused)
-    assert [t.type for t in fig.data] == [t.type for t in safe.data]   # updatable in place
+    assert [t.type for t in fig.data] == [t.type for t in safe.data]  # updatable in place
     assert max(np.max(t.x) for t in fig.data) == pytest.approx(state.human.time_s[-1])
     assert "REFUSED" in fig.layout.title.text and "refused" in fig.data[1].name
 
@@ -217,9 +238,11 @@ def test_each_export_gets_its_own_name_and_says_where(app, tmp_path):
     assert again.joints_csv == first.joints_csv
     assert len(list(out.glob("*_joints.csv"))) == 2
     state = app.update((-0.0, 0.1), participant=app.participants[1], robot=False)
-    assert export_stem(state) == ("drink_x0.000_y0.100_mouth"
-                                  + "_".join(f"{v:.3f}" for v in app.scene.mouth_xyz)
-                                  + f"_{app.participants[1]}")
+    assert export_stem(state) == (
+        "drink_x0.000_y0.100_mouth"
+        + "_".join(f"{v:.3f}" for v in app.scene.mouth_xyz)
+        + f"_{app.participants[1]}"
+    )
 
 
 def _end_step_speeds(servo_csv) -> tuple[float, float]:
@@ -239,4 +262,4 @@ def test_exported_motion_starts_and_ends_at_rest(app, tmp_path, capsys):
         first, last = _end_step_speeds(servo_csv)
         print(f"{servo_csv.name}: first step {first:.2e} rad/s, last step {last:.2e} rad/s")
         assert first <= REST_SPEED * (1 + 1e-6) and last <= REST_SPEED * (1 + 1e-6)
-    assert REST_SPEED < 1e-3        # issue 13: "ends still moving" means above 1e-3 rad/s
+    assert REST_SPEED < 1e-3  # issue 13: "ends still moving" means above 1e-3 rad/s

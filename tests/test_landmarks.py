@@ -3,26 +3,43 @@
 from __future__ import annotations
 
 import json
-from dataclasses import replace
-
 import shutil
+from dataclasses import replace
 
 import numpy as np
 import pytest
 import torch
-from scipy.spatial.transform import Rotation
-
-from drinklib.studies.landmark_study import BASE_TEXTURE, NO_TEXTURE, SELECTED, run_study
 from drinklib.cli import main
 from drinklib.errors import DataError
-from drinklib.learn.landmark_train import (POPULATION, LandmarkConfig, fit_generator,
-                                           generate_landmark_dataset,
-                                           load_landmark_run, train_landmarks)
-from drinklib.learn.landmarks import (HAND, VARIANTS, DurationModel, LandmarkGCN, Landmarks,
-                                      WarpedMean, dct_basis, fit_landmark_baselines)
-from drinklib.prep.dataset import (KEYS, Dataset, load_dataset, participant_splits, save_dataset,
-                                   split_trials,
-                                   toy_dataset)
+from drinklib.learn.landmark_train import (
+    POPULATION,
+    LandmarkConfig,
+    fit_generator,
+    generate_landmark_dataset,
+    load_landmark_run,
+    train_landmarks,
+)
+from drinklib.learn.landmarks import (
+    HAND,
+    VARIANTS,
+    DurationModel,
+    LandmarkGCN,
+    Landmarks,
+    WarpedMean,
+    dct_basis,
+    fit_landmark_baselines,
+)
+from drinklib.prep.dataset import (
+    KEYS,
+    Dataset,
+    load_dataset,
+    participant_splits,
+    save_dataset,
+    split_trials,
+    toy_dataset,
+)
+from drinklib.studies.landmark_study import BASE_TEXTURE, NO_TEXTURE, SELECTED, run_study
+from scipy.spatial.transform import Rotation
 
 torch.set_num_threads(1)
 
@@ -31,8 +48,9 @@ torch.set_num_threads(1)
 def toy(tmp_path_factory):
     root = tmp_path_factory.mktemp("landmarks")
     data = save_dataset(root / "toy.npz", **toy_dataset(np.random.default_rng(1), 4, 6).arrays())
-    run = train_landmarks(LandmarkConfig(epochs=60, holdout_participants=("TOY004",)), data,
-                          root / "run")
+    run = train_landmarks(
+        LandmarkConfig(epochs=60, holdout_participants=("TOY004",)), data, root / "run"
+    )
     return data, run
 
 
@@ -55,7 +73,7 @@ def test_learned_residual_has_no_frequency_above_the_dct_basis():
     model = LandmarkGCN("gcn-dct", dct_k=8)
     warp = WarpedMean().fit(ds.joints)
     model.set_statistics(warp, lm.features(), 0.1)
-    with torch.no_grad():          # random weights: a non-zero residual
+    with torch.no_grad():  # random weights: a non-zero residual
         for p in model.parameters():
             p.add_(0.05 * torch.randn_like(p))
     out = model.generate(lm)
@@ -80,7 +98,7 @@ def test_duration_model_learns_a_dependence_and_median_baseline_ignores_it():
     d = np.exp(log_d + rng.normal(0, 0.02, (80, 2)))
     ridge = DurationModel(1.0).fit(x[:60], d[:60])
     median = DurationModel(None).fit(x[:60], d[:60])
-    err = lambda m: np.median(np.abs(m.predict(x[60:]) / d[60:] - 1))   # noqa: E731
+    err = lambda m: np.median(np.abs(m.predict(x[60:]) / d[60:] - 1))  # noqa: E731
     assert err(ridge) < 0.5 * err(median)
     assert np.allclose(median.predict(x[60:]), np.median(d[:60], axis=0), rtol=0.05)
 
@@ -89,8 +107,9 @@ def test_toy_landmarks_run_records_its_condition_and_beats_the_population_mean(t
     data, run_dir = toy
     meta = json.loads((run_dir / "config.json").read_text())
     assert meta["condition"] == "landmarks" and meta["landmark_config"]["variant"] in VARIANTS
-    assert meta["test_trials"]["ids"] and all(i.startswith("TOY004/")
-                                              for i in meta["test_trials"]["ids"])
+    assert meta["test_trials"]["ids"] and all(
+        i.startswith("TOY004/") for i in meta["test_trials"]["ids"]
+    )
     assert POPULATION in meta["profiles"] and "TOY004" not in meta["profiles"]
     run = load_landmark_run(run_dir)
     ds = load_dataset(data)
@@ -134,9 +153,21 @@ def test_generate_one_motion_csv(toy, tmp_path, capsys):
     p = run.profile_landmarks(POPULATION)
     out = tmp_path / "one.csv"
     grasp, mouth = p.grasp[0] + [0.03, 0.0, 0.0], p.mouth[0]
-    argv = ["generate", "--run", str(run_dir), "--bottle", *map(str, grasp),
-            "--mouth", *map(str, mouth), "--start", *map(str, p.start[0]),
-            "--lengths", *map(str, p.lengths[0]), "--out", str(out)]
+    argv = [
+        "generate",
+        "--run",
+        str(run_dir),
+        "--bottle",
+        *map(str, grasp),
+        "--mouth",
+        *map(str, mouth),
+        "--start",
+        *map(str, p.start[0]),
+        "--lengths",
+        *map(str, p.lengths[0]),
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 0
     lines = out.read_text().splitlines()
     assert lines[0].startswith("# landmarks (") and "body frame, metres" in lines[0]
@@ -145,20 +176,41 @@ def test_generate_one_motion_csv(toy, tmp_path, capsys):
     expected, _ = run.generate(Landmarks(p.start, grasp, mouth, p.lengths))
     # The skeleton written has exactly the given lengths (shoulder and hand path kept).
     from drinklib.learn.outputs import fit_lengths
-    np.testing.assert_allclose(rows, fit_lengths(expected[0], p.lengths[0], "x").reshape(150, 12),
-                               atol=1e-6)
+
+    np.testing.assert_allclose(
+        rows, fit_lengths(expected[0], p.lengths[0], "x").reshape(150, 12), atol=1e-6
+    )
     segments = np.linalg.norm(np.diff(rows.reshape(150, 4, 3), axis=1), axis=-1)
     np.testing.assert_allclose(segments, np.broadcast_to(p.lengths[0], segments.shape), atol=1e-5)
     capsys.readouterr()
-    assert main(["generate", "--run", str(run_dir), "--bottle", "0", "0", "0",
-                 "--out", str(out)]) == 2
+    assert (
+        main(["generate", "--run", str(run_dir), "--bottle", "0", "0", "0", "--out", str(out)]) == 2
+    )
     assert "give --data, or --bottle and --mouth" in capsys.readouterr().err
 
 
 def test_one_motion_needs_a_landmarks_run(tmp_path, capsys):
     (tmp_path / "config.json").write_text('{"condition": "reach"}')
-    assert main(["generate", "--run", str(tmp_path), "--bottle", "0", "0", "0", "--mouth",
-                 "0", "0", "0", "--out", str(tmp_path / "x.csv")]) == 2
+    assert (
+        main(
+            [
+                "generate",
+                "--run",
+                str(tmp_path),
+                "--bottle",
+                "0",
+                "0",
+                "0",
+                "--mouth",
+                "0",
+                "0",
+                "0",
+                "--out",
+                str(tmp_path / "x.csv"),
+            ]
+        )
+        == 2
+    )
     assert "need a landmarks run" in capsys.readouterr().err
     with pytest.raises(DataError, match="condition 'reach'"):
         load_landmark_run(tmp_path)
@@ -167,8 +219,13 @@ def test_one_motion_needs_a_landmarks_run(tmp_path, capsys):
 def test_study_selects_on_validation_and_reports_every_method(toy, tmp_path):
     data, _ = toy
     ds = load_dataset(data)
-    study = run_study(data, tmp_path / "study", participant_splits(ds, 2), seeds=(0,),
-                      base_config=LandmarkConfig(epochs=20))
+    study = run_study(
+        data,
+        tmp_path / "study",
+        participant_splits(ds, 2),
+        seeds=(0,),
+        base_config=LandmarkConfig(epochs=20),
+    )
     for sel in study["selected"]:
         k = [s["split"] for s in study["selected"]].index(sel["split"])
         vals = {v: study["validation_mm"][v][k] for v in VARIANTS}
@@ -236,17 +293,19 @@ def test_a_fitted_generator_s_texture_is_what_it_misses_not_its_deviation_from_t
     ds = toy_dataset(np.random.default_rng(6), 4, 4)
     lm = Landmarks.from_dataset(ds)
     train_idx, val_idx = np.arange(12), np.arange(12, 16)
-    model, _, _, _ = fit_generator(LandmarkConfig(variant=variant, epochs=5, patience=5), ds,
-                                   train_idx, val_idx)
+    model, _, _, _ = fit_generator(
+        LandmarkConfig(variant=variant, epochs=5, patience=5), ds, train_idx, val_idx
+    )
     sub = lm.subset(train_idx)
     plain = model.generate(sub)
     with torch.inference_mode():
         residual = plain - model.base(sub).double().numpy()
-    assert np.abs(residual).max() > 1e-3                  # the learned part is not nothing
+    assert np.abs(residual).max() > 1e-3  # the learned part is not nothing
     # texture 1 at a training motion's landmarks: that motion, residual included once
     np.testing.assert_allclose(model.generate(sub, texture=1.0), ds.joints[train_idx], atol=1e-5)
-    np.testing.assert_allclose(model.generate(sub, texture=0.5),
-                               0.5 * (plain + ds.joints[train_idx]), atol=1e-5)
+    np.testing.assert_allclose(
+        model.generate(sub, texture=0.5), 0.5 * (plain + ds.joints[train_idx]), atol=1e-5
+    )
 
 
 def test_study_can_choose_the_texture_without_the_test_participants(toy, tmp_path):
@@ -279,6 +338,7 @@ def test_study_reports_the_warped_mean_with_the_same_texture_and_no_residual(toy
         # the nearest training motion by landmarks, and its deviation from the same warp
         nearest = tr[np.argmin(((feats[te, None] - feats[None, tr]) ** 2).sum(-1), axis=1)]
         deviation = ds.joints[nearest] - warp.predict(lm.subset(nearest))
-        np.testing.assert_allclose(p[BASE_TEXTURE][te],
-                                   warp.predict(lm.subset(te)) + 0.6 * deviation, atol=1e-5)
+        np.testing.assert_allclose(
+            p[BASE_TEXTURE][te], warp.predict(lm.subset(te)) + 0.6 * deviation, atol=1e-5
+        )
         assert not np.allclose(p[BASE_TEXTURE][te], p[SELECTED][te], atol=1e-4)

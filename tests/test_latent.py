@@ -5,14 +5,23 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
-from drinklib.prep.dataset import save_dataset, toy_dataset
-from drinklib.analysis.latent import (PHASES, adjacency_change, adjacency_summary, classification_probe,
-                                      describe_adjacencies, phase_of_frames, project, ridge_probe,
-                                      trial_embeddings, untrained_adjacencies, window_embeddings)
-from drinklib.viz.analysis_plots import adjacency_figure, latent_figure
+from drinklib.analysis.latent import (
+    PHASES,
+    adjacency_change,
+    adjacency_summary,
+    classification_probe,
+    describe_adjacencies,
+    phase_of_frames,
+    project,
+    ridge_probe,
+    trial_embeddings,
+    untrained_adjacencies,
+    window_embeddings,
+)
 from drinklib.learn.run import TrainConfig, load_run
 from drinklib.learn.train import train
+from drinklib.prep.dataset import save_dataset, toy_dataset
+from drinklib.viz.analysis_plots import adjacency_figure, latent_figure
 
 torch.set_num_threads(1)
 
@@ -93,8 +102,11 @@ def test_projection_shapes_and_seeding(rng):
 
 def test_latent_figure_one_dropdown_entry_per_colouring(rng):
     coords = rng.normal(size=(12, 2))
-    fig = latent_figure(coords, {"participant": np.repeat(["A", "B", "C"], 4),
-                                 "bottle x (m)": rng.normal(size=12)}, title="SYNTHETIC test")
+    fig = latent_figure(
+        coords,
+        {"participant": np.repeat(["A", "B", "C"], 4), "bottle x (m)": rng.normal(size=12)},
+        title="SYNTHETIC test",
+    )
     assert len(fig.data) == 4
     buttons = fig.layout.updatemenus[0].buttons
     assert [b.label for b in buttons] == ["participant", "bottle x (m)"]
@@ -104,18 +116,26 @@ def test_latent_figure_one_dropdown_entry_per_colouring(rng):
 
 def test_phases_split_at_the_mouth_frame():
     phases = phase_of_frames(np.array([0, 29, 30, 89, 90, 149, 150, 179]), 89.0)
-    assert phases.tolist() == ["reach", "reach", "to mouth", "to mouth", "back to table",
-                               "back to table", "return", "return"]
+    assert phases.tolist() == [
+        "reach",
+        "reach",
+        "to mouth",
+        "to mouth",
+        "back to table",
+        "back to table",
+        "return",
+        "return",
+    ]
 
 
 def _planted_adjacency(t=30, v=4, rng=None):
     spatial = 0.01 * rng.normal(size=(t, v, v))
-    spatial[:, 1, 2] = 1.0                     # elbow -> wrist dominates
-    spatial[10] *= 5.0                         # frame 10 carries the most spatial weight
+    spatial[:, 1, 2] = 1.0  # elbow -> wrist dominates
+    spatial[10] *= 5.0  # frame 10 carries the most spatial weight
     temporal = 0.01 * rng.normal(size=(v, t, t))
     temporal += np.eye(t)[None] * 1.0
-    temporal[:, :, :] += np.eye(t, k=1)[None] * 0.5   # output q reads input q - 1
-    temporal[3] *= 2.0                         # the hand has the largest temporal weights
+    temporal[:, :, :] += np.eye(t, k=1)[None] * 0.5  # output q reads input q - 1
+    temporal[3] *= 2.0  # the hand has the largest temporal weights
     return [{"spatial": spatial, "temporal": temporal}]
 
 
@@ -125,7 +145,7 @@ def test_adjacency_summary_reads_planted_structure(rng):
     assert s["top_pairs"][0][:2] == ("elbow", "wrist")
     assert s["top_frames"][0] == 10
     assert s["dominant_lag"] == 0
-    assert s["local_share"] > 0.8       # uniform weights would give about 0.16
+    assert s["local_share"] > 0.8  # uniform weights would give about 0.16
     assert s["lag_profile"][list(s["lags"]).index(1)] > s["lag_profile"][list(s["lags"]).index(-1)]
     lines = describe_adjacencies(summary)
     assert "elbow->wrist" in lines[0] and "lag +0" in lines[0] and "hand" in lines[0]
@@ -143,8 +163,12 @@ def test_adjacency_summary_rejects_mismatched_shapes(rng):
 def tiny_run(tmp_path_factory):
     ds = toy_dataset(np.random.default_rng(5), n_participants=3, trials_per_participant=4)
     data = save_dataset(tmp_path_factory.mktemp("data") / "toy_synthetic.npz", **ds.arrays())
-    cfg = TrainConfig(epochs=2, batch_size=8, holdout_participants=("TOY003",),
-                      model_config={"channels": (3, 8, 4, 8, 3), "decoder_layers": 2})
+    cfg = TrainConfig(
+        epochs=2,
+        batch_size=8,
+        holdout_participants=("TOY003",),
+        model_config={"channels": (3, 8, 4, 8, 3), "decoder_layers": 2},
+    )
     run = load_run(train(cfg, data, tmp_path_factory.mktemp("run") / "r", progress=False))
     return run, ds
 

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 import similaritymeasures
-
 from drinklib.analysis import metrics
 from drinklib.analysis.path_distance import dtw_distance, dtw_to_nearest, frechet_distance
 from drinklib.errors import DataError
@@ -19,7 +18,7 @@ RATE = 100.0
 def min_jerk(distance=0.3, duration=1.0, rate=RATE, direction=(1.0, 0.0, 0.0)):
     t = np.arange(0.0, duration + 0.5 / rate, 1.0 / rate)
     tau = t / duration
-    s = 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
+    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
     d = np.asarray(direction) / np.linalg.norm(direction)
     return t, np.array([0.1, -0.2, 0.05]) + distance * s[:, None] * d
 
@@ -45,15 +44,17 @@ def test_minimum_jerk_reach():
     assert metrics.sparc(p, RATE) == pytest.approx(-1.40, abs=0.02)
     # Analytic LDLJ-V of a minimum-jerk movement: -ln(720 / 1.875**2) = -5.32. Finite
     # differences blur the jerk step at the end points, so the error shrinks with the rate.
-    expected = -math.log(720 / 1.875 ** 2)
+    expected = -math.log(720 / 1.875**2)
     assert metrics.ldlj(p, RATE) == pytest.approx(expected, abs=0.1)
     _, fine = min_jerk(distance=0.3, duration=1.2, rate=1000.0)
     assert metrics.ldlj(fine, 1000.0) == pytest.approx(expected, abs=0.01)
 
 
 def test_sparc_is_scale_and_duration_invariant():
-    values = [metrics.sparc(min_jerk(distance=d, duration=T)[1], RATE)
-              for d, T in [(0.1, 0.6), (0.5, 1.0), (0.3, 3.0)]]
+    values = [
+        metrics.sparc(min_jerk(distance=d, duration=T)[1], RATE)
+        for d, T in [(0.1, 0.6), (0.5, 1.0), (0.3, 3.0)]
+    ]
     assert np.ptp(values) < 0.02
 
 
@@ -127,7 +128,7 @@ def test_semicircle_out_straight_back():
     out = np.stack([r * np.cos(phi), r * np.sin(phi), np.full_like(phi, 0.3)], axis=1)
     back = np.stack([np.linspace(r, -r, 300), np.zeros(300), np.full(300, 0.3)], axis=1)
     area = metrics.hysteresis_area(out, back, n=400)
-    assert area == pytest.approx(np.pi * r ** 2 / 2, rel=2e-3)
+    assert area == pytest.approx(np.pi * r**2 / 2, rel=2e-3)
     # Same planar area from similaritymeasures (x-y projection is the plane here).
     ref = similaritymeasures.area_between_two_curves(out[:, :2], back[::-1, :2])
     assert area == pytest.approx(ref, rel=1e-2)
@@ -141,6 +142,7 @@ def test_hysteresis_is_rotation_invariant_in_3d():
     out = np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros_like(phi)], axis=1)
     back = np.stack([np.linspace(r, -r, 200), np.zeros(200), np.zeros(200)], axis=1)
     from scipy.spatial.transform import Rotation
+
     rot = Rotation.from_rotvec([0.3, -1.1, 0.7]).as_matrix()
     a = metrics.hysteresis_area(out, back)
     b = metrics.hysteresis_area(out @ rot.T + 1.0, back @ rot.T + 1.0)
@@ -196,7 +198,9 @@ def test_trajectory_metrics_out_and_back():
 def test_kinematic_measures_from_one_velocity_match_the_single_measures(rng):
     # A wobbly curved path: every measure is non-trivial, so a helper that drifted would show.
     t = np.arange(200) / RATE
-    p = np.stack([0.3 * t, 0.1 * np.sin(3 * t), 0.05 * t ** 2], axis=1) + rng.normal(0, 2e-4, (200, 3))
+    p = np.stack([0.3 * t, 0.1 * np.sin(3 * t), 0.05 * t**2], axis=1) + rng.normal(
+        0, 2e-4, (200, 3)
+    )
     k = metrics.kinematic_measures(p, RATE)
     assert (k["peak_speed_m_s"], k["peak_speed_relative_time"]) == metrics.peak_speed(p, RATE)
     assert k["n_speed_peaks"] == metrics.speed_peaks(p, RATE)
@@ -204,7 +208,7 @@ def test_kinematic_measures_from_one_velocity_match_the_single_measures(rng):
     assert k["ldlj"] == metrics.ldlj(p, RATE)
     assert (k["min_jerk_r2"], k["min_jerk_rms_m_s"]) == metrics.minimum_jerk_fit(p, RATE)
     assert k["curvature_median_1_m"] == metrics.curvature(p, RATE)
-    whole = metrics.trajectory_metrics(t, p)   # its rate is 1 / median(dt): equal to rounding
+    whole = metrics.trajectory_metrics(t, p)  # its rate is 1 / median(dt): equal to rounding
     assert {key: whole[key] for key in k} == pytest.approx(k, rel=1e-12)
 
 
@@ -234,13 +238,26 @@ def test_read_trajectory_csv_roundtrip(tmp_path):
     assert math.isnan(m["hysteresis_area_m2"]) and math.isnan(m["straightness_return"])
 
 
-@pytest.mark.parametrize("body, row, column, what", [
-    ("t,x,y\n0,0,0\n", 1, None, "missing column(s) z"),
-    ("t,x,y,z\n0,0,0,0\n0.01,0,abc,0\n0.02,0,0,0\n0.03,0,0,0\n0.04,0,0,0\n", 3, "y", "'abc'"),
-    ("t,x,y,z\n0,0,0,0\n0.01,0,0,0\n0.01,0,0,0\n0.03,0,0,0\n0.04,0,0,0\n", 4, "t", "does not increase"),
-    ("t,x,y,z\n0,0,0,0\n0.01,0,0,0\n0.02,0,0,0\n0.05,0,0,0\n0.06,0,0,0\n0.07,0,0,0\n", 5, "t", "median"),
-    ("t,x,y,z\n0,0,0,0\n0.01,0,0,nan\n0.02,0,0,0\n0.03,0,0,0\n0.04,0,0,0\n", 3, "z", "finite"),
-])
+@pytest.mark.parametrize(
+    "body, row, column, what",
+    [
+        ("t,x,y\n0,0,0\n", 1, None, "missing column(s) z"),
+        ("t,x,y,z\n0,0,0,0\n0.01,0,abc,0\n0.02,0,0,0\n0.03,0,0,0\n0.04,0,0,0\n", 3, "y", "'abc'"),
+        (
+            "t,x,y,z\n0,0,0,0\n0.01,0,0,0\n0.01,0,0,0\n0.03,0,0,0\n0.04,0,0,0\n",
+            4,
+            "t",
+            "does not increase",
+        ),
+        (
+            "t,x,y,z\n0,0,0,0\n0.01,0,0,0\n0.02,0,0,0\n0.05,0,0,0\n0.06,0,0,0\n0.07,0,0,0\n",
+            5,
+            "t",
+            "median",
+        ),
+        ("t,x,y,z\n0,0,0,0\n0.01,0,0,nan\n0.02,0,0,0\n0.03,0,0,0\n0.04,0,0,0\n", 3, "z", "finite"),
+    ],
+)
 def test_read_trajectory_csv_errors_name_file_and_place(tmp_path, body, row, column, what):
     f = tmp_path / "bad.csv"
     f.write_text(body)

@@ -6,20 +6,20 @@ import json
 
 import numpy as np
 import pytest
-
 from drinklib.cli import main
 
 
 def _strict(text: str) -> dict:
     def refuse(constant):
         raise ValueError(f"non-standard JSON constant {constant}")
+
     return json.loads(text, parse_constant=refuse)
 
 
 def test_minimum_jerk_reach_csv(tmp_path, capsys):
     t = np.linspace(0.0, 1.0, 101)
     tau = t / t[-1]
-    x = 0.3 * (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5)
+    x = 0.3 * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
     csv = tmp_path / "reach.csv"
     rows = "\n".join(f"{a:.6f},{b:.9f},0,0" for a, b in zip(t, x))
     csv.write_text("t,x,y,z\n" + rows + "\n")
@@ -47,8 +47,10 @@ def test_metrics_json_onto_a_directory_or_under_a_file_is_one_line(tmp_path, cap
     path = tmp_path / "path.csv"
     path.write_text("t,x,y,z\n" + "".join(f"{a:.2f},{0.1 * a},0,0.3\n" for a in t))
     (tmp_path / "a_file").write_text("keep")
-    for out, message in ((tmp_path, "is a directory; expected a file path to write"),
-                         (tmp_path / "a_file" / "m.json", "is a file; expected a folder to write")):
+    for out, message in (
+        (tmp_path, "is a directory; expected a file path to write"),
+        (tmp_path / "a_file" / "m.json", "is a file; expected a folder to write"),
+    ):
         capsys.readouterr()
         assert main(["metrics", "--traj", str(path), "--json", str(out)]) == 4
         err = capsys.readouterr().err
@@ -58,7 +60,7 @@ def test_metrics_json_onto_a_directory_or_under_a_file_is_one_line(tmp_path, cap
 
 def _min_jerk_csv(path, t):
     tau = (t - t[0]) / (t[-1] - t[0])
-    x = 0.3 * (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5)
+    x = 0.3 * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
     path.write_text("t,x,y,z\n" + "".join(f"{a:.6f},{b:.9f},0,0.2\n" for a, b in zip(t, x)))
     return path
 
@@ -83,14 +85,18 @@ def test_uneven_time_steps_are_resampled_and_give_the_uniform_paths_metrics(tmp_
     assert b["ldlj"] == pytest.approx(a["ldlj"], abs=0.1)
 
 
-@pytest.mark.parametrize("times, row", [
-    ("0,0.01,0.01,0.03,0.04", 4),    # a duplicate time
-    ("0,0.01,0.03,0.02,0.04", 5),    # time going back
-])
+@pytest.mark.parametrize(
+    "times, row",
+    [
+        ("0,0.01,0.01,0.03,0.04", 4),  # a duplicate time
+        ("0,0.01,0.03,0.02,0.04", 5),  # time going back
+    ],
+)
 def test_duplicate_or_backward_times_are_still_one_line(tmp_path, capsys, times, row):
     csv = tmp_path / "t.csv"
-    csv.write_text("t,x,y,z\n" + "".join(f"{t},{0.1 * i},0,0\n"
-                                         for i, t in enumerate(times.split(","))))
+    csv.write_text(
+        "t,x,y,z\n" + "".join(f"{t},{0.1 * i},0,0\n" for i, t in enumerate(times.split(",")))
+    )
     assert main(["metrics", "--traj", str(csv)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"row {row}, column 't'" in err and "does not increase" in err

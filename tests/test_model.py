@@ -5,30 +5,43 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
 from drinklib.learn.baselines import KNNTemplate
+from drinklib.learn.model import (
+    ARSTSGCN,
+    STSGCN,
+    ModelConfig,
+    OneShotSTSGCN,
+    SpaceTimeGraphConv,
+    build_model,
+    count_parameters,
+    difference_error,
+    mpjpe,
+)
 from drinklib.learn.simlpe import dct_matrix
 from drinklib.prep.dataset import toy_dataset
-
-from drinklib.learn.model import (ARSTSGCN, STSGCN, ModelConfig, OneShotSTSGCN, SpaceTimeGraphConv,
-                            build_model, count_parameters, difference_error, mpjpe)
 
 torch.set_num_threads(1)
 
 
 def test_reference_parameter_count():
     # STS-GCN reference on Human3.6M: V=22, 10 -> 25 frames, 4 TCN layers: about 57.5k params.
-    cfg = ModelConfig(input_frames=10, output_frames=25, n_nodes=22, decoder_layers=4,
-                      norm="batch", residual_output=False)
+    cfg = ModelConfig(
+        input_frames=10,
+        output_frames=25,
+        n_nodes=22,
+        decoder_layers=4,
+        norm="batch",
+        residual_output=False,
+    )
     assert count_parameters(STSGCN(cfg, 25)) == 57531
 
 
 def test_graph_conv_matches_explicit_sums():
     torch.manual_seed(0)
     g = SpaceTimeGraphConv(time_dim=5, n_nodes=4)
-    bound = 1 / 4 ** 0.5
+    bound = 1 / 4**0.5
     assert g.A.abs().max() <= bound and g.A.abs().max() > 0.8 * bound
-    assert g.B.abs().max() <= 1 / 5 ** 0.5
+    assert g.B.abs().max() <= 1 / 5**0.5
     x = torch.randn(2, 3, 5, 4)
     y = g(x)
     # time mixing per node with B, then joint mixing per frame with A
@@ -64,7 +77,7 @@ def test_autoregressive_rollout_feeds_outputs_back():
         out = ar(x)
         window, manual = x, []
         for _ in range(4):
-            window = ar.net(window) + window[:, :, -1:]     # residual output
+            window = ar.net(window) + window[:, :, -1:]  # residual output
             manual.append(window)
     torch.testing.assert_close(out, torch.cat(manual, dim=2))
 
@@ -72,8 +85,9 @@ def test_autoregressive_rollout_feeds_outputs_back():
 def test_reference_mode_without_residual_output():
     torch.manual_seed(0)
     ar = ARSTSGCN(ModelConfig(norm="batch", residual_output=False)).eval()
-    one = OneShotSTSGCN(ModelConfig(name="stsgcn-oneshot", norm="batch",
-                                    residual_output=False)).eval()
+    one = OneShotSTSGCN(
+        ModelConfig(name="stsgcn-oneshot", norm="batch", residual_output=False)
+    ).eval()
     x = torch.randn(2, 3, 30, 4)
     with torch.no_grad():
         first = ar.net(x)
@@ -88,9 +102,12 @@ def test_full_teacher_forcing_uses_true_windows():
     x, target = torch.randn(2, 3, 30, 4), torch.randn(2, 3, 120, 4)
     with torch.no_grad():
         out = ar(x, target=target, teacher_forcing=1.0)
-        torch.testing.assert_close(out[:, :, 30:60],
-                                   ar.net(target[:, :, :30]) + target[:, :, 29:30])
-        torch.testing.assert_close(out[:, :, 90:], ar.net(target[:, :, 60:90]) + target[:, :, 89:90])
+        torch.testing.assert_close(
+            out[:, :, 30:60], ar.net(target[:, :, :30]) + target[:, :, 29:30]
+        )
+        torch.testing.assert_close(
+            out[:, :, 90:], ar.net(target[:, :, 60:90]) + target[:, :, 89:90]
+        )
 
 
 def test_generate_is_translation_equivariant_in_metres():
@@ -102,7 +119,7 @@ def test_generate_is_translation_equivariant_in_metres():
     a, b = ar.generate(reach), ar.generate(reach + shift)
     assert a.shape == (2, 120, 4, 3)
     torch.testing.assert_close(b, a + shift, rtol=0, atol=1e-5)
-    assert ar.training      # generate restores the mode
+    assert ar.training  # generate restores the mode
 
 
 def test_scale_is_a_buffer_in_state_dict():
@@ -128,6 +145,7 @@ def test_bad_config_rejected():
 
 def test_norm_choices():
     from torch import nn
+
     kinds = {n: build_model(ModelConfig(norm=n)) for n in ("batch", "group", "none")}
     assert any(isinstance(m, nn.BatchNorm2d) for m in kinds["batch"].modules())
     assert any(isinstance(m, nn.GroupNorm) for m in kinds["group"].modules())
@@ -168,8 +186,12 @@ def test_difference_error_velocity_and_acceleration():
     # a constant offset c changes only the join to the input: 1 of 120 velocity frames is |c|
     # off; the acceleration sees it at the join (+c) and one frame later (-c)
     offset = torch.tensor([3.0, 4.0, 0.0]).view(1, 3, 1, 1)
-    assert float(difference_error(true + offset, true, ctx, 1)) == pytest.approx(5.0 / 120, rel=1e-5)
-    assert float(difference_error(true + offset, true, ctx, 2)) == pytest.approx(10.0 / 120, rel=1e-5)
+    assert float(difference_error(true + offset, true, ctx, 1)) == pytest.approx(
+        5.0 / 120, rel=1e-5
+    )
+    assert float(difference_error(true + offset, true, ctx, 2)) == pytest.approx(
+        10.0 / 120, rel=1e-5
+    )
     # alternating +-e jitter along x: every velocity error is 2e except the join (e)
     e = 0.01
     sign = (-1.0) ** torch.arange(120, dtype=torch.float32)
@@ -194,25 +216,32 @@ def test_untrained_simlpe_generates_its_template_exactly(template):
     # numbers as the KNNTemplate / MeanTemplate baselines fitted on the bank.
     joints = _bank()
     k = 12 if template == "mean" else 4
-    cfg = ModelConfig(name="simlpe", template=template, template_k=k, template_trials=9,
-                      dct_coefficients=16)
+    cfg = ModelConfig(
+        name="simlpe", template=template, template_k=k, template_trials=9, dct_coefficients=16
+    )
     m = build_model(cfg)
     m.set_normalisation(0.3)
     m.set_template(joints[:9, :30], joints[:9, 30:])
-    base = KNNTemplate(k=min(k, 9), scaled=template == "knn-scaled").fit(joints[:9].double().numpy())
-    torch.testing.assert_close(m.generate(joints[9:, :30]).double(),
-                               torch.from_numpy(base.predict(joints[9:, :30].double().numpy())),
-                               rtol=0, atol=1e-5)
+    base = KNNTemplate(k=min(k, 9), scaled=template == "knn-scaled").fit(
+        joints[:9].double().numpy()
+    )
+    torch.testing.assert_close(
+        m.generate(joints[9:, :30]).double(),
+        torch.from_numpy(base.predict(joints[9:, :30].double().numpy())),
+        rtol=0,
+        atol=1e-5,
+    )
 
 
 def test_template_excludes_the_trial_itself_in_training():
     joints = _bank()
-    m = build_model(ModelConfig(name="stsgcn-oneshot", template="knn", template_k=1,
-                                template_trials=12))
+    m = build_model(
+        ModelConfig(name="stsgcn-oneshot", template="knn", template_k=1, template_trials=12)
+    )
     m.set_normalisation(0.3)
     m.set_template(joints[:, :30], joints[:, 30:])
     x, _, y = m.to_model_space(joints[:, :30], joints[:, 30:])
-    own = m.template(x)                                  # nearest = itself: its own drink
+    own = m.template(x)  # nearest = itself: its own drink
     torch.testing.assert_close(own, y - x[:, :, -1:], rtol=0, atol=1e-6)
     others = m.template(x, exclude=torch.arange(12))
     assert not torch.allclose(others, own)
@@ -222,11 +251,11 @@ def test_template_excludes_the_trial_itself_in_training():
 
 def test_dct_output_basis_removes_high_frequencies():
     c = dct_matrix(120)
-    torch.testing.assert_close(c @ c.T, torch.eye(120), rtol=0, atol=1e-5)   # orthonormal
+    torch.testing.assert_close(c @ c.T, torch.eye(120), rtol=0, atol=1e-5)  # orthonormal
     torch.manual_seed(0)
     m = build_model(ModelConfig(name="stsgcn-oneshot", dct_coefficients=8, residual_output=False))
     m.set_normalisation(0.3)
-    out = m.generate(torch.randn(4, 30, 4, 3) * 0.1)          # (B, 120, V, 3)
+    out = m.generate(torch.randn(4, 30, 4, 3) * 0.1)  # (B, 120, V, 3)
     spectrum = torch.einsum("st,btvc->bsvc", c, out)
     assert spectrum[:, 8:].abs().max() < 1e-5 * spectrum[:, :8].abs().max()
     with pytest.raises(ValueError, match="one-pass models"):
@@ -240,33 +269,40 @@ def test_full_texture_on_an_untrained_simlpe_is_the_nearest_demonstration(templa
     # Untrained siMLPe = its template (above); texture 1 adds the nearest drink's deviation from
     # the k-NN mean, so the drink becomes the nearest demonstration's displacement at the grasp.
     joints = _bank()
-    cfg = ModelConfig(name="simlpe", template=template, template_k=4, template_trials=9,
-                      dct_coefficients=16)
+    cfg = ModelConfig(
+        name="simlpe", template=template, template_k=4, template_trials=9, dct_coefficients=16
+    )
     m = build_model(cfg)
     m.set_normalisation(0.3)
     m.set_template(joints[:9, :30], joints[:9, 30:])
     nearest = KNNTemplate(k=1, scaled=template == "knn-scaled").fit(joints[:9].double().numpy())
     expected = torch.from_numpy(nearest.predict(joints[9:, :30].double().numpy()))
-    torch.testing.assert_close(m.generate(joints[9:, :30], texture=1.0).double(), expected,
-                               rtol=0, atol=1e-5)
+    torch.testing.assert_close(
+        m.generate(joints[9:, :30], texture=1.0).double(), expected, rtol=0, atol=1e-5
+    )
     half = m.generate(joints[9:, :30], texture=0.5).double()
-    torch.testing.assert_close(half, 0.5 * (expected + m.generate(joints[9:, :30]).double()),
-                               rtol=0, atol=1e-5)
+    torch.testing.assert_close(
+        half, 0.5 * (expected + m.generate(joints[9:, :30]).double()), rtol=0, atol=1e-5
+    )
     configured = build_model(ModelConfig(**{**cfg.to_dict(), "texture": 1.0}))
     configured.load_state_dict(m.state_dict())
-    torch.testing.assert_close(configured.generate(joints[9:, :30]).double(), expected,
-                               rtol=0, atol=1e-5)
+    torch.testing.assert_close(
+        configured.generate(joints[9:, :30]).double(), expected, rtol=0, atol=1e-5
+    )
 
 
 def test_texture_of_a_dataset_of_one_motion_is_zero_and_needs_a_template():
     one = _bank()[:1].repeat(6, 1, 1, 1)
-    m = build_model(ModelConfig(name="stsgcn-oneshot", template="knn", template_k=3,
-                                template_trials=6, texture=1.0))
+    m = build_model(
+        ModelConfig(
+            name="stsgcn-oneshot", template="knn", template_k=3, template_trials=6, texture=1.0
+        )
+    )
     m.set_normalisation(0.3)
     m.set_template(one[:, :30], one[:, 30:])
     x, _ = m.to_model_space(one[:, :30])
     offset = m.template(x, texture=1.0) - m.template(x)
-    assert offset.abs().max() < 1e-6                       # float32 rounding of the mean only
+    assert offset.abs().max() < 1e-6  # float32 rounding of the mean only
     for bad in (-0.1, 1.5, True, "0.5"):
         with pytest.raises(ValueError, match="texture"):
             ModelConfig(name="stsgcn-oneshot", template="knn", texture=bad)

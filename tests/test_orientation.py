@@ -1,23 +1,32 @@
 """MetaMotion Euler convention, continuity, unwrapping and the rotation low-pass."""
 
 import numpy as np
+from drinklib.orientation import (
+    angle_between_deg,
+    euler_deg_to_quat,
+    lowpass_orientation,
+    quat_continuous,
+    quat_to_euler_deg,
+    slerp_resample,
+    unwrap_euler_deg,
+)
 from scipy.spatial.transform import Rotation
-
-from drinklib.orientation import (angle_between_deg, euler_deg_to_quat, lowpass_orientation,
-                                  quat_continuous, quat_to_euler_deg, slerp_resample,
-                                  unwrap_euler_deg)
 
 
 def test_convention_is_intrinsic_zyx_heading_roll_pitch():
     q = euler_deg_to_quat(np.array([[30.0, 20.0, 100.0]]))
-    expected = (Rotation.from_euler("z", 100, degrees=True) * Rotation.from_euler("y", 20, degrees=True)
-                * Rotation.from_euler("x", 30, degrees=True))
+    expected = (
+        Rotation.from_euler("z", 100, degrees=True)
+        * Rotation.from_euler("y", 20, degrees=True)
+        * Rotation.from_euler("x", 30, degrees=True)
+    )
     assert angle_between_deg(q, expected.as_quat()[None])[0] < 1e-9
 
 
 def test_round_trip_within_device_ranges(rng):
-    e = np.column_stack([rng.uniform(-179.9, 179.9, 500), rng.uniform(-89, 89, 500),
-                         rng.uniform(0, 359.9, 500)])
+    e = np.column_stack(
+        [rng.uniform(-179.9, 179.9, 500), rng.uniform(-89, 89, 500), rng.uniform(0, 359.9, 500)]
+    )
     back = quat_to_euler_deg(euler_deg_to_quat(e))
     np.testing.assert_allclose(back, e, atol=1e-8)
     assert back[:, 2].min() >= 0 and back[:, 2].max() < 360
@@ -42,11 +51,14 @@ def test_unwrap_long_heading_spin():
 
 def test_gimbal_lock_roll_through_90():
     roll = np.linspace(60, 120, 121)  # passes exactly through 90
-    rots = (Rotation.from_euler("z", 40, degrees=True) * Rotation.from_euler("y", roll[:, None], degrees=True)
-            * Rotation.from_euler("x", 25, degrees=True))
+    rots = (
+        Rotation.from_euler("z", 40, degrees=True)
+        * Rotation.from_euler("y", roll[:, None], degrees=True)
+        * Rotation.from_euler("x", 25, degrees=True)
+    )
     logged = quat_to_euler_deg(rots.as_quat())
     assert np.abs(logged[:, 1]).max() <= 90  # the device folds roll back ...
-    assert np.ptp(logged[:, 0]) > 170        # ... and pitch leaps by 180
+    assert np.ptp(logged[:, 0]) > 170  # ... and pitch leaps by 180
     u = unwrap_euler_deg(logged)
     np.testing.assert_allclose(u[:, 1], roll, atol=1e-6)
     np.testing.assert_allclose(u[:, 0], 25.0, atol=1e-6)
@@ -66,9 +78,13 @@ def test_quat_continuity():
 def test_lowpass_removes_noise_keeps_slow_rotation(rng):
     rate, n = 100.0, 1000
     t = np.arange(n) / rate
-    truth = Rotation.from_euler("ZYX", np.column_stack([120 * np.sin(2 * np.pi * 0.3 * t),
-                                                        40 * np.sin(2 * np.pi * 0.5 * t),
-                                                        150 * t / t[-1]]), degrees=True)
+    truth = Rotation.from_euler(
+        "ZYX",
+        np.column_stack(
+            [120 * np.sin(2 * np.pi * 0.3 * t), 40 * np.sin(2 * np.pi * 0.5 * t), 150 * t / t[-1]]
+        ),
+        degrees=True,
+    )
     noise = Rotation.from_rotvec(rng.normal(0, np.radians(2.0), (n, 3)))
     noisy = (truth * noise).as_quat()
     noisy[rng.random(n) < 0.5] *= -1  # sign flips must not matter

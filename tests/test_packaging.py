@@ -9,8 +9,8 @@ import sys
 import tomllib
 
 import pytest
-
 from drinklib.cli import COMMANDS, build_parser
+
 from conftest import REPO
 
 
@@ -53,8 +53,9 @@ def test_pyproject_gives_ranges_for_every_pinned_package_and_pins_nothing():
     requirements = _pyproject_requirements()
     exact = [r for r in requirements if "==" in r]
     assert not exact, f"exact pins in pyproject.toml (they belong in requirements.txt): {exact}"
-    names = {re.match(r"[A-Za-z0-9_.\-]+", r).group(0).lower().replace("_", "-")
-             for r in requirements}
+    names = {
+        re.match(r"[A-Za-z0-9_.\-]+", r).group(0).lower().replace("_", "-") for r in requirements
+    }
     assert names == set(_requirements())
 
 
@@ -72,10 +73,17 @@ def _subparsers():
 def test_console_script_lists_every_command():
     names = tuple(COMMANDS)
     assert tuple(_subparsers()) == names
-    assert {p.stem for p in (REPO / "drinklib" / "commands").glob("*.py")} \
-        - {"__init__", "arguments"} == set(names)
-    out = subprocess.run([sys.executable, "-m", "drinklib.cli", "--help"], capture_output=True,
-                         text=True, check=True, cwd=REPO).stdout
+    assert {p.stem for p in (REPO / "drinklib" / "commands").glob("*.py")} - {
+        "__init__",
+        "arguments",
+    } == set(names)
+    out = subprocess.run(
+        [sys.executable, "-m", "drinklib.cli", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=REPO,
+    ).stdout
     listed = re.findall(r"^    (\w+)\s", out, flags=re.M)
     assert tuple(listed) == names
 
@@ -88,22 +96,40 @@ def test_the_lazy_command_list_carries_each_modules_own_help():
     assert registered == COMMANDS
 
 
-_IMPORTED = ("import sys, runpy; sys.argv = ['drinklib'] + sys.argv[1:]\n"
-             "try:\n    runpy.run_module('drinklib.cli', run_name='__main__')\n"
-             "except SystemExit:\n    pass\n"
-             "print('IMPORTED', sorted(m for m in sys.modules if m.startswith('drinklib.commands.')"
-             " or m in ('torch', 'plotly', 'sklearn', 'scipy')))")
+_IMPORTED = (
+    "import sys, runpy; sys.argv = ['drinklib'] + sys.argv[1:]\n"
+    "try:\n    runpy.run_module('drinklib.cli', run_name='__main__')\n"
+    "except SystemExit:\n    pass\n"
+    "print('IMPORTED', sorted(m for m in sys.modules if m.startswith('drinklib.commands.')"
+    " or m in ('torch', 'plotly', 'sklearn', 'scipy')))"
+)
 
 
-@pytest.mark.parametrize("argv, allowed", [
-    (["--help"], set()),
-    (["metrics", "--help"], {"drinklib.commands.metrics", "scipy"}),
-    (["retarget", "--help"], {"drinklib.commands.retarget", "drinklib.commands.arguments",
-                              "torch", "scipy", "sklearn"}),
-])
+@pytest.mark.parametrize(
+    "argv, allowed",
+    [
+        (["--help"], set()),
+        (["metrics", "--help"], {"drinklib.commands.metrics", "scipy"}),
+        (
+            ["retarget", "--help"],
+            {
+                "drinklib.commands.retarget",
+                "drinklib.commands.arguments",
+                "torch",
+                "scipy",
+                "sklearn",
+            },
+        ),
+    ],
+)
 def test_start_up_imports_only_the_command_that_runs(argv, allowed):
-    out = subprocess.run([sys.executable, "-c", _IMPORTED, *argv], capture_output=True, text=True,
-                         check=True, cwd=REPO).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", _IMPORTED, *argv],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=REPO,
+    ).stdout
     imported = set(eval(out.rsplit("IMPORTED", 1)[1]))
     assert imported <= allowed, f"drinklib {' '.join(argv)} imported {imported - allowed}"
     if argv[0] != "--help":
@@ -123,11 +149,16 @@ def test_every_command_and_option_has_help_and_shows_its_default():
             if action.dest == "help":
                 continue
             assert action.help, f"drinklib {name} {action.option_strings} has no help text"
-            no_default = action.required or action.default is None or action.default is False \
+            no_default = (
+                action.required
+                or action.default is None
+                or action.default is False
                 or action.default == []
+            )
             if not no_default:
-                assert "%(default)s" in formatter._get_help_string(action), \
+                assert "%(default)s" in formatter._get_help_string(action), (
                     f"drinklib {name} {action.option_strings}: default not shown"
+                )
 
 
 def _make_chromium(tmp_path, uid: str, with_chromium: bool) -> str:
@@ -140,8 +171,14 @@ def _make_chromium(tmp_path, uid: str, with_chromium: bool) -> str:
         tool.chmod(0o755)
     make = shutil.which("make")
     assert make, "make is not installed"
-    return subprocess.run([make, "--no-print-directory", "chromium"], cwd=REPO, check=True,
-                          capture_output=True, text=True, env={"PATH": str(bin_dir)}).stdout
+    return subprocess.run(
+        [make, "--no-print-directory", "chromium"],
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+        text=True,
+        env={"PATH": str(bin_dir)},
+    ).stdout
 
 
 def test_make_says_how_to_install_chromium_when_it_cannot(tmp_path):
@@ -150,6 +187,9 @@ def test_make_says_how_to_install_chromium_when_it_cannot(tmp_path):
 
 
 def test_ci_only_calls_make_test():
-    lines = [line for line in (REPO / ".ci" / "run").read_text().splitlines()
-             if line.strip() and not line.startswith("#")]
+    lines = [
+        line
+        for line in (REPO / ".ci" / "run").read_text().splitlines()
+        if line.strip() and not line.startswith("#")
+    ]
     assert lines[-1] == "make test" and "set -euo pipefail" in lines

@@ -6,19 +6,31 @@ import shutil
 
 import numpy as np
 import pytest
-
 from drinklib.cli import main
 from drinklib.conventions import GRASP_FRAME, N_REACH, N_SAMPLES
 from drinklib.errors import DataError
 from drinklib.learn.baselines import grasp_displacements
 from drinklib.learn.landmarks import HAND, DurationModel, Landmarks
-from drinklib.learn.personal_generate import (ARM, NONE, PARTICIPANT, Style, fit_run_prior,
-                                              match_demos)
-from drinklib.learn.personalise import (PRIOR_FILE, PersonalPrior, fit_landmark_prior,
-                                        fit_reach_prior, landmark_person, load_prior,
-                                        personalise_landmarks,
-                                        personalise_reach, styled_landmarks, styled_reach,
-                                        write_prior)
+from drinklib.learn.personal_generate import (
+    ARM,
+    NONE,
+    PARTICIPANT,
+    Style,
+    fit_run_prior,
+    match_demos,
+)
+from drinklib.learn.personalise import (
+    PRIOR_FILE,
+    fit_landmark_prior,
+    fit_reach_prior,
+    landmark_person,
+    load_prior,
+    personalise_landmarks,
+    personalise_reach,
+    styled_landmarks,
+    styled_reach,
+    write_prior,
+)
 from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
 
 
@@ -88,11 +100,15 @@ def test_sampled_styles_are_seeded_spread_and_pass_through_the_landmarks(people)
     assert dur_all.shape == (len(ds), 2)
     a, da = styled_landmarks(prior, base, dur, lm.subset([0, 1, 2]), 1, pace)
     b, _ = styled_landmarks(prior, base, dur, lm.subset([0, 1, 2]), 1, pace)
-    seeds = [s for s in range(2, 40) if prior.style_trial(s) != prior.style_trial(1)
-             and ds.participant[prior.style_trial(s)] != ds.participant[prior.style_trial(1)]]
+    seeds = [
+        s
+        for s in range(2, 40)
+        if prior.style_trial(s) != prior.style_trial(1)
+        and ds.participant[prior.style_trial(s)] != ds.participant[prior.style_trial(1)]
+    ]
     c, _ = styled_landmarks(prior, base, dur, lm.subset([0, 1, 2]), seeds[0], pace)
     np.testing.assert_array_equal(a, b)
-    assert _mm(a, c) > 1.0                      # another person's drink, another style
+    assert _mm(a, c) > 1.0  # another person's drink, another style
     np.testing.assert_allclose(a[:, 0, HAND], lm.start[:3], atol=1e-6)
     np.testing.assert_allclose(a[:, GRASP_FRAME, HAND], lm.grasp[:3], atol=1e-6)
     assert np.all(np.isfinite(da)) and np.all(da > 0)
@@ -106,13 +122,12 @@ def test_landmark_pace_follows_the_demos(people):
     ds, joints = people
     lm = Landmarks.from_dataset(ds)
     dur = np.asarray(ds.phase_durations_s[:, :2], float).copy()
-    dur[ds.participant == "TOY002"] *= 1.5          # one slow person
+    dur[ds.participant == "TOY002"] *= 1.5  # one slow person
     prior = fit_landmark_prior(joints, lm, dur, ds.participant, ds.hand, None)
     idx = np.flatnonzero(ds.participant == "TOY002")
     population = np.full((len(idx) - 1, 2), np.median(dur, axis=0))
     person = landmark_person(joints[idx[:1]], dur[idx[:1]], np.median(dur, axis=0)[None])
-    _, pace = personalise_landmarks(prior, joints[idx[1:]], population, lm.subset(idx[1:]),
-                                    person)
+    _, pace = personalise_landmarks(prior, joints[idx[1:]], population, lm.subset(idx[1:]), person)
     assert np.all(np.abs(pace / dur[idx[1:]] - 1) < np.abs(population / dur[idx[1:]] - 1))
 
 
@@ -121,11 +136,20 @@ def test_demos_match_the_arm_then_the_person_and_never_the_trial_itself():
     arrays = ds.arrays()
     arrays["hand"] = np.array(["R", "R", "L"] * 3)
     ds = load_dataset(save_dataset_tmp(arrays))
-    demos = ds.subset(np.array([0, 2, 3]))           # TOY001 R1 and L3, TOY002 R1
+    demos = ds.subset(np.array([0, 2, 3]))  # TOY001 R1 and L3, TOY002 R1
     match = match_demos(ds, demos)
     # Trial 0 is itself a demo: its own arm has no other, so the person's left-hand one is used.
-    assert list(match.level) == [PARTICIPANT, ARM, PARTICIPANT, NONE, ARM, PARTICIPANT,
-                                 NONE, NONE, NONE]
+    assert list(match.level) == [
+        PARTICIPANT,
+        ARM,
+        PARTICIPANT,
+        NONE,
+        ARM,
+        PARTICIPANT,
+        NONE,
+        NONE,
+        NONE,
+    ]
     assert list(match.counts) == [1, 1, 1, 0, 1, 1, 0, 0, 0]
     assert list(match.demos[0]) == [1] and list(match.demos[1]) == [0]
     assert list(match.demos[4]) == [2] and list(match.demos[2]) == [0]
@@ -154,11 +178,27 @@ def prior_runs(tiny_reach_run, tiny_landmarks_run, toy_datasets, tmp_path):
 def test_generate_demos_and_style_seed_contract(prior_runs, toy_datasets, tmp_path, kind):
     own = load_dataset(toy_datasets[0])
     demos = tmp_path / "demos.npz"
-    save_dataset(demos, **own.subset(np.array([0, 5])).arrays())   # TOY001 and TOY002, 1 each
+    save_dataset(demos, **own.subset(np.array([0, 5])).arrays())  # TOY001 and TOY002, 1 each
     out = tmp_path / "gen.npz"
     run = str(prior_runs[kind])
-    assert main(["generate", "--run", run, "--data", str(toy_datasets[0]), "--demos", str(demos),
-                 "--style-seed", "2", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "--run",
+                run,
+                "--data",
+                str(toy_datasets[0]),
+                "--demos",
+                str(demos),
+                "--style-seed",
+                "2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     z = np.load(out)
     assert z["joints"].shape == (len(own), N_SAMPLES, 4, 3) and np.all(np.isfinite(z["joints"]))
     counts = z["personalised_from"]
@@ -169,21 +209,51 @@ def test_generate_demos_and_style_seed_contract(prior_runs, toy_datasets, tmp_pa
     else:
         assert z["phase_durations_s"].shape == (len(own), 2)
     plain = tmp_path / "plain.npz"
-    assert main(["generate", "--run", run, "--data", str(toy_datasets[0]), "--out",
-                 str(plain)]) == 0
+    assert (
+        main(["generate", "--run", run, "--data", str(toy_datasets[0]), "--out", str(plain)]) == 0
+    )
     p = np.load(plain)["joints"]
-    assert not np.allclose(z["joints"][1], p[1])     # styled by its demo
+    assert not np.allclose(z["joints"][1], p[1])  # styled by its demo
     again = tmp_path / "again.npz"
-    assert main(["generate", "--run", run, "--data", str(toy_datasets[0]), "--demos", str(demos),
-                 "--style-seed", "2", "--out", str(again)]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "--run",
+                run,
+                "--data",
+                str(toy_datasets[0]),
+                "--demos",
+                str(demos),
+                "--style-seed",
+                "2",
+                "--out",
+                str(again),
+            ]
+        )
+        == 0
+    )
     np.testing.assert_array_equal(np.load(again)["joints"], z["joints"])
 
 
-def test_generate_demos_without_a_prior_is_one_line(tiny_reach_run, toy_datasets, tmp_path,
-                                                    capsys):
+def test_generate_demos_without_a_prior_is_one_line(tiny_reach_run, toy_datasets, tmp_path, capsys):
     shutil.copytree(tiny_reach_run, tmp_path / "run")
-    assert main(["generate", "--run", str(tmp_path / "run"), "--data", str(toy_datasets[0]),
-                 "--demos", str(toy_datasets[0]), "--out", str(tmp_path / "g.npz")]) == 2
+    assert (
+        main(
+            [
+                "generate",
+                "--run",
+                str(tmp_path / "run"),
+                "--data",
+                str(toy_datasets[0]),
+                "--demos",
+                str(toy_datasets[0]),
+                "--out",
+                str(tmp_path / "g.npz"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and PRIOR_FILE in err[0] and "drinklib personalise" in err[0]
     assert not (tmp_path / "g.npz").exists()
@@ -191,25 +261,40 @@ def test_generate_demos_without_a_prior_is_one_line(tiny_reach_run, toy_datasets
 
 def test_personalise_checks_the_training_data(tiny_reach_run, toy_datasets, tmp_path, capsys):
     shutil.copytree(tiny_reach_run, tmp_path / "run")
-    assert main(["personalise", "--run", str(tmp_path / "run"), "--data",
-                 str(toy_datasets[1])]) == 2
+    assert (
+        main(["personalise", "--run", str(tmp_path / "run"), "--data", str(toy_datasets[1])]) == 2
+    )
     assert "training dataset" in capsys.readouterr().err
-    assert main(["personalise", "--run", str(tmp_path / "run"), "--data",
-                 str(toy_datasets[0])]) == 0
+    assert (
+        main(["personalise", "--run", str(tmp_path / "run"), "--data", str(toy_datasets[0])]) == 0
+    )
     assert (tmp_path / "run" / PRIOR_FILE).is_file()
 
 
 def test_one_motion_takes_one_persons_demos(prior_runs, toy_datasets, tmp_path, capsys):
     own = load_dataset(toy_datasets[0])
     demos = tmp_path / "demos.npz"
-    save_dataset(demos, **own.subset(np.array([5, 6])).arrays())     # TOY002 only
+    save_dataset(demos, **own.subset(np.array([5, 6])).arrays())  # TOY002 only
     out = tmp_path / "one.csv"
-    args = ["generate", "--run", str(prior_runs["landmarks"]), "--bottle", "0.45", "-0.15",
-            "-0.3", "--mouth", "0.15", "-0.18", "0.25", "--out", str(out)]
+    args = [
+        "generate",
+        "--run",
+        str(prior_runs["landmarks"]),
+        "--bottle",
+        "0.45",
+        "-0.15",
+        "-0.3",
+        "--mouth",
+        "0.15",
+        "-0.18",
+        "0.25",
+        "--out",
+        str(out),
+    ]
     assert main(args + ["--demos", str(demos)]) == 0
     rows = np.loadtxt(out, delimiter=",", skiprows=2, usecols=range(2, 14))
     own_start = np.median(Landmarks.from_dataset(own.subset(np.array([5, 6]))).start, axis=0)
-    np.testing.assert_allclose(rows[0, 9:12], own_start, atol=2e-3)   # the person's rest hand
+    np.testing.assert_allclose(rows[0, 9:12], own_start, atol=2e-3)  # the person's rest hand
     both = tmp_path / "both.npz"
     save_dataset(both, **own.subset(np.array([0, 5])).arrays())
     assert main(args + ["--demos", str(both)]) == 2

@@ -6,11 +6,10 @@ import json
 
 import numpy as np
 import pytest
-
 from drinklib.cli import main
 from drinklib.conventions import N_RETURN, N_SAMPLES, NODE_NAMES
-from drinklib.prep.dataset import load_dataset
 from drinklib.errors import DataError
+from drinklib.prep.dataset import load_dataset
 from drinklib.prep.pipeline import preprocess_directory
 
 
@@ -28,8 +27,9 @@ def small_ue_adl(tmp_path_factory, ue_adl_root):
     broken = root / "ADL099"
     broken.mkdir()
     lines = (ue_adl_root / "ADL002" / "ADL002DR1.csv").read_text(encoding="utf-8-sig").splitlines()
-    (broken / "ADL099DR1.csv").write_text("\ufeff" + "\n".join(lines[:300] + [lines[300][:40]]) + "\n",
-                                          encoding="utf-8")
+    (broken / "ADL099DR1.csv").write_text(
+        "\ufeff" + "\n".join(lines[:300] + [lines[300][:40]]) + "\n", encoding="utf-8"
+    )
     header_only = "\n".join(lines[:5]) + "\n"
     (broken / "ADL099DR2.csv").write_text(header_only, encoding="utf-8")
     return root
@@ -60,8 +60,9 @@ def test_good_trials_become_the_dataset_contract(processed):
     # events are ordered and the phase durations agree with them
     events = raw["events"]
     assert (np.diff(events, axis=1) > 0).all()
-    np.testing.assert_allclose(raw["phase_durations_s"][:, 0],
-                               (events[:, 1] - events[:, 0]) / raw["rate_hz"], atol=1e-4)
+    np.testing.assert_allclose(
+        raw["phase_durations_s"][:, 0], (events[:, 1] - events[:, 0]) / raw["rate_hz"], atol=1e-4
+    )
     assert len(ds) == 8
 
 
@@ -90,7 +91,8 @@ def test_report_task_and_anatomical_check(processed):
     assert report["task"] == "drink" and set(load_dataset(out).task) == {"drink"}
     assert report["centres"] == "functional" and not report["anatomical_errors"]
     assert {(r["participant"], r["arm"], r["joint"]) for r in report["anatomical_check"]} == {
-        ("ADL002", arm, joint) for arm in "RL" for joint in ("elbow", "wrist")}
+        ("ADL002", arm, joint) for arm in "RL" for joint in ("elbow", "wrist")
+    }
     assert set(report["anatomical_summary"]) == {"elbow", "wrist"}
     assert all(r["distance_mm"] > 0 for r in report["anatomical_check"])
 
@@ -104,10 +106,14 @@ def test_anatomical_centres_need_the_static_trial(small_ue_adl, processed, tmp_p
     ds = load_dataset(out)
     assert set(ds.participant) == {"ADL002"} and len(ds) == 4
     no_static = [r for r in report["rejected"] if "ADL007" in r["file"]]
-    assert len(no_static) == 4 and all("no static trial ADL007_static.csv" in r["error"] for r in no_static)
+    assert len(no_static) == 4 and all(
+        "no static trial ADL007_static.csv" in r["error"] for r in no_static
+    )
     same = functional.participant == "ADL002"
     elbow_shift = np.linalg.norm(ds.joints[:, :, 1] - functional.joints[same][:, :, 1], axis=-1)
-    assert 1.0 < np.median(elbow_shift) * 1000 < 40.0  # the two elbow centres differ, by anatomy's margin
+    assert (
+        1.0 < np.median(elbow_shift) * 1000 < 40.0
+    )  # the two elbow centres differ, by anatomy's margin
 
 
 def test_empty_directory_is_a_clear_error(tmp_path):
@@ -130,8 +136,18 @@ def test_nothing_is_written_when_every_file_is_bad(tmp_path, small_ue_adl):
 
 def test_cli_reports_rejections_and_exits_zero(tmp_path, small_ue_adl, capsys):
     out = tmp_path / "cli.npz"
-    code = main(["preprocess", "--source", "ue-adl", "--input", str(small_ue_adl),
-                 "--out", str(out), "--no-progress"])
+    code = main(
+        [
+            "preprocess",
+            "--source",
+            "ue-adl",
+            "--input",
+            str(small_ue_adl),
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     printed = capsys.readouterr().out
     assert code == 0 and out.exists()
     assert "8 of 10 drink trials" in printed and printed.count("rejected:") == 2
@@ -139,7 +155,17 @@ def test_cli_reports_rejections_and_exits_zero(tmp_path, small_ue_adl, capsys):
 
 
 def test_cli_error_exit_code_names_the_directory(tmp_path, capsys):
-    code = main(["preprocess", "--source", "metamotion", "--input", str(tmp_path / "missing"),
-                 "--out", str(tmp_path / "x.npz"), "--no-progress"])
+    code = main(
+        [
+            "preprocess",
+            "--source",
+            "metamotion",
+            "--input",
+            str(tmp_path / "missing"),
+            "--out",
+            str(tmp_path / "x.npz"),
+            "--no-progress",
+        ]
+    )
     assert code == 2
     assert str(tmp_path / "missing") in capsys.readouterr().err

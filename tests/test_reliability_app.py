@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
 from drinklib.app.bottle_app import BottleApp
 from drinklib.app.bottle_view import robot_figure, speed_figure
 from drinklib.errors import SafetyError
@@ -41,7 +40,7 @@ def _assert_refused_cleanly(app, state, reason, tmp_path):
 
 
 def test_bottle_far_out_of_reach_is_a_refused_verdict(app, tmp_path):
-    far = (2.0, 2.0)   # desk frame, m: about 2.5 m from the base, the UR5e reaches 0.85 m
+    far = (2.0, 2.0)  # desk frame, m: about 2.5 m from the base, the UR5e reaches 0.85 m
     state = app.update(far, robot=True)
     _assert_refused_cleanly(app, state, "out of reach", tmp_path)
     # with_robot on a state computed without the robot gives the same verdict

@@ -20,7 +20,6 @@ from pathlib import Path
 import ezc3d
 import numpy as np
 import pytest
-
 from drinklib.cli import main
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_npz
@@ -30,7 +29,12 @@ from drinklib.io.mocap_trial import MocapTrial, required_markers
 from drinklib.io.names import check_name
 from drinklib.prep.dataset import toy_dataset
 from drinklib.prep.pipeline import preprocess_directory
-from drinklib.reconstruct.pooling import CHAIN_FLOOR_MM, SHAPE_FLOOR_MM, disagreements, pair_disagrees
+from drinklib.reconstruct.pooling import (
+    CHAIN_FLOOR_MM,
+    SHAPE_FLOOR_MM,
+    disagreements,
+    pair_disagrees,
+)
 
 N_FRAMES = 200
 
@@ -48,6 +52,7 @@ def _files_under(root: Path) -> list[Path]:
 
 # --------------------------------------------------------------------------- C3D
 
+
 def _synthetic_trial() -> MocapTrial:
     """A SYNTHETIC right-hand trial: the 21 required markers on rigid plates moving slowly, m."""
     rng = np.random.default_rng(7)
@@ -55,10 +60,20 @@ def _synthetic_trial() -> MocapTrial:
     markers = {}
     for k, name in enumerate(required_markers("R")):
         base = np.array([0.2 + 0.02 * k, 0.1 * (k % 4), 0.3 + 0.01 * (k // 4)])
-        markers[name] = base + 0.05 * np.column_stack([np.sin(t + k), np.cos(t), 0 * t]) \
+        markers[name] = (
+            base
+            + 0.05 * np.column_stack([np.sin(t + k), np.cos(t), 0 * t])
             + 1e-4 * rng.standard_normal((N_FRAMES, 3))
-    return MocapTrial(path=Path("ADL001DR1.c3d"), participant="ADL001", hand="R", trial=1, rate_hz=100.0,
-                      frame=np.arange(1, N_FRAMES + 1), markers=markers)
+        )
+    return MocapTrial(
+        path=Path("ADL001DR1.c3d"),
+        participant="ADL001",
+        hand="R",
+        trial=1,
+        rate_hz=100.0,
+        frame=np.arange(1, N_FRAMES + 1),
+        markers=markers,
+    )
 
 
 def _c3d_file(folder: Path) -> Path:
@@ -82,7 +97,7 @@ def _edit_rate(path: Path, rate: float) -> None:
 
 def _cut(path: Path, share: float = 0.9) -> None:
     raw = path.read_bytes()
-    path.write_bytes(raw[:int(len(raw) * share)])
+    path.write_bytes(raw[: int(len(raw) * share)])
 
 
 def _header_last_frame(path: Path, last: int) -> None:
@@ -97,45 +112,84 @@ def _damage_parameter(path: Path) -> None:
     raw = bytearray(path.read_bytes())
     at = raw.index(b"SCALE", (raw[0] - 1) * 512)
     n_dims = raw[at + 5 + 3]
-    values = int(np.prod(list(raw[at + 5 + 4:at + 5 + 4 + n_dims])))
-    raw[at + 5 + 4 + n_dims + 4 * values] = 200   # after offset (2), type, n_dims, dims, the floats
+    values = int(np.prod(list(raw[at + 5 + 4 : at + 5 + 4 + n_dims])))
+    raw[at + 5 + 4 + n_dims + 4 * values] = 200  # after offset (2), type, n_dims, dims, the floats
     path.write_bytes(bytes(raw))
 
 
 C3D_CASES = [  # (case, corrupt the file, the report's line for it)
-    ("1e30 point", lambda p: _edit_points(p, 1e30),
-     r"ADL001DR1\.c3d: marker 'RUAR1', frame 51, column 'X': position 1e\+27 m; expected finite metres within 10 m"),
-    ("inf point", lambda p: _edit_points(p, np.inf),
-     r"ADL001DR1\.c3d: marker 'RUAR1', frame 51, column 'X': position inf m; expected finite metres within 10 m"),
-    ("12 m point", lambda p: _edit_points(p, 12000.0),
-     r"ADL001DR1\.c3d: marker 'RUAR1', frame 51, column 'X': position 12 m; expected finite metres within 10 m"),
-    ("0.5 Hz rate", lambda p: _edit_rate(p, 0.5),
-     r"ADL001DR1\.c3d: column 'POINT:RATE': rate 0\.5; expected a positive sampling rate in Hz, 1\.\.10000"),
-    ("15 Hz rate", lambda p: _edit_rate(p, 15.0),
-     r"ADL001DR1\.c3d: rate 15 Hz; expected a rate above 20 Hz for the 10 Hz marker low-pass"),
-    ("cut to 90 %", _cut,
-     rf"ADL001DR1\.c3d: column 'header first/last frame': the header declares {N_FRAMES} frames, "
-     r"the data hold \d+; expected as many frames as the header declares"),
-    ("damaged parameter record", _damage_parameter,
-     r"ADL001DR1\.c3d: column 'parameters': parameter record 'SCALE' does not fit its section; "
-     r"expected an undamaged C3D parameter section"),
-    ("header frames 65000", lambda p: _header_last_frame(p, 65000),
-     rf"ADL001DR1\.c3d: column 'header first/last frame': the header declares 65000 frames, the data hold {N_FRAMES}"),
+    (
+        "1e30 point",
+        lambda p: _edit_points(p, 1e30),
+        r"ADL001DR1\.c3d: marker 'RUAR1', frame 51, column 'X': position 1e\+27 m; expected finite metres within 10 m",
+    ),
+    (
+        "inf point",
+        lambda p: _edit_points(p, np.inf),
+        r"ADL001DR1\.c3d: marker 'RUAR1', frame 51, column 'X': position inf m; expected finite metres within 10 m",
+    ),
+    (
+        "12 m point",
+        lambda p: _edit_points(p, 12000.0),
+        r"ADL001DR1\.c3d: marker 'RUAR1', frame 51, column 'X': position 12 m; expected finite metres within 10 m",
+    ),
+    (
+        "0.5 Hz rate",
+        lambda p: _edit_rate(p, 0.5),
+        r"ADL001DR1\.c3d: column 'POINT:RATE': rate 0\.5; expected a positive sampling rate in Hz, 1\.\.10000",
+    ),
+    (
+        "15 Hz rate",
+        lambda p: _edit_rate(p, 15.0),
+        r"ADL001DR1\.c3d: rate 15 Hz; expected a rate above 20 Hz for the 10 Hz marker low-pass",
+    ),
+    (
+        "cut to 90 %",
+        _cut,
+        rf"ADL001DR1\.c3d: column 'header first/last frame': the header declares {N_FRAMES} frames, "
+        r"the data hold \d+; expected as many frames as the header declares",
+    ),
+    (
+        "damaged parameter record",
+        _damage_parameter,
+        r"ADL001DR1\.c3d: column 'parameters': parameter record 'SCALE' does not fit its section; "
+        r"expected an undamaged C3D parameter section",
+    ),
+    (
+        "header frames 65000",
+        lambda p: _header_last_frame(p, 65000),
+        rf"ADL001DR1\.c3d: column 'header first/last frame': the header declares 65000 frames, the data hold {N_FRAMES}",
+    ),
 ]
 
 
 @pytest.mark.parametrize("case, corrupt, line", C3D_CASES, ids=[c[0] for c in C3D_CASES])
 def test_bad_c3d_is_refused_on_one_line(tmp_path, capsys, case, corrupt, line):
     path = _c3d_file(tmp_path / "in" / "ADL001")
-    read_c3d(path)                      # the clean file reads
+    read_c3d(path)  # the clean file reads
     corrupt(path)
     out = tmp_path / "out" / "lab.npz"
-    assert main(["preprocess", "--source", "c3d", "--input", str(tmp_path / "in"), "--out", str(out),
-                 "--no-progress"]) == 2
+    assert (
+        main(
+            [
+                "preprocess",
+                "--source",
+                "c3d",
+                "--input",
+                str(tmp_path / "in"),
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
     assert "none of the 1 recordings could be used" in _one_line(capsys.readouterr().err)
-    assert not out.exists()             # nothing partial: no NPZ, only the report saying why
+    assert not out.exists()  # nothing partial: no NPZ, only the report saying why
     report = json.loads(out.with_suffix(".report.json").read_text())
-    assert re.search(line, _one_line(report["rejected"][0]["error"])), report["rejected"][0]["error"]
+    assert re.search(line, _one_line(report["rejected"][0]["error"])), report["rejected"][0][
+        "error"
+    ]
 
 
 def test_c3d_nan_point_with_a_valid_residual_is_a_gap(tmp_path):
@@ -146,6 +200,7 @@ def test_c3d_nan_point_with_a_valid_residual_is_a_gap(tmp_path):
 
 
 # --------------------------------------------------------------------------- marker maps
+
 
 def _labelled_c3d(folder: Path) -> Path:
     """The synthetic trial with the lab's labels: 'RUAR1' -> 'UPA1' etc. (drinklib names absent)."""
@@ -158,20 +213,44 @@ def _labelled_c3d(folder: Path) -> Path:
 
 MAP_OK = {f"RUAR{i}": f"UPA{i}" for i in range(1, 5)}
 MAP_CASES = [  # (case, map document (text), where the line comes from, the line)
-    ("padded duplicate label", json.dumps({"markers": {**MAP_OK, "RUAR2": " UPA1 "}}), "err",
-     r"map\.json: column 'markers\.RUAR2': label 'UPA1' used for RUAR1 and RUAR2; expected one drinklib marker per label"),
-    ("one marker under two names", json.dumps({"markers": {**MAP_OK, "RLAR1": "UPA3"}}), "err",
-     r"map\.json: column 'markers\.RLAR1': label 'UPA3' used for RUAR3 and RLAR1"),
-    ("label missing from the file", json.dumps({"markers": {**MAP_OK, "RUAR4": "NOPE"}}), "report",
-     r"ADL001DR1\.c3d: marker \"RUAR4 \(mapped to 'NOPE'\)\", column 'POINT:LABELS': required marker not in the "
-     r"file; expected all of"),
-    ("label that is another marker's own name", json.dumps({"markers": {**MAP_OK, "RUAR4": "RLAR1"}}), "report",
-     r"ADL001DR1\.c3d: marker '\w+', column 'POINT:LABELS': label 'RLAR1' serves both \w+ and \w+; "
-     r"expected one file label per drinklib marker"),
-    ("nested 100 deep", '{"markers": ' + "[" * 100 + "]" * 100 + "}", "err",
-     r"map\.json: JSON nested 101 levels deep \(more than 32\); expected a marker-mapping JSON object"),
-    ("not JSON", '{"markers": {"RUAR1": }', "err",
-     r"map\.json: row 1, column '\d+': not JSON \(.*\); expected a marker-mapping JSON object"),
+    (
+        "padded duplicate label",
+        json.dumps({"markers": {**MAP_OK, "RUAR2": " UPA1 "}}),
+        "err",
+        r"map\.json: column 'markers\.RUAR2': label 'UPA1' used for RUAR1 and RUAR2; expected one drinklib marker per label",
+    ),
+    (
+        "one marker under two names",
+        json.dumps({"markers": {**MAP_OK, "RLAR1": "UPA3"}}),
+        "err",
+        r"map\.json: column 'markers\.RLAR1': label 'UPA3' used for RUAR3 and RLAR1",
+    ),
+    (
+        "label missing from the file",
+        json.dumps({"markers": {**MAP_OK, "RUAR4": "NOPE"}}),
+        "report",
+        r"ADL001DR1\.c3d: marker \"RUAR4 \(mapped to 'NOPE'\)\", column 'POINT:LABELS': required marker not in the "
+        r"file; expected all of",
+    ),
+    (
+        "label that is another marker's own name",
+        json.dumps({"markers": {**MAP_OK, "RUAR4": "RLAR1"}}),
+        "report",
+        r"ADL001DR1\.c3d: marker '\w+', column 'POINT:LABELS': label 'RLAR1' serves both \w+ and \w+; "
+        r"expected one file label per drinklib marker",
+    ),
+    (
+        "nested 100 deep",
+        '{"markers": ' + "[" * 100 + "]" * 100 + "}",
+        "err",
+        r"map\.json: JSON nested 101 levels deep \(more than 32\); expected a marker-mapping JSON object",
+    ),
+    (
+        "not JSON",
+        '{"markers": {"RUAR1": }',
+        "err",
+        r"map\.json: row 1, column '\d+': not JSON \(.*\); expected a marker-mapping JSON object",
+    ),
 ]
 
 
@@ -180,19 +259,38 @@ def test_bad_marker_map_is_refused_on_one_line(tmp_path, capsys, case, doc, wher
     _labelled_c3d(tmp_path / "in" / "ADL001")
     mapping = tmp_path / "map.json"
     mapping.write_text(json.dumps({"markers": MAP_OK}))
-    assert set(read_c3d(tmp_path / "in" / "ADL001" / "ADL001DR1.c3d", marker_map=MAP_OK).markers) >= set(MAP_OK)
+    assert set(
+        read_c3d(tmp_path / "in" / "ADL001" / "ADL001DR1.c3d", marker_map=MAP_OK).markers
+    ) >= set(MAP_OK)
     mapping.write_text(doc)
     out = tmp_path / "out" / "lab.npz"
-    assert main(["preprocess", "--source", "c3d", "--input", str(tmp_path / "in"), "--out", str(out),
-                 "--markers", str(mapping), "--no-progress"]) == 2
+    assert (
+        main(
+            [
+                "preprocess",
+                "--source",
+                "c3d",
+                "--input",
+                str(tmp_path / "in"),
+                "--out",
+                str(out),
+                "--markers",
+                str(mapping),
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
     err = _one_line(capsys.readouterr().err)
     assert not out.exists()
-    if where == "err":                  # the map itself is refused before any trial is read
+    if where == "err":  # the map itself is refused before any trial is read
         assert re.search(line, err), err
         assert not out.with_suffix(".report.json").exists()
     else:
         report = json.loads(out.with_suffix(".report.json").read_text())
-        assert re.search(line, _one_line(report["rejected"][0]["error"])), report["rejected"][0]["error"]
+        assert re.search(line, _one_line(report["rejected"][0]["error"])), report["rejected"][0][
+            "error"
+        ]
 
 
 def test_marker_map_symlink_to_an_endless_file_is_refused(tmp_path, capsys):
@@ -200,10 +298,27 @@ def test_marker_map_symlink_to_an_endless_file_is_refused(tmp_path, capsys):
     mapping = tmp_path / "map.json"
     os.symlink("/dev/zero", mapping)
     out = tmp_path / "out" / "lab.npz"
-    assert main(["preprocess", "--source", "c3d", "--input", str(tmp_path / "in"), "--out", str(out),
-                 "--markers", str(mapping), "--no-progress"]) == 2
-    assert re.search(r"map\.json: larger than 1000000 bytes; expected a marker-mapping JSON",
-                     _one_line(capsys.readouterr().err))
+    assert (
+        main(
+            [
+                "preprocess",
+                "--source",
+                "c3d",
+                "--input",
+                str(tmp_path / "in"),
+                "--out",
+                str(out),
+                "--markers",
+                str(mapping),
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
+    assert re.search(
+        r"map\.json: larger than 1000000 bytes; expected a marker-mapping JSON",
+        _one_line(capsys.readouterr().err),
+    )
     assert _files_under(tmp_path / "out") == []
 
 
@@ -224,42 +339,87 @@ def test_session_json_participant_is_a_name(tmp_path, capsys, case, name, says):
     trial = tmp_path / "in" / "P01_R1"
     trial.mkdir(parents=True)
     (trial / "upperarm.csv").write_text("")
-    (trial / "session.json").write_text(json.dumps({
-        "participant": name, "hand": "R", "trial": 1,
-        "segment_lengths_m": {"upperarm": 0.3, "forearm": 0.25, "hand": 0.08}}))
+    (trial / "session.json").write_text(
+        json.dumps(
+            {
+                "participant": name,
+                "hand": "R",
+                "trial": 1,
+                "segment_lengths_m": {"upperarm": 0.3, "forearm": 0.25, "hand": 0.08},
+            }
+        )
+    )
     with pytest.raises(DataError) as exc:
         read_session_metadata(trial)
     line = _one_line(str(exc.value))
-    assert re.search(rf"session\.json: column 'participant': .*{says}.*; expected a participant name", line), line
+    assert re.search(
+        rf"session\.json: column 'participant': .*{says}.*; expected a participant name", line
+    ), line
     out = tmp_path / "out" / "imu.npz"
-    assert main(["preprocess", "--source", "metamotion", "--input", str(tmp_path / "in"), "--out", str(out),
-                 "--no-progress"]) == 2
+    assert (
+        main(
+            [
+                "preprocess",
+                "--source",
+                "metamotion",
+                "--input",
+                str(tmp_path / "in"),
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
     _one_line(capsys.readouterr().err)
     report = json.loads(out.with_suffix(".report.json").read_text())
-    assert re.search(rf"session\.json: column 'participant': .*{says}", report["rejected"][0]["error"])
+    assert re.search(
+        rf"session\.json: column 'participant': .*{says}", report["rejected"][0]["error"]
+    )
     assert not out.exists()
 
 
-@pytest.mark.parametrize("file_name, says", [
-    ("a..bDR1.c3d", r"column 'file name': 'a\.\.b' holds '\.\.'"),
-    ("ADL\x01DR1.c3d", r"column 'file name': 'ADL\\x01' holds the control character"),
-], ids=["dots", "control character"])
+@pytest.mark.parametrize(
+    "file_name, says",
+    [
+        ("a..bDR1.c3d", r"column 'file name': 'a\.\.b' holds '\.\.'"),
+        ("ADL\x01DR1.c3d", r"column 'file name': 'ADL\\x01' holds the control character"),
+    ],
+    ids=["dots", "control character"],
+)
 def test_participant_from_a_file_name_is_a_name(tmp_path, capsys, file_name, says):
     path = _c3d_file(tmp_path / "in" / "P")
     path.rename(path.with_name(file_name))
     out = tmp_path / "out" / "lab.npz"
-    assert main(["preprocess", "--source", "c3d", "--input", str(tmp_path / "in"), "--out", str(out),
-                 "--no-progress"]) == 2
+    assert (
+        main(
+            [
+                "preprocess",
+                "--source",
+                "c3d",
+                "--input",
+                str(tmp_path / "in"),
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
     _one_line(capsys.readouterr().err)
     report = json.loads(out.with_suffix(".report.json").read_text())
-    assert re.search(says, _one_line(report["rejected"][0]["error"])), report["rejected"][0]["error"]
+    assert re.search(says, _one_line(report["rejected"][0]["error"])), report["rejected"][0][
+        "error"
+    ]
     assert not out.exists()
 
 
 def _dataset_with(tmp_path: Path, key: str, name: str) -> Path:
     """A SYNTHETIC toy dataset NPZ whose first trial's ``key`` is ``name``, written raw (save_dataset
     itself refuses it)."""
-    arrays = toy_dataset(np.random.default_rng(0), n_participants=3, trials_per_participant=3).arrays()
+    arrays = toy_dataset(
+        np.random.default_rng(0), n_participants=3, trials_per_participant=3
+    ).arrays()
     values = arrays[key].astype(object)
     values[values == values[0]] = name
     arrays[key] = values.astype(str)
@@ -270,42 +430,64 @@ def _dataset_with(tmp_path: Path, key: str, name: str) -> Path:
 
 DATASET_COMMANDS = {
     "headroom": lambda data, out: ["headroom", "--data", str(data), "--out", str(out), "--sizes"],
-    "crossval": lambda data, out: ["crossval", "--data", str(data), "--out", str(out), "--seeds", "1"],
+    "crossval": lambda data, out: [
+        "crossval",
+        "--data",
+        str(data),
+        "--out",
+        str(out),
+        "--seeds",
+        "1",
+    ],
 }
 
 
 @pytest.mark.parametrize("command", sorted(DATASET_COMMANDS))
-@pytest.mark.parametrize("key, name, says", [
-    ("participant", "../evil", r"holds '\.\.'"),
-    ("participant", "/tmp/drinklib-evil-abs", r"holds a '/'"),
-    ("participant", "p\x00q", r"holds the control character"),
-    ("hand", "R/x", r"holds a '/'"),
-], ids=["parent", "absolute", "NUL", "hand path"])
+@pytest.mark.parametrize(
+    "key, name, says",
+    [
+        ("participant", "../evil", r"holds '\.\.'"),
+        ("participant", "/tmp/drinklib-evil-abs", r"holds a '/'"),
+        ("participant", "p\x00q", r"holds the control character"),
+        ("hand", "R/x", r"holds a '/'"),
+    ],
+    ids=["parent", "absolute", "NUL", "hand path"],
+)
 def test_dataset_names_never_become_paths(tmp_path, capsys, command, key, name, says):
     data = _dataset_with(tmp_path, key, name)
     out = tmp_path / "out"
     before = set(_files_under(tmp_path))
     assert main(DATASET_COMMANDS[command](data, out)) == 2
     line = _one_line(capsys.readouterr().err)
-    assert re.search(rf"bad\.npz: column '{key}\[0\]': .*{says}.*; expected a {key} name", line), line
-    assert set(_files_under(tmp_path)) == before          # nothing written, inside --out or out of it
+    assert re.search(rf"bad\.npz: column '{key}\[0\]': .*{says}.*; expected a {key} name", line), (
+        line
+    )
+    assert set(_files_under(tmp_path)) == before  # nothing written, inside --out or out of it
     assert not Path("/tmp/drinklib-evil-abs").exists() and not (tmp_path / "evil").exists()
 
 
 def test_check_name_accepts_real_names_and_refuses_paths():
     for name in ("ADL001", "P01", "S-3_b", "R", "L", "Ünal"):
         assert check_name("x.json", name, column="participant") == name
-    for name, says in [*((n, s) for _, n, s in BAD_NAMES), (" ", "an empty name"), (7, "int 7"),
-                       ("x" * 101, "a name of 101 characters"), ("a\u202eb", "control character")]:
+    for name, says in [
+        *((n, s) for _, n, s in BAD_NAMES),
+        (" ", "an empty name"),
+        (7, "int 7"),
+        ("x" * 101, "a name of 101 characters"),
+        ("a\u202eb", "control character"),
+    ]:
         with pytest.raises(DataError, match=rf"x\.json: column 'participant': .*{says}"):
             check_name("x.json", name, column="participant")
 
 
 # --------------------------------------------------------------------------- metrics CSVs
 
+
 def _rows(t, x=None) -> str:
     x = np.sin(3 * np.asarray(t)) * 0.1 if x is None else x
-    return "t,x,y,z\n" + "".join(f"{a!r},{b!r},0.0,0.2\n" for a, b in zip(map(float, t), map(float, x)))
+    return "t,x,y,z\n" + "".join(
+        f"{a!r},{b!r},0.0,0.2\n" for a, b in zip(map(float, t), map(float, x))
+    )
 
 
 def _with_row(text: str, row: int, line: str) -> str:
@@ -316,22 +498,47 @@ def _with_row(text: str, row: int, line: str) -> str:
 
 T = np.arange(200) / 100.0
 METRICS_CASES = [  # (case, CSV text, the line)
-    ("nan", _with_row(_rows(T), 52, "0.5,0.1,nan,0.2"),
-     r"row 52, column 'y': value 'nan' is not a finite number; expected seconds for t, metres"),
-    ("inf", _rows(T[:60]) + "0.6,inf,0.0,0.2\n",
-     r"row 62, column 'x': value 'inf' is not a finite number"),
+    (
+        "nan",
+        _with_row(_rows(T), 52, "0.5,0.1,nan,0.2"),
+        r"row 52, column 'y': value 'nan' is not a finite number; expected seconds for t, metres",
+    ),
+    (
+        "inf",
+        _rows(T[:60]) + "0.6,inf,0.0,0.2\n",
+        r"row 62, column 'x': value 'inf' is not a finite number",
+    ),
     ("4 rows", _rows(T[:4]), r"only 4 data rows; expected at least 5"),
-    ("time goes back", _rows(np.r_[T[:50], 0.3, T[51:]]),
-     r"row 52, column 't': time 0\.3 s does not increase \(going back, after 0\.49 s\); expected strictly increasing"),
-    ("time repeated", _rows(np.r_[T[:50], T[49], T[51:]]),
-     r"row 52, column 't': time 0\.49 s does not increase \(repeated, after 0\.49 s\)"),
-    ("9000 s gap", _rows(np.r_[T, 9000.0]),
-     r"row 202, column 't': time step 8998\.01 s differs from the median 0\.01 s; expected steps within 10x"),
-    ("near-duplicate time", _rows(np.r_[T[:50], T[49] + 1e-9, T[50:]]),
-     r"row 52, column 't': time step 1e-09 s differs from the median 0\.01 s; expected steps within 10x"),
-    ("times in ms", _rows(T * 1000.0), r"column 't': median time step 10 s; expected seconds: a step of 1e-05\.\.1 s"),
-    ("t column twice", _rows(T).replace("t,x,y,z", "t,x,y,z,t", 1),
-     r"row 1, column 't': column 't' 2 times; expected each of t, x, y, z once"),
+    (
+        "time goes back",
+        _rows(np.r_[T[:50], 0.3, T[51:]]),
+        r"row 52, column 't': time 0\.3 s does not increase \(going back, after 0\.49 s\); expected strictly increasing",
+    ),
+    (
+        "time repeated",
+        _rows(np.r_[T[:50], T[49], T[51:]]),
+        r"row 52, column 't': time 0\.49 s does not increase \(repeated, after 0\.49 s\)",
+    ),
+    (
+        "9000 s gap",
+        _rows(np.r_[T, 9000.0]),
+        r"row 202, column 't': time step 8998\.01 s differs from the median 0\.01 s; expected steps within 10x",
+    ),
+    (
+        "near-duplicate time",
+        _rows(np.r_[T[:50], T[49] + 1e-9, T[50:]]),
+        r"row 52, column 't': time step 1e-09 s differs from the median 0\.01 s; expected steps within 10x",
+    ),
+    (
+        "times in ms",
+        _rows(T * 1000.0),
+        r"column 't': median time step 10 s; expected seconds: a step of 1e-05\.\.1 s",
+    ),
+    (
+        "t column twice",
+        _rows(T).replace("t,x,y,z", "t,x,y,z,t", 1),
+        r"row 1, column 't': column 't' 2 times; expected each of t, x, y, z once",
+    ),
     ("NUL byte", _rows(T[:20]) + "\x00\x01", r"row 22: NUL byte \(binary file\?\)"),
     ("still", _rows(T, np.zeros(len(T))), r"column 'x': the path does not move"),
 ]
@@ -358,7 +565,7 @@ def test_metrics_csv_over_the_size_limit_is_refused_unread(tmp_path, capsys, mon
 
 
 def test_uneven_metrics_csv_within_the_step_ratio_still_reads(tmp_path, capsys):
-    t = np.cumsum(np.r_[0.0, np.tile([0.005, 0.015], 100)])        # steps 3x apart: resampled
+    t = np.cumsum(np.r_[0.0, np.tile([0.005, 0.015], 100)])  # steps 3x apart: resampled
     path = tmp_path / "path.csv"
     path.write_text(_rows(t))
     assert main(["metrics", "--traj", str(path)]) == 0
@@ -367,23 +574,30 @@ def test_uneven_metrics_csv_within_the_step_ratio_still_reads(tmp_path, capsys):
 
 # --------------------------------------------------------------------------- pooled fit (synthetic features)
 
+
 def _features(**odd) -> list[dict]:
     """Five SYNTHETIC trials' features, one cluster distance and one centroid distance, mm."""
-    base = [{"UAR1-UAR2": (64.0 + d, SHAPE_FLOOR_MM), "SHO-UAR": (200.0 + 4 * d, CHAIN_FLOOR_MM)}
-            for d in (0.0, 0.1, -0.1, 0.2, -0.05)]
+    base = [
+        {"UAR1-UAR2": (64.0 + d, SHAPE_FLOOR_MM), "SHO-UAR": (200.0 + 4 * d, CHAIN_FLOOR_MM)}
+        for d in (0.0, 0.1, -0.1, 0.2, -0.05)
+    ]
     for i, (name, value) in odd.items():
         base[int(i[1:])][name] = (value, base[0][name][1])
     return base
 
 
-@pytest.mark.parametrize("odd, flagged", [
-    ({}, []),
-    ({"i2": ("UAR1-UAR2", 640.0)}, [2]),        # x10
-    ({"i0": ("UAR1-UAR2", 0.064)}, [0]),        # metres read as mm
-    ({"i4": ("UAR1-UAR2", 68.0)}, []),          # within the 5 mm floor
-    ({"i3": ("SHO-UAR", 330.0)}, [3]),          # a cluster swapped along the arm
-    ({"i1": ("SHO-UAR", 240.0)}, []),           # within the 50 mm floor
-], ids=["agree", "x10", "m as mm", "shape within floor", "chain", "chain within floor"])
+@pytest.mark.parametrize(
+    "odd, flagged",
+    [
+        ({}, []),
+        ({"i2": ("UAR1-UAR2", 640.0)}, [2]),  # x10
+        ({"i0": ("UAR1-UAR2", 0.064)}, [0]),  # metres read as mm
+        ({"i4": ("UAR1-UAR2", 68.0)}, []),  # within the 5 mm floor
+        ({"i3": ("SHO-UAR", 330.0)}, [3]),  # a cluster swapped along the arm
+        ({"i1": ("SHO-UAR", 240.0)}, []),  # within the 50 mm floor
+    ],
+    ids=["agree", "x10", "m as mm", "shape within floor", "chain", "chain within floor"],
+)
 def test_pool_disagreements(odd, flagged):
     features = _features(**{k: v for k, v in odd.items()})
     assert [d.index for d in disagreements(features)] == flagged
@@ -393,21 +607,29 @@ def test_pool_disagreements(odd, flagged):
 
 # --------------------------------------------------------------------------- pooled fit (real data)
 
+
 def _scale_coordinates(text: str, factor: float) -> str:
     lines = text.splitlines()
     start = next(i for i, line in enumerate(lines) if line.strip().strip(",") == "Trajectories")
-    out = lines[:start + 5]
-    for line in lines[start + 5:]:
+    out = lines[: start + 5]
+    for line in lines[start + 5 :]:
         fields = line.split(",")
-        out.append(line if not line.strip() else
-                   ",".join(fields[:2] + [f if not f.strip() else repr(float(f) * factor) for f in fields[2:]]))
+        out.append(
+            line
+            if not line.strip()
+            else ",".join(
+                fields[:2] + [f if not f.strip() else repr(float(f) * factor) for f in fields[2:]]
+            )
+        )
     return "\n".join(out) + "\n"
 
 
 def _swap_clusters(text: str, a: str = "RUAR", b: str = "RLAR") -> str:
     lines = text.splitlines()
     start = next(i for i, line in enumerate(lines) if line.strip().strip(",") == "Trajectories")
-    lines[start + 2] = lines[start + 2].replace(f":{a}", ":@").replace(f":{b}", f":{a}").replace(":@", f":{b}")
+    lines[start + 2] = (
+        lines[start + 2].replace(f":{a}", ":@").replace(f":{b}", f":{a}").replace(":@", f":{b}")
+    )
     return "\n".join(lines) + "\n"
 
 
@@ -426,7 +648,9 @@ def _arm_copy(root: Path, source: Path, corrupt=None, drop: bool = False) -> Pat
         if path.name == BAD_TRIAL and drop:
             continue
         text = path.read_text(encoding="utf-8-sig")
-        (folder / path.name).write_text(corrupt(text) if corrupt and path.name == BAD_TRIAL else text)
+        (folder / path.name).write_text(
+            corrupt(text) if corrupt and path.name == BAD_TRIAL else text
+        )
     return root
 
 
@@ -440,20 +664,50 @@ def arm_without_bad_trial(ue_adl_root, tmp_path_factory):
 
 
 @pytest.mark.parametrize("case, corrupt", POOL_CASES, ids=[c[0] for c in POOL_CASES])
-def test_a_wrong_trial_leaves_its_arm_alone(ue_adl_root, arm_without_bad_trial, tmp_path, capsys, case, corrupt):
+def test_a_wrong_trial_leaves_its_arm_alone(
+    ue_adl_root, arm_without_bad_trial, tmp_path, capsys, case, corrupt
+):
     root = _arm_copy(tmp_path / "in", ue_adl_root / "ADL001", corrupt)
     out = tmp_path / "arm.npz"
-    assert main(["preprocess", "--source", "ue-adl", "--input", str(root), "--out", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "preprocess",
+                "--source",
+                "ue-adl",
+                "--input",
+                str(root),
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     stdout = capsys.readouterr().out
-    assert f"{len(arm_without_bad_trial)} of {len(arm_without_bad_trial) + 1} drink trials written" in stdout
+    assert (
+        f"{len(arm_without_bad_trial)} of {len(arm_without_bad_trial) + 1} drink trials written"
+        in stdout
+    )
     report = json.loads(out.with_suffix(".report.json").read_text())
     assert [Path(r["file"]).name for r in report["rejected"]] == [BAD_TRIAL]
     n = len(arm_without_bad_trial) + 1
-    assert report["pooled_fit"] == [{"participant": "ADL001", "arm": "R", "trials": n, "pooled": n - 1,
-                                     "left_out": 1, "fit": "pooled"}]
+    assert report["pooled_fit"] == [
+        {
+            "participant": "ADL001",
+            "arm": "R",
+            "trials": n,
+            "pooled": n - 1,
+            "left_out": 1,
+            "fit": "pooled",
+        }
+    ]
     line = _one_line(report["rejected"][0]["error"])
-    assert re.search(rf"{BAD_TRIAL}: left out of the pooled joint-centre fit of ADL001/R: \S+ [\d.]+ mm, the "
-                     r"median of the arm's \d trials [\d.]+ mm \(tolerance [\d.]+ mm\); expected cluster shapes", line)
+    assert re.search(
+        rf"{BAD_TRIAL}: left out of the pooled joint-centre fit of ADL001/R: \S+ [\d.]+ mm, the "
+        r"median of the arm's \d trials [\d.]+ mm \(tolerance [\d.]+ mm\); expected cluster shapes",
+        line,
+    )
     with np.load(out) as z:
         got = {Path(f).name: j for f, j in zip(z["file"], z["joints"])}
     assert set(got) == set(arm_without_bad_trial)

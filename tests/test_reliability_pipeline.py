@@ -12,7 +12,6 @@ import shutil
 
 import numpy as np
 import pytest
-
 from drinklib.cli import main
 from drinklib.errors import DataError
 from drinklib.prep import pipeline
@@ -44,11 +43,11 @@ def _first_csv(directory):
 
 def test_metamotion_batch_reports_every_bad_trial_and_keeps_the_good(synthetic_trials, tmp_path):
     root, dirs = _copy(synthetic_trials, tmp_path)
-    _first_csv(dirs[1]).write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(range(256)))           # binary
+    _first_csv(dirs[1]).write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(range(256)))  # binary
     meta = json.loads((dirs[2] / "session.json").read_text())
-    meta["trial"] = "abc"                                                              # JSON type
+    meta["trial"] = "abc"  # JSON type
     (dirs[2] / "session.json").write_text(json.dumps(meta))
-    csv = _first_csv(dirs[3])                                                          # time hole
+    csv = _first_csv(dirs[3])  # time hole
     lines = csv.read_text().splitlines()
     (csv).write_text("\n".join(lines[:120] + lines[320:]) + "\n")
     out = tmp_path / "out.npz"
@@ -65,7 +64,9 @@ def test_metamotion_batch_reports_every_bad_trial_and_keeps_the_good(synthetic_t
     assert sorted(load_dataset(out).file.tolist()) == sorted([str(dirs[0]), str(dirs[4])])
 
 
-def test_unexpected_exception_in_one_trial_is_reported_not_fatal(synthetic_trials, tmp_path, monkeypatch):
+def test_unexpected_exception_in_one_trial_is_reported_not_fatal(
+    synthetic_trials, tmp_path, monkeypatch
+):
     root, dirs = _copy(synthetic_trials[:3], tmp_path)
     real = pipeline.imu_to_joints
 
@@ -87,8 +88,21 @@ def test_cli_all_bad_batch_is_one_line_and_writes_no_npz(synthetic_trials, tmp_p
     for d in dirs:
         (d / "session.json").write_text("{not json")
     out = tmp_path / "out.npz"
-    assert main(["preprocess", "--source", "metamotion", "--input", str(root), "--out", str(out),
-                 "--no-progress"]) == 2
+    assert (
+        main(
+            [
+                "preprocess",
+                "--source",
+                "metamotion",
+                "--input",
+                str(root),
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "none of the 2 recordings could be used" in err
     assert not out.exists() and out.with_suffix(".report.json").is_file()
@@ -103,16 +117,23 @@ def test_ue_adl_batch_with_damaged_copies(ue_adl_root, tmp_path):
         shutil.copy(ue_adl_root / "ADL001" / name, participant / name)
     lines = (ue_adl_root / "ADL001" / "ADL001DR4.csv").read_text(encoding="utf-8-sig").splitlines()
     cols = lines[100].split(",")
-    cols[5] = "1e300"                       # hung the Kabsch SVD for minutes
-    (participant / "ADL001DR4.csv").write_text("\n".join(lines[:100] + [",".join(cols)] + lines[101:]) + "\n")
+    cols[5] = "1e300"  # hung the Kabsch SVD for minutes
+    (participant / "ADL001DR4.csv").write_text(
+        "\n".join(lines[:100] + [",".join(cols)] + lines[101:]) + "\n"
+    )
     i = next(k for k, line in enumerate(lines) if line.strip().strip(",") == "Trajectories")
     mm_as_m = list(lines)
-    mm_as_m[i + 4] = mm_as_m[i + 4].replace("mm", "m")    # a 274 m upper arm
+    mm_as_m[i + 4] = mm_as_m[i + 4].replace("mm", "m")  # a 274 m upper arm
     (participant / "ADL001DR5.csv").write_text("\n".join(mm_as_m) + "\n")
-    report = preprocess_directory("ue-adl", tmp_path / "ue-adl", tmp_path / "real.npz", progress=False)
+    report = preprocess_directory(
+        "ue-adl", tmp_path / "ue-adl", tmp_path / "real.npz", progress=False
+    )
     assert report["n_accepted"] == 3 and report["n_rejected"] == 2
     errors = {r["file"].rsplit("/", 1)[-1]: r["error"] for r in report["rejected"]}
-    assert "position 1e+300 m" in errors["ADL001DR4.csv"] or "position 1e+297 m" in errors["ADL001DR4.csv"]
+    assert (
+        "position 1e+300 m" in errors["ADL001DR4.csv"]
+        or "position 1e+297 m" in errors["ADL001DR4.csv"]
+    )
     assert "millimetres labelled 'm'" in errors["ADL001DR5.csv"]
     assert not any(r.get("unexpected") for r in report["rejected"])
 
@@ -122,9 +143,9 @@ def test_npz_and_report_are_one_set(synthetic_trials, tmp_path, monkeypatch):
     out = tmp_path / "out.npz"
     preprocess_directory("metamotion", root, out, progress=False)
     assert out.is_file() and out.with_suffix(".report.json").is_file()
-    for d in dirs:                                   # a rerun where nothing is usable any more
+    for d in dirs:  # a rerun where nothing is usable any more
         (d / "session.json").write_text("[]")
     with pytest.raises(DataError, match="none of the 2 recordings"):
         preprocess_directory("metamotion", root, out, progress=False)
-    assert not out.exists()                          # the old NPZ does not stay beside the new report
+    assert not out.exists()  # the old NPZ does not stay beside the new report
     assert json.loads(out.with_suffix(".report.json").read_text())["n_accepted"] == 0

@@ -11,7 +11,6 @@ import sys
 import numpy as np
 import pytest
 import torch
-
 from drinklib.prep.dataset import toy_dataset
 from drinklib.robot.export import export_trajectory
 from drinklib.robot.retarget import retarget
@@ -24,7 +23,9 @@ torch.set_num_threads(1)
 def exported(robot, tmp_path_factory):
     joints = toy_dataset(np.random.default_rng(3), 1, 2).joints.astype(float)
     result = retarget(joints[0], Scene(), robot=robot)
-    return export_trajectory(tmp_path_factory.mktemp("export"), result.trajectory, Scene(), robot=robot)
+    return export_trajectory(
+        tmp_path_factory.mktemp("export"), result.trajectory, Scene(), robot=robot
+    )
 
 
 def _play(script, csv=None):
@@ -44,13 +45,15 @@ def _craft(exported, tmp_path, change):
 def _set(row, col, value):
     def change(header, data):
         data[row][col] = value
+
     return change
 
 
 def _add(row, col, delta, rows_after=False):
     def change(header, data):
-        for r in (data[row:] if rows_after else [data[row]]):
+        for r in data[row:] if rows_after else [data[row]]:
             r[col] = repr(float(r[col]) + delta)
+
     return change
 
 
@@ -85,9 +88,18 @@ CASES = {
     "all NaN": (_all_nan, r"row 2: joint q1 is nan; expected a finite number"),
     "one inf": (_set(10, 4, "inf"), r"row 12: joint q4 is inf"),
     "not a number": (_set(10, 2, "abc"), r"row 12: not a number"),
-    "100 rad on one joint": (_add(300, 2, 100.0, rows_after=True), r"row \d+: joint q2 = \S+ rad outside the limits"),
-    "2 rad jump": (_add(300, 1, 2.0, rows_after=True), r"row 302: joint q1 too fast: speed 2\d\d\.\d+ rad/s"),
-    "acceleration only": (_accel_only, r"row 20\d: joint q3 acceleration 15\.\d+ rad/s\^2 exceeds 2\.5000"),
+    "100 rad on one joint": (
+        _add(300, 2, 100.0, rows_after=True),
+        r"row \d+: joint q2 = \S+ rad outside the limits",
+    ),
+    "2 rad jump": (
+        _add(300, 1, 2.0, rows_after=True),
+        r"row 302: joint q1 too fast: speed 2\d\d\.\d+ rad/s",
+    ),
+    "acceleration only": (
+        _accel_only,
+        r"row 20\d: joint q3 acceleration 15\.\d+ rad/s\^2 exceeds 2\.5000",
+    ),
     "time goes back": (_backwards, r"row 42: t = .* expected 0\.320000 s"),
     "uneven time": (_uneven, r"row 32: t = "),
     "short row": (lambda h, d: (d[5].pop(), None)[1], r"row 7: 6 fields; expected 7"),
@@ -114,5 +126,7 @@ def test_empty_and_missing_files_refused(exported, tmp_path):
 
 def test_player_limits_are_the_exporters(exported):
     text = exported.rtde_script.read_text()
-    assert "MAX_SPEED = 3.14159" in text and "MAX_ACCEL = 2.5" in text and "SERVO_DT = 0.008" in text
+    assert (
+        "MAX_SPEED = 3.14159" in text and "MAX_ACCEL = 2.5" in text and "SERVO_DT = 0.008" in text
+    )
     assert "JOINT_LOWER = [" in text and "JOINT_UPPER = [" in text

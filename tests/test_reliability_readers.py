@@ -18,32 +18,49 @@ from collections import Counter
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
-
 from drinklib.errors import DataError
-from drinklib.io.metamotion import metamotion_filename, read_metamotion_csv, write_metamotion_euler_csv
-from drinklib.io.metamotion_session import (SessionMetadata, find_imu_sessions, read_imu_session,
-                                            read_session_metadata, write_session_metadata)
+from drinklib.io.metamotion import (
+    metamotion_filename,
+    read_metamotion_csv,
+    write_metamotion_euler_csv,
+)
+from drinklib.io.metamotion_session import (
+    SessionMetadata,
+    find_imu_sessions,
+    read_imu_session,
+    read_session_metadata,
+    write_session_metadata,
+)
 from drinklib.io.ue_adl import find_trials, read_vicon_csv
 from drinklib.orientation import quat_to_euler_deg
 from drinklib.reconstruct.mocap import fit_cluster_frames, mocap_to_joints
+from scipy.spatial.transform import Rotation
 
 EPOCH0 = 1547548805.123
-CASE_SECONDS = 5.0  # no single malformed input may take longer than this (the 1e300 SVD hang took minutes)
+CASE_SECONDS = (
+    5.0  # no single malformed input may take longer than this (the 1e300 SVD hang took minutes)
+)
 
 
 def _euler_file(directory, name="upperarm", n=300, start=EPOCH0, epoch=None):
     t = np.arange(n) / 100.0
-    q = Rotation.from_euler("ZYX", np.column_stack([170 + 40 * np.sin(0.7 * t), 30 * np.sin(1.1 * t),
-                                                    100 * np.sin(0.5 * t)]), degrees=True).as_quat()
+    q = Rotation.from_euler(
+        "ZYX",
+        np.column_stack([170 + 40 * np.sin(0.7 * t), 30 * np.sin(1.1 * t), 100 * np.sin(0.5 * t)]),
+        degrees=True,
+    ).as_quat()
     path = directory / metamotion_filename(name, start, "C8-4B-AA-97-50-05")
     write_metamotion_euler_csv(path, start + t if epoch is None else epoch, quat_to_euler_deg(q))
     return path
 
 
 def _meta(**kw):
-    base = dict(participant="P01", hand="R", trial=3,
-                segment_lengths_m={"upperarm": 0.3, "forearm": 0.26, "hand": 0.08})
+    base = dict(
+        participant="P01",
+        hand="R",
+        trial=3,
+        segment_lengths_m={"upperarm": 0.3, "forearm": 0.26, "hand": 0.08},
+    )
     base.update(kw)
     return SessionMetadata(**base)
 
@@ -59,6 +76,7 @@ def _session_json(directory, **changes):
 
 # --------------------------------------------------------------------------- MetaMotion, named cases
 
+
 def test_binary_and_latin1_csv_named(tmp_path):
     path = _euler_file(tmp_path)
     text = path.read_text()
@@ -73,25 +91,48 @@ def test_binary_and_latin1_csv_named(tmp_path):
         read_metamotion_csv(path)
 
 
-@pytest.mark.parametrize("key, value, message", [
-    ("trial", "abc", r"column 'trial': trial is a string; expected an integer in 0..1000000"),
-    ("bottle_index", "B1", r"column 'bottle_index': bottle_index is a string"),
-    ("calibration", [1, 2], r"column 'calibration': calibration is a list"),
-    ("facing_heading_deg", "north", r"column 'facing_heading_deg': facing_heading_deg is a string"),
-    ("facing_heading_deg", float("nan"), r"facing_heading_deg is nan; expected a finite number"),
-    ("facing_heading_deg", 1e300, r"facing_heading_deg is 1e\+300"),
-    ("sensor_segments", ["upperarm"], r"column 'sensor_segments': sensor_segments is a list"),
-    ("sensor_segments", {"upperarm": "leg"}, r"sensor_segments.upperarm is 'leg'"),
-    ("hand", "right", r"column 'hand': hand is 'right'; expected one of \['R', 'L'\]"),
-    ("participant", 7, r"participant is the number 7"),
-    ("synthetic", "yes", r"synthetic is a string; expected true or false"),
-    ("segment_lengths_m", {"upperarm": 300.0, "forearm": 0.26, "hand": 0.08},
-     r"segment_lengths_m.upperarm.*between 0.1 and 0.6"),
-    ("segment_lengths_m", {"upperarm": True, "forearm": 0.26, "hand": 0.08}, r"length True"),
-    ("calibration", {"segment_directions_body": {"upperarm": [0, 0, "down"], "forearm": [0, 0, -1],
-                                                 "hand": [0, 0, -1]}}, r"upperarm is \[0, 0, 'down'\]"),
-    ("calibration", {"duration_s": -1}, r"calibration.duration_s is -1"),
-])
+@pytest.mark.parametrize(
+    "key, value, message",
+    [
+        ("trial", "abc", r"column 'trial': trial is a string; expected an integer in 0..1000000"),
+        ("bottle_index", "B1", r"column 'bottle_index': bottle_index is a string"),
+        ("calibration", [1, 2], r"column 'calibration': calibration is a list"),
+        (
+            "facing_heading_deg",
+            "north",
+            r"column 'facing_heading_deg': facing_heading_deg is a string",
+        ),
+        (
+            "facing_heading_deg",
+            float("nan"),
+            r"facing_heading_deg is nan; expected a finite number",
+        ),
+        ("facing_heading_deg", 1e300, r"facing_heading_deg is 1e\+300"),
+        ("sensor_segments", ["upperarm"], r"column 'sensor_segments': sensor_segments is a list"),
+        ("sensor_segments", {"upperarm": "leg"}, r"sensor_segments.upperarm is 'leg'"),
+        ("hand", "right", r"column 'hand': hand is 'right'; expected one of \['R', 'L'\]"),
+        ("participant", 7, r"participant is the number 7"),
+        ("synthetic", "yes", r"synthetic is a string; expected true or false"),
+        (
+            "segment_lengths_m",
+            {"upperarm": 300.0, "forearm": 0.26, "hand": 0.08},
+            r"segment_lengths_m.upperarm.*between 0.1 and 0.6",
+        ),
+        ("segment_lengths_m", {"upperarm": True, "forearm": 0.26, "hand": 0.08}, r"length True"),
+        (
+            "calibration",
+            {
+                "segment_directions_body": {
+                    "upperarm": [0, 0, "down"],
+                    "forearm": [0, 0, -1],
+                    "hand": [0, 0, -1],
+                }
+            },
+            r"upperarm is \[0, 0, 'down'\]",
+        ),
+        ("calibration", {"duration_s": -1}, r"calibration.duration_s is -1"),
+    ],
+)
 def test_session_json_wrong_types_named(tmp_path, key, value, message):
     _session_json(tmp_path, **{key: value})
     with pytest.raises(DataError, match=message):
@@ -109,8 +150,11 @@ def test_time_hole_refused_not_interpolated(tmp_path, hole_s):
     t = np.arange(400) / 100.0
     t[200:] += hole_s  # rows missing altogether (not empty cells): the drink would come out longer
     path = _euler_file(tmp_path, n=400, epoch=EPOCH0 + t)
-    with pytest.raises(DataError, match=rf"row 202, column 'epoch \(ms\)': {hole_s + 0.01:.3f} s between "
-                                        r"two samples .*rows are missing"):
+    with pytest.raises(
+        DataError,
+        match=rf"row 202, column 'epoch \(ms\)': {hole_s + 0.01:.3f} s between "
+        r"two samples .*rows are missing",
+    ):
         read_metamotion_csv(path)
 
 
@@ -124,8 +168,10 @@ def test_huge_timestamp_jump_is_quick_named_error(tmp_path):
     assert time.perf_counter() - start < CASE_SECONDS
 
 
-@pytest.mark.parametrize("cell, message", [("inf", "'inf' is not finite"), ("1e300", "not a date between"),
-                                           ("-5", "not a date between")])
+@pytest.mark.parametrize(
+    "cell, message",
+    [("inf", "'inf' is not finite"), ("1e300", "not a date between"), ("-5", "not a date between")],
+)
 def test_epoch_cell_bounded(tmp_path, cell, message):
     path = _euler_file(tmp_path)
     lines = path.read_text().splitlines()
@@ -159,6 +205,7 @@ def test_symlinked_trial_folder_is_found(tmp_path):
 
 # --------------------------------------------------------------------------- UE-ADL, named cases
 
+
 @pytest.fixture(scope="module")
 def vicon_slice(ue_adl_root, tmp_path_factory):
     """Header + first 400 frames of a real UE-ADL drinking trial, copied to a temporary folder
@@ -167,7 +214,7 @@ def vicon_slice(ue_adl_root, tmp_path_factory):
     lines = src.read_text(encoding="utf-8-sig").splitlines()
     start = next(i for i, line in enumerate(lines) if line.strip().strip(",") == "Trajectories")
     out = tmp_path_factory.mktemp("vicon") / "ADL001DR1.csv"
-    out.write_text("\n".join(lines[:start + 5 + 400]) + "\n")
+    out.write_text("\n".join(lines[: start + 5 + 400]) + "\n")
     return out
 
 
@@ -181,12 +228,16 @@ def _set_cell(path, row, field, text, out=None):
     return out
 
 
-@pytest.mark.parametrize("value, message", [("1e300", "position 1e\\+297 m"), ("inf", "position inf m"),
-                                            ("-1e30", "position -1e\\+27 m")])
+@pytest.mark.parametrize(
+    "value, message",
+    [("1e300", "position 1e\\+297 m"), ("inf", "position inf m"), ("-1e30", "position -1e\\+27 m")],
+)
 def test_vicon_huge_or_inf_cell_named_quickly(vicon_slice, tmp_path, value, message):
     bad = _set_cell(vicon_slice, 60, 5, value, tmp_path / "ADL001DR1.csv")
     start = time.perf_counter()
-    with pytest.raises(DataError, match=rf"ADL001DR1.csv: marker '\w+', row 60, frame \d+, column 'X': {message}"):
+    with pytest.raises(
+        DataError, match=rf"ADL001DR1.csv: marker '\w+', row 60, frame \d+, column 'X': {message}"
+    ):
         read_vicon_csv(bad)
     assert time.perf_counter() - start < CASE_SECONDS
 
@@ -194,10 +245,12 @@ def test_vicon_huge_or_inf_cell_named_quickly(vicon_slice, tmp_path, value, mess
 def test_vicon_absurd_rate_named(vicon_slice, tmp_path):
     lines = vicon_slice.read_text().splitlines()
     i = next(k for k, line in enumerate(lines) if line.strip().strip(",") == "Trajectories")
-    lines[i + 1] = "1e9" + lines[i + 1][len(lines[i + 1].split(",")[0]):]
+    lines[i + 1] = "1e9" + lines[i + 1][len(lines[i + 1].split(",")[0]) :]
     bad = tmp_path / "ADL001DR1.csv"
     bad.write_text("\n".join(lines) + "\n")
-    with pytest.raises(DataError, match=rf"row {i + 2}: rate '1e9'; expected a positive sampling rate in Hz"):
+    with pytest.raises(
+        DataError, match=rf"row {i + 2}: rate '1e9'; expected a positive sampling rate in Hz"
+    ):
         read_vicon_csv(bad)
 
 
@@ -207,7 +260,10 @@ def test_vicon_millimetres_labelled_metres_refused(vicon_slice, tmp_path):
     lines[i + 4] = lines[i + 4].replace("mm", "m")
     bad = tmp_path / "ADL001DR1.csv"
     bad.write_text("\n".join(lines) + "\n")
-    with pytest.raises(DataError, match=r"position .* m; expected finite metres within 10 m .*millimetres labelled 'm'"):
+    with pytest.raises(
+        DataError,
+        match=r"position .* m; expected finite metres within 10 m .*millimetres labelled 'm'",
+    ):
         read_vicon_csv(bad)
 
 
@@ -215,7 +271,10 @@ def test_reconstructed_segment_length_bounded(vicon_slice):
     trial = read_vicon_csv(vicon_slice)
     # Markers 3x farther apart (a scale error the 10 m coordinate bound cannot see at this size).
     scaled = dataclasses.replace(trial, markers={k: v * 3.0 for k, v in trial.markers.items()})
-    with pytest.raises(DataError, match=r"reconstructed upperarm length \d\.\d+ m; expected an adult upperarm of 0.1..0.6 m"):
+    with pytest.raises(
+        DataError,
+        match=r"reconstructed upperarm length \d\.\d+ m; expected an adult upperarm of 0.1..0.6 m",
+    ):
         mocap_to_joints(scaled)
 
 
@@ -238,8 +297,17 @@ def test_symlinked_participant_folder_is_read(vicon_slice, tmp_path):
 
 # --------------------------------------------------------------------------- seeded mutator
 
-MUTATIONS = ("truncate", "byte_flip", "encoding", "swap_type", "huge", "nan", "inf", "delete_line",
-             "duplicate_line")
+MUTATIONS = (
+    "truncate",
+    "byte_flip",
+    "encoding",
+    "swap_type",
+    "huge",
+    "nan",
+    "inf",
+    "delete_line",
+    "duplicate_line",
+)
 
 
 def mutate(data: bytes, kind: str, rng: np.random.Generator) -> bytes:
@@ -250,23 +318,27 @@ def mutate(data: bytes, kind: str, rng: np.random.Generator) -> bytes:
     cells = lines[row].split(",")
     col = int(rng.integers(0, len(cells)))
     if kind == "truncate":
-        return data[:int(rng.integers(0, len(data)))]
+        return data[: int(rng.integers(0, len(data)))]
     if kind == "byte_flip":
         b = bytearray(data)
         for _ in range(int(rng.integers(1, 8))):
             b[int(rng.integers(0, len(b)))] = int(rng.integers(0, 256))
         return bytes(b)
     if kind == "encoding":
-        return text.encode(("utf-16", "utf-32", "cp1252")[int(rng.integers(0, 3))], errors="replace")
+        return text.encode(
+            ("utf-16", "utf-32", "cp1252")[int(rng.integers(0, 3))], errors="replace"
+        )
     if kind == "delete_line":
         del lines[row]
     elif kind == "duplicate_line":
         lines.insert(row, lines[row])
     else:
-        cells[col] = {"swap_type": str(rng.choice(["abc", "true", "[1, 2]", "null", "{}", "0x1F"])),
-                      "huge": str(rng.choice(["1e300", "-1e308", "9" * 400])),
-                      "nan": str(rng.choice(["nan", "NaN", ""])),
-                      "inf": str(rng.choice(["inf", "-inf", "Infinity"]))}[kind]
+        cells[col] = {
+            "swap_type": str(rng.choice(["abc", "true", "[1, 2]", "null", "{}", "0x1F"])),
+            "huge": str(rng.choice(["1e300", "-1e308", "9" * 400])),
+            "nan": str(rng.choice(["nan", "NaN", ""])),
+            "inf": str(rng.choice(["inf", "-inf", "Infinity"])),
+        }[kind]
         lines[row] = ",".join(cells)
     return ("\n".join(lines) + "\n").encode("utf-8")
 
@@ -292,9 +364,14 @@ def _fuzz(tmp_path, original: bytes, name: str, read, n_per_kind: int, seed: int
 
 def _print(title, outcome: Counter):
     kinds = sorted({k for k, _ in outcome})
-    print(f"\n{title}: " + "; ".join(
-        f"{k} {outcome[(k, 'DataError')] + outcome[(k, 'accepted')]} tried "
-        f"({outcome[(k, 'DataError')]} DataError, {outcome[(k, 'accepted')]} read)" for k in kinds))
+    print(
+        f"\n{title}: "
+        + "; ".join(
+            f"{k} {outcome[(k, 'DataError')] + outcome[(k, 'accepted')]} tried "
+            f"({outcome[(k, 'DataError')]} DataError, {outcome[(k, 'accepted')]} read)"
+            for k in kinds
+        )
+    )
 
 
 def test_fuzz_metamotion_csv(tmp_path):
@@ -310,8 +387,14 @@ def test_fuzz_metamotion_csv(tmp_path):
 def test_fuzz_session_json(tmp_path):
     write_session_metadata(tmp_path, _meta())
     original = (tmp_path / "session.json").read_bytes()
-    outcome = _fuzz(tmp_path, original, "session.json", lambda p: read_session_metadata(p.parent),
-                    n_per_kind=20, seed=13)
+    outcome = _fuzz(
+        tmp_path,
+        original,
+        "session.json",
+        lambda p: read_session_metadata(p.parent),
+        n_per_kind=20,
+        seed=13,
+    )
     _print("session.json mutants", outcome)
     assert sum(outcome.values()) == 20 * len(MUTATIONS)
 
@@ -337,14 +420,16 @@ def test_fuzz_dataset_npz(tmp_path):
     """Truncated and byte-flipped dataset NPZs (zip + zlib damage) end in DataError or read."""
     from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
 
-    original = save_dataset(tmp_path / "toy.npz", **toy_dataset(np.random.default_rng(0), 1, 2).arrays()).read_bytes()
+    original = save_dataset(
+        tmp_path / "toy.npz", **toy_dataset(np.random.default_rng(0), 1, 2).arrays()
+    ).read_bytes()
     rng = np.random.default_rng(16)
     outcome = Counter()
     for kind in ("truncate", "byte_flip"):
         for _ in range(30):
             data = bytearray(original)
             if kind == "truncate":
-                data = data[:int(rng.integers(0, len(data)))]
+                data = data[: int(rng.integers(0, len(data)))]
             else:
                 for _ in range(int(rng.integers(1, 6))):
                     data[int(rng.integers(0, len(data)))] = int(rng.integers(0, 256))

@@ -26,22 +26,27 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-
-from drinklib.learn.personalise import PRIOR_FILE
 from drinklib.cli import main
 from drinklib.commands import metrics as metrics_command
 from drinklib.fileio import TERMINATION_REQUESTED, FileSet, request_termination
-from drinklib.studies import crossval as crossval_module
-from drinklib.studies.crossval import MODEL
+from drinklib.learn.personalise import PRIOR_FILE
 from drinklib.learn.run import TrainConfig
 from drinklib.learn.train import train
 from drinklib.prep.dataset import save_dataset, toy_dataset
+from drinklib.studies import crossval as crossval_module
+from drinklib.studies.crossval import MODEL
 
 torch.set_num_threads(1)
 REAL_FSYNC = os.fsync
 TINY_MODEL = {"channels": [3, 16, 8, 16, 3], "decoder_layers": 2}
-TINY = TrainConfig(model="ar-stsgcn", epochs=3, batch_size=8, patience=10,
-                   holdout_participants=("TOY004",), model_config=TINY_MODEL)
+TINY = TrainConfig(
+    model="ar-stsgcn",
+    epochs=3,
+    batch_size=8,
+    patience=10,
+    holdout_participants=("TOY004",),
+    model_config=TINY_MODEL,
+)
 RUN_SET = ("model.pt", "config.json", "log.csv", "train_config.json", "checkpoint.pt")
 
 
@@ -60,12 +65,21 @@ class DiskFullAt:
 
 def _leftovers(root: Path) -> list[str]:
     """Temporaries and staging folders (hidden ``*.tmp``) anywhere under ``root``."""
-    return sorted(p.relative_to(root).as_posix() for p in root.rglob("*") if p.name.endswith(".tmp"))
+    return sorted(
+        p.relative_to(root).as_posix() for p in root.rglob("*") if p.name.endswith(".tmp")
+    )
 
 
 def _files(root: Path) -> dict[str, bytes]:
-    return {p.relative_to(root).as_posix(): p.read_bytes()
-            for p in sorted(root.rglob("*")) if p.is_file()} if root.exists() else {}
+    return (
+        {
+            p.relative_to(root).as_posix(): p.read_bytes()
+            for p in sorted(root.rglob("*"))
+            if p.is_file()
+        }
+        if root.exists()
+        else {}
+    )
 
 
 def _writes(monkeypatch, argv) -> int:
@@ -101,8 +115,16 @@ def data(tmp_path_factory):
 @pytest.fixture(scope="module")
 def config_json(tmp_path_factory):
     path = tmp_path_factory.mktemp("cfg") / "tiny.json"
-    path.write_text(json.dumps({"model_config": TINY_MODEL, "batch_size": 8, "patience": 10,
-                                "holdout_participants": ["TOY004"]}))
+    path.write_text(
+        json.dumps(
+            {
+                "model_config": TINY_MODEL,
+                "batch_size": 8,
+                "patience": 10,
+                "holdout_participants": ["TOY004"],
+            }
+        )
+    )
     return path
 
 
@@ -112,12 +134,24 @@ def run_dir(data, tmp_path_factory):
 
 
 def _train_argv(data, config_json, out, *extra):
-    return ["train", "--data", str(data), "--out", str(out), "--config", str(config_json),
-            "--epochs", "3", "--quiet", *extra]
+    return [
+        "train",
+        "--data",
+        str(data),
+        "--out",
+        str(out),
+        "--config",
+        str(config_json),
+        "--epochs",
+        "3",
+        "--quiet",
+        *extra,
+    ]
 
 
 def test_train_disk_full_leaves_a_complete_epoch_set_that_resumes_bitwise(
-        data, config_json, tmp_path, monkeypatch, capsys):
+    data, config_json, tmp_path, monkeypatch, capsys
+):
     straight = tmp_path / "straight"
     n = _writes(monkeypatch, _train_argv(data, config_json, straight))
     # Three epoch sets, then the personalisation prior once the run is finished.
@@ -129,7 +163,7 @@ def test_train_disk_full_leaves_a_complete_epoch_set_that_resumes_bitwise(
         _disk_full_at(monkeypatch, capsys, k, _train_argv(data, config_json, out))
         assert not _leftovers(tmp_path), k
         left = _files(out)
-        epochs_done = (k - 1) // len(RUN_SET)   # complete epoch sets before the failing one
+        epochs_done = (k - 1) // len(RUN_SET)  # complete epoch sets before the failing one
         if epochs_done == 0:
             assert not left, (k, sorted(left))
             continue
@@ -148,8 +182,18 @@ def test_train_disk_full_leaves_a_complete_epoch_set_that_resumes_bitwise(
 
 def test_train_landmarks_disk_full_writes_no_partial_run(data, tmp_path, monkeypatch, capsys):
     def argv(out):
-        return ["train", "--condition", "landmarks", "--data", str(data), "--out", str(out),
-                "--epochs", "5", "--quiet"]
+        return [
+            "train",
+            "--condition",
+            "landmarks",
+            "--data",
+            str(data),
+            "--out",
+            str(out),
+            "--epochs",
+            "5",
+            "--quiet",
+        ]
 
     n = _writes(monkeypatch, argv(tmp_path / "ok"))
     run = ["config.json", "log.csv", "model.pt"]
@@ -164,13 +208,26 @@ def test_train_landmarks_disk_full_writes_no_partial_run(data, tmp_path, monkeyp
 
 def test_evaluate_json_and_figures_are_one_set(run_dir, data, tmp_path, monkeypatch, capsys):
     def argv(root):
-        return ["evaluate", "--run", str(run_dir), "--data", str(data),
-                "--json", str(root / "eval.json"), "--figures", str(root / "figures")]
+        return [
+            "evaluate",
+            "--run",
+            str(run_dir),
+            "--data",
+            str(data),
+            "--json",
+            str(root / "eval.json"),
+            "--figures",
+            str(root / "figures"),
+        ]
 
     n = _writes(monkeypatch, argv(tmp_path / "ok"))
-    assert sorted(_files(tmp_path / "ok")) == ["eval.json", "figures/results.csv",
-                                              "figures/results.md", "figures/trajectories.png"]
-    for k in (1, n):   # the first figure, the JSON after every figure
+    assert sorted(_files(tmp_path / "ok")) == [
+        "eval.json",
+        "figures/results.csv",
+        "figures/results.md",
+        "figures/trajectories.png",
+    ]
+    for k in (1, n):  # the first figure, the JSON after every figure
         root = tmp_path / f"k{k}"
         _disk_full_at(monkeypatch, capsys, k, argv(root))
         assert not _files(root) and not _leftovers(tmp_path), (k, sorted(_files(root)))
@@ -183,8 +240,17 @@ def test_evaluate_json_and_figures_are_one_set(run_dir, data, tmp_path, monkeypa
 def test_evaluate_failed_rename_leaves_no_mixed_set(run_dir, data, tmp_path, monkeypatch, capsys):
     """A fault while the set is renamed into place (after every write succeeded) leaves neither
     the old nor a half-new set."""
-    argv = ["evaluate", "--run", str(run_dir), "--data", str(data),
-            "--json", str(tmp_path / "eval.json"), "--figures", str(tmp_path / "figures")]
+    argv = [
+        "evaluate",
+        "--run",
+        str(run_dir),
+        "--data",
+        str(data),
+        "--json",
+        str(tmp_path / "eval.json"),
+        "--figures",
+        str(tmp_path / "figures"),
+    ]
     assert main(argv) == 0
     real_replace = os.replace
 
@@ -216,10 +282,19 @@ def test_crossval_disk_full_writes_no_table_without_its_json(tmp_path, monkeypat
     ds = toy_dataset(np.random.default_rng(2), n_participants=4, trials_per_participant=3)
     data = save_dataset(tmp_path / "toy.npz", **ds.arrays())
     # The CLI's crossval with one tiny learned method (the default methods train for minutes).
-    tiny = {MODEL: TrainConfig(model="stsgcn-oneshot", epochs=1, batch_size=8,
-                               model_config={"channels": (3, 8, 4, 8, 3), "decoder_layers": 2})}
-    monkeypatch.setattr("drinklib.commands.crossval.crossval",
-                        functools.partial(crossval_module.crossval, methods=tiny))
+    tiny = {
+        MODEL: TrainConfig(
+            model="stsgcn-oneshot",
+            epochs=1,
+            batch_size=8,
+            model_config={"channels": (3, 8, 4, 8, 3), "decoder_layers": 2},
+        )
+    }
+    monkeypatch.setattr(
+        "drinklib.commands.crossval.crossval",
+        functools.partial(crossval_module.crossval, methods=tiny),
+    )
+
     def argv(out):
         return ["crossval", "--data", str(data), "--out", str(out), "--folds", "2", "--seeds", "1"]
 
@@ -229,13 +304,18 @@ def test_crossval_disk_full_writes_no_table_without_its_json(tmp_path, monkeypat
     out = tmp_path / "full"
     _disk_full_at(monkeypatch, capsys, n, argv(out))
     left = _files(out)
-    assert "crossval.json" not in left and "crossval.md" not in left and \
-        not _leftovers(tmp_path), sorted(left)
+    assert "crossval.json" not in left and "crossval.md" not in left and not _leftovers(tmp_path), (
+        sorted(left)
+    )
 
 
 def test_headroom_disk_full_writes_no_table_without_its_json(tmp_path, monkeypatch, capsys):
-    data = save_dataset(tmp_path / "toy.npz", **toy_dataset(
-        np.random.default_rng(3), n_participants=4, trials_per_participant=3).arrays())
+    data = save_dataset(
+        tmp_path / "toy.npz",
+        **toy_dataset(
+            np.random.default_rng(3), n_participants=4, trials_per_participant=3
+        ).arrays(),
+    )
 
     def argv(out):
         return ["headroom", "--data", str(data), "--out", str(out), "--sizes", "2", "--draws", "1"]
@@ -249,8 +329,17 @@ def test_headroom_disk_full_writes_no_table_without_its_json(tmp_path, monkeypat
 
 
 def _synth_argv(out, bottles=1, demos=2):
-    return ["synth", "--out", str(out), "--participants", "1", "--bottles", str(bottles),
-            "--demos", str(demos)]
+    return [
+        "synth",
+        "--out",
+        str(out),
+        "--participants",
+        "1",
+        "--bottles",
+        str(bottles),
+        "--demos",
+        str(demos),
+    ]
 
 
 def test_synth_disk_full_writes_no_partial_protocol(tmp_path, monkeypatch, capsys):
@@ -268,8 +357,10 @@ def test_synth_disk_full_writes_no_partial_protocol(tmp_path, monkeypatch, capsy
 
 def test_metrics_disk_full_writes_nothing(tmp_path, monkeypatch, capsys):
     t = np.arange(200) / 100.0
-    (tmp_path / "path.csv").write_text("t,x,y,z\n" + "".join(
-        f"{a:.2f},{0.1 * np.sin(a)},{0.05 * a},0.3\n" for a in t))
+    (tmp_path / "path.csv").write_text(
+        "t,x,y,z\n" + "".join(f"{a:.2f},{0.1 * np.sin(a)},{0.05 * a},0.3\n" for a in t)
+    )
+
     def argv(out):
         return ["metrics", "--traj", str(tmp_path / "path.csv"), "--json", str(out)]
 
@@ -284,26 +375,38 @@ def test_synth_terminated_midway_leaves_nothing(tmp_path):
     env = os.environ | {"OMP_NUM_THREADS": "1"}
     # A shell starts a command with no signal blocked; a test process may have blocked SIGTERM
     # in this thread (the child inherits the mask), so unblock it as a shell's child has it.
-    proc = subprocess.Popen([sys.executable, "-m", "drinklib.cli",
-                             *_synth_argv(out, bottles=6, demos=40)],
-                            stderr=subprocess.PIPE, text=True, env=env,
-                            preexec_fn=lambda: signal.pthread_sigmask(signal.SIG_UNBLOCK,
-                                                                      {signal.SIGTERM}))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "drinklib.cli", *_synth_argv(out, bottles=6, demos=40)],
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        preexec_fn=lambda: signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM}),
+    )
     deadline = time.monotonic() + 60
     # wait until trials are being written into the staging folder, then terminate
-    while time.monotonic() < deadline and proc.poll() is None and \
-            not any(p.suffix == ".csv" for p in out.glob(".staged.*.tmp/**/*")):
+    while (
+        time.monotonic() < deadline
+        and proc.poll() is None
+        and not any(p.suffix == ".csv" for p in out.glob(".staged.*.tmp/**/*"))
+    ):
         time.sleep(0.05)
     staged = len(list(out.glob(".staged.*.tmp/**/*.csv")))
     assert proc.poll() is None, "synth finished before it could be terminated"
     # The child's blocked / ignored / caught signal masks, for the message if it ignores the kill.
     status = Path(f"/proc/{proc.pid}/status")
-    masks = [line for line in status.read_text().splitlines() if line.startswith("Sig")] \
-        if status.exists() else []
+    masks = (
+        [line for line in status.read_text().splitlines() if line.startswith("Sig")]
+        if status.exists()
+        else []
+    )
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, \
-        (proc.returncode, staged, err, masks)
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, (
+        proc.returncode,
+        staged,
+        err,
+        masks,
+    )
     assert not out.exists() and not _leftovers(tmp_path), sorted(_files(tmp_path))
 
 
@@ -312,7 +415,7 @@ def test_failed_commit_removes_the_folders_it_created(tmp_path, monkeypatch):
 
     def replace(src, dst):
         if Path(dst).name == "b.csv":
-            raise KeyboardInterrupt   # e.g. SIGTERM while the set is being moved into place
+            raise KeyboardInterrupt  # e.g. SIGTERM while the set is being moved into place
         return real_replace(src, dst)
 
     files = FileSet()
@@ -346,7 +449,7 @@ def test_a_swallowed_interrupt_still_ends_as_interrupted(tmp_path, monkeypatch, 
     real_metrics = metrics_command.trajectory_metrics
 
     def swallowing_metrics(*args, **kwargs):
-        request_termination()   # as the handler would, with its exception lost on the way
+        request_termination()  # as the handler would, with its exception lost on the way
         return real_metrics(*args, **kwargs)
 
     monkeypatch.setattr(metrics_command, "trajectory_metrics", swallowing_metrics)

@@ -15,7 +15,6 @@ import shutil
 import numpy as np
 import pytest
 import torch
-
 from drinklib.cli import main
 from drinklib.errors import DataError
 from drinklib.fileio import read_json
@@ -45,8 +44,11 @@ def test_read_json_refuses(tmp_path, name, content, words):
     else:
         path.write_bytes(content if isinstance(content, bytes) else content.encode())
     with pytest.raises(DataError) as err:
-        read_json(path, what="a test object", max_bytes=1000 if name in ("endless", "large")
-                  else 1_000_000)
+        read_json(
+            path,
+            what="a test object",
+            max_bytes=1000 if name in ("endless", "large") else 1_000_000,
+        )
     assert str(err.value).startswith(str(path)) and words in str(err.value)
     assert "expected a test object" in str(err.value)
 
@@ -77,7 +79,7 @@ TRAIN_CASES = [  # (id, TrainConfig keys, the key the message names, words of wh
     ("threads-0", {"threads": 0}, "threads", ">= 1"),
     ("epochs-0", {"epochs": 0}, "epochs", ">= 1"),
     ("epochs-negative", {"epochs": -3}, "epochs", ">= 1"),
-    ("epochs-1e12", {"epochs": 10 ** 12}, "epochs", "<= 100000"),
+    ("epochs-1e12", {"epochs": 10**12}, "epochs", "<= 100000"),
     ("epochs-bool", {"epochs": True}, "epochs", "an integer"),
     ("patience-negative", {"patience": -1}, "patience", ">= 0"),
     ("val-fraction-nan", {"val_fraction": NAN}, "val_fraction", "> 0 and < 1"),
@@ -97,30 +99,67 @@ TRAIN_CASES = [  # (id, TrainConfig keys, the key the message names, words of wh
     ("device-unknown", {"device": "gpu0"}, "device", "a torch device"),
     ("model-unknown", {"model": "gpt"}, "model", "one of ar-stsgcn"),
     ("holdout-not-strings", {"holdout_participants": [1, 2]}, "holdout_participants", "a string"),
-    ("model-config-unknown-key", {"model_config": {"chanels": [3, 3]}}, "model_config.chanels",
-     "model_config keys"),
-    ("model-config-zero-channels", {"model_config": {"channels": [3, 0, 3]}},
-     "model_config.channels", ">= 1"),
-    ("model-config-channels-not-3", {"model_config": {"channels": [4, 8, 3]}},
-     "model_config.channels", "first and last 3"),
-    ("model-config-dropout-2", {"model_config": {"encoder_dropout": 2}},
-     "model_config.encoder_dropout", "< 1"),
-    ("model-config-dropout-nan", {"model_config": {"decoder_dropout": NAN}},
-     "model_config.decoder_dropout", "finite"),
-    ("model-config-output-frames-10", {"model_config": {"output_frames": 10}},
-     "model_config.output_frames", "= 120"),
-    ("model-config-input-frames", {"model_config": {"input_frames": 20}},
-     "model_config.input_frames", "30 (the data contract)"),
-    ("model-config-texture-2", {"model_config": {"texture": 2.0}}, "model_config.texture",
-     ">= 0 and <= 1"),
+    (
+        "model-config-unknown-key",
+        {"model_config": {"chanels": [3, 3]}},
+        "model_config.chanels",
+        "model_config keys",
+    ),
+    (
+        "model-config-zero-channels",
+        {"model_config": {"channels": [3, 0, 3]}},
+        "model_config.channels",
+        ">= 1",
+    ),
+    (
+        "model-config-channels-not-3",
+        {"model_config": {"channels": [4, 8, 3]}},
+        "model_config.channels",
+        "first and last 3",
+    ),
+    (
+        "model-config-dropout-2",
+        {"model_config": {"encoder_dropout": 2}},
+        "model_config.encoder_dropout",
+        "< 1",
+    ),
+    (
+        "model-config-dropout-nan",
+        {"model_config": {"decoder_dropout": NAN}},
+        "model_config.decoder_dropout",
+        "finite",
+    ),
+    (
+        "model-config-output-frames-10",
+        {"model_config": {"output_frames": 10}},
+        "model_config.output_frames",
+        "= 120",
+    ),
+    (
+        "model-config-input-frames",
+        {"model_config": {"input_frames": 20}},
+        "model_config.input_frames",
+        "30 (the data contract)",
+    ),
+    (
+        "model-config-texture-2",
+        {"model_config": {"texture": 2.0}},
+        "model_config.texture",
+        ">= 0 and <= 1",
+    ),
     ("model-config-not-object", {"model_config": [1]}, "model_config", "JSON object"),
-    ("model-config-even-kernel", {"model_config": {"decoder_kernel": 4}},
-     "model_config.decoder_kernel", "odd"),
+    (
+        "model-config-even-kernel",
+        {"model_config": {"decoder_kernel": 4}},
+        "model_config.decoder_kernel",
+        "odd",
+    ),
 ]
 
 
-@pytest.mark.parametrize("values,key,expected", [c[1:] for c in TRAIN_CASES],
-                         ids=[c[0] for c in TRAIN_CASES])
+@pytest.mark.parametrize(
+    "values,key,expected", [c[1:] for c in TRAIN_CASES], ids=[c[0] for c in TRAIN_CASES]
+)
 def test_train_config_refuses(values, key, expected):
     with pytest.raises(SettingError) as err:
         TrainConfig.from_dict(values)
@@ -142,8 +181,9 @@ LANDMARK_CASES = [
 ]
 
 
-@pytest.mark.parametrize("values,key,expected", [c[1:] for c in LANDMARK_CASES],
-                         ids=[c[0] for c in LANDMARK_CASES])
+@pytest.mark.parametrize(
+    "values,key,expected", [c[1:] for c in LANDMARK_CASES], ids=[c[0] for c in LANDMARK_CASES]
+)
 def test_landmark_config_refuses(values, key, expected):
     with pytest.raises(SettingError) as err:
         LandmarkConfig.from_dict(values)
@@ -156,16 +196,20 @@ def test_model_override_is_typed_and_reads_old_dicts():
     assert dict(cfg.model_config) == {"channels": (3, 8, 3), "norm": "batch"}
     assert cfg.to_dict()["model_config"] == {"channels": [3, 8, 3], "norm": "batch"}
     assert (cfg.model_config | {"decoder_layers": 2})["decoder_layers"] == 2
-    assert TrainConfig.from_dict(cfg.to_dict()) == cfg          # round trip
+    assert TrainConfig.from_dict(cfg.to_dict()) == cfg  # round trip
     from dataclasses import fields
+
     from drinklib.learn.model import ModelConfig
     from drinklib.learn.settings import OVERRIDE_EXCLUDED
+
     assert [f.name for f in fields(ModelOverride)] == [
-        f.name for f in fields(ModelConfig) if f.name not in OVERRIDE_EXCLUDED]
+        f.name for f in fields(ModelConfig) if f.name not in OVERRIDE_EXCLUDED
+    ]
 
 
 def test_device_not_available_is_refused_naming_what_is():
     from drinklib.learn.settings import check_device
+
     with pytest.raises(SettingError) as err:
         check_device("cuda:99")
     assert "cuda:99 requested" in str(err.value) and "cpu" in err.value.expected
@@ -176,6 +220,7 @@ def test_device_not_available_is_refused_naming_what_is():
 
 # --- the same through the CLI: --config JSON and options; exit 2, one line, nothing written -----
 
+
 @pytest.fixture(scope="module")
 def toy(tmp_path_factory):
     """SYNTHETIC toy datasets: 4 participants x 3 trials, and its first 1 and 2 trials."""
@@ -184,7 +229,7 @@ def toy(tmp_path_factory):
     paths = {"toy": save_dataset(tmp / "toy.npz", **ds.arrays())}
     for n, name in ((1, "one"), (2, "two")):
         paths[name] = save_dataset(tmp / f"{name}.npz", **ds.subset(np.arange(n)).arrays())
-    mm = ds.arrays() | {"joints": ds.joints * 1000.0}           # millimetres stored as metres
+    mm = ds.arrays() | {"joints": ds.joints * 1000.0}  # millimetres stored as metres
     paths["mm"] = save_dataset(tmp / "mm.npz", **mm)
     return paths
 
@@ -212,46 +257,71 @@ CONFIG_FILE_CASES = [  # (id, --config text, words the one line must hold)
     ("device-unknown", '{"device": "tpu"}', "key 'device' is \"tpu\""),
     ("device-unavailable", '{"device": "cuda:99"}', "cuda:99 requested but"),
     ("unknown-key", '{"learning_rate": 0.1}', "unknown key 'learning_rate'"),
-    ("model-config-unknown", '{"model_config": {"layers": 2}}',
-     "unknown key 'model_config.layers'"),
-    ("model-config-channels-0", '{"model_config": {"channels": [3, 0, 3]}}',
-     "key 'model_config.channels' is [3, 0, 3]"),
-    ("model-config-dropout-2", '{"model_config": {"encoder_dropout": 2}}',
-     "key 'model_config.encoder_dropout' is 2"),
-    ("model-config-output-frames-10", '{"model_config": {"output_frames": 10}}',
-     "key 'model_config.output_frames' is 10"),
+    (
+        "model-config-unknown",
+        '{"model_config": {"layers": 2}}',
+        "unknown key 'model_config.layers'",
+    ),
+    (
+        "model-config-channels-0",
+        '{"model_config": {"channels": [3, 0, 3]}}',
+        "key 'model_config.channels' is [3, 0, 3]",
+    ),
+    (
+        "model-config-dropout-2",
+        '{"model_config": {"encoder_dropout": 2}}',
+        "key 'model_config.encoder_dropout' is 2",
+    ),
+    (
+        "model-config-output-frames-10",
+        '{"model_config": {"output_frames": 10}}',
+        "key 'model_config.output_frames' is 10",
+    ),
     ("deep", '{"a":' * 50 + "1" + "}" * 50, "nested 50 levels deep"),
     ("not-object", "[1, 2]", "holds [1, 2] (list)"),
 ]
 
 
-@pytest.mark.parametrize("text,words", [c[1:] for c in CONFIG_FILE_CASES],
-                         ids=[c[0] for c in CONFIG_FILE_CASES])
+@pytest.mark.parametrize(
+    "text,words", [c[1:] for c in CONFIG_FILE_CASES], ids=[c[0] for c in CONFIG_FILE_CASES]
+)
 def test_train_config_file_refused(toy, tmp_path, capsys, text, words):
     (tmp_path / "c.json").write_text(text)
     out = tmp_path / "run"
-    code, err = _cli(["train", "--data", toy["toy"], "--out", out, "--config", tmp_path / "c.json",
-                      "--quiet"], capsys)
+    code, err = _cli(
+        ["train", "--data", toy["toy"], "--out", out, "--config", tmp_path / "c.json", "--quiet"],
+        capsys,
+    )
     assert code == 2 and len(err.splitlines()) == 1, err
     assert f"{tmp_path / 'c.json'}: " in err and words in err, err
     assert not out.exists()
 
 
 OPTION_CASES = [  # (id, options, words)
-    ("epochs-1e12", ["--epochs", "1000000000000"], "option --epochs 1000000000000; expected an "
-     "integer >= 1 and <= 100000"),
+    (
+        "epochs-1e12",
+        ["--epochs", "1000000000000"],
+        "option --epochs 1000000000000; expected an integer >= 1 and <= 100000",
+    ),
     ("device-unavailable", ["--device", "cuda:99"], "command line: cuda:99 requested but"),
     ("one-trial", ["--data-name", "one"], "1 trial(s) outside the held-out ones: too few"),
     ("two-trials", ["--data-name", "two"], "2 trial(s) outside the held-out ones: too few"),
-    ("two-trials-landmarks", ["--data-name", "two", "--condition", "landmarks"],
-     "2 trial(s) outside the held-out ones"),
-    ("landmarks-epochs-1e12", ["--condition", "landmarks", "--epochs", "1000000000000"],
-     "command line: key 'epochs' is 1000000000000"),
+    (
+        "two-trials-landmarks",
+        ["--data-name", "two", "--condition", "landmarks"],
+        "2 trial(s) outside the held-out ones",
+    ),
+    (
+        "landmarks-epochs-1e12",
+        ["--condition", "landmarks", "--epochs", "1000000000000"],
+        "command line: key 'epochs' is 1000000000000",
+    ),
 ]
 
 
-@pytest.mark.parametrize("options,words", [c[1:] for c in OPTION_CASES],
-                         ids=[c[0] for c in OPTION_CASES])
+@pytest.mark.parametrize(
+    "options,words", [c[1:] for c in OPTION_CASES], ids=[c[0] for c in OPTION_CASES]
+)
 def test_train_options_refused(toy, tmp_path, capsys, options, words):
     data = toy["toy"]
     if options[0] == "--data-name":
@@ -264,11 +334,14 @@ def test_train_options_refused(toy, tmp_path, capsys, options, words):
 
 
 def test_diverging_training_exits_2_and_writes_no_run(toy, tmp_path, capsys):
-    (tmp_path / "c.json").write_text(json.dumps({"model_config": TINY, "epochs": 3, "lr": 10,
-                                                 "batch_size": 4}))
+    (tmp_path / "c.json").write_text(
+        json.dumps({"model_config": TINY, "epochs": 3, "lr": 10, "batch_size": 4})
+    )
     out = tmp_path / "run"
-    code, err = _cli(["train", "--data", toy["toy"], "--out", out, "--config", tmp_path / "c.json",
-                      "--quiet"], capsys)
+    code, err = _cli(
+        ["train", "--data", toy["toy"], "--out", out, "--config", tmp_path / "c.json", "--quiet"],
+        capsys,
+    )
     assert code == 2 and len(err.splitlines()) == 1, err
     assert "training diverged at epoch" in err and "no run written" in err, err
     assert not out.exists()
@@ -276,17 +349,25 @@ def test_diverging_training_exits_2_and_writes_no_run(toy, tmp_path, capsys):
 
 # --- run directories edited by hand, and generation -----------------------------------------
 
+
 @pytest.fixture(scope="module")
 def runs(toy, tmp_path_factory):
     """One tiny reach run (one-shot STS-GCN with the k-NN template) and one landmarks run, on the
     SYNTHETIC toy data."""
     from drinklib.learn.landmark_train import train_landmarks
     from drinklib.learn.train import train
+
     tmp = tmp_path_factory.mktemp("runs")
     from drinklib.learn.run import DEFAULT_MODEL_CONFIG
-    reach = train(TrainConfig(epochs=1, batch_size=8,
-                              model_config=TINY | DEFAULT_MODEL_CONFIG["stsgcn-oneshot"]),
-                  toy["toy"], tmp / "reach", progress=False)
+
+    reach = train(
+        TrainConfig(
+            epochs=1, batch_size=8, model_config=TINY | DEFAULT_MODEL_CONFIG["stsgcn-oneshot"]
+        ),
+        toy["toy"],
+        tmp / "reach",
+        progress=False,
+    )
     landmarks = train_landmarks(LandmarkConfig(epochs=3, patience=3), toy["toy"], tmp / "landmarks")
     return {"reach": reach, "landmarks": landmarks}
 
@@ -312,62 +393,128 @@ def _set(path, value):
         for k in parents:
             obj = obj[k]
         obj[last] = value
+
     return edit
 
 
 RUN_CASES = [  # (id, run, edit of config.json / model.pt, words the one line holds)
-    ("template-k-0", "reach", _set("model_config/template_k", 0),
-     "key 'model_config.template_k' is 0"),
-    ("channels-string", "reach", _set("model_config/channels", "3,8,3"),
-     "key 'model_config.channels'"),
-    ("channels-0", "reach", _set("model_config/channels", [3, 0, 4, 8, 3]),
-     "model_config.channels"),
+    (
+        "template-k-0",
+        "reach",
+        _set("model_config/template_k", 0),
+        "key 'model_config.template_k' is 0",
+    ),
+    (
+        "channels-string",
+        "reach",
+        _set("model_config/channels", "3,8,3"),
+        "key 'model_config.channels'",
+    ),
+    (
+        "channels-0",
+        "reach",
+        _set("model_config/channels", [3, 0, 4, 8, 3]),
+        "model_config.channels",
+    ),
     ("lr-string", "reach", _set("train_config/lr", "fast"), "key 'train_config.lr' is \"fast\""),
     ("epochs-0", "reach", _set("train_config/epochs", 0), "key 'train_config.epochs' is 0"),
-    ("unknown-train-key", "reach", _set("train_config/learning_rate", 1), "unknown key "
-     "'train_config.learning_rate'"),
+    (
+        "unknown-train-key",
+        "reach",
+        _set("train_config/learning_rate", 1),
+        "unknown key 'train_config.learning_rate'",
+    ),
     ("unknown-top-key", "reach", _set("extra", 1), "unknown key 'extra'"),
     ("scale-0", "reach", _set("normalisation/scale_m", 0), "key 'normalisation.scale_m' is 0"),
     ("scale-negative", "reach", _set("normalisation/scale_m", -0.3), "normalisation.scale_m"),
-    ("scale-nan", "reach", _set("normalisation/scale_m", NAN),
-     "key 'normalisation.scale_m' is NaN"),
+    (
+        "scale-nan",
+        "reach",
+        _set("normalisation/scale_m", NAN),
+        "key 'normalisation.scale_m' is NaN",
+    ),
     ("scale-1e300", "reach", _set("normalisation/scale_m", 1e300), "normalisation.scale_m"),
     ("scale-string", "reach", _set("normalisation/scale_m", "0.3"), "normalisation.scale_m"),
     ("velocity-nan", "reach", _set("objective/velocity", NAN), "key 'objective.velocity' is NaN"),
     ("n-trials-string", "reach", _set("data/n_trials", "12"), "key 'data.n_trials'"),
-    ("index-out-of-range", "reach", _set("training_trials/index", [0, 99]),
-     "training_trials.index"),
+    (
+        "index-out-of-range",
+        "reach",
+        _set("training_trials/index", [0, 99]),
+        "training_trials.index",
+    ),
     ("best-val-nan", "reach", _set("best_val_mm", NAN), "key 'best_val_mm' is NaN"),
     ("finished-string", "reach", _set("finished", "yes"), "key 'finished'"),
-    ("output-frames-10", "reach", _set("model_config/output_frames", 10),
-     "model_config.output_frames"),
+    (
+        "output-frames-10",
+        "reach",
+        _set("model_config/output_frames", 10),
+        "model_config.output_frames",
+    ),
     ("model-name-mismatch", "reach", _set("model_config/name", "simlpe"), "model_config.name"),
-    ("duration-intercept-nan", "landmarks", _set("durations/intercept", [NAN, 0.5]),
-     "key 'durations.intercept' is [NaN, 0.5]"),
-    ("duration-intercept-zero-time", "landmarks", _set("durations/intercept", [-1e300, 0.5]),
-     "durations.intercept"),
+    (
+        "duration-intercept-nan",
+        "landmarks",
+        _set("durations/intercept", [NAN, 0.5]),
+        "key 'durations.intercept' is [NaN, 0.5]",
+    ),
+    (
+        "duration-intercept-zero-time",
+        "landmarks",
+        _set("durations/intercept", [-1e300, 0.5]),
+        "durations.intercept",
+    ),
     ("duration-sd-0", "landmarks", _set("durations/sd", [0.0] * 12), "durations.sd"),
-    ("landmark-epochs-string", "landmarks", _set("landmark_config/epochs", "400"),
-     "key 'landmark_config.epochs'"),
-    ("landmark-texture-nan", "landmarks", _set("landmark_config/texture", NAN),
-     "key 'landmark_config.texture' is NaN"),
-    ("profile-nan", "landmarks", _set("profiles/population/mouth", [NAN, 0, 0]),
-     "key 'profiles.population.mouth'"),
+    (
+        "landmark-epochs-string",
+        "landmarks",
+        _set("landmark_config/epochs", "400"),
+        "key 'landmark_config.epochs'",
+    ),
+    (
+        "landmark-texture-nan",
+        "landmarks",
+        _set("landmark_config/texture", NAN),
+        "key 'landmark_config.texture' is NaN",
+    ),
+    (
+        "profile-nan",
+        "landmarks",
+        _set("profiles/population/mouth", [NAN, 0, 0]),
+        "key 'profiles.population.mouth'",
+    ),
     ("weights-nan", "reach", ("model.pt", "scale", lambda t: t * NAN), "model.pt: key 'scale'"),
-    ("weights-inf", "reach", ("model.pt", "bank_drink", lambda t: t + INF), "key 'bank_drink' "
-     "holds non-finite"),
+    (
+        "weights-inf",
+        "reach",
+        ("model.pt", "bank_drink", lambda t: t + INF),
+        "key 'bank_drink' holds non-finite",
+    ),
     ("scale-buffer-0", "reach", ("model.pt", "scale", lambda t: t * 0), "key 'scale' is 0"),
-    ("scale-buffer-1e300", "reach", ("model.pt", "scale", lambda t: t * 0 + 3e38),
-     "key 'scale' is 3e+38"),
-    ("landmark-mean-nan", "landmarks", ("model.pt", "mean", lambda t: t * NAN), "key 'mean' holds "
-     "non-finite"),
-    ("landmark-weights-wrong-shape", "landmarks", ("model.pt", "feat_mu", lambda t: t[:3]),
-     "weights do not fit"),
+    (
+        "scale-buffer-1e300",
+        "reach",
+        ("model.pt", "scale", lambda t: t * 0 + 3e38),
+        "key 'scale' is 3e+38",
+    ),
+    (
+        "landmark-mean-nan",
+        "landmarks",
+        ("model.pt", "mean", lambda t: t * NAN),
+        "key 'mean' holds non-finite",
+    ),
+    (
+        "landmark-weights-wrong-shape",
+        "landmarks",
+        ("model.pt", "feat_mu", lambda t: t[:3]),
+        "weights do not fit",
+    ),
 ]
 
 
-@pytest.mark.parametrize("which,edit,words", [c[1:] for c in RUN_CASES],
-                         ids=[c[0] for c in RUN_CASES])
+@pytest.mark.parametrize(
+    "which,edit,words", [c[1:] for c in RUN_CASES], ids=[c[0] for c in RUN_CASES]
+)
 def test_edited_run_directory_refused(toy, runs, tmp_path, capsys, which, edit, words):
     run_dir = tmp_path / "run"
     shutil.copytree(runs[which], run_dir)
@@ -388,16 +535,18 @@ def test_deeply_nested_run_config_refused(toy, runs, tmp_path, capsys):
     run_dir = tmp_path / "run"
     shutil.copytree(runs["reach"], run_dir)
     (run_dir / "config.json").write_text('{"a": ' * 100_000 + "1" + "}" * 100_000)
-    code, err = _cli(["generate", "--run", run_dir, "--data", toy["toy"], "--out",
-                      tmp_path / "GEN.npz"], capsys)
+    code, err = _cli(
+        ["generate", "--run", run_dir, "--data", toy["toy"], "--out", tmp_path / "GEN.npz"], capsys
+    )
     assert code == 2 and "config.json: JSON nested 100000 levels deep" in err, err
 
 
 def test_untouched_runs_generate(toy, runs, tmp_path, capsys):
     for which in ("reach", "landmarks"):
         out = tmp_path / f"{which}.npz"
-        code, err = _cli(["generate", "--run", runs[which], "--data", toy["toy"], "--out", out],
-                         capsys)
+        code, err = _cli(
+            ["generate", "--run", runs[which], "--data", toy["toy"], "--out", out], capsys
+        )
         assert code == 0, err
         assert np.isfinite(np.load(out)["joints"]).all()
 
@@ -407,12 +556,14 @@ def test_non_finite_output_refused_with_the_trial_id(toy, runs, tmp_path, monkey
     are refused before GEN.npz is written, naming the trial."""
     from drinklib.learn import generate as gen
     from drinklib.learn.run import TrainedRun
+
     real = TrainedRun.generate
 
     def poisoned(self, reach, texture=None):
         out = real(self, reach, texture)
         out[2, 5, 1, 0] = np.nan
         return out
+
     monkeypatch.setattr(TrainedRun, "generate", poisoned)
     out = tmp_path / "GEN.npz"
     with pytest.raises(DataError) as err:
@@ -424,8 +575,9 @@ def test_non_finite_output_refused_with_the_trial_id(toy, runs, tmp_path, monkey
 
 def test_millimetre_dataset_refused(toy, runs, tmp_path, capsys):
     out = tmp_path / "GEN.npz"
-    code, err = _cli(["generate", "--run", runs["reach"], "--data", toy["mm"], "--out", out],
-                     capsys)
+    code, err = _cli(
+        ["generate", "--run", runs["reach"], "--data", toy["mm"], "--out", out], capsys
+    )
     assert code == 2 and f"{toy['mm']}: column 'joints': trial " in err, err
     assert "upperarm length" in err and "joints in metres" in err and not out.exists()
 
@@ -441,8 +593,9 @@ ONE_MOTION_CASES = [  # (id, options (None: the population's own), words)
 ]
 
 
-@pytest.mark.parametrize("options,words", [c[1:] for c in ONE_MOTION_CASES],
-                         ids=[c[0] for c in ONE_MOTION_CASES])
+@pytest.mark.parametrize(
+    "options,words", [c[1:] for c in ONE_MOTION_CASES], ids=[c[0] for c in ONE_MOTION_CASES]
+)
 def test_one_motion_refused(runs, tmp_path, capsys, options, words):
     p = _profile(runs["landmarks"])
     given = {"--bottle": p["grasp"], "--mouth": p["mouth"]}
@@ -450,8 +603,9 @@ def test_one_motion_refused(runs, tmp_path, capsys, options, words):
     for flag in ("--bottle", "--mouth"):
         args += [flag, *map(str, given[flag])] if flag not in options else []
     out = tmp_path / "one.csv"
-    code, err = _cli(["generate", "--run", runs["landmarks"], *args, *options, "--out", out],
-                     capsys)
+    code, err = _cli(
+        ["generate", "--run", runs["landmarks"], *args, *options, "--out", out], capsys
+    )
     assert code == 2 and len(err.splitlines()) == 1, err
     assert err.startswith("drinklib generate: command line") and words in err, err
     assert not out.exists()
@@ -461,9 +615,22 @@ def test_one_motion_skeleton_has_the_given_lengths(runs, tmp_path, capsys):
     p = _profile(runs["landmarks"])
     out = tmp_path / "one.csv"
     lengths = [0.31, 0.27, 0.09]
-    code, err = _cli(["generate", "--run", runs["landmarks"], "--bottle", *map(str, p["grasp"]),
-                      "--mouth", *map(str, p["mouth"]), "--lengths", *map(str, lengths),
-                      "--out", out], capsys)
+    code, err = _cli(
+        [
+            "generate",
+            "--run",
+            runs["landmarks"],
+            "--bottle",
+            *map(str, p["grasp"]),
+            "--mouth",
+            *map(str, p["mouth"]),
+            "--lengths",
+            *map(str, lengths),
+            "--out",
+            out,
+        ],
+        capsys,
+    )
     assert code == 0, err
     rows = np.loadtxt(out, delimiter=",", skiprows=2, usecols=range(2, 14)).reshape(150, 4, 3)
     segments = np.linalg.norm(np.diff(rows, axis=1), axis=-1)
@@ -472,8 +639,12 @@ def test_one_motion_skeleton_has_the_given_lengths(runs, tmp_path, capsys):
 
 def test_crossval_more_folds_than_participants_refused(toy, tmp_path, capsys):
     ds = load_dataset(toy["toy"])
-    two = save_dataset(tmp_path / "two_people.npz", **ds.subset(
-        np.flatnonzero(np.isin(ds.participant, sorted(set(ds.participant))[:2]))).arrays())
+    two = save_dataset(
+        tmp_path / "two_people.npz",
+        **ds.subset(
+            np.flatnonzero(np.isin(ds.participant, sorted(set(ds.participant))[:2]))
+        ).arrays(),
+    )
     out = tmp_path / "cv"
     code, err = _cli(["crossval", "--data", two, "--out", out, "--folds", "5"], capsys)
     assert code == 2 and "option --folds 5 with 2 participants" in err, err
@@ -483,15 +654,22 @@ def test_crossval_more_folds_than_participants_refused(toy, tmp_path, capsys):
 STUDY_ARGUMENT_CASES = [  # (id, command line after the data and out options, words)
     ("crossval-seeds-1e9", ["crossval", "--seeds", "1000000000"], "--seeds: 1000000000 is outside"),
     ("headroom-draws-1e9", ["headroom", "--draws", "1000000000"], "--draws: 1000000000 is outside"),
-    ("headroom-model-epochs-1e12", ["headroom", "--model-epochs", "1000000000000"],
-     "--model-epochs: 1000000000000 is outside 1..100000"),
-    ("headroom-landmark-epochs-0", ["headroom", "--landmark-epochs", "0"],
-     "--landmark-epochs: 0 is outside"),
+    (
+        "headroom-model-epochs-1e12",
+        ["headroom", "--model-epochs", "1000000000000"],
+        "--model-epochs: 1000000000000 is outside 1..100000",
+    ),
+    (
+        "headroom-landmark-epochs-0",
+        ["headroom", "--landmark-epochs", "0"],
+        "--landmark-epochs: 0 is outside",
+    ),
 ]
 
 
-@pytest.mark.parametrize("args,words", [c[1:] for c in STUDY_ARGUMENT_CASES],
-                         ids=[c[0] for c in STUDY_ARGUMENT_CASES])
+@pytest.mark.parametrize(
+    "args,words", [c[1:] for c in STUDY_ARGUMENT_CASES], ids=[c[0] for c in STUDY_ARGUMENT_CASES]
+)
 def test_study_arguments_refused(toy, tmp_path, capsys, args, words):
     out = tmp_path / "out"
     with pytest.raises(SystemExit) as stop:
@@ -502,8 +680,12 @@ def test_study_arguments_refused(toy, tmp_path, capsys, args, words):
 
 def test_paths_and_numpy_values_are_accepted_as_their_plain_types():
     from pathlib import Path
-    cfg = TrainConfig(pretrain_data=Path("comb.npz"), seed=np.int64(3),
-                      holdout_participants=np.array(["P1", "P2"]))
+
+    cfg = TrainConfig(
+        pretrain_data=Path("comb.npz"),
+        seed=np.int64(3),
+        holdout_participants=np.array(["P1", "P2"]),
+    )
     assert cfg.pretrain_data == "comb.npz" and type(cfg.seed) is int
     assert cfg.holdout_participants == ("P1", "P2")
     assert all(type(p) is str for p in cfg.holdout_participants)

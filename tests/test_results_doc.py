@@ -7,64 +7,128 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import stats
-
 from drinklib.app import results_doc
 from drinklib.app.results_doc import MODEL_KEY, main, render
+from scipy import stats
 
 ROOT = Path(__file__).resolve().parents[1]
 
 PER_PARTICIPANT = {
-    "data": "outputs/x.npz", "runs": ["runs/fold1_s0", "runs/fold2_s0"], "unit": "mm",
-    "mpjpe_mm": {MODEL_KEY: {"P1": 10.0, "P2": 20.0, "P3": 30.0, "P4": 40.0},
-                 "mean training drink": {"P1": 12.0, "P2": 19.0, "P3": 35.0, "P4": 44.0}}}
+    "data": "outputs/x.npz",
+    "runs": ["runs/fold1_s0", "runs/fold2_s0"],
+    "unit": "mm",
+    "mpjpe_mm": {
+        MODEL_KEY: {"P1": 10.0, "P2": 20.0, "P3": 30.0, "P4": 40.0},
+        "mean training drink": {"P1": 12.0, "P2": 19.0, "P3": 35.0, "P4": 44.0},
+    },
+}
 
-HUMAN = {"n_speed_peaks_median": 2.0, "n_speed_peaks_iqr": [2.0, 3.0], "sparc_median": -3.0,
-         "sparc_iqr": [-3.4, -2.7], "ldlj_median": -10.6, "ldlj_iqr": [-10.9, -10.2],
-         "hysteresis_closed_m2_median": 0.0085, "hysteresis_closed_m2_iqr": [0.006, 0.0137]}
+HUMAN = {
+    "n_speed_peaks_median": 2.0,
+    "n_speed_peaks_iqr": [2.0, 3.0],
+    "sparc_median": -3.0,
+    "sparc_iqr": [-3.4, -2.7],
+    "ldlj_median": -10.6,
+    "ldlj_iqr": [-10.9, -10.2],
+    "hysteresis_closed_m2_median": 0.0085,
+    "hysteresis_closed_m2_iqr": [0.006, 0.0137],
+}
 
 
 def _method(name, mm, **extra):
-    return {"name": name, "mpjpe_mm": mm, "n_speed_peaks_median": 3.0, "sparc_median": -2.9,
-            "ldlj_median": -10.3, "hysteresis_closed_m2_median": 0.0051,
-            "discriminator_balanced_accuracy": 0.781, **extra}
+    return {
+        "name": name,
+        "mpjpe_mm": mm,
+        "n_speed_peaks_median": 3.0,
+        "sparc_median": -2.9,
+        "ldlj_median": -10.3,
+        "hysteresis_closed_m2_median": 0.0051,
+        "discriminator_balanced_accuracy": 0.781,
+        **extra,
+    }
 
 
-CROSSVAL = {"data": {"participants": ["P1", "P2", "P3"], "n_trials": 9, "synthetic": True},
-            "human": HUMAN, "model": _method("model", 53.6),
-            "baselines": {"knn-template": _method("knn-template", 54.9, diff_to_model_mm=1.3,
-                                                  diff_ci95_mm=[-1.7, 4.3], wilcoxon_p=0.519,
-                                                  participants_model_better=2)},
-            "protocol": {"folds": 3, "seeds": 2, "splits": []}, "methods": {},
-            "best_non_learned": "knn-template", "ratio_to_best_non_learned": 0.977,
-            "model_texture": 0.45, "texture_tradeoff": None, "template_texture_tradeoff": None,
-            "per_trial_mm": {}}
+CROSSVAL = {
+    "data": {"participants": ["P1", "P2", "P3"], "n_trials": 9, "synthetic": True},
+    "human": HUMAN,
+    "model": _method("model", 53.6),
+    "baselines": {
+        "knn-template": _method(
+            "knn-template",
+            54.9,
+            diff_to_model_mm=1.3,
+            diff_ci95_mm=[-1.7, 4.3],
+            wilcoxon_p=0.519,
+            participants_model_better=2,
+        )
+    },
+    "protocol": {"folds": 3, "seeds": 2, "splits": []},
+    "methods": {},
+    "best_non_learned": "knn-template",
+    "ratio_to_best_non_learned": 0.977,
+    "model_texture": 0.45,
+    "texture_tradeoff": None,
+    "template_texture_tradeoff": None,
+    "per_trial_mm": {},
+}
 
-HEADROOM = {"data": "x.npz", "oracles": {
-    "drink_from_reach": {"mean template of other people": {"mpjpe_mm": 61.7},
-                         "own other trials' mean (oracle: knows the person)": {"mpjpe_mm": 23.5}},
-    "motion_from_landmarks": {"warped mean of other people": {"mpjpe_mm": 37.6}},
-    "durations": {"drink": {"between_share": 0.93, "own_median_rel_error": 0.054,
-                            "others_median_rel_error": 0.14}}}}
+HEADROOM = {
+    "data": "x.npz",
+    "oracles": {
+        "drink_from_reach": {
+            "mean template of other people": {"mpjpe_mm": 61.7},
+            "own other trials' mean (oracle: knows the person)": {"mpjpe_mm": 23.5},
+        },
+        "motion_from_landmarks": {"warped mean of other people": {"mpjpe_mm": 37.6}},
+        "durations": {
+            "drink": {
+                "between_share": 0.93,
+                "own_median_rel_error": 0.054,
+                "others_median_rel_error": 0.14,
+            }
+        },
+    },
+}
 
 
 def _nat(med):
     return {"median": med, "human_iqr": [med - 1, med + 1], "inside": True}
 
 
-STUDY = {"n_trials": 9, "splits": [{"name": "fold1"}, {"name": "fold2"}], "seeds": [0],
-         "synthetic": False,
-         "mpjpe": {"landmark generator (selected)": {"mpjpe_mm": 37.7, "mpjpe_sd_over_seeds_mm": 0.0,
-                                                     "reach_mm": 20.5, "drink_mm": 42.0},
-                   "warped mean": {"mpjpe_mm": 37.5, "mpjpe_sd_over_seeds_mm": 0.0,
-                                   "reach_mm": 16.8, "drink_mm": 42.7}},
-         "durations": {"training median": {"reach_median_rel_error": 0.117,
-                                           "drink_median_rel_error": 0.146}},
-         "naturalness": {m: {"n_speed_peaks": _nat(2.0), "sparc": _nat(-2.85),
-                             "hysteresis_closed_m2": _nat(0.0078), "discriminator_accuracy": 0.703}
-                         for m in ("human", "landmark generator (selected)")},
-         "selected": [{"split": "fold1", "seed": 0, "variant": "gcn-dct", "texture": 0.8}],
-         "duration_ceiling": HEADROOM["oracles"]["durations"]}
+STUDY = {
+    "n_trials": 9,
+    "splits": [{"name": "fold1"}, {"name": "fold2"}],
+    "seeds": [0],
+    "synthetic": False,
+    "mpjpe": {
+        "landmark generator (selected)": {
+            "mpjpe_mm": 37.7,
+            "mpjpe_sd_over_seeds_mm": 0.0,
+            "reach_mm": 20.5,
+            "drink_mm": 42.0,
+        },
+        "warped mean": {
+            "mpjpe_mm": 37.5,
+            "mpjpe_sd_over_seeds_mm": 0.0,
+            "reach_mm": 16.8,
+            "drink_mm": 42.7,
+        },
+    },
+    "durations": {
+        "training median": {"reach_median_rel_error": 0.117, "drink_median_rel_error": 0.146}
+    },
+    "naturalness": {
+        m: {
+            "n_speed_peaks": _nat(2.0),
+            "sparc": _nat(-2.85),
+            "hysteresis_closed_m2": _nat(0.0078),
+            "discriminator_accuracy": 0.703,
+        }
+        for m in ("human", "landmark generator (selected)")
+    },
+    "selected": [{"split": "fold1", "seed": 0, "variant": "gcn-dct", "texture": 0.8}],
+    "duration_ceiling": HEADROOM["oracles"]["durations"],
+}
 
 
 def _write(tmp_path, name, content):
@@ -87,45 +151,67 @@ def test_per_participant_section_computes_mean_ci_wins_and_wilcoxon():
 
 
 def test_page_has_every_source_table_and_names_its_command(tmp_path):
-    paths = {"per-participant": _write(tmp_path, "pp.json", PER_PARTICIPANT),
-             "crossval": _write(tmp_path, "crossval.json", CROSSVAL),
-             "headroom": _write(tmp_path, "headroom.json", HEADROOM),
-             "study": _write(tmp_path, "study.json", STUDY)}
+    paths = {
+        "per-participant": _write(tmp_path, "pp.json", PER_PARTICIPANT),
+        "crossval": _write(tmp_path, "crossval.json", CROSSVAL),
+        "headroom": _write(tmp_path, "headroom.json", HEADROOM),
+        "study": _write(tmp_path, "study.json", STUDY),
+    }
     page = render(paths)
     # any further source (not constructed here) says it was not found
     assert page.count("Not generated here") == len(results_doc.SOURCES) - len(paths)
     for src in results_doc.SOURCES:
         if src.flag in paths:
             assert src.command in page and str(paths[src.flag]) in page
-    assert "| knn-template | 54.9 | +1.3 [-1.7, +4.3] | 0.519 | 2/3 |" in page   # crossval
+    assert "| knn-template | 54.9 | +1.3 [-1.7, +4.3] | 0.519 | 2/3 |" in page  # crossval
     assert "| own other trials' mean (oracle: knows the person) | 23.5 | 0.38 |" in page
-    assert "| landmark generator (selected) | 37.7 | 0.0 | 20.5 | 42.0 | 2.0 | -2.85 | 78.0 | " \
-           "0.703 |" in page
+    assert (
+        "| landmark generator (selected) | 37.7 | 0.0 | 20.5 | 42.0 | 2.0 | -2.85 | 78.0 | "
+        "0.703 |" in page
+    )
     assert "| training median | 11.7 % | 14.6 % |" in page
     assert "fold1 seed 0: gcn-dct, texture 0.8" in page
     assert page.index("| warped mean | 37.5") < page.index("| landmark generator (selected) | 37.7")
 
 
 def test_missing_source_says_which_command_writes_it(tmp_path):
-    page = render({"per-participant": _write(tmp_path, "pp.json", PER_PARTICIPANT),
-                   "crossval": tmp_path / "absent.json"})
+    page = render(
+        {
+            "per-participant": _write(tmp_path, "pp.json", PER_PARTICIPANT),
+            "crossval": tmp_path / "absent.json",
+        }
+    )
     crossval = next(s for s in results_doc.SOURCES if s.flag == "crossval")
     assert f"`{tmp_path / 'absent.json'}` was not found" in page
     assert crossval.command in page
     assert page.count("Not generated here") == len(results_doc.SOURCES) - 1
 
 
-@pytest.mark.parametrize("content, expected", [
-    ("{not json", "not JSON"),
-    ("[1, 2]", "is not a JSON object"),
-    ("", "not JSON"),
-    (json.dumps({"mpjpe_mm": {"k-NN template": {"P1": 1.0}}}), "lacks the field"),
-])
+@pytest.mark.parametrize(
+    "content, expected",
+    [
+        ("{not json", "not JSON"),
+        ("[1, 2]", "is not a JSON object"),
+        ("", "not JSON"),
+        (json.dumps({"mpjpe_mm": {"k-NN template": {"P1": 1.0}}}), "lacks the field"),
+    ],
+)
 def test_bad_source_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, content, expected):
     bad = _write(tmp_path, "pp.json", content)
     out = tmp_path / "results.md"
-    assert main(["--out", str(out), "--per-participant", str(bad),
-                 "--crossval", str(tmp_path / "none.json")]) == 2
+    assert (
+        main(
+            [
+                "--out",
+                str(out),
+                "--per-participant",
+                str(bad),
+                "--crossval",
+                str(tmp_path / "none.json"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and str(bad) in err and expected in err
     assert not out.exists()
@@ -133,8 +219,17 @@ def test_bad_source_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, con
 
 def test_command_writes_the_page(tmp_path, capsys):
     out = tmp_path / "results.md"
-    assert main(["--out", str(out), "--per-participant",
-                 str(_write(tmp_path, "pp.json", PER_PARTICIPANT))]) == 0
+    assert (
+        main(
+            [
+                "--out",
+                str(out),
+                "--per-participant",
+                str(_write(tmp_path, "pp.json", PER_PARTICIPANT)),
+            ]
+        )
+        == 0
+    )
     assert out.read_text().startswith("# Results (generated)")
     assert "per-participant" in capsys.readouterr().out
 

@@ -5,11 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
 from drinklib.app.bottle_app import BottleApp, generate_for_scene
 from drinklib.cli import main
-from drinklib.learn.landmark_train import (POPULATION, LandmarkConfig, load_landmark_run,
-                                           train_landmarks)
+from drinklib.learn.landmark_train import (
+    POPULATION,
+    LandmarkConfig,
+    load_landmark_run,
+    train_landmarks,
+)
 from drinklib.prep.dataset import save_dataset, toy_dataset
 from drinklib.robot.scene import Scene
 
@@ -29,18 +32,33 @@ def trained(tmp_path_factory):
 def test_retarget_from_landmarks_run_is_the_apps_motion(trained, tmp_path, capsys):
     _, run = trained
     capsys.readouterr()
-    rc = main(["retarget", "--run", str(run), "--bottle", "0.35", "0.47",
-               "--mouth", "0.05", "0.66", "0.43", "--out", str(tmp_path / "out")])
+    rc = main(
+        [
+            "retarget",
+            "--run",
+            str(run),
+            "--bottle",
+            "0.35",
+            "0.47",
+            "--mouth",
+            "0.05",
+            "0.66",
+            "0.43",
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     out = capsys.readouterr()
     assert rc == 0, out.err
     scene = Scene()
     desk_xy = scene.desk.to_desk([0.35, 0.47, 0.0])
-    expected, _, _ = generate_for_scene(load_landmark_run(run), scene, POPULATION, desk_xy,
-                                        (0.05, 0.66, 0.43))
+    expected, _, _ = generate_for_scene(
+        load_landmark_run(run), scene, POPULATION, desk_xy, (0.05, 0.66, 0.43)
+    )
     state = BottleApp(run).update(desk_xy, (0.05, 0.66, 0.43), POPULATION, robot=False)
     np.testing.assert_array_equal(np.concatenate([state.human.reach, state.human.drink]), expected)
     unmoved, _, _ = generate_for_scene(load_landmark_run(run), scene, POPULATION, desk_xy)
-    assert np.abs(unmoved - expected).max() > 1e-4       # --mouth reached the generator
+    assert np.abs(unmoved - expected).max() > 1e-4  # --mouth reached the generator
     with np.load(tmp_path / "out" / "retarget.npz") as z:
         np.testing.assert_array_equal(z["human_joints"], expected)
         assert bool(z["generated"])
@@ -53,13 +71,37 @@ def test_retarget_from_landmarks_run_is_the_apps_motion(trained, tmp_path, capsy
 def test_retarget_participant_choice_and_a_reach_run_is_refused(trained, tmp_path, capsys):
     _, run = trained
     capsys.readouterr()
-    assert main(["retarget", "--run", str(run), "--participant", "TOY002",
-                 "--out", str(tmp_path / "out")]) == 0
+    assert (
+        main(
+            [
+                "retarget",
+                "--run",
+                str(run),
+                "--participant",
+                "TOY002",
+                "--out",
+                str(tmp_path / "out"),
+            ]
+        )
+        == 0
+    )
     with np.load(tmp_path / "out" / "retarget.npz") as z:
         np.testing.assert_allclose(z["tool_xyz"][29], Scene().bottles[1], atol=3e-3)
     capsys.readouterr()
-    assert main(["retarget", "--run", str(run), "--participant", "NOBODY",
-                 "--out", str(tmp_path / "out2")]) == 2
+    assert (
+        main(
+            [
+                "retarget",
+                "--run",
+                str(run),
+                "--participant",
+                "NOBODY",
+                "--out",
+                str(tmp_path / "out2"),
+            ]
+        )
+        == 2
+    )
     assert "participant 'NOBODY' not in the run" in capsys.readouterr().err
     reach_run = tmp_path / "reach_run"
     reach_run.mkdir()

@@ -5,9 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
-from drinklib.robot.ur5e import (JOINT_NAMES, LINK_FRAMES, MAX_JOINT_ACCEL,
-                                 dh_forward_kinematics, urdf_path, urdf_text, wrap_to_pi)
+from drinklib.robot.ur5e import (
+    JOINT_NAMES,
+    LINK_FRAMES,
+    MAX_JOINT_ACCEL,
+    dh_forward_kinematics,
+    urdf_path,
+    urdf_text,
+    wrap_to_pi,
+)
 
 torch.set_num_threads(1)
 
@@ -16,7 +22,7 @@ def test_urdf_is_read_in_place_and_cleaned():
     raw = urdf_path().read_text()
     assert "drake:" in raw
     assert "drake:" not in urdf_text()
-    assert MAX_JOINT_ACCEL == pytest.approx(2.5)
+    assert pytest.approx(2.5) == MAX_JOINT_ACCEL
 
 
 def test_joint_names_and_limits(robot):
@@ -36,8 +42,9 @@ def test_fk_matches_published_dh_table(robot, rng):
 def test_fk_known_pose_zero_configuration(robot):
     # q = 0: arm stretched along base -x (UR Base frame), flange pointing down-ish sideways.
     T = robot.fk_np(np.zeros((1, 6)))[0]
-    np.testing.assert_allclose(T[:3, 3], [-0.425 - 0.3922, -(0.1333 + 0.0996), 0.1625 - 0.0997],
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        T[:3, 3], [-0.425 - 0.3922, -(0.1333 + 0.0996), 0.1625 - 0.0997], atol=1e-6
+    )
 
 
 def test_base_frame_is_ur_base_not_base_link(robot):
@@ -99,8 +106,9 @@ def test_ik_unreachable_pose_reports_not_found(robot):
 
 def test_ik_track_is_continuous(robot):
     t = np.linspace(0, 1, 60)
-    q_path = np.column_stack([0.5 + t, -1.5 + 0.3 * t, 1.5 - 0.2 * t, -1.2 + t, 1.2 + 0 * t,
-                              0.3 * t])
+    q_path = np.column_stack(
+        [0.5 + t, -1.5 + 0.3 * t, 1.5 - 0.2 * t, -1.2 + t, 1.2 + 0 * t, 0.3 * t]
+    )
     q, found = robot.ik_track(dh_forward_kinematics(q_path), q_path[0])
     assert found.all()
     np.testing.assert_allclose(q, q_path, atol=1e-6)

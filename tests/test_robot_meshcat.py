@@ -11,12 +11,16 @@ import pytest
 import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
-from browser_util import chromium, listening_addresses  # noqa: E402
-
-from drinklib.robot.meshcat_view import (MeshcatServer, link_meshes, save_static_html,  # noqa: E402
-                                         show_trajectory)
+from drinklib.robot.meshcat_view import (
+    MeshcatServer,
+    link_meshes,
+    save_static_html,  # noqa: E402
+    show_trajectory,
+)
 from drinklib.robot.scene import Scene  # noqa: E402
 from drinklib.robot.ur5e import LINK_FRAMES, UR5e  # noqa: E402
+
+from browser_util import chromium, listening_addresses  # noqa: E402
 
 torch.set_num_threads(1)
 
@@ -24,8 +28,12 @@ torch.set_num_threads(1)
 def _ss_listeners(port: int) -> list[str]:
     """Local addresses ``ss -ltnH`` reports listening on ``port``."""
     lines = subprocess.run(["ss", "-ltnH"], capture_output=True, text=True, check=True).stdout
-    return [f.rsplit(":", 1)[0] for line in lines.splitlines() for f in line.split()[3:4]
-            if f.rsplit(":", 1)[1] == str(port)]
+    return [
+        f.rsplit(":", 1)[0]
+        for line in lines.splitlines()
+        for f in line.split()[3:4]
+        if f.rsplit(":", 1)[1] == str(port)
+    ]
 
 
 def _shot(page) -> np.ndarray:
@@ -65,10 +73,15 @@ def test_viewer_draws_robot_and_stops(tmp_path, chromium_path):
             page.wait_for_selector("canvas", timeout=30_000)
             page.wait_for_timeout(2500)
             empty = _shot(page)
-            show_trajectory(vis, robot, scene, np.linspace(0.0, 2.0, 20), q,
-                            bottle=scene.bottles[1],
-                            paths={"tool": (np.array([[0.3, 0.3, 0.1], [0.1, 0.5, 0.4]]),
-                                            0xff0000)})
+            show_trajectory(
+                vis,
+                robot,
+                scene,
+                np.linspace(0.0, 2.0, 20),
+                q,
+                bottle=scene.bottles[1],
+                paths={"tool": (np.array([[0.3, 0.3, 0.1], [0.1, 0.5, 0.4]]), 0xFF0000)},
+            )
             page.wait_for_timeout(4000)
             drawn = _shot(page)
             html = save_static_html(vis, tmp_path / "figures")

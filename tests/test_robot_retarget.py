@@ -8,15 +8,27 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
 from drinklib.prep.dataset import toy_dataset
 from drinklib.robot.ik_baselines import joint_space_baseline, task_space_baseline
-from drinklib.robot.retarget import (HAND, WRIST, fit_landmark_scaling, keep_away, key_frames,
-                                     lift_above, retarget, tilt_angles, yaw_rotation)
+from drinklib.robot.retarget import (
+    HAND,
+    WRIST,
+    fit_landmark_scaling,
+    keep_away,
+    key_frames,
+    lift_above,
+    retarget,
+    tilt_angles,
+    yaw_rotation,
+)
 from drinklib.robot.safety import check_trajectory
 from drinklib.robot.scene import Scene
-from drinklib.robot.timing import (retime_within_limits, servo_path, time_parameterise,
-                                   trapezoidal_profile)
+from drinklib.robot.timing import (
+    retime_within_limits,
+    servo_path,
+    time_parameterise,
+    trapezoidal_profile,
+)
 from drinklib.signals import minimum_jerk
 
 torch.set_num_threads(1)
@@ -65,8 +77,8 @@ def test_key_frames_and_tilt(toy):
     z = toy[0, 29:, HAND, 2]
     assert 29 < mouth < 149 and z[mouth - 29] >= z.max() - 0.1 * (z.max() - 0.5 * (z[0] + z[-1]))
     tilt = tilt_angles(toy[0], grasp, mouth)
-    assert tilt[:grasp + 1].max() < np.deg2rad(1.0)  # upright while reaching
-    assert tilt[mouth] > np.deg2rad(20.0)            # tilted at the mouth
+    assert tilt[: grasp + 1].max() < np.deg2rad(1.0)  # upright while reaching
+    assert tilt[mouth] > np.deg2rad(20.0)  # tilted at the mouth
     assert tilt.max() <= np.deg2rad(45.0) + 1e-9
     with pytest.raises(ValueError, match="expected 150 or 120"):
         key_frames(toy[0, :100])
@@ -102,10 +114,10 @@ def test_retarget_accuracy_timing_and_safety(result, robot):
     assert np.all(np.abs(traj.qdd).max(axis=1) <= bound * 0.9 + 1e-9)
     scene = Scene()
     # landmarks: the scaled wrist hits bottle and mouth target exactly ...
-    np.testing.assert_allclose(result.human_wrist_robot[result.grasp], scene.bottles[1],
-                               atol=1e-9)
-    np.testing.assert_allclose(result.human_wrist_robot[result.mouth], scene.mouth_target,
-                               atol=1e-9)
+    np.testing.assert_allclose(result.human_wrist_robot[result.grasp], scene.bottles[1], atol=1e-9)
+    np.testing.assert_allclose(
+        result.human_wrist_robot[result.mouth], scene.mouth_target, atol=1e-9
+    )
     # ... and the tool point follows: at the bottle at the grasp, at the stand-off at the mouth
     np.testing.assert_allclose(result.tool_xyz[result.grasp], scene.bottles[1], atol=1e-3)
     assert np.linalg.norm(result.tool_xyz[result.mouth] - scene.mouth_target) < 3e-3
@@ -153,12 +165,19 @@ def test_retime_within_limits_scales_time():
 def test_retime_slows_the_streamed_tool_point_in_the_face_zone_not_only_the_frames():
     # A tool point that follows joints 0-2 and enters the face zone (radius 0.25 m round the
     # origin) between two coarse frames: the frames' tool speed misses the spline in between.
-    tool_of = lambda q: q[:, :3]                                          # noqa: E731
+    tool_of = lambda q: q[:, :3]  # noqa: E731
     q = np.zeros((12, 6))
     q[:, 0] = np.r_[np.linspace(-1.0, -0.3, 6), np.linspace(0.3, 1.0, 6)]
     traj = time_parameterise(q, 3.0)
-    face = dict(face_xyz=np.zeros(3), face_radius=0.25, face_speed=0.1, max_speed=10.0,
-                max_accel=100.0, max_jerk=1e4, tool_xyz=tool_of(q))
+    face = dict(
+        face_xyz=np.zeros(3),
+        face_radius=0.25,
+        face_speed=0.1,
+        max_speed=10.0,
+        max_accel=100.0,
+        max_jerk=1e4,
+        tool_xyz=tool_of(q),
+    )
 
     def streamed_face_speed(t):
         path = servo_path(t)
@@ -167,9 +186,9 @@ def test_retime_slows_the_streamed_tool_point_in_the_face_zone_not_only_the_fram
         return v[np.linalg.norm(tool, axis=1) <= 0.25].max()
 
     frames_only = retime_within_limits(traj, **face)
-    assert streamed_face_speed(frames_only) > 0.1           # what the old retiming streamed
+    assert streamed_face_speed(frames_only) > 0.1  # what the old retiming streamed
     both = retime_within_limits(traj, **face, tool_of=tool_of)
-    assert streamed_face_speed(both) <= 0.9 * 0.1 + 1e-9    # the safety factor holds streamed
+    assert streamed_face_speed(both) <= 0.9 * 0.1 + 1e-9  # the safety factor holds streamed
     assert both.duration_s > frames_only.duration_s
 
 
@@ -179,18 +198,20 @@ def test_baselines_share_key_poses_and_duration(result, robot):
         b = make(result, scene, robot)
         np.testing.assert_array_equal(b.key_frames, [0, result.grasp, result.mouth, 149])
         assert b.trajectory.duration_s == pytest.approx(result.trajectory.duration_s)
-        np.testing.assert_allclose(b.trajectory.t[b.key_frames],
-                                   result.trajectory.t[b.key_frames], atol=1e-9)
+        np.testing.assert_allclose(
+            b.trajectory.t[b.key_frames], result.trajectory.t[b.key_frames], atol=1e-9
+        )
         assert b.ik_found.all()
-        np.testing.assert_allclose(b.tool_xyz[b.key_frames], result.target_xyz[b.key_frames],
-                                   atol=1e-5)
+        np.testing.assert_allclose(
+            b.tool_xyz[b.key_frames], result.target_xyz[b.key_frames], atol=1e-5
+        )
     line = task_space_baseline(result, scene, robot)
-    seg = line.tool_xyz[result.grasp:result.mouth + 1]
+    seg = line.tool_xyz[result.grasp : result.mouth + 1]
     a, c = seg[0], seg[-1]
     off = np.linalg.norm(np.cross(seg - a, (c - a) / np.linalg.norm(c - a)), axis=1)
     assert off.max() < 1e-5  # a straight line in task space
     joint = joint_space_baseline(result, scene, robot)
-    qs = joint.trajectory.q[result.grasp:result.mouth + 1]
+    qs = joint.trajectory.q[result.grasp : result.mouth + 1]
     u = (qs - qs[0]) / (qs[-1] - qs[0])
     np.testing.assert_allclose(u, np.repeat(u[:, :1], 6, axis=1), atol=1e-9)  # one profile
 

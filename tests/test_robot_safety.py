@@ -10,10 +10,9 @@ import sys
 import numpy as np
 import pytest
 import torch
-
 from drinklib.cli import main
-from drinklib.prep.dataset import toy_dataset
 from drinklib.errors import DataError
+from drinklib.prep.dataset import toy_dataset
 from drinklib.robot.export import export_trajectory
 from drinklib.robot.retarget import retarget, tool_point
 from drinklib.robot.safety import SafetyError, SafetyLimits, check_trajectory
@@ -56,8 +55,10 @@ def test_joint_limit_refused(still, robot):
     q[50, 2] = 3.3
     err = _refusal(time_parameterise(q, 9.9), robot=robot)
     assert err.frame == 50
-    assert "frame 50 (t = 5.000 s): joint 'elbow_joint' position = 3.3000 rad exceeds the " \
-           "limit 3.1416 rad" in str(err)
+    assert (
+        "frame 50 (t = 5.000 s): joint 'elbow_joint' position = 3.3000 rad exceeds the "
+        "limit 3.1416 rad" in str(err)
+    )
 
 
 def test_joint_speed_refused(still, robot):
@@ -65,8 +66,9 @@ def test_joint_speed_refused(still, robot):
     q[40:, 0] += 1.0
     err = _refusal(time_parameterise(q, 9.9), robot=robot)
     assert err.frame == 39 and err.value == pytest.approx(5.0)
-    assert "joint 'shoulder_pan_joint' speed = 5.0000 rad/s exceeds the limit 3.1416 rad/s" \
-        in str(err)
+    assert "joint 'shoulder_pan_joint' speed = 5.0000 rad/s exceeds the limit 3.1416 rad/s" in str(
+        err
+    )
 
 
 def test_joint_acceleration_refused(still, robot):
@@ -74,10 +76,13 @@ def test_joint_acceleration_refused(still, robot):
     q[40:, 4] += 0.5
     # The single bound (the speed-and-separation law off; with it the bound depends on the
     # clearance, tests/test_separation.py).
-    err = _refusal(time_parameterise(q, 9.9), limits=SafetyLimits(max_accel=2.5, separation=None), robot=robot)
+    err = _refusal(
+        time_parameterise(q, 9.9), limits=SafetyLimits(max_accel=2.5, separation=None), robot=robot
+    )
     assert err.frame == 38 and err.limit == pytest.approx(2.5)
-    assert "joint 'wrist_2_joint' acceleration = 12.5000 rad/s^2 exceeds the limit 2.5000" \
-        in str(err)
+    assert "joint 'wrist_2_joint' acceleration = 12.5000 rad/s^2 exceeds the limit 2.5000" in str(
+        err
+    )
 
 
 def test_below_table_refused(still, robot):
@@ -135,13 +140,18 @@ def test_export_files(result, robot, tmp_path):
 
 def test_rtde_script_dry_run_and_guards(result, robot, tmp_path):
     files = export_trajectory(tmp_path, result.trajectory, Scene(), robot=robot)
-    run = subprocess.run([sys.executable, str(files.rtde_script)], capture_output=True,
-                         text=True, timeout=30)
+    run = subprocess.run(
+        [sys.executable, str(files.rtde_script)], capture_output=True, text=True, timeout=30
+    )
     assert run.returncode == 0
     assert run.stdout.startswith("DRY RUN: would moveJ")
     assert run.stdout.count("\nservoJ") == int(round(result.trajectory.duration_s / 0.008))
-    no_ip = subprocess.run([sys.executable, str(files.rtde_script), "--execute"],
-                           capture_output=True, text=True, timeout=30)
+    no_ip = subprocess.run(
+        [sys.executable, str(files.rtde_script), "--execute"],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     assert no_ip.returncode != 0 and "--execute needs --ip" in no_ip.stderr
     bad = tmp_path / "bad.csv"
     lines = files.servo_csv.read_text().splitlines()
@@ -149,8 +159,12 @@ def test_rtde_script_dry_run_and_guards(result, robot, tmp_path):
     cols[1] = str(float(cols[1]) + 2.0)
     lines[5] = ",".join(cols)
     bad.write_text("\n".join(lines) + "\n")
-    tamper = subprocess.run([sys.executable, str(files.rtde_script), "--csv", str(bad)],
-                            capture_output=True, text=True, timeout=30)
+    tamper = subprocess.run(
+        [sys.executable, str(files.rtde_script), "--csv", str(bad)],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     assert tamper.returncode != 0 and "bad.csv: row 6: joint q1 too fast" in tamper.stderr
 
 
@@ -170,23 +184,41 @@ def test_scene_json(tmp_path):
 
 def test_cli_retarget_traj(toy, tmp_path, capsys):
     np.savez(tmp_path / "human.npz", joints=toy)
-    rc = main(["retarget", "--traj", str(tmp_path / "human.npz"), "--index", "1",
-               "--bottle", "0.40", "0.32", "--out", str(tmp_path / "out")])
+    rc = main(
+        [
+            "retarget",
+            "--traj",
+            str(tmp_path / "human.npz"),
+            "--index",
+            "1",
+            "--bottle",
+            "0.40",
+            "0.32",
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     out = capsys.readouterr().out
     assert rc == 0, out
     assert "tool position error mean" in out
-    for name in ("drink_joints.csv", "drink_tool.csv", "drink.script", "drink_rtde_play.py",
-                 "retarget.npz"):
+    for name in (
+        "drink_joints.csv",
+        "drink_tool.csv",
+        "drink.script",
+        "drink_rtde_play.py",
+        "retarget.npz",
+    ):
         assert (tmp_path / "out" / name).is_file()
     with np.load(tmp_path / "out" / "retarget.npz") as z:
         np.testing.assert_allclose(z["tool_xyz"][29], [0.40, 0.32, 0.08], atol=1e-3)
-        assert np.median(z["pos_error_m"]) < 1e-3  # off target only on the clearance detour (issue 21)
+        assert (
+            np.median(z["pos_error_m"]) < 1e-3
+        )  # off target only on the clearance detour (issue 21)
 
 
 def test_cli_retarget_bad_input(toy, tmp_path, capsys):
     np.savez(tmp_path / "nojoints.npz", other=np.zeros(3))
-    assert main(["retarget", "--traj", str(tmp_path / "nojoints.npz"), "--out",
-                 str(tmp_path)]) == 2
+    assert main(["retarget", "--traj", str(tmp_path / "nojoints.npz"), "--out", str(tmp_path)]) == 2
     assert "nojoints.npz: column 'joints': no 'joints' array" in capsys.readouterr().err
     bad = toy.copy()
     bad[0, 17, 2, 1] = np.nan
@@ -202,8 +234,17 @@ def test_cli_refuses_unsafe(toy, tmp_path, capsys):
     scene = dataclasses.replace(Scene(), table_height=0.3)
     scene.to_json(tmp_path / "scene.json")
     np.savez(tmp_path / "human.npz", joints=toy[0])
-    rc = main(["retarget", "--traj", str(tmp_path / "human.npz"), "--scene",
-               str(tmp_path / "scene.json"), "--out", str(tmp_path / "out")])
+    rc = main(
+        [
+            "retarget",
+            "--traj",
+            str(tmp_path / "human.npz"),
+            "--scene",
+            str(tmp_path / "scene.json"),
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     assert rc == 3
     assert "below the lowest target height" in capsys.readouterr().err
     assert not (tmp_path / "out" / "drink_joints.csv").exists()

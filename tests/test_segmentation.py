@@ -5,16 +5,21 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from drinklib.analysis.reference_ranges import human_reference_ranges
 from drinklib.conventions import N_DRINK, N_REACH, N_RETURN
 from drinklib.errors import DataError
-from drinklib.prep.segmentation import (HAND, Events, detect_events, mouth_frame, phase_durations_s,
-                                        time_normalise)
+from drinklib.prep.segmentation import (
+    HAND,
+    Events,
+    detect_events,
+    mouth_frame,
+    phase_durations_s,
+    time_normalise,
+)
 from drinklib.signals import minimum_jerk
 
 RATE = 100.0
-START = np.array([0.25, -0.20, -0.33])   # hand on the table, body frame (m)
+START = np.array([0.25, -0.20, -0.33])  # hand on the table, body frame (m)
 CUP = np.array([0.45, -0.15, -0.30])
 MOUTH = np.array([0.15, 0.05, 0.05])
 
@@ -39,15 +44,35 @@ def arm_from_hand(hand):
     return np.stack([shoulder, elbow, wrist, hand], axis=1)
 
 
-def synthetic_drinking_trial(rng=None, *, reach_s=1.0, grasp_s=0.5, transport_s=1.0, drink_s=1.5,
-                             back_s=1.0, release_s=0.4, return_s=1.0, rest_s=1.0, noise_m=0.0,
-                             mouth=MOUTH):
+def synthetic_drinking_trial(
+    rng=None,
+    *,
+    reach_s=1.0,
+    grasp_s=0.5,
+    transport_s=1.0,
+    drink_s=1.5,
+    back_s=1.0,
+    release_s=0.4,
+    return_s=1.0,
+    rest_s=1.0,
+    noise_m=0.0,
+    mouth=MOUTH,
+):
     """SYNTHETIC drinking trial: minimum-jerk hand movements start -> cup -> mouth -> cup -> start
     with pauses. Returns joints (N, 4, 3) m and the true event times, seconds (onset, grasp,
     mouth, release, offset; the three pauses' middles)."""
-    joints = min_jerk_legs([(START, CUP, reach_s), (CUP, CUP, grasp_s), (CUP, mouth, transport_s),
-                            (mouth, mouth, drink_s), (mouth, CUP, back_s), (CUP, CUP, release_s),
-                            (CUP, START, return_s)], rest_s)
+    joints = min_jerk_legs(
+        [
+            (START, CUP, reach_s),
+            (CUP, CUP, grasp_s),
+            (CUP, mouth, transport_s),
+            (mouth, mouth, drink_s),
+            (mouth, CUP, back_s),
+            (CUP, CUP, release_s),
+            (CUP, START, return_s),
+        ],
+        rest_s,
+    )
     if noise_m:
         joints = joints + rng.normal(scale=noise_m, size=joints.shape)
     grasp = rest_s + reach_s + grasp_s / 2
@@ -108,8 +133,14 @@ def test_mouth_frame_is_middle_of_top_plateau():
     assert mouth_frame(path[N_REACH:]) == 60 - 1
 
 
-@pytest.mark.parametrize("kwargs", [dict(drink_s=6.0, transport_s=1.6), dict(reach_s=0.6, return_s=0.6),
-                                    dict(grasp_s=0.25, release_s=0.25)])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(drink_s=6.0, transport_s=1.6),
+        dict(reach_s=0.6, return_s=0.6),
+        dict(grasp_s=0.25, release_s=0.25),
+    ],
+)
 def test_synthetic_trial_variants(rng, kwargs):
     joints, truth = synthetic_drinking_trial(rng, noise_m=3e-4, **kwargs)
     found = detect_events(joints, RATE).as_array() / RATE
@@ -128,7 +159,9 @@ def test_other_sampling_rates(rng, rate):
 
 
 def test_phase_durations_s():
-    assert phase_durations_s(Events(10, 110, 300, 510, 600), 100.0) == pytest.approx((1.0, 4.0, 0.9))
+    assert phase_durations_s(Events(10, 110, 300, 510, 600), 100.0) == pytest.approx(
+        (1.0, 4.0, 0.9)
+    )
 
 
 def test_time_normalise_indices_and_interpolation():
@@ -178,12 +211,12 @@ def test_no_lift_is_rejected(rng):
 
 def test_trial_cut_mid_movement_is_rejected(rng):
     joints, truth = synthetic_drinking_trial(rng)
-    cut = joints[int((truth[0] + 0.5) * RATE):]
+    cut = joints[int((truth[0] + 0.5) * RATE) :]
     with pytest.raises(DataError) as info:
         detect_events(cut, RATE, path="trialB.csv")
     msg = _message(info)
     assert "trialB.csv" in msg and "frame 0" in msg and "onset" in msg and "already moves" in msg
-    cut = joints[:int((truth[4] - 0.3) * RATE)]
+    cut = joints[: int((truth[4] - 0.3) * RATE)]
     with pytest.raises(DataError, match="offset: the hand still moves"):
         detect_events(cut, RATE, path="trialB.csv")
 
@@ -203,7 +236,7 @@ def test_no_pause_at_the_cup_is_rejected():
     seg = np.linalg.norm(np.diff(corners, axis=0), axis=1)
     s_knots = np.concatenate(([0.0], np.cumsum(seg)))
     tau = np.arange(1, 201) / 200
-    s = s_knots[-1] * (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5)
+    s = s_knots[-1] * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
     sweep = np.stack([np.interp(s, s_knots, corners[:, k]) for k in range(3)], axis=1)
     back = min_jerk_legs([(MOUTH, MOUTH, 1.5), (MOUTH, START, 1.2)])[:, 3]
     joints = arm_from_hand(np.concatenate([np.repeat(START[None], 100, axis=0), sweep, back]))
@@ -252,6 +285,7 @@ def test_reference_ranges_of_synthetic_trials(rng):
 
 # --- real UE-ADL trials -------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def real_motions(ue_adl_root):
     from drinklib.io.ue_adl import find_trials, read_vicon_csv
@@ -295,8 +329,10 @@ def test_real_trials_segment(real_motions):
         assert hand[events.grasp, 0] > hand[events.onset, 0] - 0.02, path
     # The one mouth-event rule on the time-normalised trials agrees with the detected event.
     joints = dict(motions)
-    gap = [abs(mouth_frame(time_normalise(joints[p].joints, e)[0][:, HAND]) - normalised_mouth(e))
-           for p, e in ok.items()]
+    gap = [
+        abs(mouth_frame(time_normalise(joints[p].joints, e)[0][:, HAND]) - normalised_mouth(e))
+        for p, e in ok.items()
+    ]
     assert max(gap) <= 1.5, max(gap)
 
 

@@ -6,7 +6,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-
 from drinklib.errors import SafetyError
 from drinklib.robot.retarget import retarget, tool_point
 from drinklib.robot.safety import SafetyLimits, check_trajectory
@@ -19,24 +18,38 @@ LAW = SeparationLaw()
 LIMITS = SafetyLimits()
 
 
-@pytest.mark.parametrize("fn", [LAW.link_speed, LAW.accel,
-                                lambda d: LAW.tool_speed(d, LIMITS.face_radius, LIMITS.face_speed)])
+@pytest.mark.parametrize(
+    "fn",
+    [LAW.link_speed, LAW.accel, lambda d: LAW.tool_speed(d, LIMITS.face_radius, LIMITS.face_speed)],
+)
 def test_law_is_monotone_in_clearance(fn):
     d = np.linspace(-0.05, 1.0, 400)
     v = fn(d)
     assert np.all(np.diff(v) >= 0) and v[-1] > v[0]
 
 
-@pytest.mark.parametrize("r,want", [(0.0, LIMITS.face_speed), (0.05, LIMITS.face_speed),
-                                    (LIMITS.face_radius, LIMITS.face_speed), (5.0, LAW.far_speed)])
+@pytest.mark.parametrize(
+    "r,want",
+    [
+        (0.0, LIMITS.face_speed),
+        (0.05, LIMITS.face_speed),
+        (LIMITS.face_radius, LIMITS.face_speed),
+        (5.0, LAW.far_speed),
+    ],
+)
 def test_tool_speed_is_the_face_speed_at_the_face_and_far_speed_far(r, want):
     assert float(LAW.tool_speed(r, LIMITS.face_radius, LIMITS.face_speed)) == pytest.approx(want)
 
 
-@pytest.mark.parametrize("d,speed,accel", [(0.0, LAW.near_speed, LAW.near_accel),
-                                           (LAW.near_clearance, LAW.near_speed, LAW.near_accel),
-                                           (LAW.far_clearance, None, LAW.far_accel),
-                                           (2.0, LAW.far_speed, LAW.far_accel)])
+@pytest.mark.parametrize(
+    "d,speed,accel",
+    [
+        (0.0, LAW.near_speed, LAW.near_accel),
+        (LAW.near_clearance, LAW.near_speed, LAW.near_accel),
+        (LAW.far_clearance, None, LAW.far_accel),
+        (2.0, LAW.far_speed, LAW.far_accel),
+    ],
+)
 def test_link_speed_and_accel_at_the_ends(d, speed, accel):
     if speed is not None:
         assert float(LAW.link_speed(d)) == pytest.approx(speed)
@@ -58,8 +71,12 @@ def motions(robot):
     traj = toy_dataset(np.random.default_rng(3), 1, 2).joints.astype(float)[0]
     scene = Scene()
     new = retarget(traj, scene, robot=robot)
-    old = retarget(traj, scene, robot=robot,
-                   limits=dataclasses.replace(LIMITS, separation=None, max_accel=MAX_JOINT_ACCEL))
+    old = retarget(
+        traj,
+        scene,
+        robot=robot,
+        limits=dataclasses.replace(LIMITS, separation=None, max_accel=MAX_JOINT_ACCEL),
+    )
     return scene, new, old
 
 
@@ -84,11 +101,22 @@ def test_tool_is_faster_far_from_the_face_than_the_face_cap(robot, motions):
 def test_check_refuses_a_motion_too_fast_near_the_body(robot, motions):
     """The same path in half the time, every joint bound lifted: only the law can refuse it."""
     scene, new, _ = motions
-    fast = dataclasses.replace(timed(new.trajectory.q, new.trajectory.t * 0.5), grasp_frame=new.grasp)
+    fast = dataclasses.replace(
+        timed(new.trajectory.q, new.trajectory.t * 0.5), grasp_frame=new.grasp
+    )
     loose = dataclasses.replace(LIMITS, max_speed=1e9, max_accel=1e9, max_jerk=1e9)
     path = servo_path(fast)
     a = servo_derivatives(path.q, path.dt)[1]
     with pytest.raises(SafetyError) as err:
-        check_separation(path.q, path.t, scene, robot, LAW, loose.face_radius, loose.face_speed, a,
-                         accel_index=lambda row: servo_sample_of(row, len(path.t)))
+        check_separation(
+            path.q,
+            path.t,
+            scene,
+            robot,
+            LAW,
+            loose.face_radius,
+            loose.face_speed,
+            a,
+            accel_index=lambda row: servo_sample_of(row, len(path.t)),
+        )
     assert "speed-and-separation bound" in str(err.value) and err.value.value > err.value.limit

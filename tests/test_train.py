@@ -9,17 +9,21 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import torch
-
-from drinklib.prep.dataset import save_dataset, split_trials, toy_dataset
 from drinklib.errors import DataError
 from drinklib.learn.run import TrainConfig, load_run
 from drinklib.learn.train import augment, train
+from drinklib.prep.dataset import save_dataset, split_trials, toy_dataset
 
 torch.set_num_threads(1)
 
-CFG = TrainConfig(model="ar-stsgcn", epochs=3, batch_size=8, patience=10,
-                  holdout_participants=("TOY004",),
-                  model_config={"channels": (3, 16, 8, 16, 3), "decoder_layers": 2})
+CFG = TrainConfig(
+    model="ar-stsgcn",
+    epochs=3,
+    batch_size=8,
+    patience=10,
+    holdout_participants=("TOY004",),
+    model_config={"channels": (3, 16, 8, 16, 3), "decoder_layers": 2},
+)
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +70,7 @@ def test_same_seed_bitwise_identical_weights(run_dir, data, tmp_path):
 
 
 def test_resume_continues_bitwise(data, tmp_path):
-    cfg = replace(CFG, milestones=())       # so a 2-epoch start has the 3-epoch schedule
+    cfg = replace(CFG, milestones=())  # so a 2-epoch start has the 3-epoch schedule
     straight = train(cfg, data, tmp_path / "straight", progress=False)
     stopped = train(replace(cfg, epochs=2), data, tmp_path / "resumed", progress=False)
     resumed = train(cfg, data, stopped, resume=True, progress=False)
@@ -102,14 +106,17 @@ def test_load_run_generates_metres(run_dir, data):
     assert 0.05 < np.abs(out).max() < 3.0
     assert run.generate(ds.joints[0, :30]).shape == (120, 4, 3)
     assert run.embed(ds.joints[:3, :30]).shape == (3, 360)
-    assert run.training_trials == json.loads((run_dir / "config.json").read_text())[
-        "training_trials"]["ids"]
+    assert (
+        run.training_trials
+        == json.loads((run_dir / "config.json").read_text())["training_trials"]["ids"]
+    )
     with pytest.raises(ValueError, match=r"expected \(B, 30, 4, 3\)"):
         run.generate(np.zeros((2, 29, 4, 3)))
 
 
 def test_truncated_weights_named(run_dir, tmp_path):
     import shutil
+
     bad = tmp_path / "trunc"
     shutil.copytree(run_dir, bad)
     blob = (bad / "model.pt").read_bytes()
@@ -120,6 +127,7 @@ def test_truncated_weights_named(run_dir, tmp_path):
 
 def test_mismatched_weights_named(run_dir, tmp_path):
     import shutil
+
     bad = tmp_path / "mism"
     shutil.copytree(run_dir, bad)
     meta = json.loads((bad / "config.json").read_text())
@@ -134,6 +142,7 @@ def test_mismatched_weights_named(run_dir, tmp_path):
 
 def test_split_validation_participants_disjoint(data):
     from drinklib.prep.dataset import load_dataset
+
     ds = load_dataset(data)
     tr, va, te = split_trials(ds, CFG)
     assert set(ds.participant[te]) == {"TOY004"}
@@ -146,8 +155,12 @@ def test_split_validation_participants_disjoint(data):
 def test_training_reduces_error(data, tmp_path):
     # MPJPE-only objective: on this tiny SYNTHETIC toy set the default velocity term (3) slows the
     # MPJPE descent (149 vs 98 mm after 15 epochs), which is not what this test is about.
-    run = train(replace(CFG, epochs=15, milestones=(), smooth_velocity=0.0), data,
-                tmp_path / "long", progress=False)
+    run = train(
+        replace(CFG, epochs=15, milestones=(), smooth_velocity=0.0),
+        data,
+        tmp_path / "long",
+        progress=False,
+    )
     rows = list(csv.DictReader(open(run / "log.csv")))
     for col in ("train_loss_mm", "val_loss_mm"):
         assert float(rows[-1][col]) < 0.7 * float(rows[0][col]), col
@@ -162,7 +175,7 @@ def test_augment_is_a_scaled_yaw_rotation():
     assert torch.allclose(per_trial, per_trial[:, :1].expand_as(per_trial), atol=1e-5)
     assert ((per_trial[:, 0] > 0.9 - 1e-6) & (per_trial[:, 0] < 1.1 + 1e-6)).all()
     torch.testing.assert_close(ax[:, 2] / x[:, 2], per_trial[:, :1, None].expand(5, 30, 4))
-    assert not torch.allclose(ax[:, 0], x[:, 0] * per_trial[:, :1, None])   # it did rotate
+    assert not torch.allclose(ax[:, 0], x[:, 0] * per_trial[:, :1, None])  # it did rotate
     yaw_x = torch.atan2(ax[:, 1], ax[:, 0]) - torch.atan2(x[:, 1], x[:, 0])
     yaw_y = torch.atan2(ay[:, 1], ay[:, 0]) - torch.atan2(y[:, 1], y[:, 0])
     wrap = lambda a: torch.remainder(a + torch.pi, 2 * torch.pi) - torch.pi  # noqa: E731
@@ -172,6 +185,7 @@ def test_augment_is_a_scaled_yaw_rotation():
 
 def test_resume_from_truncated_checkpoint_named(run_dir, data, tmp_path):
     import shutil
+
     bad = tmp_path / "cut"
     shutil.copytree(run_dir, bad)
     blob = (bad / "checkpoint.pt").read_bytes()
@@ -182,8 +196,9 @@ def test_resume_from_truncated_checkpoint_named(run_dir, data, tmp_path):
 
 def test_early_stopping_waits_for_first_milestone():
     from drinklib.learn.train import _should_stop
+
     cfg = replace(CFG, epochs=80, patience=20, milestones=(0.5, 0.8))
-    assert not _should_stop(cfg, 30, 25)        # patience spent, but lr not yet decayed
+    assert not _should_stop(cfg, 30, 25)  # patience spent, but lr not yet decayed
     assert _should_stop(cfg, 40, 20)
     assert not _should_stop(cfg, 50, 19)
     assert _should_stop(cfg, 80, 0)
@@ -195,6 +210,7 @@ def test_velocity_term_smooths_generated_drinks(data, tmp_path):
     # held-out participant's generated drinks, the join to the last input frame included.
     from drinklib.conventions import NODE_NAMES
     from drinklib.prep.dataset import load_dataset
+
     ds = load_dataset(data)
     test = ds.participant == "TOY004"
     hand = NODE_NAMES.index("hand")
@@ -205,7 +221,7 @@ def test_velocity_term_smooths_generated_drinks(data, tmp_path):
         return 1000 * np.linalg.norm(np.diff(path[:, :, hand], n=2, axis=1), axis=-1).mean()
 
     base = replace(CFG, epochs=15, milestones=())
-    assert base.velocity_weight() == 3.0                    # the AR default
+    assert base.velocity_weight() == 3.0  # the AR default
     plain = second_difference_mm(replace(base, smooth_velocity=0.0), "plain")
     smooth = second_difference_mm(base, "smooth")
     assert smooth < 0.3 * plain, (smooth, plain)
@@ -220,6 +236,7 @@ def test_velocity_term_smooths_generated_drinks(data, tmp_path):
 
 def test_run_record_is_typed_and_round_trips(run_dir):
     from drinklib.learn.run import RunRecord, read_record
+
     record = read_record(run_dir)
     assert isinstance(record, RunRecord) and record.condition == "reach"
     assert record.train_config.to_dict() == json.loads(json.dumps(CFG.to_dict()))
@@ -232,23 +249,38 @@ def test_run_record_is_typed_and_round_trips(run_dir):
 
 def test_default_model_trains_on_its_knn_template(data, tmp_path):
     # the default (one-shot, scaled k-NN template, DCT basis) with a tiny network
-    cfg = TrainConfig(epochs=2, holdout_participants=("TOY004",),
-                      model_config={"channels": (3, 8, 4, 8, 3), "decoder_layers": 2,
-                                    "template": "knn-scaled", "dct_coefficients": 16})
+    cfg = TrainConfig(
+        epochs=2,
+        holdout_participants=("TOY004",),
+        model_config={
+            "channels": (3, 8, 4, 8, 3),
+            "decoder_layers": 2,
+            "template": "knn-scaled",
+            "dct_coefficients": 16,
+        },
+    )
     run = load_run(train(cfg, data, tmp_path / "tmpl", progress=False))
     mc = run.record.model_config
     assert mc.template_trials == len(run.record.training.ids) and mc.template_k >= 1
-    assert TrainConfig().model_cfg().template == "knn-scaled"        # it is the default
+    assert TrainConfig().model_cfg().template == "knn-scaled"  # it is the default
     from drinklib.prep.dataset import load_dataset
+
     ds = load_dataset(data)
     again = load_run(train(cfg, data, tmp_path / "tmpl2", progress=False))
     reach = ds.joints[ds.participant == "TOY004", :30]
-    np.testing.assert_array_equal(run.generate(reach), again.generate(reach))   # same seed
+    np.testing.assert_array_equal(run.generate(reach), again.generate(reach))  # same seed
 
 
-TINY_DEFAULT = TrainConfig(epochs=2, holdout_participants=("TOY004",),
-                           model_config={"channels": (3, 8, 4, 8, 3), "decoder_layers": 2,
-                                         "template": "knn-scaled", "dct_coefficients": 16})
+TINY_DEFAULT = TrainConfig(
+    epochs=2,
+    holdout_participants=("TOY004",),
+    model_config={
+        "channels": (3, 8, 4, 8, 3),
+        "decoder_layers": 2,
+        "template": "knn-scaled",
+        "dct_coefficients": 16,
+    },
+)
 
 
 @pytest.fixture(scope="module")
@@ -259,19 +291,25 @@ def other_task(tmp_path_factory):
 
 
 def test_pretraining_sees_only_the_training_participants_and_initialises_the_model(
-        data, other_task, tmp_path):
+    data, other_task, tmp_path
+):
     from drinklib.learn.model import build_model
     from drinklib.learn.train import NOT_PRETRAINED, PRETRAIN_DIR, initialise_from
     from drinklib.prep.dataset import load_dataset
-    run_dir = train(replace(TINY_DEFAULT, pretrain_data=str(other_task)), data,
-                    tmp_path / "pre", progress=False)
+
+    run_dir = train(
+        replace(TINY_DEFAULT, pretrain_data=str(other_task)), data, tmp_path / "pre", progress=False
+    )
     run, pre = load_run(run_dir), load_run(run_dir / PRETRAIN_DIR)
     ds, other = load_dataset(data), load_dataset(other_task)
     training = set(ds.participant[run.training_index].tolist())
-    unseen = set(ds.participant.tolist()) - training        # validation and test participants
+    unseen = set(ds.participant.tolist()) - training  # validation and test participants
     assert unseen and training
-    pre_seen = set(other.participant[np.concatenate([pre.record.training.array(),
-                                                     pre.record.validation.array()])].tolist())
+    pre_seen = set(
+        other.participant[
+            np.concatenate([pre.record.training.array(), pre.record.validation.array()])
+        ].tolist()
+    )
     assert pre_seen <= training and not pre_seen & unseen and "TOY005" not in pre_seen
     # the pretrained weights, all but the normalisation and the template bank, start the model
     fresh = build_model(run.record.model_config)
@@ -289,8 +327,10 @@ def test_pretraining_sees_only_the_training_participants_and_initialises_the_mod
 def test_pretraining_refuses_other_architectures_and_foreign_data(data, other_task, tmp_path):
     from drinklib.learn.model import build_model
     from drinklib.learn.train import PRETRAIN_DIR, initialise_from
-    run_dir = train(replace(TINY_DEFAULT, pretrain_data=str(other_task)), data,
-                    tmp_path / "pre", progress=False)
+
+    run_dir = train(
+        replace(TINY_DEFAULT, pretrain_data=str(other_task)), data, tmp_path / "pre", progress=False
+    )
     wider = replace(load_run(run_dir).record.model_config, channels=(3, 16, 4, 16, 3))
     with pytest.raises(DataError, match="another architecture"):
         initialise_from(build_model(wider), run_dir / PRETRAIN_DIR)
@@ -298,24 +338,30 @@ def test_pretraining_refuses_other_architectures_and_foreign_data(data, other_ta
     arrays = ds.arrays() | {"participant": np.char.replace(ds.participant, "TOY", "OTH")}
     foreign = save_dataset(tmp_path / "foreign.npz", **arrays)
     with pytest.raises(DataError, match="no trials of the run's training participants"):
-        train(replace(TINY_DEFAULT, pretrain_data=str(foreign)), data, tmp_path / "f",
-              progress=False)
+        train(
+            replace(TINY_DEFAULT, pretrain_data=str(foreign)), data, tmp_path / "f", progress=False
+        )
     with pytest.raises(DataError, match="missing.npz"):
-        train(replace(TINY_DEFAULT, pretrain_data=str(tmp_path / "missing.npz")), data,
-              tmp_path / "m", progress=False)
+        train(
+            replace(TINY_DEFAULT, pretrain_data=str(tmp_path / "missing.npz")),
+            data,
+            tmp_path / "m",
+            progress=False,
+        )
 
 
 def test_resume_accepts_a_run_written_before_a_config_field_existed(run_dir, data, tmp_path):
     import shutil
+
     old = tmp_path / "old"
     shutil.copytree(run_dir, old)
     ck = torch.load(old / "checkpoint.pt", weights_only=True)
     stored = json.loads(ck["train_config"])
-    del stored["pretrain_data"]                 # a run of the library before pretraining
+    del stored["pretrain_data"]  # a run of the library before pretraining
     ck["train_config"] = json.dumps(stored)
     torch.save(ck, old / "checkpoint.pt")
     log = (old / "log.csv").read_text()
-    train(CFG, data, old, resume=True, progress=False)       # finished: reused as it is
+    train(CFG, data, old, resume=True, progress=False)  # finished: reused as it is
     assert (old / "log.csv").read_text() == log
     with pytest.raises(DataError, match="train config differs"):
         train(replace(CFG, lr=0.5), data, old, resume=True, progress=False)

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from drinklib.errors import DataError
 from drinklib.io.ue_adl import (
     MocapTrial,
@@ -25,7 +24,7 @@ N_HEADER = 5  # Trajectories, rate, names, axes, units
 def dr1_lines(ue_adl_root) -> list[str]:
     """ADL001DR1.csv as lines (BOM kept on line 1), first 200 frames: small enough to copy and break."""
     text = (ue_adl_root / "ADL001" / "ADL001DR1.csv").read_text(encoding="utf-8")
-    return text.splitlines()[:N_HEADER + 200]
+    return text.splitlines()[: N_HEADER + 200]
 
 
 def write(tmp_path: Path, lines: list[str], name: str = "ADL001DR1.csv") -> Path:
@@ -62,9 +61,13 @@ def test_read_real_trial_values(ue_adl_root):
     assert len(trial.markers) == 49
     assert not any(":" in name for name in trial.markers)
     # First data row of the file: 127.093002,-276.935394,354.727570 mm.
-    np.testing.assert_allclose(trial.markers["RSHO1"][0], [0.127093002, -0.276935394, 0.354727570], atol=1e-9)
+    np.testing.assert_allclose(
+        trial.markers["RSHO1"][0], [0.127093002, -0.276935394, 0.354727570], atol=1e-9
+    )
     # Last row starts 770,0,128.571960,-281.766724,355.453705.
-    np.testing.assert_allclose(trial.markers["RSHO1"][-1], [0.128571960, -0.281766724, 0.355453705], atol=1e-9)
+    np.testing.assert_allclose(
+        trial.markers["RSHO1"][-1], [0.128571960, -0.281766724, 0.355453705], atol=1e-9
+    )
     # The anatomical markers are empty in the dynamic trials; they stay NaN.
     assert np.isnan(trial.markers["RLEP"]).all()
     assert trial.filled == {}
@@ -99,16 +102,30 @@ def test_sweep_reads_every_drinking_trial(ue_adl_root):
 
 
 def test_find_trials_any_participant_count(tmp_path, dr1_lines):
-    for rel in ["ADL001/ADL001DR1.csv", "ADL001/ADL001DR1angles.csv", "ADL099/ADL099DL7.csv",
-                "ADL099/ADL099DL12.csv", "ADL099/ADL099FR1.csv", "ADL099/notes.csv", "ADL500/ADL500DR3.csv"]:
+    for rel in [
+        "ADL001/ADL001DR1.csv",
+        "ADL001/ADL001DR1angles.csv",
+        "ADL099/ADL099DL7.csv",
+        "ADL099/ADL099DL12.csv",
+        "ADL099/ADL099FR1.csv",
+        "ADL099/notes.csv",
+        "ADL500/ADL500DR3.csv",
+    ]:
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         write(tmp_path / Path(rel).parent, dr1_lines, Path(rel).name)
     found = [p.relative_to(tmp_path).as_posix() for p in find_trials(tmp_path)]
-    assert found == ["ADL001/ADL001DR1.csv", "ADL099/ADL099DL12.csv", "ADL099/ADL099DL7.csv",
-                     "ADL500/ADL500DR3.csv"]
+    assert found == [
+        "ADL001/ADL001DR1.csv",
+        "ADL099/ADL099DL12.csv",
+        "ADL099/ADL099DL7.csv",
+        "ADL500/ADL500DR3.csv",
+    ]
     assert parse_trial_name("ADL099DL12.csv") == ("ADL099", "L", 12, "drink")
     assert parse_trial_name("ADL099CR3.c3d") == ("ADL099", "R", 3, "comb")
-    assert parse_trial_name("ADL099_static.csv") is None and parse_trial_name("ADL099DL1angles.csv") is None
+    assert (
+        parse_trial_name("ADL099_static.csv") is None
+        and parse_trial_name("ADL099DL1angles.csv") is None
+    )
     assert read_vicon_csv(tmp_path / "ADL099" / "ADL099DL7.csv").task == "drink"
     with pytest.raises(DataError, match="not a directory"):
         find_trials(tmp_path / "nope")
@@ -138,9 +155,11 @@ def test_metre_unit_accepted(tmp_path, dr1_lines):
 
 def test_truncated_last_row(tmp_path, dr1_lines):
     lines = list(dr1_lines)
-    lines[-1] = lines[-1][:len(lines[-1]) // 2]
+    lines[-1] = lines[-1][: len(lines[-1]) // 2]
     path = write(tmp_path, lines)
-    with pytest.raises(DataError, match=rf"ADL001DR1\.csv: row {len(lines)}: .*fields.*expected 149 fields"):
+    with pytest.raises(
+        DataError, match=rf"ADL001DR1\.csv: row {len(lines)}: .*fields.*expected 149 fields"
+    ):
         read_vicon_csv(path)
 
 
@@ -155,32 +174,42 @@ def test_header_only(tmp_path, dr1_lines):
 def test_missing_marker(tmp_path, dr1_lines):
     lines = list(dr1_lines)
     lines[2] = lines[2].replace("ADL001:RHAN2,", "ADL001:XHAN2,")
-    with pytest.raises(DataError, match=r"ADL001DR1\.csv: marker 'RHAN2'.*required marker not in the file"):
+    with pytest.raises(
+        DataError, match=r"ADL001DR1\.csv: marker 'RHAN2'.*required marker not in the file"
+    ):
         read_vicon_csv(write(tmp_path, lines))
 
 
 def test_wrong_unit(tmp_path, dr1_lines):
     lines = list(dr1_lines)
     lines[4] = lines[4].replace("mm", "cm")
-    with pytest.raises(DataError, match=r"marker 'RSHO1', row 5, column 'X': unit 'cm'; expected mm or m"):
+    with pytest.raises(
+        DataError, match=r"marker 'RSHO1', row 5, column 'X': unit 'cm'; expected mm or m"
+    ):
         read_vicon_csv(write(tmp_path, lines))
 
 
 def test_non_numeric_value(tmp_path, dr1_lines):
     lines = list(dr1_lines)
     set_field(lines, 20, field_index(lines, "RUAR1", "Y"), "12.3abc")
-    with pytest.raises(DataError, match=r"row 20, column 'RUAR1 Y \(field \d+\)': non-numeric value '12.3abc'"):
+    with pytest.raises(
+        DataError, match=r"row 20, column 'RUAR1 Y \(field \d+\)': non-numeric value '12.3abc'"
+    ):
         read_vicon_csv(write(tmp_path, lines))
 
 
-@pytest.mark.parametrize("row, new_frame, kind", [(30, "20", "decreasing"), (40, None, "duplicated"),
-                                                  (50, "60", "skipped")])
+@pytest.mark.parametrize(
+    "row, new_frame, kind",
+    [(30, "20", "decreasing"), (40, None, "duplicated"), (50, "60", "skipped")],
+)
 def test_bad_frame_numbers(tmp_path, dr1_lines, row, new_frame, kind):
     lines = list(dr1_lines)
     if new_frame is None:  # repeat the previous row's frame number
         new_frame = lines[row - 2].split(",")[0]
     set_field(lines, row, 0, new_frame)
-    with pytest.raises(DataError, match=rf"row {row}, column 'Frame': frame number {new_frame} .*\({kind}\)"):
+    with pytest.raises(
+        DataError, match=rf"row {row}, column 'Frame': frame number {new_frame} .*\({kind}\)"
+    ):
         read_vicon_csv(write(tmp_path, lines))
 
 
@@ -195,8 +224,11 @@ def test_long_gap_rejected_with_frame_range(tmp_path, dr1_lines):
     lines = list(dr1_lines)
     # Data start on file row 6 with frame 1: row = frame + 5, so rows 55..104 are frames 50..99.
     blank(lines, "RLAR3", range(55, 105))
-    with pytest.raises(DataError, match=r"marker 'RLAR3', frame 50: gap of 50 frames \(50-99\); "
-                                        r"expected gaps of at most 20"):
+    with pytest.raises(
+        DataError,
+        match=r"marker 'RLAR3', frame 50: gap of 50 frames \(50-99\); "
+        r"expected gaps of at most 20",
+    ):
         read_vicon_csv(write(tmp_path, lines))
     # The same gap in a marker the reconstruction does not need is kept as NaN.
     lines = list(dr1_lines)
@@ -209,12 +241,14 @@ def test_short_gaps_filled(tmp_path, dr1_lines):
     original = read_vicon_csv(write(tmp_path, dr1_lines, "ADL001DR5.csv"))
     lines = list(dr1_lines)
     blank(lines, "RLAR3", range(105, 113))  # frames 100..107, interior
-    blank(lines, "RHAN1", range(6, 9))      # frames 1..3, at the start
+    blank(lines, "RHAN1", range(6, 9))  # frames 1..3, at the start
     trial = read_vicon_csv(write(tmp_path, lines))
     assert trial.filled == {"RLAR3": [(100, 107)], "RHAN1": [(1, 3)]}
     err = np.abs(trial.markers["RLAR3"][99:107] - original.markers["RLAR3"][99:107]).max()
     assert err < 1e-3  # PCHIP across 8 frames of slow arm motion: under 1 mm
-    np.testing.assert_array_equal(trial.markers["RHAN1"][:3], np.repeat(original.markers["RHAN1"][3:4], 3, 0))
+    np.testing.assert_array_equal(
+        trial.markers["RHAN1"][:3], np.repeat(original.markers["RHAN1"][3:4], 3, 0)
+    )
 
 
 def test_blank_line_inside_data(tmp_path, dr1_lines):
@@ -223,7 +257,9 @@ def test_blank_line_inside_data(tmp_path, dr1_lines):
     with pytest.raises(DataError, match=r"row 101: blank line inside the frame rows"):
         read_vicon_csv(write(tmp_path, lines))
     # A following section (as Nexus writes after Trajectories) is not frame data.
-    trial = read_vicon_csv(write(tmp_path, list(dr1_lines) + ["", "Model Outputs", "100"], "ADL001DR6.csv"))
+    trial = read_vicon_csv(
+        write(tmp_path, list(dr1_lines) + ["", "Model Outputs", "100"], "ADL001DR6.csv")
+    )
     assert trial.n_frames == 200
 
 
@@ -273,9 +309,46 @@ def _workbook(tmp_path, header, rows):
     return path
 
 
-HEADER = ["Participant", "Age", "Gender", "Height ", "Weight", "Injury", "Diagnosis", "HandednessScore",
-          "LUA", "LLA", "RUA", "RLA", "HandtoStart", "Task1", "Task2", "Task3", "Task4", "Notes"]
-ROW = ["ADL900", 30, "M", 1.8, 80, "No", "No", 20, 300, 250, 305, 255, "L", "Drink", "Comb", "Across", "Forward", None]
+HEADER = [
+    "Participant",
+    "Age",
+    "Gender",
+    "Height ",
+    "Weight",
+    "Injury",
+    "Diagnosis",
+    "HandednessScore",
+    "LUA",
+    "LLA",
+    "RUA",
+    "RLA",
+    "HandtoStart",
+    "Task1",
+    "Task2",
+    "Task3",
+    "Task4",
+    "Notes",
+]
+ROW = [
+    "ADL900",
+    30,
+    "M",
+    1.8,
+    80,
+    "No",
+    "No",
+    20,
+    300,
+    250,
+    305,
+    255,
+    "L",
+    "Drink",
+    "Comb",
+    "Across",
+    "Forward",
+    None,
+]
 
 
 def test_adl_info_bad_input(tmp_path):

@@ -5,10 +5,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
-from drinklib.reconstruct.imu_model import SensorModel
 from drinklib.io.metamotion_session import read_imu_session
 from drinklib.io.ue_adl import find_trials
+from drinklib.reconstruct.imu_model import SensorModel
 from drinklib.reconstruct.virtual_imu import make_virtual_session, virtual_imu_errors
 
 
@@ -43,8 +42,11 @@ def test_error_finite_bounded_and_grows_with_noise(few_trials):
     assert med["hand"] < 60.0 and p95["hand"] < 150.0, (med, p95)
     rel = base["shoulder_relative"]["median_mm"]
     assert rel["shoulder"] == 0.0 and 1.0 < rel["elbow"] < 30.0
-    noisy = virtual_imu_errors(few_trials, np.random.default_rng(7),
-                               replace(SensorModel(), angle_noise_deg=3.0, heading_offset_sd_deg=20.0))
+    noisy = virtual_imu_errors(
+        few_trials,
+        np.random.default_rng(7),
+        replace(SensorModel(), angle_noise_deg=3.0, heading_offset_sd_deg=20.0),
+    )
     for joint in ("elbow", "wrist", "hand"):
         assert noisy["p95_mm"][joint] > p95[joint] + 5.0, (joint, noisy["p95_mm"], p95)
         assert noisy["shoulder_relative"]["median_mm"][joint] > rel[joint]

@@ -8,9 +8,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
-from drinklib.app.workflows import (broken_session_copy, cached_landmark_run, cached_run,
-                                    notebook_dataset, tiny_train_config)
+from drinklib.app.workflows import (
+    broken_session_copy,
+    cached_landmark_run,
+    cached_run,
+    notebook_dataset,
+    tiny_train_config,
+)
 from drinklib.errors import DataError
 from drinklib.io.ue_adl import find_ue_adl_root, ue_adl_search_path
 from drinklib.prep.dataset import save_dataset, toy_dataset
@@ -37,32 +41,42 @@ def test_data_lookup_order(tmp_path, monkeypatch):
     own = _fake_ue_adl(tmp_path / "mine")
     monkeypatch.setenv("DRINKLIB_DATA", str(own))
     assert ue_adl_search_path() == [own] and find_ue_adl_root() == own
-    monkeypatch.setenv("DRINKLIB_DATA", str(tmp_path / "typo"))   # explicit and wrong: no fallback
+    monkeypatch.setenv("DRINKLIB_DATA", str(tmp_path / "typo"))  # explicit and wrong: no fallback
     assert find_ue_adl_root() is None
 
 
 def test_notebook_dataset_falls_back_to_labelled_synthetic_data(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("DRINKLIB_DATA", str(tmp_path / "nowhere"))
-    data = notebook_dataset(False, tmp_path / "ue_adl.npz", tmp_path / "out", toy_participants=2,
-                            toy_trials=2)
+    data = notebook_dataset(
+        False, tmp_path / "ue_adl.npz", tmp_path / "out", toy_participants=2, toy_trials=2
+    )
     assert data.synthetic and data.label == "SYNTHETIC " and "SYNTHETIC" in data.description
-    assert len(data.dataset) == 2 * 4 * 2               # the fallback has 4x the smoke trials
+    assert len(data.dataset) == 2 * 4 * 2  # the fallback has 4x the smoke trials
     assert "make data" in capsys.readouterr().out
-    smoke = notebook_dataset(True, tmp_path / "ue_adl.npz", tmp_path / "out", toy_participants=2,
-                             toy_trials=2)
+    smoke = notebook_dataset(
+        True, tmp_path / "ue_adl.npz", tmp_path / "out", toy_participants=2, toy_trials=2
+    )
     assert smoke.synthetic and len(smoke.dataset) == 4
 
 
 def test_cached_run_reuses_its_run_and_refuses_another_config(tmp_path):
-    data = save_dataset(tmp_path / "toy.npz", **toy_dataset(np.random.default_rng(0), 3, 3).arrays())
+    data = save_dataset(
+        tmp_path / "toy.npz", **toy_dataset(np.random.default_rng(0), 3, 3).arrays()
+    )
     config = tiny_train_config(holdout_participants=("TOY003",), epochs=1)
     run = cached_run(config, data, tmp_path / "run", progress=False)
     stamp = (run / "model.pt").stat().st_mtime_ns
     assert cached_run(config, data, tmp_path / "run", progress=False) == run
-    assert (run / "model.pt").stat().st_mtime_ns == stamp          # not retrained
-    with pytest.raises(DataError, match=r"config\.json: a run of another config \(differs in seed\)"):
-        cached_run(tiny_train_config(holdout_participants=("TOY003",), epochs=1, seed=5), data,
-                   tmp_path / "run", progress=False)
+    assert (run / "model.pt").stat().st_mtime_ns == stamp  # not retrained
+    with pytest.raises(
+        DataError, match=r"config\.json: a run of another config \(differs in seed\)"
+    ):
+        cached_run(
+            tiny_train_config(holdout_participants=("TOY003",), epochs=1, seed=5),
+            data,
+            tmp_path / "run",
+            progress=False,
+        )
     # the same TrainConfig naming another architecture (e.g. after a change of the defaults)
     other = replace(config, model_config={**config.model_config, "dct_coefficients": 8})
     with pytest.raises(DataError, match=r"differs in architecture, model_config"):
@@ -70,7 +84,9 @@ def test_cached_run_reuses_its_run_and_refuses_another_config(tmp_path):
 
 
 def test_cached_landmark_run_reuses_its_run_and_refuses_another_config(tmp_path):
-    data = save_dataset(tmp_path / "toy.npz", **toy_dataset(np.random.default_rng(0), 3, 3).arrays())
+    data = save_dataset(
+        tmp_path / "toy.npz", **toy_dataset(np.random.default_rng(0), 3, 3).arrays()
+    )
     run = cached_landmark_run(data, tmp_path / "lm", smoke=True)
     stamp = (run / "model.pt").stat().st_mtime_ns
     assert cached_landmark_run(data, tmp_path / "lm", smoke=True) == run
@@ -78,21 +94,28 @@ def test_cached_landmark_run_reuses_its_run_and_refuses_another_config(tmp_path)
     with pytest.raises(DataError, match=r"differs in epochs"):
         cached_landmark_run(data, tmp_path / "lm", smoke=False)
     meta = json.loads((run / "config.json").read_text())
-    del meta["landmark_config"]["texture"]                 # a run from before the setting
+    del meta["landmark_config"]["texture"]  # a run from before the setting
     (run / "config.json").write_text(json.dumps(meta))
     with pytest.raises(DataError, match=r"differs in texture"):
         cached_landmark_run(data, tmp_path / "lm", smoke=True)
 
 
-@pytest.mark.parametrize("fault, message", [("bad_value", r"'n/a' is not a number"),
-                                            ("truncated", r"fields in the last row \(truncated file\?\)")])
+@pytest.mark.parametrize(
+    "fault, message",
+    [
+        ("bad_value", r"'n/a' is not a number"),
+        ("truncated", r"fields in the last row \(truncated file\?\)"),
+    ],
+)
 def test_broken_session_copies_are_rejected_by_the_batch(tmp_path, fault, message):
     protocol = generate_protocol(tmp_path / "in", seed=0, n_participants=1, n_bottles=1, n_demos=1)
-    broken = broken_session_copy(protocol.trial_dirs[0], tmp_path / "in" / "broken", "upperarm",
-                                 fault)
+    broken = broken_session_copy(
+        protocol.trial_dirs[0], tmp_path / "in" / "broken", "upperarm", fault
+    )
     assert broken.is_file()
-    report = preprocess_directory("metamotion", tmp_path / "in", tmp_path / "out.npz",
-                                  progress=False)
+    report = preprocess_directory(
+        "metamotion", tmp_path / "in", tmp_path / "out.npz", progress=False
+    )
     assert report["n_accepted"] == 1 and report["n_rejected"] == 1
     assert "upperarm" in report["rejected"][0]["error"]
     assert re.search(message, report["rejected"][0]["error"])

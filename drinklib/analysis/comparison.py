@@ -21,8 +21,8 @@ method's paths from real human ones; ~50 % = indistinguishable), :func:`rollout_
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import pandas as pd
@@ -40,10 +40,22 @@ from drinklib.analysis.path_distance import dtw_to_nearest, frechet_distance
 from drinklib.conventions import MODEL_OUTPUT_FRAMES
 
 DISCRIMINATOR_FEATURES = (
-    "path_length_m", "peak_speed_m_s", "peak_speed_relative_time", "n_speed_peaks", "sparc",
-    "ldlj", "min_jerk_r2", "min_jerk_rms_m_s", "curvature_median_1_m", "straightness_outbound",
-    "straightness_return", "hysteresis_area_m2", "frechet_outbound_return_m",
-    "hysteresis_closed_m2", "frechet_closed_m")
+    "path_length_m",
+    "peak_speed_m_s",
+    "peak_speed_relative_time",
+    "n_speed_peaks",
+    "sparc",
+    "ldlj",
+    "min_jerk_r2",
+    "min_jerk_rms_m_s",
+    "curvature_median_1_m",
+    "straightness_outbound",
+    "straightness_return",
+    "hysteresis_area_m2",
+    "frechet_outbound_return_m",
+    "hysteresis_closed_m2",
+    "frechet_closed_m",
+)
 """Per-path features the discriminator reads: every :func:`trajectory_metrics` measure except
 ``duration_s`` (identical by construction within a trial), ``split_index`` (bookkeeping) and the
 whole-path ``straightness`` (infinite for a path that returns exactly to its start); plus the
@@ -104,8 +116,9 @@ def close_return(positions: np.ndarray, split: int) -> np.ndarray:
     return p
 
 
-def metrics_long(paths: Sequence[DrinkPath], *, reference_method: str | None = None,
-                 dtw_points: int = 50) -> pd.DataFrame:
+def metrics_long(
+    paths: Sequence[DrinkPath], *, reference_method: str | None = None, dtw_points: int = 50
+) -> pd.DataFrame:
     """One row per path with every :func:`drinklib.analysis.metrics.trajectory_metrics` measure.
 
     Also ``hysteresis_closed_m2`` and ``frechet_closed_m``: the hysteresis area and the
@@ -133,16 +146,25 @@ def metrics_long(paths: Sequence[DrinkPath], *, reference_method: str | None = N
     for p in paths:
         m = trajectory_metrics(p.t, p.positions, outbound_return_split=p.split)
         closed = close_return(p.positions, p.split)
-        out, back = closed[:p.split + 1], closed[p.split:]
+        out, back = closed[: p.split + 1], closed[p.split :]
         m["hysteresis_closed_m2"] = hysteresis_area(out, back)
-        m["frechet_closed_m"] = frechet_distance(resample_by_arc_length(out),
-                                                 resample_by_arc_length(back[::-1]))
+        m["frechet_closed_m"] = frechet_distance(
+            resample_by_arc_length(out), resample_by_arc_length(back[::-1])
+        )
         if references:
             others = [r.positions for r in references if r.participant != p.participant]
-            m["dtw_nearest_reference_m"] = (dtw_to_nearest(p.positions, others, n=dtw_points)[0]
-                                            if others else math.nan)
-        rows.append({"method": p.method, "trial": p.trial, "participant": p.participant,
-                     "synthetic": p.synthetic, **m})
+            m["dtw_nearest_reference_m"] = (
+                dtw_to_nearest(p.positions, others, n=dtw_points)[0] if others else math.nan
+            )
+        rows.append(
+            {
+                "method": p.method,
+                "trial": p.trial,
+                "participant": p.participant,
+                "synthetic": p.synthetic,
+                **m,
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -160,8 +182,11 @@ def summary_table(long: pd.DataFrame, metrics: Sequence[str] | None = None) -> p
     (finite values used); methods in order of first appearance.
     """
     skip = {"trial", "split_index", "synthetic"}
-    metrics = list(metrics) if metrics is not None else [
-        c for c in long.columns if c not in skip and pd.api.types.is_numeric_dtype(long[c])]
+    metrics = (
+        list(metrics)
+        if metrics is not None
+        else [c for c in long.columns if c not in skip and pd.api.types.is_numeric_dtype(long[c])]
+    )
     rows = []
     for method in pd.unique(long["method"]):
         part = long[long["method"] == method]
@@ -169,15 +194,24 @@ def summary_table(long: pd.DataFrame, metrics: Sequence[str] | None = None) -> p
             v = part[metric].to_numpy(dtype=float)
             v = v[np.isfinite(v)]
             q25, med, q75 = np.percentile(v, [25, 50, 75]) if len(v) else (np.nan,) * 3
-            rows.append({"method": method, "metric": metric, "median": med, "q25": q25,
-                         "q75": q75, "n": len(v)})
+            rows.append(
+                {
+                    "method": method,
+                    "metric": metric,
+                    "median": med,
+                    "q25": q25,
+                    "q75": q75,
+                    "n": len(v),
+                }
+            )
     return pd.DataFrame(rows).set_index(["method", "metric"])
 
 
 def wide_table(summary: pd.DataFrame, *, digits: int = 3) -> pd.DataFrame:
     """``median [q25, q75]`` strings, metrics as rows and methods as columns."""
-    text = summary.apply(lambda r: f"{r['median']:.{digits}g} [{r['q25']:.{digits}g}, "
-                                   f"{r['q75']:.{digits}g}]", axis=1)
+    text = summary.apply(
+        lambda r: f"{r['median']:.{digits}g} [{r['q25']:.{digits}g}, {r['q75']:.{digits}g}]", axis=1
+    )
     wide = text.unstack(level=0)
     return wide[list(pd.unique(summary.index.get_level_values(0)))]
 
@@ -210,24 +244,40 @@ class DiscriminatorResult:
     features: tuple
 
     def as_row(self) -> dict:
-        return {"method": self.method, "accuracy": self.accuracy, "ci_low": self.ci_low,
-                "ci_high": self.ci_high, "n_human": self.n_human, "n_method": self.n_method,
-                "classifier": self.classifier}
+        return {
+            "method": self.method,
+            "accuracy": self.accuracy,
+            "ci_low": self.ci_low,
+            "ci_high": self.ci_high,
+            "n_human": self.n_human,
+            "n_method": self.n_method,
+            "classifier": self.classifier,
+        }
 
 
 def _classifier(kind: str, rng: np.random.Generator):
     if kind == "logistic":
         return make_pipeline(StandardScaler(), LogisticRegression(C=1.0, max_iter=2000))
     if kind == "forest":
-        return RandomForestClassifier(n_estimators=200, min_samples_leaf=2,
-                                      random_state=int(rng.integers(2**31 - 1)))
+        return RandomForestClassifier(
+            n_estimators=200, min_samples_leaf=2, random_state=int(rng.integers(2**31 - 1))
+        )
     raise ValueError(f"classifier {kind!r}; expected 'logistic' or 'forest'")
 
 
-def discriminate(human: np.ndarray, other: np.ndarray, *, rng: np.random.Generator,
-                 human_groups=None, other_groups=None, method: str = "method",
-                 classifier: str = "logistic", n_splits: int = 5, n_repeats: int = 5,
-                 features: Sequence[str] = DISCRIMINATOR_FEATURES) -> DiscriminatorResult:
+def discriminate(
+    human: np.ndarray,
+    other: np.ndarray,
+    *,
+    rng: np.random.Generator,
+    human_groups=None,
+    other_groups=None,
+    method: str = "method",
+    classifier: str = "logistic",
+    n_splits: int = 5,
+    n_repeats: int = 5,
+    features: Sequence[str] = DISCRIMINATOR_FEATURES,
+) -> DiscriminatorResult:
     """Cross-validated human-vs-method classification on per-path features.
 
     Folds: ``StratifiedGroupKFold`` (shuffled with ``rng``), grouped so that all paths of one
@@ -265,8 +315,9 @@ def discriminate(human: np.ndarray, other: np.ndarray, *, rng: np.random.Generat
     k = min(n_splits, len(np.unique(groups)))
     acc = np.empty((n_repeats, k))
     for r in range(n_repeats):
-        cv = StratifiedGroupKFold(n_splits=k, shuffle=True,
-                                  random_state=int(rng.integers(2**31 - 1)))
+        cv = StratifiedGroupKFold(
+            n_splits=k, shuffle=True, random_state=int(rng.integers(2**31 - 1))
+        )
         for f, (train, test) in enumerate(cv.split(x, y, groups)):
             xt, xs = x[train].copy(), x[test].copy()
             fill = np.nanmedian(np.where(np.isfinite(xt), xt, np.nan), axis=0)
@@ -277,17 +328,29 @@ def discriminate(human: np.ndarray, other: np.ndarray, *, rng: np.random.Generat
             acc[r, f] = balanced_accuracy_score(y[test], model.predict(xs))
     half = stats.t.ppf(0.975, k - 1) * acc.std(axis=1, ddof=1) / math.sqrt(k)
     mean = float(acc.mean())
-    return DiscriminatorResult(method=method, accuracy=mean,
-                               ci_low=max(0.0, mean - float(half.mean())),
-                               ci_high=min(1.0, mean + float(half.mean())), fold_accuracies=acc,
-                               n_human=len(h), n_method=len(o), classifier=classifier,
-                               features=tuple(features))
+    return DiscriminatorResult(
+        method=method,
+        accuracy=mean,
+        ci_low=max(0.0, mean - float(half.mean())),
+        ci_high=min(1.0, mean + float(half.mean())),
+        fold_accuracies=acc,
+        n_human=len(h),
+        n_method=len(o),
+        classifier=classifier,
+        features=tuple(features),
+    )
 
 
-def discriminate_methods(long: pd.DataFrame, reference: str, *, rng: np.random.Generator,
-                         classifier: str = "logistic", n_splits: int = 5, n_repeats: int = 5,
-                         features: Sequence[str] = DISCRIMINATOR_FEATURES
-                         ) -> list[DiscriminatorResult]:
+def discriminate_methods(
+    long: pd.DataFrame,
+    reference: str,
+    *,
+    rng: np.random.Generator,
+    classifier: str = "logistic",
+    n_splits: int = 5,
+    n_repeats: int = 5,
+    features: Sequence[str] = DISCRIMINATOR_FEATURES,
+) -> list[DiscriminatorResult]:
     """:func:`discriminate` of every other method in ``long`` against the ``reference`` method's
     paths (e.g. ``"human"``), grouped by participant.
 
@@ -303,17 +366,31 @@ def discriminate_methods(long: pd.DataFrame, reference: str, *, rng: np.random.G
         if method == reference:
             continue
         part = long[long["method"] == method]
-        out.append(discriminate(ref[list(features)].to_numpy(float),
-                                part[list(features)].to_numpy(float), rng=rng,
-                                human_groups=ref["participant"].to_numpy(),
-                                other_groups=part["participant"].to_numpy(), method=method,
-                                classifier=classifier, n_splits=n_splits, n_repeats=n_repeats,
-                                features=features))
+        out.append(
+            discriminate(
+                ref[list(features)].to_numpy(float),
+                part[list(features)].to_numpy(float),
+                rng=rng,
+                human_groups=ref["participant"].to_numpy(),
+                other_groups=part["participant"].to_numpy(),
+                method=method,
+                classifier=classifier,
+                n_splits=n_splits,
+                n_repeats=n_repeats,
+                features=features,
+            )
+        )
     return out
 
 
-def hysteresis_test(long: pd.DataFrame, method: str, reference: str, *,
-                    metric: str = "hysteresis_closed_m2", threshold: float = 1e-4) -> dict:
+def hysteresis_test(
+    long: pd.DataFrame,
+    method: str,
+    reference: str,
+    *,
+    metric: str = "hysteresis_closed_m2",
+    threshold: float = 1e-4,
+) -> dict:
     """Paired comparison of a hysteresis measure of ``method`` and ``reference`` on the same
     trials (Wilcoxon signed-rank test), each one's median, and the share of ``method``'s paths
     above ``threshold`` (default 1 cm^2; a path retraced exactly gives 0).
@@ -329,8 +406,14 @@ def hysteresis_test(long: pd.DataFrame, method: str, reference: str, *,
     both = pd.concat([a, b], axis=1, join="inner", keys=["m", "r"]).dropna()
     differs = len(both) > 0 and bool(np.any(both["m"] != both["r"]))
     p = float(stats.wilcoxon(both["m"], both["r"]).pvalue) if differs else float("nan")
-    return {"method": method, "reference": reference, "metric": metric,
-            "median": float(both["m"].median()), "reference_median": float(both["r"].median()),
-            "ratio": float((both["m"] / both["r"]).median()),
-            "share_above": float(np.mean(both["m"] > threshold)), "wilcoxon_p": p,
-            "n": int(len(both))}
+    return {
+        "method": method,
+        "reference": reference,
+        "metric": metric,
+        "median": float(both["m"].median()),
+        "reference_median": float(both["r"].median()),
+        "ratio": float((both["m"] / both["r"]).median()),
+        "share_above": float(np.mean(both["m"] > threshold)),
+        "wilcoxon_p": p,
+        "n": int(len(both)),
+    }

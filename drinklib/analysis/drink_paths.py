@@ -25,20 +25,21 @@ mouth at their key frame, which is the human path's mouth frame.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
 from drinklib.analysis.human_baselines import HAND, joint_space_drink, straight_line_drink
-from drinklib.errors import SafetyError
 from drinklib.conventions import GRASP_FRAME, N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
+from drinklib.errors import SafetyError
 from drinklib.prep.segmentation import mouth_frame
 from drinklib.robot.ik_baselines import joint_space_baseline, task_space_baseline
 from drinklib.robot.retarget import retarget
 from drinklib.robot.scene import Scene
 from drinklib.robot.ur5e import UR5e
 from drinklib.signals import lowpass
+
 
 @dataclass(frozen=True)
 class DrinkPath:
@@ -99,9 +100,14 @@ def generate_held_out(runs: Sequence, ds) -> tuple[np.ndarray, np.ndarray]:
     return generated, covered
 
 
-def human_space_paths(ds, generated: np.ndarray | None = None, *, index=None,
-                      human_label: str | None = None,
-                      smooth_cutoff_hz: float | None = None) -> list[DrinkPath]:
+def human_space_paths(
+    ds,
+    generated: np.ndarray | None = None,
+    *,
+    index=None,
+    human_label: str | None = None,
+    smooth_cutoff_hz: float | None = None,
+) -> list[DrinkPath]:
     """Drink-phase hand paths of every method on the trials of a dataset (module docstring).
 
     Parameters
@@ -127,8 +133,10 @@ def human_space_paths(ds, generated: np.ndarray | None = None, *, index=None,
     """
     index = np.arange(len(ds)) if index is None else np.asarray(index, dtype=int)
     if generated is not None and np.asarray(generated).shape[:2] != (len(index), N_DRINK):
-        raise ValueError(f"generated shape {np.asarray(generated).shape}; expected "
-                         f"({len(index)}, {N_DRINK}, 4, 3)")
+        raise ValueError(
+            f"generated shape {np.asarray(generated).shape}; expected "
+            f"({len(index)}, {N_DRINK}, 4, 3)"
+        )
     out = []
     for k, i in enumerate(index):
         synthetic = bool(ds.synthetic[i])
@@ -143,14 +151,26 @@ def human_space_paths(ds, generated: np.ndarray | None = None, *, index=None,
         if generated is not None:
             motion = np.concatenate([joints[:N_REACH], np.asarray(generated[k], dtype=float)])
             gnn = motion[GRASP_FRAME:, HAND]
-            out.append(DrinkPath(method="GNN", positions=gnn,
-                                 split=int(mouth_frame(motion[:, HAND])) - GRASP_FRAME, **common))
+            out.append(
+                DrinkPath(
+                    method="GNN",
+                    positions=gnn,
+                    split=int(mouth_frame(motion[:, HAND])) - GRASP_FRAME,
+                    **common,
+                )
+            )
             if smooth_cutoff_hz is not None:
                 rate = (len(t) - 1) / t[-1]
                 smooth = lowpass(gnn - gnn[0], rate, smooth_cutoff_hz) + gnn[0]
                 split_smooth = mouth_frame(np.concatenate([motion[:GRASP_FRAME, HAND], smooth]))
-                out.append(DrinkPath(method="GNN (low-passed)", positions=smooth,
-                                     split=int(split_smooth) - GRASP_FRAME, **common))
+                out.append(
+                    DrinkPath(
+                        method="GNN (low-passed)",
+                        positions=smooth,
+                        split=int(split_smooth) - GRASP_FRAME,
+                        **common,
+                    )
+                )
         # The baselines reach the mouth at a known key frame: that is their mouth event.
         joint_path, _ = joint_space_drink(drink[keys], keys, len(drink))
         out.append(DrinkPath(method="joint-space IK", positions=joint_path, split=split, **common))
@@ -159,8 +179,9 @@ def human_space_paths(ds, generated: np.ndarray | None = None, *, index=None,
     return out
 
 
-def robot_space_paths(ds, generated: np.ndarray, index, scene=None, *, robot=None,
-                      **retarget_kwargs) -> list[DrinkPath]:
+def robot_space_paths(
+    ds, generated: np.ndarray, index, scene=None, *, robot=None, **retarget_kwargs
+) -> list[DrinkPath]:
     """Drink-phase UR5e tool-point paths: human and GNN retargeted, and the robot baselines.
 
     Both the human demonstration (150 frames) and the GNN motion (the trial's reach + the
@@ -201,14 +222,24 @@ def robot_space_paths(ds, generated: np.ndarray, index, scene=None, *, robot=Non
             # A motion the robot refuses (e.g. a target it cannot reach while keeping clear of
             # the user) has no robot path to compare: the trial is left out for every method.
             continue
-        paths = {"human (robot)": res_h.tool_xyz, "GNN (robot)": res_g.tool_xyz,
-                 "joint-space IK (robot)": joint_space_baseline(res_h, scene, robot).tool_xyz,
-                 "task-space line (robot)": task_space_baseline(res_h, scene, robot).tool_xyz}
+        paths = {
+            "human (robot)": res_h.tool_xyz,
+            "GNN (robot)": res_g.tool_xyz,
+            "joint-space IK (robot)": joint_space_baseline(res_h, scene, robot).tool_xyz,
+            "task-space line (robot)": task_space_baseline(res_h, scene, robot).tool_xyz,
+        }
         t = drink_time(ds.phase_durations_s[i, 1], N_SAMPLES - GRASP_FRAME)
         for name, xyz in paths.items():
             xyz = np.asarray(xyz, dtype=float)
-            out.append(DrinkPath(method=name, trial=int(i), participant=str(ds.participant[i]),
-                                 t=t, positions=xyz[GRASP_FRAME:],
-                                 split=int(mouth_frame(xyz)) - GRASP_FRAME,
-                                 synthetic=bool(ds.synthetic[i])))
+            out.append(
+                DrinkPath(
+                    method=name,
+                    trial=int(i),
+                    participant=str(ds.participant[i]),
+                    t=t,
+                    positions=xyz[GRASP_FRAME:],
+                    split=int(mouth_frame(xyz)) - GRASP_FRAME,
+                    synthetic=bool(ds.synthetic[i]),
+                )
+            )
     return out

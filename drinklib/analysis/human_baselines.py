@@ -25,7 +25,7 @@ blend. The robot-space comparison uses the robot module's baselines as they are.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -35,8 +35,13 @@ from drinklib.robot.timing import BASELINE_ACCEL_FRACTION, interpolate_key_frame
 SHOULDER, ELBOW, HAND = (NODE_NAMES.index(n) for n in ("shoulder", "elbow", "hand"))
 
 
-def straight_line_drink(key_points: np.ndarray, key_frames: Sequence[int], n: int, *,
-                        accel_fraction: float = BASELINE_ACCEL_FRACTION) -> np.ndarray:
+def straight_line_drink(
+    key_points: np.ndarray,
+    key_frames: Sequence[int],
+    n: int,
+    *,
+    accel_fraction: float = BASELINE_ACCEL_FRACTION,
+) -> np.ndarray:
     """Task-space straight-line path through key points, trapezoidal timing per segment.
 
     Parameters
@@ -58,8 +63,9 @@ def _perpendicular_basis(u: np.ndarray):
     in the x-z plane; e1 = d u / d polar, e2 = u x e1. u: (..., 3) unit vectors."""
     polar = np.arccos(np.clip(u[..., 1], -1.0, 1.0))
     azimuth = np.arctan2(u[..., 2], u[..., 0])
-    e1 = np.stack([np.cos(polar) * np.cos(azimuth), -np.sin(polar),
-                   np.cos(polar) * np.sin(azimuth)], axis=-1)
+    e1 = np.stack(
+        [np.cos(polar) * np.cos(azimuth), -np.sin(polar), np.cos(polar) * np.sin(azimuth)], axis=-1
+    )
     e2 = np.cross(u, e1)
     return polar, azimuth, e1, e2
 
@@ -104,8 +110,9 @@ def arm_fk(angles, shoulder, upper_m: float, fore_m: float) -> tuple[np.ndarray,
     """
     a = np.asarray(angles, dtype=float)
     polar, azimuth, psi, beta = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    u = np.stack([np.sin(polar) * np.cos(azimuth), np.cos(polar),
-                  np.sin(polar) * np.sin(azimuth)], axis=-1)
+    u = np.stack(
+        [np.sin(polar) * np.cos(azimuth), np.cos(polar), np.sin(polar) * np.sin(azimuth)], axis=-1
+    )
     _, _, e1, e2 = _perpendicular_basis(u)
     normal = np.cos(psi)[..., None] * e1 + np.sin(psi)[..., None] * e2
     f = np.cos(beta)[..., None] * u + np.sin(beta)[..., None] * normal
@@ -134,16 +141,20 @@ def arm_ik(shoulder, hand, elbow_hint, upper_m: float, fore_m: float) -> np.ndar
     axis = h - s
     d = float(np.clip(np.linalg.norm(axis), abs(upper_m - fore_m) + 1e-9, upper_m + fore_m))
     axis = axis / np.linalg.norm(axis)
-    along = (upper_m ** 2 - fore_m ** 2 + d ** 2) / (2.0 * d)
-    radius = math.sqrt(max(upper_m ** 2 - along ** 2, 0.0))
+    along = (upper_m**2 - fore_m**2 + d**2) / (2.0 * d)
+    radius = math.sqrt(max(upper_m**2 - along**2, 0.0))
     side = (hint - s) - np.dot(hint - s, axis) * axis
     side = side / np.linalg.norm(side)
     return s + along * axis + radius * side
 
 
-def joint_space_drink(key_joints: np.ndarray, key_frames: Sequence[int], n: int, *,
-                      accel_fraction: float = BASELINE_ACCEL_FRACTION
-                      ) -> tuple[np.ndarray, np.ndarray]:
+def joint_space_drink(
+    key_joints: np.ndarray,
+    key_frames: Sequence[int],
+    n: int,
+    *,
+    accel_fraction: float = BASELINE_ACCEL_FRACTION,
+) -> tuple[np.ndarray, np.ndarray]:
     """Joint-space interpolation of the 4-DOF human arm between key poses, trapezoidal timing.
 
     Segment lengths are the key poses' mean shoulder -> elbow and elbow -> hand distances; the

@@ -111,8 +111,9 @@ class WindowEmbeddings:
     phase: np.ndarray
 
 
-def window_embeddings(run, joints: np.ndarray, *, stride: int = 10,
-                      return_joints: np.ndarray | None = None) -> WindowEmbeddings:
+def window_embeddings(
+    run, joints: np.ndarray, *, stride: int = 10, return_joints: np.ndarray | None = None
+) -> WindowEmbeddings:
     """Encoder latents of sliding 30-frame windows along each trial.
 
     The model only ever sees reaches, so windows later in the trial probe how the encoder maps
@@ -140,7 +141,7 @@ def window_embeddings(run, joints: np.ndarray, *, stride: int = 10,
         raise ValueError(f"joints shape {np.shape(joints)}; expected (N, {N_SAMPLES}, 4, 3)")
     mouth = mouth_frame(x[:, :N_SAMPLES, HAND])
     starts = np.arange(0, total - MODEL_INPUT_FRAMES + 1, int(stride))
-    windows = np.stack([x[:, s:s + MODEL_INPUT_FRAMES] for s in starts], axis=1)
+    windows = np.stack([x[:, s : s + MODEL_INPUT_FRAMES] for s in starts], axis=1)
     latent = run.embed(windows.reshape(n * len(starts), MODEL_INPUT_FRAMES, *x.shape[2:]))
     trial = np.repeat(np.arange(n), len(starts))
     start = np.tile(starts, n)
@@ -175,8 +176,12 @@ def project(latent: np.ndarray, method: str, rng: np.random.Generator) -> tuple[
         return pca.transform(z), {"explained_variance_ratio": pca.explained_variance_ratio_}
     if method == "tsne":
         perplexity = float(min(30.0, (len(z) - 1) / 3))
-        tsne = TSNE(n_components=2, perplexity=perplexity, init="pca",
-                    random_state=int(rng.integers(2**31 - 1)))
+        tsne = TSNE(
+            n_components=2,
+            perplexity=perplexity,
+            init="pca",
+            random_state=int(rng.integers(2**31 - 1)),
+        )
         coords = tsne.fit_transform(z)
         return coords, {"perplexity": perplexity, "kl_divergence": float(tsne.kl_divergence_)}
     raise ValueError(f"method {method!r}; expected 'pca' or 'tsne'")
@@ -219,13 +224,20 @@ class ProbeResult:
 
     def as_row(self) -> dict:
         """Flat dict for a table."""
-        return {"target": self.target, "metric": self.metric, "score": self.score,
-                "fold_mean": float(np.mean(self.fold_scores)),
-                "fold_sd": float(np.std(self.fold_scores, ddof=1)) if len(self.fold_scores) > 1
-                else float("nan"),
-                "shuffled": self.shuffled_score, "chance": self.chance,
-                "chance_proportional": self.chance_proportional, "cv": self.cv,
-                "n": self.n_samples}
+        return {
+            "target": self.target,
+            "metric": self.metric,
+            "score": self.score,
+            "fold_mean": float(np.mean(self.fold_scores)),
+            "fold_sd": float(np.std(self.fold_scores, ddof=1))
+            if len(self.fold_scores) > 1
+            else float("nan"),
+            "shuffled": self.shuffled_score,
+            "chance": self.chance,
+            "chance_proportional": self.chance_proportional,
+            "cv": self.cv,
+            "n": self.n_samples,
+        }
 
 
 def _r2(y: np.ndarray, pred: np.ndarray) -> float:
@@ -260,8 +272,16 @@ RIDGE_ALPHAS = np.logspace(-2, 5, 15)
 """Ridge penalties the probe chooses from (on standardised features)."""
 
 
-def ridge_probe(latent, target, *, groups, rng: np.random.Generator, n_splits: int = 5,
-                alphas=RIDGE_ALPHAS, name: str = "target") -> ProbeResult:
+def ridge_probe(
+    latent,
+    target,
+    *,
+    groups,
+    rng: np.random.Generator,
+    n_splits: int = 5,
+    alphas=RIDGE_ALPHAS,
+    name: str = "target",
+) -> ProbeResult:
     """Cross-validated ridge-regression probe: how much of ``target`` is linear in the latent.
 
     Standardise -> ridge, fitted on the training folds only, its L2 penalty chosen from
@@ -302,13 +322,29 @@ def ridge_probe(latent, target, *, groups, rng: np.random.Generator, n_splits: i
 
     score, fold_scores = run(y)
     shuffled, shuffled_folds = run(y[rng.permutation(len(y))])
-    return ProbeResult(target=name, metric="r2", score=score, fold_scores=fold_scores,
-                       shuffled_score=shuffled, shuffled_fold_scores=shuffled_folds, chance=0.0,
-                       cv=cv_name, n_samples=len(x))
+    return ProbeResult(
+        target=name,
+        metric="r2",
+        score=score,
+        fold_scores=fold_scores,
+        shuffled_score=shuffled,
+        shuffled_fold_scores=shuffled_folds,
+        chance=0.0,
+        cv=cv_name,
+        n_samples=len(x),
+    )
 
 
-def classification_probe(latent, labels, *, rng: np.random.Generator, groups=None,
-                         n_splits: int = 5, c: float = 1.0, name: str = "label") -> ProbeResult:
+def classification_probe(
+    latent,
+    labels,
+    *,
+    rng: np.random.Generator,
+    groups=None,
+    n_splits: int = 5,
+    c: float = 1.0,
+    name: str = "label",
+) -> ProbeResult:
     """Cross-validated logistic-regression probe: can the class be read linearly off the latent?
 
     Standardise -> multinomial logistic regression (L2, inverse strength ``c``). Without
@@ -350,17 +386,26 @@ def classification_probe(latent, labels, *, rng: np.random.Generator, groups=Non
 
     score, fold_scores = run(y)
     shuffled, shuffled_folds = run(y[rng.permutation(len(y))])
-    return ProbeResult(target=name, metric="accuracy", score=score, fold_scores=fold_scores,
-                       shuffled_score=shuffled, shuffled_fold_scores=shuffled_folds,
-                       chance=float(counts.max() / counts.sum()), cv=cv_name, n_samples=len(x),
-                       chance_proportional=float(np.sum((counts / counts.sum()) ** 2)))
+    return ProbeResult(
+        target=name,
+        metric="accuracy",
+        score=score,
+        fold_scores=fold_scores,
+        shuffled_score=shuffled,
+        shuffled_fold_scores=shuffled_folds,
+        chance=float(counts.max() / counts.sum()),
+        cv=cv_name,
+        n_samples=len(x),
+        chance_proportional=float(np.sum((counts / counts.sum()) ** 2)),
+    )
 
 
 # --- adjacencies ------------------------------------------------------------------------------
 
 
-def adjacency_summary(adjacencies: list[dict[str, np.ndarray]], *,
-                      node_names=NODE_NAMES, top_k: int = 3) -> list[dict]:
+def adjacency_summary(
+    adjacencies: list[dict[str, np.ndarray]], *, node_names=NODE_NAMES, top_k: int = 3
+) -> list[dict]:
     """Numbers that describe the learned adjacencies of every encoder layer.
 
     STS-GCN (Sofianos et al. 2021) mixes time first, ``x'[q, v] = sum_t B[v, t, q] x[t, v]``,
@@ -397,42 +442,51 @@ def adjacency_summary(adjacencies: list[dict[str, np.ndarray]], *,
         b = np.abs(np.asarray(adj["temporal"], dtype=float))
         t_len, v_len, _ = a.shape
         if b.shape != (v_len, t_len, t_len) or len(names) != v_len:
-            raise ValueError(f"layer {layer}: spatial {a.shape}, temporal {b.shape} and "
-                             f"{len(names)} node names do not fit (T,V,V), (V,T,T)")
+            raise ValueError(
+                f"layer {layer}: spatial {a.shape}, temporal {b.shape} and "
+                f"{len(names)} node names do not fit (T,V,V), (V,T,T)"
+            )
         mean_a = a.mean(axis=0)
-        off = [(names[i], names[j], float(mean_a[i, j]))
-               for i in range(v_len) for j in range(v_len) if i != j]
+        off = [
+            (names[i], names[j], float(mean_a[i, j]))
+            for i in range(v_len)
+            for j in range(v_len)
+            if i != j
+        ]
         off.sort(key=lambda r: -r[2])
         frame_norm = np.linalg.norm(a, axis=(1, 2))
         mean_b = b.mean(axis=0)
         lags = np.arange(-(t_len - 1), t_len)
-        lag_of = np.arange(t_len)[None, :] - np.arange(t_len)[:, None]   # [t, q] = q - t
+        lag_of = np.arange(t_len)[None, :] - np.arange(t_len)[:, None]  # [t, q] = q - t
         lag_profile = np.array([mean_b[lag_of == lag].mean() for lag in lags])
         input_weight = mean_b.sum(axis=1)
         short = np.abs(lags) <= t_len // 2
-        out.append({
-            "layer": layer,
-            "spatial_mean_abs": mean_a,
-            "top_pairs": off[:top_k],
-            "self_weight_share": float(np.trace(mean_a) / mean_a.sum()),
-            "spatial_frame_norm": frame_norm,
-            "top_frames": [int(i) for i in np.argsort(-frame_norm)[:top_k]],
-            "temporal_mean_abs": mean_b,
-            "lag_profile": lag_profile,
-            "lags": lags,
-            "dominant_lag": int(lags[short][np.argmax(lag_profile[short])]),
-            "local_share": float(mean_b[np.abs(lag_of) <= 2].sum() / mean_b.sum()),
-            "input_frame_weight": input_weight,
-            "top_input_frames": [int(i) for i in np.argsort(-input_weight)[:top_k]],
-            "temporal_joint_norm": np.linalg.norm(b, axis=(1, 2)),
-            "spatial_mean": float(a.mean()),
-            "temporal_mean": float(b.mean()),
-        })
+        out.append(
+            {
+                "layer": layer,
+                "spatial_mean_abs": mean_a,
+                "top_pairs": off[:top_k],
+                "self_weight_share": float(np.trace(mean_a) / mean_a.sum()),
+                "spatial_frame_norm": frame_norm,
+                "top_frames": [int(i) for i in np.argsort(-frame_norm)[:top_k]],
+                "temporal_mean_abs": mean_b,
+                "lag_profile": lag_profile,
+                "lags": lags,
+                "dominant_lag": int(lags[short][np.argmax(lag_profile[short])]),
+                "local_share": float(mean_b[np.abs(lag_of) <= 2].sum() / mean_b.sum()),
+                "input_frame_weight": input_weight,
+                "top_input_frames": [int(i) for i in np.argsort(-input_weight)[:top_k]],
+                "temporal_joint_norm": np.linalg.norm(b, axis=(1, 2)),
+                "spatial_mean": float(a.mean()),
+                "temporal_mean": float(b.mean()),
+            }
+        )
     return out
 
 
-def describe_adjacencies(summary: list[dict], *, node_names=NODE_NAMES,
-                         reference: list[dict] | None = None) -> list[str]:
+def describe_adjacencies(
+    summary: list[dict], *, node_names=NODE_NAMES, reference: list[dict] | None = None
+) -> list[str]:
     """One sentence per layer reading :func:`adjacency_summary` (no hand-written conclusions).
 
     Parameters
@@ -449,19 +503,23 @@ def describe_adjacencies(summary: list[dict], *, node_names=NODE_NAMES,
         pairs = ", ".join(f"{a}->{b} ({w:.3f})" for a, b, w in s["top_pairs"])
         joint = names[int(np.argmax(s["temporal_joint_norm"]))]
         t_len = len(s["spatial_frame_norm"])
-        text = (f"layer {s['layer']}: strongest spatial links {pairs}; "
-                f"{100 * s['self_weight_share']:.0f}% of |A| on self-links "
-                f"(uniform: {100 / len(names):.0f}%); largest spatial weight at frames "
-                f"{s['top_frames']}; temporal mixing peaks at lag {s['dominant_lag']:+d} frames, "
-                f"{100 * s['local_share']:.0f}% of |B| within +-2 frames "
-                f"(uniform: {100 * _uniform_local_share(t_len):.0f}%); input frames weighted most "
-                f"{s['top_input_frames']}; joint with the largest temporal weights: {joint}.")
+        text = (
+            f"layer {s['layer']}: strongest spatial links {pairs}; "
+            f"{100 * s['self_weight_share']:.0f}% of |A| on self-links "
+            f"(uniform: {100 / len(names):.0f}%); largest spatial weight at frames "
+            f"{s['top_frames']}; temporal mixing peaks at lag {s['dominant_lag']:+d} frames, "
+            f"{100 * s['local_share']:.0f}% of |B| within +-2 frames "
+            f"(uniform: {100 * _uniform_local_share(t_len):.0f}%); input frames weighted most "
+            f"{s['top_input_frames']}; joint with the largest temporal weights: {joint}."
+        )
         if reference is not None:
             r = reference[k]
-            text += (f" Untrained: {100 * r['self_weight_share']:.0f}% self-links, "
-                     f"{100 * r['local_share']:.0f}% local; trained/untrained mean |A| "
-                     f"{s['spatial_mean'] / r['spatial_mean']:.2f}, mean |B| "
-                     f"{s['temporal_mean'] / r['temporal_mean']:.2f}.")
+            text += (
+                f" Untrained: {100 * r['self_weight_share']:.0f}% self-links, "
+                f"{100 * r['local_share']:.0f}% local; trained/untrained mean |A| "
+                f"{s['spatial_mean'] / r['spatial_mean']:.2f}, mean |B| "
+                f"{s['temporal_mean'] / r['temporal_mean']:.2f}."
+            )
         lines.append(text)
     return lines
 
@@ -492,8 +550,9 @@ def untrained_adjacencies(run, seed: int | None = None) -> list[dict[str, np.nda
     return [{k: v.detach().numpy() for k, v in a.items()} for a in model.adjacencies()]
 
 
-def adjacency_change(trained: list[dict[str, np.ndarray]], initial: list[dict[str, np.ndarray]]
-                     ) -> list[dict]:
+def adjacency_change(
+    trained: list[dict[str, np.ndarray]], initial: list[dict[str, np.ndarray]]
+) -> list[dict]:
     """How far training moved each layer's adjacencies from their initial values.
 
     Parameters
@@ -516,8 +575,9 @@ def adjacency_change(trained: list[dict[str, np.ndarray]], initial: list[dict[st
             w = np.asarray(a[key], dtype=float).ravel()
             w0 = np.asarray(b[key], dtype=float).ravel()
             if w.shape != w0.shape:
-                raise ValueError(f"layer {layer} {key}: shapes {np.shape(a[key])} and "
-                                 f"{np.shape(b[key])} differ")
+                raise ValueError(
+                    f"layer {layer} {key}: shapes {np.shape(a[key])} and {np.shape(b[key])} differ"
+                )
             row[f"{key}_corr"] = float(np.corrcoef(w, w0)[0, 1])
             row[f"{key}_rel_change"] = float(np.linalg.norm(w - w0) / np.linalg.norm(w0))
             row[f"{key}_scale"] = float(np.dot(w, w0) / np.dot(w0, w0))

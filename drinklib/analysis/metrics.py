@@ -27,7 +27,7 @@ The measures do not filter: pass a path that is already low-passed as the source
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from scipy.signal import find_peaks
@@ -56,8 +56,14 @@ def _speed(vel: np.ndarray) -> np.ndarray:
 # --- smoothness --------------------------------------------------------------------------
 
 
-def sparc(positions, rate_hz: float, *, amplitude_threshold: float = SPARC_AMPLITUDE_THRESHOLD,
-          max_cutoff_hz: float = SPARC_MAX_CUTOFF_HZ, pad_level: int = SPARC_PAD_LEVEL) -> float:
+def sparc(
+    positions,
+    rate_hz: float,
+    *,
+    amplitude_threshold: float = SPARC_AMPLITUDE_THRESHOLD,
+    max_cutoff_hz: float = SPARC_MAX_CUTOFF_HZ,
+    pad_level: int = SPARC_PAD_LEVEL,
+) -> float:
     """Spectral arc length (SPARC) of the speed profile.
 
     Balasubramanian, Melendez-Calderon, Roby-Brami & Burdet (2015), "On the analysis of movement
@@ -87,14 +93,23 @@ def sparc(positions, rate_hz: float, *, amplitude_threshold: float = SPARC_AMPLI
         SPARC, dimensionless, <= 0.
     """
     p = as_path(positions, min_len=3)
-    return sparc_of_speed(_speed(_velocity(p, rate_hz)), rate_hz,
-                          amplitude_threshold=amplitude_threshold,
-                          max_cutoff_hz=max_cutoff_hz, pad_level=pad_level)
+    return sparc_of_speed(
+        _speed(_velocity(p, rate_hz)),
+        rate_hz,
+        amplitude_threshold=amplitude_threshold,
+        max_cutoff_hz=max_cutoff_hz,
+        pad_level=pad_level,
+    )
 
 
-def sparc_of_speed(speed, rate_hz: float, *, amplitude_threshold: float = SPARC_AMPLITUDE_THRESHOLD,
-                   max_cutoff_hz: float = SPARC_MAX_CUTOFF_HZ,
-                   pad_level: int = SPARC_PAD_LEVEL) -> float:
+def sparc_of_speed(
+    speed,
+    rate_hz: float,
+    *,
+    amplitude_threshold: float = SPARC_AMPLITUDE_THRESHOLD,
+    max_cutoff_hz: float = SPARC_MAX_CUTOFF_HZ,
+    pad_level: int = SPARC_PAD_LEVEL,
+) -> float:
     """SPARC of a speed profile (algorithm and parameters in :func:`sparc`).
 
     Parameters
@@ -119,11 +134,11 @@ def sparc_of_speed(speed, rate_hz: float, *, amplitude_threshold: float = SPARC_
     keep = freq <= max_cutoff_hz
     freq, mag = freq[keep], mag[keep]
     above = np.flatnonzero(mag >= amplitude_threshold)
-    freq, mag = freq[above[0]:above[-1] + 1], mag[above[0]:above[-1] + 1]
+    freq, mag = freq[above[0] : above[-1] + 1], mag[above[0] : above[-1] + 1]
     if len(freq) < 2:
         return 0.0
     df = np.diff(freq) / (freq[-1] - freq[0])
-    return float(-np.sum(np.sqrt(df ** 2 + np.diff(mag) ** 2)))
+    return float(-np.sum(np.sqrt(df**2 + np.diff(mag) ** 2)))
 
 
 def ldlj(positions, rate_hz: float, *, kind: str = "velocity") -> float:
@@ -171,12 +186,13 @@ def _ldlj(vel: np.ndarray, rate_hz: float, kind: str) -> float:
     v_peak = spd.max()
     if v_peak <= 0:
         raise ValueError("LDLJ is undefined for a path that does not move")
-    integral = np.trapezoid(np.sum(jerk ** 2, axis=1), dx=dt)
-    return float(-np.log(duration ** 3 / v_peak ** 2 * integral))
+    integral = np.trapezoid(np.sum(jerk**2, axis=1), dx=dt)
+    return float(-np.log(duration**3 / v_peak**2 * integral))
 
 
-def speed_peaks(positions, rate_hz: float, *,
-                prominence_fraction: float = PEAK_PROMINENCE_FRACTION) -> int:
+def speed_peaks(
+    positions, rate_hz: float, *, prominence_fraction: float = PEAK_PROMINENCE_FRACTION
+) -> int:
     """Number of speed peaks (local maxima of speed) whose prominence is at least
     ``prominence_fraction`` of the peak speed (scipy.signal.find_peaks prominence).
 
@@ -284,8 +300,8 @@ def _minimum_jerk_fit(p: np.ndarray, spd: np.ndarray, rate_hz: float) -> tuple[f
     model = minimum_jerk_speed(t, p[0], p[-1])
     residual = spd - model
     total = np.sum((spd - spd.mean()) ** 2)
-    r2 = 1.0 - np.sum(residual ** 2) / total if total > 0 else float("nan")
-    return float(r2), float(np.sqrt(np.mean(residual ** 2)))
+    r2 = 1.0 - np.sum(residual**2) / total if total > 0 else float("nan")
+    return float(r2), float(np.sqrt(np.mean(residual**2)))
 
 
 # --- path shape --------------------------------------------------------------------------
@@ -312,7 +328,7 @@ def _curvature_profile(vel: np.ndarray, rate_hz: float) -> np.ndarray:
     acc = np.gradient(vel, 1.0 / rate_hz, axis=0)
     spd = _speed(vel)
     with np.errstate(divide="ignore", invalid="ignore"):
-        kappa = np.linalg.norm(np.cross(vel, acc), axis=1) / spd ** 3
+        kappa = np.linalg.norm(np.cross(vel, acc), axis=1) / spd**3
     kappa[spd <= 1e-12] = np.nan
     return kappa
 
@@ -467,8 +483,9 @@ def default_split(positions) -> int:
     return int(np.argmax(np.linalg.norm(p - p[0], axis=1)))
 
 
-def trajectory_metrics(t, positions, *, outbound_return_split: int | None = None,
-                       references: Sequence | None = None) -> dict[str, float]:
+def trajectory_metrics(
+    t, positions, *, outbound_return_split: int | None = None, references: Sequence | None = None
+) -> dict[str, float]:
     """All measures of this module on one path.
 
     Parameters
@@ -513,7 +530,7 @@ def trajectory_metrics(t, positions, *, outbound_return_split: int | None = None
         if not 1 <= split <= len(p) - 2:
             raise ValueError(f"outbound_return_split {split} must lie in [1, {len(p) - 2}]")
     out_and_back = 1 <= split <= len(p) - 2
-    out, back = p[:split + 1], p[split:]
+    out, back = p[: split + 1], p[split:]
     result = {
         "duration_s": float(t[-1] - t[0]),
         "path_length_m": path_length(p),
@@ -522,16 +539,28 @@ def trajectory_metrics(t, positions, *, outbound_return_split: int | None = None
         "split_index": float(split),
     }
     if out_and_back:
-        result.update({
-            "straightness_outbound": straightness(out),
-            "straightness_return": straightness(back),
-            "hysteresis_area_m2": hysteresis_area(out, back),
-            "frechet_outbound_return_m": frechet_distance(resample_by_arc_length(out),
-                                                          resample_by_arc_length(back[::-1])),
-        })
+        result.update(
+            {
+                "straightness_outbound": straightness(out),
+                "straightness_return": straightness(back),
+                "hysteresis_area_m2": hysteresis_area(out, back),
+                "frechet_outbound_return_m": frechet_distance(
+                    resample_by_arc_length(out), resample_by_arc_length(back[::-1])
+                ),
+            }
+        )
     else:
-        result.update(dict.fromkeys(("straightness_outbound", "straightness_return",
-                                     "hysteresis_area_m2", "frechet_outbound_return_m"), math.nan))
+        result.update(
+            dict.fromkeys(
+                (
+                    "straightness_outbound",
+                    "straightness_return",
+                    "hysteresis_area_m2",
+                    "frechet_outbound_return_m",
+                ),
+                math.nan,
+            )
+        )
     if references is not None:
         result["dtw_nearest_m"] = dtw_to_nearest(p, references)[0]
     return result

@@ -9,7 +9,7 @@ frame is x forward, y left, z up). :func:`frechet_distance` (Eiter & Mannila 199
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -110,8 +110,10 @@ def dtw_to_nearest(positions, references: Sequence, *, n: int = N_RESAMPLE) -> t
     if len(references) == 0:
         raise ValueError("references is empty")
     query = _resample_in_time(as_path(positions), n)
-    dists = [dtw_distance(query, _resample_in_time(as_path(r, f"references[{k}]"), n)) / n
-             for k, r in enumerate(references)]
+    dists = [
+        dtw_distance(query, _resample_in_time(as_path(r, f"references[{k}]"), n)) / n
+        for k, r in enumerate(references)
+    ]
     k = int(np.argmin(dists))
     return float(dists[k]), k
 

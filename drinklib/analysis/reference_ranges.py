@@ -8,18 +8,25 @@ which the synthetic data generator (:mod:`drinklib.synth`) is calibrated.
 
 from __future__ import annotations
 
-from typing import Iterable, Mapping
+from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from drinklib.analysis.metrics import (hysteresis_area, kinematic_measures, resample_by_arc_length,
-                                       sparc, straightness)
+from drinklib.analysis.metrics import (
+    hysteresis_area,
+    kinematic_measures,
+    resample_by_arc_length,
+    sparc,
+    straightness,
+)
 from drinklib.analysis.path_distance import frechet_distance
 from drinklib.errors import DataError
 from drinklib.prep.segmentation import detect_events, phase_durations_s
 
 
-def human_reference_ranges(motions: Iterable, *, hand_node: int = 3) -> dict[str, tuple[float, float, float]]:
+def human_reference_ranges(
+    motions: Iterable, *, hand_node: int = 3
+) -> dict[str, tuple[float, float, float]]:
     """5th, 50th and 95th percentiles of phase durations and hand kinematics over trials.
 
     Events come from :func:`drinklib.prep.segmentation.detect_events`; trials it rejects
@@ -55,20 +62,24 @@ def human_reference_ranges(motions: Iterable, *, hand_node: int = 3) -> dict[str
         else:
             joints, rate_hz = item.joints, float(item.rate_hz)
             info = getattr(item, "info", None) or {}
-            path = getattr(item, "path", None) or (info.get("path") if isinstance(info, Mapping) else None)
+            path = getattr(item, "path", None) or (
+                info.get("path") if isinstance(info, Mapping) else None
+            )
         try:
             events = detect_events(joints, rate_hz, path=path)
         except DataError:
             n_rejected += 1
             continue
         n_ok += 1
-        hand = np.asarray(joints, float)[events.onset:events.offset + 1, hand_node]
-        reach = np.asarray(joints, float)[events.onset:events.grasp + 1, hand_node]
+        hand = np.asarray(joints, float)[events.onset : events.offset + 1, hand_node]
+        reach = np.asarray(joints, float)[events.onset : events.grasp + 1, hand_node]
         reach_s, drink_s, return_s = phase_durations_s(events, rate_hz)
         split = events.mouth - events.onset
         kinematics = kinematic_measures(hand, rate_hz)
         values = {
-            "reach_s": reach_s, "drink_s": drink_s, "return_s": return_s,
+            "reach_s": reach_s,
+            "drink_s": drink_s,
+            "return_s": return_s,
             "total_s": (events.offset - events.onset) / rate_hz,
             "peak_speed_m_s": kinematics["peak_speed_m_s"],
             "sparc": kinematics["sparc"],
@@ -77,16 +88,22 @@ def human_reference_ranges(motions: Iterable, *, hand_node: int = 3) -> dict[str
             "curvature_1_m": kinematics["curvature_median_1_m"],
             "n_speed_peaks": kinematics["n_speed_peaks"],
             "straightness_reach": straightness(reach),
-            "mouth_height_m": float(joints[events.mouth, hand_node, 2] - joints[events.grasp, hand_node, 2]),
-            "hysteresis_area_m2": hysteresis_area(hand[:split + 1], hand[split:]),
-            "frechet_outbound_return_m": frechet_distance(resample_by_arc_length(hand[:split + 1]),
-                                                          resample_by_arc_length(hand[split:][::-1])),
+            "mouth_height_m": float(
+                joints[events.mouth, hand_node, 2] - joints[events.grasp, hand_node, 2]
+            ),
+            "hysteresis_area_m2": hysteresis_area(hand[: split + 1], hand[split:]),
+            "frechet_outbound_return_m": frechet_distance(
+                resample_by_arc_length(hand[: split + 1]),
+                resample_by_arc_length(hand[split:][::-1]),
+            ),
         }
         for key, value in values.items():
             rows.setdefault(key, []).append(float(value))
     if n_ok == 0:
         raise ValueError(f"no trial gave drinking events ({n_rejected} rejected)")
-    out = {key: tuple(float(x) for x in np.percentile(vals, [5, 50, 95])) for key, vals in rows.items()}
+    out = {
+        key: tuple(float(x) for x in np.percentile(vals, [5, 50, 95])) for key, vals in rows.items()
+    }
     out["n_trials"] = (float(n_ok),) * 3
     out["n_rejected"] = (float(n_rejected),) * 3
     return out

@@ -30,8 +30,13 @@ def architecture_rows(run) -> list[list[str]]:
         def record(module, inputs, output):
             calls[name] = calls.get(name, 0) + 1
             if name not in rows:
-                rows[name] = [name, str(tuple(inputs[0].shape)), str(tuple(output.shape)),
-                              f"{count_parameters(module):,}"]
+                rows[name] = [
+                    name,
+                    str(tuple(inputs[0].shape)),
+                    str(tuple(output.shape)),
+                    f"{count_parameters(module):,}",
+                ]
+
         return record
 
     for name, module in model.named_modules():
@@ -47,30 +52,73 @@ def architecture_rows(run) -> list[list[str]]:
         for h in handles:
             h.remove()
     table = [[*r[:3], str(calls[name]), r[3]] for name, r in rows.items()]
-    table.append(["generate (metres in / out)", str(tuple(reach.shape)),
-                  str(tuple(generated.shape)), "1", f"{count_parameters(model):,} total"])
+    table.append(
+        [
+            "generate (metres in / out)",
+            str(tuple(reach.shape)),
+            str(tuple(generated.shape)),
+            "1",
+            f"{count_parameters(model):,} total",
+        ]
+    )
     return table
 
 
 def _box(fig, x0, x1, y0, y1, text, *, fill, line="#333333", size=12) -> None:
-    fig.add_shape(type="rect", x0=x0, x1=x1, y0=y0, y1=y1, fillcolor=fill,
-                  line={"color": line, "width": 1.5}, layer="below")
-    fig.add_annotation(x=(x0 + x1) / 2, y=(y0 + y1) / 2, text=text, showarrow=False,
-                       font={"size": size, "color": "#111111"})
+    fig.add_shape(
+        type="rect",
+        x0=x0,
+        x1=x1,
+        y0=y0,
+        y1=y1,
+        fillcolor=fill,
+        line={"color": line, "width": 1.5},
+        layer="below",
+    )
+    fig.add_annotation(
+        x=(x0 + x1) / 2,
+        y=(y0 + y1) / 2,
+        text=text,
+        showarrow=False,
+        font={"size": size, "color": "#111111"},
+    )
 
 
 def _arrow(fig, x0, y0, x1, y1, text: str = "") -> None:
-    fig.add_annotation(x=x1, y=y1, ax=x0, ay=y0, xref="x", yref="y", axref="x", ayref="y",
-                       showarrow=True, arrowhead=3, arrowsize=1.3, arrowwidth=2,
-                       arrowcolor="#333333", text=text, font={"size": 11})
+    fig.add_annotation(
+        x=x1,
+        y=y1,
+        ax=x0,
+        ay=y0,
+        xref="x",
+        yref="y",
+        axref="x",
+        ayref="y",
+        showarrow=True,
+        arrowhead=3,
+        arrowsize=1.3,
+        arrowwidth=2,
+        arrowcolor="#333333",
+        text=text,
+        font={"size": 11},
+    )
 
 
-def _stage_panel(fig, x0: float, x1: float, title: str, labels: list[str], *, fill: str,
-                 line: str) -> None:
+def _stage_panel(
+    fig, x0: float, x1: float, title: str, labels: list[str], *, fill: str, line: str
+) -> None:
     """One model stage of Fig. 2: a coloured panel from x0 to x1 titled ``title``, one white box
     per layer label stacked top to bottom inside it (axis units of the 100 x 60 canvas)."""
-    fig.add_shape(type="rect", x0=x0, x1=x1, y0=14, y1=57, fillcolor=fill,
-                  line={"color": line, "width": 2}, layer="below")
+    fig.add_shape(
+        type="rect",
+        x0=x0,
+        x1=x1,
+        y0=14,
+        y1=57,
+        fillcolor=fill,
+        line={"color": line, "width": 2},
+        layer="below",
+    )
     fig.add_annotation(x=(x0 + x1) / 2, y=55, text=title, showarrow=False, font={"size": 12})
     step = 38 / max(1, len(labels))
     for k, text in enumerate(labels):
@@ -103,50 +151,114 @@ def architecture_figure(rows: list[list[str]], config, *, title: str):
     autoregressive = config.name == "ar-stsgcn"
     rollout_steps = config.rollout_steps
     fig = go.Figure()
-    fig.add_trace(go.Scatter(x=[0, 100], y=[0, 60], mode="markers", marker={"opacity": 0},
-                             hoverinfo="skip", showlegend=False))
-    _box(fig, 1, 14, 30, 42, f"<b>reach</b><br>30 frames<br>{whole[1]}<br>(B, T, V, xyz) m",
-         fill="#f0f0f0")
+    fig.add_trace(
+        go.Scatter(
+            x=[0, 100],
+            y=[0, 60],
+            mode="markers",
+            marker={"opacity": 0},
+            hoverinfo="skip",
+            showlegend=False,
+        )
+    )
+    _box(
+        fig,
+        1,
+        14,
+        30,
+        42,
+        f"<b>reach</b><br>30 frames<br>{whole[1]}<br>(B, T, V, xyz) m",
+        fill="#f0f0f0",
+    )
     _arrow(fig, 14, 36, 18, 36)
-    _stage_panel(fig, 18, 44, "<b>STS-GCN encoder</b> (space-time graph conv.)",
-                 [f"GCN layer {k + 1}: {shape_in} -> {shape_out}<br>{params} parameters"
-                  for k, (_, shape_in, shape_out, _, params) in enumerate(encoder)],
-                 fill="#deebf7", line="#3182bd")
+    _stage_panel(
+        fig,
+        18,
+        44,
+        "<b>STS-GCN encoder</b> (space-time graph conv.)",
+        [
+            f"GCN layer {k + 1}: {shape_in} -> {shape_out}<br>{params} parameters"
+            for k, (_, shape_in, shape_out, _, params) in enumerate(encoder)
+        ],
+        fill="#deebf7",
+        line="#3182bd",
+    )
     _arrow(fig, 44, 36, 48, 36)
-    _box(fig, 48, 58, 30, 42, f"<b>latent</b><br>{encoder[-1][2] if encoder else ''}<br>"
-         "(B, C, T, V)", fill="#f0f0f0")
+    _box(
+        fig,
+        48,
+        58,
+        30,
+        42,
+        f"<b>latent</b><br>{encoder[-1][2] if encoder else ''}<br>(B, C, T, V)",
+        fill="#f0f0f0",
+    )
     _arrow(fig, 58, 36, 62, 36)
-    _stage_panel(fig, 62, 84, "<b>TCN decoder</b> (time as channels)",
-                 [f"TCN layer {k + 1}: {shape_out}<br>{params} parameters"
-                  for k, (_, _, shape_out, _, params) in enumerate(decoder)],
-                 fill="#fee6ce", line="#e6550d")
+    _stage_panel(
+        fig,
+        62,
+        84,
+        "<b>TCN decoder</b> (time as channels)",
+        [
+            f"TCN layer {k + 1}: {shape_out}<br>{params} parameters"
+            for k, (_, _, shape_out, _, params) in enumerate(decoder)
+        ],
+        fill="#fee6ce",
+        line="#e6550d",
+    )
     _arrow(fig, 84, 36, 87, 36)
     if autoregressive:
         _box(fig, 87, 99, 30, 42, "<b>next 30 frames</b><br>(B, 30, V, xyz) m", fill="#f0f0f0")
         # The rollout loop: output back to the input, drawn below the blocks.
-        fig.add_shape(type="path", path="M 93,30 L 93,7 L 7.5,7 L 7.5,29.5",
-                      line={"color": "#333333", "width": 2, "dash": "dot"})
+        fig.add_shape(
+            type="path",
+            path="M 93,30 L 93,7 L 7.5,7 L 7.5,29.5",
+            line={"color": "#333333", "width": 2, "dash": "dot"},
+        )
         _arrow(fig, 7.5, 20, 7.5, 29.5)
-        fig.add_annotation(x=50, y=9.5, showarrow=False, font={"size": 12},
-                           text=f"<b>autoregressive rollout x {rollout_steps}</b>: the 30 "
-                                f"generated frames are the next input; {rollout_steps} x 30 = "
-                                f"{30 * rollout_steps}-frame drink {whole[2]} m")
+        fig.add_annotation(
+            x=50,
+            y=9.5,
+            showarrow=False,
+            font={"size": 12},
+            text=f"<b>autoregressive rollout x {rollout_steps}</b>: the 30 "
+            f"generated frames are the next input; {rollout_steps} x 30 = "
+            f"{30 * rollout_steps}-frame drink {whole[2]} m",
+        )
     else:
-        _box(fig, 87, 99, 30, 42, f"<b>the drink</b><br>{whole[2]}<br>(B, T, V, xyz) m",
-             fill="#f0f0f0")
+        _box(
+            fig,
+            87,
+            99,
+            30,
+            42,
+            f"<b>the drink</b><br>{whole[2]}<br>(B, T, V, xyz) m",
+            fill="#f0f0f0",
+        )
         extras = [f"template: {config.template}"] if config.template != "none" else []
         extras += [f"{config.dct_coefficients} DCT coefficients"] if config.dct_coefficients else []
-        fig.add_annotation(x=50, y=9.5, showarrow=False, font={"size": 12},
-                           text="<b>one pass</b> (no rollout): the decoder gives all "
-                                f"{whole[2].split(',')[1].strip()} frames at once"
-                                + (f"; {', '.join(extras)} (ModelConfig)" if extras else ""))
-    fig.add_annotation(x=50, y=3, showarrow=False, font={"size": 11, "color": "#555555"},
-                       text=f"{whole[4].removesuffix(' total')} parameters in total; B batch, C channels, T frames, V = 4 joints "
-                            "(shoulder, elbow, wrist, hand); shapes recorded with forward hooks")
+        fig.add_annotation(
+            x=50,
+            y=9.5,
+            showarrow=False,
+            font={"size": 12},
+            text="<b>one pass</b> (no rollout): the decoder gives all "
+            f"{whole[2].split(',')[1].strip()} frames at once"
+            + (f"; {', '.join(extras)} (ModelConfig)" if extras else ""),
+        )
+    fig.add_annotation(
+        x=50,
+        y=3,
+        showarrow=False,
+        font={"size": 11, "color": "#555555"},
+        text=f"{whole[4].removesuffix(' total')} parameters in total; B batch, C channels, T frames, V = 4 joints "
+        "(shoulder, elbow, wrist, hand); shapes recorded with forward hooks",
+    )
     fig.update_xaxes(visible=False, range=[0, 100])
     fig.update_yaxes(visible=False, range=[0, 60])
-    fig.update_layout(title=title, plot_bgcolor="white", margin={"l": 10, "r": 10, "t": 50, "b": 10},
-                      height=620)
+    fig.update_layout(
+        title=title, plot_bgcolor="white", margin={"l": 10, "r": 10, "t": 50, "b": 10}, height=620
+    )
     return fig
 
 

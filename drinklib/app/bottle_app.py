@@ -47,12 +47,12 @@ import numpy as np
 
 from drinklib.conventions import N_DRINK, N_REACH, NODE_NAMES
 from drinklib.desk import grid_xy
+from drinklib.errors import DataError, SafetyError
 from drinklib.learn.landmark_train import POPULATION, LandmarkRun, load_landmark_run
 from drinklib.learn.landmarks import Landmarks
 from drinklib.prep import segmentation
 from drinklib.robot.export import export_trajectory
 from drinklib.robot.retarget import retarget
-from drinklib.errors import DataError, SafetyError
 from drinklib.robot.safety import check_scene, check_trajectory
 from drinklib.robot.scene import Scene
 from drinklib.robot.ur5e import UR5e
@@ -65,8 +65,9 @@ POSE_FRAMES = (0, N_REACH - 1, N_REACH + 40, N_REACH + N_DRINK - 1)
 """Frames (of reach + drink) at which the arm / robot skeleton is drawn."""
 
 
-def scene_landmarks(run: LandmarkRun, scene: Scene, participant: str, bottle_desk_xy,
-                    mouth_xyz=None, style=None) -> Landmarks:
+def scene_landmarks(
+    run: LandmarkRun, scene: Scene, participant: str, bottle_desk_xy, mouth_xyz=None, style=None
+) -> Landmarks:
     """The generator's landmarks for a bottle on the scene's desk and a mouth (module docstring).
 
     Parameters
@@ -92,12 +93,17 @@ def scene_landmarks(run: LandmarkRun, scene: Scene, participant: str, bottle_des
     xy = np.asarray(bottle_desk_xy, dtype=float).reshape(2)
     mouth = scene.mouth_xyz if mouth_xyz is None else np.asarray(mouth_xyz, float).reshape(3)
     mouth_shift = scene.desk.vector_to_desk(mouth - scene.mouth_xyz)
-    return Landmarks(start=base.start, grasp=base.grasp + np.array([xy[0], xy[1], 0.0]),
-                     mouth=base.mouth + mouth_shift, lengths=base.lengths)
+    return Landmarks(
+        start=base.start,
+        grasp=base.grasp + np.array([xy[0], xy[1], 0.0]),
+        mouth=base.mouth + mouth_shift,
+        lengths=base.lengths,
+    )
 
 
-def generate_for_scene(run: LandmarkRun, scene: Scene, participant: str, bottle_desk_xy,
-                       mouth_xyz=None, style=None) -> tuple[np.ndarray, np.ndarray, Landmarks]:
+def generate_for_scene(
+    run: LandmarkRun, scene: Scene, participant: str, bottle_desk_xy, mouth_xyz=None, style=None
+) -> tuple[np.ndarray, np.ndarray, Landmarks]:
     """Generate the whole motion for a bottle on the desk and a mouth, person-blind or in a
     ``style`` (:class:`drinklib.learn.personal_generate.Style`: one person's demos or a sampled
     human style, their pace included).
@@ -111,8 +117,9 @@ def generate_for_scene(run: LandmarkRun, scene: Scene, participant: str, bottle_
     lm = scene_landmarks(run, scene, participant, bottle_desk_xy, mouth_xyz, style)
     joints, durations = style.generate(run, lm) if style is not None else run.generate(lm)
     reach_s, drink_s = (float(d) for d in durations[0])
-    time_s = np.concatenate([np.linspace(0.0, reach_s, N_REACH),
-                             reach_s + np.linspace(0.0, drink_s, N_DRINK + 1)[1:]])
+    time_s = np.concatenate(
+        [np.linspace(0.0, reach_s, N_REACH), reach_s + np.linspace(0.0, drink_s, N_DRINK + 1)[1:]]
+    )
     return joints[0], time_s, lm
 
 
@@ -226,12 +233,12 @@ class AppState:
         h = self.human
         out = {
             "bottle (desk frame)": f"x = {self.bottle_desk_xy[0]:+.3f} m, "
-                                   f"y = {self.bottle_desk_xy[1]:+.3f} m",
+            f"y = {self.bottle_desk_xy[1]:+.3f} m",
             "hand at grasp (body frame)": _fmt_xyz(h.grasp_hand_xyz),
             "mouth approach (body frame)": _fmt_xyz(h.mouth_approach_xyz)
             + f" at t = {h.time_s[N_REACH + h.mouth_frame]:.2f} s",
             "durations (generated)": f"reach {h.time_s[N_REACH - 1]:.2f} s, drink "
-                                     f"{h.time_s[-1] - h.time_s[N_REACH - 1]:.2f} s",
+            f"{h.time_s[-1] - h.time_s[N_REACH - 1]:.2f} s",
             "hand path length (drink)": f"{h.path_length_m:.3f} m",
             "peak hand speed": f"{h.hand_speed.max():.3f} m/s",
             "style": self.style,
@@ -270,8 +277,10 @@ class BottleApp:
         self.scene = scene if scene is not None else Scene()
         self._robot = None
         synthetic = " on SYNTHETIC data" if self.run.record.synthetic else ""
-        self.generator_label = (f"{self.run.name} model{synthetic}, run {self.run.run_dir}; "
-                                "given start, grasp, mouth and segment lengths only")
+        self.generator_label = (
+            f"{self.run.name} model{synthetic}, run {self.run.run_dir}; "
+            "given start, grasp, mouth and segment lengths only"
+        )
         self.styles: dict = {PERSON_BLIND: None}
         self._prior = None
 
@@ -283,8 +292,10 @@ class BottleApp:
             from drinklib.learn.personal_generate import fit_run_prior
             from drinklib.learn.personalise import PRIOR_FILE, load_prior
 
-            if not (Path(self.run.run_dir) / PRIOR_FILE).is_file() \
-                    and Path(self.run.record.data_path).is_file():
+            if (
+                not (Path(self.run.run_dir) / PRIOR_FILE).is_file()
+                and Path(self.run.record.data_path).is_file()
+            ):
                 fit_run_prior(self.run.run_dir, self.run.record.data_path)
             self._prior = load_prior(self.run.run_dir)
         return self._prior
@@ -328,11 +339,19 @@ class BottleApp:
 
     def human_grid(self, participant: str) -> np.ndarray:
         """(6, 3) the grid's hand-at-grasp landmarks of ``participant``, body frame, m."""
-        return np.array([scene_landmarks(self.run, self.scene, participant, xy).grasp[0]
-                         for xy in grid_xy()])
+        return np.array(
+            [scene_landmarks(self.run, self.scene, participant, xy).grasp[0] for xy in grid_xy()]
+        )
 
-    def update(self, bottle_desk_xy, mouth_xyz=None, participant: str = POPULATION, *,
-               robot: bool = True, style: str = PERSON_BLIND) -> AppState:
+    def update(
+        self,
+        bottle_desk_xy,
+        mouth_xyz=None,
+        participant: str = POPULATION,
+        *,
+        robot: bool = True,
+        style: str = PERSON_BLIND,
+    ) -> AppState:
         """Compute the app state for a bottle position, a mouth position and a participant.
 
         Parameters
@@ -359,24 +378,40 @@ class BottleApp:
         xy = np.asarray(bottle_desk_xy, dtype=float).reshape(2)
         mouth = np.asarray(self.scene.mouth if mouth_xyz is None else mouth_xyz, float).reshape(3)
         if style not in self.styles:
-            raise DataError("bottle app", f"style {style!r}", expected=f"one of {list(self.styles)}")
-        motion, time_s, lm = generate_for_scene(self.run, self.scene, participant, xy, mouth,
-                                                self.styles[style])
+            raise DataError(
+                "bottle app", f"style {style!r}", expected=f"one of {list(self.styles)}"
+            )
+        motion, time_s, lm = generate_for_scene(
+            self.run, self.scene, participant, xy, mouth, self.styles[style]
+        )
         timings["generate"] = time.perf_counter() - start
         reach, drink = motion[:N_REACH], motion[N_REACH:]
         hand = motion[:, HAND]
         speed = np.linalg.norm(np.gradient(hand, time_s, axis=0), axis=1)
-        mouth_frame = int(segmentation.mouth_frame(hand)) - N_REACH   # index into the drink
+        mouth_frame = int(segmentation.mouth_frame(hand)) - N_REACH  # index into the drink
         human = HumanState(
-            reach=reach, drink=drink, time_s=time_s, landmarks=lm, mouth_frame=mouth_frame,
-            mouth_approach_xyz=drink[mouth_frame, HAND], hand_speed=speed,
-            path_length_m=float(np.linalg.norm(np.diff(drink[:, HAND], axis=0), axis=1).sum()))
+            reach=reach,
+            drink=drink,
+            time_s=time_s,
+            landmarks=lm,
+            mouth_frame=mouth_frame,
+            mouth_approach_xyz=drink[mouth_frame, HAND],
+            hand_speed=speed,
+            path_length_m=float(np.linalg.norm(np.diff(drink[:, HAND], axis=0), axis=1).sum()),
+        )
         pace = float(time_s[-1]) if self.styles[style] is not None else None
         robot_state = self.retarget(motion, xy, mouth, timings, pace) if robot else None
         timings["total"] = time.perf_counter() - start
-        return AppState(bottle_desk_xy=xy, mouth_xyz=mouth, participant=participant,
-                        generator_label=self.generator_label, human=human, robot=robot_state,
-                        timings_s=timings, style=style)
+        return AppState(
+            bottle_desk_xy=xy,
+            mouth_xyz=mouth,
+            participant=participant,
+            generator_label=self.generator_label,
+            human=human,
+            robot=robot_state,
+            timings_s=timings,
+            style=style,
+        )
 
     def with_robot(self, state: AppState) -> AppState:
         """``state`` with its robot side computed (no-op if it already has one)."""
@@ -388,8 +423,14 @@ class BottleApp:
         robot_state = self.retarget(motion, state.bottle_desk_xy, state.mouth_xyz, timings, pace)
         return dataclasses.replace(state, robot=robot_state, timings_s=timings)
 
-    def retarget(self, motion: np.ndarray, bottle_desk_xy, mouth_xyz, timings: dict,
-                 pace_s: float | None = None) -> RobotState:
+    def retarget(
+        self,
+        motion: np.ndarray,
+        bottle_desk_xy,
+        mouth_xyz,
+        timings: dict,
+        pace_s: float | None = None,
+    ) -> RobotState:
         """Retarget reach + drink (150, 4, 3) onto the UR5e and check it (robot base frame);
         ``pace_s``: a styled motion's own duration, kept where the limits allow."""
         scene = dataclasses.replace(self.scene, mouth=tuple(float(v) for v in mouth_xyz))
@@ -403,10 +444,16 @@ class BottleApp:
             # A scene refusal or an out-of-reach target is a verdict shown to the user, not an
             # exception out of a slider callback; there is no robot motion to draw.
             timings["retarget"] = time.perf_counter() - t
-            return RobotState(retarget=None, bottle_grasp_xyz=grasp,
-                              mouth_xyz=np.asarray(scene.mouth_xyz), links=np.zeros((0, 8, 3)),
-                              tool_speed=np.zeros(0), safe=False, verdict=f"REFUSED: {exc}",
-                              safety=None)
+            return RobotState(
+                retarget=None,
+                bottle_grasp_xyz=grasp,
+                mouth_xyz=np.asarray(scene.mouth_xyz),
+                links=np.zeros((0, 8, 3)),
+                tool_speed=np.zeros(0),
+                safe=False,
+                verdict=f"REFUSED: {exc}",
+                safety=None,
+            )
         timings["retarget"] = time.perf_counter() - t
         t = time.perf_counter()
         try:
@@ -415,17 +462,26 @@ class BottleApp:
             report, safe, verdict = None, False, f"REFUSED: {exc}"
         else:
             safe = True
-            verdict = (f"SAFE: closest to mouth {100 * report.closest_to_mouth:.1f} cm, "
-                       f"lowest point z = {100 * report.lowest_z:.1f} cm, "
-                       f"peak joint speed {np.rad2deg(report.peak_speed):.0f} deg/s")
+            verdict = (
+                f"SAFE: closest to mouth {100 * report.closest_to_mouth:.1f} cm, "
+                f"lowest point z = {100 * report.lowest_z:.1f} cm, "
+                f"peak joint speed {np.rad2deg(report.peak_speed):.0f} deg/s"
+            )
         timings["safety"] = time.perf_counter() - t
         traj = result.trajectory
         frames = self.robot.fk_links_np(traj.q)[:, :, :3, 3]
         links = np.concatenate([np.zeros((len(frames), 1, 3)), frames], axis=1)
         tool_speed = np.linalg.norm(np.gradient(result.tool_xyz, traj.t, axis=0), axis=1)
-        return RobotState(retarget=result, bottle_grasp_xyz=grasp,
-                          mouth_xyz=np.asarray(scene.mouth_xyz), links=links,
-                          tool_speed=tool_speed, safe=safe, verdict=verdict, safety=report)
+        return RobotState(
+            retarget=result,
+            bottle_grasp_xyz=grasp,
+            mouth_xyz=np.asarray(scene.mouth_xyz),
+            links=links,
+            tool_speed=tool_speed,
+            safe=safe,
+            verdict=verdict,
+            safety=report,
+        )
 
     def export(self, state: AppState, out_dir, *, name: str | None = None):
         """Write the robot trajectory of ``state`` (:func:`drinklib.robot.export.export_trajectory`).
@@ -447,11 +503,18 @@ class BottleApp:
         if state.robot.retarget is None:
             raise SafetyError(state.robot.verdict.removeprefix("REFUSED: "))
         scene = dataclasses.replace(self.scene, mouth=tuple(float(v) for v in state.mouth_xyz))
-        source = (f"drinklib.app.bottle_app; bottle desk xy = {state.bottle_desk_xy.tolist()} m; "
-                  f"participant {state.participant}; {self.generator_label}")
-        return export_trajectory(out_dir, state.robot.retarget.trajectory, scene,
-                                 name=export_stem(state) if name is None else name,
-                                 robot=self.robot, source=source)
+        source = (
+            f"drinklib.app.bottle_app; bottle desk xy = {state.bottle_desk_xy.tolist()} m; "
+            f"participant {state.participant}; {self.generator_label}"
+        )
+        return export_trajectory(
+            out_dir,
+            state.robot.retarget.trajectory,
+            scene,
+            name=export_stem(state) if name is None else name,
+            robot=self.robot,
+            source=source,
+        )
 
 
 def export_stem(state: AppState) -> str:
@@ -461,18 +524,20 @@ def export_stem(state: AppState) -> str:
     mouth in the robot base frame, m to 3 decimals (the sliders step by 0.01 m); characters
     other than letters, digits, ``-`` and ``.`` in the participant become ``_``.
     """
-    def num(v):   # + 0.0 turns a rounded -0.0 into 0.0: one name per position
+
+    def num(v):  # + 0.0 turns a rounded -0.0 into 0.0: one name per position
         return f"{round(float(v), 3) + 0.0:.3f}"
+
     x, y = state.bottle_desk_xy
     mouth = "_".join(num(v) for v in state.mouth_xyz)
     who = re.sub(r"[^A-Za-z0-9.-]", "_", state.participant)
-    styled = "" if state.style == PERSON_BLIND else "_" + re.sub(r"[^A-Za-z0-9.-]", "_",
-                                                                  state.style)
+    styled = (
+        "" if state.style == PERSON_BLIND else "_" + re.sub(r"[^A-Za-z0-9.-]", "_", state.style)
+    )
     return f"drink_x{num(x)}_y{num(y)}_mouth{mouth}_{who}{styled}"
 
 
-def median_update_time(app: BottleApp, n: int = 20, *, robot: bool = False,
-                       seed: int = 0) -> float:
+def median_update_time(app: BottleApp, n: int = 20, *, robot: bool = False, seed: int = 0) -> float:
     """Median wall time (s) of ``n`` updates at random desk positions (the slider budget).
 
     Parameters

@@ -16,11 +16,18 @@ import ipywidgets as w
 import numpy as np
 import plotly.graph_objects as go
 
-from drinklib.app.bottle_app import (DESK_X_RANGE_M, DESK_Y_RANGE_M, PERSON_BLIND, POSE_FRAMES,
-                                     AppState, BottleApp, scene_landmarks)
+from drinklib.app.bottle_app import (
+    DESK_X_RANGE_M,
+    DESK_Y_RANGE_M,
+    PERSON_BLIND,
+    POSE_FRAMES,
+    AppState,
+    BottleApp,
+    scene_landmarks,
+)
 from drinklib.conventions import N_DRINK, N_REACH
-from drinklib.learn.landmark_train import POPULATION
 from drinklib.errors import SafetyError
+from drinklib.learn.landmark_train import POPULATION
 from drinklib.viz import plots
 
 ROBOT_DEBOUNCE_S = 0.4
@@ -30,19 +37,30 @@ def human_figure(app: BottleApp, state: AppState) -> go.Figure:
     """Body-frame 3D view (plotly Figure) of the generated reach + drink and its landmarks."""
     h = state.human
     title = f"Human space (body frame), {state.participant}: {state.generator_label}"
-    return plots.arm_figure(h.reach, h.drink, bottle=h.grasp_hand_xyz, mouth=h.landmarks.mouth[0],
-                            grid=app.human_grid(state.participant), poses=POSE_FRAMES,
-                            title=title, ranges=human_ranges(app, state.participant),
-                            width=None)   # two views side by side: the box sets the width
+    return plots.arm_figure(
+        h.reach,
+        h.drink,
+        bottle=h.grasp_hand_xyz,
+        mouth=h.landmarks.mouth[0],
+        grid=app.human_grid(state.participant),
+        poses=POSE_FRAMES,
+        title=title,
+        ranges=human_ranges(app, state.participant),
+        width=None,
+    )  # two views side by side: the box sets the width
 
 
 def human_ranges(app: BottleApp, participant: str) -> np.ndarray:
     """Fixed axis ranges of the human view: the whole slider range, shoulder, mouth, arm."""
-    corners = [scene_landmarks(app.run, app.scene, participant, (x, y)).grasp[0]
-               for x in DESK_X_RANGE_M for y in DESK_Y_RANGE_M]
+    corners = [
+        scene_landmarks(app.run, app.scene, participant, (x, y)).grasp[0]
+        for x in DESK_X_RANGE_M
+        for y in DESK_Y_RANGE_M
+    ]
     lm = app.run.profile_landmarks(participant)
-    return plots.cube_ranges(corners, [[0, 0, 0], lm.mouth[0], lm.start[0],
-                                       [0, 0, 0.5 * lm.lengths.sum()]])
+    return plots.cube_ranges(
+        corners, [[0, 0, 0], lm.mouth[0], lm.start[0], [0, 0, 0.5 * lm.lengths.sum()]]
+    )
 
 
 def robot_figure(app: BottleApp, state: AppState) -> go.Figure:
@@ -52,15 +70,26 @@ def robot_figure(app: BottleApp, state: AppState) -> go.Figure:
         n = N_REACH + N_DRINK
         links, tool = np.zeros((n, 8, 3)), np.zeros((n, 3))
         grasp = app.scene.desk.to_host(state.bottle_desk_xy)
-        title = "Robot space: retargeting..." if state.robot is None else \
-            f"Robot space: {state.robot.verdict}"
+        title = (
+            "Robot space: retargeting..."
+            if state.robot is None
+            else f"Robot space: {state.robot.verdict}"
+        )
     else:
         r = state.robot
         links, tool, grasp = r.links, r.retarget.tool_xyz, r.bottle_grasp_xyz
         title = f"Robot space (UR5e base frame): {r.verdict.split(':')[0]}"
-    return plots.robot_figure(links, tool, poses=POSE_FRAMES, bottle=grasp,
-                              grid=app.scene.desk.grid(), mouth=state.mouth_xyz, title=title,
-                              ranges=robot_ranges(app), width=None)
+    return plots.robot_figure(
+        links,
+        tool,
+        poses=POSE_FRAMES,
+        bottle=grasp,
+        grid=app.scene.desk.grid(),
+        mouth=state.mouth_xyz,
+        title=title,
+        ranges=robot_ranges(app),
+        width=None,
+    )
 
 
 def robot_ranges(app: BottleApp) -> np.ndarray:
@@ -93,17 +122,26 @@ def speed_figure(state: AppState) -> go.Figure:
 
 def readouts_html(readouts: dict[str, str]) -> str:
     """The readouts as an HTML table; each value cell carries ``data-key="<label>"``."""
-    rows = "".join(f"<tr><th style='text-align:left;padding-right:1em'>{escape(k)}</th>"
-                   f"<td data-key=\"{escape(k)}\">{escape(v)}</td></tr>"
-                   for k, v in readouts.items())
+    rows = "".join(
+        f"<tr><th style='text-align:left;padding-right:1em'>{escape(k)}</th>"
+        f'<td data-key="{escape(k)}">{escape(v)}</td></tr>'
+        for k, v in readouts.items()
+    )
     return f"<table class='drinklib-readouts'>{rows}</table>"
 
 
 def _slider(description, value, lo, hi, continuous):
-    return w.FloatSlider(value=float(value), min=lo, max=hi, step=0.01,
-                         description=description, readout_format=".2f",
-                         continuous_update=continuous, style={"description_width": "7em"},
-                         layout={"width": "24em"})
+    return w.FloatSlider(
+        value=float(value),
+        min=lo,
+        max=hi,
+        step=0.01,
+        description=description,
+        readout_format=".2f",
+        continuous_update=continuous,
+        style={"description_width": "7em"},
+        layout={"width": "24em"},
+    )
 
 
 class BottleView:
@@ -133,9 +171,16 @@ class BottleView:
         ``app.add_demos`` before building the view).
     """
 
-    def __init__(self, app: BottleApp, bottle_desk_xy=(0.0, 0.0), participant: str = POPULATION,
-                 *, debounce_s: float | None = ROBOT_DEBOUNCE_S, export_dir: Path | None = None,
-                 style: str = PERSON_BLIND):
+    def __init__(
+        self,
+        app: BottleApp,
+        bottle_desk_xy=(0.0, 0.0),
+        participant: str = POPULATION,
+        *,
+        debounce_s: float | None = ROBOT_DEBOUNCE_S,
+        export_dir: Path | None = None,
+        style: str = PERSON_BLIND,
+    ):
         self.app = app
         self.export_dir = Path(export_dir) if export_dir is not None else None
         self._debounce_s = debounce_s
@@ -150,11 +195,19 @@ class BottleView:
             "mouth x": _slider("mouth x (m)", mouth[0], mouth[0] - 0.15, mouth[0] + 0.15, False),
             "mouth y": _slider("mouth y (m)", mouth[1], mouth[1] - 0.15, mouth[1] + 0.15, False),
             "mouth z": _slider("mouth z (m)", mouth[2], mouth[2] - 0.15, mouth[2] + 0.15, False),
-            "participant": w.Dropdown(options=app.participants, value=participant,
-                                      description="participant",
-                                      style={"description_width": "7em"}),
-            "style": w.Dropdown(options=list(app.styles), value=style, description="style",
-                                style={"description_width": "7em"}, layout={"width": "30em"}),
+            "participant": w.Dropdown(
+                options=app.participants,
+                value=participant,
+                description="participant",
+                style={"description_width": "7em"},
+            ),
+            "style": w.Dropdown(
+                options=list(app.styles),
+                value=style,
+                description="style",
+                style={"description_width": "7em"},
+                layout={"width": "30em"},
+            ),
         }
         self.state = app.update(bottle_desk_xy, mouth, participant, robot=True, style=style)
         self.human_fig = go.FigureWidget(human_figure(app, self.state))
@@ -164,34 +217,52 @@ class BottleView:
             fig.update_layout(height=height)
         self.readouts = w.HTML(readouts_html(self.state.readouts()))
         self.status = w.HTML("")
-        controls = [w.HTML("<b>Bottle on the desk</b> (desk frame: grid centre, x forward, "
-                           "y left; grid cells at x = &plusmn;0.05, y = 0, &plusmn;0.10)"),
-                    self.sliders["bottle x"], self.sliders["bottle y"],
-                    w.HTML("<b>User's mouth</b> (robot base frame)"),
-                    self.sliders["mouth x"], self.sliders["mouth y"], self.sliders["mouth z"],
-                    w.HTML("<b>Participant</b> (sets rest position, segment lengths, the "
-                           "landmarks at the grid centre)"),
-                    self.sliders["participant"],
-                    w.HTML("<b>Style</b> (person-blind; a sampled human style; or one person's "
-                           "demonstrations: their style, pace, rest position and arm)"),
-                    self.sliders["style"]]
+        controls = [
+            w.HTML(
+                "<b>Bottle on the desk</b> (desk frame: grid centre, x forward, "
+                "y left; grid cells at x = &plusmn;0.05, y = 0, &plusmn;0.10)"
+            ),
+            self.sliders["bottle x"],
+            self.sliders["bottle y"],
+            w.HTML("<b>User's mouth</b> (robot base frame)"),
+            self.sliders["mouth x"],
+            self.sliders["mouth y"],
+            self.sliders["mouth z"],
+            w.HTML(
+                "<b>Participant</b> (sets rest position, segment lengths, the "
+                "landmarks at the grid centre)"
+            ),
+            self.sliders["participant"],
+            w.HTML(
+                "<b>Style</b> (person-blind; a sampled human style; or one person's "
+                "demonstrations: their style, pace, rest position and arm)"
+            ),
+            self.sliders["style"],
+        ]
         if self.export_dir is not None:
-            self.export_button = w.Button(description="export robot trajectory",
-                                          layout={"width": "20em"})
+            self.export_button = w.Button(
+                description="export robot trajectory", layout={"width": "20em"}
+            )
             self.export_button.on_click(lambda _: self.export())
             controls.append(self.export_button)
         controls += [self.readouts, self.status]
         for widget in self.sliders.values():
             widget.observe(self._on_change, names="value")
-        self.widget = w.VBox([
-            w.HBox([w.VBox(controls, layout={"width": "44em"}), self.speed_fig]),
-            w.HBox([self.human_fig, self.robot_fig])])
+        self.widget = w.VBox(
+            [
+                w.HBox([w.VBox(controls, layout={"width": "44em"}), self.speed_fig]),
+                w.HBox([self.human_fig, self.robot_fig]),
+            ]
+        )
 
     def _inputs(self):
         s = self.sliders
-        return ((s["bottle x"].value, s["bottle y"].value),
-                (s["mouth x"].value, s["mouth y"].value, s["mouth z"].value),
-                s["participant"].value, s["style"].value)
+        return (
+            (s["bottle x"].value, s["bottle y"].value),
+            (s["mouth x"].value, s["mouth y"].value, s["mouth z"].value),
+            s["participant"].value,
+            s["style"].value,
+        )
 
     def _on_change(self, _change=None) -> None:
         bottle, mouth, participant, style = self._inputs()
@@ -220,7 +291,7 @@ class BottleView:
             raise
         with self._lock:
             if self.state is not state:
-                return              # a newer slider change superseded this one
+                return  # a newer slider change superseded this one
             self.state = full
             self._show()
 
@@ -241,8 +312,9 @@ class BottleView:
             self.status.value = f"<b style='color:#b00'>export refused: {escape(str(exc))}</b>"
             return None
         self.status.value = f"exported to {escape(str(files.joints_csv.parent))}: " + ", ".join(
-            escape(p.name) for p in (files.joints_csv, files.tool_csv, files.urscript,
-                                     files.rtde_script))
+            escape(p.name)
+            for p in (files.joints_csv, files.tool_csv, files.urscript, files.rtde_script)
+        )
         return files
 
     def _show(self) -> None:

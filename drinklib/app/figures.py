@@ -36,9 +36,9 @@ import contextlib
 import json
 import time
 import warnings
-from html import escape
 from collections.abc import Callable
 from dataclasses import dataclass
+from html import escape
 from pathlib import Path
 
 import kaleido
@@ -105,24 +105,43 @@ def _kaleido():
         kaleido.stop_sync_server(silence_warnings=True)
 
 
-def _write(fig, out: Path, stem: str, shows: str, data: str, start: float, *,
-           width: int = 900, height: int = 700) -> FigureEntry:
+def _write(
+    fig,
+    out: Path,
+    stem: str,
+    shows: str,
+    data: str,
+    start: float,
+    *,
+    width: int = 900,
+    height: int = 700,
+) -> FigureEntry:
     png, html = plots.write_figure(fig, out, stem, width=width, height=height)
-    return FigureEntry(stem=stem, shows=shows, data=data, png=png, html=html,
-                       seconds=time.perf_counter() - start)
+    return FigureEntry(
+        stem=stem, shows=shows, data=data, png=png, html=html, seconds=time.perf_counter() - start
+    )
 
 
 FIG3_TRIALS = 3
 """Held-out trials drawn in Fig. 3 (spread over the held-out set)."""
-METHOD_NAMES = {"ar-stsgcn": "AR STS-GCN", "stsgcn-oneshot": "one-shot STS-GCN", "simlpe": "siMLPe",
-                "hold-last-pose": "hold last pose", "mean-template": "mean training drink",
-                "knn-template": "k-NN template", "body-scaled-template": "body-scaled template",
-                "nearest-neighbour": "nearest demonstration", "promp": "ProMP", "dmp": "DMP"}
+METHOD_NAMES = {
+    "ar-stsgcn": "AR STS-GCN",
+    "stsgcn-oneshot": "one-shot STS-GCN",
+    "simlpe": "siMLPe",
+    "hold-last-pose": "hold last pose",
+    "mean-template": "mean training drink",
+    "knn-template": "k-NN template",
+    "body-scaled-template": "body-scaled template",
+    "nearest-neighbour": "nearest demonstration",
+    "promp": "ProMP",
+    "dmp": "DMP",
+}
 """Readable names of the method ids of :func:`drinklib.learn.evaluate.evaluate_run`."""
 
 
-def drink_projections_figure(paths, *, title: str, note: str = "", frame: str = "body frame",
-                             forward=(1.0, 0.0, 0.0)) -> go.Figure:
+def drink_projections_figure(
+    paths, *, title: str, note: str = "", frame: str = "body frame", forward=(1.0, 0.0, 0.0)
+) -> go.Figure:
     """Side projections (sagittal, frontal) of drink paths of several methods and trials, each
     method in one colour, its hysteresis loops shaded and its median ``hysteresis_closed_m2``
     (:func:`drinklib.analysis.comparison.metrics_long`, in cm²) in the legend.
@@ -145,8 +164,9 @@ def drink_projections_figure(paths, *, title: str, note: str = "", frame: str = 
         name = f"{p.method} ({hysteresis_cm2[p.method]:.1f} cm²)"
         groups.setdefault(name, []).append(p.positions)
         splits.setdefault(name, []).append(p.split)
-    return plots.projections_figure(groups, splits=splits, frame=frame, forward=forward,
-                                    height=560, title=title, note=note)
+    return plots.projections_figure(
+        groups, splits=splits, frame=frame, forward=forward, height=560, title=title, note=note
+    )
 
 
 def fig3_projections(run, ds, *, tag: str) -> go.Figure:
@@ -161,16 +181,21 @@ def fig3_projections(run, ds, *, tag: str) -> go.Figure:
     generated, covered = generate_held_out([run], ds)
     held = np.flatnonzero(covered)
     if not len(held):
-        raise DataError(run.run_dir / "config.json", "no held-out trial in the dataset",
-                        expected="a run trained on this dataset with a test set")
+        raise DataError(
+            run.run_dir / "config.json",
+            "no held-out trial in the dataset",
+            expected="a run trained on this dataset with a test set",
+        )
     # One trial per held-out participant first (their first trial), then further trials.
     firsts = [held[ds.participant[held] == p][0] for p in dict.fromkeys(ds.participant[held])]
     pick = np.array(list(dict.fromkeys([*firsts, *held]))[:FIG3_TRIALS])
     paths = human_space_paths(ds, generated[pick], index=pick, human_label="human demonstration")
     trials = ", ".join(str(t) for t in ds.trial_ids[pick])
     return drink_projections_figure(
-        paths, title=f"Fig. 3: GNN vs joint-space IK vs straight line vs human; {tag}",
-        note=f"<br>held-out trials {trials}; legend: median closed hysteresis of these trials")
+        paths,
+        title=f"Fig. 3: GNN vs joint-space IK vs straight line vs human; {tag}",
+        note=f"<br>held-out trials {trials}; legend: median closed hysteresis of these trials",
+    )
 
 
 def held_out_mpjpe(run_dirs, data_path) -> dict[str, dict[str, float]]:
@@ -241,8 +266,10 @@ def _label(ds) -> tuple[str, str]:
 
 def _fig1_human(f: FigureInputs) -> go.Figure:
     fig = human_figure(f.app, f.state)
-    fig.update_layout(title_text=f"Fig. 1a: reach and drink generated from the landmarks, "
-                                 f"body frame; model trained on {f.tag}")
+    fig.update_layout(
+        title_text=f"Fig. 1a: reach and drink generated from the landmarks, "
+        f"body frame; model trained on {f.tag}"
+    )
     return fig
 
 
@@ -261,16 +288,22 @@ def _fig1_speed(f: FigureInputs) -> go.Figure:
 
 def _fig2(f: FigureInputs) -> go.Figure:
     kind = "autoregressive" if f.run.model.config.name == "ar-stsgcn" else "one-shot"
-    return architecture_figure(architecture_rows(f.run), f.run.model.config,
-                               title=f"Fig. 2: the {kind} STS-GCN of run {f.run.name}")
+    return architecture_figure(
+        architecture_rows(f.run),
+        f.run.model.config,
+        title=f"Fig. 2: the {kind} STS-GCN of run {f.run.name}",
+    )
 
 
 def _results(f: FigureInputs) -> go.Figure:
     n_people = len(next(iter(f.per_participant.values())))
-    return plots.spread_figure(f.per_participant, y_title="MPJPE (mm), 120-frame drink",
-                               title=f"Results: held-out MPJPE per participant ({n_people} "
-                                     f"participants, {len(f.runs)} run(s)); "
-                                     f"{_label(f.results_ds)[1]}")
+    return plots.spread_figure(
+        f.per_participant,
+        y_title="MPJPE (mm), 120-frame drink",
+        title=f"Results: held-out MPJPE per participant ({n_people} "
+        f"participants, {len(f.runs)} run(s)); "
+        f"{_label(f.results_ds)[1]}",
+    )
 
 
 @dataclass(frozen=True)
@@ -289,45 +322,96 @@ class FigureSpec:
 
 
 FIGURES = (
-    FigureSpec("fig1_human_space", lambda f: (
-        "Centre bottle: the whole motion the landmark generator makes from rest position, "
-        "bottle, mouth and segment lengths, arm skeleton at onset, grasp, mid-drink and "
-        "release (body frame)."), _fig1_human),
-    FigureSpec("fig1_robot_space", lambda f: (
-        "The same motion retargeted onto the UR5e (tool path, link chain at four frames) with "
-        "the safety verdict (robot base frame)."), _fig1_robot),
-    FigureSpec("fig1_speed", lambda f: (
-        "Hand speed of reach + generated drink and tool-point speed of the retargeted UR5e "
-        "motion."), _fig1_speed, height=450),
-    FigureSpec("fig2_architecture", lambda f: (
-        "Block diagram of the run's model: encoder and decoder layers with the tensor shapes "
-        "recorded by forward hooks, and the 4x autoregressive rollout (or the one-shot model's "
-        "single pass)."), _fig2, width=1200, height=620),
-    FigureSpec("fig3_gnn_vs_joint_space", lambda f: (
-        "Drink hand paths (grasp -> mouth -> release) of several held-out trials: the human "
-        "demonstration, the GNN, joint-space IK interpolation and the straight line through "
-        "the same key poses, in the sagittal and frontal planes, the hysteresis loop shaded "
-        "and its median area in the legend (body frame)."),
-        lambda f: fig3_projections(f.run, f.ds, tag=f.tag), width=1200, height=None),
-    FigureSpec("results_table", lambda f: (
-        "MPJPE of the model and every baseline on held-out trials: one point per held-out "
-        "participant (mean over their trials), the mean and its 95 % t-interval across "
-        f"participants ({f.results_path.name}, {len(f.runs)} run(s))."), _results,
-        width=1100, height=520, data=lambda f: _label(f.results_ds)[0]),
-    FigureSpec("accuracy_vs_naturalness", lambda f: (
-        "Accuracy against naturalness on unseen participants: MPJPE and the human-vs-method "
-        "discriminator of the model at each texture weight (same weights), of the k-NN "
-        "template with the same texture, and of every other method "
-        f"(`{f.crossval_json}`)."), lambda f: tradeoff_figure(f.crossval.to_json()),
-        width=1000, height=650,
+    FigureSpec(
+        "fig1_human_space",
+        lambda f: (
+            "Centre bottle: the whole motion the landmark generator makes from rest position, "
+            "bottle, mouth and segment lengths, arm skeleton at onset, grasp, mid-drink and "
+            "release (body frame)."
+        ),
+        _fig1_human,
+    ),
+    FigureSpec(
+        "fig1_robot_space",
+        lambda f: (
+            "The same motion retargeted onto the UR5e (tool path, link chain at four frames) with "
+            "the safety verdict (robot base frame)."
+        ),
+        _fig1_robot,
+    ),
+    FigureSpec(
+        "fig1_speed",
+        lambda f: (
+            "Hand speed of reach + generated drink and tool-point speed of the retargeted UR5e "
+            "motion."
+        ),
+        _fig1_speed,
+        height=450,
+    ),
+    FigureSpec(
+        "fig2_architecture",
+        lambda f: (
+            "Block diagram of the run's model: encoder and decoder layers with the tensor shapes "
+            "recorded by forward hooks, and the 4x autoregressive rollout (or the one-shot model's "
+            "single pass)."
+        ),
+        _fig2,
+        width=1200,
+        height=620,
+    ),
+    FigureSpec(
+        "fig3_gnn_vs_joint_space",
+        lambda f: (
+            "Drink hand paths (grasp -> mouth -> release) of several held-out trials: the human "
+            "demonstration, the GNN, joint-space IK interpolation and the straight line through "
+            "the same key poses, in the sagittal and frontal planes, the hysteresis loop shaded "
+            "and its median area in the legend (body frame)."
+        ),
+        lambda f: fig3_projections(f.run, f.ds, tag=f.tag),
+        width=1200,
+        height=None,
+    ),
+    FigureSpec(
+        "results_table",
+        lambda f: (
+            "MPJPE of the model and every baseline on held-out trials: one point per held-out "
+            "participant (mean over their trials), the mean and its 95 % t-interval across "
+            f"participants ({f.results_path.name}, {len(f.runs)} run(s))."
+        ),
+        _results,
+        width=1100,
+        height=520,
+        data=lambda f: _label(f.results_ds)[0],
+    ),
+    FigureSpec(
+        "accuracy_vs_naturalness",
+        lambda f: (
+            "Accuracy against naturalness on unseen participants: MPJPE and the human-vs-method "
+            "discriminator of the model at each texture weight (same weights), of the k-NN "
+            "template with the same texture, and of every other method "
+            f"(`{f.crossval_json}`)."
+        ),
+        lambda f: tradeoff_figure(f.crossval.to_json()),
+        width=1000,
+        height=650,
         data=lambda f: "SYNTHETIC" if f.crossval.data["synthetic"] else "real (UE-ADL)",
-        wanted=lambda f: f.crossval is not None),
+        wanted=lambda f: f.crossval is not None,
+    ),
 )
 """Every figure of ``drinklib figures``, in index order."""
 
 
-def _inputs(run_dir, data_path, *, smoke: bool, seed: int, work: Path, results_runs,
-            results_data, crossval_json) -> FigureInputs:
+def _inputs(
+    run_dir,
+    data_path,
+    *,
+    smoke: bool,
+    seed: int,
+    work: Path,
+    results_runs,
+    results_data,
+    crossval_json,
+) -> FigureInputs:
     """Load and check every input; the cheap checks (the crossval file, the held-out trials)
     come before the landmarks run for the app is trained."""
     crossval = read_crossval(crossval_json) if crossval_json is not None else None
@@ -338,25 +422,45 @@ def _inputs(run_dir, data_path, *, smoke: bool, seed: int, work: Path, results_r
     runs = list(results_runs) if results_runs else [run_dir]
     results_path = Path(results_data) if results_data else data_path
     data, tag = _label(ds)
-    return FigureInputs(run=load_run(run_dir), run_dir=run_dir, data_path=data_path, ds=ds,
-                        data=data, tag=tag, runs=runs, results_path=results_path,
-                        results_ds=ds if results_path == data_path else load_dataset(results_path),
-                        per_participant=held_out_mpjpe(runs, results_path),
-                        crossval=crossval,
-                        crossval_json=Path(crossval_json) if crossval_json else None)
+    return FigureInputs(
+        run=load_run(run_dir),
+        run_dir=run_dir,
+        data_path=data_path,
+        ds=ds,
+        data=data,
+        tag=tag,
+        runs=runs,
+        results_path=results_path,
+        results_ds=ds if results_path == data_path else load_dataset(results_path),
+        per_participant=held_out_mpjpe(runs, results_path),
+        crossval=crossval,
+        crossval_json=Path(crossval_json) if crossval_json else None,
+    )
 
 
 def _with_app(inputs: FigureInputs, work: Path, *, smoke: bool, seed: int) -> None:
     """The motion source of Fig. 1: the app's landmarks run on the same data, centre bottle."""
     digest = inputs.ds.data_hash[:12]
-    inputs.app = BottleApp(cached_landmark_run(inputs.data_path, work / f"landmarks_run_{digest}",
-                                               smoke=smoke, seed=seed))
+    inputs.app = BottleApp(
+        cached_landmark_run(
+            inputs.data_path, work / f"landmarks_run_{digest}", smoke=smoke, seed=seed
+        )
+    )
     inputs.state = inputs.app.update((0.0, 0.0))
 
 
-def make_figures(out_dir, run_dir=None, data_path=None, *, smoke: bool = False, seed: int = 0,
-                 work_dir=None, results_runs=None, results_data=None,
-                 crossval_json=None) -> list[FigureEntry]:
+def make_figures(
+    out_dir,
+    run_dir=None,
+    data_path=None,
+    *,
+    smoke: bool = False,
+    seed: int = 0,
+    work_dir=None,
+    results_runs=None,
+    results_data=None,
+    crossval_json=None,
+) -> list[FigureEntry]:
     """Write every figure of :data:`FIGURES` and ``README.md`` (the index) into ``out_dir``.
 
     All or nothing: every input is checked and every figure built before anything is written;
@@ -398,9 +502,16 @@ def make_figures(out_dir, run_dir=None, data_path=None, *, smoke: bool = False, 
     out = Path(out_dir)
     check_writable_target(out, folder=True)
     work = Path(work_dir) if work_dir else DEFAULT_WORK_DIR / ("smoke" if smoke else "full")
-    inputs = _inputs(run_dir, data_path, smoke=smoke, seed=seed, work=work,
-                     results_runs=results_runs, results_data=results_data,
-                     crossval_json=crossval_json)
+    inputs = _inputs(
+        run_dir,
+        data_path,
+        smoke=smoke,
+        seed=seed,
+        work=work,
+        results_runs=results_runs,
+        results_data=results_data,
+        crossval_json=crossval_json,
+    )
     _with_app(inputs, work, smoke=smoke, seed=seed)
     built = []
     for spec in FIGURES:
@@ -411,13 +522,31 @@ def make_figures(out_dir, run_dir=None, data_path=None, *, smoke: bool = False, 
         stage = files.stage_directory(out)
         entries = _write_all(built, inputs, stage, out)
         meshcat_html = _meshcat_animation(inputs.app, inputs.state, stage, tag=inputs.tag)
-        files.write(out / "results_per_participant.json", json.dumps(
-            {"data": str(inputs.results_path), "runs": [str(r) for r in inputs.runs],
-             "unit": "mm, MPJPE over the 120-frame drink, mean over each participant's held-out "
-                     "trials", "mpjpe_mm": inputs.per_participant}, indent=2) + "\n")
-        write_index(entries, stage, run_dir=inputs.run_dir, data_path=inputs.data_path,
-                    smoke=smoke, meshcat_html=meshcat_html, results_runs=inputs.runs,
-                    results_data=inputs.results_path, listed_dir=out)
+        files.write(
+            out / "results_per_participant.json",
+            json.dumps(
+                {
+                    "data": str(inputs.results_path),
+                    "runs": [str(r) for r in inputs.runs],
+                    "unit": "mm, MPJPE over the 120-frame drink, mean over each participant's held-out "
+                    "trials",
+                    "mpjpe_mm": inputs.per_participant,
+                },
+                indent=2,
+            )
+            + "\n",
+        )
+        write_index(
+            entries,
+            stage,
+            run_dir=inputs.run_dir,
+            data_path=inputs.data_path,
+            smoke=smoke,
+            meshcat_html=meshcat_html,
+            results_runs=inputs.runs,
+            results_data=inputs.results_path,
+            listed_dir=out,
+        )
     print(f"{out / MESHCAT_HTML}  (meshcat animation)")
     return entries
 
@@ -431,10 +560,16 @@ def _write_all(built: list, inputs: FigureInputs, stage: Path, out: Path) -> lis
             start = time.perf_counter()
             height = spec.height if spec.height is not None else int(fig.layout.height)
             png, html = plots.write_figure(fig, stage, spec.stem, width=spec.width, height=height)
-            entries.append(FigureEntry(stem=spec.stem, shows=spec.caption(inputs),
-                                       data=spec.data(inputs), png=out / png.name,
-                                       html=out / html.name,
-                                       seconds=seconds + time.perf_counter() - start))
+            entries.append(
+                FigureEntry(
+                    stem=spec.stem,
+                    shows=spec.caption(inputs),
+                    data=spec.data(inputs),
+                    png=out / png.name,
+                    html=out / html.name,
+                    seconds=seconds + time.perf_counter() - start,
+                )
+            )
     return entries
 
 
@@ -450,20 +585,32 @@ def _meshcat_animation(app, state, out: Path, *, tag: str) -> Path:
     trajectory = state.robot.retarget.trajectory
     with MeshcatServer() as server:
         vis = server.visualizer()
-        show_trajectory(vis, app.robot, app.scene, trajectory.t, trajectory.q,
-                        bottle=state.robot.bottle_grasp_xyz,
-                        paths={"generated tool path": (state.robot.retarget.tool_xyz, 0x1f77b4)})
+        show_trajectory(
+            vis,
+            app.robot,
+            app.scene,
+            trajectory.t,
+            trajectory.q,
+            bottle=state.robot.bottle_grasp_xyz,
+            paths={"generated tool path": (state.robot.retarget.tool_xyz, 0x1F77B4)},
+        )
         path = save_static_html(vis, out, MESHCAT_HTML)
     title = "UR5e drinking motion (Fig. 1b animated)"
-    legend = (f"<b>{escape(title)}</b><br>{escape(tag)}; {escape(state.generator_label)}<br>"
-              "<span style='color:#1f77b4'>&#9644;</span> generated tool path &nbsp; "
-              "bottle: the blue cylinder (grey: the other grid positions) &nbsp; red: the mouth "
-              "&nbsp; press play in the Animations panel")
+    legend = (
+        f"<b>{escape(title)}</b><br>{escape(tag)}; {escape(state.generator_label)}<br>"
+        "<span style='color:#1f77b4'>&#9644;</span> generated tool path &nbsp; "
+        "bottle: the blue cylinder (grey: the other grid positions) &nbsp; red: the mouth "
+        "&nbsp; press play in the Animations panel"
+    )
     page = path.read_text()
     page = page.replace("<head>", f"<head><title>{escape(title)}</title>", 1)
-    page = page.replace("<body>", "<body><div style='position:fixed;top:8px;left:8px;z-index:10;"
-                        "background:rgba(255,255,255,0.85);padding:6px 10px;font:14px sans-serif;"
-                        f"border-radius:4px'>{legend}</div>", 1)
+    page = page.replace(
+        "<body>",
+        "<body><div style='position:fixed;top:8px;left:8px;z-index:10;"
+        "background:rgba(255,255,255,0.85);padding:6px 10px;font:14px sans-serif;"
+        f"border-radius:4px'>{legend}</div>",
+        1,
+    )
     atomic_write_text(path, page)
     return path
 
@@ -478,14 +625,27 @@ def notebook_sources(stem: str, notebooks_dir=None) -> list[str]:
     notebooks_dir : Path, optional
         Default: ``notebooks/`` beside the ``drinklib`` package (a source checkout).
     """
-    root = Path(notebooks_dir) if notebooks_dir else Path(__file__).resolve().parents[1] / "notebooks"
-    return sorted(nb.name for nb in root.glob("[0-9][0-9]_*.py")
-                  if stem in nb.read_text(encoding="utf-8"))
+    root = (
+        Path(notebooks_dir) if notebooks_dir else Path(__file__).resolve().parents[1] / "notebooks"
+    )
+    return sorted(
+        nb.name for nb in root.glob("[0-9][0-9]_*.py") if stem in nb.read_text(encoding="utf-8")
+    )
 
 
-def write_index(entries, out_dir, *, run_dir: Path, data_path: Path, smoke: bool,
-                notebooks_dir=None, meshcat_html: Path | None = None, results_runs=(),
-                results_data: Path | None = None, listed_dir=None) -> Path:
+def write_index(
+    entries,
+    out_dir,
+    *,
+    run_dir: Path,
+    data_path: Path,
+    smoke: bool,
+    notebooks_dir=None,
+    meshcat_html: Path | None = None,
+    results_runs=(),
+    results_data: Path | None = None,
+    listed_dir=None,
+) -> Path:
     """Write ``<out_dir>/README.md``: one row per figure (file, what it shows, maker, data).
 
     Figures in ``listed_dir`` (default ``out_dir``; the final folder when ``out_dir`` is a
@@ -495,36 +655,58 @@ def write_index(entries, out_dir, *, run_dir: Path, data_path: Path, smoke: bool
     """
     out = Path(out_dir)
     listed = Path(listed_dir) if listed_dir is not None else out
-    lines = ["# Figures", "",
-             "Regenerate with `make figures` (= `drinklib figures --out figures`; the `Makefile` "
-             "shows the arguments that made the committed ones). Made from run "
-             f"`{run_dir}` trained on `{data_path}`" + (" (smoke setting: tiny run)" if smoke else "")
-             + (f"; the results figure from {len(results_runs)} run(s) "
-                f"(`{'`, `'.join(str(r) for r in results_runs)}`) on `{results_data}`"
-                if results_runs else "")
-             + ". Each figure exists as PNG (2x scale), SVG (vector) and interactive HTML, which "
-             "loads `plotly.min.js` from this directory (works offline). The numbers behind the "
-             "results figure: `results_per_participant.json`.", "",
-             "| file | shows | made by | data |", "|---|---|---|---|"]
+    lines = [
+        "# Figures",
+        "",
+        "Regenerate with `make figures` (= `drinklib figures --out figures`; the `Makefile` "
+        "shows the arguments that made the committed ones). Made from run "
+        f"`{run_dir}` trained on `{data_path}`"
+        + (" (smoke setting: tiny run)" if smoke else "")
+        + (
+            f"; the results figure from {len(results_runs)} run(s) "
+            f"(`{'`, `'.join(str(r) for r in results_runs)}`) on `{results_data}`"
+            if results_runs
+            else ""
+        )
+        + ". Each figure exists as PNG (2x scale), SVG (vector) and interactive HTML, which "
+        "loads `plotly.min.js` from this directory (works offline). The numbers behind the "
+        "results figure: `results_per_participant.json`.",
+        "",
+        "| file | shows | made by | data |",
+        "|---|---|---|---|",
+    ]
     for e in entries:
-        lines.append(f"| `{e.stem}.png`, `.svg`, `.html` | {e.shows} | `drinklib figures` "
-                     f"(`drinklib.app.figures.make_figures`) | {e.data} |")
+        lines.append(
+            f"| `{e.stem}.png`, `.svg`, `.html` | {e.shows} | `drinklib figures` "
+            f"(`drinklib.app.figures.make_figures`) | {e.data} |"
+        )
     if meshcat_html is not None:
-        lines.append(f"| `{Path(meshcat_html).name}` | The retargeted UR5e drinking motion of "
-                     "Fig. 1b animated in meshcat (UR5e meshes, table, bottle, tool path); a "
-                     "self-contained page. | `drinklib figures` (`drinklib.robot.meshcat_view`) "
-                     f"| {entries[0].data if entries else ''} |")
+        lines.append(
+            f"| `{Path(meshcat_html).name}` | The retargeted UR5e drinking motion of "
+            "Fig. 1b animated in meshcat (UR5e meshes, table, bottle, tool path); a "
+            "self-contained page. | `drinklib figures` (`drinklib.robot.meshcat_view`) "
+            f"| {entries[0].data if entries else ''} |"
+        )
     ours, known = {e.stem for e in entries}, {spec.stem for spec in FIGURES}
     stale = sorted(p.stem for p in listed.glob("*.png") if p.stem in known - ours)
-    if stale:   # e.g. the trade-off figure of an earlier call with --crossval
-        lines += ["", "Left from an earlier `drinklib figures` call and not remade by this one "
-                  "(its inputs were not given this time; run, data and caption are the earlier "
-                  "call's): " + ", ".join(f"`{stem}.png`" for stem in stale) + "."]
+    if stale:  # e.g. the trade-off figure of an earlier call with --crossval
+        lines += [
+            "",
+            "Left from an earlier `drinklib figures` call and not remade by this one "
+            "(its inputs were not given this time; run, data and caption are the earlier "
+            "call's): " + ", ".join(f"`{stem}.png`" for stem in stale) + ".",
+        ]
     others = sorted(p.stem for p in listed.glob("*.png") if p.stem not in known)
     if others:
-        lines += ["", "Figures the notebooks write here (run the notebook with "
-                  "`FIGURES_DIR` set to this directory to regenerate them; see the notebook for "
-                  "what each shows and on which data):", "", "| file | made by |", "|---|---|"]
+        lines += [
+            "",
+            "Figures the notebooks write here (run the notebook with "
+            "`FIGURES_DIR` set to this directory to regenerate them; see the notebook for "
+            "what each shows and on which data):",
+            "",
+            "| file | made by |",
+            "|---|---|",
+        ]
         for stem in others:
             makers = notebook_sources(stem, notebooks_dir)
             maker = ", ".join(f"`notebooks/{m}`" for m in makers) or "not known to this index"
@@ -545,6 +727,9 @@ def png_size(path) -> tuple[int, int]:
     """
     head = Path(path).read_bytes()[:24]
     if head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
-        raise DataError(path, "not a PNG file (bad signature / no IHDR chunk)",
-                        expected="a PNG written by kaleido")
+        raise DataError(
+            path,
+            "not a PNG file (bad signature / no IHDR chunk)",
+            expected="a PNG written by kaleido",
+        )
     return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")

@@ -68,8 +68,16 @@ def tiny_train_config(**overrides) -> TrainConfig:
     return TrainConfig(**fields)
 
 
-def notebook_dataset(smoke: bool, data, out_dir, *, seed: int = 0, toy_participants: int = 3,
-                     toy_trials: int = 5, progress: bool = True) -> NotebookData:
+def notebook_dataset(
+    smoke: bool,
+    data,
+    out_dir,
+    *,
+    seed: int = 0,
+    toy_participants: int = 3,
+    toy_trials: int = 5,
+    progress: bool = True,
+) -> NotebookData:
     """The notebook's dataset: toy with ``smoke``, else UE-ADL, else a labelled SYNTHETIC fallback.
 
     Parameters
@@ -101,16 +109,20 @@ def notebook_dataset(smoke: bool, data, out_dir, *, seed: int = 0, toy_participa
             preprocess_directory("ue-adl", root, path, progress=progress)
     if smoke or not path.is_file():
         n_trials = toy_trials if smoke else 4 * toy_trials
-        path = save_dataset(out / "toy_synthetic.npz", **toy_dataset(
-            np.random.default_rng(seed), toy_participants, n_trials).arrays())
+        path = save_dataset(
+            out / "toy_synthetic.npz",
+            **toy_dataset(np.random.default_rng(seed), toy_participants, n_trials).arrays(),
+        )
         why = "SMOKE run" if smoke else f"no UE-ADL database found; {GET_DATA_HINT}"
         print(f"Using a SYNTHETIC toy dataset ({why}).")
     ds = load_dataset(path)
     label = "SYNTHETIC " if ds.synthetic.any() else ""
     source = "toy curves" if label and str(ds.source) == "toy" else str(ds.source)
     built = f", built from {root}" if root is not None else ""
-    description = (f"{label}dataset {path} ({source}{built}): {len(ds)} trials, "
-                   f"{len(set(ds.participant))} participants")
+    description = (
+        f"{label}dataset {path} ({source}{built}): {len(ds)} trials, "
+        f"{len(set(ds.participant))} participants"
+    )
     return NotebookData(path, ds, label, description)
 
 
@@ -133,8 +145,11 @@ def cached_run(config: TrainConfig, data, run_dir, *, progress: bool = True) -> 
         trainer_set = ("template_k", "template_trials")
         model = {k: v for k, v in record.model_config.to_dict().items() if k not in trainer_set}
         wanted = {k: v for k, v in config.model_cfg().to_dict().items() if k not in trainer_set}
-        _refuse_other_config(run_dir, record.train_config.to_dict() | {"architecture": model},
-                             config.to_dict() | {"architecture": wanted})
+        _refuse_other_config(
+            run_dir,
+            record.train_config.to_dict() | {"architecture": model},
+            config.to_dict() | {"architecture": wanted},
+        )
         return run_dir
     return train(config, data, run_dir, progress=progress)
 
@@ -145,13 +160,16 @@ def _refuse_other_config(run_dir: Path, stored: dict, wanted: dict) -> None:
     stored, wanted = json.loads(json.dumps(stored)), json.loads(json.dumps(wanted))
     if stored != wanted:
         changed = sorted(k for k, v in wanted.items() if stored.get(k) != v)
-        raise DataError(run_dir / "config.json", f"a run of another config (differs in "
-                        f"{', '.join(changed)})", expected="the requested config; delete the "
-                        "directory or choose another to retrain")
+        raise DataError(
+            run_dir / "config.json",
+            f"a run of another config (differs in {', '.join(changed)})",
+            expected="the requested config; delete the directory or choose another to retrain",
+        )
 
 
-def default_run(work_dir, *, smoke: bool = False, seed: int = 0,
-                progress: bool = False) -> tuple[Path, Path]:
+def default_run(
+    work_dir, *, smoke: bool = False, seed: int = 0, progress: bool = False
+) -> tuple[Path, Path]:
     """Train the default run on the SYNTHETIC protocol (skipped when it is already there).
 
     The same steps and settings as ``drinklib demo`` (synth -> preprocess -> train, bottle
@@ -182,8 +200,12 @@ def _default_dataset(work: Path, protocol: dict, seed: int, progress: bool) -> P
     """``work/synth.npz``: the SYNTHETIC protocol preprocessed (built when missing)."""
     data = work / "synth.npz"
     if not data.is_file():
-        generate_protocol(work / "synthetic", seed=seed, n_participants=protocol["participants"],
-                          n_demos=protocol["demos"])
+        generate_protocol(
+            work / "synthetic",
+            seed=seed,
+            n_participants=protocol["participants"],
+            n_demos=protocol["demos"],
+        )
         preprocess_directory("metamotion", work / "synthetic", data, progress=progress)
     return data
 
@@ -201,8 +223,11 @@ def cached_landmark_run(data, run_dir, *, smoke: bool = False, seed: int = 0) ->
     """
     run_dir = Path(run_dir)
     grid = bool((load_dataset(data).bottle_index >= 0).any())
-    config = LandmarkConfig(seed=seed, holdout_bottles=(HELD_OUT_BOTTLE,) if grid else (),
-                            **({"epochs": SMOKE_LANDMARK_EPOCHS} if smoke else {}))
+    config = LandmarkConfig(
+        seed=seed,
+        holdout_bottles=(HELD_OUT_BOTTLE,) if grid else (),
+        **({"epochs": SMOKE_LANDMARK_EPOCHS} if smoke else {}),
+    )
     if (run_dir / "model.pt").is_file() and (run_dir / "config.json").is_file():
         # As stored, not as parsed: a run from before a setting existed lacks it.
         stored = read_config_json(run_dir)[0].get("landmark_config", {})
@@ -211,8 +236,9 @@ def cached_landmark_run(data, run_dir, *, smoke: bool = False, seed: int = 0) ->
     return train_landmarks(config, data, run_dir)
 
 
-def default_landmark_run(work_dir, *, smoke: bool = False, seed: int = 0,
-                         progress: bool = False) -> tuple[Path, Path]:
+def default_landmark_run(
+    work_dir, *, smoke: bool = False, seed: int = 0, progress: bool = False
+) -> tuple[Path, Path]:
     """The default landmarks run on the same SYNTHETIC data as :func:`default_run`.
 
     Returns
@@ -259,7 +285,7 @@ def broken_session_copy(src, dst, sensor: str, fault: str, *, row: int = 120) ->
             if fault == "bad_value":
                 lines = text.split("\n")
                 cells = lines[row - 1].split(",")
-                cells[4] = "n/a"   # the roll column of a MetaMotion Euler CSV
+                cells[4] = "n/a"  # the roll column of a MetaMotion Euler CSV
                 lines[row - 1] = ",".join(cells)
                 text = "\n".join(lines)
             else:

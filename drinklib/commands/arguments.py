@@ -18,7 +18,8 @@ def _number(text: str, kind=float):
         value = kind(text)
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"{text!r} is not {'an integer' if kind is int else 'a number'}") from None
+            f"{text!r} is not {'an integer' if kind is int else 'a number'}"
+        ) from None
     if kind is float and not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"{text!r} is not finite; expected a finite number")
     return value
@@ -63,22 +64,28 @@ def job_count(text: str) -> int:
 
 def float_in(lo: float, hi: float, unit: str = ""):
     """Type: a finite number in ``[lo, hi]`` (``unit`` is only shown in the message)."""
+
     def parse(text: str) -> float:
         value = _number(text)
         if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"{text} is outside [{lo:g}, {hi:g}]{' ' + unit if unit else ''}")
+            raise argparse.ArgumentTypeError(
+                f"{text} is outside [{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
+            )
         return value
+
     parse.__name__ = f"number in [{lo:g}, {hi:g}]"
     return parse
 
 
 def int_in(lo: int, hi: int):
     """Type: an integer in ``[lo, hi]``."""
+
     def parse(text: str) -> int:
         value = _number(text, int)
         if not lo <= value <= hi:
             raise argparse.ArgumentTypeError(f"{text} is outside {lo}..{hi}")
         return value
+
     parse.__name__ = f"integer in {lo}..{hi}"
     return parse
 

@@ -32,20 +32,42 @@ STEPS = (synth, preprocess, train, evaluate, retarget)
 
 def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
-        "demo", help="end-to-end demo on the embedded SYNTHETIC protocol (no download)",
+        "demo",
+        help="end-to-end demo on the embedded SYNTHETIC protocol (no download)",
         description="Run the end-to-end pipeline on the embedded SYNTHETIC protocol (no download): "
-                    "synth -> preprocess -> train -> evaluate (the reach model, then the landmark "
-                    "generator) -> retarget, printing each command.")
-    parser.add_argument("--out", type=Path, default=Path("outputs/demo"),
-                        help="output directory (everything the demo writes goes here)")
-    parser.add_argument("--seed", type=nonnegative_int, default=0,
-                        help="seeds the synthetic participants, their sensors and the training")
-    parser.add_argument("--participants", type=positive_int, default=FULL_PROTOCOL["participants"],
-                        help="SYNTHETIC participants")
-    parser.add_argument("--demos", type=positive_int, default=FULL_PROTOCOL["demos"],
-                        help="demonstrations per bottle")
-    parser.add_argument("--epochs", type=positive_int, default=FULL_PROTOCOL["epochs"],
-                        help="maximum training epochs")
+        "synth -> preprocess -> train -> evaluate (the reach model, then the landmark "
+        "generator) -> retarget, printing each command.",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("outputs/demo"),
+        help="output directory (everything the demo writes goes here)",
+    )
+    parser.add_argument(
+        "--seed",
+        type=nonnegative_int,
+        default=0,
+        help="seeds the synthetic participants, their sensors and the training",
+    )
+    parser.add_argument(
+        "--participants",
+        type=positive_int,
+        default=FULL_PROTOCOL["participants"],
+        help="SYNTHETIC participants",
+    )
+    parser.add_argument(
+        "--demos",
+        type=positive_int,
+        default=FULL_PROTOCOL["demos"],
+        help="demonstrations per bottle",
+    )
+    parser.add_argument(
+        "--epochs",
+        type=positive_int,
+        default=FULL_PROTOCOL["epochs"],
+        help="maximum training epochs",
+    )
     parser.set_defaults(func=run)
 
 
@@ -63,20 +85,76 @@ def run(args) -> int:
     out: Path = args.out
     seed = str(args.seed)
     steps = [
-        ["synth", "--out", str(out / "synthetic"), "--seed", seed,
-         "--participants", str(args.participants), "--demos", str(args.demos)],
-        ["preprocess", "--source", "metamotion", "--input", str(out / "synthetic"),
-         "--out", str(out / "synth.npz"), "--no-progress"],
-        ["train", "--data", str(out / "synth.npz"), "--out", str(out / "run"), "--seed", seed,
-         "--epochs", str(args.epochs), "--holdout-bottles", str(HELD_OUT_BOTTLE), "--quiet",
-         "--force"],
-        ["evaluate", "--run", str(out / "run"), "--data", str(out / "synth.npz"),
-         "--json", str(out / "evaluation.json"), "--figures", str(out / "figures")],
-        ["train", "--data", str(out / "synth.npz"), "--out", str(out / "landmarks_run"),
-         "--condition", "landmarks", "--seed", seed, "--holdout-bottles", str(HELD_OUT_BOTTLE),
-         "--force"],
-        ["evaluate", "--run", str(out / "landmarks_run"), "--data", str(out / "synth.npz"),
-         "--json", str(out / "evaluation_landmarks.json")],
+        [
+            "synth",
+            "--out",
+            str(out / "synthetic"),
+            "--seed",
+            seed,
+            "--participants",
+            str(args.participants),
+            "--demos",
+            str(args.demos),
+        ],
+        [
+            "preprocess",
+            "--source",
+            "metamotion",
+            "--input",
+            str(out / "synthetic"),
+            "--out",
+            str(out / "synth.npz"),
+            "--no-progress",
+        ],
+        [
+            "train",
+            "--data",
+            str(out / "synth.npz"),
+            "--out",
+            str(out / "run"),
+            "--seed",
+            seed,
+            "--epochs",
+            str(args.epochs),
+            "--holdout-bottles",
+            str(HELD_OUT_BOTTLE),
+            "--quiet",
+            "--force",
+        ],
+        [
+            "evaluate",
+            "--run",
+            str(out / "run"),
+            "--data",
+            str(out / "synth.npz"),
+            "--json",
+            str(out / "evaluation.json"),
+            "--figures",
+            str(out / "figures"),
+        ],
+        [
+            "train",
+            "--data",
+            str(out / "synth.npz"),
+            "--out",
+            str(out / "landmarks_run"),
+            "--condition",
+            "landmarks",
+            "--seed",
+            seed,
+            "--holdout-bottles",
+            str(HELD_OUT_BOTTLE),
+            "--force",
+        ],
+        [
+            "evaluate",
+            "--run",
+            str(out / "landmarks_run"),
+            "--data",
+            str(out / "synth.npz"),
+            "--json",
+            str(out / "evaluation_landmarks.json"),
+        ],
         ["retarget", "--run", str(out / "landmarks_run"), "--out", str(out / "robot")],
     ]
     for step in steps:
@@ -102,10 +180,14 @@ def run(args) -> int:
     ]:
         print(f"  {name:<16} {what}")
     model = evaluation["model"]
-    print(f"\nHeld-out bottle {HELD_OUT_BOTTLE}: {model['name']} MPJPE {model['mpjpe_mm']:.1f} mm; "
-          + ", ".join(f"{k} {v['mpjpe_mm']:.1f} mm" for k, v in evaluation["baselines"].items()))
+    print(
+        f"\nHeld-out bottle {HELD_OUT_BOTTLE}: {model['name']} MPJPE {model['mpjpe_mm']:.1f} mm; "
+        + ", ".join(f"{k} {v['mpjpe_mm']:.1f} mm" for k, v in evaluation["baselines"].items())
+    )
     landmarks = json.loads((out / "evaluation_landmarks.json").read_text())
-    print(f"Landmarks only (150 frames): {landmarks['model']['name']} MPJPE "
-          f"{landmarks['model']['mpjpe_mm']:.1f} mm; " + ", ".join(
-              f"{k} {v['mpjpe_mm']:.1f} mm" for k, v in landmarks["baselines"].items()))
+    print(
+        f"Landmarks only (150 frames): {landmarks['model']['name']} MPJPE "
+        f"{landmarks['model']['mpjpe_mm']:.1f} mm; "
+        + ", ".join(f"{k} {v['mpjpe_mm']:.1f} mm" for k, v in landmarks["baselines"].items())
+    )
     return 0

@@ -11,7 +11,6 @@ from drinklib.commands.arguments import nonnegative_int
 from drinklib.errors import DataError
 from drinklib.prep.dataset import load_dataset
 
-
 DEFAULT_OUT = Path("outputs") / "figures"
 """Where figures go by default: git-ignored, so that a default (SYNTHETIC) call leaves the
 committed real-data ``figures/`` alone."""
@@ -21,32 +20,62 @@ REAL_TAG = "| real (UE-ADL) |"
 
 def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
-        "figures", help="regenerate the paper's figures (PNG + SVG + HTML) and figures/README.md",
+        "figures",
+        help="regenerate the paper's figures (PNG + SVG + HTML) and figures/README.md",
         description="Make the Fig. 1 panels, the Fig. 2 architecture diagram, Fig. 3 (GNN vs "
-                    "joint-space IK vs straight line vs human, side projections) and the results "
-                    "figure from a trained run, or from a default run trained on the SYNTHETIC "
-                    "protocol when --run is not given; the results figure can come from other "
-                    "runs (e.g. a participant cross-fit on real UE-ADL data).")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                        help="output directory (the committed real-data figures are in figures/: "
-                             "SYNTHETIC figures are not written over real ones without --force)")
-    parser.add_argument("--force", action="store_true",
-                        help="write SYNTHETIC figures into a folder whose index lists real-data "
-                             "ones, replacing them")
+        "joint-space IK vs straight line vs human, side projections) and the results "
+        "figure from a trained run, or from a default run trained on the SYNTHETIC "
+        "protocol when --run is not given; the results figure can come from other "
+        "runs (e.g. a participant cross-fit on real UE-ADL data).",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_OUT,
+        help="output directory (the committed real-data figures are in figures/: "
+        "SYNTHETIC figures are not written over real ones without --force)",
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="write SYNTHETIC figures into a folder whose index lists real-data "
+        "ones, replacing them",
+    )
     parser.add_argument("--run", type=Path, default=None, help="run directory (drinklib train)")
-    parser.add_argument("--data", type=Path, default=None,
-                        help="the dataset NPZ the run was trained on (required with --run)")
-    parser.add_argument("--results-runs", nargs="+", default=None, metavar="RUN",
-                        help="runs (or glob patterns) whose held-out participants the results "
-                             "figure shows (default: --run / the default run)")
-    parser.add_argument("--results-data", type=Path, default=None,
-                        help="the dataset NPZ the --results-runs were trained on (default: --data)")
-    parser.add_argument("--crossval", type=Path, default=None, metavar="CROSSVAL_JSON",
-                        help="a drinklib crossval result (OUT/crossval.json): adds the accuracy "
-                             "vs naturalness figure (default: none)")
-    parser.add_argument("--work", type=Path, default=None,
-                        help="where the default run is trained (default: outputs/figures_run/"
-                             "{smoke,full})")
+    parser.add_argument(
+        "--data",
+        type=Path,
+        default=None,
+        help="the dataset NPZ the run was trained on (required with --run)",
+    )
+    parser.add_argument(
+        "--results-runs",
+        nargs="+",
+        default=None,
+        metavar="RUN",
+        help="runs (or glob patterns) whose held-out participants the results "
+        "figure shows (default: --run / the default run)",
+    )
+    parser.add_argument(
+        "--results-data",
+        type=Path,
+        default=None,
+        help="the dataset NPZ the --results-runs were trained on (default: --data)",
+    )
+    parser.add_argument(
+        "--crossval",
+        type=Path,
+        default=None,
+        metavar="CROSSVAL_JSON",
+        help="a drinklib crossval result (OUT/crossval.json): adds the accuracy "
+        "vs naturalness figure (default: none)",
+    )
+    parser.add_argument(
+        "--work",
+        type=Path,
+        default=None,
+        help="where the default run is trained (default: outputs/figures_run/{smoke,full})",
+    )
     parser.add_argument("--smoke", action="store_true", help="tiny default run (seconds)")
     parser.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the default run")
     parser.set_defaults(func=run)
@@ -61,10 +90,12 @@ def refuse_synthetic_over_real(args) -> None:
         return
     synthetic = args.run is None or bool(load_dataset(args.data).synthetic.any())
     if synthetic:
-        raise DataError(index, "lists figures made from real UE-ADL data; SYNTHETIC figures "
-                               "would replace them",
-                        expected="another --out (default outputs/figures), --run/--data of a "
-                                 "real-data run, or --force")
+        raise DataError(
+            index,
+            "lists figures made from real UE-ADL data; SYNTHETIC figures would replace them",
+            expected="another --out (default outputs/figures), --run/--data of a "
+            "real-data run, or --force",
+        )
 
 
 def run(args) -> int:
@@ -74,13 +105,26 @@ def run(args) -> int:
     refuse_synthetic_over_real(args)
     results_runs = None
     if args.results_runs:
-        results_runs = [Path(p) for pattern in args.results_runs
-                        for p in (sorted(glob.glob(pattern)) or [pattern])]
+        results_runs = [
+            Path(p)
+            for pattern in args.results_runs
+            for p in (sorted(glob.glob(pattern)) or [pattern])
+        ]
     start = time.perf_counter()
-    entries = make_figures(args.out, args.run, args.data, smoke=args.smoke, seed=args.seed,
-                           work_dir=args.work, results_runs=results_runs,
-                           results_data=args.results_data, crossval_json=args.crossval)
+    entries = make_figures(
+        args.out,
+        args.run,
+        args.data,
+        smoke=args.smoke,
+        seed=args.seed,
+        work_dir=args.work,
+        results_runs=results_runs,
+        results_data=args.results_data,
+        crossval_json=args.crossval,
+    )
     for e in entries:
         print(f"{e.png}  ({e.seconds:.1f} s, {e.data})")
-    print(f"{len(entries)} figures and {args.out / 'README.md'} in {time.perf_counter() - start:.1f} s")
+    print(
+        f"{len(entries)} figures and {args.out / 'README.md'} in {time.perf_counter() - start:.1f} s"
+    )
     return 0

@@ -13,62 +13,121 @@ from drinklib.learn.landmark_train import run_condition, write_motion_csv
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
-        "generate", help="generate the drink of every trial of a dataset with a trained run",
+        "generate",
+        help="generate the drink of every trial of a dataset with a trained run",
         description="Write GEN.npz: joints (N, 150, 4, 3) float32, metres, the dataset's body "
-                    "frame, one row per trial of --data in its order (frames 0-29 the trial's own "
-                    "reach, copied; frames 30-149 generated), plus the trial ids and the run id.")
+        "frame, one row per trial of --data in its order (frames 0-29 the trial's own "
+        "reach, copied; frames 30-149 generated), plus the trial ids and the run id.",
+    )
     p.add_argument("--run", required=True, type=Path, help="run directory from drinklib train")
-    p.add_argument("--data", type=Path,
-                   help="any dataset .npz of the contract (not only the run's own); or, with a "
-                        "landmarks run, --bottle and --mouth for one motion")
-    p.add_argument("--bottle", type=WORKSPACE_M, nargs=3, metavar=("X", "Y", "Z"),
-                   help="landmarks run, one motion: the hand at the grasp, body frame, m")
-    p.add_argument("--mouth", type=WORKSPACE_M, nargs=3, metavar=("X", "Y", "Z"),
-                   help="landmarks run, one motion: the hand at the mouth, body frame, m")
-    p.add_argument("--start", type=WORKSPACE_M, nargs=3, metavar=("X", "Y", "Z"),
-                   help="one motion: the hand at rest, body frame, m (default: the run's "
-                        "population median)")
-    p.add_argument("--lengths", type=float_in(0.01, 1.0, "m"), nargs=3, metavar=("U", "F", "H"),
-                   help="one motion: upper arm, forearm, hand length, m (default: the run's "
-                        "population median)")
-    p.add_argument("--demos", type=Path, metavar="DEMOS.npz",
-                   help="a dataset .npz of the person's own drinks (1-3 are enough): each trial is "
-                        "generated in the style (and, landmarks runs, the pace) of the demos of "
-                        "the same participant and hand, else the same participant, else "
-                        "person-blind; GEN.npz says which (personalised_from). One motion: one "
-                        "person's demos, and their rest position and segment lengths by default")
-    p.add_argument("--style-seed", type=nonnegative_int, metavar="N",
-                   help="a sampled human style for the trials without demos (the same N, the "
-                        "same style); default: none (the run's person-blind motion)")
-    p.add_argument("--out", required=True, type=Path,
-                   help="output .npz (with --data) or .csv (one motion: t_s, phase, node "
-                        "coordinates)")
+    p.add_argument(
+        "--data",
+        type=Path,
+        help="any dataset .npz of the contract (not only the run's own); or, with a "
+        "landmarks run, --bottle and --mouth for one motion",
+    )
+    p.add_argument(
+        "--bottle",
+        type=WORKSPACE_M,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        help="landmarks run, one motion: the hand at the grasp, body frame, m",
+    )
+    p.add_argument(
+        "--mouth",
+        type=WORKSPACE_M,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        help="landmarks run, one motion: the hand at the mouth, body frame, m",
+    )
+    p.add_argument(
+        "--start",
+        type=WORKSPACE_M,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        help="one motion: the hand at rest, body frame, m (default: the run's population median)",
+    )
+    p.add_argument(
+        "--lengths",
+        type=float_in(0.01, 1.0, "m"),
+        nargs=3,
+        metavar=("U", "F", "H"),
+        help="one motion: upper arm, forearm, hand length, m (default: the run's "
+        "population median)",
+    )
+    p.add_argument(
+        "--demos",
+        type=Path,
+        metavar="DEMOS.npz",
+        help="a dataset .npz of the person's own drinks (1-3 are enough): each trial is "
+        "generated in the style (and, landmarks runs, the pace) of the demos of "
+        "the same participant and hand, else the same participant, else "
+        "person-blind; GEN.npz says which (personalised_from). One motion: one "
+        "person's demos, and their rest position and segment lengths by default",
+    )
+    p.add_argument(
+        "--style-seed",
+        type=nonnegative_int,
+        metavar="N",
+        help="a sampled human style for the trials without demos (the same N, the "
+        "same style); default: none (the run's person-blind motion)",
+    )
+    p.add_argument(
+        "--out",
+        required=True,
+        type=Path,
+        help="output .npz (with --data) or .csv (one motion: t_s, phase, node coordinates)",
+    )
     p.set_defaults(func=run)
 
 
 def _one_motion(args) -> Path:
-    run, lm, joints, durations = one_motion(args.run, args.bottle, args.mouth, args.start,
-                                            args.lengths, demos_path=args.demos,
-                                            style_seed=args.style_seed)
-    given = (f"bottle (hand at grasp) {list(args.bottle)}, mouth {list(args.mouth)}, start "
-             f"{lm.start[0].round(4).tolist()}, lengths {lm.lengths[0].round(4).tolist()} m")
+    run, lm, joints, durations = one_motion(
+        args.run,
+        args.bottle,
+        args.mouth,
+        args.start,
+        args.lengths,
+        demos_path=args.demos,
+        style_seed=args.style_seed,
+    )
+    given = (
+        f"bottle (hand at grasp) {list(args.bottle)}, mouth {list(args.mouth)}, start "
+        f"{lm.start[0].round(4).tolist()}, lengths {lm.lengths[0].round(4).tolist()} m"
+    )
     if args.demos is not None:
         given += f"; in the style of the demos {args.demos}"
     elif args.style_seed is not None:
         given += f"; sampled human style {args.style_seed}"
-    return write_motion_csv(args.out, joints, durations,
-                            source=f"{run.name}, run {args.run}; body frame, metres; {given}")
+    return write_motion_csv(
+        args.out,
+        joints,
+        durations,
+        source=f"{run.name}, run {args.run}; body frame, metres; {given}",
+    )
 
 
 def run(args) -> int:
     one = args.bottle is not None or args.mouth is not None
     if one == (args.data is not None) or (one and (args.bottle is None or args.mouth is None)):
-        raise DataError("command line", "give --data, or --bottle and --mouth (not both)",
-                        expected="--data FILE.npz | --bottle X Y Z --mouth X Y Z")
+        raise DataError(
+            "command line",
+            "give --data, or --bottle and --mouth (not both)",
+            expected="--data FILE.npz | --bottle X Y Z --mouth X Y Z",
+        )
     if one and run_condition(args.run) != LANDMARKS:
-        raise DataError(Path(args.run) / "config.json", "--bottle/--mouth need a landmarks run",
-                        key="condition", expected="a run trained with --condition landmarks")
-    out = _one_motion(args) if one else write_generated(
-        args.run, args.data, args.out, demos_path=args.demos, style_seed=args.style_seed)
+        raise DataError(
+            Path(args.run) / "config.json",
+            "--bottle/--mouth need a landmarks run",
+            key="condition",
+            expected="a run trained with --condition landmarks",
+        )
+    out = (
+        _one_motion(args)
+        if one
+        else write_generated(
+            args.run, args.data, args.out, demos_path=args.demos, style_seed=args.style_seed
+        )
+    )
     print(f"wrote {out}")
     return 0

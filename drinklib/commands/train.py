@@ -36,62 +36,117 @@ def torch_device(text: str) -> str:
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
-        "train", help="train a drinking generator (STS-GCN, siMLPe, or the landmark generator) on a dataset NPZ",
+        "train",
+        help="train a drinking generator (STS-GCN, siMLPe, or the landmark generator) on a dataset NPZ",
         description="Train a drinking model on a dataset NPZ into a run directory (model.pt, "
-                    "config.json, log.csv, train_config.json). Settings come from TrainConfig's "
-                    "defaults, then --config, then the options given here.")
+        "config.json, log.csv, train_config.json). Settings come from TrainConfig's "
+        "defaults, then --config, then the options given here.",
+    )
     p.add_argument("--data", required=True, help="dataset .npz from drinklib preprocess")
     p.add_argument("--out", required=True, type=Path, help="run directory to write")
-    p.add_argument("--config", type=Path, default=None,
-                   help="JSON object of TrainConfig fields (any of: "
-                        + ", ".join(f.name for f in fields(TrainConfig)) + ")")
-    p.add_argument("--model", choices=MODEL_NAMES, default=None,
-                   help=f"model (default: {_DEFAULTS.model})")
-    p.add_argument("--seed", type=nonnegative_int, default=None,
-                   help=f"seeds init, dropout, shuffling and the validation split "
-                        f"(default: {_DEFAULTS.seed})")
-    p.add_argument("--epochs", type=positive_int, default=None,
-                   help=f"maximum epochs (default: {_DEFAULTS.epochs})")
-    p.add_argument("--batch-size", type=positive_int, default=None,
-                   help=f"trials per batch (default: {_DEFAULTS.batch_size})")
-    p.add_argument("--lr", type=float_in(1e-8, 10.0), default=None,
-                   help=f"Adam learning rate (default: {_DEFAULTS.lr})")
-    p.add_argument("--teacher-forcing", type=float_in(0.0, 1.0), default=None,
-                   help="initial scheduled-sampling probability of the autoregressive model (ar-stsgcn; "
-                        "0 = pure rollout; the one-shot default has no rollout) "
-                        f"(default: {_DEFAULTS.teacher_forcing})")
-    p.add_argument("--holdout-participants", nargs="*", default=None,
-                   help="participants kept out of training and validation (the test set) "
-                        "(default: none)")
-    p.add_argument("--holdout-bottles", nargs="*", type=int_in(0, 5), default=None,
-                   help="bottle grid indices kept out (synthetic grid) (default: none)")
-    p.add_argument("--device", type=torch_device, default=None,
-                   help=f"any torch device string, e.g. cpu, cuda, cuda:1, mps "
-                        f"(default: {_DEFAULTS.device})")
-    p.add_argument("--condition", choices=("reach", "landmarks"), default="reach",
-                   help="what the model is given: the observed reach (a reach-conditioned model: by "
-                        "default the one-shot STS-GCN; --paper-config for the paper's "
-                        "autoregressive one), or "
-                        "landmarks only (start, grasp, mouth, segment lengths -> all 150 frames "
-                        "and the phase durations, drinklib.learn.landmarks); with landmarks "
-                        "--model, --config, --batch-size, --teacher-forcing, --device, "
-                        "--pretrain-data and --resume do not apply")
-    p.add_argument("--variant", choices=LANDMARK_VARIANTS, default=LandmarkConfig.variant,
-                   help="landmark generator variant (--condition landmarks; chosen on validation "
-                        "participants, see docs/studies.md)")
-    p.add_argument("--paper-config", action="store_true",
-                   help="start from Lee & Spiers' configuration (autoregressive STS-GCN with "
-                        "BatchNorm and absolute-position output, MPJPE loss only; "
-                        "drinklib.learn.run.paper_config) instead of the default model; "
-                        "--config and the options above still override it")
-    p.add_argument("--pretrain-data", default=None,
-                   help="dataset .npz of another arm task (e.g. drinklib preprocess --task comb) "
-                        "to pretrain on first, using only its trials of this run's training "
-                        "participants (OUT/pretrain/) (default: none)")
+    p.add_argument(
+        "--config",
+        type=Path,
+        default=None,
+        help="JSON object of TrainConfig fields (any of: "
+        + ", ".join(f.name for f in fields(TrainConfig))
+        + ")",
+    )
+    p.add_argument(
+        "--model", choices=MODEL_NAMES, default=None, help=f"model (default: {_DEFAULTS.model})"
+    )
+    p.add_argument(
+        "--seed",
+        type=nonnegative_int,
+        default=None,
+        help=f"seeds init, dropout, shuffling and the validation split (default: {_DEFAULTS.seed})",
+    )
+    p.add_argument(
+        "--epochs",
+        type=positive_int,
+        default=None,
+        help=f"maximum epochs (default: {_DEFAULTS.epochs})",
+    )
+    p.add_argument(
+        "--batch-size",
+        type=positive_int,
+        default=None,
+        help=f"trials per batch (default: {_DEFAULTS.batch_size})",
+    )
+    p.add_argument(
+        "--lr",
+        type=float_in(1e-8, 10.0),
+        default=None,
+        help=f"Adam learning rate (default: {_DEFAULTS.lr})",
+    )
+    p.add_argument(
+        "--teacher-forcing",
+        type=float_in(0.0, 1.0),
+        default=None,
+        help="initial scheduled-sampling probability of the autoregressive model (ar-stsgcn; "
+        "0 = pure rollout; the one-shot default has no rollout) "
+        f"(default: {_DEFAULTS.teacher_forcing})",
+    )
+    p.add_argument(
+        "--holdout-participants",
+        nargs="*",
+        default=None,
+        help="participants kept out of training and validation (the test set) (default: none)",
+    )
+    p.add_argument(
+        "--holdout-bottles",
+        nargs="*",
+        type=int_in(0, 5),
+        default=None,
+        help="bottle grid indices kept out (synthetic grid) (default: none)",
+    )
+    p.add_argument(
+        "--device",
+        type=torch_device,
+        default=None,
+        help=f"any torch device string, e.g. cpu, cuda, cuda:1, mps (default: {_DEFAULTS.device})",
+    )
+    p.add_argument(
+        "--condition",
+        choices=("reach", "landmarks"),
+        default="reach",
+        help="what the model is given: the observed reach (a reach-conditioned model: by "
+        "default the one-shot STS-GCN; --paper-config for the paper's "
+        "autoregressive one), or "
+        "landmarks only (start, grasp, mouth, segment lengths -> all 150 frames "
+        "and the phase durations, drinklib.learn.landmarks); with landmarks "
+        "--model, --config, --batch-size, --teacher-forcing, --device, "
+        "--pretrain-data and --resume do not apply",
+    )
+    p.add_argument(
+        "--variant",
+        choices=LANDMARK_VARIANTS,
+        default=LandmarkConfig.variant,
+        help="landmark generator variant (--condition landmarks; chosen on validation "
+        "participants, see docs/studies.md)",
+    )
+    p.add_argument(
+        "--paper-config",
+        action="store_true",
+        help="start from Lee & Spiers' configuration (autoregressive STS-GCN with "
+        "BatchNorm and absolute-position output, MPJPE loss only; "
+        "drinklib.learn.run.paper_config) instead of the default model; "
+        "--config and the options above still override it",
+    )
+    p.add_argument(
+        "--pretrain-data",
+        default=None,
+        help="dataset .npz of another arm task (e.g. drinklib preprocess --task comb) "
+        "to pretrain on first, using only its trials of this run's training "
+        "participants (OUT/pretrain/) (default: none)",
+    )
     p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
-    p.add_argument("--force", action="store_true",
-                   help="train into an --out that already holds a run, replacing it (without "
-                        "--force or --resume such an --out is refused)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="train into an --out that already holds a run, replacing it (without "
+        "--force or --resume such an --out is refused)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -124,12 +179,17 @@ def _device_source(args) -> str:
 
 
 def _train_landmarks(args) -> int:
-    given = {"seed": args.seed, "epochs": args.epochs, "lr": args.lr,
-             "holdout_participants": args.holdout_participants,
-             "holdout_bottles": args.holdout_bottles}
+    given = {
+        "seed": args.seed,
+        "epochs": args.epochs,
+        "lr": args.lr,
+        "holdout_participants": args.holdout_participants,
+        "holdout_bottles": args.holdout_bottles,
+    }
     with settings_from("command line"):
-        config = LandmarkConfig(variant=args.variant,
-                                **{k: v for k, v in given.items() if v is not None})
+        config = LandmarkConfig(
+            variant=args.variant, **{k: v for k, v in given.items() if v is not None}
+        )
     out = train_landmarks(config, args.data, args.out)
     print(f"landmarks run written to {out} ({config.variant})")
     _write_prior(out, args.data)
@@ -148,10 +208,12 @@ def refuse_existing_run(args) -> None:
     found = [name for name in RUN_FILES if (out / name).exists()] if out.is_dir() else []
     resumes = args.resume and args.condition != "landmarks"
     if found and not (args.force or resumes):
-        raise DataError(out, f"already holds a run ({', '.join(found)}); not overwritten",
-                        expected="a new --out folder, --force to replace the run"
-                                 + ("" if args.condition == "landmarks"
-                                    else ", or --resume to continue it"))
+        raise DataError(
+            out,
+            f"already holds a run ({', '.join(found)}); not overwritten",
+            expected="a new --out folder, --force to replace the run"
+            + ("" if args.condition == "landmarks" else ", or --resume to continue it"),
+        )
 
 
 def _write_prior(run_dir, data_path) -> None:
@@ -171,14 +233,22 @@ def run(args) -> int:
         return _train_landmarks(args)
     values = paper_config().to_dict() if args.paper_config else {}
     values |= read_config_file(args.config) if args.config else {}
-    given = {"model": args.model, "seed": args.seed, "device": args.device, "epochs": args.epochs,
-             "batch_size": args.batch_size, "lr": args.lr, "teacher_forcing": args.teacher_forcing,
-             "holdout_participants": args.holdout_participants,
-             "holdout_bottles": args.holdout_bottles, "pretrain_data": args.pretrain_data}
+    given = {
+        "model": args.model,
+        "seed": args.seed,
+        "device": args.device,
+        "epochs": args.epochs,
+        "batch_size": args.batch_size,
+        "lr": args.lr,
+        "teacher_forcing": args.teacher_forcing,
+        "holdout_participants": args.holdout_participants,
+        "holdout_bottles": args.holdout_bottles,
+        "pretrain_data": args.pretrain_data,
+    }
     values |= _checked_options({k: v for k, v in given.items() if v is not None}, values)
     with settings_from(args.config or "command line"):
         config = TrainConfig.from_dict(values)
-    with settings_from(_device_source(args)):   # before anything is read or written
+    with settings_from(_device_source(args)):  # before anything is read or written
         check_device(config.device)
     out = train(config, args.data, args.out, resume=args.resume, progress=not args.quiet)
     print(f"run written to {out} (resolved config: {Path(out) / TRAIN_CONFIG_FILE})")

@@ -49,8 +49,16 @@ import numpy as np
 
 from drinklib.errors import DataError
 from drinklib.fileio import read_json
-from drinklib.io.mocap_trial import (CLUSTER_SIZE, CLUSTERS, MAX_GAP_S, MocapTrial, check_marker_positions,
-                                     check_rate, fill_required_gaps, required_markers)
+from drinklib.io.mocap_trial import (
+    CLUSTER_SIZE,
+    CLUSTERS,
+    MAX_GAP_S,
+    MocapTrial,
+    check_marker_positions,
+    check_rate,
+    fill_required_gaps,
+    required_markers,
+)
 from drinklib.io.ue_adl import static_trial_participant, trial_identity
 
 UNIT_SCALE = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
@@ -90,7 +98,9 @@ def read_marker_map(path) -> dict[str, str]:
         (after stripping; names the key).
     """
     path = Path(path)
-    doc = read_json(path, what=f"a marker-mapping JSON object {_MAP_FORMAT}", max_bytes=MAP_MAX_BYTES)
+    doc = read_json(
+        path, what=f"a marker-mapping JSON object {_MAP_FORMAT}", max_bytes=MAP_MAX_BYTES
+    )
     markers = doc.get("markers") if isinstance(doc, dict) else None
     if not isinstance(markers, dict):
         raise DataError(path, "no 'markers' object", column="markers", expected=_MAP_FORMAT)
@@ -98,13 +108,23 @@ def read_marker_map(path) -> dict[str, str]:
     seen: dict[str, str] = {}
     for name, label in markers.items():
         if name not in known:
-            raise DataError(path, f"unknown drinklib marker {name!r}", column=f"markers.{name}",
-                            expected="a name like RSHO1..4, RUAR1..4, RLAR1..4, RHAN1..4, L..., STRN, RLEP")
+            raise DataError(
+                path,
+                f"unknown drinklib marker {name!r}",
+                column=f"markers.{name}",
+                expected="a name like RSHO1..4, RUAR1..4, RLAR1..4, RHAN1..4, L..., STRN, RLEP",
+            )
         if not isinstance(label, str) or not label.strip():
-            raise DataError(path, f"label {label!r}", column=f"markers.{name}", expected="a non-empty string")
+            raise DataError(
+                path, f"label {label!r}", column=f"markers.{name}", expected="a non-empty string"
+            )
         if label.strip() in seen:
-            raise DataError(path, f"label {label.strip()!r} used for {seen[label.strip()]} and {name}",
-                            column=f"markers.{name}", expected="one drinklib marker per label")
+            raise DataError(
+                path,
+                f"label {label.strip()!r} used for {seen[label.strip()]} and {name}",
+                column=f"markers.{name}",
+                expected="one drinklib marker per label",
+            )
         seen[label.strip()] = name
     return {name: label.strip() for name, label in markers.items()}
 
@@ -113,13 +133,24 @@ def _parameter(c3d, path: Path, group: str, name: str):
     try:
         return c3d["parameters"][group][name]["value"]
     except KeyError:
-        raise DataError(path, "parameter missing", column=f"{group}:{name}",
-                        expected=f"a C3D file with {group}:{name}") from None
+        raise DataError(
+            path,
+            "parameter missing",
+            column=f"{group}:{name}",
+            expected=f"a C3D file with {group}:{name}",
+        ) from None
 
 
-def read_c3d(path, *, participant: str | None = None, hand: str | None = None, trial: int | None = None,
-             required: tuple[str, ...] | None = None, max_gap_s: float = MAX_GAP_S,
-             marker_map: dict[str, str] | None = None) -> MocapTrial:
+def read_c3d(
+    path,
+    *,
+    participant: str | None = None,
+    hand: str | None = None,
+    trial: int | None = None,
+    required: tuple[str, ...] | None = None,
+    max_gap_s: float = MAX_GAP_S,
+    marker_map: dict[str, str] | None = None,
+) -> MocapTrial:
     """Read a C3D file's marker trajectories (conventions in the module docstring).
 
     Parameters
@@ -164,20 +195,37 @@ def read_c3d(path, *, participant: str | None = None, hand: str | None = None, t
         if not name:
             continue
         if name in by_label:
-            raise DataError(path, f"marker label {name!r} twice", column="POINT:LABELS",
-                            expected="unique marker labels (after the Subject: prefix)")
+            raise DataError(
+                path,
+                f"marker label {name!r} twice",
+                column="POINT:LABELS",
+                expected="unique marker labels (after the Subject: prefix)",
+            )
         by_label[name] = xyz[k]
     required = required_markers(hand) if required is None else tuple(required)
     markers = _resolve_markers(path, by_label, marker_map or {}, required)
     first = int(c3d["header"]["points"]["first_frame"]) + 1
     frame = np.arange(first, first + xyz.shape[1])
     known = [name for name in known_marker_names() if name in markers]
-    check_marker_positions(path, np.concatenate([markers[n] for n in known], axis=1) if known else
-                           np.zeros((len(frame), 0)), known, frame,
-                           unit_hint=f"POINT:UNITS says {unit!r}: values in another unit?")
+    check_marker_positions(
+        path,
+        np.concatenate([markers[n] for n in known], axis=1) if known else np.zeros((len(frame), 0)),
+        known,
+        frame,
+        unit_hint=f"POINT:UNITS says {unit!r}: values in another unit?",
+    )
     filled = fill_required_gaps(path, markers, frame, rate_hz, required, max_gap_s)
-    return MocapTrial(path=path, participant=participant, hand=hand, trial=int(trial), rate_hz=rate_hz,
-                      frame=frame, markers=markers, filled=filled, task=task)
+    return MocapTrial(
+        path=path,
+        participant=participant,
+        hand=hand,
+        trial=int(trial),
+        rate_hz=rate_hz,
+        frame=frame,
+        markers=markers,
+        filled=filled,
+        task=task,
+    )
 
 
 def _open_c3d(path: Path):
@@ -196,9 +244,12 @@ def _open_c3d(path: Path):
     declared = _header_frame_count(path)
     # The header's 16-bit last frame cannot count past 65535 frames: longer files are not compared.
     if declared is not None and declared < 65535 and declared != n_frames:
-        raise DataError(path, f"the header declares {declared} frames, the data hold {n_frames}",
-                        column="header first/last frame",
-                        expected="as many frames as the header declares (a file cut short or a damaged header?)")
+        raise DataError(
+            path,
+            f"the header declares {declared} frames, the data hold {n_frames}",
+            column="header first/last frame",
+            expected="as many frames as the header declares (a file cut short or a damaged header?)",
+        )
     return c3d
 
 
@@ -212,7 +263,7 @@ def _check_parameter_section(path: Path) -> None:
         with open(path, "rb") as f:
             first = f.read(1)
             if not first or first[0] < 2:
-                return                       # ezc3d names a header it cannot read
+                return  # ezc3d names a header it cannot read
             f.seek((first[0] - 1) * 512)
             block = f.read(4)
             if len(block) < 4:
@@ -223,25 +274,38 @@ def _check_parameter_section(path: Path) -> None:
     order = ">" if block[3] == 86 else "<"
     pos = 0
     while pos + 4 <= len(section):
-        name_len, group = struct.unpack("bb", section[pos:pos + 2])
+        name_len, group = struct.unpack("bb", section[pos : pos + 2])
         if name_len == 0:
             return
-        name = section[pos + 2:pos + 2 + abs(name_len)].decode("latin-1")
+        name = section[pos + 2 : pos + 2 + abs(name_len)].decode("latin-1")
         offset_at = pos + 2 + abs(name_len)
         if offset_at + 2 > len(section):
             break
-        (step,) = struct.unpack(f"{order}h", section[offset_at:offset_at + 2])
-        body = section[offset_at + 2:]
+        (step,) = struct.unpack(f"{order}h", section[offset_at : offset_at + 2])
+        body = section[offset_at + 2 :]
         need = _record_length(body, parameter=group > 0)
-        if need is None or step < 0 or (step > 0 and need > step - 2) or (step == 0 and need > len(body)):
-            raise DataError(path, f"parameter record {name!r} does not fit its section", column="parameters",
-                            expected="an undamaged C3D parameter section")
+        if (
+            need is None
+            or step < 0
+            or (step > 0 and need > step - 2)
+            or (step == 0 and need > len(body))
+        ):
+            raise DataError(
+                path,
+                f"parameter record {name!r} does not fit its section",
+                column="parameters",
+                expected="an undamaged C3D parameter section",
+            )
         if step == 0:
             return
         pos = offset_at + step
     if pos < len(section):
-        raise DataError(path, "parameter section ends inside a record", column="parameters",
-                        expected="an undamaged C3D parameter section")
+        raise DataError(
+            path,
+            "parameter section ends inside a record",
+            column="parameters",
+            expected="an undamaged C3D parameter section",
+        )
 
 
 def _record_length(body: bytes, parameter: bool) -> int | None:
@@ -251,7 +315,7 @@ def _record_length(body: bytes, parameter: bool) -> int | None:
         if len(body) < 2:
             return None
         size, n_dims = abs(struct.unpack("b", body[:1])[0]), body[1]
-        dims = body[2:2 + n_dims]
+        dims = body[2 : 2 + n_dims]
         if len(dims) < n_dims:
             return None
         for d in dims:
@@ -260,6 +324,7 @@ def _record_length(body: bytes, parameter: bool) -> int | None:
     if k >= len(body):
         return None
     return k + 1 + body[k]
+
 
 def _header_frame_count(path: Path) -> int | None:
     """``last - first + 1`` from the raw 512-byte C3D header (words 4 and 5, in the processor's
@@ -296,7 +361,9 @@ def _point_unit_and_rate(c3d, path: Path) -> tuple[str, float]:
     units = _parameter(c3d, path, "POINT", "UNITS")
     unit = str(units[0]).strip().lower() if len(units) else ""
     if unit not in UNIT_SCALE:
-        raise DataError(path, f"unit {unit!r}", column="POINT:UNITS", expected=" or ".join(UNIT_SCALE))
+        raise DataError(
+            path, f"unit {unit!r}", column="POINT:UNITS", expected=" or ".join(UNIT_SCALE)
+        )
     rate = _parameter(c3d, path, "POINT", "RATE")
     rate_hz = float(rate[0]) if len(rate) else float("nan")
     return unit, check_rate(path, rate_hz, f"{rate_hz:g}", column="POINT:RATE")
@@ -307,8 +374,12 @@ def _point_positions(c3d, path: Path, labels: list[str], unit: str) -> np.ndarra
     or a coordinate is NaN: both are gaps. An infinite coordinate stays (refused later)."""
     points = np.asarray(c3d["data"]["points"], dtype=float)  # (4, n_points, n_frames)
     if points.shape[1] < len(labels):
-        raise DataError(path, f"{points.shape[1]} points for {len(labels)} labels", column="POINT:LABELS",
-                        expected="one label per point")
+        raise DataError(
+            path,
+            f"{points.shape[1]} points for {len(labels)} labels",
+            column="POINT:LABELS",
+            expected="one label per point",
+        )
     residuals = np.asarray(c3d["data"]["meta_points"]["residuals"], dtype=float)[0]
     with np.errstate(over="ignore", invalid="ignore"):
         xyz = np.transpose(points[:3], (1, 2, 0)) * UNIT_SCALE[unit]  # (n_points, n_frames, 3)
@@ -317,8 +388,12 @@ def _point_positions(c3d, path: Path, labels: list[str], unit: str) -> np.ndarra
     return xyz
 
 
-def _resolve_markers(path: Path, by_label: dict[str, np.ndarray], marker_map: dict[str, str],
-                     required: tuple[str, ...]) -> dict[str, np.ndarray]:
+def _resolve_markers(
+    path: Path,
+    by_label: dict[str, np.ndarray],
+    marker_map: dict[str, str],
+    required: tuple[str, ...],
+) -> dict[str, np.ndarray]:
     """File label -> positions, plus every drinklib name of ``marker_map`` under its mapped label.
 
     A mapped name is looked up under its label only (never under its own name); every drinklib
@@ -334,21 +409,31 @@ def _resolve_markers(path: Path, by_label: dict[str, np.ndarray], marker_map: di
         if label not in by_label:
             continue
         if label in source:
-            raise DataError(path, f"label {label!r} serves both {source[label]} and {name}", column="POINT:LABELS",
-                            marker=name, expected="one file label per drinklib marker (check the --markers map)")
+            raise DataError(
+                path,
+                f"label {label!r} serves both {source[label]} and {name}",
+                column="POINT:LABELS",
+                marker=name,
+                expected="one file label per drinklib marker (check the --markers map)",
+            )
         source[label] = name
         markers[name] = by_label[label]
     missing = next((name for name in required if name not in markers), None)
     if missing is not None:
         mapped = marker_map.get(missing)
-        raise DataError(path, "required marker not in the file", marker=missing if mapped is None
-                        else f"{missing} (mapped to {mapped!r})", column="POINT:LABELS",
-                        expected=f"all of {', '.join(required)} (or a --markers mapping onto the file's labels)")
+        raise DataError(
+            path,
+            "required marker not in the file",
+            marker=missing if mapped is None else f"{missing} (mapped to {mapped!r})",
+            column="POINT:LABELS",
+            expected=f"all of {', '.join(required)} (or a --markers mapping onto the file's labels)",
+        )
     return markers
 
 
-def read_c3d_static(path, participant: str | None = None, *,
-                    marker_map: dict[str, str] | None = None) -> MocapTrial:
+def read_c3d_static(
+    path, participant: str | None = None, *, marker_map: dict[str, str] | None = None
+) -> MocapTrial:
     """A static calibration trial in C3D (``ADLxxx_static.c3d``): every marker as recorded.
 
     Returns
@@ -359,9 +444,14 @@ def read_c3d_static(path, participant: str | None = None, *,
     path = Path(path)
     participant = participant or static_trial_participant(path)
     if participant is None:
-        raise DataError(path, "cannot tell the participant from the file name",
-                        expected="a name like ADL003_static.c3d, or participant= passed")
-    trial = read_c3d(path, participant=participant, hand="R", trial=0, required=(), marker_map=marker_map)
+        raise DataError(
+            path,
+            "cannot tell the participant from the file name",
+            expected="a name like ADL003_static.c3d, or participant= passed",
+        )
+    trial = read_c3d(
+        path, participant=participant, hand="R", trial=0, required=(), marker_map=marker_map
+    )
     return replace(trial, hand="RL", task="static")
 
 
@@ -394,10 +484,14 @@ def write_c3d(path, trial: MocapTrial, *, subject: str | None = None, unit: str 
     c3d = ezc3d.c3d()
     c3d["parameters"]["POINT"]["RATE"]["value"] = [float(trial.rate_hz)]
     c3d["parameters"]["POINT"]["UNITS"]["value"] = [unit]
-    c3d["parameters"]["POINT"]["LABELS"]["value"] = tuple(f"{subject}:{n}" if subject else n for n in names)
+    c3d["parameters"]["POINT"]["LABELS"]["value"] = tuple(
+        f"{subject}:{n}" if subject else n for n in names
+    )
     c3d["data"]["points"] = points
-    c3d["data"]["meta_points"] = {"residuals": residuals,
-                                  "camera_masks": np.zeros((7, len(names), trial.n_frames), dtype=bool)}
+    c3d["data"]["meta_points"] = {
+        "residuals": residuals,
+        "camera_masks": np.zeros((7, len(names), trial.n_frames), dtype=bool),
+    }
     c3d["header"]["points"]["first_frame"] = int(trial.frame[0]) - 1
     path.parent.mkdir(parents=True, exist_ok=True)
     # ezc3d writes to a path, not a file object: write beside it, then rename (never half-written).

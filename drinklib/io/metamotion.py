@@ -23,7 +23,12 @@ import numpy as np
 
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_text
-from drinklib.orientation import euler_deg_to_quat, quat_continuous, quat_to_euler_deg, slerp_resample
+from drinklib.orientation import (
+    euler_deg_to_quat,
+    quat_continuous,
+    quat_to_euler_deg,
+    slerp_resample,
+)
 from drinklib.signals import find_gaps
 
 EULER_COLUMNS = ("pitch (deg)", "roll (deg)", "yaw (deg)", "heading (deg)")
@@ -40,7 +45,8 @@ _TIME_FMT = "%Y-%m-%dT%H.%M.%S.%f"
 _FILENAME = re.compile(
     r"^(?P<name>.*?)_?MetaWear_(?P<time>\d{4}-\d\d-\d\dT\d\d\.\d\d\.\d\d\.\d{3})_"
     r"(?P<mac>[0-9A-Fa-f]{2}(?:[-:][0-9A-Fa-f]{2}){5})_(?P<stream>[A-Za-z ]+?)_"
-    r"(?P<rate>\d+(?:\.\d+)?)Hz_(?P<fw>[\d.]+)\.csv$")
+    r"(?P<rate>\d+(?:\.\d+)?)Hz_(?P<fw>[\d.]+)\.csv$"
+)
 STREAMS = {"Euler Angles": "euler", "Quaternion": "quaternion"}
 
 
@@ -76,6 +82,7 @@ class SensorStream:
 
 # --------------------------------------------------------------------------- file names
 
+
 def parse_metamotion_filename(path) -> dict | None:
     """Split a MetaMotion export name into its parts.
 
@@ -88,17 +95,33 @@ def parse_metamotion_filename(path) -> dict | None:
     if m is None:
         return None
     d = m.groupdict()
-    return {"name": d["name"], "time": d["time"], "mac": d["mac"], "stream": d["stream"],
-            "rate_hz": float(d["rate"]), "firmware": d["fw"]}
+    return {
+        "name": d["name"],
+        "time": d["time"],
+        "mac": d["mac"],
+        "stream": d["stream"],
+        "rate_hz": float(d["rate"]),
+        "firmware": d["fw"],
+    }
 
 
 def _local_time_text(epoch_s: float, utc_offset_min: int) -> str:
-    t = datetime.fromtimestamp(round(epoch_s * 1000) / 1000, tz=timezone(timedelta(minutes=utc_offset_min)))
+    t = datetime.fromtimestamp(
+        round(epoch_s * 1000) / 1000, tz=timezone(timedelta(minutes=utc_offset_min))
+    )
     return t.strftime(_TIME_FMT)[:-3]
 
 
-def metamotion_filename(name: str, start_epoch_s: float, mac: str, stream: str = "Euler Angles",
-                        rate_hz: float = 100.0, *, utc_offset_min: int = 0, firmware: str = "1.7.3") -> str:
+def metamotion_filename(
+    name: str,
+    start_epoch_s: float,
+    mac: str,
+    stream: str = "Euler Angles",
+    rate_hz: float = 100.0,
+    *,
+    utc_offset_min: int = 0,
+    firmware: str = "1.7.3",
+) -> str:
     """The file name the MetaMotion apps give an export.
 
     Parameters
@@ -117,11 +140,14 @@ def metamotion_filename(name: str, start_epoch_s: float, mac: str, stream: str =
     -------
     str, e.g. ``upperarm_MetaWear_2019-01-15T10.40.05.123_C8-4B-AA-97-50-05_Euler Angles_100.000Hz_1.7.3.csv``.
     """
-    return (f"{name}_MetaWear_{_local_time_text(start_epoch_s, utc_offset_min)}_{mac}_{stream}_"
-            f"{rate_hz:.3f}Hz_{firmware}.csv")
+    return (
+        f"{name}_MetaWear_{_local_time_text(start_epoch_s, utc_offset_min)}_{mac}_{stream}_"
+        f"{rate_hz:.3f}Hz_{firmware}.csv"
+    )
 
 
 # --------------------------------------------------------------------------- writer
+
 
 def _zone_text(utc_offset_min: int) -> str:
     sign = "-" if utc_offset_min < 0 else "+"
@@ -134,27 +160,34 @@ def _write_csv(path, epoch_s, names, values, variant, utc_offset_min):
         raise ValueError(f"variant {variant!r} not one of {VARIANTS}")
     epoch_s = np.asarray(epoch_s, dtype=float)
     zone = _zone_text(utc_offset_min)
-    time_names = (["epoc (ms)", f"timestamp ({zone})"] if variant == "ios"
-                  else ["epoch (ms)", f"time ({zone})"]) + [ELAPSED_COLUMN]
+    time_names = (
+        ["epoc (ms)", f"timestamp ({zone})"]
+        if variant == "ios"
+        else ["epoch (ms)", f"time ({zone})"]
+    ) + [ELAPSED_COLUMN]
     sep = ", " if variant == "spaced" else ","
     lines = [sep.join(time_names + list(names))]
     ms = np.round(epoch_s * 1000.0).astype(np.int64)
     elapsed = (ms - ms[0]) / 1000.0
     # Vectorised: a row-by-row datetime/format loop dominated synthesising the 300-trial protocol.
-    epoch_text = ([f"{float(m):.5E}" for m in ms] if variant == "spreadsheet"
-                  else ms.astype(str).tolist())
+    epoch_text = (
+        [f"{float(m):.5E}" for m in ms] if variant == "spreadsheet" else ms.astype(str).tolist()
+    )
     local = (ms + utc_offset_min * 60_000).astype("datetime64[ms]")
     local_text = np.char.replace(np.datetime_as_string(local, unit="ms"), ":", ".").tolist()
     value_text = np.char.mod("%.3f", values)
     value_text[np.isnan(values)] = ""
     value_cells = [sep.join(row) for row in value_text.tolist()]
-    lines += [sep.join((e, t, f"{el:.3f}", v))
-              for e, t, el, v in zip(epoch_text, local_text, elapsed.tolist(), value_cells)]
+    lines += [
+        sep.join((e, t, f"{el:.3f}", v))
+        for e, t, el, v in zip(epoch_text, local_text, elapsed.tolist(), value_cells)
+    ]
     atomic_write_text(path, "\n".join(lines) + "\n")
 
 
-def write_metamotion_euler_csv(path, epoch_s, euler_deg, *, variant: str = "android",
-                               utc_offset_min: int = 0) -> None:
+def write_metamotion_euler_csv(
+    path, epoch_s, euler_deg, *, variant: str = "android", utc_offset_min: int = 0
+) -> None:
     """Write an Euler-angle export exactly as the MetaMotion apps do (atomically).
 
     Parameters
@@ -176,8 +209,9 @@ def write_metamotion_euler_csv(path, epoch_s, euler_deg, *, variant: str = "andr
     _write_csv(path, epoch_s, EULER_COLUMNS, values, variant, utc_offset_min)
 
 
-def write_metamotion_quaternion_csv(path, epoch_s, quat_xyzw, *, variant: str = "android",
-                                    utc_offset_min: int = 0) -> None:
+def write_metamotion_quaternion_csv(
+    path, epoch_s, quat_xyzw, *, variant: str = "android", utc_offset_min: int = 0
+) -> None:
     """Write a quaternion export (columns ``w, x, y, z (number)``) as the apps do (atomically).
 
     Parameters
@@ -197,7 +231,11 @@ EPOCH_RANGE_S = (946684800.0, 4102444800.0)
 """Plausible Unix times of a recording, s (2000-01-01 .. 2100-01-01 UTC): the apps stamp the
 phone's clock; anything else is a damaged cell, and bounding it keeps the clock arithmetic finite."""
 
-_EULER_LIMITS = {"pitch (deg)": (-180.0, 180.0), "roll (deg)": (-90.0, 90.0), "heading (deg)": (0.0, 360.0)}
+_EULER_LIMITS = {
+    "pitch (deg)": (-180.0, 180.0),
+    "roll (deg)": (-90.0, 90.0),
+    "heading (deg)": (0.0, 360.0),
+}
 
 
 @dataclass(frozen=True)
@@ -217,10 +255,10 @@ class _Rows:
     """The cells of the data rows: text of the epoch / local time columns, numbers of the rest."""
 
     epoch_txt: list
-    epoch_ms: np.ndarray   # (N,) as written
-    elapsed: np.ndarray    # (N,) s
+    epoch_ms: np.ndarray  # (N,) as written
+    elapsed: np.ndarray  # (N,) s
     times_txt: list
-    angles: np.ndarray     # (N, 3) deg or (N, 4) w, x, y, z; NaN = empty cell
+    angles: np.ndarray  # (N, 3) deg or (N, 4) w, x, y, z; NaN = empty cell
 
 
 def _parse_float(text, path, row, column, allow_empty):
@@ -232,9 +270,13 @@ def _parse_float(text, path, row, column, allow_empty):
     try:
         value = float(t)
     except ValueError:
-        raise DataError(path, f"{t!r} is not a number", row=row, column=column, expected="a number") from None
+        raise DataError(
+            path, f"{t!r} is not a number", row=row, column=column, expected="a number"
+        ) from None
     if not np.isfinite(value):
-        raise DataError(path, f"{t!r} is not finite", row=row, column=column, expected="a finite number")
+        raise DataError(
+            path, f"{t!r} is not finite", row=row, column=column, expected="a finite number"
+        )
     return value
 
 
@@ -243,16 +285,24 @@ def _read_lines(path: Path) -> list[str]:
     try:
         raw = path.read_bytes()
     except OSError as exc:
-        raise DataError(path, f"cannot read file ({exc.strerror})", expected="a MetaMotion CSV") from None
+        raise DataError(
+            path, f"cannot read file ({exc.strerror})", expected="a MetaMotion CSV"
+        ) from None
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        line = raw[:exc.start].count(b"\n") + 1
-        raise DataError(path, f"byte 0x{raw[exc.start]:02x} is not UTF-8 text (binary file or another "
-                        "encoding?)", row=line, expected="a UTF-8 MetaMotion CSV") from None
+        line = raw[: exc.start].count(b"\n") + 1
+        raise DataError(
+            path,
+            f"byte 0x{raw[exc.start]:02x} is not UTF-8 text (binary file or another encoding?)",
+            row=line,
+            expected="a UTF-8 MetaMotion CSV",
+        ) from None
     if "\x00" in text:
-        line = text[:text.index("\x00")].count("\n") + 1
-        raise DataError(path, "NUL byte (binary file?)", row=line, expected="a UTF-8 MetaMotion CSV")
+        line = text[: text.index("\x00")].count("\n") + 1
+        raise DataError(
+            path, "NUL byte (binary file?)", row=line, expected="a UTF-8 MetaMotion CSV"
+        )
     lines = text.splitlines()
     while lines and not lines[-1].strip():
         lines.pop()
@@ -271,11 +321,21 @@ def _parse_header(path: Path, header_line: str) -> _Header:
 
     epoch_name = next((n for n in EPOCH_COLUMNS if n in col), None)
     if epoch_name is None:
-        raise DataError(path, f"no epoch column (header: {found})", row=1, column="epoch (ms)",
-                        expected="'epoch (ms)' or 'epoc (ms)'")
+        raise DataError(
+            path,
+            f"no epoch column (header: {found})",
+            row=1,
+            column="epoch (ms)",
+            expected="'epoch (ms)' or 'epoc (ms)'",
+        )
     if ELAPSED_COLUMN not in col:
-        raise DataError(path, f"no elapsed column (header: {found})", row=1, column=ELAPSED_COLUMN,
-                        expected="'elapsed (s)'")
+        raise DataError(
+            path,
+            f"no elapsed column (header: {found})",
+            row=1,
+            column=ELAPSED_COLUMN,
+            expected="'elapsed (s)'",
+        )
     time_name = next((n for n in header if _TIME_COL.match(n)), None)
 
     parsed = parse_metamotion_filename(path)
@@ -285,17 +345,30 @@ def _parse_header(path: Path, header_line: str) -> _Header:
     elif all(c in col for c in QUAT_COLUMNS):
         kind, angle_names = "quaternion", QUAT_COLUMNS
     else:
-        wanted = QUAT_COLUMNS if wants_quat or any(c in col for c in QUAT_COLUMNS) else EULER_COLUMNS
+        wanted = (
+            QUAT_COLUMNS if wants_quat or any(c in col for c in QUAT_COLUMNS) else EULER_COLUMNS
+        )
         missing = [c for c in wanted if c not in col and c != "yaw (deg)"]
         rad = [h for h in header if h.endswith("(rad)")]
         problem = f"missing column(s) {', '.join(repr(m) for m in missing)} (header: {found})"
         if rad:
             problem += "; the angles are in radians"
-        raise DataError(path, problem, row=1, column=missing[0],
-                        expected="Euler columns 'pitch (deg)', 'roll (deg)', 'heading (deg)' or "
-                                 "quaternion columns 'w (number)' .. 'z (number)'")
-    return _Header(names=header, col=col, epoch_name=epoch_name, time_name=time_name, kind=kind,
-                   angle_names=angle_names)
+        raise DataError(
+            path,
+            problem,
+            row=1,
+            column=missing[0],
+            expected="Euler columns 'pitch (deg)', 'roll (deg)', 'heading (deg)' or "
+            "quaternion columns 'w (number)' .. 'z (number)'",
+        )
+    return _Header(
+        names=header,
+        col=col,
+        epoch_name=epoch_name,
+        time_name=time_name,
+        kind=kind,
+        angle_names=angle_names,
+    )
 
 
 def _parse_rows(path: Path, lines: list[str], h: _Header) -> _Rows:
@@ -314,22 +387,34 @@ def _parse_rows(path: Path, lines: list[str], h: _Header) -> _Rows:
             cells.pop()
         if len(cells) != ncol:
             where = "the last row (truncated file?)" if k == n - 1 else "row"
-            raise DataError(path, f"{len(cells)} fields in {where}", row=row,
-                            expected=f"{ncol} fields as in the header")
+            raise DataError(
+                path,
+                f"{len(cells)} fields in {where}",
+                row=row,
+                expected=f"{ncol} fields as in the header",
+            )
         epoch_txt.append(cells[h.col[h.epoch_name]].strip())
         elapsed[k] = _parse_float(cells[h.col[ELAPSED_COLUMN]], path, row, ELAPSED_COLUMN, False)
         if h.time_name is not None:
             times_txt.append(cells[h.col[h.time_name]].strip())
         for j, name in enumerate(h.angle_names):
             angles[k, j] = _parse_float(cells[h.col[name]], path, row, name, True)
-    epoch_ms = np.array([_parse_float(t, path, k + 2, h.epoch_name, False) for k, t in enumerate(epoch_txt)])
+    epoch_ms = np.array(
+        [_parse_float(t, path, k + 2, h.epoch_name, False) for k, t in enumerate(epoch_txt)]
+    )
     lo, hi = EPOCH_RANGE_S
     bad = np.flatnonzero((epoch_ms < lo * 1e3) | (epoch_ms > hi * 1e3))
     if len(bad):
-        raise DataError(path, f"epoch {epoch_txt[bad[0]]} ms is not a date between 2000 and 2100",
-                        row=int(bad[0]) + 2, column=h.epoch_name, expected="Unix time in milliseconds")
-    return _Rows(epoch_txt=epoch_txt, epoch_ms=epoch_ms, elapsed=elapsed, times_txt=times_txt,
-                 angles=angles)
+        raise DataError(
+            path,
+            f"epoch {epoch_txt[bad[0]]} ms is not a date between 2000 and 2100",
+            row=int(bad[0]) + 2,
+            column=h.epoch_name,
+            expected="Unix time in milliseconds",
+        )
+    return _Rows(
+        epoch_txt=epoch_txt, epoch_ms=epoch_ms, elapsed=elapsed, times_txt=times_txt, angles=angles
+    )
 
 
 def _local_start_s(time_name: str, first_text: str) -> float | None:
@@ -353,22 +438,34 @@ def _time_column(path: Path, h: _Header, r: _Rows, warnings: list) -> np.ndarray
     if scientific or (len(epoch_bad) and not len(elapsed_bad)):
         if len(elapsed_bad):
             k = int(elapsed_bad[0]) + 1
-            raise DataError(path, f"elapsed time {r.elapsed[k]} s does not increase", row=k + 2,
-                            column=ELAPSED_COLUMN, expected="strictly increasing timestamps")
+            raise DataError(
+                path,
+                f"elapsed time {r.elapsed[k]} s does not increase",
+                row=k + 2,
+                column=ELAPSED_COLUMN,
+                expected="strictly increasing timestamps",
+            )
         start_s, source = r.epoch_ms[0] / 1000.0, f"the first '{h.epoch_name}' value"
         if h.time_name is not None:
             local = _local_start_s(h.time_name, r.times_txt[0])
             # The time text only rescues the epoch if it agrees with the rounded epoch.
             if local is not None and abs(local - start_s) < max(1.0, 1e-5 * start_s):
                 start_s, source = local, f"the first '{h.time_name}' value"
-        warnings.append(f"'{h.epoch_name}' lost precision (spreadsheet re-save?); epoch rebuilt from "
-                        f"{source} + '{ELAPSED_COLUMN}'")
+        warnings.append(
+            f"'{h.epoch_name}' lost precision (spreadsheet re-save?); epoch rebuilt from "
+            f"{source} + '{ELAPSED_COLUMN}'"
+        )
         return start_s + (r.elapsed - r.elapsed[0])
     if len(epoch_bad):
         k = int(epoch_bad[0]) + 1
         what = "repeats" if r.epoch_ms[k] == r.epoch_ms[k - 1] else "goes back"
-        raise DataError(path, f"timestamp {r.epoch_txt[k]} {what} (previous row has {r.epoch_txt[k - 1]})",
-                        row=k + 2, column=h.epoch_name, expected="strictly increasing timestamps")
+        raise DataError(
+            path,
+            f"timestamp {r.epoch_txt[k]} {what} (previous row has {r.epoch_txt[k - 1]})",
+            row=k + 2,
+            column=h.epoch_name,
+            expected="strictly increasing timestamps",
+        )
     return r.epoch_ms / 1000.0
 
 
@@ -379,33 +476,53 @@ def _check_time_holes(path: Path, h: _Header, epoch_s: np.ndarray, max_gap_s: fl
     hole = np.flatnonzero(step > np.median(step) + max_gap_s + 1e-9)
     if len(hole):
         k = int(hole[0])
-        raise DataError(path, f"{step[k]:.3f} s between two samples (elapsed {epoch_s[k] - epoch_s[0]:.3f} s "
-                              f"to {epoch_s[k + 1] - epoch_s[0]:.3f} s): rows are missing",
-                        row=k + 3, column=h.epoch_name,
-                        expected=f"no time hole longer than {max_gap_s} s")
+        raise DataError(
+            path,
+            f"{step[k]:.3f} s between two samples (elapsed {epoch_s[k] - epoch_s[0]:.3f} s "
+            f"to {epoch_s[k + 1] - epoch_s[0]:.3f} s): rows are missing",
+            row=k + 3,
+            column=h.epoch_name,
+            expected=f"no time hole longer than {max_gap_s} s",
+        )
 
 
 def _validate_angles(path: Path, h: _Header, angles: np.ndarray) -> None:
     """Device ranges for Euler angles (degrees, not radians), unit norm for quaternions."""
     finite = angles[np.isfinite(angles).all(axis=1)]
     if len(finite) == 0:
-        raise DataError(path, "no sample has all angles", column=h.angle_names[0], expected="numbers")
+        raise DataError(
+            path, "no sample has all angles", column=h.angle_names[0], expected="numbers"
+        )
     if h.kind == "euler":
         if np.abs(finite).max() <= 2 * np.pi and np.ptp(finite) > 0:
-            raise DataError(path, "every angle of the trial lies within +-2*pi: the values look like radians",
-                            column=h.angle_names[0], expected="degrees (pitch +-180, roll +-90, heading 0..360)")
+            raise DataError(
+                path,
+                "every angle of the trial lies within +-2*pi: the values look like radians",
+                column=h.angle_names[0],
+                expected="degrees (pitch +-180, roll +-90, heading 0..360)",
+            )
         for j, name in enumerate(h.angle_names):
             lo, hi = _EULER_LIMITS[name]
             bad = np.flatnonzero((angles[:, j] < lo - 0.5) | (angles[:, j] > hi + 0.5))
             if len(bad):
-                raise DataError(path, f"angle {angles[bad[0], j]} out of range", row=int(bad[0]) + 2,
-                                column=name, expected=f"degrees in [{lo:g}, {hi:g}]")
+                raise DataError(
+                    path,
+                    f"angle {angles[bad[0], j]} out of range",
+                    row=int(bad[0]) + 2,
+                    column=name,
+                    expected=f"degrees in [{lo:g}, {hi:g}]",
+                )
     else:
         norms = np.linalg.norm(angles, axis=1)
         bad = np.flatnonzero(np.isfinite(norms) & (np.abs(norms - 1.0) > 0.05))
         if len(bad):
-            raise DataError(path, f"quaternion norm {norms[bad[0]]:.3f}", row=int(bad[0]) + 2,
-                            column=h.angle_names[0], expected="unit quaternions (norm 1 +- 0.05)")
+            raise DataError(
+                path,
+                f"quaternion norm {norms[bad[0]]:.3f}",
+                row=int(bad[0]) + 2,
+                column=h.angle_names[0],
+                expected="unit quaternions (norm 1 +- 0.05)",
+            )
 
 
 def read_metamotion_csv(path, *, max_gap_s: float = 0.1) -> SensorStream:
@@ -459,8 +576,15 @@ def read_metamotion_csv(path, *, max_gap_s: float = 0.1) -> SensorStream:
         euler = None
     parsed = parse_metamotion_filename(path)
     sensor = parsed["name"] if parsed is not None and parsed["name"] else path.stem
-    return SensorStream(path=path, sensor=sensor, kind=header.kind, epoch_s=epoch_s, orientation=q,
-                        euler_deg=euler, warnings=tuple(warnings))
+    return SensorStream(
+        path=path,
+        sensor=sensor,
+        kind=header.kind,
+        epoch_s=epoch_s,
+        orientation=q,
+        euler_deg=euler,
+        warnings=tuple(warnings),
+    )
 
 
 def _fill_or_reject(path, epoch_s, angles, max_gap_s, warnings):
@@ -474,9 +598,13 @@ def _fill_or_reject(path, epoch_s, angles, max_gap_s, warnings):
         missing_s = g.length * dt
         if missing_s > max_gap_s + 1e-9:
             t0, t1 = epoch_s[g.start] - epoch_s[0], epoch_s[g.stop - 1] - epoch_s[0]
-            raise DataError(path, f"{g.length} samples missing from elapsed {t0:.3f} s to {t1:.3f} s "
-                                  f"({missing_s:.3f} s)", row=g.start + 2,
-                            expected=f"gaps of at most {max_gap_s} s")
+            raise DataError(
+                path,
+                f"{g.length} samples missing from elapsed {t0:.3f} s to {t1:.3f} s "
+                f"({missing_s:.3f} s)",
+                row=g.start + 2,
+                expected=f"gaps of at most {max_gap_s} s",
+            )
     good = np.isfinite(angles).all(axis=1)
     lo, hi = int(np.argmax(good)), n - int(np.argmax(good[::-1]))
     if lo > 0 or hi < n:
@@ -484,8 +612,11 @@ def _fill_or_reject(path, epoch_s, angles, max_gap_s, warnings):
     epoch_s, angles, good = epoch_s[lo:hi], angles[lo:hi], good[lo:hi]
     if not good.all():
         euler = angles.shape[1] == 3
-        q_good = (euler_deg_to_quat(angles[good]) if euler
-                  else angles[good][:, [1, 2, 3, 0]] / np.linalg.norm(angles[good], axis=1, keepdims=True))
+        q_good = (
+            euler_deg_to_quat(angles[good])
+            if euler
+            else angles[good][:, [1, 2, 3, 0]] / np.linalg.norm(angles[good], axis=1, keepdims=True)
+        )
         q_fill = slerp_resample(epoch_s[good], q_good, epoch_s[~good])
         angles = angles.copy()
         if euler:
@@ -494,4 +625,3 @@ def _fill_or_reject(path, epoch_s, angles, max_gap_s, warnings):
             angles[~good] = q_fill[:, [3, 0, 1, 2]]
         warnings.append(f"filled {int((~good).sum())} missing sample(s) by slerp")
     return epoch_s, angles
-

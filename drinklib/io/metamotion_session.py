@@ -31,7 +31,11 @@ N_POSE = {seg: (0.0, 0.0, -1.0) for seg in SEGMENTS}
 """Default calibration pose ("n-pose"): arm hanging straight down beside the trunk, so every
 segment points from proximal to distal along body -z."""
 
-_SEGMENT_KEYWORDS = (("upperarm", ("upper",)), ("forearm", ("fore", "lower")), ("hand", ("hand", "wrist")))
+_SEGMENT_KEYWORDS = (
+    ("upperarm", ("upper",)),
+    ("forearm", ("fore", "lower")),
+    ("hand", ("hand", "wrist")),
+)
 
 
 @dataclass(frozen=True)
@@ -126,6 +130,7 @@ class IMURecording:
 
 # --------------------------------------------------------------------------- session metadata
 
+
 def segment_for_sensor(sensor: str, mapping: dict | None = None) -> str | None:
     """Segment a sensor is worn on.
 
@@ -152,10 +157,17 @@ def segment_for_sensor(sensor: str, mapping: dict | None = None) -> str | None:
     return None
 
 
-
-
-_META_KEYS = ("participant", "hand", "trial", "segment_lengths_m", "calibration", "facing_heading_deg",
-              "bottle_index", "synthetic", "sensor_segments")
+_META_KEYS = (
+    "participant",
+    "hand",
+    "trial",
+    "segment_lengths_m",
+    "calibration",
+    "facing_heading_deg",
+    "bottle_index",
+    "synthetic",
+    "sensor_segments",
+)
 
 
 def write_session_metadata(directory, meta: SessionMetadata) -> Path:
@@ -172,8 +184,9 @@ def write_session_metadata(directory, meta: SessionMetadata) -> Path:
     clash = set(extra) & set(d)
     if clash:
         raise ValueError(f"extra keys {sorted(clash)} clash with SessionMetadata fields")
-    d["calibration"]["segment_directions_body"] = {k: list(v) for k, v in
-                                                   d["calibration"]["segment_directions_body"].items()}
+    d["calibration"]["segment_directions_body"] = {
+        k: list(v) for k, v in d["calibration"]["segment_directions_body"].items()
+    }
     d.update(extra)
     path = Path(directory) / "session.json"
     atomic_write_text(path, json.dumps(d, indent=2, sort_keys=False) + "\n")
@@ -181,85 +194,143 @@ def write_session_metadata(directory, meta: SessionMetadata) -> Path:
 
 
 def _json_type(value) -> str:
-    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
-            type(None): "null"}.get(type(value), f"the number {value!r}")
+    return {
+        dict: "an object",
+        list: "a list",
+        str: "a string",
+        bool: "a boolean",
+        type(None): "null",
+    }.get(type(value), f"the number {value!r}")
 
 
 def _number(path, key, value, lo=-math.inf, hi=math.inf) -> float:
     """A finite JSON number in [lo, hi] (booleans are not numbers)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise DataError(path, f"{key} is {_json_type(value)}", column=key, expected="a number")
-    if not lo <= value <= hi or not math.isfinite(float(value)):  # bounds first: 10**400 has no float
-        raise DataError(path, f"{key} is {value!r:.40}", column=key, expected=f"a finite number in [{lo:g}, {hi:g}]")
+    if not lo <= value <= hi or not math.isfinite(
+        float(value)
+    ):  # bounds first: 10**400 has no float
+        raise DataError(
+            path,
+            f"{key} is {value!r:.40}",
+            column=key,
+            expected=f"a finite number in [{lo:g}, {hi:g}]",
+        )
     return float(value)
 
 
-def _integer(path, key, value, lo: int, hi: int = 10 ** 6) -> int:
+def _integer(path, key, value, lo: int, hi: int = 10**6) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        what = f"{value!r:.40}" if isinstance(value, int) and not isinstance(value, bool) else _json_type(value)
+        what = (
+            f"{value!r:.40}"
+            if isinstance(value, int) and not isinstance(value, bool)
+            else _json_type(value)
+        )
         raise DataError(path, f"{key} is {what}", column=key, expected=f"an integer in {lo}..{hi}")
     return int(value)
 
 
 def _text(path, key, value, choices=None) -> str:
     if not isinstance(value, str) or not value.strip() or (choices and value not in choices):
-        raise DataError(path, f"{key} is {_json_type(value) if not isinstance(value, str) else repr(value)}",
-                        column=key, expected=f"one of {list(choices)}" if choices else "a non-empty string")
+        raise DataError(
+            path,
+            f"{key} is {_json_type(value) if not isinstance(value, str) else repr(value)}",
+            column=key,
+            expected=f"one of {list(choices)}" if choices else "a non-empty string",
+        )
     return value
 
 
 def _unit(v, path, where):
-    if (not isinstance(v, list) or len(v) != 3
-            or any(isinstance(x, bool) or not isinstance(x, (int, float)) or not abs(x) < 1e6 for x in v)):
-        raise DataError(path, f"{where} is {_json_type(v) if not isinstance(v, list) else v}", column=where,
-                        expected="a non-zero 3-vector [x, y, z]")
+    if (
+        not isinstance(v, list)
+        or len(v) != 3
+        or any(
+            isinstance(x, bool) or not isinstance(x, (int, float)) or not abs(x) < 1e6 for x in v
+        )
+    ):
+        raise DataError(
+            path,
+            f"{where} is {_json_type(v) if not isinstance(v, list) else v}",
+            column=where,
+            expected="a non-zero 3-vector [x, y, z]",
+        )
     v = np.asarray(v, dtype=float)
     if not np.all(np.isfinite(v)) or not np.linalg.norm(v) > 1e-9:
-        raise DataError(path, f"{where} is {v.tolist()}", column=where, expected="a finite non-zero 3-vector")
+        raise DataError(
+            path, f"{where} is {v.tolist()}", column=where, expected="a finite non-zero 3-vector"
+        )
     return tuple(float(x) for x in v / np.linalg.norm(v))
 
 
 def _segment_lengths(path, lengths) -> dict:
     if not isinstance(lengths, dict) or set(lengths) != set(SEGMENTS):
-        raise DataError(path, f"segment_lengths_m has keys {sorted(lengths) if isinstance(lengths, dict) else lengths}",
-                        column="segment_lengths_m", expected=f"keys {list(SEGMENTS)}")
+        raise DataError(
+            path,
+            f"segment_lengths_m has keys {sorted(lengths) if isinstance(lengths, dict) else lengths}",
+            column="segment_lengths_m",
+            expected=f"keys {list(SEGMENTS)}",
+        )
     out = {}
     for seg in SEGMENTS:
         lo, hi = SEGMENT_LENGTH_RANGE_M[seg]
         v = lengths[seg]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
-            raise DataError(path, f"length {v!r}", column=f"segment_lengths_m.{seg}",
-                            expected=f"a length in metres between {lo:g} and {hi:g}")
+            raise DataError(
+                path,
+                f"length {v!r}",
+                column=f"segment_lengths_m.{seg}",
+                expected=f"a length in metres between {lo:g} and {hi:g}",
+            )
         out[seg] = float(v)
     return out
 
 
 def _calibration(path, cal) -> Calibration:
     if not isinstance(cal, dict):
-        raise DataError(path, f"calibration is {_json_type(cal)}", column="calibration",
-                        expected="an object with start_s, duration_s, segment_directions_body, pose")
+        raise DataError(
+            path,
+            f"calibration is {_json_type(cal)}",
+            column="calibration",
+            expected="an object with start_s, duration_s, segment_directions_body, pose",
+        )
     dirs = cal.get("segment_directions_body", {k: list(v) for k, v in N_POSE.items()})
     where = "calibration.segment_directions_body"
     if not isinstance(dirs, dict):
-        raise DataError(path, f"{where} is {_json_type(dirs)}", column=where,
-                        expected=f"an object with a direction for each of {list(SEGMENTS)}")
+        raise DataError(
+            path,
+            f"{where} is {_json_type(dirs)}",
+            column=where,
+            expected=f"an object with a direction for each of {list(SEGMENTS)}",
+        )
     missing = [s for s in SEGMENTS if s not in dirs]
     if missing:
-        raise DataError(path, f"no direction for {missing}", column=where,
-                        expected=f"a direction for each of {list(SEGMENTS)}")
+        raise DataError(
+            path,
+            f"no direction for {missing}",
+            column=where,
+            expected=f"a direction for each of {list(SEGMENTS)}",
+        )
     return Calibration(
         start_s=_number(path, "calibration.start_s", cal.get("start_s", 0.0), 0.0, 1e5),
-        duration_s=_number(path, "calibration.duration_s", cal.get("duration_s", STATIC_WINDOW_S), 0.01, 60.0),
+        duration_s=_number(
+            path, "calibration.duration_s", cal.get("duration_s", STATIC_WINDOW_S), 0.01, 60.0
+        ),
         segment_directions_body={s: _unit(dirs[s], path, f"{where}.{s}") for s in SEGMENTS},
-        pose=_text(path, "calibration.pose", cal.get("pose", "n-pose")))
+        pose=_text(path, "calibration.pose", cal.get("pose", "n-pose")),
+    )
 
 
 def _sensor_segments(path, mapping) -> dict | None:
     if mapping is None:
         return None
     if not isinstance(mapping, dict):
-        raise DataError(path, f"sensor_segments is {_json_type(mapping)}", column="sensor_segments",
-                        expected="an object sensor name -> segment, or null")
+        raise DataError(
+            path,
+            f"sensor_segments is {_json_type(mapping)}",
+            column="sensor_segments",
+            expected="an object sensor name -> segment, or null",
+        )
     for sensor, segment in mapping.items():
         _text(path, f"sensor_segments.{sensor}", segment, SEGMENTS)
     return dict(mapping)
@@ -279,31 +350,48 @@ def read_session_metadata(directory) -> SessionMetadata:
     """
     path = Path(directory) / "session.json"
     if not path.is_file():
-        raise DataError(path, "no session.json", expected="session metadata written by "
-                        "drinklib.io.metamotion_session.write_session_metadata (segment lengths, facing, calibration)")
+        raise DataError(
+            path,
+            "no session.json",
+            expected="session metadata written by "
+            "drinklib.io.metamotion_session.write_session_metadata (segment lengths, facing, calibration)",
+        )
     d = read_json(path, what="a session.json object", max_bytes=SESSION_MAX_BYTES)
     if not isinstance(d, dict):
         raise DataError(path, "not a JSON object", expected="a JSON object")
     for key in ("participant", "hand", "trial", "segment_lengths_m"):
         if key not in d:
-            raise DataError(path, f"missing key {key!r}", column=key, expected="all SessionMetadata fields")
+            raise DataError(
+                path, f"missing key {key!r}", column=key, expected="all SessionMetadata fields"
+            )
     synthetic = d.get("synthetic", False)
     if not isinstance(synthetic, bool):
-        raise DataError(path, f"synthetic is {_json_type(synthetic)}", column="synthetic", expected="true or false")
+        raise DataError(
+            path,
+            f"synthetic is {_json_type(synthetic)}",
+            column="synthetic",
+            expected="true or false",
+        )
     return SessionMetadata(
-        participant=check_name(path, _text(path, "participant", d["participant"]), column="participant"),
+        participant=check_name(
+            path, _text(path, "participant", d["participant"]), column="participant"
+        ),
         hand=_text(path, "hand", d["hand"], ("R", "L")),
         trial=_integer(path, "trial", d["trial"], 0),
         segment_lengths_m=_segment_lengths(path, d["segment_lengths_m"]),
         calibration=_calibration(path, d.get("calibration", {})),
-        facing_heading_deg=_number(path, "facing_heading_deg", d.get("facing_heading_deg", 0.0), -720.0, 720.0),
+        facing_heading_deg=_number(
+            path, "facing_heading_deg", d.get("facing_heading_deg", 0.0), -720.0, 720.0
+        ),
         bottle_index=_integer(path, "bottle_index", d.get("bottle_index", -1), -1),
         synthetic=synthetic,
         sensor_segments=_sensor_segments(path, d.get("sensor_segments")),
-        extra={k: v for k, v in d.items() if k not in _META_KEYS})
+        extra={k: v for k, v in d.items() if k not in _META_KEYS},
+    )
 
 
 # --------------------------------------------------------------------------- sessions
+
 
 def find_imu_sessions(root) -> list[Path]:
     """Every MetaMotion trial directory under ``root`` (``root`` included), sorted.
@@ -319,12 +407,15 @@ def find_imu_sessions(root) -> list[Path]:
     """
     root = existing_directory(root, "a directory of MetaMotion trial directories")
     found = {p.parent for p in find_files(root, "session.json")}
-    found |= {p.parent for p in find_files(root, "*.csv") if parse_metamotion_filename(p) is not None}
+    found |= {
+        p.parent for p in find_files(root, "*.csv") if parse_metamotion_filename(p) is not None
+    }
     return sorted(found)
 
 
-def read_imu_session(directory, rate_hz: float = 100.0, *, max_gap_s: float = 0.1,
-                     min_overlap: float = 0.8) -> IMURecording:
+def read_imu_session(
+    directory, rate_hz: float = 100.0, *, max_gap_s: float = 0.1, min_overlap: float = 0.8
+) -> IMURecording:
     """Read one trial directory: three sensor streams aligned on epoch + session.json.
 
     Each segment's Euler export is used (its quaternion export when there is no Euler one).
@@ -358,7 +449,11 @@ def read_imu_session(directory, rate_hz: float = 100.0, *, max_gap_s: float = 0.
         raise ValueError(f"rate_hz = {rate_hz!r}; expected a common clock of 1..1000 Hz")
     csvs = sorted(directory.glob("*.csv"))
     if not csvs:
-        raise DataError(directory, "no CSV files", expected="three MetaMotion exports (upper arm, forearm, hand)")
+        raise DataError(
+            directory,
+            "no CSV files",
+            expected="three MetaMotion exports (upper arm, forearm, hand)",
+        )
     meta = read_session_metadata(directory)
     chosen = _segment_files(directory, csvs, meta)
     streams = {s: read_metamotion_csv(chosen[s], max_gap_s=max_gap_s) for s in SEGMENTS}
@@ -369,17 +464,31 @@ def read_imu_session(directory, rate_hz: float = 100.0, *, max_gap_s: float = 0.
     longest = max(durations.values())
     if stop - start < min_overlap * longest:
         short = min(durations, key=durations.get)
-        raise DataError(streams[short].path,
-                        f"the three sensors overlap for {max(stop - start, 0):.2f} s, "
-                        f"{100 * max(stop - start, 0) / longest:.0f}% of the longest ({longest:.2f} s); this "
-                        f"sensor lasts {durations[short]:.2f} s", sensor=streams[short].sensor,
-                        expected=f"an overlap of at least {100 * min_overlap:.0f}% of the longest stream")
+        raise DataError(
+            streams[short].path,
+            f"the three sensors overlap for {max(stop - start, 0):.2f} s, "
+            f"{100 * max(stop - start, 0) / longest:.0f}% of the longest ({longest:.2f} s); this "
+            f"sensor lasts {durations[short]:.2f} s",
+            sensor=streams[short].sensor,
+            expected=f"an overlap of at least {100 * min_overlap:.0f}% of the longest stream",
+        )
     n = int(np.floor((stop - start) * rate_hz + 1e-9)) + 1
     t = np.arange(n) / rate_hz
-    orientation = {s: slerp_resample(st.epoch_s - start, st.orientation, t) for s, st in streams.items()}
+    orientation = {
+        s: slerp_resample(st.epoch_s - start, st.orientation, t) for s, st in streams.items()
+    }
     warn = tuple(f"{st.sensor}: {w}" for st in streams.values() for w in st.warnings)
-    return IMURecording(directory=directory, time_s=t, orientation=orientation, rate_hz=float(rate_hz),
-                        streams=streams, metadata=meta, start_epoch_s=float(start), warnings=warn)
+    return IMURecording(
+        directory=directory,
+        time_s=t,
+        orientation=orientation,
+        rate_hz=float(rate_hz),
+        streams=streams,
+        metadata=meta,
+        start_epoch_s=float(start),
+        warnings=warn,
+    )
+
 
 def _segment_files(directory: Path, csvs: list[Path], meta: SessionMetadata) -> dict[str, Path]:
     """Segment -> the export to read (Euler Angles, else Quaternion) among ``csvs``; DataError for a
@@ -393,23 +502,34 @@ def _segment_files(directory: Path, csvs: list[Path], meta: SessionMetadata) -> 
             continue
         segment = segment_for_sensor(parts["name"], meta.sensor_segments)
         if segment is None:
-            raise DataError(p, "cannot tell which segment this sensor is on", sensor=parts["name"],
-                            expected="a name containing upper / fore|lower / hand|wrist, or a "
-                                     "sensor_segments entry in session.json")
+            raise DataError(
+                p,
+                "cannot tell which segment this sensor is on",
+                sensor=parts["name"],
+                expected="a name containing upper / fore|lower / hand|wrist, or a "
+                "sensor_segments entry in session.json",
+            )
         if segment in chosen:
             if chosen_kind[segment] == stream:
-                raise DataError(p, f"a second {parts['stream']} file for segment {segment!r} "
-                                   f"(first: {chosen[segment].name})", sensor=parts["name"],
-                                expected="one file per segment and stream")
+                raise DataError(
+                    p,
+                    f"a second {parts['stream']} file for segment {segment!r} "
+                    f"(first: {chosen[segment].name})",
+                    sensor=parts["name"],
+                    expected="one file per segment and stream",
+                )
             if stream == "quaternion":
                 continue
         chosen[segment], chosen_kind[segment] = p, stream
     missing = [s for s in SEGMENTS if s not in chosen]
     if missing:
         found = ", ".join(f"{s}={chosen[s].name}" for s in chosen) or "none"
-        raise DataError(directory, f"no Euler Angles or Quaternion export for segment(s) {missing} "
-                                   f"(found: {found})", sensor=missing[0],
-                        expected="one export per segment in " + ", ".join(SEGMENTS))
+        raise DataError(
+            directory,
+            f"no Euler Angles or Quaternion export for segment(s) {missing} (found: {found})",
+            sensor=missing[0],
+            expected="one export per segment in " + ", ".join(SEGMENTS),
+        )
     return chosen
 
 

@@ -99,13 +99,24 @@ def check_rate(path, rate_hz: float, text: str, **place) -> float:
     """``rate_hz`` if it lies in :data:`RATE_RANGE_HZ`, else DataError naming ``text`` (the
     field as the file wrote it) at ``place`` (``row=`` / ``column=``)."""
     if not RATE_RANGE_HZ[0] <= rate_hz <= RATE_RANGE_HZ[1]:
-        raise DataError(path, f"rate {text}", **place,
-                        expected=f"a positive sampling rate in Hz, {RATE_RANGE_HZ[0]:g}..{RATE_RANGE_HZ[1]:g}")
+        raise DataError(
+            path,
+            f"rate {text}",
+            **place,
+            expected=f"a positive sampling rate in Hz, {RATE_RANGE_HZ[0]:g}..{RATE_RANGE_HZ[1]:g}",
+        )
     return rate_hz
 
 
-def check_marker_positions(path, xyz: np.ndarray, names, frame: np.ndarray, *,
-                           first_row: int | None = None, unit_hint: str = "millimetres labelled 'm'?") -> None:
+def check_marker_positions(
+    path,
+    xyz: np.ndarray,
+    names,
+    frame: np.ndarray,
+    *,
+    first_row: int | None = None,
+    unit_hint: str = "millimetres labelled 'm'?",
+) -> None:
     """Refuse ``inf`` and positions farther than :data:`MAX_COORDINATE_M` from the lab origin.
 
     The Kabsch SVD of the reconstruction hangs on 1e300 and fails on inf, and millimetre values
@@ -129,13 +140,25 @@ def check_marker_positions(path, xyz: np.ndarray, names, frame: np.ndarray, *,
     bad = np.isinf(xyz) | (np.abs(np.nan_to_num(xyz)) > MAX_COORDINATE_M)
     if bad.any():
         i, j = (int(v[0]) for v in np.nonzero(bad))
-        raise DataError(path, f"position {xyz[i, j]:.6g} m", row=None if first_row is None else first_row + i,
-                        frame=int(frame[i]), marker=names[j // 3], column=_AXES[j % 3],
-                        expected=f"finite metres within {MAX_COORDINATE_M:g} m of the lab origin ({unit_hint})")
+        raise DataError(
+            path,
+            f"position {xyz[i, j]:.6g} m",
+            row=None if first_row is None else first_row + i,
+            frame=int(frame[i]),
+            marker=names[j // 3],
+            column=_AXES[j % 3],
+            expected=f"finite metres within {MAX_COORDINATE_M:g} m of the lab origin ({unit_hint})",
+        )
 
 
-def fill_required_gaps(path, markers: dict[str, np.ndarray], frame: np.ndarray, rate_hz: float,
-                       required: tuple[str, ...], max_gap_s: float = MAX_GAP_S) -> dict[str, list[tuple[int, int]]]:
+def fill_required_gaps(
+    path,
+    markers: dict[str, np.ndarray],
+    frame: np.ndarray,
+    rate_hz: float,
+    required: tuple[str, ...],
+    max_gap_s: float = MAX_GAP_S,
+) -> dict[str, list[tuple[int, int]]]:
     """Fill the short gaps of the ``required`` markers in place; refuse a longer one.
 
     Interior gaps are filled by PCHIP (:func:`drinklib.signals.fill_gaps`); a gap at either end
@@ -175,13 +198,17 @@ def fill_required_gaps(path, markers: dict[str, np.ndarray], frame: np.ndarray, 
             continue
         longest = max(gaps, key=lambda g: g.length)
         if longest.length > max_gap:
-            raise DataError(path, f"gap of {longest.length} frames ({frame[longest.start]}-{frame[longest.stop - 1]})",
-                            marker=name, frame=int(frame[longest.start]),
-                            expected=f"gaps of at most {max_gap} frames ({max_gap_s:g} s) in a required marker")
+            raise DataError(
+                path,
+                f"gap of {longest.length} frames ({frame[longest.start]}-{frame[longest.stop - 1]})",
+                marker=name,
+                frame=int(frame[longest.start]),
+                expected=f"gaps of at most {max_gap} frames ({max_gap_s:g} s) in a required marker",
+            )
         x, edge = fill_gaps(x, max_gap)
         for gap in edge:
             src = gap.stop if gap.start == 0 else gap.start - 1
-            x[gap.start:gap.stop] = x[src]
+            x[gap.start : gap.stop] = x[src]
         markers[name] = x
         filled[name] = [(int(frame[g.start]), int(frame[g.stop - 1])) for g in gaps]
     return filled

@@ -38,7 +38,9 @@ def name_problem(value) -> str | None:
     return None
 
 
-def check_name(path, value, *, column: str, row: int | None = None, what: str = "a participant name") -> str:
+def check_name(
+    path, value, *, column: str, row: int | None = None, what: str = "a participant name"
+) -> str:
     """``value`` if it is a safe name (:func:`name_problem`), else DataError naming ``path``, the
     ``column`` (field or key) and the ``row`` when known.
 
@@ -57,7 +59,12 @@ def check_name(path, value, *, column: str, row: int | None = None, what: str = 
     """
     problem = name_problem(value)
     if problem is not None:
-        raise DataError(path, problem, column=column, row=row,
-                        expected=f"{what}, not a path (no '/', '\\', '..' or control characters, "
-                                 f"at most {MAX_NAME_LENGTH} characters)")
+        raise DataError(
+            path,
+            problem,
+            column=column,
+            row=row,
+            expected=f"{what}, not a path (no '/', '\\', '..' or control characters, "
+            f"at most {MAX_NAME_LENGTH} characters)",
+        )
     return value

@@ -62,9 +62,13 @@ def read_trajectory_csv(path, *, uniform: bool = True) -> tuple[np.ndarray, np.n
     t, positions = data[:, 0], data[:, 1:]
     _check_times(path, t, lines, uniform)
     if np.ptp(positions, axis=0).max() < MIN_EXTENT_M:
-        raise DataError(path, f"the path does not move (extent {np.ptp(positions, axis=0).max():.3g} m)",
-                        column="x", expected=f"a path spanning at least {MIN_EXTENT_M:g} m: "
-                                             "speed-based metrics are undefined for a still point")
+        raise DataError(
+            path,
+            f"the path does not move (extent {np.ptp(positions, axis=0).max():.3g} m)",
+            column="x",
+            expected=f"a path spanning at least {MIN_EXTENT_M:g} m: "
+            "speed-based metrics are undefined for a still point",
+        )
     return t, positions
 
 
@@ -74,16 +78,24 @@ def _read_text(path: Path) -> str:
         with open(path, "rb") as f:
             raw = f.read(MAX_BYTES + 1)
     except OSError as exc:
-        raise DataError(path, f"cannot read the file ({exc.strerror})", expected="a CSV file t,x,y,z") from None
+        raise DataError(
+            path, f"cannot read the file ({exc.strerror})", expected="a CSV file t,x,y,z"
+        ) from None
     if len(raw) > MAX_BYTES:
         raise DataError(path, f"larger than {MAX_BYTES} bytes", expected="a path CSV t,x,y,z")
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise DataError(path, f"not UTF-8 text (byte {exc.start})", expected="a CSV file t,x,y,z") from None
+        raise DataError(
+            path, f"not UTF-8 text (byte {exc.start})", expected="a CSV file t,x,y,z"
+        ) from None
     if "\x00" in text:
-        raise DataError(path, "NUL byte (binary file?)", row=text[:text.index("\x00")].count("\n") + 1,
-                        expected="a CSV file t,x,y,z")
+        raise DataError(
+            path,
+            "NUL byte (binary file?)",
+            row=text[: text.index("\x00")].count("\n") + 1,
+            expected="a CSV file t,x,y,z",
+        )
     return text
 
 
@@ -95,12 +107,18 @@ def _read_rows(path: Path) -> tuple[np.ndarray, np.ndarray]:
     header = [h.strip() for h in rows[0]]
     missing = [c for c in ("t", "x", "y", "z") if c not in header]
     if missing:
-        raise DataError(path, f"missing column(s) {', '.join(missing)}", row=1,
-                        expected="a header with t,x,y,z")
+        raise DataError(
+            path, f"missing column(s) {', '.join(missing)}", row=1, expected="a header with t,x,y,z"
+        )
     twice = [c for c in ("t", "x", "y", "z") if header.count(c) > 1]
     if twice:
-        raise DataError(path, f"column {twice[0]!r} {header.count(twice[0])} times", row=1, column=twice[0],
-                        expected="each of t, x, y, z once")
+        raise DataError(
+            path,
+            f"column {twice[0]!r} {header.count(twice[0])} times",
+            row=1,
+            column=twice[0],
+            expected="each of t, x, y, z once",
+        )
     index = {c: header.index(c) for c in ("t", "x", "y", "z")}
     values = []
     for lineno, row in enumerate(rows[1:], start=2):
@@ -114,12 +132,22 @@ def _read_rows(path: Path) -> tuple[np.ndarray, np.ndarray]:
             except ValueError:
                 value = math.nan
             if not math.isfinite(value):
-                raise DataError(path, f"value {cell!r} is not a finite number", row=lineno,
-                                column=name, expected="seconds for t, metres for x, y, z")
+                raise DataError(
+                    path,
+                    f"value {cell!r} is not a finite number",
+                    row=lineno,
+                    column=name,
+                    expected="seconds for t, metres for x, y, z",
+                )
             if abs(value) > MAX_VALUE:
                 # Bounded here so the metrics' sums of squares (1e308 ** 2) stay finite.
-                raise DataError(path, f"value {cell!r} is implausibly large", row=lineno, column=name,
-                                expected=f"seconds / metres within +-{MAX_VALUE:g} (millimetres?)")
+                raise DataError(
+                    path,
+                    f"value {cell!r} is implausibly large",
+                    row=lineno,
+                    column=name,
+                    expected=f"seconds / metres within +-{MAX_VALUE:g} (millimetres?)",
+                )
             record.append(value)
         values.append((lineno, record))
     if len(values) < MIN_ROWS:
@@ -135,22 +163,46 @@ def _check_times(path: Path, t: np.ndarray, lines: np.ndarray, uniform: bool) ->
     bad = np.flatnonzero(dt <= 0)
     if len(bad):
         kind = "repeated" if dt[bad[0]] == 0 else "going back"
-        raise DataError(path, f"time {t[bad[0] + 1]} s does not increase ({kind}, after {t[bad[0]]} s)",
-                        row=int(lines[bad[0] + 1]), column="t", expected="strictly increasing times")
+        raise DataError(
+            path,
+            f"time {t[bad[0] + 1]} s does not increase ({kind}, after {t[bad[0]]} s)",
+            row=int(lines[bad[0] + 1]),
+            column="t",
+            expected="strictly increasing times",
+        )
     step = float(np.median(dt))
     if not STEP_RANGE_S[0] <= step <= STEP_RANGE_S[1]:
-        raise DataError(path, f"median time step {step:.6g} s", column="t",
-                        expected=f"seconds: a step of {STEP_RANGE_S[0]:g}..{STEP_RANGE_S[1]:g} s "
-                                 "(times in milliseconds, or in another unit?)")
+        raise DataError(
+            path,
+            f"median time step {step:.6g} s",
+            column="t",
+            expected=f"seconds: a step of {STEP_RANGE_S[0]:g}..{STEP_RANGE_S[1]:g} s "
+            "(times in milliseconds, or in another unit?)",
+        )
     ratio = dt / step
-    off = (np.flatnonzero(np.abs(ratio - 1.0) > 0.01) if uniform
-           else np.flatnonzero((ratio > MAX_STEP_RATIO) | (ratio < 1.0 / MAX_STEP_RATIO)))
+    off = (
+        np.flatnonzero(np.abs(ratio - 1.0) > 0.01)
+        if uniform
+        else np.flatnonzero((ratio > MAX_STEP_RATIO) | (ratio < 1.0 / MAX_STEP_RATIO))
+    )
     if len(off):
         k = off[0] + 1
-        expected = ("uniformly sampled times" if uniform else
-                    f"steps within {MAX_STEP_RATIO:g}x of the median either way (no gaps, no near-duplicate times)")
-        raise DataError(path, f"time step {dt[k - 1]:.6g} s differs from the median {step:.6g} s",
-                        row=int(lines[k]), column="t", expected=expected)
+        expected = (
+            "uniformly sampled times"
+            if uniform
+            else f"steps within {MAX_STEP_RATIO:g}x of the median either way (no gaps, no near-duplicate times)"
+        )
+        raise DataError(
+            path,
+            f"time step {dt[k - 1]:.6g} s differs from the median {step:.6g} s",
+            row=int(lines[k]),
+            column="t",
+            expected=expected,
+        )
     if (t[-1] - t[0]) / step + 1 > MAX_SAMPLES:
-        raise DataError(path, f"{(t[-1] - t[0]) / step + 1:.3g} samples at the median step", column="t",
-                        expected=f"at most {MAX_SAMPLES} samples")
+        raise DataError(
+            path,
+            f"{(t[-1] - t[0]) / step + 1:.3g} samples at the median step",
+            column="t",
+            expected=f"at most {MAX_SAMPLES} samples",
+        )

@@ -33,16 +33,25 @@ import pandas as pd
 
 from drinklib.errors import DataError
 from drinklib.fileio import existing_directory, find_files
-from drinklib.io.mocap_trial import (MAX_GAP_S, MocapTrial, check_marker_positions, check_rate,
-                                     fill_required_gaps, required_markers)
+from drinklib.io.mocap_trial import (
+    MAX_GAP_S,
+    MocapTrial,
+    check_marker_positions,
+    check_rate,
+    fill_required_gaps,
+    required_markers,
+)
 from drinklib.io.names import check_name
 
 _UNIT_SCALE = {"mm": 1e-3, "m": 1.0}
 TASK_LETTERS = {"drink": "D", "comb": "C"}
 """Task -> the letter UE-ADL trial names carry before the hand (``ADL003DR2``, ``ADL003CL1``)."""
 
-_TRIAL_NAME = re.compile(rf"^(?P<participant>.+?)(?P<task>[{''.join(TASK_LETTERS.values())}])(?P<hand>[RL])"
-                         r"(?P<trial>\d+)\.(csv|c3d)$", re.IGNORECASE)
+_TRIAL_NAME = re.compile(
+    rf"^(?P<participant>.+?)(?P<task>[{''.join(TASK_LETTERS.values())}])(?P<hand>[RL])"
+    r"(?P<trial>\d+)\.(csv|c3d)$",
+    re.IGNORECASE,
+)
 _STATIC_NAME = re.compile(r"^(?P<participant>.+?)_static\.(csv|c3d)$", re.IGNORECASE)
 _AXES = ("X", "Y", "Z")
 
@@ -101,8 +110,14 @@ def parse_trial_name(path) -> tuple[str, str, int, str] | None:
     return m.group("participant"), m.group("hand").upper(), int(m.group("trial")), task
 
 
-def trial_identity(path: Path, participant: str | None, hand: str | None, trial: int | None, *,
-                   suffix: str = ".csv") -> tuple[str, str, int, str]:
+def trial_identity(
+    path: Path,
+    participant: str | None,
+    hand: str | None,
+    trial: int | None,
+    *,
+    suffix: str = ".csv",
+) -> tuple[str, str, int, str]:
     """``(participant, hand, trial, task)`` of a trajectory file: from its UE-ADL style name
     (:func:`parse_trial_name`) unless given (explicit values win); task ``"drink"`` for a name
     that does not match. ``hand`` comes back upper-case.
@@ -123,8 +138,11 @@ def trial_identity(path: Path, participant: str | None, hand: str | None, trial:
         trial = parsed[2] if trial is None else trial
         task = parsed[3]
     if participant is None or hand is None or trial is None:
-        raise DataError(path, "cannot tell participant, hand and trial from the file name",
-                        expected=f"a name like ADL003DR2{suffix}, or participant=, hand=, trial= passed")
+        raise DataError(
+            path,
+            "cannot tell participant, hand and trial from the file name",
+            expected=f"a name like ADL003DR2{suffix}, or participant=, hand=, trial= passed",
+        )
     check_name(path, participant, column="participant" if explicit else "file name")
     hand = hand.upper()
     if hand not in ("R", "L"):
@@ -132,9 +150,15 @@ def trial_identity(path: Path, participant: str | None, hand: str | None, trial:
     return participant, hand, trial, task
 
 
-def read_vicon_csv(path, *, participant: str | None = None, hand: str | None = None,
-                   trial: int | None = None, required: tuple[str, ...] | None = None,
-                   max_gap_s: float = MAX_GAP_S) -> MocapTrial:
+def read_vicon_csv(
+    path,
+    *,
+    participant: str | None = None,
+    hand: str | None = None,
+    trial: int | None = None,
+    required: tuple[str, ...] | None = None,
+    max_gap_s: float = MAX_GAP_S,
+) -> MocapTrial:
     """Read a Vicon Nexus ``Trajectories`` CSV export.
 
     Parameters
@@ -175,16 +199,30 @@ def read_vicon_csv(path, *, participant: str | None = None, hand: str | None = N
 
     xyz = values[:, 2:] * np.asarray(header.scales)
     check_marker_positions(path, xyz, header.names, frame, first_row=header.first_data + 1)
-    markers = {name: xyz[:, 3 * k:3 * k + 3] for k, name in enumerate(header.names)}
+    markers = {name: xyz[:, 3 * k : 3 * k + 3] for k, name in enumerate(header.names)}
 
     required = required_markers(hand) if required is None else tuple(required)
     missing = next((name for name in required if name not in markers), None)
     if missing is not None:
-        raise DataError(path, "required marker not in the file", marker=missing,
-                        row=header.names_i + 1, expected=f"all of {', '.join(required)}")
+        raise DataError(
+            path,
+            "required marker not in the file",
+            marker=missing,
+            row=header.names_i + 1,
+            expected=f"all of {', '.join(required)}",
+        )
     filled = fill_required_gaps(path, markers, frame, header.rate_hz, required, max_gap_s)
-    return MocapTrial(path=path, participant=participant, hand=hand, trial=int(trial), rate_hz=header.rate_hz,
-                      frame=frame, markers=markers, filled=filled, task=task)
+    return MocapTrial(
+        path=path,
+        participant=participant,
+        hand=hand,
+        trial=int(trial),
+        rate_hz=header.rate_hz,
+        frame=frame,
+        markers=markers,
+        filled=filled,
+        task=task,
+    )
 
 
 @dataclass(frozen=True)
@@ -192,11 +230,11 @@ class _Header:
     """The header rows of a Vicon ``Trajectories`` section (line indices 0-based)."""
 
     rate_hz: float
-    names: list[str]        # marker names without the subject prefix
-    scales: list[float]     # metres per unit, one per X/Y/Z column
+    names: list[str]  # marker names without the subject prefix
+    scales: list[float]  # metres per unit, one per X/Y/Z column
     n_cols: int
-    names_i: int            # line of the marker-name row
-    first_data: int         # line of the first frame row
+    names_i: int  # line of the marker-name row
+    first_data: int  # line of the first frame row
 
 
 def _read_lines(path: Path) -> list[str]:
@@ -204,23 +242,39 @@ def _read_lines(path: Path) -> list[str]:
     try:
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise DataError(path, f"not UTF-8 text ({exc.reason})", expected="a Vicon Nexus CSV export") from None
+        raise DataError(
+            path, f"not UTF-8 text ({exc.reason})", expected="a Vicon Nexus CSV export"
+        ) from None
     except OSError as exc:
-        raise DataError(path, f"cannot read file ({exc.strerror})", expected="a Vicon Nexus CSV export") from None
+        raise DataError(
+            path, f"cannot read file ({exc.strerror})", expected="a Vicon Nexus CSV export"
+        ) from None
     if "\x00" in text:
-        raise DataError(path, "NUL byte (binary file?)", row=text[:text.index("\x00")].count("\n") + 1,
-                        expected="a Vicon Nexus CSV export")
+        raise DataError(
+            path,
+            "NUL byte (binary file?)",
+            row=text[: text.index("\x00")].count("\n") + 1,
+            expected="a Vicon Nexus CSV export",
+        )
     return text.splitlines()
 
 
 def _read_header(path: Path, lines: list[str]) -> _Header:
     """Section start, rate, marker-name, axis and unit rows (rows named as a text editor shows them)."""
-    start = next((i for i, line in enumerate(lines) if line.strip().strip(",") == "Trajectories"), None)
+    start = next(
+        (i for i, line in enumerate(lines) if line.strip().strip(",") == "Trajectories"), None
+    )
     if start is None:
-        raise DataError(path, "no 'Trajectories' section", expected="a Vicon Nexus trajectory export")
+        raise DataError(
+            path, "no 'Trajectories' section", expected="a Vicon Nexus trajectory export"
+        )
     if len(lines) < start + 5:
-        raise DataError(path, "file ends inside the header", row=len(lines),
-                        expected="rate, marker-name, axis and unit rows after 'Trajectories'")
+        raise DataError(
+            path,
+            "file ends inside the header",
+            row=len(lines),
+            expected="rate, marker-name, axis and unit rows after 'Trajectories'",
+        )
     rate_i, names_i, axes_i, units_i = start + 1, start + 2, start + 3, start + 4
 
     rate_field = lines[rate_i].split(",")[0].strip()
@@ -229,30 +283,53 @@ def _read_header(path: Path, lines: list[str]) -> _Header:
     except ValueError:
         rate_hz = float("nan")
     check_rate(path, rate_hz, repr(rate_field), row=rate_i + 1)
-    names = _marker_names(path, lines[names_i].split(","), lines[axes_i].split(","), names_i, axes_i)
+    names = _marker_names(
+        path, lines[names_i].split(","), lines[axes_i].split(","), names_i, axes_i
+    )
     scales = _unit_scales(path, lines[units_i].split(","), names, units_i)
-    return _Header(rate_hz=rate_hz, names=names, scales=scales, n_cols=len(lines[axes_i].split(",")),
-                   names_i=names_i, first_data=units_i + 1)
+    return _Header(
+        rate_hz=rate_hz,
+        names=names,
+        scales=scales,
+        n_cols=len(lines[axes_i].split(",")),
+        names_i=names_i,
+        first_data=units_i + 1,
+    )
 
 
-def _marker_names(path: Path, name_fields: list[str], axis_fields: list[str], names_i: int,
-                  axes_i: int) -> list[str]:
+def _marker_names(
+    path: Path, name_fields: list[str], axis_fields: list[str], names_i: int, axes_i: int
+) -> list[str]:
     """Marker names (subject prefix dropped) from the name row, checked against the axis row."""
     n_cols = len(axis_fields)
     if axis_fields[:2] != ["Frame", "Sub Frame"] or (n_cols - 2) % 3:
-        raise DataError(path, f"axis row begins {','.join(axis_fields[:3])!r} with {n_cols} fields",
-                        row=axes_i + 1, expected="'Frame,Sub Frame' then X,Y,Z per marker")
+        raise DataError(
+            path,
+            f"axis row begins {','.join(axis_fields[:3])!r} with {n_cols} fields",
+            row=axes_i + 1,
+            expected="'Frame,Sub Frame' then X,Y,Z per marker",
+        )
     names = []
     for k in range((n_cols - 2) // 3):
         j = 2 + 3 * k
         label = name_fields[j].strip() if j < len(name_fields) else ""
         if not label:
-            raise DataError(path, "marker name missing", row=names_i + 1, column=str(j + 1),
-                            expected="a marker name above every X column")
+            raise DataError(
+                path,
+                "marker name missing",
+                row=names_i + 1,
+                column=str(j + 1),
+                expected="a marker name above every X column",
+            )
         names.append(label.split(":")[-1])
-        if axis_fields[j:j + 3] != list(_AXES):
-            raise DataError(path, f"axes {axis_fields[j:j + 3]}", row=axes_i + 1, marker=names[-1],
-                            expected="X,Y,Z")
+        if axis_fields[j : j + 3] != list(_AXES):
+            raise DataError(
+                path,
+                f"axes {axis_fields[j : j + 3]}",
+                row=axes_i + 1,
+                marker=names[-1],
+                expected="X,Y,Z",
+            )
     return names
 
 
@@ -264,8 +341,14 @@ def _unit_scales(path: Path, unit_fields: list[str], names: list[str], units_i: 
             j = 2 + 3 * k + a
             unit = unit_fields[j].strip() if j < len(unit_fields) else ""
             if unit not in _UNIT_SCALE:
-                raise DataError(path, f"unit {unit!r}", row=units_i + 1, marker=name,
-                                column=_AXES[a], expected="mm or m")
+                raise DataError(
+                    path,
+                    f"unit {unit!r}",
+                    row=units_i + 1,
+                    marker=name,
+                    column=_AXES[a],
+                    expected="mm or m",
+                )
             scales.append(_UNIT_SCALE[unit])
     return scales
 
@@ -278,17 +361,28 @@ def _data_lines(path: Path, lines: list[str], first_data: int, n_cols: int) -> l
             break
         data_lines.append(line)
     # A blank line ends the section; more frame rows after it mean a damaged file, not a new section.
-    after = next((i for i in range(first_data + len(data_lines), len(lines)) if lines[i].strip()), None)
+    after = next(
+        (i for i in range(first_data + len(data_lines), len(lines)) if lines[i].strip()), None
+    )
     if after is not None and re.match(r"^\s*\d", lines[after]):
-        raise DataError(path, "blank line inside the frame rows", row=first_data + len(data_lines) + 1,
-                        expected="one row per frame up to the end of the section")
+        raise DataError(
+            path,
+            "blank line inside the frame rows",
+            row=first_data + len(data_lines) + 1,
+            expected="one row per frame up to the end of the section",
+        )
     if not data_lines:
-        raise DataError(path, "no data rows after the header", row=first_data,
-                        expected="one row per frame")
+        raise DataError(
+            path, "no data rows after the header", row=first_data, expected="one row per frame"
+        )
     for i, line in enumerate(data_lines):
         if line.count(",") != n_cols - 1:
-            raise DataError(path, f"{line.count(',') + 1} fields (truncated row?)", row=first_data + i + 1,
-                            expected=f"{n_cols} fields")
+            raise DataError(
+                path,
+                f"{line.count(',') + 1} fields (truncated row?)",
+                row=first_data + i + 1,
+                expected=f"{n_cols} fields",
+            )
     return data_lines
 
 
@@ -296,25 +390,46 @@ def _frame_numbers(path: Path, frame_col: np.ndarray, first_data: int) -> np.nda
     """(N,) int frame numbers; DataError for a missing one or a step other than +1 (row named)."""
     if np.isnan(frame_col).any():
         i = int(np.flatnonzero(np.isnan(frame_col))[0])
-        raise DataError(path, "frame number missing", row=first_data + i + 1, column="Frame",
-                        expected="an integer frame number")
+        raise DataError(
+            path,
+            "frame number missing",
+            row=first_data + i + 1,
+            column="Frame",
+            expected="an integer frame number",
+        )
     steps = np.diff(frame_col)
     bad = np.flatnonzero(steps != 1)
     if bad.size:
         i = int(bad[0]) + 1
-        kind = "duplicated" if steps[bad[0]] == 0 else ("decreasing" if steps[bad[0]] < 0 else "skipped")
-        raise DataError(path, f"frame number {frame_col[i]:g} after {frame_col[i - 1]:g} ({kind})",
-                        row=first_data + i + 1, column="Frame",
-                        expected=f"consecutive frame numbers ({frame_col[i - 1] + 1:g})")
+        kind = (
+            "duplicated"
+            if steps[bad[0]] == 0
+            else ("decreasing" if steps[bad[0]] < 0 else "skipped")
+        )
+        raise DataError(
+            path,
+            f"frame number {frame_col[i]:g} after {frame_col[i - 1]:g} ({kind})",
+            row=first_data + i + 1,
+            column="Frame",
+            expected=f"consecutive frame numbers ({frame_col[i - 1] + 1:g})",
+        )
     return frame_col.astype(int)
 
 
-def _parse_numbers(path: Path, data_lines: list[str], first_data: int, n_cols: int,
-                   names: list[str]) -> np.ndarray:
+def _parse_numbers(
+    path: Path, data_lines: list[str], first_data: int, n_cols: int, names: list[str]
+) -> np.ndarray:
     """(rows, n_cols) float array; empty fields -> NaN; a non-numeric field -> DataError (row, column)."""
     try:
-        table = pd.read_csv(io.StringIO("\n".join(data_lines)), header=None, names=range(n_cols),
-                            dtype=float, na_values=[""], keep_default_na=False, engine="c")
+        table = pd.read_csv(
+            io.StringIO("\n".join(data_lines)),
+            header=None,
+            names=range(n_cols),
+            dtype=float,
+            na_values=[""],
+            keep_default_na=False,
+            engine="c",
+        )
         return table.to_numpy()
     except ValueError:
         pass
@@ -325,11 +440,24 @@ def _parse_numbers(path: Path, data_lines: list[str], first_data: int, n_cols: i
             try:
                 float(text)
             except ValueError:
-                column = ("Frame", "Sub Frame")[j] if j < 2 else f"{names[(j - 2) // 3]} {_AXES[(j - 2) % 3]}"
-                raise DataError(path, f"non-numeric value {text!r}", row=first_data + i + 1,
-                                column=f"{column} (field {j + 1})", expected="a number or an empty field") from None
-    raise DataError(path, "data rows could not be parsed as numbers", row=first_data + 1,
-                    expected="comma-separated numbers")
+                column = (
+                    ("Frame", "Sub Frame")[j]
+                    if j < 2
+                    else f"{names[(j - 2) // 3]} {_AXES[(j - 2) % 3]}"
+                )
+                raise DataError(
+                    path,
+                    f"non-numeric value {text!r}",
+                    row=first_data + i + 1,
+                    column=f"{column} (field {j + 1})",
+                    expected="a number or an empty field",
+                ) from None
+    raise DataError(
+        path,
+        "data rows could not be parsed as numbers",
+        row=first_data + 1,
+        expected="comma-separated numbers",
+    )
 
 
 def find_trials(root, task: str = "drink", suffix: str = ".csv") -> list[Path]:
@@ -349,8 +477,11 @@ def find_trials(root, task: str = "drink", suffix: str = ".csv") -> list[Path]:
     if task not in TASK_LETTERS:
         raise ValueError(f"unknown task {task!r}; expected one of {tuple(TASK_LETTERS)}")
     # find_files, not rglob: a symlinked participant folder must be read, not silently skipped.
-    return [p for p in find_files(root, f"*{suffix}")
-            if (parsed := parse_trial_name(p)) is not None and parsed[3] == task]
+    return [
+        p
+        for p in find_files(root, f"*{suffix}")
+        if (parsed := parse_trial_name(p)) is not None and parsed[3] == task
+    ]
 
 
 def static_trial_participant(path) -> str | None:
@@ -364,8 +495,15 @@ def find_static_trial(directory, participant: str, suffix: str = ".csv") -> Path
     directory = Path(directory)
     if not directory.is_dir():
         return None
-    return next((p for p in sorted(directory.iterdir()) if p.suffix.lower() == suffix
-                 and (static_trial_participant(p) or "").lower() == participant.lower()), None)
+    return next(
+        (
+            p
+            for p in sorted(directory.iterdir())
+            if p.suffix.lower() == suffix
+            and (static_trial_participant(p) or "").lower() == participant.lower()
+        ),
+        None,
+    )
 
 
 def read_static_trial(path, participant: str | None = None) -> MocapTrial:
@@ -385,14 +523,28 @@ def read_static_trial(path, participant: str | None = None) -> MocapTrial:
     path = Path(path)
     participant = participant or static_trial_participant(path)
     if participant is None:
-        raise DataError(path, "cannot tell the participant from the file name",
-                        expected="a name like ADL003_static.csv, or participant= passed")
+        raise DataError(
+            path,
+            "cannot tell the participant from the file name",
+            expected="a name like ADL003_static.csv, or participant= passed",
+        )
     trial = read_vicon_csv(path, participant=participant, hand="R", trial=0, required=())
     return replace(trial, hand="RL", task="static")
 
 
-_INFO_COLUMNS = ("Participant", "Age", "Gender", "Height", "Weight", "HandednessScore",
-                 "LUA", "LLA", "RUA", "RLA", "HandtoStart")
+_INFO_COLUMNS = (
+    "Participant",
+    "Age",
+    "Gender",
+    "Height",
+    "Weight",
+    "HandednessScore",
+    "LUA",
+    "LLA",
+    "RUA",
+    "RLA",
+    "HandtoStart",
+)
 
 
 def read_adl_info(path) -> dict[str, ParticipantInfo]:
@@ -410,7 +562,9 @@ def read_adl_info(path) -> dict[str, ParticipantInfo]:
     try:
         wb = openpyxl.load_workbook(path, read_only=True, data_only=True)
     except Exception as exc:  # openpyxl raises several unrelated types for a bad file
-        raise DataError(path, f"cannot open as an xlsx workbook ({exc})", expected="ADLinfo.xlsx") from exc
+        raise DataError(
+            path, f"cannot open as an xlsx workbook ({exc})", expected="ADLinfo.xlsx"
+        ) from exc
     try:
         rows = list(wb.worksheets[0].iter_rows(values_only=True))
     finally:
@@ -421,7 +575,13 @@ def read_adl_info(path) -> dict[str, ParticipantInfo]:
     col = {}
     for name in _INFO_COLUMNS:
         if name not in header:
-            raise DataError(path, "column missing", row=1, column=name, expected=f"columns {', '.join(_INFO_COLUMNS)}")
+            raise DataError(
+                path,
+                "column missing",
+                row=1,
+                column=name,
+                expected=f"columns {', '.join(_INFO_COLUMNS)}",
+            )
         col[name] = header.index(name)
     task_cols = sorted((h for h in header if re.fullmatch(r"Task\d+", h)), key=lambda h: int(h[4:]))
     notes_col = header.index("Notes") if "Notes" in header else None
@@ -433,9 +593,13 @@ def read_adl_info(path) -> dict[str, ParticipantInfo]:
         try:
             v = float(v)
         except (TypeError, ValueError):
-            raise DataError(path, f"non-numeric value {v!r}", row=r, column=name, expected="a number") from None
+            raise DataError(
+                path, f"non-numeric value {v!r}", row=r, column=name, expected="a number"
+            ) from None
         if not lo <= v <= hi:
-            raise DataError(path, f"value {v:g} out of range", row=r, column=name, expected=f"{lo:g}..{hi:g}")
+            raise DataError(
+                path, f"value {v:g} out of range", row=r, column=name, expected=f"{lo:g}..{hi:g}"
+            )
         return v
 
     out = {}
@@ -460,9 +624,14 @@ def read_adl_info(path) -> dict[str, ParticipantInfo]:
             handedness_score=number(row, r, "HandednessScore", -100, 100),
             segment_lengths_m={k: None if v is None else v / 1000.0 for k, v in lengths.items()},
             hand_to_start=hand,
-            task_order=tuple(str(row[header.index(t)]).strip() for t in task_cols
-                             if header.index(t) < len(row) and row[header.index(t)] is not None),
-            notes=None if notes_col is None or notes_col >= len(row) or row[notes_col] is None else str(row[notes_col]),
+            task_order=tuple(
+                str(row[header.index(t)]).strip()
+                for t in task_cols
+                if header.index(t) < len(row) and row[header.index(t)] is not None
+            ),
+            notes=None
+            if notes_col is None or notes_col >= len(row) or row[notes_col] is None
+            else str(row[notes_col]),
         )
     return out
 
@@ -472,8 +641,10 @@ DATA_ENV = "DRINKLIB_DATA"
 SHARED_ENV = "DRINKLIB_SHARED"
 """Environment variable naming the folder *above* ``data/ue-adl`` (default: ``../shared`` beside
 the repository, the layout of the project's own machines); kept for the test set-up."""
-GET_DATA_HINT = ("get it with `make data` (clones the public MiaH-kin/UE_ADLdatabase into "
-                 "data/ue-adl) or set DRINKLIB_DATA to your UE-ADL folder")
+GET_DATA_HINT = (
+    "get it with `make data` (clones the public MiaH-kin/UE_ADLdatabase into "
+    "data/ue-adl) or set DRINKLIB_DATA to your UE-ADL folder"
+)
 _REPO = Path(__file__).resolve().parents[2]
 
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 import numpy as np
 from movement_primitives.dmp import DMP
 from movement_primitives.promp import ProMP
-
 from sklearn.model_selection import LeaveOneGroupOut
 
 from drinklib.conventions import N_DRINK, N_REACH, N_SAMPLES
@@ -50,7 +49,7 @@ class Baseline:
 
     name = "baseline"
 
-    def fit(self, train_joints: np.ndarray, **kwargs) -> "Baseline":
+    def fit(self, train_joints: np.ndarray, **kwargs) -> Baseline:
         raise NotImplementedError
 
     def predict(self, reach: np.ndarray) -> np.ndarray:
@@ -82,7 +81,7 @@ def grasp_displacements(train_joints: np.ndarray) -> np.ndarray:
     ndarray (N, 120, V, 3), metres: ``drink[t, v] - reach[-1, v]``.
     """
     j = _check(train_joints, N_SAMPLES, "train_joints")
-    return j[:, N_REACH:] - j[:, N_REACH - 1:N_REACH]
+    return j[:, N_REACH:] - j[:, N_REACH - 1 : N_REACH]
 
 
 def arm_length(joints: np.ndarray) -> np.ndarray:
@@ -97,7 +96,7 @@ def arm_length(joints: np.ndarray) -> np.ndarray:
     ndarray (N,), metres.
     """
     j = np.asarray(joints, dtype=np.float64)
-    segments = np.linalg.norm(np.diff(j, axis=2), axis=-1)      # (N, T, 3) consecutive nodes
+    segments = np.linalg.norm(np.diff(j, axis=2), axis=-1)  # (N, T, 3) consecutive nodes
     return np.median(segments, axis=1).sum(axis=1)
 
 
@@ -155,8 +154,9 @@ class KNNTemplate(Baseline):
 
     name = "knn-template"
 
-    def __init__(self, k: int | None = None, candidates: tuple = KNN_CANDIDATES,
-                 scaled: bool = False):
+    def __init__(
+        self, k: int | None = None, candidates: tuple = KNN_CANDIDATES, scaled: bool = False
+    ):
         self.k = k
         self.candidates = tuple(candidates)
         self.scaled = scaled
@@ -184,8 +184,9 @@ class KNNTemplate(Baseline):
             order = self._order(self.reach_[va], self.reach_[tr])
             gain = arm_length(j[va, :N_REACH]) if self.scaled else np.ones(len(va))
             for k in self.candidates:
-                pred = j[va, N_REACH - 1:N_REACH] + gain[:, None, None, None] * \
-                    self.disp_[tr][order[:, :k]].mean(axis=1)
+                pred = j[va, N_REACH - 1 : N_REACH] + gain[:, None, None, None] * self.disp_[tr][
+                    order[:, :k]
+                ].mean(axis=1)
                 err[k] += np.linalg.norm(pred - j[va, N_REACH:], axis=-1).mean() * len(va)
         self.validation_mm_ = {k: 1000.0 * e / len(j) for k, e in err.items()}
         return min(err, key=err.get)
@@ -252,7 +253,7 @@ class NearestNeighbour(Baseline):
     def predict(self, reach):
         reach = _check(reach, N_REACH, "reach")
         k = self.neighbours(reach)
-        shift = reach[:, -1:] - self.reach_[k][:, -1:]     # per-joint grasp-pose offset
+        shift = reach[:, -1:] - self.reach_[k][:, -1:]  # per-joint grasp-pose offset
         return self.drink_[k] + shift
 
 
@@ -279,8 +280,7 @@ class ProMPBaseline(Baseline):
 
     name = "promp"
 
-    def __init__(self, n_weights_per_dim: int = 20, obs_std_m: float = 0.005,
-                 ridge: float = 1e-6):
+    def __init__(self, n_weights_per_dim: int = 20, obs_std_m: float = 0.005, ridge: float = 1e-6):
         self.n_weights_per_dim = n_weights_per_dim
         self.obs_std_m = obs_std_m
         self.ridge = ridge
@@ -293,18 +293,17 @@ class ProMPBaseline(Baseline):
         self.promp_ = ProMP(n_dims=v * 3, n_weights_per_dim=self.n_weights_per_dim)
         # ProMP.weights() recomputes the same pseudo-inverse per demo; it is solved once here
         # for all demos with the library's own basis (same formula, ~50x faster).
-        phi = self.promp_._rbfs_nd_sequence(self.t_).T            # (t * D, n_weights)
+        phi = self.promp_._rbfs_nd_sequence(self.t_).T  # (t * D, n_weights)
         proj = np.linalg.solve(phi.T @ phi + self.ridge * np.eye(phi.shape[1]), phi.T)
         w = (proj @ j.reshape(n, t, v * 3).transpose(0, 2, 1).reshape(n, -1).T).T
         cov = np.cov(w, rowvar=False) if n > 1 else np.zeros((w.shape[1],) * 2)
-        self.promp_.from_weight_distribution(w.mean(axis=0),
-                                             cov + self.ridge * np.eye(w.shape[1]))
+        self.promp_.from_weight_distribution(w.mean(axis=0), cov + self.ridge * np.eye(w.shape[1]))
         return self
 
     def predict(self, reach):
         reach = _check(reach, N_REACH, "reach")
         out = np.empty((len(reach), N_DRINK, self.n_nodes_, 3))
-        cov = np.eye(self.n_nodes_ * 3) * self.obs_std_m ** 2
+        cov = np.eye(self.n_nodes_ * 3) * self.obs_std_m**2
         for b, r in enumerate(reach.reshape(len(reach), N_REACH, -1)):
             p = self.promp_
             for i in range(N_REACH):
@@ -339,8 +338,12 @@ class DMPBaseline(Baseline):
 
     def _segment(self, demo: np.ndarray, start: np.ndarray, goal: np.ndarray, n: int):
         """DMP imitating ``demo`` (n, D), run from ``start`` to ``goal``; returns (n, D)."""
-        dmp = DMP(n_dims=demo.shape[1], execution_time=1.0, dt=1.0 / (n - 1),
-                  n_weights_per_dim=self.n_weights_per_dim)
+        dmp = DMP(
+            n_dims=demo.shape[1],
+            execution_time=1.0,
+            dt=1.0 / (n - 1),
+            n_weights_per_dim=self.n_weights_per_dim,
+        )
         dmp.imitate(np.linspace(0.0, 1.0, n), demo)
         dmp.configure(start_y=start, goal_y=goal)
         t, y = dmp.open_loop()
@@ -353,11 +356,12 @@ class DMPBaseline(Baseline):
         out = np.empty((len(reach), N_DRINK, v, 3))
         for b, k in enumerate(self.nn_.neighbours(reach)):
             demo = np.concatenate([self.nn_.reach_[k][-1:], self.nn_.drink_[k]]).reshape(
-                N_DRINK + 1, v * 3)                            # grasp frame + drink
-            m = self.mouth_frame_[k] + 1                       # mouth index within demo
+                N_DRINK + 1, v * 3
+            )  # grasp frame + drink
+            m = self.mouth_frame_[k] + 1  # mouth index within demo
             grasp = reach[b, -1].reshape(-1)
             mouth = demo[m]
-            there = self._segment(demo[:m + 1], grasp, mouth, m + 1)
+            there = self._segment(demo[: m + 1], grasp, mouth, m + 1)
             back = self._segment(demo[m:], mouth, grasp, N_DRINK + 1 - m)
             out[b] = np.concatenate([there[1:], back[1:]]).reshape(N_DRINK, v, 3)
         return out

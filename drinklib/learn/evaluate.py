@@ -20,12 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from drinklib.learn.baselines import TrainedRunBaseline, fit_baselines
 from drinklib.conventions import MODEL_OUTPUT_FRAMES, N_REACH, NODE_NAMES, ROLLOUT_STEPS
-from drinklib.prep.dataset import Dataset, load_dataset
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_text
+from drinklib.learn.baselines import TrainedRunBaseline, fit_baselines
 from drinklib.learn.run import load_run
+from drinklib.prep.dataset import Dataset, load_dataset
 from drinklib.viz.evaluation_plots import plot_trajectories
 from drinklib.viz.tables import markdown_grid
 
@@ -62,9 +62,12 @@ def mpjpe_mm(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
 def summarise(name: str, err: np.ndarray) -> dict:
     """JSON summary of an error array (B, 120, V) mm: overall, per 30-frame chunk, per joint."""
     chunks = err.reshape(len(err), ROLLOUT_STEPS, MODEL_OUTPUT_FRAMES, -1).mean(axis=(0, 2, 3))
-    return {"name": name, "mpjpe_mm": float(err.mean()),
-            "per_chunk_mm": [float(c) for c in chunks],
-            "per_joint_mm": {n: float(e) for n, e in zip(NODE_NAMES, err.mean(axis=(0, 1)))}}
+    return {
+        "name": name,
+        "mpjpe_mm": float(err.mean()),
+        "per_chunk_mm": [float(c) for c in chunks],
+        "per_joint_mm": {n: float(e) for n, e in zip(NODE_NAMES, err.mean(axis=(0, 1)))},
+    }
 
 
 def _test_index(run, ds: Dataset, participants) -> np.ndarray:
@@ -74,15 +77,21 @@ def _test_index(run, ds: Dataset, participants) -> np.ndarray:
         present = set(ds.participant.tolist())
         absent = [p for p in participants if p not in present]
         if absent:
-            raise DataError(ds.path, f"participant(s) {absent} not in the data",
-                            column="participant", expected=f"some of {sorted(present)}")
+            raise DataError(
+                ds.path,
+                f"participant(s) {absent} not in the data",
+                column="participant",
+                expected=f"some of {sorted(present)}",
+            )
         return np.flatnonzero(np.isin(ds.participant, list(participants)))
     index = run.record.test.array()
     if len(index) == 0:
-        raise DataError(run.run_dir / "config.json", "the run held out no trials",
-                        key="test_trials",
-                        expected="a run trained with held-out participants or bottles, "
-                                 "or --participants")
+        raise DataError(
+            run.run_dir / "config.json",
+            "the run held out no trials",
+            key="test_trials",
+            expected="a run trained with held-out participants or bottles, or --participants",
+        )
     return index
 
 
@@ -91,15 +100,21 @@ def _training_dataset(run) -> Dataset:
     (path + hash)."""
     path = Path(run.record.data_path)
     if not path.is_file():
-        raise DataError(run.run_dir / "config.json", f"training dataset {path} not found",
-                        key="data.path",
-                        expected="the NPZ the run was trained on (the baselines are fitted on "
-                                 "exactly its training trials)")
+        raise DataError(
+            run.run_dir / "config.json",
+            f"training dataset {path} not found",
+            key="data.path",
+            expected="the NPZ the run was trained on (the baselines are fitted on "
+            "exactly its training trials)",
+        )
     train_ds = load_dataset(path)
     if train_ds.data_hash != run.record.data_hash:
-        raise DataError(path, f"data hash {train_ds.data_hash[:12]}... differs from the one run "
-                              f"{run.run_dir} was trained on ({run.record.data_hash[:12]}...)",
-                        expected="the unchanged training dataset")
+        raise DataError(
+            path,
+            f"data hash {train_ds.data_hash[:12]}... differs from the one run "
+            f"{run.run_dir} was trained on ({run.record.data_hash[:12]}...)",
+            expected="the unchanged training dataset",
+        )
     return train_ds
 
 
@@ -131,8 +146,9 @@ class EvaluationSplit:
     warning: str | None
 
 
-def evaluation_split(run, ds: Dataset, participants=None,
-                     fit_roles: tuple[str, ...] = ("training",)) -> EvaluationSplit:
+def evaluation_split(
+    run, ds: Dataset, participants=None, fit_roles: tuple[str, ...] = ("training",)
+) -> EvaluationSplit:
     """The trials on which ``run`` (any trained run, reach or landmarks) is evaluated on ``ds``.
 
     On the run's own training dataset (same hash): its held-out trials (or ``participants``);
@@ -149,22 +165,27 @@ def evaluation_split(run, ds: Dataset, participants=None,
         test = _test_index(run, ds, participants)
         seen = int(np.isin(test, trained).sum())
         bottles = list(getattr(getattr(record, "train_config", None), "holdout_bottles", ()) or ())
-        test_set = (f"held-out bottle(s) {bottles}" if bottles and not participants
-                    else "held-out participant(s)")
+        test_set = (
+            f"held-out bottle(s) {bottles}"
+            if bottles and not participants
+            else "held-out participant(s)"
+        )
     else:
         test = _test_index(run, ds, participants) if participants else np.arange(len(ds))
         seen = int(np.isin(ds.trial_ids[test], train_ds.trial_ids[trained]).sum())
         test_set = f"dataset {ds.path.name} (not the run's training dataset)"
     warning = None
     if record.synthetic and not ds.synthetic[test].any():
-        warning = (f"warning: run {run.run_dir} was trained on SYNTHETIC data and is evaluated on "
-                   f"real data ({ds.path.name}); its errors say little about real motion")
-    return EvaluationSplit(train_ds, fit, np.asarray(test, dtype=np.int64), seen, test_set,
-                           warning)
+        warning = (
+            f"warning: run {run.run_dir} was trained on SYNTHETIC data and is evaluated on "
+            f"real data ({ds.path.name}); its errors say little about real motion"
+        )
+    return EvaluationSplit(train_ds, fit, np.asarray(test, dtype=np.int64), seen, test_set, warning)
 
 
-def evaluate_run(run_dir, data_path, participants=None, *, extra_runs=(),
-                 return_predictions: bool = False) -> dict:
+def evaluate_run(
+    run_dir, data_path, participants=None, *, extra_runs=(), return_predictions: bool = False
+) -> dict:
     """Evaluate a trained run and the baselines on held-out trials.
 
     Parameters
@@ -203,19 +224,25 @@ def evaluate_run(run_dir, data_path, participants=None, *, extra_runs=(),
     train_ds, train_idx, test = split.train_ds, split.fit, split.test
     reach, true = ds.joints[test, :N_REACH], ds.joints[test, N_REACH:]
     methods = {run.name: run.generate}
-    for name, b in fit_baselines(train_ds.joints[train_idx],
-                                 groups=train_ds.participant[train_idx]).items():
+    for name, b in fit_baselines(
+        train_ds.joints[train_idx], groups=train_ds.participant[train_idx]
+    ).items():
         methods[name] = b.predict
     for extra in extra_runs:
         b = TrainedRunBaseline(load_run(extra))
         methods[b.name] = b.predict
     preds = {name: f(reach) for name, f in methods.items()}
     scores = {name: summarise(name, errors_mm(p, true)) for name, p in preds.items()}
-    result = {"model": scores.pop(run.name), "baselines": scores, "n_trials": int(len(test)),
-              "participants": sorted(set(ds.participant[test].tolist())),
-              "test_ids": ds.trial_ids[test].tolist(),
-              "seen_in_training": split.seen, "test_set": split.test_set,
-              "synthetic": bool(ds.synthetic[test].any())}
+    result = {
+        "model": scores.pop(run.name),
+        "baselines": scores,
+        "n_trials": int(len(test)),
+        "participants": sorted(set(ds.participant[test].tolist())),
+        "test_ids": ds.trial_ids[test].tolist(),
+        "seen_in_training": split.seen,
+        "test_set": split.test_set,
+        "synthetic": bool(ds.synthetic[test].any()),
+    }
     if split.warning:
         result["warning"] = split.warning
     if return_predictions:
@@ -251,8 +278,9 @@ def write_results_table(result: dict, out_dir, stem: str = "results") -> tuple[P
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
     w.writeheader()
-    w.writerows({k: (f"{v:.2f}" if isinstance(v, float) else v) for k, v in r.items()}
-                for r in rows)
+    w.writerows(
+        {k: (f"{v:.2f}" if isinstance(v, float) else v) for k, v in r.items()} for r in rows
+    )
     csv_path = out_dir / f"{stem}.csv"
     atomic_write_text(csv_path, buf.getvalue())
     md_path = out_dir / f"{stem}.md"
@@ -264,34 +292,41 @@ def markdown_table(result: dict) -> str:
     """Markdown table of :func:`results_rows` with a caption line naming the test set."""
     rows = results_rows(result)
     cols = list(rows[0])
-    cells = [[f"{r[c]:.1f}" if isinstance(r[c], float) else str(r[c]) for c in cols]
-             for r in rows]
+    cells = [[f"{r[c]:.1f}" if isinstance(r[c], float) else str(r[c]) for c in cols] for r in rows]
     label = "SYNTHETIC data; " if result.get("synthetic") else ""
-    caption = (f"MPJPE (mm) over the 120 generated frames, {label}{result['n_trials']} test trials "
-               f"({result.get('test_set', 'held-out trials')}) of participant(s) "
-               f"{', '.join(result['participants'])}; {result['seen_in_training']} of them seen "
-               "in training.")
+    caption = (
+        f"MPJPE (mm) over the 120 generated frames, {label}{result['n_trials']} test trials "
+        f"({result.get('test_set', 'held-out trials')}) of participant(s) "
+        f"{', '.join(result['participants'])}; {result['seen_in_training']} of them seen "
+        "in training."
+    )
     return caption + "\n\n" + markdown_grid(cols, cells) + "\n"
 
 
-def evaluation_figures(run_dir, data_path, figures_dir, participants=None, *,
-                       extra_runs=()) -> tuple[dict, list[Path]]:
+def evaluation_figures(
+    run_dir, data_path, figures_dir, participants=None, *, extra_runs=()
+) -> tuple[dict, list[Path]]:
     """:func:`evaluate_run` plus the results table and trajectory plot, written to ``figures_dir``.
 
     Returns
     -------
     (result without predictions, list of written paths)
     """
-    res = evaluate_run(run_dir, data_path, participants, extra_runs=extra_runs,
-                       return_predictions=True)
+    res = evaluate_run(
+        run_dir, data_path, participants, extra_runs=extra_runs, return_predictions=True
+    )
     preds, index = res.pop("_predictions"), res.pop("_index")
     ds = load_dataset(data_path)
     figures_dir = Path(figures_dir)
     md, csv_path = write_results_table(res, figures_dir)
     label = "SYNTHETIC data: " if res["synthetic"] else ""
-    held = res.get("test_set", "held-out trials")   # a bottle position, people or a dataset
+    held = res.get("test_set", "held-out trials")  # a bottle position, people or a dataset
     who = f" {', '.join(res['participants'])}" if held.startswith("held-out participant") else ""
-    png = plot_trajectories(ds.joints[index, N_REACH:], preds, ds.joints[index, :N_REACH],
-                            figures_dir / "trajectories.png",
-                            title=f"{label}generated vs true hand paths, {held}{who}")
+    png = plot_trajectories(
+        ds.joints[index, N_REACH:],
+        preds,
+        ds.joints[index, :N_REACH],
+        figures_dir / "trajectories.png",
+        title=f"{label}generated vs true hand paths, {held}{who}",
+    )
     return res, [md, csv_path, png]

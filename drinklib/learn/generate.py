@@ -15,12 +15,22 @@ from drinklib.conventions import N_REACH
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_npz
 from drinklib.learn.landmark_train import CONDITION as LANDMARKS
-from drinklib.learn.landmark_train import (generate_landmark_dataset, load_landmark_run,
-                                           run_condition, single_landmarks)
+from drinklib.learn.landmark_train import (
+    generate_landmark_dataset,
+    load_landmark_run,
+    run_condition,
+    single_landmarks,
+)
 from drinklib.learn.landmark_train import run_id as landmark_run_id
-from drinklib.learn.outputs import (PLAUSIBLE_SEGMENT_M, check_durations, check_finite,
-                                    check_reach, check_segment_lengths, fit_lengths)
 from drinklib.learn.landmarks import Landmarks
+from drinklib.learn.outputs import (
+    PLAUSIBLE_SEGMENT_M,
+    check_durations,
+    check_finite,
+    check_reach,
+    check_segment_lengths,
+    fit_lengths,
+)
 from drinklib.learn.run import TrainedRun, load_run
 from drinklib.prep.dataset import Dataset, load_dataset
 
@@ -55,8 +65,12 @@ def generate_dataset(run: TrainedRun, ds: Dataset) -> np.ndarray:
     """
     make = GENERATORS.get(run.record.condition)
     if make is None:
-        raise DataError(run.run_dir / "config.json", f"condition {run.record.condition!r}",
-                        key="condition", expected=f"one of {sorted(GENERATORS)}")
+        raise DataError(
+            run.run_dir / "config.json",
+            f"condition {run.record.condition!r}",
+            key="condition",
+            expected=f"one of {sorted(GENERATORS)}",
+        )
     joints = np.array(ds.joints, dtype=np.float32)
     joints[:, N_REACH:] = make(run, ds)
     return joints
@@ -68,8 +82,16 @@ def _plausible(ds: Dataset) -> Dataset:
     return ds
 
 
-def one_motion(run_dir, bottle, mouth, start=None, lengths=None, *, demos_path=None,
-               style_seed: int | None = None):
+def one_motion(
+    run_dir,
+    bottle,
+    mouth,
+    start=None,
+    lengths=None,
+    *,
+    demos_path=None,
+    style_seed: int | None = None,
+):
     """``drinklib generate --bottle --mouth``: one motion of a landmarks run, with exactly the
     segment ``lengths`` (default: the run's population median; :func:`fit_lengths`), its hand
     within the arm's reach at every frame.
@@ -104,8 +126,11 @@ def one_motion(run_dir, bottle, mouth, start=None, lengths=None, *, demos_path=N
     lo, hi = PLAUSIBLE_SEGMENT_M
     for name, value in zip(("upper arm", "forearm", "hand"), lm.lengths[0]):
         if not lo <= value <= hi:
-            raise DataError("command line", f"--lengths: {name} {value:g} m",
-                            expected=f"segment lengths of {lo:g}-{hi:g} m")
+            raise DataError(
+                "command line",
+                f"--lengths: {name} {value:g} m",
+                expected=f"segment lengths of {lo:g}-{hi:g} m",
+            )
     if demos is not None or style_seed is not None:
         from drinklib.learn.personal_generate import personal_motion
         from drinklib.learn.personalise import load_prior
@@ -116,8 +141,12 @@ def one_motion(run_dir, bottle, mouth, start=None, lengths=None, *, demos_path=N
     weights = Path(run_dir) / "model.pt"
     check_finite({"joints": joints}, ["(one motion)"], weights)
     check_durations(durations, ["(one motion)"], weights)
-    check_reach({"--bottle": lm.grasp[0], "--mouth": lm.mouth[0], "--start": lm.start[0]},
-                np.median(joints[0, :, 0], axis=0), lm.lengths[0], "command line")
+    check_reach(
+        {"--bottle": lm.grasp[0], "--mouth": lm.mouth[0], "--start": lm.start[0]},
+        np.median(joints[0, :, 0], axis=0),
+        lm.lengths[0],
+        "command line",
+    )
     joints = fit_lengths(joints[0], lm.lengths[0], "command line (--bottle / --mouth / --start)")
     return run, lm, joints, durations[0]
 
@@ -125,31 +154,42 @@ def one_motion(run_dir, bottle, mouth, start=None, lengths=None, *, demos_path=N
 def _personal(run_dir, ds: Dataset, demos_path, style_seed) -> dict:
     """The arrays of a personalised / style-sampled generation (module
     :mod:`drinklib.learn.personal_generate`), plus ``personalised_from`` and ``style_seed``."""
-    from drinklib.learn.personal_generate import (load_any_run, match_demos,
-                                                  personal_landmark_motions,
-                                                  personal_reach_drinks)
+    from drinklib.learn.personal_generate import (
+        load_any_run,
+        match_demos,
+        personal_landmark_motions,
+        personal_reach_drinks,
+    )
     from drinklib.learn.personalise import load_prior
 
     run, prior = load_any_run(run_dir), load_prior(run_dir)
     demos = _plausible(load_dataset(demos_path)) if demos_path is not None else None
     match = match_demos(ds, demos)
     if run_condition(run_dir) == LANDMARKS:
-        joints, durations = personal_landmark_motions(run, prior, Landmarks.from_dataset(ds),
-                                                      demos, match, style_seed)
-        out = {"joints": joints.astype(np.float32),
-               "phase_durations_s": durations.astype(np.float32),
-               "run_id": np.asarray(landmark_run_id(run))}
+        joints, durations = personal_landmark_motions(
+            run, prior, Landmarks.from_dataset(ds), demos, match, style_seed
+        )
+        out = {
+            "joints": joints.astype(np.float32),
+            "phase_durations_s": durations.astype(np.float32),
+            "run_id": np.asarray(landmark_run_id(run)),
+        }
     else:
         joints = np.array(ds.joints, dtype=np.float32)
-        joints[:, N_REACH:] = personal_reach_drinks(run, prior, ds.joints[:, :N_REACH], demos,
-                                                     match, style_seed)
+        joints[:, N_REACH:] = personal_reach_drinks(
+            run, prior, ds.joints[:, :N_REACH], demos, match, style_seed
+        )
         out = {"joints": joints, "run_id": np.asarray(run.run_id)}
-    return out | {"personalised_from": match.counts, "personalised_level": match.level,
-                  "style_seed": np.asarray(-1 if style_seed is None else int(style_seed))}
+    return out | {
+        "personalised_from": match.counts,
+        "personalised_level": match.level,
+        "style_seed": np.asarray(-1 if style_seed is None else int(style_seed)),
+    }
 
 
-def write_generated(run_dir, data_path, out_path, *, demos_path=None,
-                    style_seed: int | None = None) -> Path:
+def write_generated(
+    run_dir, data_path, out_path, *, demos_path=None, style_seed: int | None = None
+) -> Path:
     """``drinklib generate``: write ``out_path`` (.npz, atomically).
 
     Keys: ``joints`` float32 (N, 150, 4, 3) (:func:`generate_dataset`; for a landmarks run all
@@ -182,17 +222,22 @@ def write_generated(run_dir, data_path, out_path, *, demos_path=None,
         ds = _plausible(load_dataset(data_path))
         joints, durations = generate_landmark_dataset(landmark_run, ds)
         check_durations(durations, ds.trial_ids, weights)
-        generated = {"joints": joints, "phase_durations_s": durations,
-                     "run_id": np.asarray(landmark_run_id(landmark_run))}
+        generated = {
+            "joints": joints,
+            "phase_durations_s": durations,
+            "run_id": np.asarray(landmark_run_id(landmark_run)),
+        }
     else:
         run = load_run(run_dir)
         ds = _plausible(load_dataset(data_path))
         generated = {"joints": generate_dataset(run, ds), "run_id": np.asarray(run.run_id)}
     check_finite({"joints": generated["joints"]}, ds.trial_ids, weights)
-    arrays = generated | {"trial": ds.trial_ids.astype(str),
-                          "participant": ds.participant.astype(str),
-                          "data_hash": np.asarray(ds.data_hash),
-                          "synthetic": ds.synthetic.astype(bool)}
+    arrays = generated | {
+        "trial": ds.trial_ids.astype(str),
+        "participant": ds.participant.astype(str),
+        "data_hash": np.asarray(ds.data_hash),
+        "synthetic": ds.synthetic.astype(bool),
+    }
     out_path = Path(out_path)
     atomic_write_npz(out_path, arrays)
     return out_path

@@ -32,15 +32,37 @@ import torch
 from drinklib.conventions import N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_text
-from drinklib.learn.landmarks import (FEATURE_NAMES, DurationModel, LandmarkGCN, Landmarks,
-                                      WarpedMean)
-from drinklib.learn.settings import (Float, Int, Rule, SettingError, check_keys, check_rules,
-                                     landmark_rules, normalise, strict_kwargs)
+from drinklib.learn.landmarks import (
+    FEATURE_NAMES,
+    DurationModel,
+    LandmarkGCN,
+    Landmarks,
+    WarpedMean,
+)
 from drinklib.learn.outputs import check_finite
-from drinklib.learn.rundir import (RunFields, TrialSet, check_split, deterministic_torch,
-                                   get_checked, load_state, parse_record, read_config_json,
-                                   write_run)
-from drinklib.learn.rundir import run_condition  # noqa: F401 (re-exported: the commands use it)
+from drinklib.learn.rundir import (
+    RunFields,
+    TrialSet,
+    check_split,
+    deterministic_torch,
+    get_checked,
+    load_state,
+    parse_record,
+    read_config_json,
+    run_condition,  # noqa: F401 (re-exported: the commands use it)
+    write_run,
+)
+from drinklib.learn.settings import (
+    Float,
+    Int,
+    Rule,
+    SettingError,
+    check_keys,
+    check_rules,
+    landmark_rules,
+    normalise,
+    strict_kwargs,
+)
 from drinklib.prep.dataset import Dataset, load_dataset, split_trials
 
 CONDITION = "landmarks"
@@ -115,7 +137,7 @@ class LandmarkConfig:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict) -> "LandmarkConfig":
+    def from_dict(cls, d: dict) -> LandmarkConfig:
         """From a JSON object of LandmarkConfig keys; SettingError naming an unknown key or a
         bad value."""
         return cls(**strict_kwargs(cls, d, "LandmarkConfig"))
@@ -134,14 +156,17 @@ def participant_profiles(ds: Dataset, index: np.ndarray) -> dict:
     out = {}
     for p in [POPULATION] + sorted(set(parts.tolist())):
         m = np.ones(len(parts), bool) if p == POPULATION else parts == p
-        out[p] = {k: np.median(getattr(lm, k)[m], axis=0).tolist()
-                  for k in ("start", "grasp", "mouth", "lengths")}
+        out[p] = {
+            k: np.median(getattr(lm, k)[m], axis=0).tolist()
+            for k in ("start", "grasp", "mouth", "lengths")
+        }
         out[p]["n_trials"] = int(m.sum())
     return out
 
 
-def fit_generator(config: LandmarkConfig, ds: Dataset, train_idx, val_idx
-                  ) -> tuple[LandmarkGCN, list[dict], int, float]:
+def fit_generator(
+    config: LandmarkConfig, ds: Dataset, train_idx, val_idx
+) -> tuple[LandmarkGCN, list[dict], int, float]:
     """Fit one :class:`LandmarkGCN` on ``ds[train_idx]``, early-stopped on ``ds[val_idx]``.
 
     Returns
@@ -153,18 +178,23 @@ def fit_generator(config: LandmarkConfig, ds: Dataset, train_idx, val_idx
     lm = Landmarks.from_dataset(ds)
     joints = np.asarray(ds.joints, dtype=float)
     warp = WarpedMean().fit(joints[train_idx])
-    model = LandmarkGCN(config.variant, dct_k=config.dct_k, embed=config.embed,
-                        bank_size=len(train_idx))
+    model = LandmarkGCN(
+        config.variant, dct_k=config.dct_k, embed=config.embed, bank_size=len(train_idx)
+    )
     centred = joints[train_idx] - warp.mean
-    model.set_statistics(warp, lm.features()[train_idx], float(np.sqrt(np.mean(
-        np.sum(centred ** 2, axis=-1)))))
+    model.set_statistics(
+        warp, lm.features()[train_idx], float(np.sqrt(np.mean(np.sum(centred**2, axis=-1))))
+    )
     watch = val_idx if len(val_idx) else train_idx
 
     def tensors(index):
         sub = lm.subset(index)
         with torch.no_grad():
-            return (model.base(sub), model.standardised(sub),
-                    torch.as_tensor(joints[index], dtype=torch.float32))
+            return (
+                model.base(sub),
+                model.standardised(sub),
+                torch.as_tensor(joints[index], dtype=torch.float32),
+            )
 
     base_tr, feat_tr, true_tr = tensors(train_idx)
     base_va, feat_va, true_va = tensors(watch)
@@ -172,16 +202,16 @@ def fit_generator(config: LandmarkConfig, ds: Dataset, train_idx, val_idx
     def val_mm() -> float:
         model.eval()
         with torch.no_grad():
-            return 1000.0 * float(torch.linalg.vector_norm(
-                model(base_va, feat_va) - true_va, dim=-1).mean())
+            return 1000.0 * float(
+                torch.linalg.vector_norm(model(base_va, feat_va) - true_va, dim=-1).mean()
+            )
 
     if config.variant == "ridge-dct":
         model.fit_ridge(base_tr, feat_tr, true_tr, config.ridge_alpha)
         model.eval()
         model.set_texture_bank(joints[train_idx], lm.subset(train_idx))
         return model, [], 0, val_mm()
-    optimiser = torch.optim.Adam(model.parameters(), lr=config.lr,
-                                 weight_decay=config.weight_decay)
+    optimiser = torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     best, best_epoch, best_state, rows = float("inf"), 0, None, []
     for epoch in range(1, config.epochs + 1):
         model.train()
@@ -190,21 +220,27 @@ def fit_generator(config: LandmarkConfig, ds: Dataset, train_idx, val_idx
         loss.backward()
         optimiser.step()
         v = val_mm()
-        rows.append({"epoch": epoch, "train_mpjpe_mm": f"{1000 * float(loss.detach()):.4f}",
-                     "val_mpjpe_mm": f"{v:.4f}"})
+        rows.append(
+            {
+                "epoch": epoch,
+                "train_mpjpe_mm": f"{1000 * float(loss.detach()):.4f}",
+                "val_mpjpe_mm": f"{v:.4f}",
+            }
+        )
         if v < best:
             best, best_epoch = v, epoch
             best_state = {k: t.detach().clone() for k, t in model.state_dict().items()}
         elif epoch - best_epoch >= config.patience:
             break
-    if best_state is None:   # every validation MPJPE was NaN
-        raise DataError(ds.path or "<in-memory dataset>", "training diverged (validation MPJPE "
-                        f"{v:g} mm at every epoch); no run written",
-                        expected="settings that train (e.g. a learning rate below lr = "
-                                 f"{config.lr:g})")
+    if best_state is None:  # every validation MPJPE was NaN
+        raise DataError(
+            ds.path or "<in-memory dataset>",
+            f"training diverged (validation MPJPE {v:g} mm at every epoch); no run written",
+            expected=f"settings that train (e.g. a learning rate below lr = {config.lr:g})",
+        )
     model.load_state_dict(best_state)
     model.eval()
-    model.set_texture_bank(joints[train_idx], lm.subset(train_idx))   # of the final weights
+    model.set_texture_bank(joints[train_idx], lm.subset(train_idx))  # of the final weights
     return model, rows, best_epoch, best
 
 
@@ -212,7 +248,8 @@ def fit_durations(config: LandmarkConfig, ds: Dataset, train_idx) -> DurationMod
     """The duration model of ``config`` on the training trials (reach, drink)."""
     lm = Landmarks.from_dataset(ds.subset(train_idx))
     return DurationModel(config.duration_alpha).fit(
-        lm.features(), np.asarray(ds.phase_durations_s[train_idx, :2], dtype=float))
+        lm.features(), np.asarray(ds.phase_durations_s[train_idx, :2], dtype=float)
+    )
 
 
 def train_landmarks(config: LandmarkConfig, data_path, out_dir) -> Path:
@@ -234,17 +271,27 @@ def train_landmarks(config: LandmarkConfig, data_path, out_dir) -> Path:
     check_finite_fit(model, durations, best_val, ds.path or data_path)
     ids = ds.trial_ids
     record = LandmarkRunRecord(
-        landmark_config=config, durations=duration_params(durations),
-        profiles=participant_profiles(ds, fit_idx), data_path=str(Path(data_path).resolve()),
-        data_hash=ds.data_hash, n_trials=len(ds), data_source=ds.source,
-        synthetic=bool(ds.synthetic.any()), training=TrialSet.of(train_idx, ids),
-        validation=TrialSet.of(val_idx, ids), test=TrialSet.of(test_idx, ids),
-        best_epoch=best_epoch, best_val_mm=best_val, finished=True)
+        landmark_config=config,
+        durations=duration_params(durations),
+        profiles=participant_profiles(ds, fit_idx),
+        data_path=str(Path(data_path).resolve()),
+        data_hash=ds.data_hash,
+        n_trials=len(ds),
+        data_source=ds.source,
+        synthetic=bool(ds.synthetic.any()),
+        training=TrialSet.of(train_idx, ids),
+        validation=TrialSet.of(val_idx, ids),
+        test=TrialSet.of(test_idx, ids),
+        best_epoch=best_epoch,
+        best_val_mm=best_val,
+        finished=True,
+    )
     buf = io.BytesIO()
     torch.save(model.state_dict(), buf)
     text = io.StringIO()
-    w = csv.DictWriter(text, fieldnames=("epoch", "train_mpjpe_mm", "val_mpjpe_mm"),
-                       lineterminator="\n")
+    w = csv.DictWriter(
+        text, fieldnames=("epoch", "train_mpjpe_mm", "val_mpjpe_mm"), lineterminator="\n"
+    )
     w.writeheader()
     w.writerows(rows)
     write_run(out_dir, record.to_json(), {"model.pt": buf.getvalue(), "log.csv": text.getvalue()})
@@ -254,20 +301,34 @@ def train_landmarks(config: LandmarkConfig, data_path, out_dir) -> Path:
 def check_finite_fit(model: LandmarkGCN, durations: DurationModel, best_val: float, where) -> None:
     """DataError (exit 2) when the fit diverged: a non-finite validation MPJPE, weight or
     duration parameter; nothing is written then."""
-    bad = [k for k, v in model.state_dict().items()
-           if v.is_floating_point() and not bool(torch.isfinite(v).all())]
-    bad += [k for k, v in duration_params(durations).items() if not np.all(np.isfinite(
-        np.asarray(v if v is not None else 0.0, dtype=float)))]
+    bad = [
+        k
+        for k, v in model.state_dict().items()
+        if v.is_floating_point() and not bool(torch.isfinite(v).all())
+    ]
+    bad += [
+        k
+        for k, v in duration_params(durations).items()
+        if not np.all(np.isfinite(np.asarray(v if v is not None else 0.0, dtype=float)))
+    ]
     if bad or not np.isfinite(best_val):
         what = ", ".join(bad) or "validation MPJPE"
-        raise DataError(where, f"training diverged (non-finite {what}); no run written",
-                        expected="a lower lr or other settings")
+        raise DataError(
+            where,
+            f"training diverged (non-finite {what}); no run written",
+            expected="a lower lr or other settings",
+        )
 
 
 def duration_params(durations: DurationModel) -> dict:
     """The parameters of a fitted duration model as JSON (log-seconds space)."""
-    return {"alpha": durations.alpha, "mu": durations.mu.tolist(), "sd": durations.sd.tolist(),
-            "intercept": durations.intercept.tolist(), "coef": durations.coef.tolist()}
+    return {
+        "alpha": durations.alpha,
+        "mu": durations.mu.tolist(),
+        "sd": durations.sd.tolist(),
+        "intercept": durations.intercept.tolist(),
+        "coef": durations.coef.tolist(),
+    }
 
 
 LOG_DURATION_S = Float(math.log(0.05), math.log(60.0))
@@ -283,13 +344,19 @@ def checked_durations(obj) -> dict:
     check_keys(obj, ("alpha", "mu", "sd", "intercept", "coef"), "durations")
     rows = Rule("list", item=Float(-1e6, 1e6), max_len=2)
     get_checked(obj, "alpha", Float(0.0, 1e9, optional=True), "durations.")
-    for key, rule, n in (("mu", Float(-1e3, 1e3), FEATURES), ("sd", Float(0.0, 1e3, open_lo=True),
-                                                            FEATURES),
-                         ("intercept", LOG_DURATION_S, 2), ("coef", rows, FEATURES)):
+    for key, rule, n in (
+        ("mu", Float(-1e3, 1e3), FEATURES),
+        ("sd", Float(0.0, 1e3, open_lo=True), FEATURES),
+        ("intercept", LOG_DURATION_S, 2),
+        ("coef", rows, FEATURES),
+    ):
         values = get_checked(obj, key, Rule("list", item=rule, max_len=n), "durations.")
         if len(values) != n or (key == "coef" and any(len(r) != 2 for r in values)):
-            raise SettingError(f"durations.{key}", values, f"{n} values" + (
-                " of 2 (reach, drink)" if key == "coef" else ""))
+            raise SettingError(
+                f"durations.{key}",
+                values,
+                f"{n} values" + (" of 2 (reach, drink)" if key == "coef" else ""),
+            )
     return {k: obj[k] for k in ("alpha", "mu", "sd", "intercept", "coef")}
 
 
@@ -297,8 +364,9 @@ def checked_profiles(obj) -> dict:
     """The ``profiles`` object: per participant finite landmarks (body frame, within 2 m),
     plausible segment lengths and a trial count, the population among them."""
     if not isinstance(obj, dict) or POPULATION not in obj:
-        raise SettingError("profiles", obj, f"an object of participant profiles with "
-                           f"{POPULATION!r}")
+        raise SettingError(
+            "profiles", obj, f"an object of participant profiles with {POPULATION!r}"
+        )
     point = Rule("list", item=Float(-2.0, 2.0), max_len=3)
     length = Rule("list", item=Float(0.01, 1.0), max_len=3)
     for name, profile in obj.items():
@@ -310,7 +378,7 @@ def checked_profiles(obj) -> dict:
             value = get_checked(profile, key, length if key == "lengths" else point, prefix)
             if len(value) != 3:
                 raise SettingError(prefix + key, value, "3 numbers (m)")
-        get_checked(profile, "n_trials", Int(1, 10 ** 7), prefix)
+        get_checked(profile, "n_trials", Int(1, 10**7), prefix)
     return dict(obj)
 
 
@@ -336,8 +404,12 @@ class LandmarkRunRecord(RunFields):
 
     def to_json(self) -> dict:
         """The ``config.json`` object."""
-        return {**self.shared_json(CONDITION), "landmark_config": self.landmark_config.to_dict(),
-                "durations": self.durations, "profiles": self.profiles}
+        return {
+            **self.shared_json(CONDITION),
+            "landmark_config": self.landmark_config.to_dict(),
+            "durations": self.durations,
+            "profiles": self.profiles,
+        }
 
     def duration_model(self) -> DurationModel:
         """The duration model these parameters describe."""
@@ -348,23 +420,30 @@ class LandmarkRunRecord(RunFields):
         return model
 
     @classmethod
-    def from_json(cls, meta: dict, path) -> "LandmarkRunRecord":
+    def from_json(cls, meta: dict, path) -> LandmarkRunRecord:
         """Parse a landmarks ``config.json`` object, every value checked; DataError naming
         ``path`` and the key."""
         if meta.get("condition") != CONDITION:
-            raise DataError(path, f"condition {meta.get('condition', 'reach')!r}", key="condition",
-                            expected="a run trained with --condition landmarks")
+            raise DataError(
+                path,
+                f"condition {meta.get('condition', 'reach')!r}",
+                key="condition",
+                expected="a run trained with --condition landmarks",
+            )
         return parse_record(path, meta, cls.OWN_KEYS, cls._parse)
 
     @classmethod
-    def _parse(cls, meta: dict) -> "LandmarkRunRecord":
+    def _parse(cls, meta: dict) -> LandmarkRunRecord:
         try:
             config = LandmarkConfig.from_dict(meta.get("landmark_config"))
         except SettingError as exc:
             raise exc.nested("landmark_config") from None
-        return cls(landmark_config=config, durations=checked_durations(meta.get("durations")),
-                   profiles=checked_profiles(meta.get("profiles")),
-                   **RunFields.fields_from_json(meta))
+        return cls(
+            landmark_config=config,
+            durations=checked_durations(meta.get("durations")),
+            profiles=checked_profiles(meta.get("profiles")),
+            **RunFields.fields_from_json(meta),
+        )
 
 
 @dataclass
@@ -396,13 +475,15 @@ class LandmarkRun:
     def profile_landmarks(self, participant: str) -> Landmarks:
         """The median landmarks of one training participant, as a single-motion Landmarks."""
         if participant not in self.profiles:
-            raise KeyError(f"participant {participant!r} is not among the run's "
-                           f"{sorted(self.profiles)}")
+            raise KeyError(
+                f"participant {participant!r} is not among the run's {sorted(self.profiles)}"
+            )
         p = self.profiles[participant]
         return Landmarks(p["start"], p["grasp"], p["mouth"], p["lengths"])
 
-    def generate(self, landmarks: Landmarks, texture: float | None = None
-                 ) -> tuple[np.ndarray, np.ndarray]:
+    def generate(
+        self, landmarks: Landmarks, texture: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The whole motion and its phase durations from landmarks alone.
 
         ``texture`` overrides the run's ``LandmarkConfig.texture``.
@@ -413,8 +494,10 @@ class LandmarkRun:
         phase_durations_s : ndarray (N, 2): reach, drink, seconds.
         """
         weight = self.record.landmark_config.texture if texture is None else texture
-        return (self.model.generate(landmarks, weight),
-                self.durations.predict(landmarks.features()))
+        return (
+            self.model.generate(landmarks, weight),
+            self.durations.predict(landmarks.features()),
+        )
 
 
 def load_landmark_run(run_dir) -> LandmarkRun:
@@ -429,11 +512,13 @@ def load_landmark_run(run_dir) -> LandmarkRun:
     run_dir = Path(run_dir)
     record = LandmarkRunRecord.from_json(*read_config_json(run_dir))
     cfg = record.landmark_config
-    model = LandmarkGCN(cfg.variant, dct_k=cfg.dct_k, embed=cfg.embed,
-                        bank_size=len(record.training.index))
+    model = LandmarkGCN(
+        cfg.variant, dct_k=cfg.dct_k, embed=cfg.embed, bank_size=len(record.training.index)
+    )
     load_state(model, run_dir)
-    return LandmarkRun(run_dir=run_dir, model=model, durations=record.duration_model(),
-                       record=record)
+    return LandmarkRun(
+        run_dir=run_dir, model=model, durations=record.duration_model(), record=record
+    )
 
 
 def run_id(run: LandmarkRun) -> str:
@@ -456,8 +541,9 @@ def generate_landmark_dataset(run: LandmarkRun, ds: Dataset) -> tuple[np.ndarray
     return joints.astype(np.float32), durations.astype(np.float32)
 
 
-def single_landmarks(run: LandmarkRun, grasp, mouth, start=None, lengths=None,
-                     participant: str = POPULATION) -> Landmarks:
+def single_landmarks(
+    run: LandmarkRun, grasp, mouth, start=None, lengths=None, participant: str = POPULATION
+) -> Landmarks:
     """Landmarks of one motion; ``start`` and ``lengths`` default to ``participant``'s profile.
 
     Parameters
@@ -467,8 +553,12 @@ def single_landmarks(run: LandmarkRun, grasp, mouth, start=None, lengths=None,
     lengths : array_like (3,), optional, upper arm, forearm, hand, m.
     """
     profile = run.profile_landmarks(participant)
-    return Landmarks(start=profile.start if start is None else start, grasp=grasp, mouth=mouth,
-                     lengths=profile.lengths if lengths is None else lengths)
+    return Landmarks(
+        start=profile.start if start is None else start,
+        grasp=grasp,
+        mouth=mouth,
+        lengths=profile.lengths if lengths is None else lengths,
+    )
 
 
 def write_motion_csv(path, joints: np.ndarray, durations_s: np.ndarray, *, source: str) -> Path:
@@ -480,18 +570,27 @@ def write_motion_csv(path, joints: np.ndarray, durations_s: np.ndarray, *, sourc
     ----------
     joints : ndarray (150, 4, 3), metres, body frame; durations_s : (2,) reach, drink, s.
     """
-    check_finite({"joints": np.asarray(joints)[None], "durations": np.asarray(durations_s)[None]},
-                 [source], path)   # nothing non-finite is ever written
+    check_finite(
+        {"joints": np.asarray(joints)[None], "durations": np.asarray(durations_s)[None]},
+        [source],
+        path,
+    )  # nothing non-finite is ever written
     reach_s, drink_s = (float(d) for d in durations_s)
-    t = np.concatenate([np.linspace(0.0, reach_s, N_REACH),
-                        reach_s + np.linspace(0.0, drink_s, N_DRINK + 1)[1:]])
+    t = np.concatenate(
+        [np.linspace(0.0, reach_s, N_REACH), reach_s + np.linspace(0.0, drink_s, N_DRINK + 1)[1:]]
+    )
     header = ["t_s", "phase"] + [f"{n}_{a}" for n in NODE_NAMES for a in "xyz"]
     buf = io.StringIO()
     buf.write(f"# {source}\n")
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(header)
     for k in range(N_SAMPLES):
-        writer.writerow([f"{t[k]:.4f}", "reach" if k < N_REACH else "drink",
-                         *(f"{v:.6f}" for v in np.asarray(joints[k], float).reshape(-1))])
+        writer.writerow(
+            [
+                f"{t[k]:.4f}",
+                "reach" if k < N_REACH else "drink",
+                *(f"{v:.6f}" for v in np.asarray(joints[k], float).reshape(-1)),
+            ]
+        )
     atomic_write_text(path, buf.getvalue())
     return Path(path)

@@ -46,8 +46,9 @@ GRASP_FRAME = N_REACH - 1
 NODE_WEIGHTS = np.array([0.0, 0.5, 1.0, 1.0])
 """How much of the hand's landmark offset each node (shoulder, elbow, wrist, hand) takes in the
 warp: the shoulder stays, the elbow goes half way (it hinges between shoulder and wrist)."""
-FEATURE_NAMES = tuple(f"{what}_{axis}" for what in ("start", "grasp", "mouth")
-                      for axis in "xyz") + ("upperarm_m", "forearm_m", "hand_m")
+FEATURE_NAMES = tuple(
+    f"{what}_{axis}" for what in ("start", "grasp", "mouth") for axis in "xyz"
+) + ("upperarm_m", "forearm_m", "hand_m")
 VARIANTS = ("gcn-dct", "gcn-dct-noembed", "gcn-dct-nowarp", "ridge-dct")
 """Learned generators: the GCN on the warped mean with the landmark embedding; without the
 embedding (landmarks only through the warp); on the unwarped population mean (landmarks only
@@ -94,16 +95,21 @@ class Landmarks:
         """(N, 12) start, grasp, mouth (x, y, z each), the 3 lengths (:data:`FEATURE_NAMES`)."""
         return np.concatenate([self.start, self.grasp, self.mouth, self.lengths], axis=1)
 
-    def subset(self, index) -> "Landmarks":
-        return Landmarks(self.start[index], self.grasp[index], self.mouth[index],
-                         self.lengths[index])
+    def subset(self, index) -> Landmarks:
+        return Landmarks(
+            self.start[index], self.grasp[index], self.mouth[index], self.lengths[index]
+        )
 
     @classmethod
-    def from_dataset(cls, ds) -> "Landmarks":
+    def from_dataset(cls, ds) -> Landmarks:
         """The landmarks of every trial of a :class:`drinklib.prep.dataset.Dataset`."""
         joints = np.asarray(ds.joints, dtype=float)
-        return cls(start=joints[:, 0, HAND], grasp=np.asarray(ds.bottle, float),
-                   mouth=np.asarray(ds.mouth, float), lengths=segment_lengths(joints))
+        return cls(
+            start=joints[:, 0, HAND],
+            grasp=np.asarray(ds.bottle, float),
+            mouth=np.asarray(ds.mouth, float),
+            lengths=segment_lengths(joints),
+        )
 
 
 def segment_lengths(joints: np.ndarray) -> np.ndarray:
@@ -126,8 +132,9 @@ def _blend(n: int) -> np.ndarray:
     return minimum_jerk(np.linspace(0.0, 1.0, n))[0]
 
 
-def minimum_jerk_reach(start_pose: np.ndarray, grasp_pose: np.ndarray, n: int = N_REACH
-                       ) -> np.ndarray:
+def minimum_jerk_reach(
+    start_pose: np.ndarray, grasp_pose: np.ndarray, n: int = N_REACH
+) -> np.ndarray:
     """Every node from ``start_pose`` to ``grasp_pose`` along one minimum-jerk profile.
 
     Parameters
@@ -153,13 +160,14 @@ class WarpedMean:
 
     name = "warped mean"
 
-    def fit(self, joints: np.ndarray, landmarks: Landmarks | None = None) -> "WarpedMean":
+    def fit(self, joints: np.ndarray, landmarks: Landmarks | None = None) -> WarpedMean:
         """joints (N, 150, 4, 3) m. The mouth key frame is the median over the trials of
         :func:`drinklib.prep.segmentation.mouth_frame` (the one mouth-event rule)."""
         j = np.asarray(joints, dtype=float)
         self.mean = j.mean(axis=0)
-        m = int(np.clip(np.round(np.median(mouth_frame(j[:, :, HAND]))), GRASP_FRAME + 1,
-                        N_SAMPLES - 2))
+        m = int(
+            np.clip(np.round(np.median(mouth_frame(j[:, :, HAND]))), GRASP_FRAME + 1, N_SAMPLES - 2)
+        )
         self.key_frames = np.array([0, GRASP_FRAME, m, N_SAMPLES - 1])
         return self
 
@@ -173,7 +181,7 @@ class WarpedMean:
         out[:, 0] = d_start
         for a, b, da, db in zip(k[:-1], k[1:], keys[:-1], keys[1:]):
             s = _blend(b - a + 1)[None, :, None]
-            out[:, a:b + 1] = da[:, None] + s * (db - da)[:, None]
+            out[:, a : b + 1] = da[:, None] + s * (db - da)[:, None]
         return out
 
     def predict(self, lm: Landmarks) -> np.ndarray:
@@ -186,7 +194,7 @@ class PopulationMean:
 
     name = "population mean"
 
-    def fit(self, joints: np.ndarray, landmarks: Landmarks) -> "PopulationMean":
+    def fit(self, joints: np.ndarray, landmarks: Landmarks) -> PopulationMean:
         self.mean = np.asarray(joints, dtype=float).mean(axis=0)
         return self
 
@@ -200,7 +208,7 @@ class NearestLandmark:
 
     name = "nearest-landmark demo"
 
-    def fit(self, joints: np.ndarray, landmarks: Landmarks) -> "NearestLandmark":
+    def fit(self, joints: np.ndarray, landmarks: Landmarks) -> NearestLandmark:
         self.joints = np.asarray(joints, dtype=float)
         self.features = landmarks.features()
         return self
@@ -224,7 +232,7 @@ class ProxyPipeline:
     def __init__(self, run):
         self.run = run
 
-    def fit(self, joints: np.ndarray, landmarks: Landmarks) -> "ProxyPipeline":
+    def fit(self, joints: np.ndarray, landmarks: Landmarks) -> ProxyPipeline:
         j = np.asarray(joints, dtype=float)
         self.start_pose, self.grasp_pose = j[:, 0].mean(axis=0), j[:, GRASP_FRAME].mean(axis=0)
         return self
@@ -255,9 +263,14 @@ def fit_landmark_baselines(joints: np.ndarray, landmarks: Landmarks, reach_run=N
     -------
     dict name -> fitted baseline (``predict(Landmarks) -> (N, 150, 4, 3)``).
     """
-    out = {b.name: b for b in (PopulationMean().fit(joints, landmarks),
-                               NearestLandmark().fit(joints, landmarks),
-                               WarpedMean().fit(joints, landmarks))}
+    out = {
+        b.name: b
+        for b in (
+            PopulationMean().fit(joints, landmarks),
+            NearestLandmark().fit(joints, landmarks),
+            WarpedMean().fit(joints, landmarks),
+        )
+    }
     if reach_run is not None:
         out[ProxyPipeline.name] = ProxyPipeline(reach_run).fit(joints, landmarks)
     return out
@@ -272,7 +285,7 @@ class DurationModel:
     def __init__(self, alpha: float | None = 10.0):
         self.alpha = alpha
 
-    def fit(self, features: np.ndarray, durations_s: np.ndarray) -> "DurationModel":
+    def fit(self, features: np.ndarray, durations_s: np.ndarray) -> DurationModel:
         """features (N, 12); durations_s (N, 2) reach, drink, s."""
         y = np.log(np.asarray(durations_s, dtype=float))
         self.mu, self.sd = features.mean(axis=0), features.std(axis=0) + 1e-9
@@ -280,8 +293,9 @@ class DurationModel:
         self.coef = np.zeros((features.shape[1], y.shape[1]))
         if self.alpha is not None:
             x = (features - self.mu) / self.sd
-            self.coef = np.linalg.solve(x.T @ x + self.alpha * np.eye(x.shape[1]),
-                                        x.T @ (y - self.intercept))
+            self.coef = np.linalg.solve(
+                x.T @ x + self.alpha * np.eye(x.shape[1]), x.T @ (y - self.intercept)
+            )
         return self
 
     def predict(self, features: np.ndarray) -> np.ndarray:
@@ -317,35 +331,48 @@ class LandmarkGCN(nn.Module):
     at the chosen weight on every inner fold; docs/results.md).
     """
 
-    def __init__(self, variant: str, dct_k: int = 12, embed: int = 16,
-                 channels: tuple = (64, 32, 64), dropout: float = 0.1, bank_size: int = 0):
+    def __init__(
+        self,
+        variant: str,
+        dct_k: int = 12,
+        embed: int = 16,
+        channels: tuple = (64, 32, 64),
+        dropout: float = 0.1,
+        bank_size: int = 0,
+    ):
         super().__init__()
         if variant not in VARIANTS:
             raise ValueError(f"variant {variant!r}; expected one of {VARIANTS}")
         self.variant, self.dct_k = variant, int(dct_k)
         n_feat = len(FEATURE_NAMES)
         self.register_buffer("mean", torch.zeros(N_SAMPLES, N_NODES, 3))
-        self.register_buffer("key_frames", torch.tensor([0, GRASP_FRAME, N_REACH + N_DRINK // 2,
-                                                         N_SAMPLES - 1]))
+        self.register_buffer(
+            "key_frames", torch.tensor([0, GRASP_FRAME, N_REACH + N_DRINK // 2, N_SAMPLES - 1])
+        )
         self.register_buffer("feat_mu", torch.zeros(n_feat))
         self.register_buffer("feat_sd", torch.ones(n_feat))
         self.register_buffer("scale", torch.tensor(1.0))
-        self.register_buffer("basis", torch.as_tensor(dct_basis(N_SAMPLES, self.dct_k),
-                                                      dtype=torch.float32))
+        self.register_buffer(
+            "basis", torch.as_tensor(dct_basis(N_SAMPLES, self.dct_k), dtype=torch.float32)
+        )
         self.register_buffer("ridge", torch.zeros(n_feat + 1, self.dct_k * N_NODES * 3))
         self.register_buffer("node_weights", torch.as_tensor(NODE_WEIGHTS, dtype=torch.float32))
         self.register_buffer("bank_features", torch.zeros(int(bank_size), n_feat))
         self.register_buffer("bank_deviation", torch.zeros(int(bank_size), N_SAMPLES, N_NODES, 3))
         use_embed = variant in ("gcn-dct", "gcn-dct-nowarp")
-        self.embedding = (nn.Sequential(nn.Linear(n_feat, 64), nn.PReLU(), nn.Linear(64, embed))
-                          if use_embed else None)
+        self.embedding = (
+            nn.Sequential(nn.Linear(n_feat, 64), nn.PReLU(), nn.Linear(64, embed))
+            if use_embed
+            else None
+        )
         if variant == "ridge-dct":
             self.encoder = nn.ModuleList()
         else:
             ch = (3 + (embed if use_embed else 0), *channels, 3)
             self.encoder = nn.ModuleList(
                 EncoderLayer(ch[i], ch[i + 1], self.dct_k, N_NODES, dropout, norm="none")
-                for i in range(len(ch) - 1))
+                for i in range(len(ch) - 1)
+            )
 
     def set_statistics(self, warp: WarpedMean, features: np.ndarray, scale: float) -> None:
         """Copy the fitted warp, the feature standardisation and the metres-per-unit scale in."""
@@ -416,13 +443,14 @@ class LandmarkGCN(nn.Module):
         r = self.residual(base, feats)
         return base + torch.einsum("kt,bckv->btvc", self.basis, r) * self.scale
 
-    def fit_ridge(self, base: torch.Tensor, feats: torch.Tensor, true: torch.Tensor,
-                  alpha: float) -> None:
+    def fit_ridge(
+        self, base: torch.Tensor, feats: torch.Tensor, true: torch.Tensor, alpha: float
+    ) -> None:
         """Closed-form ridge (``ridge-dct``): features -> DCT coefficients of ``true - base``."""
         y = self.coefficients(true - base).reshape(len(base), -1).double()
         x = torch.cat([feats, torch.ones(len(feats), 1)], dim=1).double()
         reg = alpha * torch.eye(x.shape[1], dtype=torch.float64)
-        reg[-1, -1] = 0.0                          # the intercept is not shrunk
+        reg[-1, -1] = 0.0  # the intercept is not shrunk
         self.ridge.copy_(torch.linalg.solve(x.T @ x + reg, x.T @ y).float())
 
     def generate(self, lm: Landmarks, texture: float = 0.0) -> np.ndarray:

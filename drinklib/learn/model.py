@@ -171,7 +171,7 @@ class DrinkingModel(nn.Module):
             self.register_buffer("bank_reach", torch.zeros(config.template_trials, 3 * t_in * v))
             self.register_buffer("bank_drink", torch.zeros(config.template_trials, 3, t_out, v))
         if config.dct_coefficients:
-            basis = dct_matrix(config.total_frames)[:config.dct_coefficients]
+            basis = dct_matrix(config.total_frames)[: config.dct_coefficients]
             # Projection onto the lowest DCT frequencies: derived, so not saved with the weights.
             self.register_buffer("low_pass", basis.T @ basis, persistent=False)
 
@@ -208,8 +208,9 @@ class DrinkingModel(nn.Module):
             return arm_length(x)[:, None, None, None]
         return torch.ones(len(x), 1, 1, 1, dtype=x.dtype)
 
-    def template(self, x: torch.Tensor, exclude: torch.Tensor | None = None,
-                 texture: float = 0.0) -> torch.Tensor:
+    def template(
+        self, x: torch.Tensor, exclude: torch.Tensor | None = None, texture: float = 0.0
+    ) -> torch.Tensor:
         """The k-NN (or mean) template displacement for normalised reaches.
 
         Parameters
@@ -234,8 +235,13 @@ class DrinkingModel(nn.Module):
             out = out + texture * (self.bank_drink[rows[:, 0]] - out)
         return out * self._gain(x)
 
-    def compose(self, x: torch.Tensor, y: torch.Tensor, exclude: torch.Tensor | None = None,
-                texture: float = 0.0) -> torch.Tensor:
+    def compose(
+        self,
+        x: torch.Tensor,
+        y: torch.Tensor,
+        exclude: torch.Tensor | None = None,
+        texture: float = 0.0,
+    ) -> torch.Tensor:
         """Network output -> drink: low-pass ``y`` (DCT basis), add grasp pose and template.
 
         x : (B, 3, 30, V) normalised reach; y : (B, 3, 120, V) network output; ``exclude`` and
@@ -324,8 +330,10 @@ class DrinkingModel(nn.Module):
         -------
         list of {"spatial": (T, V, V), "temporal": (V, T, T)} detached tensors.
         """
-        return [{"spatial": layer.gcn.A.detach().clone(), "temporal": layer.gcn.B.detach().clone()}
-                for layer in self.net.encoder]
+        return [
+            {"spatial": layer.gcn.A.detach().clone(), "temporal": layer.gcn.B.detach().clone()}
+            for layer in self.net.encoder
+        ]
 
 
 class ARSTSGCN(DrinkingModel):
@@ -342,10 +350,15 @@ class ARSTSGCN(DrinkingModel):
     def operators(self) -> list[torch.Tensor]:
         return self.net.operators()
 
-    def forward(self, x: torch.Tensor, target: torch.Tensor | None = None,
-                teacher_forcing: float = 0.0, generator: torch.Generator | None = None,
-                ops: list[torch.Tensor] | None = None, exclude: torch.Tensor | None = None
-                ) -> torch.Tensor:
+    def forward(
+        self,
+        x: torch.Tensor,
+        target: torch.Tensor | None = None,
+        teacher_forcing: float = 0.0,
+        generator: torch.Generator | None = None,
+        ops: list[torch.Tensor] | None = None,
+        exclude: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """Roll out the drink in model space.
 
         Parameters
@@ -375,10 +388,10 @@ class ARSTSGCN(DrinkingModel):
             if cfg.residual_output:
                 y = y + window[:, :, -1:]
             outputs.append(y)
-            seq = torch.cat([window, y], dim=2)[:, :, -cfg.input_frames:]
+            seq = torch.cat([window, y], dim=2)[:, :, -cfg.input_frames :]
             if target is not None and teacher_forcing > 0.0 and step < cfg.rollout_steps - 1:
                 stop = (step + 1) * cfg.output_frames
-                true = torch.cat([x, target[:, :, :stop]], dim=2)[:, :, -cfg.input_frames:]
+                true = torch.cat([x, target[:, :, :stop]], dim=2)[:, :, -cfg.input_frames :]
                 use_true = torch.rand(x.shape[0], 1, 1, 1, generator=generator) < teacher_forcing
                 seq = torch.where(use_true.to(x.device), true, seq)
             window = seq
@@ -395,10 +408,16 @@ class OneShotSTSGCN(DrinkingModel):
     def operators(self) -> list[torch.Tensor]:
         return self.net.operators()
 
-    def forward(self, x: torch.Tensor, target: torch.Tensor | None = None,
-                teacher_forcing: float = 0.0, generator: torch.Generator | None = None,
-                ops: list[torch.Tensor] | None = None, exclude: torch.Tensor | None = None,
-                texture: float = 0.0) -> torch.Tensor:
+    def forward(
+        self,
+        x: torch.Tensor,
+        target: torch.Tensor | None = None,
+        teacher_forcing: float = 0.0,
+        generator: torch.Generator | None = None,
+        ops: list[torch.Tensor] | None = None,
+        exclude: torch.Tensor | None = None,
+        texture: float = 0.0,
+    ) -> torch.Tensor:
         """x: (B, 3, 30, V) normalised -> (B, 3, 120, V); ``target`` etc. are ignored (no rollout).
 
         ``exclude``: (B,) template-bank rows of the trials themselves (training only);
@@ -412,13 +431,20 @@ class SiMLPe(DrinkingModel):
 
     def __init__(self, config: ModelConfig):
         super().__init__(config)
-        self.mlp = SiMLPeNet(config.input_frames, config.total_frames, config.n_nodes,
-                             config.mlp_blocks)
+        self.mlp = SiMLPeNet(
+            config.input_frames, config.total_frames, config.n_nodes, config.mlp_blocks
+        )
 
-    def forward(self, x: torch.Tensor, target: torch.Tensor | None = None,
-                teacher_forcing: float = 0.0, generator: torch.Generator | None = None,
-                ops: list[torch.Tensor] | None = None, exclude: torch.Tensor | None = None,
-                texture: float = 0.0) -> torch.Tensor:
+    def forward(
+        self,
+        x: torch.Tensor,
+        target: torch.Tensor | None = None,
+        teacher_forcing: float = 0.0,
+        generator: torch.Generator | None = None,
+        ops: list[torch.Tensor] | None = None,
+        exclude: torch.Tensor | None = None,
+        texture: float = 0.0,
+    ) -> torch.Tensor:
         """x: (B, 3, 30, V) normalised -> (B, 3, 120, V); ``target`` etc. are ignored;
         ``exclude`` and ``texture`` as in :meth:`DrinkingModel.template`."""
         return self.compose(x, self.mlp(x), exclude, texture)
@@ -429,14 +455,15 @@ def arm_length(x: torch.Tensor) -> torch.Tensor:
 
     x : (B, 3, T, V) -> (B,). The torch twin of :func:`drinklib.learn.baselines.arm_length`.
     """
-    seg = torch.linalg.vector_norm(torch.diff(x, dim=3), dim=1)        # (B, T, V - 1)
-    return seg.quantile(0.5, dim=1).sum(dim=1)        # numpy's median (mean of the middle two)
+    seg = torch.linalg.vector_norm(torch.diff(x, dim=3), dim=1)  # (B, T, V - 1)
+    return seg.quantile(0.5, dim=1).sum(dim=1)  # numpy's median (mean of the middle two)
 
 
 def build_model(config: ModelConfig) -> DrinkingModel:
     """The model ``config.name`` names, freshly initialised (uses torch's global RNG)."""
-    return {"ar-stsgcn": ARSTSGCN, "stsgcn-oneshot": OneShotSTSGCN,
-            "simlpe": SiMLPe}[config.name](config)
+    return {"ar-stsgcn": ARSTSGCN, "stsgcn-oneshot": OneShotSTSGCN, "simlpe": SiMLPe}[config.name](
+        config
+    )
 
 
 def count_parameters(model: nn.Module) -> int:
@@ -458,8 +485,9 @@ def mpjpe(pred: torch.Tensor, true: torch.Tensor, dim: int = -1) -> torch.Tensor
     return torch.linalg.vector_norm(pred - true, dim=dim).mean()
 
 
-def difference_error(pred: torch.Tensor, true: torch.Tensor, context: torch.Tensor, order: int
-                     ) -> torch.Tensor:
+def difference_error(
+    pred: torch.Tensor, true: torch.Tensor, context: torch.Tensor, order: int
+) -> torch.Tensor:
     """Mean Euclidean error of the ``order``-th time difference, the join to the input included.
 
     ``order=1`` is the velocity-matching term common in human-motion forecasting: mean over trials,
@@ -491,7 +519,21 @@ def difference_error(pred: torch.Tensor, true: torch.Tensor, context: torch.Tens
     return torch.linalg.vector_norm(dp - dt, dim=1).mean()
 
 
-__all__ = ["MODEL_NAMES", "TEMPLATES", "ModelConfig", "SpaceTimeGraphConv", "EncoderLayer",
-           "DecoderLayer", "STSGCN", "DrinkingModel", "ARSTSGCN", "OneShotSTSGCN", "SiMLPe",
-           "arm_length", "build_model",
-           "count_parameters", "mpjpe", "difference_error"]
+__all__ = [
+    "MODEL_NAMES",
+    "TEMPLATES",
+    "ModelConfig",
+    "SpaceTimeGraphConv",
+    "EncoderLayer",
+    "DecoderLayer",
+    "STSGCN",
+    "DrinkingModel",
+    "ARSTSGCN",
+    "OneShotSTSGCN",
+    "SiMLPe",
+    "arm_length",
+    "build_model",
+    "count_parameters",
+    "mpjpe",
+    "difference_error",
+]

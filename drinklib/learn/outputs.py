@@ -33,9 +33,12 @@ def check_segment_lengths(joints: np.ndarray, trial_ids, where) -> None:
     bad = ~((lengths >= lo) & (lengths <= hi))
     if bad.any():
         i, j = np.argwhere(bad)[0]
-        raise DataError(where, f"trial {trial_ids[i]}: {SEGMENTS[j]} length {lengths[i, j]:.4g} m",
-                        column="joints", expected=f"segment lengths of {lo:g}-{hi:g} m (joints "
-                        "in metres)")
+        raise DataError(
+            where,
+            f"trial {trial_ids[i]}: {SEGMENTS[j]} length {lengths[i, j]:.4g} m",
+            column="joints",
+            expected=f"segment lengths of {lo:g}-{hi:g} m (joints in metres)",
+        )
 
 
 def check_finite(arrays: dict, trial_ids, where) -> None:
@@ -46,9 +49,12 @@ def check_finite(arrays: dict, trial_ids, where) -> None:
         if a.dtype.kind != "f" or np.isfinite(a).all():
             continue
         i = int(np.argwhere(~np.isfinite(a.reshape(len(a), -1)))[0, 0])
-        raise DataError(where, f"the generated {name} of trial {trial_ids[i]} hold non-finite "
-                        "values (NaN or inf); nothing written",
-                        expected="a run whose weights and buffers give finite motion")
+        raise DataError(
+            where,
+            f"the generated {name} of trial {trial_ids[i]} hold non-finite "
+            "values (NaN or inf); nothing written",
+            expected="a run whose weights and buffers give finite motion",
+        )
 
 
 def check_durations(durations_s: np.ndarray, trial_ids, where) -> None:
@@ -57,9 +63,12 @@ def check_durations(durations_s: np.ndarray, trial_ids, where) -> None:
     bad = ~(np.isfinite(d) & (d > 0))
     if bad.any():
         i, j = np.argwhere(bad)[0]
-        raise DataError(where, f"the generated {('reach', 'drink')[j]} duration of trial "
-                        f"{trial_ids[i]} is {d[i, j]:g} s; nothing written",
-                        expected="finite durations > 0 s (the run's duration model)")
+        raise DataError(
+            where,
+            f"the generated {('reach', 'drink')[j]} duration of trial "
+            f"{trial_ids[i]} is {d[i, j]:g} s; nothing written",
+            expected="finite durations > 0 s (the run's duration model)",
+        )
 
 
 REACH_SLACK = 0.1
@@ -74,10 +83,13 @@ def check_reach(targets: dict, shoulder: np.ndarray, lengths, where) -> None:
     for name, point in targets.items():
         dist = float(np.linalg.norm(np.asarray(point, float) - shoulder))
         if not dist <= reach:
-            raise DataError(where, f"{name} {np.round(point, 4).tolist()} m is {dist:.3f} m from "
-                            f"the shoulder, out of the arm's reach; nothing written",
-                            expected=f"a target at most {reach:.3f} m (upper arm + forearm + "
-                            f"hand + {REACH_SLACK:.0%}) from the shoulder")
+            raise DataError(
+                where,
+                f"{name} {np.round(point, 4).tolist()} m is {dist:.3f} m from "
+                f"the shoulder, out of the arm's reach; nothing written",
+                expected=f"a target at most {reach:.3f} m (upper arm + forearm + "
+                f"hand + {REACH_SLACK:.0%}) from the shoulder",
+            )
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -117,10 +129,13 @@ def fit_lengths(joints: np.ndarray, lengths, where) -> np.ndarray:
     slack = REACH_SLACK * (upper + fore + hand)
     if (miss > slack).any():
         k = int(np.argmax(miss > slack))
-        raise DataError(where, f"frame {k}: the wrist would be {dist[k]:.3f} m from the shoulder "
-                        f"(hand {np.linalg.norm(h[k] - s[k]):.3f} m), out of the reach of an arm "
-                        f"of {upper:.3f}, {fore:.3f}, {hand:.3f} m; nothing written",
-                        expected=f"a wrist {near:.3f}-{far:.3f} m from the shoulder")
+        raise DataError(
+            where,
+            f"frame {k}: the wrist would be {dist[k]:.3f} m from the shoulder "
+            f"(hand {np.linalg.norm(h[k] - s[k]):.3f} m), out of the reach of an arm "
+            f"of {upper:.3f}, {fore:.3f}, {hand:.3f} m; nothing written",
+            expected=f"a wrist {near:.3f}-{far:.3f} m from the shoulder",
+        )
     # Within the slack (the hand node is not on the arm's axis), the wrist and hand move along
     # the shoulder-wrist line to the nearest reachable distance.
     v = w - s
@@ -129,10 +144,10 @@ def fit_lengths(joints: np.ndarray, lengths, where) -> np.ndarray:
     v = w - s
     dist = np.linalg.norm(v, axis=-1)
     n = _unit(v)
-    along = (upper ** 2 - fore ** 2 + dist ** 2) / (2 * np.maximum(dist, 1e-9))
-    radius = np.sqrt(np.maximum(upper ** 2 - along ** 2, 0.0))
+    along = (upper**2 - fore**2 + dist**2) / (2 * np.maximum(dist, 1e-9))
+    radius = np.sqrt(np.maximum(upper**2 - along**2, 0.0))
     off = (e - s) - np.sum((e - s) * n, axis=-1, keepdims=True) * n
-    fallback = np.cross(n, [0.0, 0.0, 1.0])   # elbow on the generated line: any perpendicular
+    fallback = np.cross(n, [0.0, 0.0, 1.0])  # elbow on the generated line: any perpendicular
     off = np.where(np.linalg.norm(off, axis=-1, keepdims=True) > 1e-9, off, fallback)
     elbow = s + along[:, None] * n + radius[:, None] * _unit(off)
     return np.stack([s, elbow, w, h], axis=1)

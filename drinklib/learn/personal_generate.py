@@ -11,20 +11,27 @@ A demonstration with the same trial id as the generated trial is never used for 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
-
-from pathlib import Path
 
 from drinklib.conventions import N_NODES, N_SAMPLES
 from drinklib.errors import DataError
 from drinklib.learn.landmark_train import CONDITION as LANDMARKS
 from drinklib.learn.landmark_train import load_landmark_run
 from drinklib.learn.landmarks import Landmarks
-from drinklib.learn.personalise import (LandmarkPerson, PersonalPrior, fit_landmark_prior,
-                                        fit_reach_prior, landmark_person,
-                                        personalise_landmarks, personalise_reach,
-                                        styled_landmarks, styled_reach, write_prior)
+from drinklib.learn.personalise import (
+    LandmarkPerson,
+    PersonalPrior,
+    fit_landmark_prior,
+    fit_reach_prior,
+    landmark_person,
+    personalise_landmarks,
+    personalise_reach,
+    styled_landmarks,
+    styled_reach,
+    write_prior,
+)
 from drinklib.learn.run import load_run
 from drinklib.learn.rundir import run_condition
 from drinklib.prep.dataset import Dataset, load_dataset
@@ -63,8 +70,13 @@ def match_demos(ds: Dataset, demos: Dataset | None) -> DemoMatch:
         other = d_ids != trial_id
         same_arm = np.flatnonzero(other & (d_part == p) & (d_hand == h))
         same_person = np.flatnonzero(other & (d_part == p))
-        pick = (same_arm, ARM) if len(same_arm) else (same_person, PARTICIPANT) \
-            if len(same_person) else (np.zeros(0, int), NONE)
+        pick = (
+            (same_arm, ARM)
+            if len(same_arm)
+            else (same_person, PARTICIPANT)
+            if len(same_person)
+            else (np.zeros(0, int), NONE)
+        )
         chosen.append(pick[0])
         level.append(pick[1])
     return DemoMatch(chosen, np.array(level))
@@ -83,8 +95,14 @@ def _styled(match: DemoMatch, style_seed) -> np.ndarray:
     return (match.counts > 0) | (style_seed is not None)
 
 
-def personal_reach_drinks(run, prior: PersonalPrior, reach: np.ndarray, demos: Dataset | None,
-                          match: DemoMatch, style_seed: int | None = None) -> np.ndarray:
+def personal_reach_drinks(
+    run,
+    prior: PersonalPrior,
+    reach: np.ndarray,
+    demos: Dataset | None,
+    match: DemoMatch,
+    style_seed: int | None = None,
+) -> np.ndarray:
     """(N, 120, 4, 3) m, body frame: each trial's drink from its reach, in its demos' style.
 
     ``run`` is a reach :class:`~drinklib.learn.run.TrainedRun`; trials without demos get the
@@ -102,8 +120,9 @@ def personal_reach_drinks(run, prior: PersonalPrior, reach: np.ndarray, demos: D
         out[styled] = base
     for key, idx in _groups(match).items():
         if key:
-            out[idx] = personalise_reach(prior, out[idx], reach[idx],
-                                         np.asarray(demos.joints[list(key)], float))
+            out[idx] = personalise_reach(
+                prior, out[idx], reach[idx], np.asarray(demos.joints[list(key)], float)
+            )
         elif style_seed is not None:
             out[idx] = styled_reach(prior, out[idx], reach[idx], style_seed)
     return out
@@ -112,14 +131,22 @@ def personal_reach_drinks(run, prior: PersonalPrior, reach: np.ndarray, demos: D
 def demo_person(run, demos: Dataset, index) -> LandmarkPerson:
     """:func:`~drinklib.learn.personalise.landmark_person` of demos ``index`` for ``run``."""
     d_lm = Landmarks.from_dataset(demos.subset(index))
-    return landmark_person(np.asarray(demos.joints[index], float),
-                           np.asarray(demos.phase_durations_s[index, :2], float),
-                           run.durations.predict(d_lm.features()))
+    return landmark_person(
+        np.asarray(demos.joints[index], float),
+        np.asarray(demos.phase_durations_s[index, :2], float),
+        run.durations.predict(d_lm.features()),
+    )
 
 
-def personal_landmark_motions(run, prior: PersonalPrior, lm: Landmarks, demos: Dataset | None,
-                              match: DemoMatch, style_seed: int | None = None,
-                              people: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+def personal_landmark_motions(
+    run,
+    prior: PersonalPrior,
+    lm: Landmarks,
+    demos: Dataset | None,
+    match: DemoMatch,
+    style_seed: int | None = None,
+    people: dict | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Whole motions (N, 150, 4, 3) m and durations (N, 2) s of a landmark run, in each trial's
     demos' style and pace (``run``: a :class:`~drinklib.learn.landmark_train.LandmarkRun`);
     the styled ones start from the run's motion without texture. ``people``: demo index tuple
@@ -128,16 +155,21 @@ def personal_landmark_motions(run, prior: PersonalPrior, lm: Landmarks, demos: D
     people = people or {}
     styled = _styled(match, style_seed)
     texture = np.where(styled, 0.0, run.record.landmark_config.texture)
-    joints, durations = (np.asarray(a, float) for a in run.generate(lm, texture=None)) \
-        if not np.any(styled) else _generate_mixed(run, lm, styled, texture)
+    joints, durations = (
+        (np.asarray(a, float) for a in run.generate(lm, texture=None))
+        if not np.any(styled)
+        else _generate_mixed(run, lm, styled, texture)
+    )
     for key, idx in _groups(match).items():
         if key:
             person = people.get(key) or demo_person(run, demos, list(key))
             joints[idx], durations[idx] = personalise_landmarks(
-                prior, joints[idx], durations[idx], lm.subset(idx), person)
+                prior, joints[idx], durations[idx], lm.subset(idx), person
+            )
         elif style_seed is not None:
             joints[idx], durations[idx] = styled_landmarks(
-                prior, joints[idx], durations[idx], lm.subset(idx), style_seed, run.durations)
+                prior, joints[idx], durations[idx], lm.subset(idx), style_seed, run.durations
+            )
     return joints, durations
 
 
@@ -158,14 +190,23 @@ def person_demos(path) -> Dataset:
     demos = load_dataset(path)
     people = sorted(set(demos.participant.astype(str).tolist()))
     if len(people) != 1:
-        raise DataError(path, f"{len(people)} participants ({', '.join(people[:5])})",
-                        key="participant", expected="one person's demonstrations")
+        raise DataError(
+            path,
+            f"{len(people)} participants ({', '.join(people[:5])})",
+            key="participant",
+            expected="one person's demonstrations",
+        )
     return demos
 
 
-def personal_motion(run, prior: PersonalPrior, lm: Landmarks, demos: Dataset | None,
-                    style_seed: int | None = None, people: dict | None = None
-                    ) -> tuple[np.ndarray, np.ndarray]:
+def personal_motion(
+    run,
+    prior: PersonalPrior,
+    lm: Landmarks,
+    demos: Dataset | None,
+    style_seed: int | None = None,
+    people: dict | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Motions (B, 150, 4, 3) m and durations (B, 2) s of a landmarks run for landmarks ``lm``,
     all in the style of every trial of ``demos`` (one person), or of one sampled style."""
     n = len(lm)
@@ -189,7 +230,7 @@ class Style:
     seed: int | None = None
 
     @classmethod
-    def load(cls, run_dir, demos_path=None, seed: int | None = None) -> "Style":
+    def load(cls, run_dir, demos_path=None, seed: int | None = None) -> Style:
         """The run's prior with one person's demos (:func:`person_demos`) and / or a seed."""
         from drinklib.learn.personalise import load_prior
 
@@ -202,8 +243,9 @@ class Style:
         if self.demos is None:
             return None
         own = Landmarks.from_dataset(self.demos)
-        return Landmarks(*(np.median(getattr(own, k), axis=0)
-                           for k in ("start", "grasp", "mouth", "lengths")))
+        return Landmarks(
+            *(np.median(getattr(own, k), axis=0) for k in ("start", "grasp", "mouth", "lengths"))
+        )
 
     def generate(self, run, lm: Landmarks) -> tuple[np.ndarray, np.ndarray]:
         """(B, 150, 4, 3) m and (B, 2) s for landmarks ``lm`` (:func:`personal_motion`); what
@@ -237,20 +279,39 @@ def fit_run_prior(run_dir, data_path) -> Path:
     ds = load_dataset(data_path)
     rec = run.record
     if ds.data_hash != rec.data_hash:
-        raise DataError(data_path, f"data hash {ds.data_hash[:12]}",
-                        expected=f"the run's training dataset {rec.data_path} "
-                                 f"(hash {rec.data_hash[:12]})")
+        raise DataError(
+            data_path,
+            f"data hash {ds.data_hash[:12]}",
+            expected=f"the run's training dataset {rec.data_path} (hash {rec.data_hash[:12]})",
+        )
     idx = np.sort(np.array(rec.training.index + rec.validation.index, dtype=int))
     joints = np.asarray(ds.joints[idx], float)
     part, hand = ds.participant[idx], ds.hand[idx]
     if run_condition(run_dir) == LANDMARKS:
-        prior = fit_landmark_prior(joints, Landmarks.from_dataset(ds.subset(idx)),
-                                   ds.phase_durations_s[idx, :2], part, hand,
-                                   rec.landmark_config.duration_alpha)
+        prior = fit_landmark_prior(
+            joints,
+            Landmarks.from_dataset(ds.subset(idx)),
+            ds.phase_durations_s[idx, :2],
+            part,
+            hand,
+            rec.landmark_config.duration_alpha,
+        )
     else:
         prior = fit_reach_prior(joints, part, hand)
     return write_prior(run_dir, prior)
 
 
-__all__ = ["Style", "fit_run_prior", "load_any_run", "person_demos", "personal_motion", "ARM", "DemoMatch", "NONE", "PARTICIPANT", "match_demos",
-           "personal_landmark_motions", "personal_reach_drinks"]
+__all__ = [
+    "Style",
+    "fit_run_prior",
+    "load_any_run",
+    "person_demos",
+    "personal_motion",
+    "ARM",
+    "DemoMatch",
+    "NONE",
+    "PARTICIPANT",
+    "match_demos",
+    "personal_landmark_motions",
+    "personal_reach_drinks",
+]

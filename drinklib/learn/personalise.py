@@ -43,11 +43,11 @@ from pathlib import Path
 
 import numpy as np
 
-from drinklib.conventions import GRASP_FRAME, N_DRINK, N_REACH, N_SAMPLES
+from drinklib.conventions import N_DRINK, N_REACH, N_SAMPLES
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_npz
 from drinklib.learn.baselines import KNNTemplate, grasp_displacements
-from drinklib.learn.landmarks import HAND, NODE_WEIGHTS, DurationModel, Landmarks, WarpedMean
+from drinklib.learn.landmarks import DurationModel, Landmarks, WarpedMean
 
 PRIOR_FILE = "personal_prior.npz"
 """The personalisation prior inside a run directory (:func:`write_prior`)."""
@@ -65,8 +65,9 @@ MAX_SHOTS = 3
 
 def arm_keys(participant, hand) -> np.ndarray:
     """(N,) str ``participant/hand``: the unit a style belongs to."""
-    return np.char.add(np.char.add(np.asarray(participant).astype(str), "/"),
-                       np.asarray(hand).astype(str))
+    return np.char.add(
+        np.char.add(np.asarray(participant).astype(str), "/"), np.asarray(hand).astype(str)
+    )
 
 
 def reach_features(reach: np.ndarray, kind: str) -> np.ndarray:
@@ -82,13 +83,15 @@ def reach_features(reach: np.ndarray, kind: str) -> np.ndarray:
 
 def within_arm_pairs(arms: np.ndarray) -> np.ndarray:
     """(P, 2) index pairs (i, j), i != j, of trials of the same arm."""
-    pairs = [p for a in np.unique(arms)
-             for p in itertools.permutations(np.flatnonzero(arms == a), 2)]
+    pairs = [
+        p for a in np.unique(arms) for p in itertools.permutations(np.flatnonzero(arms == a), 2)
+    ]
     return np.array(pairs, dtype=int).reshape(-1, 2)
 
 
-def fit_transfer(dx: np.ndarray, dy: np.ndarray, components: int, ridge: float
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def fit_transfer(
+    dx: np.ndarray, dy: np.ndarray, components: int, ridge: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Ridge map from feature differences (P, F) to target differences (P, D).
 
     Returns ``basis`` (F, c) (principal directions of ``dx``) and ``weights`` (c, D); the map
@@ -106,8 +109,11 @@ def _transfer_maps(dx: np.ndarray, dy: np.ndarray, settings) -> list:
         c = min(components, rank)
         basis = vt[:c].T
         z = dx @ basis
-        weights = (np.linalg.solve(z.T @ z + ridge * len(z) * np.eye(c), z.T @ dy) if c
-                   else np.zeros((0, dy.shape[1])))
+        weights = (
+            np.linalg.solve(z.T @ z + ridge * len(z) * np.eye(c), z.T @ dy)
+            if c
+            else np.zeros((0, dy.shape[1]))
+        )
         out.append((basis, weights))
     return out
 
@@ -176,7 +182,7 @@ class PersonalPrior:
         return {f.name: np.asarray(getattr(self, f.name)) for f in fields(self)}
 
     @classmethod
-    def from_arrays(cls, arrays, path) -> "PersonalPrior":
+    def from_arrays(cls, arrays, path) -> PersonalPrior:
         missing = [f.name for f in fields(cls) if f.name not in arrays]
         if missing:
             raise DataError(path, f"missing {missing}", expected="a drinklib personal prior")
@@ -208,8 +214,11 @@ def _select_transfer(joints, arms, groups) -> tuple[tuple, np.ndarray]:
         count += len(tp)
         for f, kind in enumerate(FEATURE_KINDS):
             feats = reach_features(joints[:, :N_REACH], kind)
-            maps = _transfer_maps(feats[pairs[:, 0]] - feats[pairs[:, 1]],
-                                  disp[pairs[:, 0]] - disp[pairs[:, 1]], settings)
+            maps = _transfer_maps(
+                feats[pairs[:, 0]] - feats[pairs[:, 1]],
+                disp[pairs[:, 0]] - disp[pairs[:, 1]],
+                settings,
+            )
             dx = feats[tp[:, 0]] - feats[tp[:, 1]]
             for s, (basis, w) in enumerate(maps):
                 pred = (disp[tp[:, 1]] + dx @ basis @ w).reshape(truth.shape)
@@ -222,8 +231,12 @@ def _select_transfer(joints, arms, groups) -> tuple[tuple, np.ndarray]:
 
 def _best_shrink(errors: dict) -> np.ndarray:
     """(MAX_SHOTS,) the grid value with the lowest summed error per K (errors[K]: (grid,))."""
-    return np.array([SHRINK_GRID[int(np.argmin(errors[k]))] if np.any(errors[k]) else 1.0
-                     for k in range(1, MAX_SHOTS + 1)])
+    return np.array(
+        [
+            SHRINK_GRID[int(np.argmin(errors[k]))] if np.any(errors[k]) else 1.0
+            for k in range(1, MAX_SHOTS + 1)
+        ]
+    )
 
 
 def _shrink_errors(base, personal, truth) -> np.ndarray:
@@ -246,8 +259,11 @@ def fit_reach_prior(joints: np.ndarray, participant, hand) -> PersonalPrior:
     joints = np.asarray(joints, dtype=float)
     groups, arms = np.asarray(participant).astype(str), arm_keys(participant, hand)
     if len(np.unique(groups)) < 2:
-        raise DataError("training trials", f"{len(np.unique(groups))} participant(s)",
-                        expected="at least 2 participants to fit the personalisation prior")
+        raise DataError(
+            "training trials",
+            f"{len(np.unique(groups))} participant(s)",
+            expected="at least 2 participants to fit the personalisation prior",
+        )
     (kind, comps, ridge), scores = _select_transfer(joints, arms, groups)
     disp = grasp_displacements(joints)
     feats = reach_features(joints[:, :N_REACH], kind)
@@ -255,20 +271,35 @@ def fit_reach_prior(joints: np.ndarray, participant, hand) -> PersonalPrior:
     for q in np.unique(groups):
         train, test = np.flatnonzero(groups != q), np.flatnonzero(groups == q)
         template = KNNTemplate(k=3).fit(joints[train])
-        base = grasp_displacements(np.concatenate(
-            [joints[test, :N_REACH], template.predict(joints[test, :N_REACH])], axis=1))
+        base = grasp_displacements(
+            np.concatenate(
+                [joints[test, :N_REACH], template.predict(joints[test, :N_REACH])], axis=1
+            )
+        )
         pairs = train[within_arm_pairs(arms[train])]
-        basis, w = fit_transfer(feats[pairs[:, 0]] - feats[pairs[:, 1]],
-                                (disp[pairs[:, 0]] - disp[pairs[:, 1]]).reshape(len(pairs), -1),
-                                comps, ridge)
+        basis, w = fit_transfer(
+            feats[pairs[:, 0]] - feats[pairs[:, 1]],
+            (disp[pairs[:, 0]] - disp[pairs[:, 1]]).reshape(len(pairs), -1),
+            comps,
+            ridge,
+        )
         for a in np.unique(arms[test]):
             local = np.flatnonzero(arms[test] == a)
             _accumulate_reach(errors, local, test, disp, feats, base, basis @ w)
     basis, w = fit_transfer(*_all_pairs(feats, disp.reshape(len(disp), -1), arms), comps, ridge)
     f32 = np.float32
-    return PersonalPrior("reach", kind, basis, w, _best_shrink(errors), np.ones(MAX_SHOTS),
-                         scores, disp.reshape(len(disp), -1).astype(f32), feats.astype(f32),
-                         np.zeros((len(disp), 2), f32))
+    return PersonalPrior(
+        "reach",
+        kind,
+        basis,
+        w,
+        _best_shrink(errors),
+        np.ones(MAX_SHOTS),
+        scores,
+        disp.reshape(len(disp), -1).astype(f32),
+        feats.astype(f32),
+        np.zeros((len(disp), 2), f32),
+    )
 
 
 def _all_pairs(feats, targets, arms):
@@ -292,13 +323,19 @@ def _accumulate_reach(errors, local, test, disp, feats, base, transfer) -> None:
     for k, d, r, _, rest_at in _inner_draws(local, test):
         dx = feats[r][:, None] - feats[d][None]
         moved = disp[d][None] + (dx.reshape(-1, dx.shape[-1]) @ transfer).reshape(
-            len(r), len(d), *disp.shape[1:])
+            len(r), len(d), *disp.shape[1:]
+        )
         errors[k] += _shrink_errors(base[rest_at], moved.mean(axis=1), disp[r])
 
 
-def fit_landmark_prior(joints: np.ndarray, landmarks: Landmarks, durations_s: np.ndarray,
-                       participant, hand, duration_alpha: float | None = 10.0
-                       ) -> PersonalPrior:
+def fit_landmark_prior(
+    joints: np.ndarray,
+    landmarks: Landmarks,
+    durations_s: np.ndarray,
+    participant,
+    hand,
+    duration_alpha: float | None = 10.0,
+) -> PersonalPrior:
     """Fit the landmark-run prior on training trials (module docstring).
 
     Parameters
@@ -312,24 +349,37 @@ def fit_landmark_prior(joints: np.ndarray, landmarks: Landmarks, durations_s: np
     joints, durations_s = np.asarray(joints, float), np.asarray(durations_s, float)
     groups, arms = np.asarray(participant).astype(str), arm_keys(participant, hand)
     if len(np.unique(groups)) < 2:
-        raise DataError("training trials", f"{len(np.unique(groups))} participant(s)",
-                        expected="at least 2 participants to fit the personalisation prior")
+        raise DataError(
+            "training trials",
+            f"{len(np.unique(groups))} participant(s)",
+            expected="at least 2 participants to fit the personalisation prior",
+        )
     errors = {k: np.zeros(len(SHRINK_GRID)) for k in range(1, MAX_SHOTS + 1)}
     derrors = {k: np.zeros(len(SHRINK_GRID)) for k in range(1, MAX_SHOTS + 1)}
     for q in np.unique(groups):
         train, test = np.flatnonzero(groups != q), np.flatnonzero(groups == q)
         base = WarpedMean().fit(joints[train]).predict(landmarks.subset(test))
-        base_dur = _inner_log_durations(landmarks.features(), durations_s, train, test,
-                                        duration_alpha)
+        base_dur = _inner_log_durations(
+            landmarks.features(), durations_s, train, test, duration_alpha
+        )
         for a in np.unique(arms[test]):
             local = np.flatnonzero(arms[test] == a)
-            _accumulate_landmarks(errors, derrors, local, test, joints, landmarks,
-                                  np.log(durations_s), base, base_dur)
+            _accumulate_landmarks(
+                errors, derrors, local, test, joints, landmarks, np.log(durations_s), base, base_dur
+            )
     f32 = np.float32
-    return PersonalPrior("landmarks", "", np.zeros((0, 0)), np.zeros((0, 0)),
-                         _best_shrink(errors), _best_shrink(derrors), np.zeros(0),
-                         joints.reshape(len(joints), -1).astype(f32),
-                         landmarks.features().astype(f32), durations_s.astype(f32))
+    return PersonalPrior(
+        "landmarks",
+        "",
+        np.zeros((0, 0)),
+        np.zeros((0, 0)),
+        _best_shrink(errors),
+        _best_shrink(derrors),
+        np.zeros(0),
+        joints.reshape(len(joints), -1).astype(f32),
+        landmarks.features().astype(f32),
+        durations_s.astype(f32),
+    )
 
 
 def _inner_log_durations(features, durations_s, train, test, alpha) -> np.ndarray:
@@ -337,27 +387,34 @@ def _inner_log_durations(features, durations_s, train, test, alpha) -> np.ndarra
     training median where the ridge model extrapolates outside 0.05-60 s (a feature that is
     constant over the inner training trials, as on a small synthetic protocol)."""
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        out = np.log(DurationModel(alpha).fit(features[train], durations_s[train])
-                     .predict(features[test]))
+        out = np.log(
+            DurationModel(alpha).fit(features[train], durations_s[train]).predict(features[test])
+        )
     if not np.all(np.isfinite(out) & (out > np.log(0.05)) & (out < np.log(60.0))):
-        out = np.log(DurationModel(None).fit(features[train], durations_s[train])
-                     .predict(features[test]))
+        out = np.log(
+            DurationModel(None).fit(features[train], durations_s[train]).predict(features[test])
+        )
     return out
 
 
-def _accumulate_landmarks(errors, derrors, local, test, joints, landmarks, log_dur, base,
-                          base_dur) -> None:
+def _accumulate_landmarks(
+    errors, derrors, local, test, joints, landmarks, log_dur, base, base_dur
+) -> None:
     for k, d, r, demos_at, rest_at in _inner_draws(local, test):
         warped = WarpedMean().fit(joints[d]).predict(landmarks.subset(r))
         errors[k] += _shrink_errors(base[rest_at], warped, joints[r])
         resid = (log_dur[d] - base_dur[demos_at]).mean(axis=0)
-        derrors[k] += np.array([np.abs(np.expm1(base_dur[rest_at] + s * resid
-                                                - log_dur[r])).mean() * 1000.0
-                                for s in SHRINK_GRID])
+        derrors[k] += np.array(
+            [
+                np.abs(np.expm1(base_dur[rest_at] + s * resid - log_dur[r])).mean() * 1000.0
+                for s in SHRINK_GRID
+            ]
+        )
 
 
-def personalise_reach(prior: PersonalPrior, base_drink: np.ndarray, reach: np.ndarray,
-                      demos: np.ndarray) -> np.ndarray:
+def personalise_reach(
+    prior: PersonalPrior, base_drink: np.ndarray, reach: np.ndarray, demos: np.ndarray
+) -> np.ndarray:
     """Drinks in the style of K demonstrations of one arm (reach runs).
 
     Parameters
@@ -396,17 +453,22 @@ class LandmarkPerson:
     shots: int
 
 
-def landmark_person(demos: np.ndarray, demo_durations: np.ndarray,
-                    demo_base_durations: np.ndarray) -> LandmarkPerson:
+def landmark_person(
+    demos: np.ndarray, demo_durations: np.ndarray, demo_base_durations: np.ndarray
+) -> LandmarkPerson:
     """demos (K, 150, 4, 3) m; demo_durations, demo_base_durations (K, 2) s (the latter: the
     run's duration model at the demos' landmarks)."""
     resid = (np.log(demo_durations) - np.log(demo_base_durations)).mean(axis=0)
     return LandmarkPerson(WarpedMean().fit(demos), resid, len(demos))
 
 
-def personalise_landmarks(prior: PersonalPrior, base_joints: np.ndarray,
-                          base_durations: np.ndarray, landmarks: Landmarks,
-                          person: LandmarkPerson) -> tuple[np.ndarray, np.ndarray]:
+def personalise_landmarks(
+    prior: PersonalPrior,
+    base_joints: np.ndarray,
+    base_durations: np.ndarray,
+    landmarks: Landmarks,
+    person: LandmarkPerson,
+) -> tuple[np.ndarray, np.ndarray]:
     """Whole motions and phase durations in the style and pace of one person's demos.
 
     Parameters
@@ -425,21 +487,30 @@ def personalise_landmarks(prior: PersonalPrior, base_joints: np.ndarray,
     return joints, base_durations * pace
 
 
-def styled_reach(prior: PersonalPrior, base_drink: np.ndarray, reach: np.ndarray,
-                 seed: int) -> np.ndarray:
+def styled_reach(
+    prior: PersonalPrior, base_drink: np.ndarray, reach: np.ndarray, seed: int
+) -> np.ndarray:
     """(B, 120, 4, 3) m, body frame: the run's drinks in one sampled human style — one training
     drink (:meth:`PersonalPrior.style_trial`) used as a one-shot demonstration and moved to each
     query's reach by the transfer map (:func:`personalise_reach` with K = 1)."""
     i = prior.style_trial(seed)
     fq = reach_features(reach, prior.feature_kind)
-    moved = prior.bank_targets[i].astype(float) + (fq - prior.bank_features[i]) @ prior.basis \
-        @ prior.weights
+    moved = (
+        prior.bank_targets[i].astype(float)
+        + (fq - prior.bank_features[i]) @ prior.basis @ prior.weights
+    )
     personal = np.asarray(reach, float)[:, -1:] + moved.reshape(len(fq), N_DRINK, -1, 3)
     return base_drink + prior.shots_weight(1) * (personal - base_drink)
 
 
-def styled_landmarks(prior: PersonalPrior, base_joints: np.ndarray, base_durations: np.ndarray,
-                     landmarks: Landmarks, seed: int, pace_model) -> tuple[np.ndarray, np.ndarray]:
+def styled_landmarks(
+    prior: PersonalPrior,
+    base_joints: np.ndarray,
+    base_durations: np.ndarray,
+    landmarks: Landmarks,
+    seed: int,
+    pace_model,
+) -> tuple[np.ndarray, np.ndarray]:
     """The run's motions in one sampled human style: one training motion
     (:meth:`PersonalPrior.style_trial`) as a one-shot demonstration, warped through the
     landmarks, with its pace relative to ``pace_model`` (the run's DurationModel).
@@ -448,9 +519,10 @@ def styled_landmarks(prior: PersonalPrior, base_joints: np.ndarray, base_duratio
     """
     i = prior.style_trial(seed)
     demo = prior.bank_targets[i].astype(float).reshape(1, N_SAMPLES, -1, 3)
-    durations = prior.bank_durations[i:i + 1].astype(float)
-    person = landmark_person(demo, durations, pace_model.predict(
-        prior.bank_features[i:i + 1].astype(float)))
+    durations = prior.bank_durations[i : i + 1].astype(float)
+    person = landmark_person(
+        demo, durations, pace_model.predict(prior.bank_features[i : i + 1].astype(float))
+    )
     return personalise_landmarks(prior, base_joints, base_durations, landmarks, person)
 
 
@@ -465,9 +537,13 @@ def load_prior(run_dir) -> PersonalPrior:
     """Read ``RUN/personal_prior.npz`` (DataError naming the file when missing or bad)."""
     path = Path(run_dir) / PRIOR_FILE
     if not path.is_file():
-        raise DataError(path, "missing", expected="the personalisation prior that drinklib "
-                        "train writes (for an older run: drinklib personalise --run RUN "
-                        "--data TRAIN.npz)")
+        raise DataError(
+            path,
+            "missing",
+            expected="the personalisation prior that drinklib "
+            "train writes (for an older run: drinklib personalise --run RUN "
+            "--data TRAIN.npz)",
+        )
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
@@ -476,6 +552,18 @@ def load_prior(run_dir) -> PersonalPrior:
     return PersonalPrior.from_arrays(arrays, path)
 
 
-__all__ = ["PRIOR_FILE", "LandmarkPerson", "PersonalPrior", "landmark_person", "arm_keys", "fit_landmark_prior", "fit_reach_prior",
-           "load_prior", "personalise_landmarks", "personalise_reach", "styled_landmarks",
-           "styled_reach", "write_prior"]
+__all__ = [
+    "PRIOR_FILE",
+    "LandmarkPerson",
+    "PersonalPrior",
+    "landmark_person",
+    "arm_keys",
+    "fit_landmark_prior",
+    "fit_reach_prior",
+    "load_prior",
+    "personalise_landmarks",
+    "personalise_reach",
+    "styled_landmarks",
+    "styled_reach",
+    "write_prior",
+]

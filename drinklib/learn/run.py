@@ -19,16 +19,47 @@ import numpy as np
 import torch
 
 from drinklib.learn.model import DrinkingModel, ModelConfig, build_model
-from drinklib.learn.rundir import (SCALE, RunFields, TrialSet, get_checked, load_state,
-                                   load_torch_file, load_weights, parse_record, read_config_json)
+from drinklib.learn.rundir import (
+    SCALE,
+    RunFields,
+    TrialSet,
+    get_checked,
+    load_state,
+    load_torch_file,
+    load_weights,
+    parse_record,
+    read_config_json,
+)
 
-__all__ = ["CONDITIONS", "DEFAULT_MODEL_CONFIG", "DEFAULT_SMOOTH_VELOCITY", "RunRecord",
-           "TrainConfig", "TrainedRun", "TrialSet", "load_run", "load_torch_file", "load_weights",
-           "paper_config", "read_config_json", "read_record", "recorded_model_config",
-           "simlpe_config"]
-from drinklib.learn.settings import (SMOOTHING, Choice, ModelOverride, SettingError,
-                                     check_trained_model, check_train, model_rules, normalise,
-                                     strict_kwargs, train_rules)
+__all__ = [
+    "CONDITIONS",
+    "DEFAULT_MODEL_CONFIG",
+    "DEFAULT_SMOOTH_VELOCITY",
+    "RunRecord",
+    "TrainConfig",
+    "TrainedRun",
+    "TrialSet",
+    "load_run",
+    "load_torch_file",
+    "load_weights",
+    "paper_config",
+    "read_config_json",
+    "read_record",
+    "recorded_model_config",
+    "simlpe_config",
+]
+from drinklib.learn.settings import (
+    SMOOTHING,
+    Choice,
+    ModelOverride,
+    SettingError,
+    check_train,
+    check_trained_model,
+    model_rules,
+    normalise,
+    strict_kwargs,
+    train_rules,
+)
 
 CONDITIONS = ("reach",)
 """What a run's model is conditioned on; ``"reach"``: the observed reach (frames 0..29)."""
@@ -36,7 +67,8 @@ CONDITIONS = ("reach",)
 # Per-model smoothness weight used when TrainConfig.smooth_velocity is None (see TrainConfig).
 DEFAULT_SMOOTH_VELOCITY = {"ar-stsgcn": 3.0, "stsgcn-oneshot": 0.0, "simlpe": 0.0}
 DEFAULT_MODEL_CONFIG = {
-    "ar-stsgcn": {}, "simlpe": {},
+    "ar-stsgcn": {},
+    "simlpe": {},
     "stsgcn-oneshot": {"template": "knn-scaled", "dct_coefficients": 16, "texture": 0.45},
 }
 """Per-model :class:`ModelConfig` overrides used when ``TrainConfig.model_config`` is None.
@@ -164,6 +196,7 @@ class TrainConfig:
                 raise exc.nested("model_config") from None
         check_train(self)
         normalise(self, train_rules())
+
     def velocity_weight(self) -> float:
         """``smooth_velocity``, or the validated default for ``model`` when it is None."""
         if self.smooth_velocity is None:
@@ -189,12 +222,10 @@ class TrainConfig:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict) -> "TrainConfig":
+    def from_dict(cls, d: dict) -> TrainConfig:
         """From a JSON object of TrainConfig keys; SettingError naming an unknown key or a bad
         value (fields left out take their defaults)."""
         return cls(**strict_kwargs(cls, d, "TrainConfig"))
-
-
 
 
 def paper_config(base: TrainConfig | None = None) -> TrainConfig:
@@ -204,9 +235,15 @@ def paper_config(base: TrainConfig | None = None) -> TrainConfig:
     --paper-config``); no pretraining.
     """
     base = base or TrainConfig()
-    return replace(base, model="ar-stsgcn", epochs=80, smooth_velocity=0.0,
-                   smooth_acceleration=0.0, pretrain_data=None,
-                   model_config={"norm": "batch", "residual_output": False})
+    return replace(
+        base,
+        model="ar-stsgcn",
+        epochs=80,
+        smooth_velocity=0.0,
+        smooth_acceleration=0.0,
+        pretrain_data=None,
+        model_config={"norm": "batch", "residual_output": False},
+    )
 
 
 def simlpe_config(base: TrainConfig | None = None) -> TrainConfig:
@@ -247,25 +284,31 @@ class RunRecord(RunFields):
             **self.shared_json(self.condition),
             "model_config": self.model_config.to_dict(),
             "train_config": self.train_config.to_dict(),
-            "objective": {"mpjpe": 1.0, "velocity": self.velocity_weight,
-                          "acceleration": self.acceleration_weight},
-            "normalisation": {"origin": "shoulder of the first input frame",
-                              "scale_m": self.scale_m},
+            "objective": {
+                "mpjpe": 1.0,
+                "velocity": self.velocity_weight,
+                "acceleration": self.acceleration_weight,
+            },
+            "normalisation": {
+                "origin": "shoulder of the first input frame",
+                "scale_m": self.scale_m,
+            },
         }
 
     @classmethod
-    def from_json(cls, meta: dict, path) -> "RunRecord":
+    def from_json(cls, meta: dict, path) -> RunRecord:
         """Parse a ``config.json`` object, every value checked; DataError naming ``path`` and
         the key."""
         return parse_record(path, meta, cls.OWN_KEYS, cls._parse)
 
     @classmethod
-    def _parse(cls, meta: dict) -> "RunRecord":
+    def _parse(cls, meta: dict) -> RunRecord:
         Choice(*CONDITIONS).check("condition", meta.get("condition", "reach"))
         for key in ("objective", "normalisation"):
             if not isinstance(meta.get(key), dict):
-                raise SettingError(key, meta.get(key), "an object (config.json written by "
-                                   "drinklib train)")
+                raise SettingError(
+                    key, meta.get(key), "an object (config.json written by drinklib train)"
+                )
         objective, norm = meta["objective"], meta["normalisation"]
         try:
             train_config = TrainConfig.from_dict(meta.get("train_config"))
@@ -273,18 +316,24 @@ class RunRecord(RunFields):
             raise exc.nested("train_config") from None
         model_config = recorded_model_config(meta.get("model_config"))
         if model_config.name != train_config.model:
-            raise SettingError("model_config.name", model_config.name,
-                               f"train_config.model = {train_config.model!r}")
+            raise SettingError(
+                "model_config.name",
+                model_config.name,
+                f"train_config.model = {train_config.model!r}",
+            )
         return cls(
-            model_config=model_config, train_config=train_config,
+            model_config=model_config,
+            train_config=train_config,
             condition=meta.get("condition", "reach"),
             velocity_weight=float(get_checked(objective, "velocity", SMOOTHING, "objective.")),
-            acceleration_weight=float(get_checked(objective, "acceleration", SMOOTHING,
-                                                  "objective.")),
+            acceleration_weight=float(
+                get_checked(objective, "acceleration", SMOOTHING, "objective.")
+            ),
             scale_m=float(get_checked(norm, "scale_m", SCALE, "normalisation.")),
-            **RunFields.fields_from_json(meta))
+            **RunFields.fields_from_json(meta),
+        )
 
-    def with_progress(self, **changes) -> "RunRecord":
+    def with_progress(self, **changes) -> RunRecord:
         """A copy with ``best_epoch`` / ``best_val_mm`` / ``finished`` updated."""
         return replace(self, **changes)
 
@@ -371,8 +420,9 @@ class TrainedRun:
             reach = reach[None]
         cfg = self.model.config
         if reach.ndim != 4 or reach.shape[1:] != (cfg.input_frames, cfg.n_nodes, 3):
-            raise ValueError(f"reach shape {reach.shape}; expected (B, {cfg.input_frames}, "
-                             f"{cfg.n_nodes}, 3)")
+            raise ValueError(
+                f"reach shape {reach.shape}; expected (B, {cfg.input_frames}, {cfg.n_nodes}, 3)"
+            )
         with torch.inference_mode():
             out = self.model.generate(torch.from_numpy(reach), texture).numpy().astype(np.float64)
         return out[0] if single else out

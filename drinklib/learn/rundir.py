@@ -35,8 +35,18 @@ CONFIG_MAX_BYTES = 50_000_000
 """config.json holds trial ids and participant profiles: generous, but bounded."""
 SCALE = Float(1e-4, 10.0)
 """A normalisation scale (metres per unit) a run may hold."""
-SHARED_KEYS = ("library", "version", "condition", "data", "training_trials",
-               "validation_trials", "test_trials", "best_epoch", "best_val_mm", "finished")
+SHARED_KEYS = (
+    "library",
+    "version",
+    "condition",
+    "data",
+    "training_trials",
+    "validation_trials",
+    "test_trials",
+    "best_epoch",
+    "best_val_mm",
+    "finished",
+)
 """Top-level ``config.json`` keys every run has (each generator adds its own)."""
 
 
@@ -46,8 +56,11 @@ def deterministic_torch(threads: int = 1, device: str = "cpu", algorithms: bool 
     intra-op threads on CPU, restoring both after: the same seed gives the same weights on any
     core count. cuBLAS refuses deterministic mode without CUBLAS_WORKSPACE_CONFIG, so off the
     CPU it only warns."""
-    before = (torch.are_deterministic_algorithms_enabled(),
-              torch.is_deterministic_algorithms_warn_only_enabled(), torch.get_num_threads())
+    before = (
+        torch.are_deterministic_algorithms_enabled(),
+        torch.is_deterministic_algorithms_warn_only_enabled(),
+        torch.get_num_threads(),
+    )
     if algorithms:
         torch.use_deterministic_algorithms(True, warn_only=device != "cpu")
     if device == "cpu":
@@ -75,11 +88,11 @@ class TrialSet:
     ids: tuple
 
     @classmethod
-    def of(cls, index: np.ndarray, ids: np.ndarray) -> "TrialSet":
+    def of(cls, index: np.ndarray, ids: np.ndarray) -> TrialSet:
         return cls(tuple(int(i) for i in index), tuple(str(i) for i in ids[index]))
 
     @classmethod
-    def from_json(cls, obj, key: str = "trials", n_trials: int | None = None) -> "TrialSet":
+    def from_json(cls, obj, key: str = "trials", n_trials: int | None = None) -> TrialSet:
         """From the ``{"index": [...], "ids": [...]}`` object a run's ``config.json`` holds;
         SettingError naming ``key`` on a bad one (indices outside ``0..n_trials-1``, ids not
         strings, lengths that differ)."""
@@ -87,11 +100,12 @@ class TrialSet:
         if not isinstance(obj, dict):
             raise SettingError(key, obj, '{"index": [...], "ids": [...]}')
         check_keys(obj, ("index", "ids"), key)
-        Rule("list", item=Int(0, hi), max_len=10 ** 6).check(f"{key}.index", obj.get("index"))
-        Rule("list", item=Rule("str"), max_len=10 ** 6).check(f"{key}.ids", obj.get("ids"))
+        Rule("list", item=Int(0, hi), max_len=10**6).check(f"{key}.index", obj.get("index"))
+        Rule("list", item=Rule("str"), max_len=10**6).check(f"{key}.ids", obj.get("ids"))
         if len(obj["index"]) != len(obj["ids"]):
-            raise SettingError(f"{key}.ids", f"{len(obj['ids'])} ids",
-                               f"one id per index ({len(obj['index'])})")
+            raise SettingError(
+                f"{key}.ids", f"{len(obj['ids'])} ids", f"one id per index ({len(obj['index'])})"
+            )
         return cls(tuple(int(i) for i in obj["index"]), tuple(obj["ids"]))
 
     def to_json(self) -> dict:
@@ -105,8 +119,9 @@ class TrialSet:
 def get_checked(obj: dict, key: str, rule: Rule, prefix: str = ""):
     """``obj[key]`` checked by ``rule`` (SettingError naming ``prefix + key``; missing = None)."""
     if key not in obj and not rule.optional:
-        raise SettingError(prefix + key, None, rule.expected(), problem=f"key {prefix + key!r} "
-                           "is missing")
+        raise SettingError(
+            prefix + key, None, rule.expected(), problem=f"key {prefix + key!r} is missing"
+        )
     value = obj.get(key)
     rule.check(prefix + key, value)
     return value
@@ -151,12 +166,22 @@ class RunFields:
     def shared_json(self, condition: str) -> dict:
         """The shared part of the ``config.json`` object."""
         return {
-            "library": "drinklib", "version": self.version, "condition": condition,
-            "data": {"path": self.data_path, "hash": self.data_hash, "n_trials": self.n_trials,
-                     "source": self.data_source, "synthetic": self.synthetic},
-            **{f"{k}_trials": getattr(self, k).to_json()
-               for k in ("training", "validation", "test")},
-            "best_epoch": self.best_epoch, "best_val_mm": self.best_val_mm,
+            "library": "drinklib",
+            "version": self.version,
+            "condition": condition,
+            "data": {
+                "path": self.data_path,
+                "hash": self.data_hash,
+                "n_trials": self.n_trials,
+                "source": self.data_source,
+                "synthetic": self.synthetic,
+            },
+            **{
+                f"{k}_trials": getattr(self, k).to_json()
+                for k in ("training", "validation", "test")
+            },
+            "best_epoch": self.best_epoch,
+            "best_val_mm": self.best_val_mm,
             "finished": self.finished,
         }
 
@@ -165,23 +190,29 @@ class RunFields:
         """The shared fields of a ``config.json`` object, checked (SettingError naming the key)."""
         data = meta.get("data")
         if not isinstance(data, dict):
-            raise SettingError("data", data, "an object with path, hash, n_trials, source, "
-                               "synthetic")
+            raise SettingError(
+                "data", data, "an object with path, hash, n_trials, source, synthetic"
+            )
         check_keys(data, ("path", "hash", "n_trials", "source", "synthetic"), "data")
-        n = get_checked(data, "n_trials", Int(1, 10 ** 7), "data.")
-        sets = {k: TrialSet.from_json(meta.get(f"{k}_trials"), f"{k}_trials", n)
-                for k in ("training", "validation", "test")}
+        n = get_checked(data, "n_trials", Int(1, 10**7), "data.")
+        sets = {
+            k: TrialSet.from_json(meta.get(f"{k}_trials"), f"{k}_trials", n)
+            for k in ("training", "validation", "test")
+        }
         if not sets["training"].index:
             raise SettingError("training_trials.index", [], "at least one training trial")
         return dict(
             data_path=get_checked(data, "path", Rule("str"), "data."),
-            data_hash=get_checked(data, "hash", Rule("str"), "data."), n_trials=n,
+            data_hash=get_checked(data, "hash", Rule("str"), "data."),
+            n_trials=n,
             data_source=get_checked(data, "source", Rule("str"), "data."),
-            synthetic=get_checked(data, "synthetic", Rule("bool"), "data."), **sets,
-            best_epoch=get_checked(meta, "best_epoch", Int(0, 10 ** 7, optional=True)),
+            synthetic=get_checked(data, "synthetic", Rule("bool"), "data."),
+            **sets,
+            best_epoch=get_checked(meta, "best_epoch", Int(0, 10**7, optional=True)),
             best_val_mm=get_checked(meta, "best_val_mm", Float(0.0, None, optional=True)),
             finished=get_checked(meta, "finished", Rule("bool")),
-            version=get_checked(meta, "version", Rule("str")))
+            version=get_checked(meta, "version", Rule("str")),
+        )
 
 
 MIN_TRIALS = 3
@@ -203,15 +234,22 @@ def check_split(ds, config) -> None:
         test |= np.isin(ds.bottle_index, config.holdout_bottles)
     pool = np.flatnonzero(~test)
     if len(pool) < MIN_TRIALS:
-        raise DataError(where, f"{len(pool)} trial(s) outside the held-out ones: too few for a "
-                        "training / validation split", expected=f"at least {MIN_TRIALS} (2 to "
-                        "train on, 1 to validate on)")
+        raise DataError(
+            where,
+            f"{len(pool)} trial(s) outside the held-out ones: too few for a "
+            "training / validation split",
+            expected=f"at least {MIN_TRIALS} (2 to train on, 1 to validate on)",
+        )
     groups = len(set(ds.participant[pool].tolist()))
     units, what = (groups, "participants") if groups >= 3 else (len(pool), "trials")
     if max(1, int(round(config.val_fraction * units))) >= units:
-        raise DataError(where, f"key 'val_fraction' is {config.val_fraction:g}: it validates on "
-                        f"all {units} {what} outside the held-out ones", expected="a fraction "
-                        f"that leaves {what} to train on (below {(units - 0.5) / units:.3f})")
+        raise DataError(
+            where,
+            f"key 'val_fraction' is {config.val_fraction:g}: it validates on "
+            f"all {units} {what} outside the held-out ones",
+            expected="a fraction "
+            f"that leaves {what} to train on (below {(units - 0.5) / units:.3f})",
+        )
 
 
 def parse_record(path, meta: dict, own_keys: tuple, parse) -> object:
@@ -239,11 +277,13 @@ def read_config_json(run_dir) -> tuple[dict, Path]:
         Missing file, too large or too deeply nested, not UTF-8 JSON, or not a JSON object.
     """
     path = Path(run_dir) / CONFIG_FILE
-    meta = read_json(path, what="config.json written by drinklib train",
-                     max_bytes=CONFIG_MAX_BYTES)
+    meta = read_json(path, what="config.json written by drinklib train", max_bytes=CONFIG_MAX_BYTES)
     if not isinstance(meta, dict):
-        raise DataError(path, "not a valid run config (not a JSON object)",
-                        expected="config.json written by drinklib train")
+        raise DataError(
+            path,
+            "not a valid run config (not a JSON object)",
+            expected="config.json written by drinklib train",
+        )
     return meta, path
 
 
@@ -258,8 +298,9 @@ def run_condition(run_dir) -> str:
     meta, path = read_config_json(run_dir)
     condition = meta.get("condition", "reach")
     if not isinstance(condition, str):
-        raise DataError(path, f"key 'condition' is {json.dumps(condition)}",
-                        expected='"reach" or "landmarks"')
+        raise DataError(
+            path, f"key 'condition' is {json.dumps(condition)}", expected='"reach" or "landmarks"'
+        )
     return condition
 
 
@@ -270,11 +311,20 @@ def load_torch_file(path: Path):
         raise DataError(path, "no such file", expected="a torch checkpoint")
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
-    except (RuntimeError, EOFError, OSError, ValueError, pickle.UnpicklingError,
-            zipfile.BadZipFile) as exc:
-        raise DataError(path, f"unreadable or truncated checkpoint ({type(exc).__name__}: "
-                              f"{str(exc).splitlines()[0] if str(exc) else ''})",
-                        expected="a file written by drinklib train") from exc
+    except (
+        RuntimeError,
+        EOFError,
+        OSError,
+        ValueError,
+        pickle.UnpicklingError,
+        zipfile.BadZipFile,
+    ) as exc:
+        raise DataError(
+            path,
+            f"unreadable or truncated checkpoint ({type(exc).__name__}: "
+            f"{str(exc).splitlines()[0] if str(exc) else ''})",
+            expected="a file written by drinklib train",
+        ) from exc
 
 
 def check_state(state, path) -> None:
@@ -289,17 +339,24 @@ def check_state(state, path) -> None:
         raise DataError(path, f"holds a {type(state).__name__}", expected="a state_dict")
     for key, value in state.items():
         if not isinstance(value, torch.Tensor):
-            raise DataError(path, f"key {key!r} holds a {type(value).__name__}",
-                            expected="a tensor")
+            raise DataError(
+                path, f"key {key!r} holds a {type(value).__name__}", expected="a tensor"
+            )
         if value.is_floating_point() and not bool(torch.isfinite(value).all()):
-            raise DataError(path, f"key {key!r} holds non-finite values (NaN or inf)",
-                            expected="finite weights and buffers")
+            raise DataError(
+                path,
+                f"key {key!r} holds non-finite values (NaN or inf)",
+                expected="finite weights and buffers",
+            )
     if "scale" in state:
         scale = state["scale"]
         value = float(scale) if scale.numel() == 1 else math.nan
         if not SCALE.fits(value):
-            raise DataError(path, f"key 'scale' is {value:g}",
-                            expected=f"a normalisation scale, {SCALE.expected()} m")
+            raise DataError(
+                path,
+                f"key 'scale' is {value:g}",
+                expected=f"a normalisation scale, {SCALE.expected()} m",
+            )
 
 
 def load_weights(model: torch.nn.Module, state: dict, path: Path) -> None:
@@ -309,9 +366,11 @@ def load_weights(model: torch.nn.Module, state: dict, path: Path) -> None:
     try:
         model.load_state_dict(state, strict=True)
     except (RuntimeError, TypeError, AttributeError) as exc:
-        raise DataError(path, f"weights do not fit the model in config.json "
-                              f"({str(exc).splitlines()[0]} ...)",
-                        expected="weights of the configured architecture") from exc
+        raise DataError(
+            path,
+            f"weights do not fit the model in config.json ({str(exc).splitlines()[0]} ...)",
+            expected="weights of the configured architecture",
+        ) from exc
 
 
 def load_state(model: torch.nn.Module, run_dir) -> Path:
@@ -334,9 +393,13 @@ def load_generator(run_dir):
     """
     from drinklib.learn.landmark_train import CONDITION, load_landmark_run
     from drinklib.learn.run import load_run
+
     loaders = {"reach": load_run, CONDITION: load_landmark_run}
     condition = run_condition(run_dir)
     if condition not in loaders:
-        raise DataError(Path(run_dir) / CONFIG_FILE, f"key 'condition' is {condition!r}",
-                        expected="one of " + ", ".join(loaders))
+        raise DataError(
+            Path(run_dir) / CONFIG_FILE,
+            f"key 'condition' is {condition!r}",
+            expected="one of " + ", ".join(loaders),
+        )
     return loaders[condition](run_dir)

@@ -51,18 +51,23 @@ class SettingError(DataError):
     """
 
     def __init__(self, key: str, value, expected: str, problem: str | None = None):
-        super().__init__("settings", problem or f"key {key!r} is {value_text(value)}",
-                         expected=expected)
-        self.key, self.value = key, value   # after DataError's own (key=None) fields
+        super().__init__(
+            "settings", problem or f"key {key!r} is {value_text(value)}", expected=expected
+        )
+        self.key, self.value = key, value  # after DataError's own (key=None) fields
 
-    def __reduce__(self):   # keep the fields across a process boundary (joblib workers)
+    def __reduce__(self):  # keep the fields across a process boundary (joblib workers)
         return (SettingError, (self.key, self.value, self.expected, self.problem))
 
-    def nested(self, prefix: str) -> "SettingError":
+    def nested(self, prefix: str) -> SettingError:
         """The same error for the key ``prefix.key`` (a setting inside an object)."""
-        if not self.key:   # the object itself
-            return SettingError(prefix, self.value, self.expected, problem=f"key {prefix!r} "
-                                f"is {value_text(self.value)}")
+        if not self.key:  # the object itself
+            return SettingError(
+                prefix,
+                self.value,
+                self.expected,
+                problem=f"key {prefix!r} is {value_text(self.value)}",
+            )
         key = f"{prefix}.{self.key}"
         problem = self.problem.replace(f"key {self.key!r}", f"key {key!r}", 1)
         return SettingError(key, self.value, self.expected, problem)
@@ -114,7 +119,7 @@ class Rule:
     open_lo: bool = False
     open_hi: bool = False
     choices: tuple = ()
-    item: "Rule | None" = None
+    item: Rule | None = None
     max_len: int = 64
     optional: bool = False
 
@@ -143,15 +148,16 @@ class Rule:
         if self.kind == "choice":
             return isinstance(value, str) and value in self.choices
         if self.kind == "list":
-            sequence = isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray)
-                                                             and value.ndim == 1)
-            return (sequence and len(value) <= self.max_len
-                    and all(self.item.fits(v) for v in value))
+            sequence = isinstance(value, (list, tuple)) or (
+                isinstance(value, np.ndarray) and value.ndim == 1
+            )
+            return sequence and len(value) <= self.max_len and all(self.item.fits(v) for v in value)
         number = _integer(value) if self.kind == "int" else _real(value)
         if not number or not math.isfinite(value):
             return False
-        return ((self.lo is None or (value > self.lo if self.open_lo else value >= self.lo))
-                and (self.hi is None or (value < self.hi if self.open_hi else value <= self.hi)))
+        return (self.lo is None or (value > self.lo if self.open_lo else value >= self.lo)) and (
+            self.hi is None or (value < self.hi if self.open_hi else value <= self.hi)
+        )
 
     def check(self, key: str, value) -> None:
         """SettingError naming ``key`` unless ``value`` fits."""
@@ -159,20 +165,20 @@ class Rule:
             raise SettingError(key, value, self.expected())
 
 
-def Int(lo=None, hi=None, **kw) -> Rule:        # noqa: N802 (reads as a type in the tables)
+def Int(lo=None, hi=None, **kw) -> Rule:  # noqa: N802 (reads as a type in the tables)
     return Rule("int", lo, hi, **kw)
 
 
-def Float(lo=None, hi=None, **kw) -> Rule:      # noqa: N802
+def Float(lo=None, hi=None, **kw) -> Rule:  # noqa: N802
     return Rule("float", lo, hi, **kw)
 
 
-def Choice(*choices, **kw) -> Rule:             # noqa: N802
+def Choice(*choices, **kw) -> Rule:  # noqa: N802
     return Rule("choice", choices=choices, **kw)
 
 
 FRACTION = Float(0.0, 1.0)
-SEED = Int(0, 2 ** 32 - 1)
+SEED = Int(0, 2**32 - 1)
 EPOCHS = Int(1, MAX_EPOCHS)
 LR = Float(0.0, 10.0, open_lo=True)
 WEIGHT_DECAY = Float(0.0, 1.0)
@@ -187,8 +193,12 @@ def check_keys(values: Mapping, known, what: str) -> None:
     """SettingError naming the first key of ``values`` not in ``known`` (``what`` they are)."""
     for key in values:
         if key not in known:
-            raise SettingError(str(key), None, f"one of the {what} keys: " + ", ".join(known),
-                               problem=f"unknown key {key!r}")
+            raise SettingError(
+                str(key),
+                None,
+                f"one of the {what} keys: " + ", ".join(known),
+                problem=f"unknown key {key!r}",
+            )
 
 
 def check_rules(obj, rules: dict) -> None:
@@ -221,26 +231,43 @@ def strict_kwargs(cls, values, what: str) -> dict:
     """``values`` (a JSON object) as keyword arguments of dataclass ``cls``: an object whose keys
     are all fields of ``cls`` (SettingError naming an unknown key)."""
     if not isinstance(values, Mapping):
-        raise SettingError("", values, f"a JSON object of {what} keys",
-                           problem=f"holds {value_text(values)} ({type(values).__name__})")
+        raise SettingError(
+            "",
+            values,
+            f"a JSON object of {what} keys",
+            problem=f"holds {value_text(values)} ({type(values).__name__})",
+        )
     check_keys(values, known_keys(cls), what)
     return dict(values)
 
 
 # --- models (ModelConfig fields) ----------------------------------------------------------------
 
+
 def model_rules() -> dict:
     """Rule per :class:`~drinklib.learn.model.ModelConfig` field."""
-    from drinklib.learn.model import MODEL_NAMES, NORMS, TEMPLATES   # model imports this module
+    from drinklib.learn.model import MODEL_NAMES, NORMS, TEMPLATES  # model imports this module
+
     size = Int(1, 1024)
     return {
-        "name": Choice(*MODEL_NAMES), "input_frames": size, "output_frames": size,
-        "rollout_steps": size, "n_nodes": size,
-        "channels": Rule("list", item=Int(1, 4096), max_len=32), "decoder_layers": Int(1, 64),
-        "encoder_dropout": DROPOUT, "decoder_dropout": DROPOUT, "decoder_kernel": Int(1, 31),
-        "norm": Choice(*NORMS), "residual_output": Rule("bool"), "template": Choice(*TEMPLATES),
-        "template_k": Int(0, MAX_SIZE), "template_trials": Int(0, MAX_SIZE),
-        "dct_coefficients": Int(0, N_SAMPLES), "mlp_blocks": Int(1, 64), "texture": FRACTION,
+        "name": Choice(*MODEL_NAMES),
+        "input_frames": size,
+        "output_frames": size,
+        "rollout_steps": size,
+        "n_nodes": size,
+        "channels": Rule("list", item=Int(1, 4096), max_len=32),
+        "decoder_layers": Int(1, 64),
+        "encoder_dropout": DROPOUT,
+        "decoder_dropout": DROPOUT,
+        "decoder_kernel": Int(1, 31),
+        "norm": Choice(*NORMS),
+        "residual_output": Rule("bool"),
+        "template": Choice(*TEMPLATES),
+        "template_k": Int(0, MAX_SIZE),
+        "template_trials": Int(0, MAX_SIZE),
+        "dct_coefficients": Int(0, N_SAMPLES),
+        "mlp_blocks": Int(1, 64),
+        "texture": FRACTION,
     }
 
 
@@ -248,21 +275,35 @@ def check_model(cfg) -> None:
     """Every field of a ModelConfig ``cfg`` and its cross-field rules (any frame count)."""
     check_rules(cfg, model_rules())
     if len(cfg.channels) < 2 or cfg.channels[0] != 3 or cfg.channels[-1] != 3:
-        raise SettingError("channels", list(cfg.channels),
-                           "at least two channel counts, the first and last 3 (x, y, z)")
+        raise SettingError(
+            "channels",
+            list(cfg.channels),
+            "at least two channel counts, the first and last 3 (x, y, z)",
+        )
     if cfg.decoder_kernel % 2 == 0:
-        raise SettingError("decoder_kernel", cfg.decoder_kernel, "an odd integer (same-size "
-                           "convolution)")
+        raise SettingError(
+            "decoder_kernel", cfg.decoder_kernel, "an odd integer (same-size convolution)"
+        )
     total = cfg.output_frames * cfg.rollout_steps
     if cfg.dct_coefficients > total:
-        raise SettingError("dct_coefficients", cfg.dct_coefficients,
-                           f"0 (frames) to output_frames * rollout_steps = {total}")
+        raise SettingError(
+            "dct_coefficients",
+            cfg.dct_coefficients,
+            f"0 (frames) to output_frames * rollout_steps = {total}",
+        )
     if cfg.name == "ar-stsgcn" and (cfg.template != "none" or cfg.dct_coefficients):
-        raise SettingError("template", cfg.template, "'none' and dct_coefficients 0 for "
-                           "ar-stsgcn (they apply to the one-pass models stsgcn-oneshot, simlpe)")
+        raise SettingError(
+            "template",
+            cfg.template,
+            "'none' and dct_coefficients 0 for "
+            "ar-stsgcn (they apply to the one-pass models stsgcn-oneshot, simlpe)",
+        )
     if cfg.texture and cfg.template == "none":
-        raise SettingError("texture", cfg.texture, "0: texture needs a template (the nearest "
-                           "drink's deviation from it)")
+        raise SettingError(
+            "texture",
+            cfg.texture,
+            "0: texture needs a template (the nearest drink's deviation from it)",
+        )
 
 
 def check_model_contract(cfg) -> None:
@@ -271,9 +312,13 @@ def check_model_contract(cfg) -> None:
         if getattr(cfg, key) != want:
             raise SettingError(key, getattr(cfg, key), f"{want} (the data contract)")
     if cfg.output_frames * cfg.rollout_steps != N_DRINK:
-        raise SettingError("output_frames", cfg.output_frames, f"output_frames * rollout_steps "
-                           f"(= {cfg.rollout_steps}) = {N_DRINK}, the drink frames of the "
-                           "data contract")
+        raise SettingError(
+            "output_frames",
+            cfg.output_frames,
+            f"output_frames * rollout_steps "
+            f"(= {cfg.rollout_steps}) = {N_DRINK}, the drink frames of the "
+            "data contract",
+        )
 
 
 def check_trained_model(cfg) -> None:
@@ -282,11 +327,17 @@ def check_trained_model(cfg) -> None:
     check_model_contract(cfg)
     if cfg.template != "none":
         if cfg.template_k < 1:
-            raise SettingError("template_k", cfg.template_k, f"an integer >= 1 (template "
-                               f"{cfg.template!r} averages template_k neighbours)")
+            raise SettingError(
+                "template_k",
+                cfg.template_k,
+                f"an integer >= 1 (template {cfg.template!r} averages template_k neighbours)",
+            )
         if cfg.template_trials < cfg.template_k:
-            raise SettingError("template_trials", cfg.template_trials,
-                               f"an integer >= template_k = {cfg.template_k}")
+            raise SettingError(
+                "template_trials",
+                cfg.template_trials,
+                f"an integer >= template_k = {cfg.template_k}",
+            )
 
 
 # --- the model override of a TrainConfig ---------------------------------------------------------
@@ -331,15 +382,16 @@ class ModelOverride(Mapping):
             object.__setattr__(self, "channels", tuple(int(c) for c in self.channels))
 
     @classmethod
-    def of(cls, value) -> "ModelOverride":
+    def of(cls, value) -> ModelOverride:
         """From a mapping (a ``config.json`` object; unknown keys refused) or an override."""
         if isinstance(value, ModelOverride):
             return value
         return cls(**strict_kwargs(cls, value, "model_config"))
 
     def _given(self) -> dict:
-        return {f.name: getattr(self, f.name) for f in fields(self)
-                if getattr(self, f.name) is not None}
+        return {
+            f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None
+        }
 
     def __repr__(self) -> str:
         return f"ModelOverride({self._given()})"
@@ -356,7 +408,7 @@ class ModelOverride(Mapping):
     def __len__(self) -> int:
         return len(self._given())
 
-    def __or__(self, other) -> "ModelOverride":
+    def __or__(self, other) -> ModelOverride:
         return ModelOverride.of({**self, **dict(other)})
 
     def to_dict(self) -> dict:
@@ -366,21 +418,32 @@ class ModelOverride(Mapping):
 
 # --- TrainConfig / LandmarkConfig -----------------------------------------------------------------
 
+
 def train_rules() -> dict:
     """Rule per :class:`~drinklib.learn.run.TrainConfig` field (``model_config``: its own)."""
     from drinklib.learn.model import MODEL_NAMES
+
     return {
-        "model": Choice(*MODEL_NAMES), "seed": SEED, "epochs": EPOCHS, "lr": LR,
+        "model": Choice(*MODEL_NAMES),
+        "seed": SEED,
+        "epochs": EPOCHS,
+        "lr": LR,
         "weight_decay": WEIGHT_DECAY,
         "milestones": Rule("list", item=FRACTION, max_len=16),
         "gamma": Float(0.0, 1.0, open_lo=True),
-        "batch_size": Int(1, MAX_SIZE), "patience": Int(0, MAX_EPOCHS),
-        "holdout_participants": PARTICIPANTS, "holdout_bottles": BOTTLES,
-        "val_fraction": VAL_FRACTION, "teacher_forcing": FRACTION,
-        "teacher_forcing_epochs": Int(0, MAX_EPOCHS), "augment_yaw_deg": Float(0.0, 180.0),
+        "batch_size": Int(1, MAX_SIZE),
+        "patience": Int(0, MAX_EPOCHS),
+        "holdout_participants": PARTICIPANTS,
+        "holdout_bottles": BOTTLES,
+        "val_fraction": VAL_FRACTION,
+        "teacher_forcing": FRACTION,
+        "teacher_forcing_epochs": Int(0, MAX_EPOCHS),
+        "augment_yaw_deg": Float(0.0, 180.0),
         "augment_scale": Float(0.0, 0.5),
         "smooth_velocity": Rule("float", 0.0, 1000.0, optional=True),
-        "smooth_acceleration": SMOOTHING, "device": Rule("str"), "threads": Int(1, 1024),
+        "smooth_acceleration": SMOOTHING,
+        "device": Rule("str"),
+        "threads": Int(1, 1024),
         "pretrain_data": Rule("str", optional=True),
     }
 
@@ -403,12 +466,22 @@ def check_train(cfg) -> None:
 def landmark_rules() -> dict:
     """Rule per :class:`~drinklib.learn.landmark_train.LandmarkConfig` field."""
     from drinklib.learn.landmarks import VARIANTS
+
     return {
-        "variant": Choice(*VARIANTS), "dct_k": Int(1, N_SAMPLES), "embed": Int(1, 4096),
-        "epochs": EPOCHS, "patience": Int(0, MAX_EPOCHS), "lr": LR, "weight_decay": WEIGHT_DECAY,
-        "ridge_alpha": Float(0.0, 1e9), "duration_alpha": Rule("float", 0.0, 1e9, optional=True),
-        "seed": SEED, "val_fraction": VAL_FRACTION, "holdout_participants": PARTICIPANTS,
-        "holdout_bottles": BOTTLES, "texture": FRACTION,
+        "variant": Choice(*VARIANTS),
+        "dct_k": Int(1, N_SAMPLES),
+        "embed": Int(1, 4096),
+        "epochs": EPOCHS,
+        "patience": Int(0, MAX_EPOCHS),
+        "lr": LR,
+        "weight_decay": WEIGHT_DECAY,
+        "ridge_alpha": Float(0.0, 1e9),
+        "duration_alpha": Rule("float", 0.0, 1e9, optional=True),
+        "seed": SEED,
+        "val_fraction": VAL_FRACTION,
+        "holdout_participants": PARTICIPANTS,
+        "holdout_bottles": BOTTLES,
+        "texture": FRACTION,
     }
 
 
@@ -421,12 +494,25 @@ def check_device(device: str) -> None:
     mps = getattr(torch.backends, "mps", None)
     if mps is not None and mps.is_available():
         available.append("mps")
-    ok = dev.type == "cpu" or (dev.type == "cuda" and torch.cuda.is_available() and
-                               (dev.index is None or dev.index < torch.cuda.device_count())) \
+    ok = (
+        dev.type == "cpu"
+        or (
+            dev.type == "cuda"
+            and torch.cuda.is_available()
+            and (dev.index is None or dev.index < torch.cuda.device_count())
+        )
         or (dev.type == "mps" and "mps" in available)
+    )
     if not ok:
-        why = {"cuda": "torch.cuda.is_available() is False" if not torch.cuda.is_available() else
-               f"torch.cuda.device_count() is {torch.cuda.device_count()}",
-               "mps": "torch.backends.mps.is_available() is False"}.get(dev.type, "not supported")
-        raise SettingError("device", device, "an available device: " + ", ".join(available),
-                           problem=f"{device} requested but {why}")
+        why = {
+            "cuda": "torch.cuda.is_available() is False"
+            if not torch.cuda.is_available()
+            else f"torch.cuda.device_count() is {torch.cuda.device_count()}",
+            "mps": "torch.backends.mps.is_available() is False",
+        }.get(dev.type, "not supported")
+        raise SettingError(
+            "device",
+            device,
+            "an available device: " + ", ".join(available),
+            problem=f"{device} requested but {why}",
+        )

@@ -71,10 +71,10 @@ class SiMLPeNet(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         b, c, t, v = x.shape
-        seq = x.permute(0, 2, 3, 1).reshape(b, t, v * c)                  # (B, T_in, D)
+        seq = x.permute(0, 2, 3, 1).reshape(b, t, v * c)  # (B, T_in, D)
         seq = torch.cat([seq, seq[:, -1:].expand(b, self.output_frames, v * c)], dim=1)
-        z = self.fc_out(self.blocks(self.fc_in(self.dct @ seq)))          # (B, T, D)
-        out = (self.dct.T @ z)[:, self.input_frames:]                     # (B, T_out, D)
+        z = self.fc_out(self.blocks(self.fc_in(self.dct @ seq)))  # (B, T, D)
+        out = (self.dct.T @ z)[:, self.input_frames :]  # (B, T_out, D)
         return out.reshape(b, self.output_frames, v, c).permute(0, 3, 1, 2)
 
 

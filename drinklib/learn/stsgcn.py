@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import torch
 from torch import nn
 
-if TYPE_CHECKING:   # the config type only; model imports this module
+if TYPE_CHECKING:  # the config type only; model imports this module
     from drinklib.learn.model import ModelConfig
 
 
@@ -41,8 +41,10 @@ class SpaceTimeGraphConv(nn.Module):
 
     def __init__(self, time_dim: int, n_nodes: int):
         super().__init__()
-        self.A = nn.Parameter(torch.empty(time_dim, n_nodes, n_nodes))   # spatial, one VxV per frame
-        self.B = nn.Parameter(torch.empty(n_nodes, time_dim, time_dim))  # temporal, one TxT per node
+        self.A = nn.Parameter(torch.empty(time_dim, n_nodes, n_nodes))  # spatial, one VxV per frame
+        self.B = nn.Parameter(
+            torch.empty(n_nodes, time_dim, time_dim)
+        )  # temporal, one TxT per node
         # Reference init: uniform +-1/sqrt(size of the second axis).
         bound_a = 1.0 / math.sqrt(self.A.size(1))
         bound_b = 1.0 / math.sqrt(self.B.size(1))
@@ -75,15 +77,24 @@ class EncoderLayer(nn.Module):
     ``x: (B, C_in, T, V) -> (B, C_out, T, V)``.
     """
 
-    def __init__(self, c_in: int, c_out: int, time_dim: int, n_nodes: int, dropout: float,
-                 norm: str = "batch"):
+    def __init__(
+        self,
+        c_in: int,
+        c_out: int,
+        time_dim: int,
+        n_nodes: int,
+        dropout: float,
+        norm: str = "batch",
+    ):
         super().__init__()
         self.gcn = SpaceTimeGraphConv(time_dim, n_nodes)
-        self.tcn = nn.Sequential(nn.Conv2d(c_in, c_out, kernel_size=1), norm_layer(norm, c_out),
-                                 nn.Dropout(dropout))
+        self.tcn = nn.Sequential(
+            nn.Conv2d(c_in, c_out, kernel_size=1), norm_layer(norm, c_out), nn.Dropout(dropout)
+        )
         if c_in != c_out:
-            self.residual = nn.Sequential(nn.Conv2d(c_in, c_out, kernel_size=1),
-                                          norm_layer(norm, c_out))
+            self.residual = nn.Sequential(
+                nn.Conv2d(c_in, c_out, kernel_size=1), norm_layer(norm, c_out)
+            )
         else:
             self.residual = nn.Identity()
         self.prelu = nn.PReLU()
@@ -101,13 +112,23 @@ class DecoderLayer(nn.Module):
     reference. ``x: (B, T_in, C, V) -> (B, T_out, C, V)``.
     """
 
-    def __init__(self, t_in: int, t_out: int, kernel: int, dropout: float, residual: bool,
-                 norm: str = "batch"):
+    def __init__(
+        self,
+        t_in: int,
+        t_out: int,
+        kernel: int,
+        dropout: float,
+        residual: bool,
+        norm: str = "batch",
+    ):
         super().__init__()
         if residual and t_in != t_out:
             raise ValueError("a residual decoder layer needs t_in == t_out")
-        self.conv = nn.Sequential(nn.Conv2d(t_in, t_out, kernel, padding=kernel // 2),
-                                  norm_layer(norm, t_out), nn.Dropout(dropout))
+        self.conv = nn.Sequential(
+            nn.Conv2d(t_in, t_out, kernel, padding=kernel // 2),
+            norm_layer(norm, t_out),
+            nn.Dropout(dropout),
+        )
         self.prelu = nn.PReLU()
         self.residual = residual
 
@@ -131,11 +152,19 @@ class STSGCN(nn.Module):
         t, v, ch = config.input_frames, config.n_nodes, config.channels
         self.encoder = nn.ModuleList(
             EncoderLayer(ch[i], ch[i + 1], t, v, config.encoder_dropout, config.norm)
-            for i in range(len(ch) - 1))
+            for i in range(len(ch) - 1)
+        )
         self.decoder = nn.ModuleList(
-            DecoderLayer(t if i == 0 else out_frames, out_frames, config.decoder_kernel,
-                         config.decoder_dropout, residual=i > 0, norm=config.norm)
-            for i in range(config.decoder_layers))
+            DecoderLayer(
+                t if i == 0 else out_frames,
+                out_frames,
+                config.decoder_kernel,
+                config.decoder_dropout,
+                residual=i > 0,
+                norm=config.norm,
+            )
+            for i in range(config.decoder_layers)
+        )
 
     def operators(self) -> list[torch.Tensor]:
         """Each encoder layer's graph-conv operator (T*V, T*V), for :meth:`forward`'s ``ops``."""
@@ -152,10 +181,10 @@ class STSGCN(nn.Module):
 
     def forward(self, x: torch.Tensor, ops: list[torch.Tensor] | None = None) -> torch.Tensor:
         """x: (B, 3, T_in, V) normalised positions -> (B, 3, T_out, V) normalised positions."""
-        z = self.embed(x, ops).permute(0, 2, 1, 3)     # (B, T_in, 3, V): time is the channel axis
+        z = self.embed(x, ops).permute(0, 2, 1, 3)  # (B, T_in, 3, V): time is the channel axis
         for layer in self.decoder:
             z = layer(z)
-        return z.permute(0, 2, 1, 3)                    # (B, 3, T_out, V)
+        return z.permute(0, 2, 1, 3)  # (B, 3, T_out, V)
 
 
 __all__ = ["norm_layer", "SpaceTimeGraphConv", "EncoderLayer", "DecoderLayer", "STSGCN"]

@@ -59,8 +59,14 @@ from drinklib.fileio import remove_files, remove_stale_temporaries
 from drinklib.learn.baselines import KNNTemplate
 from drinklib.learn.model import DrinkingModel, ModelConfig, build_model, difference_error, mpjpe
 from drinklib.learn.run import RunRecord, TrainConfig, read_record
-from drinklib.learn.rundir import (TrialSet, check_split, deterministic_torch, load_torch_file,
-                                   load_weights, write_run)
+from drinklib.learn.rundir import (
+    TrialSet,
+    check_split,
+    deterministic_torch,
+    load_torch_file,
+    load_weights,
+    write_run,
+)
 from drinklib.learn.settings import check_device, settings_from
 from drinklib.prep.dataset import Dataset, load_dataset, split_trials
 
@@ -83,11 +89,12 @@ def normalisation_scale(joints: np.ndarray) -> float:
 def _tensors(joints: np.ndarray, device) -> tuple[torch.Tensor, torch.Tensor]:
     """(N, 150, V, 3) metres -> reach (N, 30, V, 3), drink (N, 120, V, 3) float32 tensors."""
     t = torch.as_tensor(np.ascontiguousarray(joints), dtype=torch.float32, device=device)
-    return t[:, N_REACH - MODEL_INPUT_FRAMES:N_REACH], t[:, N_REACH:]
+    return t[:, N_REACH - MODEL_INPUT_FRAMES : N_REACH], t[:, N_REACH:]
 
 
-def augment(x: torch.Tensor, y: torch.Tensor, yaw_deg: float, scale: float,
-            generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+def augment(
+    x: torch.Tensor, y: torch.Tensor, yaw_deg: float, scale: float, generator: torch.Generator
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Rotate about z and scale a batch of normalised trials, the same way for input and target.
 
     Parameters
@@ -106,8 +113,12 @@ def augment(x: torch.Tensor, y: torch.Tensor, yaw_deg: float, scale: float,
     yaw = (torch.rand(b, generator=generator) * 2 - 1) * np.deg2rad(yaw_deg)
     s = 1 + (torch.rand(b, generator=generator) * 2 - 1) * scale
     c, si, z, o = torch.cos(yaw), torch.sin(yaw), torch.zeros(b), torch.ones(b)
-    rot = torch.stack([torch.stack([c, -si, z], 1), torch.stack([si, c, z], 1),
-                       torch.stack([z, z, o], 1)], 1) * s[:, None, None]
+    rot = (
+        torch.stack(
+            [torch.stack([c, -si, z], 1), torch.stack([si, c, z], 1), torch.stack([z, z, o], 1)], 1
+        )
+        * s[:, None, None]
+    )
     rot = rot.to(x.device, x.dtype)
     return torch.einsum("bij,bjtv->bitv", rot, x), torch.einsum("bij,bjtv->bitv", rot, y)
 
@@ -124,7 +135,7 @@ def _epoch_loss(model: DrinkingModel, reach, drink, batch: int, scale: float) ->
     total, n = 0.0, 0
     with torch.no_grad():
         for i in range(0, len(reach), batch):
-            x, _, y = model.to_model_space(reach[i:i + batch], drink[i:i + batch])
+            x, _, y = model.to_model_space(reach[i : i + batch], drink[i : i + batch])
             err = mpjpe(model(x), y, dim=1) * scale
             total += float(err) * len(x)
             n += len(x)
@@ -139,8 +150,9 @@ def _log_text(rows: list[dict]) -> str:
     return buf.getvalue()
 
 
-def train(config: TrainConfig, data_path, out_dir, *, resume: bool = False,
-          progress: bool = True) -> Path:
+def train(
+    config: TrainConfig, data_path, out_dir, *, resume: bool = False, progress: bool = True
+) -> Path:
     """Train one model; write the run directory; return its path.
 
     Parameters
@@ -173,15 +185,15 @@ def train(config: TrainConfig, data_path, out_dir, *, resume: bool = False,
         return _train(config, data_path, Path(out_dir), resume, progress)
 
 
-def train_or_continue(config: TrainConfig, data_path, run_dir, *, progress: bool = False
-                      ) -> Path:
+def train_or_continue(config: TrainConfig, data_path, run_dir, *, progress: bool = False) -> Path:
     """:func:`train` into ``run_dir``, or continue there where a run of the same config and data
     stopped (a finished one is reused as it is), so an interrupted study picks up its runs.
     Training is deterministic, so either way the weights are the same; a run directory of
     another config or dataset is refused (a ``DataError`` naming it)."""
     run_dir = Path(run_dir)
-    return train(config, data_path, run_dir, progress=progress,
-                 resume=(run_dir / "checkpoint.pt").is_file())
+    return train(
+        config, data_path, run_dir, progress=progress, resume=(run_dir / "checkpoint.pt").is_file()
+    )
 
 
 def template_config(mcfg: ModelConfig, ds: Dataset, train_idx: np.ndarray) -> ModelConfig:
@@ -197,7 +209,8 @@ def template_config(mcfg: ModelConfig, ds: Dataset, train_idx: np.ndarray) -> Mo
     if mcfg.template == "mean":
         return replace(mcfg, template_trials=n, template_k=n)
     knn = KNNTemplate(scaled=mcfg.template == "knn-scaled").fit(
-        ds.joints[train_idx], groups=ds.participant[train_idx])
+        ds.joints[train_idx], groups=ds.participant[train_idx]
+    )
     return replace(mcfg, template_trials=n, template_k=int(knn.k_))
 
 
@@ -208,8 +221,14 @@ NOT_PRETRAINED = ("scale", "bank_reach", "bank_drink")
 and its own template bank (the drink model's neighbours must be drinks)."""
 
 
-def pretrain(config: TrainConfig, ds: Dataset, train_idx: np.ndarray, out_dir: Path,
-             resume: bool, progress: bool) -> Path:
+def pretrain(
+    config: TrainConfig,
+    ds: Dataset,
+    train_idx: np.ndarray,
+    out_dir: Path,
+    resume: bool,
+    progress: bool,
+) -> Path:
     """Train ``config``'s architecture on ``config.pretrain_data``'s trials of the training
     participants of ``ds[train_idx]`` (all others held out, validation drawn among those
     participants as usual); return the pretraining run directory ``out_dir/pretrain``.
@@ -225,16 +244,24 @@ def pretrain(config: TrainConfig, ds: Dataset, train_idx: np.ndarray, out_dir: P
     other = load_dataset(config.pretrain_data)
     training = set(ds.participant[train_idx].tolist())
     if not training & set(other.participant.tolist()):
-        raise DataError(config.pretrain_data, "has no trials of the run's training participants "
-                        f"{sorted(training)}", column="participant",
-                        expected="trials of some of the same participants")
+        raise DataError(
+            config.pretrain_data,
+            f"has no trials of the run's training participants {sorted(training)}",
+            column="participant",
+            expected="trials of some of the same participants",
+        )
     # Every other participant is the pretraining run's "test" set, so split_trials never lets
     # it train or validate on them; held-out bottles stay held out too.
     holdout = tuple(sorted(set(other.participant.tolist()) - training))
     sub = replace(config, pretrain_data=None, holdout_participants=holdout)
     run_dir = out_dir / PRETRAIN_DIR
-    train(sub, config.pretrain_data, run_dir, progress=progress,
-          resume=resume and (run_dir / "checkpoint.pt").exists())
+    train(
+        sub,
+        config.pretrain_data,
+        run_dir,
+        progress=progress,
+        resume=resume and (run_dir / "checkpoint.pt").exists(),
+    )
     return run_dir
 
 
@@ -253,8 +280,11 @@ def initialise_from(model: DrinkingModel, run_dir: Path) -> None:
     missing = sorted(set(own) - set(state) - set(NOT_PRETRAINED))
     if wrong or missing:
         differs = (wrong + missing)[:4]
-        raise DataError(path, f"weights of another architecture (differs in {differs})",
-                        expected="a model of the same TrainConfig architecture")
+        raise DataError(
+            path,
+            f"weights of another architecture (differs in {differs})",
+            expected="a model of the same TrainConfig architecture",
+        )
     model.load_state_dict(state, strict=False)
 
 
@@ -296,9 +326,9 @@ class Trainer:
     model: DrinkingModel
     optimiser: torch.optim.Optimizer
     scheduler: torch.optim.lr_scheduler.MultiStepLR
-    generators: tuple      # shuffle, scheduled sampling, augmentation
+    generators: tuple  # shuffle, scheduled sampling, augmentation
     scale: float
-    train_tensors: tuple   # reach (N, 30, V, 3), drink (N, 120, V, 3), metres
+    train_tensors: tuple  # reach (N, 30, V, 3), drink (N, 120, V, 3), metres
     val_tensors: tuple
 
     @property
@@ -306,8 +336,9 @@ class Trainer:
         return self.optimiser.param_groups[0]["lr"]
 
 
-def _setup(config: TrainConfig, data_path, out_dir: Path, resume: bool,
-           progress: bool) -> tuple[Trainer, TrainingState]:
+def _setup(
+    config: TrainConfig, data_path, out_dir: Path, resume: bool, progress: bool
+) -> tuple[Trainer, TrainingState]:
     """Read and split the data, build the model (template, pretraining), optimiser and record;
     restore a checkpoint when resuming."""
     ds = load_dataset(data_path)
@@ -324,30 +355,54 @@ def _setup(config: TrainConfig, data_path, out_dir: Path, resume: bool,
         model.set_template(*train_tensors)
     if config.pretrain_data is not None:
         initialise_from(model, pretrain(config, ds, train_idx, out_dir, resume, progress))
-    optimiser = torch.optim.Adam(model.parameters(), lr=config.lr,
-                                 weight_decay=config.weight_decay)
+    optimiser = torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     trainer = Trainer(
-        config=config, data_path=str(data_path), digest=ds.data_hash, model=model,
-        optimiser=optimiser, scale=scale, train_tensors=train_tensors,
-        scheduler=torch.optim.lr_scheduler.MultiStepLR(optimiser, _milestones(config),
-                                                       config.gamma),
+        config=config,
+        data_path=str(data_path),
+        digest=ds.data_hash,
+        model=model,
+        optimiser=optimiser,
+        scale=scale,
+        train_tensors=train_tensors,
+        scheduler=torch.optim.lr_scheduler.MultiStepLR(
+            optimiser, _milestones(config), config.gamma
+        ),
         generators=tuple(torch.Generator().manual_seed(config.seed + i) for i in range(3)),
-        val_tensors=_tensors(ds.joints[val_idx] if len(val_idx) else ds.joints[train_idx], device))
+        val_tensors=_tensors(ds.joints[val_idx] if len(val_idx) else ds.joints[train_idx], device),
+    )
     ids = ds.trial_ids
     record = RunRecord(
-        model_config=mcfg, train_config=config, condition="reach",
-        velocity_weight=config.velocity_weight(), acceleration_weight=config.smooth_acceleration,
-        scale_m=scale, data_path=str(Path(data_path).resolve()), data_hash=ds.data_hash,
-        n_trials=len(ds), data_source=ds.source, synthetic=bool(ds.synthetic.any()),
-        training=TrialSet.of(train_idx, ids), validation=TrialSet.of(val_idx, ids),
-        test=TrialSet.of(test_idx, ids))
+        model_config=mcfg,
+        train_config=config,
+        condition="reach",
+        velocity_weight=config.velocity_weight(),
+        acceleration_weight=config.smooth_acceleration,
+        scale_m=scale,
+        data_path=str(Path(data_path).resolve()),
+        data_hash=ds.data_hash,
+        n_trials=len(ds),
+        data_source=ds.source,
+        synthetic=bool(ds.synthetic.any()),
+        training=TrialSet.of(train_idx, ids),
+        validation=TrialSet.of(val_idx, ids),
+        test=TrialSet.of(test_idx, ids),
+    )
     if not resume:
-        return trainer, TrainingState(epoch=0, best_val=float("inf"), bad_epochs=0, rows=[],
-                                      best_state=None, record=record)
+        return trainer, TrainingState(
+            epoch=0, best_val=float("inf"), bad_epochs=0, rows=[], best_state=None, record=record
+        )
     # A kill between an atomic write and its rename leaves a hidden temporary behind.
     remove_stale_temporaries(out_dir)
-    return trainer, _resume(out_dir, config, ds.data_hash, model, optimiser, trainer.scheduler,
-                            trainer.generators, record)
+    return trainer, _resume(
+        out_dir,
+        config,
+        ds.data_hash,
+        model,
+        optimiser,
+        trainer.scheduler,
+        trainer.generators,
+        record,
+    )
 
 
 def _train_epoch(t: Trainer, epoch: int) -> float:
@@ -361,14 +416,19 @@ def _train_epoch(t: Trainer, epoch: int) -> float:
     order = torch.randperm(len(reach_tr), generator=shuffle_gen).to(reach_tr.device)
     total = 0.0
     for i in range(0, len(order), config.batch_size):
-        b = order[i:i + config.batch_size]
-        if len(b) < 2 and len(order) > 1:   # BatchNorm cannot train on a single trial
+        b = order[i : i + config.batch_size]
+        if len(b) < 2 and len(order) > 1:  # BatchNorm cannot train on a single trial
             continue
         x, _, y = model.to_model_space(reach_tr[b], drink_tr[b])
         if config.augment_yaw_deg > 0 or config.augment_scale > 0:
             x, y = augment(x, y, config.augment_yaw_deg, config.augment_scale, augment_gen)
-        pred = model(x, target=y, teacher_forcing=tf, generator=sampling_gen,
-                     exclude=b if templated else None)
+        pred = model(
+            x,
+            target=y,
+            teacher_forcing=tf,
+            generator=sampling_gen,
+            exclude=b if templated else None,
+        )
         err = mpjpe(pred, y, dim=1) * t.scale
         loss = err
         if config.velocity_weight() > 0:
@@ -384,56 +444,94 @@ def _train_epoch(t: Trainer, epoch: int) -> float:
 
 def _check_finite(t: Trainer, epoch: int, train_mm: float, val_mm: float) -> None:
     """DataError (exit 2) when the epoch diverged: a non-finite loss or weight."""
-    bad = [k for k, v in t.model.state_dict().items()
-           if v.is_floating_point() and not bool(torch.isfinite(v).all())]
+    bad = [
+        k
+        for k, v in t.model.state_dict().items()
+        if v.is_floating_point() and not bool(torch.isfinite(v).all())
+    ]
     if bad or not (np.isfinite(train_mm) and np.isfinite(val_mm)):
-        what = f"non-finite weights in {bad[0]}" if bad else \
-            f"training loss {train_mm:g} mm, validation loss {val_mm:g} mm"
-        raise DataError(t.data_path, f"training diverged at epoch {epoch} ({what}); no run "
-                        "written", expected=f"settings that train (e.g. a learning rate below "
-                        f"lr = {t.config.lr:g})")
+        what = (
+            f"non-finite weights in {bad[0]}"
+            if bad
+            else f"training loss {train_mm:g} mm, validation loss {val_mm:g} mm"
+        )
+        raise DataError(
+            t.data_path,
+            f"training diverged at epoch {epoch} ({what}); no run written",
+            expected=f"settings that train (e.g. a learning rate below lr = {t.config.lr:g})",
+        )
 
 
 def _checkpoint(t: Trainer, state: TrainingState) -> bytes:
     """``checkpoint.pt``: the last epoch's model, optimiser, scheduler, early-stopping state
     and every RNG state (:func:`_resume` reads it)."""
     shuffle_gen, sampling_gen, augment_gen = t.generators
-    return _torch_bytes({
-        "epoch": state.epoch, "model": t.model.state_dict(),
-        "optimiser": t.optimiser.state_dict(), "scheduler": t.scheduler.state_dict(),
-        "best_val": state.best_val, "bad_epochs": state.bad_epochs,
-        "best_state": state.best_state, "log": state.rows, "data_hash": t.digest,
-        "train_config": json.dumps(_resume_key(t.config)), "rng_torch": torch.get_rng_state(),
-        "rng_shuffle": shuffle_gen.get_state(), "rng_sampling": sampling_gen.get_state(),
-        "rng_augment": augment_gen.get_state()})
+    return _torch_bytes(
+        {
+            "epoch": state.epoch,
+            "model": t.model.state_dict(),
+            "optimiser": t.optimiser.state_dict(),
+            "scheduler": t.scheduler.state_dict(),
+            "best_val": state.best_val,
+            "bad_epochs": state.bad_epochs,
+            "best_state": state.best_state,
+            "log": state.rows,
+            "data_hash": t.digest,
+            "train_config": json.dumps(_resume_key(t.config)),
+            "rng_torch": torch.get_rng_state(),
+            "rng_shuffle": shuffle_gen.get_state(),
+            "rng_sampling": sampling_gen.get_state(),
+            "rng_augment": augment_gen.get_state(),
+        }
+    )
 
 
-def _advance(t: Trainer, state: TrainingState, train_mm: float, val_mm: float, lr: float,
-             seconds: float) -> TrainingState:
+def _advance(
+    t: Trainer, state: TrainingState, train_mm: float, val_mm: float, lr: float, seconds: float
+) -> TrainingState:
     """The state after one more epoch: log row, best weights, early-stopping count."""
     epoch = state.epoch + 1
-    rows = state.rows + [{"epoch": epoch, "train_loss_mm": f"{train_mm:.4f}",
-                          "val_loss_mm": f"{val_mm:.4f}", "lr": f"{lr:.6g}",
-                          "seconds": f"{seconds:.3f}"}]
-    best_val, bad_epochs, best_state, record = (state.best_val, state.bad_epochs + 1,
-                                                state.best_state, state.record)
+    rows = state.rows + [
+        {
+            "epoch": epoch,
+            "train_loss_mm": f"{train_mm:.4f}",
+            "val_loss_mm": f"{val_mm:.4f}",
+            "lr": f"{lr:.6g}",
+            "seconds": f"{seconds:.3f}",
+        }
+    ]
+    best_val, bad_epochs, best_state, record = (
+        state.best_val,
+        state.bad_epochs + 1,
+        state.best_state,
+        state.record,
+    )
     if val_mm < best_val:
         best_val, bad_epochs = val_mm, 0
         best_state = {k: v.detach().cpu().clone() for k, v in t.model.state_dict().items()}
         record = record.with_progress(best_epoch=epoch, best_val_mm=best_val)
-    if t.lr != lr:   # a new lr phase gets its own patience
+    if t.lr != lr:  # a new lr phase gets its own patience
         bad_epochs = 0
     record = record.with_progress(finished=_should_stop(t.config, epoch, bad_epochs))
-    return TrainingState(epoch=epoch, best_val=best_val, bad_epochs=bad_epochs, rows=rows,
-                         best_state=best_state, record=record)
+    return TrainingState(
+        epoch=epoch,
+        best_val=best_val,
+        bad_epochs=bad_epochs,
+        rows=rows,
+        best_state=best_state,
+        record=record,
+    )
 
 
 def _write_epoch(t: Trainer, state: TrainingState, out_dir: Path) -> None:
     """The whole run directory as one set (model, record, log, resolved config and checkpoint
     of the same epoch): a kill or a full disk leaves the previous epoch's consistent, resumable
     set, never a model without its log or record."""
-    files = {"log.csv": _log_text(state.rows), "checkpoint.pt": _checkpoint(t, state),
-             TRAIN_CONFIG_FILE: json.dumps(t.config.to_dict(), indent=2) + "\n"}
+    files = {
+        "log.csv": _log_text(state.rows),
+        "checkpoint.pt": _checkpoint(t, state),
+        TRAIN_CONFIG_FILE: json.dumps(t.config.to_dict(), indent=2) + "\n",
+    }
     if state.best_state is not None:
         files["model.pt"] = _torch_bytes(state.best_state)
     write_run(out_dir, state.record.to_json(), files)
@@ -444,9 +542,14 @@ RUN_FILES = ("config.json", "log.csv", TRAIN_CONFIG_FILE, "checkpoint.pt", "mode
 
 def _train(config: TrainConfig, data_path, out_dir: Path, resume: bool, progress: bool) -> Path:
     t, state = _setup(config, data_path, out_dir, resume, progress)
-    bar = tqdm(range(state.epoch, config.epochs), desc=f"train {config.model}",
-               disable=not progress, initial=state.epoch, total=config.epochs)
-    written = False   # this call replaced the run directory's set at least once
+    bar = tqdm(
+        range(state.epoch, config.epochs),
+        desc=f"train {config.model}",
+        disable=not progress,
+        initial=state.epoch,
+        total=config.epochs,
+    )
+    written = False  # this call replaced the run directory's set at least once
     try:
         for epoch in bar:
             if state.record.finished:
@@ -462,12 +565,13 @@ def _train(config: TrainConfig, data_path, out_dir: Path, resume: bool, progress
                 # short and turns red in a notebook, which reads as a failure.
                 bar.set_description(f"train {config.model} (early stop)")
                 bar.reset(total=epoch + 1)
-            bar.set_postfix(train_mm=f"{train_mm:.1f}", val_mm=f"{val_mm:.1f}",
-                            best=f"{state.best_val:.1f}")
+            bar.set_postfix(
+                train_mm=f"{train_mm:.1f}", val_mm=f"{val_mm:.1f}", best=f"{state.best_val:.1f}"
+            )
             _write_epoch(t, state, out_dir)
             written = True
     except DataError:
-        if written and not resume:   # a diverged fresh run leaves no run directory behind
+        if written and not resume:  # a diverged fresh run leaves no run directory behind
             remove_files(out_dir, RUN_FILES)
             with contextlib.suppress(OSError):
                 out_dir.rmdir()
@@ -496,26 +600,34 @@ def _resume_key(config: TrainConfig) -> dict:
     return d
 
 
-def _resume(out_dir, config, digest, model, optimiser, scheduler, generators,
-            record: RunRecord) -> TrainingState:
+def _resume(
+    out_dir, config, digest, model, optimiser, scheduler, generators, record: RunRecord
+) -> TrainingState:
     """Restore model, optimiser, scheduler and RNGs from ``out_dir/checkpoint.pt``."""
     ckpt_path = out_dir / "checkpoint.pt"
     ck = load_torch_file(ckpt_path)
     try:
         # Through TrainConfig: a field added since the run was written takes its default.
         with settings_from(ckpt_path):
-            stored_cfg = json.loads(json.dumps(_resume_key(TrainConfig.from_dict(
-                json.loads(ck["train_config"])))))
+            stored_cfg = json.loads(
+                json.dumps(_resume_key(TrainConfig.from_dict(json.loads(ck["train_config"]))))
+            )
         if ck["data_hash"] != digest:
-            raise DataError(ckpt_path, f"data hash {ck['data_hash'][:12]}... differs from the "
-                                       f"dataset's {digest[:12]}...",
-                            expected="the dataset the run was started on")
+            raise DataError(
+                ckpt_path,
+                f"data hash {ck['data_hash'][:12]}... differs from the dataset's {digest[:12]}...",
+                expected="the dataset the run was started on",
+            )
         wanted = json.loads(json.dumps(_resume_key(config)))
         if stored_cfg != wanted:
-            diff = sorted(k for k in stored_cfg.keys() | wanted.keys()
-                          if stored_cfg.get(k) != wanted.get(k))
-            raise DataError(ckpt_path, f"train config differs from the stored one in {diff}",
-                            expected="the config the run was started with")
+            diff = sorted(
+                k for k in stored_cfg.keys() | wanted.keys() if stored_cfg.get(k) != wanted.get(k)
+            )
+            raise DataError(
+                ckpt_path,
+                f"train config differs from the stored one in {diff}",
+                expected="the config the run was started with",
+            )
         load_weights(model, ck["model"], ckpt_path)
         optimiser.load_state_dict(ck["optimiser"])
         scheduler.load_state_dict(ck["scheduler"])
@@ -525,13 +637,23 @@ def _resume(out_dir, config, digest, model, optimiser, scheduler, generators,
         stored = read_record(out_dir)
         # A run stopped early stays stopped unless more epochs were asked for.
         record = record.with_progress(
-            best_epoch=stored.best_epoch, best_val_mm=stored.best_val_mm,
-            finished=_should_stop(config, int(ck["epoch"]), int(ck["bad_epochs"])))
-        return TrainingState(epoch=int(ck["epoch"]), best_val=float(ck["best_val"]),
-                             bad_epochs=int(ck["bad_epochs"]), rows=list(ck["log"]),
-                             best_state=ck["best_state"], record=record)
+            best_epoch=stored.best_epoch,
+            best_val_mm=stored.best_val_mm,
+            finished=_should_stop(config, int(ck["epoch"]), int(ck["bad_epochs"])),
+        )
+        return TrainingState(
+            epoch=int(ck["epoch"]),
+            best_val=float(ck["best_val"]),
+            bad_epochs=int(ck["bad_epochs"]),
+            rows=list(ck["log"]),
+            best_state=ck["best_state"],
+            record=record,
+        )
     except (KeyError, TypeError, ValueError) as exc:
         if isinstance(exc, DataError):
             raise
-        raise DataError(ckpt_path, f"checkpoint lacks or mangles {exc}",
-                        expected="a checkpoint written by drinklib train") from exc
+        raise DataError(
+            ckpt_path,
+            f"checkpoint lacks or mangles {exc}",
+            expected="a checkpoint written by drinklib train",
+        ) from exc

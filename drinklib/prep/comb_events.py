@@ -88,39 +88,62 @@ def detect_comb_events(joints, rate_hz: float, *, path=None) -> CombEvents:
         (with its frame) and what was seen.
     """
     where = path if path is not None else "<joints>"
-    hand, speed, peak, onset, offset = detect_movement(where, joints, rate_hz, COMB_PHASE_LIMITS_S, "combing")
+    hand, speed, peak, onset, offset = detect_movement(
+        where, joints, rate_hz, COMB_PHASE_LIMITS_S, "combing"
+    )
     z = hand[:, 2]
-    highest = onset + int(np.argmax(z[onset:offset + 1]))
+    highest = onset + int(np.argmax(z[onset : offset + 1]))
     if not onset + 2 <= highest <= offset - 2:
-        raise DataError(where, "top: the hand is highest at the start or end of the movement", frame=highest,
-                        expected="the hand rising to the head and coming back down")
+        raise DataError(
+            where,
+            "top: the hand is highest at the start or end of the movement",
+            frame=highest,
+            expected="the hand rising to the head and coming back down",
+        )
     lift_peak = onset + int(np.argmax(speed[onset:highest]))
-    slowed = np.flatnonzero(speed[lift_peak:highest + 1] <= HEAD_FRACTION * speed[lift_peak])
+    slowed = np.flatnonzero(speed[lift_peak : highest + 1] <= HEAD_FRACTION * speed[lift_peak])
     head = lift_peak + int(slowed[0]) if len(slowed) else highest
-    return_peak = highest + int(np.argmax(speed[highest:offset + 1]))
+    return_peak = highest + int(np.argmax(speed[highest : offset + 1]))
     lo = max(highest, head + 1)
     if return_peak - lo < 2:
-        raise DataError(where, f"neck: only {return_peak - lo} samples between the top of the head and the "
-                        "return's speed peak", frame=lo, expected="a stroke down to the neck before the return")
+        raise DataError(
+            where,
+            f"neck: only {return_peak - lo} samples between the top of the head and the "
+            "return's speed peak",
+            frame=lo,
+            expected="a stroke down to the neck before the return",
+        )
     k = lo + int(np.argmin(speed[lo:return_peak]))
     slow = np.zeros(len(speed), dtype=bool)
     slow[lo:return_peak] = speed[lo:return_peak] <= speed[k] + SLOW_MARGIN * peak
     start, stop = run_around(slow, k)
     neck = (start + stop - 1) // 2
-    top = head + 1 + int(np.argmax(z[head + 1:neck])) if neck - head >= 2 else head
+    top = head + 1 + int(np.argmax(z[head + 1 : neck])) if neck - head >= 2 else head
 
     lift = float(z[head] - z[onset])
     if lift < MIN_HEAD_LIFT_M:
-        raise DataError(where, f"head: the hand rises only {lift * 100:.1f} cm above its start height",
-                        frame=head, expected=f"a lift of at least {MIN_HEAD_LIFT_M * 100:.0f} cm to the head")
+        raise DataError(
+            where,
+            f"head: the hand rises only {lift * 100:.1f} cm above its start height",
+            frame=head,
+            expected=f"a lift of at least {MIN_HEAD_LIFT_M * 100:.0f} cm to the head",
+        )
     for name, frame in (("head", head), ("neck", neck)):
         if z[frame] < MIN_ABOVE_SHOULDER_M:
-            raise DataError(where, f"{name}: the hand is {-z[frame] * 100:.1f} cm below shoulder height",
-                            frame=frame, expected=f"the hand above the shoulder centre at the {name}")
+            raise DataError(
+                where,
+                f"{name}: the hand is {-z[frame] * 100:.1f} cm below shoulder height",
+                frame=frame,
+                expected=f"the hand above the shoulder centre at the {name}",
+            )
     stroke = float(np.linalg.norm(hand[neck, :2] - hand[head, :2]))
     if stroke < MIN_STROKE_M:
-        raise DataError(where, f"neck: the hand moves only {stroke * 100:.1f} cm (horizontally) from the head",
-                        frame=neck, expected=f"a stroke of at least {MIN_STROKE_M * 100:.0f} cm over the head")
+        raise DataError(
+            where,
+            f"neck: the hand moves only {stroke * 100:.1f} cm (horizontally) from the head",
+            frame=neck,
+            expected=f"a stroke of at least {MIN_STROKE_M * 100:.0f} cm over the head",
+        )
     events = CombEvents(onset, head, top, neck, offset)
     check_phases(where, events, rate_hz, COMB_PHASE_LIMITS_S)
     return events

@@ -20,8 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
-from drinklib.conventions import (EVENT_NAMES, N_DRINK, N_NODES, N_REACH, N_RETURN, N_SAMPLES,
-                                  NODE_NAMES, TASK_EVENT_NAMES)
+from drinklib.conventions import (
+    EVENT_NAMES,
+    N_DRINK,
+    N_NODES,
+    N_REACH,
+    N_RETURN,
+    N_SAMPLES,
+    NODE_NAMES,
+    TASK_EVENT_NAMES,
+)
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_npz
 from drinklib.io.names import check_name, name_problem
@@ -122,11 +130,13 @@ class Dataset:
 
         Unique per trial in a well-formed dataset; used to record which trials a model saw.
         """
-        ids = [f"{p}/{h}{t}" + (f"/b{b}" if b >= 0 else "")
-               for p, h, t, b in zip(self.participant, self.hand, self.trial, self.bottle_index)]
+        ids = [
+            f"{p}/{h}{t}" + (f"/b{b}" if b >= 0 else "")
+            for p, h, t, b in zip(self.participant, self.hand, self.trial, self.bottle_index)
+        ]
         return np.asarray(ids)
 
-    def subset(self, index) -> "Dataset":
+    def subset(self, index) -> Dataset:
         """The trials ``index`` (int array or bool mask over N) as a new Dataset."""
         index = np.asarray(index)
         fields = {k: getattr(self, k) for k in KEYS}
@@ -155,23 +165,37 @@ def _validate(arrays: dict, path) -> dict[str, np.ndarray]:
     out = {}
     for key, (kind, shape, dtype) in _SPEC.items():
         a = np.asarray(arrays[key])
-        if a.dtype.kind != kind and not (kind == "f" and a.dtype.kind == "i") \
-                and not (kind == "i" and a.dtype.kind == "u"):
-            raise DataError(path, f"dtype {a.dtype} (kind {a.dtype.kind!r})", column=key,
-                            expected={"f": "float", "i": "integer", "b": "bool",
-                                      "U": "str"}[kind])
+        if (
+            a.dtype.kind != kind
+            and not (kind == "f" and a.dtype.kind == "i")
+            and not (kind == "i" and a.dtype.kind == "u")
+        ):
+            raise DataError(
+                path,
+                f"dtype {a.dtype} (kind {a.dtype.kind!r})",
+                column=key,
+                expected={"f": "float", "i": "integer", "b": "bool", "U": "str"}[kind],
+            )
         if shape and shape[0] == "N":
             if a.ndim == 0:
-                raise DataError(path, "scalar where a per-trial array belongs", column=key,
-                                expected=f"shape {shape}")
+                raise DataError(
+                    path,
+                    "scalar where a per-trial array belongs",
+                    column=key,
+                    expected=f"shape {shape}",
+                )
             n = a.shape[0] if n is None else n
         want = tuple(n if s == "N" else s for s in shape)
         if a.shape != want:
             raise DataError(path, f"shape {a.shape}", column=key, expected=f"shape {want}")
         if kind == "f" and not np.isfinite(a).all():
             bad = np.argwhere(~np.isfinite(a))[0]
-            raise DataError(path, f"non-finite value at index {tuple(int(i) for i in bad)}",
-                            column=key, expected="finite numbers")
+            raise DataError(
+                path,
+                f"non-finite value at index {tuple(int(i) for i in bad)}",
+                column=key,
+                expected="finite numbers",
+            )
         out[key] = a.astype(dtype) if dtype != "U" else a.astype(str)
     for key in ("participant", "hand"):  # names become output names: never a path
         for name in np.unique(out[key]).tolist():
@@ -179,19 +203,33 @@ def _validate(arrays: dict, path) -> dict[str, np.ndarray]:
                 i = int(np.flatnonzero(out[key] == name)[0])
                 check_name(path, name, column=f"{key}[{i}]", what=f"a {key} name")
     if tuple(out["node_names"]) != NODE_NAMES:
-        raise DataError(path, f"node_names {list(out['node_names'])}", column="node_names",
-                        expected=str(list(NODE_NAMES)))
+        raise DataError(
+            path,
+            f"node_names {list(out['node_names'])}",
+            column="node_names",
+            expected=str(list(NODE_NAMES)),
+        )
     tasks = sorted(str(t) for t in set(out["task"]))
     unknown = [t for t in tasks if t not in TASK_EVENT_NAMES]
     if unknown:
-        raise DataError(path, f"task {unknown[0]!r}", column="task", expected=f"one of {list(TASK_EVENT_NAMES)}")
+        raise DataError(
+            path, f"task {unknown[0]!r}", column="task", expected=f"one of {list(TASK_EVENT_NAMES)}"
+        )
     for task in tasks:
         if tuple(out["event_names"]) != TASK_EVENT_NAMES[task]:
-            raise DataError(path, f"event_names {out['event_names'].tolist()} for task {task!r}", column="event_names",
-                            expected=str(list(TASK_EVENT_NAMES[task])))
+            raise DataError(
+                path,
+                f"event_names {out['event_names'].tolist()} for task {task!r}",
+                column="event_names",
+                expected=str(list(TASK_EVENT_NAMES[task])),
+            )
     if int(out["format_version"]) != FORMAT_VERSION:
-        raise DataError(path, f"format_version {int(out['format_version'])}",
-                        column="format_version", expected=str(FORMAT_VERSION))
+        raise DataError(
+            path,
+            f"format_version {int(out['format_version'])}",
+            column="format_version",
+            expected=str(FORMAT_VERSION),
+        )
     return out
 
 
@@ -244,7 +282,14 @@ def load_dataset(path) -> Dataset:
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:  # damaged file
+    except (
+        OSError,
+        ValueError,
+        EOFError,
+        KeyError,
+        zipfile.BadZipFile,
+        zlib.error,
+    ) as exc:  # damaged file
         raise DataError(path, f"not a readable NPZ ({exc})", expected="a dataset .npz") from exc
     checked = _validate(arrays, path)
     checked["source"] = str(checked["source"])
@@ -259,8 +304,15 @@ def data_hash(ds: Dataset) -> str:
     change the hash.
     """
     h = hashlib.sha256()
-    for key in ("joints", "return_joints", "participant", "hand", "trial", "bottle_index",
-                "mirrored"):
+    for key in (
+        "joints",
+        "return_joints",
+        "participant",
+        "hand",
+        "trial",
+        "bottle_index",
+        "mirrored",
+    ):
         a = np.ascontiguousarray(getattr(ds, key))
         h.update(key.encode())
         h.update(str(a.dtype).encode() + str(a.shape).encode())
@@ -285,8 +337,9 @@ class Split:
     name: str
     holdout_participants: tuple = ()
     holdout_bottles: tuple = ()
-    test_index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64), repr=False,
-                                   compare=False)
+    test_index: np.ndarray = field(
+        default_factory=lambda: np.zeros(0, np.int64), repr=False, compare=False
+    )
 
 
 def participant_splits(ds: Dataset, n_folds: int | None = None) -> list[Split]:
@@ -308,8 +361,12 @@ def participant_splits(ds: Dataset, n_folds: int | None = None) -> list[Split]:
     parts = np.asarray(ds.participant)
     names = sorted(set(parts.tolist()))
     if len(names) < 2:
-        raise DataError(ds.path or "<in-memory dataset>", f"{len(names)} participant(s)",
-                        column="participant", expected="at least 2 participants to hold out")
+        raise DataError(
+            ds.path or "<in-memory dataset>",
+            f"{len(names)} participant(s)",
+            column="participant",
+            expected="at least 2 participants to hold out",
+        )
     from sklearn.model_selection import GroupKFold, LeaveOneGroupOut  # only where splits are made
 
     loo = n_folds is None or n_folds >= len(names)
@@ -317,8 +374,9 @@ def participant_splits(ds: Dataset, n_folds: int | None = None) -> list[Split]:
     out = []
     for _, test in splitter.split(parts, groups=parts):
         held = tuple(sorted(set(parts[test].tolist())))
-        out.append(Split(name=held[0] if loo else "", holdout_participants=held,
-                         test_index=np.sort(test)))
+        out.append(
+            Split(name=held[0] if loo else "", holdout_participants=held, test_index=np.sort(test))
+        )
     if loo:
         return sorted(out, key=lambda s: s.name)
     out.sort(key=lambda s: s.holdout_participants)
@@ -336,21 +394,31 @@ def bottle_splits(ds: Dataset) -> list[Split]:
     """
     grid = np.flatnonzero(ds.bottle_index >= 0)
     if not len(grid):
-        raise DataError(ds.path or "<in-memory dataset>", "no bottle grid positions",
-                        column="bottle_index", expected="bottle indices >= 0")
+        raise DataError(
+            ds.path or "<in-memory dataset>",
+            "no bottle grid positions",
+            column="bottle_index",
+            expected="bottle indices >= 0",
+        )
     from sklearn.model_selection import LeaveOneGroupOut  # only where splits are made
 
     bottles = ds.bottle_index[grid]
     out = []
     for _, test in LeaveOneGroupOut().split(grid, groups=bottles):
         b = int(bottles[test[0]])
-        out.append(Split(name=f"bottle{b}", holdout_bottles=(b,),
-                         test_index=np.flatnonzero(ds.bottle_index == b)))
+        out.append(
+            Split(
+                name=f"bottle{b}",
+                holdout_bottles=(b,),
+                test_index=np.flatnonzero(ds.bottle_index == b),
+            )
+        )
     return sorted(out, key=lambda s: s.holdout_bottles)
 
 
-def validation_split(ds: Dataset, pool: np.ndarray, fraction: float, seed: int
-                     ) -> tuple[np.ndarray, np.ndarray]:
+def validation_split(
+    ds: Dataset, pool: np.ndarray, fraction: float, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Training / validation indices within ``pool`` (the trials not held out for testing).
 
     With at least 3 participants in the pool: ``GroupShuffleSplit`` by participant,
@@ -368,7 +436,10 @@ def validation_split(ds: Dataset, pool: np.ndarray, fraction: float, seed: int
     -------
     (train_index, val_index) : sorted int arrays into ``ds``.
     """
-    from sklearn.model_selection import GroupShuffleSplit, ShuffleSplit  # only where splits are made
+    from sklearn.model_selection import (
+        GroupShuffleSplit,
+        ShuffleSplit,
+    )  # only where splits are made
 
     pool = np.asarray(pool, dtype=np.int64)
     if len(pool) < 2:
@@ -408,20 +479,32 @@ def split_trials(ds: Dataset, config) -> tuple[np.ndarray, np.ndarray, np.ndarra
     present = set(ds.participant.tolist())
     absent = [p for p in config.holdout_participants if p not in present]
     if absent:
-        raise DataError(where, f"held-out participant(s) {absent} not in the data",
-                        column="participant", expected=f"some of {sorted(present)}")
+        raise DataError(
+            where,
+            f"held-out participant(s) {absent} not in the data",
+            column="participant",
+            expected=f"some of {sorted(present)}",
+        )
     test = np.isin(ds.participant, config.holdout_participants)
     if config.holdout_bottles:
         test |= np.isin(ds.bottle_index, config.holdout_bottles)
-    train_idx, val_idx = validation_split(ds, np.flatnonzero(~test), config.val_fraction, config.seed)
+    train_idx, val_idx = validation_split(
+        ds, np.flatnonzero(~test), config.val_fraction, config.seed
+    )
     if len(train_idx) == 0:
-        raise DataError(where, "no training trials left after hold-out and validation split",
-                        expected="at least one training trial")
+        raise DataError(
+            where,
+            "no training trials left after hold-out and validation split",
+            expected="at least one training trial",
+        )
     return train_idx, val_idx, np.flatnonzero(test)
 
 
-def toy_dataset(rng: np.random.Generator, n_participants: int = 4, trials_per_participant: int = 6,
-                ) -> Dataset:
+def toy_dataset(
+    rng: np.random.Generator,
+    n_participants: int = 4,
+    trials_per_participant: int = 6,
+) -> Dataset:
     """A SYNTHETIC stand-in dataset of smooth arm-like drinking curves (for tests and smoke runs).
 
     Not human data and not the paper's protocol (that is :mod:`drinklib.synth.protocol`): each trial is a
@@ -451,8 +534,12 @@ def toy_dataset(rng: np.random.Generator, n_participants: int = 4, trials_per_pa
             bottle = np.array([0.45, -0.15, -0.3]) + rng.uniform(-0.1, 0.1, 3) * [1, 1, 0.2]
             lift = np.sin(np.pi * u) ** 2
             bulge = np.array([0.0, -0.06, 0.04]) * np.sin(2 * np.pi * u)[:, None]
-            hand = (start + (bottle - start) * min_jerk[:, None]
-                    + (mouth - bottle) * lift[:, None] + bulge)
+            hand = (
+                start
+                + (bottle - start) * min_jerk[:, None]
+                + (mouth - bottle) * lift[:, None]
+                + bulge
+            )
             hand += rng.normal(0.0, 0.001, 3)
             shoulder = np.zeros_like(hand)
             mid = hand / 2
@@ -461,8 +548,9 @@ def toy_dataset(rng: np.random.Generator, n_participants: int = 4, trials_per_pa
             half = np.linalg.norm(hand, axis=1, keepdims=True) / 2
             drop = np.sqrt(np.clip((arm * 0.45) ** 2 - half**2, 1e-4, None))
             elbow = mid - out * drop * 0.5 + np.array([0, 0, -1.0]) * drop * 0.85
-            wrist = hand - (hand - elbow) / np.linalg.norm(hand - elbow, axis=1,
-                                                          keepdims=True) * 0.08
+            wrist = (
+                hand - (hand - elbow) / np.linalg.norm(hand - elbow, axis=1, keepdims=True) * 0.08
+            )
             joints.append(np.stack([shoulder, elbow, wrist, hand], axis=1))
             parts.append(f"TOY{p + 1:03d}")
             trials.append(k + 1)
@@ -471,15 +559,25 @@ def toy_dataset(rng: np.random.Generator, n_participants: int = 4, trials_per_pa
     j = np.asarray(joints, dtype=np.float32)
     n = len(j)
     arrays = dict(
-        joints=j[:, :N_SAMPLES], return_joints=j[:, N_SAMPLES:], node_names=np.asarray(NODE_NAMES),
-        participant=np.asarray(parts), hand=np.full(n, "R"), trial=np.asarray(trials),
-        bottle_index=np.full(n, -1), mirrored=np.zeros(n, bool),
-        bottle=np.asarray(bottles, np.float32), mouth=np.asarray(mouths, np.float32),
+        joints=j[:, :N_SAMPLES],
+        return_joints=j[:, N_SAMPLES:],
+        node_names=np.asarray(NODE_NAMES),
+        participant=np.asarray(parts),
+        hand=np.full(n, "R"),
+        trial=np.asarray(trials),
+        bottle_index=np.full(n, -1),
+        mirrored=np.zeros(n, bool),
+        bottle=np.asarray(bottles, np.float32),
+        mouth=np.asarray(mouths, np.float32),
         event_names=np.asarray(EVENT_NAMES),
         events=np.tile(np.array([0, 60, 150, 240, 300]), (n, 1)),
         phase_durations_s=np.tile(np.array([0.6, 1.8, 0.6], np.float32), (n, 1)),
-        rate_hz=np.full(n, 100.0, np.float32), file=np.full(n, "<synthetic toy>"),
-        source=np.asarray("toy"), synthetic=np.ones(n, bool), format_version=FORMAT_VERSION)
+        rate_hz=np.full(n, 100.0, np.float32),
+        file=np.full(n, "<synthetic toy>"),
+        source=np.asarray("toy"),
+        synthetic=np.ones(n, bool),
+        format_version=FORMAT_VERSION,
+    )
     checked = _validate(arrays, "<synthetic toy dataset>")
     checked["source"] = str(checked["source"])
     checked["format_version"] = int(checked["format_version"])

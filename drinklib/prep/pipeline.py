@@ -35,13 +35,23 @@ from drinklib.errors import DataError
 from drinklib.fileio import FileSet
 from drinklib.io.c3d import read_c3d, read_c3d_static, read_marker_map
 from drinklib.io.metamotion_session import find_imu_sessions, read_imu_session
-from drinklib.io.ue_adl import (TASK_LETTERS, find_static_trial, find_trials, read_adl_info, read_static_trial,
-                               read_vicon_csv)
+from drinklib.io.ue_adl import (
+    TASK_LETTERS,
+    find_static_trial,
+    find_trials,
+    read_adl_info,
+    read_static_trial,
+    read_vicon_csv,
+)
 from drinklib.prep.comb_events import detect_comb_events
 from drinklib.prep.dataset import save_dataset
 from drinklib.prep.segmentation import detect_events, phase_durations_s, time_normalise
-from drinklib.reconstruct.anatomy import (anatomical_check, anatomical_landmarks, summarise_check,
-                                          with_anatomical_centres)
+from drinklib.reconstruct.anatomy import (
+    anatomical_check,
+    anatomical_landmarks,
+    summarise_check,
+    with_anatomical_centres,
+)
 from drinklib.reconstruct.imu import imu_to_joints
 from drinklib.reconstruct.mocap import fit_pooled, mocap_to_joints
 from drinklib.reconstruct.virtual_imu import virtual_imu_errors
@@ -68,14 +78,14 @@ class PreprocessedTrial:
     bottle_index: int
     synthetic: bool
     rate_hz: float
-    joints: np.ndarray          # (150, 4, 3) m, body frame
-    return_joints: np.ndarray   # (30, 4, 3) m, body frame
-    events: np.ndarray          # (5,) int, source-rate sample indices (EVENT_NAMES order)
+    joints: np.ndarray  # (150, 4, 3) m, body frame
+    return_joints: np.ndarray  # (30, 4, 3) m, body frame
+    events: np.ndarray  # (5,) int, source-rate sample indices (EVENT_NAMES order)
     phase_durations_s: np.ndarray  # (3,) reach, drink, return
-    bottle: np.ndarray          # (3,) m body frame: hand node at event 1 (grasp; comb: head)
-    mouth: np.ndarray           # (3,) m body frame: hand node at event 2 (mouth; comb: top)
+    bottle: np.ndarray  # (3,) m body frame: hand node at event 1 (grasp; comb: head)
+    mouth: np.ndarray  # (3,) m body frame: hand node at event 2 (mouth; comb: top)
     diagnostics: dict = field(default_factory=dict)
-    task: str = "drink"         # TASKS
+    task: str = "drink"  # TASKS
 
 
 def find_recordings(source: str, input_dir, task: str = "drink") -> list[Path]:
@@ -90,15 +100,20 @@ def find_recordings(source: str, input_dir, task: str = "drink") -> list[Path]:
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; expected one of {TASKS}")
     if not input_dir.is_dir():
-        raise DataError(input_dir, "input directory does not exist", expected="a directory of recordings")
+        raise DataError(
+            input_dir, "input directory does not exist", expected="a directory of recordings"
+        )
     if source in _MOCAP_SUFFIX:
         suffix = _MOCAP_SUFFIX[source]
         found = find_trials(input_dir, task, suffix)
         expected = f"{task} trials named ADLxxx{TASK_LETTERS[task]}{{R,L}}n{suffix}"
     else:
         if task != "drink":
-            raise DataError(input_dir, f"task {task!r} with source 'metamotion'",
-                            expected="task 'drink' (the MetaMotion sessions record drinking)")
+            raise DataError(
+                input_dir,
+                f"task {task!r} with source 'metamotion'",
+                expected="task 'drink' (the MetaMotion sessions record drinking)",
+            )
         found = find_imu_sessions(input_dir)
         expected = "trial directories holding three MetaMotion CSVs and a session.json"
     if not found:
@@ -106,18 +121,30 @@ def find_recordings(source: str, input_dir, task: str = "drink") -> list[Path]:
     return found
 
 
-def _normalise(arm, path, *, participant, hand, trial, bottle_index, synthetic, diagnostics, task="drink"):
+def _normalise(
+    arm, path, *, participant, hand, trial, bottle_index, synthetic, diagnostics, task="drink"
+):
     events = _DETECT[task](arm.joints, arm.rate_hz, path=path)
     e = events.as_array()
     trial_150, return_30 = time_normalise(arm.joints, events)
     return PreprocessedTrial(
-        file=str(path), participant=participant, hand=hand, trial=int(trial),
-        mirrored=bool(arm.mirrored), bottle_index=int(bottle_index), synthetic=bool(synthetic),
-        rate_hz=float(arm.rate_hz), joints=trial_150.astype(np.float32),
-        return_joints=return_30.astype(np.float32), events=e.astype(np.int64),
+        file=str(path),
+        participant=participant,
+        hand=hand,
+        trial=int(trial),
+        mirrored=bool(arm.mirrored),
+        bottle_index=int(bottle_index),
+        synthetic=bool(synthetic),
+        rate_hz=float(arm.rate_hz),
+        joints=trial_150.astype(np.float32),
+        return_joints=return_30.astype(np.float32),
+        events=e.astype(np.int64),
         phase_durations_s=np.asarray(phase_durations_s(events, arm.rate_hz), dtype=np.float32),
-        bottle=arm.joints[e[1], 3].astype(np.float32), mouth=arm.joints[e[2], 3].astype(np.float32),
-        diagnostics=diagnostics, task=task)
+        bottle=arm.joints[e[1], 3].astype(np.float32),
+        mouth=arm.joints[e[2], 3].astype(np.float32),
+        diagnostics=diagnostics,
+        task=task,
+    )
 
 
 @dataclass
@@ -155,12 +182,23 @@ def rejection(path, exc: Exception) -> dict:
     with its type so it is seen rather than lost."""
     if isinstance(exc, DataError):
         return {"file": str(path), "error": str(exc)}
-    return {"file": str(path), "error": f"{path}: unexpected {type(exc).__name__}: {exc}", "unexpected": True}
+    return {
+        "file": str(path),
+        "error": f"{path}: unexpected {type(exc).__name__}: {exc}",
+        "unexpected": True,
+    }
 
 
-def preprocess_mocap_trials(paths, participant_info: dict | None = None, *, source: str = "ue-adl",
-                            task: str = "drink", centres: str = "functional",
-                            marker_map: dict[str, str] | None = None, progress: bool = False) -> MocapBatch:
+def preprocess_mocap_trials(
+    paths,
+    participant_info: dict | None = None,
+    *,
+    source: str = "ue-adl",
+    task: str = "drink",
+    centres: str = "functional",
+    marker_map: dict[str, str] | None = None,
+    progress: bool = False,
+) -> MocapBatch:
     """Read, reconstruct, check against anatomy and time-normalise marker trials.
 
     Joint centres are fitted once per participant and acting hand over that arm's trials
@@ -205,26 +243,52 @@ def preprocess_mocap_trials(paths, participant_info: dict | None = None, *, sour
         groups.setdefault((mocap.participant, mocap.hand), []).append(mocap)
 
     accepted, check, check_errors, pooled_fit = [], [], [], []
-    for (participant, hand), group in tqdm(groups.items(), desc="reconstruct", unit="arm", disable=not progress):
+    for (participant, hand), group in tqdm(
+        groups.items(), desc="reconstruct", unit="arm", disable=not progress
+    ):
         pooled = fit_pooled(group)
         rejected += [rejection(m.path, exc) for m, exc in pooled.excluded]
-        pooled_fit.append({"participant": participant, "arm": hand, "trials": len(group), "pooled": len(pooled.used),
-                           "left_out": len(pooled.excluded), "fit": "pooled" if pooled.model else "per trial"})
+        pooled_fit.append(
+            {
+                "participant": participant,
+                "arm": hand,
+                "trials": len(group),
+                "pooled": len(pooled.used),
+                "left_out": len(pooled.excluded),
+                "fit": "pooled" if pooled.model else "per trial",
+            }
+        )
         if not pooled.used:
             continue
-        model, unusable = _check_against_static(pooled, participant, hand, source, read_static, centres,
-                                                check, check_errors)
+        model, unusable = _check_against_static(
+            pooled, participant, hand, source, read_static, centres, check, check_errors
+        )
         if centres == "anatomical" and (model is None or "centres" not in model.quality):
-            rejected += [{"file": str(m.path), "error": f"{m.path}: anatomical centres need the static trial: "
-                          f"{unusable or 'the pooled joint-centre fit failed'}"} for m in pooled.used]
+            rejected += [
+                {
+                    "file": str(m.path),
+                    "error": f"{m.path}: anatomical centres need the static trial: "
+                    f"{unusable or 'the pooled joint-centre fit failed'}",
+                }
+                for m in pooled.used
+            ]
             continue
         for mocap in pooled.used:
             try:
                 arm = mocap_to_joints(mocap, participant_info.get(mocap.participant), model=model)
-                accepted.append(_normalise(
-                    arm, mocap.path, participant=mocap.participant, hand=mocap.hand,
-                    trial=mocap.trial, bottle_index=-1, synthetic=False,
-                    diagnostics=dict(arm.info), task=task))
+                accepted.append(
+                    _normalise(
+                        arm,
+                        mocap.path,
+                        participant=mocap.participant,
+                        hand=mocap.hand,
+                        trial=mocap.trial,
+                        bottle_index=-1,
+                        synthetic=False,
+                        diagnostics=dict(arm.info),
+                        task=task,
+                    )
+                )
             except Exception as exc:  # per trial: one bad file must not stop the batch
                 rejected.append(rejection(mocap.path, exc))
     order = {str(p): i for i, p in enumerate(paths)}
@@ -243,11 +307,20 @@ def _mocap_readers(source: str, marker_map: dict[str, str] | None):
 
     def read_static(path):
         return read_c3d_static(path, marker_map=marker_map)
+
     return read, read_static
 
 
-def _check_against_static(pooled, participant: str, hand: str, source: str, read_static, centres: str,
-                          check: list, check_errors: list):
+def _check_against_static(
+    pooled,
+    participant: str,
+    hand: str,
+    source: str,
+    read_static,
+    centres: str,
+    check: list,
+    check_errors: list,
+):
     """The arm's joint-centre model after the static-trial check: ``(model, unusable)``.
 
     Appends the anatomical check rows to ``check`` (or the static trial's error to
@@ -257,7 +330,10 @@ def _check_against_static(pooled, participant: str, hand: str, source: str, read
     model = pooled.model
     static_path = find_static_trial(pooled.used[0].path.parent, participant, _MOCAP_SUFFIX[source])
     if static_path is None:
-        return model, f"{pooled.used[0].path.parent}: no static trial {participant}_static{_MOCAP_SUFFIX[source]}"
+        return (
+            model,
+            f"{pooled.used[0].path.parent}: no static trial {participant}_static{_MOCAP_SUFFIX[source]}",
+        )
     if model is None:
         return model, "the pooled joint-centre fit failed"
     try:
@@ -277,14 +353,31 @@ def preprocess_imu_session(directory) -> PreprocessedTrial:
     recording = read_imu_session(directory)
     meta = recording.metadata
     arm = imu_to_joints(recording)
-    return _normalise(arm, directory, participant=meta.participant, hand=meta.hand, trial=meta.trial,
-                      bottle_index=meta.bottle_index, synthetic=meta.synthetic,
-                      diagnostics=dict(arm.info))
+    return _normalise(
+        arm,
+        directory,
+        participant=meta.participant,
+        hand=meta.hand,
+        trial=meta.trial,
+        bottle_index=meta.bottle_index,
+        synthetic=meta.synthetic,
+        diagnostics=dict(arm.info),
+    )
 
 
-def preprocess_directory(source: str, input_dir, out_npz, report_json=None, *, progress: bool = True,
-                         virtual_imu: bool = False, seed: int = 0, task: str = "drink",
-                         centres: str = "functional", markers=None):
+def preprocess_directory(
+    source: str,
+    input_dir,
+    out_npz,
+    report_json=None,
+    *,
+    progress: bool = True,
+    virtual_imu: bool = False,
+    seed: int = 0,
+    task: str = "drink",
+    centres: str = "functional",
+    markers=None,
+):
     """Preprocess every recording under ``input_dir``; write the dataset NPZ and a JSON report.
 
     Parameters
@@ -324,12 +417,22 @@ def preprocess_directory(source: str, input_dir, out_npz, report_json=None, *, p
     report_json = Path(report_json) if report_json else out_npz.with_suffix(".report.json")
     start = time.perf_counter()
     if markers is not None and source != "c3d":
-        raise DataError(markers, f"a marker mapping with source {source!r}",
-                        expected="--markers with --source c3d (the UE-ADL CSVs carry drinklib's names)")
+        raise DataError(
+            markers,
+            f"a marker mapping with source {source!r}",
+            expected="--markers with --source c3d (the UE-ADL CSVs carry drinklib's names)",
+        )
     marker_map = read_marker_map(markers) if markers is not None else None
     recordings = find_recordings(source, input_dir, task)
-    accepted, rejected, batch = _preprocess_recordings(source, input_dir, recordings, task=task, centres=centres,
-                                                       marker_map=marker_map, progress=progress)
+    accepted, rejected, batch = _preprocess_recordings(
+        source,
+        input_dir,
+        recordings,
+        task=task,
+        centres=centres,
+        marker_map=marker_map,
+        progress=progress,
+    )
     report = {
         "drinklib_version": __version__,
         "source": source,
@@ -344,31 +447,47 @@ def preprocess_directory(source: str, input_dir, out_npz, report_json=None, *, p
         "reconstruction": summarise_diagnostics(accepted),
     }
     if batch is not None:
-        report.update(centres=centres, anatomical_check=batch.anatomical_check,
-                      anatomical_summary=summarise_check(batch.anatomical_check),
-                      anatomical_errors=batch.anatomical_errors, pooled_fit=batch.pooled_fit)
+        report.update(
+            centres=centres,
+            anatomical_check=batch.anatomical_check,
+            anatomical_summary=summarise_check(batch.anatomical_check),
+            anatomical_errors=batch.anatomical_errors,
+            pooled_fit=batch.pooled_fit,
+        )
     if virtual_imu and source == "ue-adl" and accepted:
-        errors = virtual_imu_errors([t.file for t in accepted], np.random.default_rng(seed),
-                                    progress=progress)
+        errors = virtual_imu_errors(
+            [t.file for t in accepted], np.random.default_rng(seed), progress=progress
+        )
         errors.pop("per_trial")
         report["virtual_imu"] = {"seed": seed, **errors}
     report["seconds"] = round(time.perf_counter() - start, 3)
     _write_outputs(out_npz, report_json, report, accepted, source, task)
     if not accepted:
-        raise DataError(input_dir, f"none of the {len(recordings)} recordings could be used "
-                        f"(see {report_json})", expected="at least one valid trial")
+        raise DataError(
+            input_dir,
+            f"none of the {len(recordings)} recordings could be used (see {report_json})",
+            expected="at least one valid trial",
+        )
     return report
 
 
-def _preprocess_recordings(source: str, input_dir, recordings: list, *, task: str, centres: str,
-                           marker_map, progress: bool) -> tuple[list, list, MocapBatch | None]:
+def _preprocess_recordings(
+    source: str, input_dir, recordings: list, *, task: str, centres: str, marker_map, progress: bool
+) -> tuple[list, list, MocapBatch | None]:
     """``(accepted, rejected, mocap batch or None)`` of the ``recordings`` of one ``source``
     (mocap sources read the folder's ``ADLinfo.xlsx`` for the segment-length check)."""
     if source in _MOCAP_SUFFIX:
         info_path = Path(input_dir) / "ADLinfo.xlsx"
         participant_info = read_adl_info(info_path) if info_path.exists() else {}
-        batch = preprocess_mocap_trials(recordings, participant_info, source=source, task=task, centres=centres,
-                                        marker_map=marker_map, progress=progress)
+        batch = preprocess_mocap_trials(
+            recordings,
+            participant_info,
+            source=source,
+            task=task,
+            centres=centres,
+            marker_map=marker_map,
+            progress=progress,
+        )
         return batch.accepted, batch.rejected, batch
     accepted, rejected = [], []
     for path in tqdm(recordings, desc="preprocess metamotion", unit="trial", disable=not progress):
@@ -378,18 +497,25 @@ def _preprocess_recordings(source: str, input_dir, recordings: list, *, task: st
             rejected.append(rejection(path, exc))
     return accepted, rejected, None
 
-def _write_outputs(out_npz: Path, report_json: Path, report: dict, accepted: list, source: str, task: str) -> None:
+
+def _write_outputs(
+    out_npz: Path, report_json: Path, report: dict, accepted: list, source: str, task: str
+) -> None:
     """The NPZ (when a trial was accepted; else any old one removed) and its report, as one set:
     an NPZ beside another run's report (or none) misleads."""
     with FileSet() as outputs:
         if accepted:
-            save_preprocessed(outputs.stage_directory(out_npz.parent) / out_npz.name, accepted,
-                              source, task)
+            save_preprocessed(
+                outputs.stage_directory(out_npz.parent) / out_npz.name, accepted, source, task
+            )
         else:
             outputs.remove(out_npz)
         outputs.write(report_json, json.dumps(report, indent=2, default=_json_default) + "\n")
 
-def save_preprocessed(out_npz, trials: list[PreprocessedTrial], source: str, task: str = "drink") -> None:
+
+def save_preprocessed(
+    out_npz, trials: list[PreprocessedTrial], source: str, task: str = "drink"
+) -> None:
     """Stack accepted trials of one ``task`` into the dataset contract and save them atomically."""
     joints = np.stack([t.joints for t in trials])
     save_dataset(
@@ -421,8 +547,15 @@ def summarise_diagnostics(trials: list[PreprocessedTrial]) -> dict:
     for trial in trials:
         for key, value in _flatten(trial.diagnostics).items():
             values.setdefault(key, []).append(value)
-    return {key: {"median": float(np.median(v)), "p5": float(np.percentile(v, 5)),
-                  "p95": float(np.percentile(v, 95)), "n": len(v)} for key, v in sorted(values.items())}
+    return {
+        key: {
+            "median": float(np.median(v)),
+            "p5": float(np.percentile(v, 5)),
+            "p95": float(np.percentile(v, 95)),
+            "n": len(v),
+        }
+        for key, v in sorted(values.items())
+    }
 
 
 def _flatten(d: dict, prefix: str = "") -> dict[str, float]:
@@ -431,7 +564,9 @@ def _flatten(d: dict, prefix: str = "") -> dict[str, float]:
         name = f"{prefix}{key}"
         if isinstance(value, dict):
             flat.update(_flatten(value, name + "."))
-        elif isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool):
+        elif isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(
+            value, bool
+        ):
             if np.isfinite(value):
                 flat[name] = float(value)
     return flat

@@ -51,9 +51,9 @@ from dataclasses import astuple, dataclass, fields
 
 import numpy as np
 
+from drinklib import signals
 from drinklib.conventions import GRASP_FRAME, N_DRINK, N_REACH, N_RETURN, N_SAMPLES
 from drinklib.errors import DataError
-from drinklib import signals
 
 HAND = 3
 """Index of the hand node in ``NODE_NAMES``."""
@@ -110,7 +110,9 @@ def run_around(mask: np.ndarray, index: int) -> tuple[int, int]:
     return index, index + 1
 
 
-def hand_speed(joints, rate_hz: float, *, cutoff_hz: float = DETECTION_CUTOFF_HZ) -> tuple[np.ndarray, np.ndarray]:
+def hand_speed(
+    joints, rate_hz: float, *, cutoff_hz: float = DETECTION_CUTOFF_HZ
+) -> tuple[np.ndarray, np.ndarray]:
     """Low-passed hand path and its speed, as :func:`detect_events` uses them.
 
     Parameters
@@ -156,30 +158,65 @@ def detect_events(joints, rate_hz: float, *, path=None) -> Events:
         (or frame) concerned and what was seen.
     """
     where = path if path is not None else "<joints>"
-    hand, speed, peak, onset, offset = detect_movement(where, joints, rate_hz, PHASE_LIMITS_S, "drinking")
+    hand, speed, peak, onset, offset = detect_movement(
+        where, joints, rate_hz, PHASE_LIMITS_S, "drinking"
+    )
     z = hand[:, 2]
 
-    top = onset + int(np.argmax(z[onset:offset + 1]))
+    top = onset + int(np.argmax(z[onset : offset + 1]))
     base = max(z[onset], z[offset])
     lift = float(z[top] - base)
     if lift < MIN_LIFT_M:
-        raise DataError(where, f"mouth: the hand rises only {lift * 100:.1f} cm above its start/end height",
-                        frame=top, expected=f"a lift of at least {MIN_LIFT_M * 100:.0f} cm to the mouth")
+        raise DataError(
+            where,
+            f"mouth: the hand rises only {lift * 100:.1f} cm above its start/end height",
+            frame=top,
+            expected=f"a lift of at least {MIN_LIFT_M * 100:.0f} cm to the mouth",
+        )
     start, stop = run_around(z >= z[top] - MOUTH_BAND * lift, top)
     start, stop = max(start, onset), min(stop, offset + 1)
     mouth = (start + stop - 1) // 2
 
     vz = np.gradient(z, 1.0 / rate_hz)
-    grasp = _slow_point(where, "grasp", hand, speed, vz, peak, onset, offset, top, before_top=True,
-                        low_z=z[onset] + LOW_BAND * (z[top] - z[onset]))
-    release = _slow_point(where, "release", hand, speed, vz, peak, onset, offset, top, before_top=False,
-                          low_z=z[offset] + LOW_BAND * (z[top] - z[offset]))
-    for name, k, anchor, label in (("grasp", grasp, onset, "start"), ("release", release, offset, "end")):
+    grasp = _slow_point(
+        where,
+        "grasp",
+        hand,
+        speed,
+        vz,
+        peak,
+        onset,
+        offset,
+        top,
+        before_top=True,
+        low_z=z[onset] + LOW_BAND * (z[top] - z[onset]),
+    )
+    release = _slow_point(
+        where,
+        "release",
+        hand,
+        speed,
+        vz,
+        peak,
+        onset,
+        offset,
+        top,
+        before_top=False,
+        low_z=z[offset] + LOW_BAND * (z[top] - z[offset]),
+    )
+    for name, k, anchor, label in (
+        ("grasp", grasp, onset, "start"),
+        ("release", release, offset, "end"),
+    ):
         dist = float(np.linalg.norm(hand[k, :2] - hand[anchor, :2]))
         if dist < MIN_REACH_M:
-            raise DataError(where, f"{name}: the hand is only {dist * 100:.1f} cm (horizontally) from its "
-                            f"{label} position", frame=k,
-                            expected=f"a cup at least {MIN_REACH_M * 100:.0f} cm away")
+            raise DataError(
+                where,
+                f"{name}: the hand is only {dist * 100:.1f} cm (horizontally) from its "
+                f"{label} position",
+                frame=k,
+                expected=f"a cup at least {MIN_REACH_M * 100:.0f} cm away",
+            )
     events = Events(onset, grasp, mouth, release, offset)
     check_phases(where, events, rate_hz, PHASE_LIMITS_S)
     return events
@@ -223,15 +260,24 @@ def detect_movement(where, joints, rate_hz: float, phase_limits_s: dict, task: s
         raise DataError(where, f"joints have shape {j.shape}", expected="(N, 4, 3)")
     min_len = int(np.ceil(sum(lo for lo, _ in phase_limits_s.values()) * rate_hz)) + 3
     if len(j) < min_len:
-        raise DataError(where, f"only {len(j)} samples", expected=f"at least {min_len} samples for a {task} trial")
+        raise DataError(
+            where,
+            f"only {len(j)} samples",
+            expected=f"at least {min_len} samples for a {task} trial",
+        )
     bad = np.flatnonzero(~np.isfinite(j[:, HAND]).all(axis=1))
     if len(bad):
-        raise DataError(where, "hand position is NaN or inf", frame=int(bad[0]), expected="finite positions")
+        raise DataError(
+            where, "hand position is NaN or inf", frame=int(bad[0]), expected="finite positions"
+        )
     hand, speed = hand_speed(j, rate_hz)
     peak = float(speed.max())
     if peak < MIN_PEAK_SPEED_M_S:
-        raise DataError(where, f"hand peak speed only {peak:.3f} m/s",
-                        expected=f"a movement faster than {MIN_PEAK_SPEED_M_S} m/s")
+        raise DataError(
+            where,
+            f"hand peak speed only {peak:.3f} m/s",
+            expected=f"a movement faster than {MIN_PEAK_SPEED_M_S} m/s",
+        )
     onset, offset = movement_bounds(where, speed, peak, rate_hz)
     return hand, speed, peak, onset, offset
 
@@ -284,25 +330,48 @@ def movement_bounds(where, speed: np.ndarray, peak: float, rate_hz: float) -> tu
     min_run = max(1, int(round(MIN_MOVING_S * rate_hz)))
     moving = [(a, b) for a, b in _runs(speed > MOVING_FRACTION * peak) if b - a >= min_run]
     if not moving:
-        raise DataError(where, f"no movement faster than {MOVING_FRACTION:.0%} of the peak speed "
-                        f"for {MIN_MOVING_S} s", expected="a movement from rest back to rest")
+        raise DataError(
+            where,
+            f"no movement faster than {MOVING_FRACTION:.0%} of the peak speed for {MIN_MOVING_S} s",
+            expected="a movement from rest back to rest",
+        )
     first, last = moving[0][0], moving[-1][1] - 1
     rest = speed <= ONSET_FRACTION * peak
-    before = np.flatnonzero(rest[:first + 1])
+    before = np.flatnonzero(rest[: first + 1])
     after = np.flatnonzero(rest[last:])
     if len(before) == 0:
-        raise DataError(where, f"onset: the hand already moves at {speed[0]:.3f} m/s at the first sample",
-                        frame=0, expected=f"a start at rest (below {ONSET_FRACTION:.0%} of the peak speed "
-                        f"{peak:.2f} m/s)")
+        raise DataError(
+            where,
+            f"onset: the hand already moves at {speed[0]:.3f} m/s at the first sample",
+            frame=0,
+            expected=f"a start at rest (below {ONSET_FRACTION:.0%} of the peak speed "
+            f"{peak:.2f} m/s)",
+        )
     if len(after) == 0:
-        raise DataError(where, f"offset: the hand still moves at {speed[-1]:.3f} m/s at the last sample",
-                        frame=len(speed) - 1, expected=f"an end at rest (below {ONSET_FRACTION:.0%} of the "
-                        f"peak speed {peak:.2f} m/s)")
+        raise DataError(
+            where,
+            f"offset: the hand still moves at {speed[-1]:.3f} m/s at the last sample",
+            frame=len(speed) - 1,
+            expected=f"an end at rest (below {ONSET_FRACTION:.0%} of the "
+            f"peak speed {peak:.2f} m/s)",
+        )
     return int(before[-1]), int(last + after[0])
 
 
-def _slow_point(where, name: str, hand: np.ndarray, speed: np.ndarray, vz: np.ndarray, peak: float,
-                onset: int, offset: int, top: int, *, before_top: bool, low_z: float) -> int:
+def _slow_point(
+    where,
+    name: str,
+    hand: np.ndarray,
+    speed: np.ndarray,
+    vz: np.ndarray,
+    peak: float,
+    onset: int,
+    offset: int,
+    top: int,
+    *,
+    before_top: bool,
+    low_z: float,
+) -> int:
     """Middle of the slowest stretch at the cup: grasp (``before_top``) or release.
 
     Grasp: lift-off is the last sample before the top that is still low (``z <= low_z``) and
@@ -314,24 +383,36 @@ def _slow_point(where, name: str, hand: np.ndarray, speed: np.ndarray, vz: np.nd
     """
     z = hand[:, 2]
     if before_top:
-        vz_peak = vz[onset:top + 1].max()
-        ok = np.flatnonzero((z[onset:top + 1] <= low_z) & (vz[onset:top + 1] <= LIFT_FRACTION * vz_peak))
+        vz_peak = vz[onset : top + 1].max()
+        ok = np.flatnonzero(
+            (z[onset : top + 1] <= low_z) & (vz[onset : top + 1] <= LIFT_FRACTION * vz_peak)
+        )
         edge = onset + int(ok[-1]) if len(ok) else None
     else:
-        vz_peak = -vz[top:offset + 1].min()
-        ok = np.flatnonzero((z[top:offset + 1] <= low_z) & (-vz[top:offset + 1] <= LIFT_FRACTION * vz_peak))
+        vz_peak = -vz[top : offset + 1].min()
+        ok = np.flatnonzero(
+            (z[top : offset + 1] <= low_z) & (-vz[top : offset + 1] <= LIFT_FRACTION * vz_peak)
+        )
         edge = top + int(ok[0]) if len(ok) else None
     if edge is None:
         span = (onset, top) if before_top else (top, offset)
-        raise DataError(where, f"{name}: the hand never comes down near the table between frames "
-                        f"{span[0]} and {span[1]}", frame=span[0],
-                        expected=f"the hand below {low_z:.3f} m (body z) at the cup")
+        raise DataError(
+            where,
+            f"{name}: the hand never comes down near the table between frames "
+            f"{span[0]} and {span[1]}",
+            frame=span[0],
+            expected=f"the hand below {low_z:.3f} m (body z) at the cup",
+        )
     lo, hi = (onset, edge) if before_top else (edge, offset)
     if hi - lo < 3:
-        raise DataError(where, f"{name}: only {hi - lo} samples between the {'onset' if before_top else 'cup'} "
-                        f"and the {'lift-off' if before_top else 'offset'}", frame=lo,
-                        expected="a reach to the cup" if before_top else "a return from the cup")
-    unit = lo + 1 + int(np.argmax(speed[lo + 1:hi]))
+        raise DataError(
+            where,
+            f"{name}: only {hi - lo} samples between the {'onset' if before_top else 'cup'} "
+            f"and the {'lift-off' if before_top else 'offset'}",
+            frame=lo,
+            expected="a reach to the cup" if before_top else "a return from the cup",
+        )
+    unit = lo + 1 + int(np.argmax(speed[lo + 1 : hi]))
     cand = np.arange(unit, edge + 1) if before_top else np.arange(edge, unit + 1)
     # A hesitation early in the reach is not the grasp: the hand must already be near the cup.
     anchor = onset if before_top else offset
@@ -340,9 +421,13 @@ def _slow_point(where, name: str, hand: np.ndarray, speed: np.ndarray, vz: np.nd
     k = int(cand[np.argmin(speed[cand])])
     v_min = float(speed[k])
     if v_min > SLOW_FRACTION * peak:
-        raise DataError(where, f"{name}: the hand never slows down at the cup (slowest {v_min:.3f} m/s = "
-                        f"{v_min / peak:.0%} of the peak speed)", frame=k,
-                        expected=f"a pause below {SLOW_FRACTION:.0%} of the peak speed")
+        raise DataError(
+            where,
+            f"{name}: the hand never slows down at the cup (slowest {v_min:.3f} m/s = "
+            f"{v_min / peak:.0%} of the peak speed)",
+            frame=k,
+            expected=f"a pause below {SLOW_FRACTION:.0%} of the peak speed",
+        )
     slow = np.zeros(len(speed), dtype=bool)
     slow[cand] = speed[cand] <= v_min + SLOW_MARGIN * peak
     start, stop = run_around(slow, k)
@@ -355,13 +440,22 @@ def check_phases(where, events: TaskEvents, rate_hz: float, phase_limits_s: dict
     e = events.as_array()
     if np.any(np.diff(e) <= 0):
         names = [f.name for f in fields(events)]
-        raise DataError(where, "events out of order: " + ", ".join(f"{n} {k}" for n, k in zip(names, e.tolist())),
-                        frame=int(e[np.flatnonzero(np.diff(e) <= 0)[0]]), expected=" < ".join(names))
-    for (name, (lo, hi)), value, frame in zip(phase_limits_s.items(), phase_durations_s(events, rate_hz),
-                                              e[[0, 1, 3]]):
+        raise DataError(
+            where,
+            "events out of order: " + ", ".join(f"{n} {k}" for n, k in zip(names, e.tolist())),
+            frame=int(e[np.flatnonzero(np.diff(e) <= 0)[0]]),
+            expected=" < ".join(names),
+        )
+    for (name, (lo, hi)), value, frame in zip(
+        phase_limits_s.items(), phase_durations_s(events, rate_hz), e[[0, 1, 3]]
+    ):
         if not lo <= value <= hi:
-            raise DataError(where, f"{name} phase lasts {value:.2f} s", frame=int(frame),
-                            expected=f"{lo}-{hi} s")
+            raise DataError(
+                where,
+                f"{name} phase lasts {value:.2f} s",
+                frame=int(frame),
+                expected=f"{lo}-{hi} s",
+            )
 
 
 def phase_durations_s(events, rate_hz: float) -> tuple[float, float, float]:
@@ -402,7 +496,9 @@ def time_normalise(joints, events: Events) -> tuple[np.ndarray, np.ndarray]:
     x = np.asarray(joints, dtype=float)
     e = events.as_array()
     if np.any(np.diff(e) <= 0) or e[0] < 0 or e[-1] >= len(x):
-        raise ValueError(f"events {e.tolist()} must be increasing sample indices into {len(x)} samples")
+        raise ValueError(
+            f"events {e.tolist()} must be increasing sample indices into {len(x)} samples"
+        )
     reach = np.linspace(e[0], e[1], N_REACH)
     drink = np.linspace(e[1], e[3], N_DRINK + 1)[1:]
     back = np.linspace(e[3], e[4], N_RETURN + 1)[1:]

@@ -117,14 +117,25 @@ def anatomical_landmarks(static: MocapTrial, model: JointCentreModel) -> Anatomi
     for name in needed:
         if name not in static.markers:
             wanted = ", ".join(sum(landmarks.values(), []))
-            raise DataError(static.path, "marker not in the static trial", marker=name,
-                            expected=f"the {side} arm's UAR/LAR/HAN clusters and {wanted}")
+            raise DataError(
+                static.path,
+                "marker not in the static trial",
+                marker=name,
+                expected=f"the {side} arm's UAR/LAR/HAN clusters and {wanted}",
+            )
     complete = np.all([np.isfinite(static.markers[n]).all(axis=1) for n in needed], axis=0)
     if not complete.any():
-        raise DataError(static.path, f"no frame has all of {', '.join(needed)} recorded",
-                        expected="at least one complete frame of the static pose")
-    poses = {c: fit_cluster_frames(np.stack([static.markers[n][complete] for n in names[c]], axis=1),
-                                   local=model.shapes[c]) for c in clusters}
+        raise DataError(
+            static.path,
+            f"no frame has all of {', '.join(needed)} recorded",
+            expected="at least one complete frame of the static pose",
+        )
+    poses = {
+        c: fit_cluster_frames(
+            np.stack([static.markers[n][complete] for n in names[c]], axis=1), local=model.shapes[c]
+        )
+        for c in clusters
+    }
     centres, directions = {}, {}
     for joint, (a, b) in landmarks.items():
         pa, pb = static.markers[a][complete], static.markers[b][complete]
@@ -134,8 +145,14 @@ def anatomical_landmarks(static: MocapTrial, model: JointCentreModel) -> Anatomi
             centres[joint][c] = np.median(np.einsum("nji,nj->ni", R, 0.5 * (pa + pb) - t), axis=0)
         R = poses[JOINT_CLUSTERS[joint][0]][0]
         directions[joint] = _unit(np.median(np.einsum("nji,nj->ni", R, pb - pa), axis=0))
-    return AnatomicalLandmarks(participant=model.participant, side=side, centres=centres,
-                               directions=directions, n_frames=int(complete.sum()), source=str(static.path))
+    return AnatomicalLandmarks(
+        participant=model.participant,
+        side=side,
+        centres=centres,
+        directions=directions,
+        n_frames=int(complete.sum()),
+        source=str(static.path),
+    )
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -171,28 +188,41 @@ def anatomical_check(model: JointCentreModel, landmarks: AnatomicalLandmarks) ->
         functional = model.centres[joint][proximal]
         offset = functional - landmarks.centres[joint][proximal]
         distal_offset = model.centres[joint][distal] - landmarks.centres[joint][distal]
-        row = {"participant": model.participant, "arm": model.side, "joint": joint,
-               "distance_mm": float(np.linalg.norm(offset) * 1000.0),
-               "distal_distance_mm": float(np.linalg.norm(distal_offset) * 1000.0),
-               "static_frames": landmarks.n_frames}
+        row = {
+            "participant": model.participant,
+            "arm": model.side,
+            "joint": joint,
+            "distance_mm": float(np.linalg.norm(offset) * 1000.0),
+            "distal_distance_mm": float(np.linalg.norm(distal_offset) * 1000.0),
+            "static_frames": landmarks.n_frames,
+        }
         if joint == "elbow":
             axis = _unit(model.flexion_axis[proximal])
             along = float(offset @ axis)
-            row.update(axis_angle_deg=float(np.degrees(np.arccos(min(1.0, abs(axis @ landmarks.directions[joint]))))),
-                       off_axis_mm=float(np.linalg.norm(offset - along * axis) * 1000.0),
-                       along_axis_mm=abs(along) * 1000.0)
+            row.update(
+                axis_angle_deg=float(
+                    np.degrees(np.arccos(min(1.0, abs(axis @ landmarks.directions[joint]))))
+                ),
+                off_axis_mm=float(np.linalg.norm(offset - along * axis) * 1000.0),
+                along_axis_mm=abs(along) * 1000.0,
+            )
         else:
             x = _unit(landmarks.centres["wrist"][proximal] - landmarks.centres["elbow"][proximal])
             y = _unit(landmarks.directions["wrist"] - (landmarks.directions["wrist"] @ x) * x)
             # x (distal) cross y (ulnar) points volar on a right arm and dorsal on a left one.
             z = np.cross(x, y) * (1.0 if model.side == "R" else -1.0)
-            row.update(proximodistal_mm=float(offset @ x * 1000.0), radioulnar_mm=float(offset @ y * 1000.0),
-                       volar_mm=float(offset @ z * 1000.0))
+            row.update(
+                proximodistal_mm=float(offset @ x * 1000.0),
+                radioulnar_mm=float(offset @ y * 1000.0),
+                volar_mm=float(offset @ z * 1000.0),
+            )
         rows.append(row)
     return rows
 
 
-def with_anatomical_centres(model: JointCentreModel, landmarks: AnatomicalLandmarks) -> JointCentreModel:
+def with_anatomical_centres(
+    model: JointCentreModel, landmarks: AnatomicalLandmarks
+) -> JointCentreModel:
     """The model with its elbow and wrist centres replaced by the anatomical midpoints.
 
     The shoulder (SCoRE) centre, the cluster shapes and the SARA flexion axis (which sets the
@@ -202,8 +232,11 @@ def with_anatomical_centres(model: JointCentreModel, landmarks: AnatomicalLandma
     centres = dict(model.centres)
     for joint, per_cluster in landmarks.centres.items():
         centres[joint] = {c: np.asarray(p, dtype=float) for c, p in per_cluster.items()}
-    return replace(model, centres=centres, quality={**model.quality, "centres": "anatomical",
-                                                    "static_trial": landmarks.source})
+    return replace(
+        model,
+        centres=centres,
+        quality={**model.quality, "centres": "anatomical", "static_trial": landmarks.source},
+    )
 
 
 def summarise_check(rows: list[dict]) -> dict:
@@ -216,8 +249,13 @@ def summarise_check(rows: list[dict]) -> dict:
             continue
         d = [r["distance_mm"] for r in sel]
         med = float(np.median(d))
-        out[joint] = {"median_mm": med, "max_mm": float(np.max(d)), "n": len(d),
-                      "target_mm": TARGET_MM[joint], "meets_target": bool(med <= TARGET_MM[joint])}
+        out[joint] = {
+            "median_mm": med,
+            "max_mm": float(np.max(d)),
+            "n": len(d),
+            "target_mm": TARGET_MM[joint],
+            "meets_target": bool(med <= TARGET_MM[joint]),
+        }
         for key in sel[0]:
             if key.endswith(("_mm", "_deg")) and key != "distance_mm":
                 out[joint][f"median_{key}"] = float(np.median([r[key] for r in sel]))

@@ -20,8 +20,9 @@ MAX_MARKER_COORDINATE_M = 1e3
 """m; :func:`fit_cluster_frames` refuses larger (or non-finite) positions before its SVD."""
 
 
-def fit_cluster_frames(x: np.ndarray, local: np.ndarray | None = None,
-                       n_iter: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def fit_cluster_frames(
+    x: np.ndarray, local: np.ndarray | None = None, n_iter: int = 2
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per-frame rigid pose of a marker cluster by SVD/Kabsch against its Procrustes mean shape.
 
     Parameters
@@ -51,7 +52,9 @@ def fit_cluster_frames(x: np.ndarray, local: np.ndarray | None = None,
         raise ValueError(f"markers have shape {x.shape}; expected (N, M >= 3, 3)")
     # The SVD below hangs for minutes on 1e300 and fails on inf: bound the input first.
     if not np.all(np.isfinite(x)) or np.abs(x).max() > MAX_MARKER_COORDINATE_M:
-        raise ValueError(f"marker positions must be finite metres within {MAX_MARKER_COORDINATE_M:g} m")
+        raise ValueError(
+            f"marker positions must be finite metres within {MAX_MARKER_COORDINATE_M:g} m"
+        )
     t = x.mean(axis=1)
     xc = x - t[:, None, :]
     if local is None:
@@ -90,8 +93,9 @@ def _stack(R1, t1, R2, t2):
     return a, b
 
 
-def score_centre(R1: np.ndarray, t1: np.ndarray, R2: np.ndarray,
-                 t2: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+def score_centre(
+    R1: np.ndarray, t1: np.ndarray, R2: np.ndarray, t2: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, float]:
     """SCoRE: the point fixed in two moving frames (Ehrig et al. 2006), linear least squares.
 
     Minimises ``sum_n |R1[n] c1 + t1[n] - R2[n] c2 - t2[n]|^2``.
@@ -146,4 +150,4 @@ def pair_rms(R1, t1, c1, R2, t2, c2) -> float:
     """RMS distance, m, between a point ``c1`` fixed in frame 1 and ``c2`` fixed in frame 2, both
     mapped to the lab per frame (rotations (N, 3, 3), origins (N, 3) m, as :func:`score_centre`)."""
     d = (R1 @ c1 + t1) - (R2 @ c2 + t2)
-    return float(np.sqrt((d ** 2).sum(axis=-1).mean()))
+    return float(np.sqrt((d**2).sum(axis=-1).mean()))

@@ -75,10 +75,13 @@ def imu_to_joints(recording: IMURecording, *, cutoff_hz: float = 6.0) -> ArmMoti
     t = recording.time_s
     window = np.flatnonzero((t >= cal.start_s - 1e-9) & (t < cal.start_s + cal.duration_s - 1e-9))
     if len(window) < 2:
-        raise DataError(recording.directory / "session.json",
-                        f"calibration window {cal.start_s:.3f}..{cal.start_s + cal.duration_s:.3f} s holds "
-                        f"{len(window)} sample(s) of a {t[-1]:.2f} s recording", column="calibration",
-                        expected="a static window inside the recording")
+        raise DataError(
+            recording.directory / "session.json",
+            f"calibration window {cal.start_s:.3f}..{cal.start_s + cal.duration_s:.3f} s holds "
+            f"{len(window)} sample(s) of a {t[-1]:.2f} s recording",
+            column="calibration",
+            expected="a static window inside the recording",
+        )
     R_wb = rotation_world_body(meta)
     R_bw = R_wb.inv()
     joints = np.zeros((len(t), 4, 3))
@@ -99,10 +102,15 @@ def imu_to_joints(recording: IMURecording, *, cutoff_hz: float = 6.0) -> ArmMoti
     mirrored = meta.hand.upper().startswith("L")
     if mirrored:
         joints = joints @ MIRROR
-        orient = {s: Rotation.from_matrix(MIRROR @ r.as_matrix() @ MIRROR) for s, r in orient.items()}
+        orient = {
+            s: Rotation.from_matrix(MIRROR @ r.as_matrix() @ MIRROR) for s, r in orient.items()
+        }
     warnings = list(recording.warnings)
-    warnings += [f"{seg}: rotated {deg:.1f} deg inside the calibration window (pose not held?)"
-                 for seg, deg in motion.items() if deg > CALIBRATION_MOTION_WARN_DEG]
+    warnings += [
+        f"{seg}: rotated {deg:.1f} deg inside the calibration window (pose not held?)"
+        for seg, deg in motion.items()
+        if deg > CALIBRATION_MOTION_WARN_DEG
+    ]
     info = {
         "calibration_window": (int(window[0]), int(window[-1])),
         "calibration_motion_deg": motion,
@@ -113,6 +121,10 @@ def imu_to_joints(recording: IMURecording, *, cutoff_hz: float = 6.0) -> ArmMoti
         "warnings": warnings,
         "directory": str(recording.directory),
     }
-    return ArmMotion(joints=joints, rate_hz=rate, mirrored=mirrored,
-                     segment_orientation={s: quat_continuous(r.as_quat()) for s, r in orient.items()},
-                     info=info)
+    return ArmMotion(
+        joints=joints,
+        rate_hz=rate,
+        mirrored=mirrored,
+        segment_orientation={s: quat_continuous(r.as_quat()) for s, r in orient.items()},
+        info=info,
+    )

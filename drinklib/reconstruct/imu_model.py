@@ -27,8 +27,12 @@ from scipy.spatial.transform import Rotation
 from drinklib.conventions import RATE_HZ, SEGMENTS
 from drinklib.errors import DataError
 from drinklib.io.metamotion import metamotion_filename, write_metamotion_euler_csv
-from drinklib.io.metamotion_session import (IMURecording, SessionMetadata, rotation_world_body,
-                                            write_session_metadata)
+from drinklib.io.metamotion_session import (
+    IMURecording,
+    SessionMetadata,
+    rotation_world_body,
+    write_session_metadata,
+)
 from drinklib.orientation import quat_to_euler_deg, slerp_resample
 
 DEFAULT_START_EPOCH_S = 1547548805.0
@@ -78,10 +82,17 @@ class SensorModel:
     rate_hz: float = RATE_HZ
 
     @classmethod
-    def ideal(cls) -> "SensorModel":
+    def ideal(cls) -> SensorModel:
         """No perturbation at all (for tests of the rest of the chain)."""
-        return cls(angle_noise_deg=0.0, heading_offset_sd_deg=0.0, heading_drift_deg_per_min=0.0,
-                   mounting_max_deg=0.0, start_delay_max_s=0.0, clock_skew_ppm=0.0, euler_resolution_deg=0.0)
+        return cls(
+            angle_noise_deg=0.0,
+            heading_offset_sd_deg=0.0,
+            heading_drift_deg_per_min=0.0,
+            mounting_max_deg=0.0,
+            start_delay_max_s=0.0,
+            clock_skew_ppm=0.0,
+            euler_resolution_deg=0.0,
+        )
 
 
 def motion_time_s(recording: IMURecording) -> np.ndarray:
@@ -110,14 +121,18 @@ def motion_time_s(recording: IMURecording) -> np.ndarray:
     try:
         offset = float(recording.metadata.extra["sensor_model"]["recording_start_in_motion_time_s"])
     except (KeyError, TypeError, ValueError):
-        raise DataError(recording.directory / "session.json", "no sensor_model.recording_start_in_motion_time_s",
-                        column="sensor_model",
-                        expected="a session simulated by drinklib.reconstruct.imu_model") from None
+        raise DataError(
+            recording.directory / "session.json",
+            "no sensor_model.recording_start_in_motion_time_s",
+            column="sensor_model",
+            expected="a session simulated by drinklib.reconstruct.imu_model",
+        ) from None
     return recording.time_s + offset
 
 
-def motion_sample_index(recording: IMURecording, rate_hz: float, n_samples: int,
-                        start_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def motion_sample_index(
+    recording: IMURecording, rate_hz: float, n_samples: int, start_s: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Match each recording sample to the nearest sample of the uniformly sampled source motion.
 
     Parameters
@@ -149,10 +164,18 @@ def _random_mounting(rng: np.random.Generator, max_deg: float) -> Rotation:
     return Rotation.from_rotvec(axis * np.radians(rng.uniform(0.0, max_deg)))
 
 
-def write_imu_session(out_dir, segment_orientation_body: dict, time_s: np.ndarray, metadata: SessionMetadata,
-                      rng: np.random.Generator, model: SensorModel = SensorModel(), *,
-                      start_epoch_s: float = DEFAULT_START_EPOCH_S, variant: str = "android",
-                      utc_offset_min: int = 0) -> list[Path]:
+def write_imu_session(
+    out_dir,
+    segment_orientation_body: dict,
+    time_s: np.ndarray,
+    metadata: SessionMetadata,
+    rng: np.random.Generator,
+    model: SensorModel = SensorModel(),
+    *,
+    start_epoch_s: float = DEFAULT_START_EPOCH_S,
+    variant: str = "android",
+    utc_offset_min: int = 0,
+) -> list[Path]:
     """Simulate three MetaMotion boards on the arm and write their Euler CSVs + session.json.
 
     Parameters
@@ -193,22 +216,37 @@ def write_imu_session(out_dir, segment_orientation_body: dict, time_s: np.ndarra
     paths = []
     for seg in SEGMENTS:
         d = draws[seg]
-        epoch, euler = _simulated_euler(time_s, segment_orientation_body[seg], R_wb, d, model, rng, start_epoch_s)
-        path = out_dir / metamotion_filename(seg, epoch[0], d["mac"], rate_hz=model.rate_hz,
-                                             utc_offset_min=utc_offset_min)
-        write_metamotion_euler_csv(path, epoch, euler, variant=variant, utc_offset_min=utc_offset_min)
+        epoch, euler = _simulated_euler(
+            time_s, segment_orientation_body[seg], R_wb, d, model, rng, start_epoch_s
+        )
+        path = out_dir / metamotion_filename(
+            seg, epoch[0], d["mac"], rate_hz=model.rate_hz, utc_offset_min=utc_offset_min
+        )
+        write_metamotion_euler_csv(
+            path, epoch, euler, variant=variant, utc_offset_min=utc_offset_min
+        )
         paths.append(path)
 
-    applied = {seg: {"heading_offset_deg": d["heading_offset_deg"],
-                     "heading_drift_deg_per_min": d["heading_drift_deg_per_min"],
-                     "mounting_rotvec_deg": np.degrees(d["mounting"].as_rotvec()).tolist(),
-                     "start_padding_s": d["lead_s"], "stop_padding_s": d["tail_s"],
-                     "clock_skew_ppm": d["clock_skew_ppm"], "mac": d["mac"]} for seg, d in draws.items()}
+    applied = {
+        seg: {
+            "heading_offset_deg": d["heading_offset_deg"],
+            "heading_drift_deg_per_min": d["heading_drift_deg_per_min"],
+            "mounting_rotvec_deg": np.degrees(d["mounting"].as_rotvec()).tolist(),
+            "start_padding_s": d["lead_s"],
+            "stop_padding_s": d["tail_s"],
+            "clock_skew_ppm": d["clock_skew_ppm"],
+            "mac": d["mac"],
+        }
+        for seg, d in draws.items()
+    }
     cal = replace(metadata.calibration, start_s=metadata.calibration.start_s - recording_start)
     extra = dict(metadata.extra)
-    extra["sensor_model"] = {"settings": asdict(model), "per_sensor": applied,
-                             "recording_start_in_motion_time_s": recording_start,
-                             "note": "simulated MetaMotion output (drinklib.reconstruct.imu_model), not a real recording"}
+    extra["sensor_model"] = {
+        "settings": asdict(model),
+        "per_sensor": applied,
+        "recording_start_in_motion_time_s": recording_start,
+        "note": "simulated MetaMotion output (drinklib.reconstruct.imu_model), not a real recording",
+    }
     paths.append(write_session_metadata(out_dir, replace(metadata, calibration=cal, extra=extra)))
     return paths
 
@@ -227,9 +265,15 @@ def _sensor_draws(rng: np.random.Generator, model: SensorModel) -> dict:
     }
 
 
-def _simulated_euler(time_s: np.ndarray, q_body_segment: np.ndarray, R_wb: Rotation, d: dict,
-                     model: SensorModel, rng: np.random.Generator,
-                     start_epoch_s: float) -> tuple[np.ndarray, np.ndarray]:
+def _simulated_euler(
+    time_s: np.ndarray,
+    q_body_segment: np.ndarray,
+    R_wb: Rotation,
+    d: dict,
+    model: SensorModel,
+    rng: np.random.Generator,
+    start_epoch_s: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """One board's output: ``(epoch (n,) s as its clock stamped it, Euler angles (n, 3) deg)``.
 
     ``q_body_segment``: (N, 4) xyzw segment -> body at ``time_s``; ``d``: its
@@ -237,7 +281,7 @@ def _simulated_euler(time_s: np.ndarray, q_body_segment: np.ndarray, R_wb: Rotat
     skew = 1.0 + d["clock_skew_ppm"] * 1e-6
     n = int(np.floor((time_s[-1] - time_s[0] + d["lead_s"] + d["tail_s"]) * model.rate_hz)) + 1
     ticks = np.arange(n) / model.rate_hz
-    t_true = time_s[0] - d["lead_s"] + ticks / skew      # when the board really sampled
+    t_true = time_s[0] - d["lead_s"] + ticks / skew  # when the board really sampled
     epoch = start_epoch_s + time_s[0] - d["lead_s"] + ticks  # what its clock stamped
     q_bs = slerp_resample(time_s, q_body_segment, np.clip(t_true, time_s[0], time_s[-1]))
     R = R_wb * Rotation.from_quat(q_bs) * d["mounting"]

@@ -134,8 +134,11 @@ def _smoothed_clusters(trial: MocapTrial, cutoff_hz: float) -> dict[str, np.ndar
     other = {"R": "L", "L": "R"}[side]
     n = trial.n_frames
     if not 0 < cutoff_hz < trial.rate_hz / 2:
-        raise DataError(trial.path, f"rate {trial.rate_hz:g} Hz",
-                        expected=f"a rate above {2 * cutoff_hz:g} Hz for the {cutoff_hz:g} Hz marker low-pass")
+        raise DataError(
+            trial.path,
+            f"rate {trial.rate_hz:g} Hz",
+            expected=f"a rate above {2 * cutoff_hz:g} Hz for the {cutoff_hz:g} Hz marker low-pass",
+        )
     min_frames = max(2 * int(round(STATIC_WINDOW_S * trial.rate_hz)), 30)
     if n < min_frames:
         raise DataError(trial.path, f"only {n} frames", expected=f"at least {min_frames} frames")
@@ -146,13 +149,25 @@ def _smoothed_clusters(trial: MocapTrial, cutoff_hz: float) -> dict[str, np.ndar
             name = f"{prefix}{i}"
             x = trial.markers.get(name)
             if x is None:
-                raise DataError(trial.path, "marker missing", marker=name, expected="the 4 markers of each cluster")
+                raise DataError(
+                    trial.path,
+                    "marker missing",
+                    marker=name,
+                    expected="the 4 markers of each cluster",
+                )
             if np.isnan(x).any():
                 k = int(np.flatnonzero(np.isnan(x).any(axis=1))[0])
-                raise DataError(trial.path, "missing samples after gap filling", marker=name,
-                                frame=int(trial.frame[k]), expected="a complete trajectory")
+                raise DataError(
+                    trial.path,
+                    "missing samples after gap filling",
+                    marker=name,
+                    frame=int(trial.frame[k]),
+                    expected="a complete trajectory",
+                )
             raw.append(x)
-    smooth = lowpass(np.stack(raw, axis=1), trial.rate_hz, cutoff_hz).reshape(n, len(prefixes), CLUSTER_SIZE, 3)
+    smooth = lowpass(np.stack(raw, axis=1), trial.rate_hz, cutoff_hz).reshape(
+        n, len(prefixes), CLUSTER_SIZE, 3
+    )
     out = {c: smooth[:, k] for k, c in enumerate(CLUSTERS)}
     out["other_SHO"] = smooth[:, 4]
     return out
@@ -189,12 +204,17 @@ def fit_joint_centres(trials, *, cutoff_hz: float = 10.0) -> JointCentreModel:
 def _check_one_arm(trials: list[MocapTrial]) -> None:
     """DataError for no trials or trials of different participants or hands (names the first odd file)."""
     if not trials:
-        raise DataError(".", "no trials to fit joint centres on", expected="at least one MocapTrial")
+        raise DataError(
+            ".", "no trials to fit joint centres on", expected="at least one MocapTrial"
+        )
     first = trials[0]
     for tr in trials[1:]:
         if (tr.participant, tr.hand) != (first.participant, first.hand):
-            raise DataError(tr.path, f"participant/hand {tr.participant}/{tr.hand}",
-                            expected=f"{first.participant}/{first.hand} like {first.path.name}")
+            raise DataError(
+                tr.path,
+                f"participant/hand {tr.participant}/{tr.hand}",
+                expected=f"{first.participant}/{first.hand} like {first.path.name}",
+            )
 
 
 @dataclass(frozen=True)
@@ -240,11 +260,18 @@ def fit_pooled(trials, *, cutoff_hz: float = 10.0) -> PooledFit:
     odd = disagreements(features)
     for d in odd:
         tr = usable[d.index]
-        excluded.append((tr, DataError(
-            tr.path, f"left out of the pooled joint-centre fit of {tr.participant}/{tr.hand}: "
-                     f"{d.describe(len(usable))}",
-            expected="cluster shapes and spacing like the arm's other trials "
-                     "(coordinates in another unit, or marker labels swapped?)")))
+        excluded.append(
+            (
+                tr,
+                DataError(
+                    tr.path,
+                    f"left out of the pooled joint-centre fit of {tr.participant}/{tr.hand}: "
+                    f"{d.describe(len(usable))}",
+                    expected="cluster shapes and spacing like the arm's other trials "
+                    "(coordinates in another unit, or marker labels swapped?)",
+                ),
+            )
+        )
     keep = [i for i in range(len(usable)) if i not in {d.index for d in odd}]
     used = [usable[i] for i in keep]
     model = None
@@ -257,6 +284,7 @@ def fit_pooled(trials, *, cutoff_hz: float = 10.0) -> PooledFit:
     order = {id(tr): i for i, tr in enumerate(trials)}
     excluded.sort(key=lambda item: order[id(item[0])])
     return PooledFit(model=model, used=used, excluded=excluded)
+
 
 def _fit_model(trials: list[MocapTrial], smooth: list[dict]) -> tuple[JointCentreModel, dict]:
     """The :func:`fit_joint_centres` fit on smoothed clusters; also returns the pooled cluster poses."""
@@ -278,20 +306,35 @@ def _fit_model(trials: list[MocapTrial], smooth: list[dict]) -> tuple[JointCentr
     el_rms = pair_rms(R_u, t_u, el[:3], R_l, t_l, el[3:])
     wr_l, wr_h, wr_rms = score_centre(R_l, t_l, R_h, t_h)
     model = JointCentreModel(
-        participant=first.participant, side=first.hand,
+        participant=first.participant,
+        side=first.hand,
         shapes={c: poses[c][2] for c in CLUSTERS},
-        centres={"shoulder": {"SHO": gh_s, "UAR": gh_u}, "elbow": {"UAR": el[:3], "LAR": el[3:]},
-                 "wrist": {"LAR": wr_l, "HAN": wr_h}},
+        centres={
+            "shoulder": {"SHO": gh_s, "UAR": gh_u},
+            "elbow": {"UAR": el[:3], "LAR": el[3:]},
+            "wrist": {"LAR": wr_l, "HAN": wr_h},
+        },
         flexion_axis={"UAR": _unit(d[:3]), "LAR": _unit(d[3:])},
-        quality={"shoulder_score_rms_mm": gh_rms * 1000.0, "elbow_sara_rms_mm": el_rms * 1000.0,
-                 "wrist_score_rms_mm": wr_rms * 1000.0, "elbow_sara_singular_ratio": axis["singular_ratio"],
-                 "elbow_method": elbow_method},
-        sources=tuple(str(tr.path) for tr in trials), n_frames=len(t_s))
+        quality={
+            "shoulder_score_rms_mm": gh_rms * 1000.0,
+            "elbow_sara_rms_mm": el_rms * 1000.0,
+            "wrist_score_rms_mm": wr_rms * 1000.0,
+            "elbow_sara_singular_ratio": axis["singular_ratio"],
+            "elbow_method": elbow_method,
+        },
+        sources=tuple(str(tr.path) for tr in trials),
+        n_frames=len(t_s),
+    )
     return model, poses
 
 
-def mocap_to_joints(trial: MocapTrial, info: ParticipantInfo | None = None, *, cutoff_hz: float = 10.0,
-                    model: JointCentreModel | None = None) -> ArmMotion:
+def mocap_to_joints(
+    trial: MocapTrial,
+    info: ParticipantInfo | None = None,
+    *,
+    cutoff_hz: float = 10.0,
+    model: JointCentreModel | None = None,
+) -> ArmMotion:
     """Reconstruct the acting arm of a UE-ADL trial (method in the module docstring).
 
     Parameters
@@ -353,19 +396,36 @@ def mocap_to_joints(trial: MocapTrial, info: ParticipantInfo | None = None, *, c
         segment_R = {seg: MIRROR @ Rs @ MIRROR for seg, Rs in segment_R.items()}
     segment_orientation = {seg: Rotation.from_matrix(segment_R[seg]).as_quat() for seg in SEGMENTS}
     lengths = _checked_lengths_mm(trial, joints)
-    quality = {**residual_mm, "cluster_fit_rms_mm": {cl: float(poses[cl][3].mean() * 1000.0) for cl in CLUSTERS},
-               "model": model.quality, "model_trials": len(model.sources)}
-    out_info = _trial_info(trial, cutoff_hz, lengths, quality, {"origin_lab_m": origin, "R_body_lab": R_bl})
+    quality = {
+        **residual_mm,
+        "cluster_fit_rms_mm": {cl: float(poses[cl][3].mean() * 1000.0) for cl in CLUSTERS},
+        "model": model.quality,
+        "model_trials": len(model.sources),
+    }
+    out_info = _trial_info(
+        trial, cutoff_hz, lengths, quality, {"origin_lab_m": origin, "R_body_lab": R_bl}
+    )
     out_info.update(_adlinfo_lengths(info, side, out_info["segment_length_mm"]))
-    return ArmMotion(joints=joints, rate_hz=trial.rate_hz, mirrored=mirrored,
-                     segment_orientation=segment_orientation, info=out_info)
+    return ArmMotion(
+        joints=joints,
+        rate_hz=trial.rate_hz,
+        mirrored=mirrored,
+        segment_orientation=segment_orientation,
+        info=out_info,
+    )
 
 
-def _trial_info(trial: MocapTrial, cutoff_hz: float, lengths: np.ndarray, quality: dict, body_frame: dict) -> dict:
+def _trial_info(
+    trial: MocapTrial, cutoff_hz: float, lengths: np.ndarray, quality: dict, body_frame: dict
+) -> dict:
     """The ``info`` dict of :func:`mocap_to_joints` (its docstring lists the keys) but the ADLinfo lengths."""
     return {
-        "participant": trial.participant, "trial": trial.trial, "side": trial.hand, "path": str(trial.path),
-        "cutoff_hz": cutoff_hz, "node_names": NODE_NAMES,
+        "participant": trial.participant,
+        "trial": trial.trial,
+        "side": trial.hand,
+        "path": str(trial.path),
+        "cutoff_hz": cutoff_hz,
+        "node_names": NODE_NAMES,
         "hand_node": f"{trial.hand}HAN cluster centroid",
         "segment_length_mm": {s: float(np.median(lengths[:, i])) for i, s in enumerate(SEGMENTS)},
         "segment_length_std_mm": {s: float(np.std(lengths[:, i])) for i, s in enumerate(SEGMENTS)},
@@ -374,14 +434,19 @@ def _trial_info(trial: MocapTrial, cutoff_hz: float, lengths: np.ndarray, qualit
     }
 
 
-def _trial_poses(trial: MocapTrial, smooth: dict, model: JointCentreModel | None) -> tuple[JointCentreModel, dict]:
+def _trial_poses(
+    trial: MocapTrial, smooth: dict, model: JointCentreModel | None
+) -> tuple[JointCentreModel, dict]:
     """The joint-centre model (``model``, or fitted on this trial alone) and the trial's cluster
     poses in its cluster frames: cluster -> :func:`fit_cluster_frames` tuple."""
     if model is None:
         return _fit_model([trial], [smooth])
     if (model.participant, model.side) != (trial.participant, trial.hand):
-        raise DataError(trial.path, f"joint-centre model of {model.participant}/{model.side}",
-                        expected=f"a model of {trial.participant}/{trial.hand}")
+        raise DataError(
+            trial.path,
+            f"joint-centre model of {model.participant}/{model.side}",
+            expected=f"a model of {trial.participant}/{trial.hand}",
+        )
     return model, {c: fit_cluster_frames(smooth[c], local=model.shapes[c]) for c in CLUSTERS}
 
 
@@ -389,8 +454,11 @@ def _lab_joints(model: JointCentreModel, R: dict, t: dict) -> tuple[np.ndarray, 
     """(N, 4, 3) joint centres and hand node in the lab frame, m (each centre the mean of its two
     clusters' estimates), and the RMS distance between those estimates per joint, mm."""
     joints_lab, residual_mm = [], {}
-    for joint, key in (("shoulder", "shoulder_score_rms_mm"), ("elbow", "elbow_sara_rms_mm"),
-                       ("wrist", "wrist_score_rms_mm")):
+    for joint, key in (
+        ("shoulder", "shoulder_score_rms_mm"),
+        ("elbow", "elbow_sara_rms_mm"),
+        ("wrist", "wrist_score_rms_mm"),
+    ):
         (ca, pa), (cb, pb) = model.centres[joint].items()
         a, b = R[ca] @ pa + t[ca], R[cb] @ pb + t[cb]
         joints_lab.append(0.5 * (a + b))
@@ -399,7 +467,9 @@ def _lab_joints(model: JointCentreModel, R: dict, t: dict) -> tuple[np.ndarray, 
     return np.stack(joints_lab, axis=1), residual_mm
 
 
-def _body_rotation(trial: MocapTrial, acting_sho: np.ndarray, other_sho: np.ndarray, n_static: int) -> np.ndarray:
+def _body_rotation(
+    trial: MocapTrial, acting_sho: np.ndarray, other_sho: np.ndarray, n_static: int
+) -> np.ndarray:
     """(3, 3) lab -> body rotation from the static window: y the anatomical left (right -> left
     shoulder-cluster centroid, horizontal), z lab Z, x = y x z. ``acting_sho`` / ``other_sho``:
     (N, 3) shoulder-cluster centroids of the acting and the other side, lab, m."""
@@ -407,8 +477,12 @@ def _body_rotation(trial: MocapTrial, acting_sho: np.ndarray, other_sho: np.ndar
     across = (left_sho - right_sho)[:n_static].mean(axis=0)
     across[2] = 0.0
     if np.linalg.norm(across) < 0.05:
-        raise DataError(trial.path, f"shoulder clusters only {np.linalg.norm(across) * 1000:.0f} mm apart horizontally",
-                        marker="RSHO/LSHO", expected="shoulders at least 50 mm apart in the start pose")
+        raise DataError(
+            trial.path,
+            f"shoulder clusters only {np.linalg.norm(across) * 1000:.0f} mm apart horizontally",
+            marker="RSHO/LSHO",
+            expected="shoulders at least 50 mm apart in the start pose",
+        )
     y = _unit(across)
     z = np.array([0.0, 0.0, 1.0])
     return np.stack([np.cross(y, z), y, z])
@@ -440,9 +514,12 @@ def _checked_lengths_mm(trial: MocapTrial, joints: np.ndarray) -> np.ndarray:
         lo, hi = SEGMENT_LENGTH_RANGE_M[seg]
         median_m = float(np.median(lengths[:, i])) / 1000.0
         if not lo <= median_m <= hi:
-            raise DataError(trial.path, f"reconstructed {seg} length {median_m:.3f} m",
-                            marker=f"{trial.hand}{CLUSTERS[i + 1]}",
-                            expected=f"an adult {seg} of {lo:g}..{hi:g} m (marker units wrong, or markers swapped?)")
+            raise DataError(
+                trial.path,
+                f"reconstructed {seg} length {median_m:.3f} m",
+                marker=f"{trial.hand}{CLUSTERS[i + 1]}",
+                expected=f"an adult {seg} of {lo:g}..{hi:g} m (marker units wrong, or markers swapped?)",
+            )
     return lengths
 
 
@@ -457,8 +534,10 @@ def _adlinfo_lengths(info: ParticipantInfo | None, side: str, measured_mm: dict)
     ref = {"upperarm": ua * 1000.0, "forearm": la * 1000.0}
     return {"adlinfo_length_mm": ref, "length_error_mm": {s: measured_mm[s] - ref[s] for s in ref}}
 
-def reconstruct_trials(trials, info: dict[str, ParticipantInfo] | None = None, *,
-                       cutoff_hz: float = 10.0) -> list[ArmMotion]:
+
+def reconstruct_trials(
+    trials, info: dict[str, ParticipantInfo] | None = None, *, cutoff_hz: float = 10.0
+) -> list[ArmMotion]:
     """Reconstruct many trials with one joint-centre model per participant and acting hand.
 
     All trials of a (participant, hand) pair are pooled in :func:`fit_pooled` (more range
@@ -495,5 +574,12 @@ def reconstruct_trials(trials, info: dict[str, ParticipantInfo] | None = None, *
         if fit.excluded:
             raise fit.excluded[0][1]
     info = info or {}
-    return [mocap_to_joints(tr, info.get(tr.participant), cutoff_hz=cutoff_hz,
-                            model=pooled[tr.participant, tr.hand].model) for tr in trials]
+    return [
+        mocap_to_joints(
+            tr,
+            info.get(tr.participant),
+            cutoff_hz=cutoff_hz,
+            model=pooled[tr.participant, tr.hand].model,
+        )
+        for tr in trials
+    ]

@@ -81,8 +81,10 @@ class Disagreement:
     tolerance_mm: float
 
     def describe(self, n_trials: int) -> str:
-        return (f"{self.feature} {self.value_mm:.1f} mm, the median of the arm's {n_trials} trials "
-                f"{self.median_mm:.1f} mm (tolerance {self.tolerance_mm:.1f} mm)")
+        return (
+            f"{self.feature} {self.value_mm:.1f} mm, the median of the arm's {n_trials} trials "
+            f"{self.median_mm:.1f} mm (tolerance {self.tolerance_mm:.1f} mm)"
+        )
 
 
 def disagreements(features: list[dict[str, tuple[float, float]]]) -> list[Disagreement]:

@@ -28,11 +28,11 @@ from tqdm.auto import tqdm
 
 from drinklib.conventions import NODE_NAMES, SEGMENTS, STATIC_WINDOW_S
 from drinklib.errors import DataError
-from drinklib.reconstruct.imu_model import SensorModel, motion_sample_index, write_imu_session
 from drinklib.io.metamotion_session import Calibration, SessionMetadata, read_imu_session
 from drinklib.io.ue_adl import read_vicon_csv
 from drinklib.reconstruct import ArmMotion
 from drinklib.reconstruct.imu import MIRROR, imu_to_joints
+from drinklib.reconstruct.imu_model import SensorModel, motion_sample_index, write_imu_session
 from drinklib.reconstruct.mocap import mocap_to_joints
 
 
@@ -50,24 +50,40 @@ def _session_from_trial(trial_path, out_dir, rng, model) -> tuple[Path, ArmMotio
     if arm.mirrored:
         # Back to the physical left arm: the IMU path mirrors left-arm sessions itself.
         directions = directions @ MIRROR
-        orient = {s: Rotation.from_matrix(MIRROR @ Rotation.from_quat(q).as_matrix() @ MIRROR).as_quat()
-                  for s, q in orient.items()}
+        orient = {
+            s: Rotation.from_matrix(MIRROR @ Rotation.from_quat(q).as_matrix() @ MIRROR).as_quat()
+            for s, q in orient.items()
+        }
     meta = SessionMetadata(
-        participant=trial.participant, hand=trial.hand, trial=trial.trial,
+        participant=trial.participant,
+        hand=trial.hand,
+        trial=trial.trial,
         segment_lengths_m={s: float(lengths[i]) for i, s in enumerate(SEGMENTS)},
-        calibration=Calibration(start_s=0.0, duration_s=n_static / arm.rate_hz,
-                                segment_directions_body={s: tuple(float(x) for x in directions[i])
-                                                         for i, s in enumerate(SEGMENTS)},
-                                pose="trial start window (from mocap)"),
-        facing_heading_deg=float(rng.uniform(0.0, 360.0)), synthetic=True,
-        extra={"virtual_imu": {"source": str(trial_path),
-                               "note": "virtual MetaMotion sensors on real UE-ADL motion (rigid with the "
-                                       "marker clusters); calibration pose and segment lengths from mocap"}})
+        calibration=Calibration(
+            start_s=0.0,
+            duration_s=n_static / arm.rate_hz,
+            segment_directions_body={
+                s: tuple(float(x) for x in directions[i]) for i, s in enumerate(SEGMENTS)
+            },
+            pose="trial start window (from mocap)",
+        ),
+        facing_heading_deg=float(rng.uniform(0.0, 360.0)),
+        synthetic=True,
+        extra={
+            "virtual_imu": {
+                "source": str(trial_path),
+                "note": "virtual MetaMotion sensors on real UE-ADL motion (rigid with the "
+                "marker clusters); calibration pose and segment lengths from mocap",
+            }
+        },
+    )
     write_imu_session(out_dir, orient, time_s, meta, rng, model)
     return Path(out_dir), arm
 
 
-def make_virtual_session(trial_path, out_dir, rng: np.random.Generator, model: SensorModel = SensorModel()) -> Path:
+def make_virtual_session(
+    trial_path, out_dir, rng: np.random.Generator, model: SensorModel = SensorModel()
+) -> Path:
     """Turn one UE-ADL drinking trial into a simulated MetaMotion session.
 
     Parameters
@@ -96,12 +112,19 @@ def make_virtual_session(trial_path, out_dir, rng: np.random.Generator, model: S
 
 
 def _summary(err_mm: np.ndarray) -> dict:
-    return {"median_mm": {j: float(np.median(err_mm[:, i])) for i, j in enumerate(NODE_NAMES)},
-            "p95_mm": {j: float(np.percentile(err_mm[:, i], 95)) for i, j in enumerate(NODE_NAMES)}}
+    return {
+        "median_mm": {j: float(np.median(err_mm[:, i])) for i, j in enumerate(NODE_NAMES)},
+        "p95_mm": {j: float(np.percentile(err_mm[:, i], 95)) for i, j in enumerate(NODE_NAMES)},
+    }
 
 
-def virtual_imu_errors(trial_paths, rng: np.random.Generator, model: SensorModel = SensorModel(), *,
-                       progress: bool = False) -> dict:
+def virtual_imu_errors(
+    trial_paths,
+    rng: np.random.Generator,
+    model: SensorModel = SensorModel(),
+    *,
+    progress: bool = False,
+) -> dict:
     """IMU-path reconstruction error against mocap on virtual sessions of real trials.
 
     For each trial: :func:`make_virtual_session` into a temporary directory, then
@@ -147,11 +170,21 @@ def virtual_imu_errors(trial_paths, rng: np.random.Generator, model: SensorModel
             pooled_rel.append(rel)
             per_trial.append({"path": str(path), **_summary(err)})
     if not pooled:
-        raise DataError(paths[0] if paths else Path("."), "no trial could be reconstructed",
-                        expected="at least one readable UE-ADL trial")
+        raise DataError(
+            paths[0] if paths else Path("."),
+            "no trial could be reconstructed",
+            expected="at least one readable UE-ADL trial",
+        )
     err = np.concatenate(pooled)
     out = _summary(err)
-    out.update({"shoulder_relative": _summary(np.concatenate(pooled_rel)), "per_trial": per_trial,
-                "n_trials": len(per_trial), "n_samples": int(len(err)), "failed": failed,
-                "sensor_model": asdict(model)})
+    out.update(
+        {
+            "shoulder_relative": _summary(np.concatenate(pooled_rel)),
+            "per_trial": per_trial,
+            "n_trials": len(per_trial),
+            "n_samples": int(len(err)),
+            "failed": failed,
+            "sensor_model": asdict(model),
+        }
+    )
     return out

@@ -43,19 +43,27 @@ BODY_FIGURES = {
 UNREAD_MARGIN_M = 0.01
 """m added to the radius of the parts whose 95th percentile was not read (head, neck)."""
 POSTURE = {
-    "acromion_below_mouth": 0.14,     # m, upright sitting: mouth about 14 cm above the acromia
+    "acromion_below_mouth": 0.14,  # m, upright sitting: mouth about 14 cm above the acromia
     "chest_front_behind_mouth": 0.07,  # m, horizontally: the face is ahead of the chest
     "mouth_below_head_centre": 0.05,  # m, the head's widest section is at about eye level
     "neck_top_behind_head_centre": 0.06,  # m, the throat is well behind the chin
-    "neck_top_below_head_centre": 0.12,   # m, the neck starts under the jaw
+    "neck_top_below_head_centre": 0.12,  # m, the neck starts under the jaw
     "elbow_ahead_of_torso_axis": 0.05,  # m, elbows beside the torso, a little forward
-    "elbow_outside_acromion": 0.03,   # m, laterally
-    "elbow_to_mid_hand": 0.34,        # m, forearm plus half the hand
-    "forearm_inward_deg": 50.0,       # forearms point forward and 50 deg inward
+    "elbow_outside_acromion": 0.03,  # m, laterally
+    "elbow_to_mid_hand": 0.34,  # m, forearm plus half the hand
+    "forearm_inward_deg": 50.0,  # forearms point forward and 50 deg inward
 }
 """Posture of the seated user (m, deg): drinklib's estimates, not table values."""
-PART_NAMES = ("head", "neck", "torso", "shoulders", "right_upper_arm", "left_upper_arm",
-              "right_forearm", "left_forearm")
+PART_NAMES = (
+    "head",
+    "neck",
+    "torso",
+    "shoulders",
+    "right_upper_arm",
+    "left_upper_arm",
+    "right_forearm",
+    "left_forearm",
+)
 
 
 @dataclass(frozen=True)
@@ -103,7 +111,7 @@ def user_body(scene: Scene) -> Body:
     r_head = _radius("head_breadth") * k
     half_len = max(_radius("head_length") * k - r_head, 0.0)
     drop = P["mouth_below_head_centre"]
-    head_front = m + drop * up - np.sqrt(max(r_head ** 2 - drop ** 2, 0.0)) * f
+    head_front = m + drop * up - np.sqrt(max(r_head**2 - drop**2, 0.0)) * f
     head_back = head_front - 2 * half_len * f
     r_torso = max(_radius("chest_breadth"), _radius("chest_depth")) * k
     if scene.user_shoulder is not None:
@@ -111,7 +119,9 @@ def user_body(scene: Scene) -> Body:
     else:
         mid = m - P["acromion_below_mouth"] * up - (P["chest_front_behind_mouth"] + r_torso) * f
     half_acromion = _radius("biacromial_breadth") * k
-    r_deltoid = (BODY_FIGURES["bideltoid_breadth"][0] - BODY_FIGURES["biacromial_breadth"][0]) / 2000 * k
+    r_deltoid = (
+        (BODY_FIGURES["bideltoid_breadth"][0] - BODY_FIGURES["biacromial_breadth"][0]) / 2000 * k
+    )
     right, left_sh = mid - half_acromion * left, mid + half_acromion * left
     desk = scene.table_height
     torso_bottom = mid.copy()
@@ -120,14 +130,26 @@ def user_body(scene: Scene) -> Body:
     if torso_top[2] < torso_bottom[2]:
         torso_top = torso_bottom
     r_forearm = BODY_FIGURES["forearm_diameter"][0] / 2000 * k
-    names, a, b, r = ["head", "neck", "torso", "shoulders"], [head_front, (head_front + head_back) / 2 - P["neck_top_behind_head_centre"] * f
-                                                              - P["neck_top_below_head_centre"] * up,
-                                                              torso_bottom, right], \
-        [head_back, mid, torso_top, left_sh], [r_head, _radius("neck_circumference", "circumference") * k,
-                                               r_torso, r_deltoid]
+    names, a, b, r = (
+        ["head", "neck", "torso", "shoulders"],
+        [
+            head_front,
+            (head_front + head_back) / 2
+            - P["neck_top_behind_head_centre"] * f
+            - P["neck_top_below_head_centre"] * up,
+            torso_bottom,
+            right,
+        ],
+        [head_back, mid, torso_top, left_sh],
+        [r_head, _radius("neck_circumference", "circumference") * k, r_torso, r_deltoid],
+    )
     inward = np.deg2rad(POSTURE["forearm_inward_deg"])
     for side, shoulder, sign in (("right", right, -1.0), ("left", left_sh, 1.0)):
-        elbow = shoulder + sign * P["elbow_outside_acromion"] * left + P["elbow_ahead_of_torso_axis"] * f
+        elbow = (
+            shoulder
+            + sign * P["elbow_outside_acromion"] * left
+            + P["elbow_ahead_of_torso_axis"] * f
+        )
         elbow[2] = desk + r_forearm
         hand = elbow + P["elbow_to_mid_hand"] * (np.cos(inward) * f - sign * np.sin(inward) * left)
         names += [f"{side}_upper_arm", f"{side}_forearm"]

@@ -30,7 +30,12 @@ import torch
 from drinklib.errors import SafetyError
 from drinklib.robot.body import Body, user_body
 from drinklib.robot.scene import Scene
-from drinklib.robot.volumes import CapsuleSet, capsules_from_links, robot_capsule_set, segment_distance
+from drinklib.robot.volumes import (
+    CapsuleSet,
+    capsules_from_links,
+    robot_capsule_set,
+    segment_distance,
+)
 
 BOTTLE_ON_DESK_TOLERANCE_M = 1e-3
 """m; the bottle standing on the desk at the grasp and release touches it (clearance 0)."""
@@ -59,7 +64,9 @@ def body_limits(robot_names, body_names, limits: ClearanceLimits = ClearanceLimi
             lim[i, list(body_names).index("head")] = EXEMPT
             lim[i, list(body_names).index("neck")] = 0.0
     if "gripper" in robot_names:
-        lim[list(robot_names).index("gripper"), list(body_names).index("head")] = limits.gripper_head
+        lim[list(robot_names).index("gripper"), list(body_names).index("head")] = (
+            limits.gripper_head
+        )
     return lim
 
 
@@ -94,8 +101,11 @@ def _distances(a, b, r, caps: CapsuleSet, body: Body, table_height: float):
     ba = torch.as_tensor(body.a, dtype=dt)
     bb = torch.as_tensor(body.b, dtype=dt)
     rr = torch.as_tensor(caps.r, dtype=dt)
-    d_body = (segment_distance(a[:, :, None], b[:, :, None], ba[None, None], bb[None, None])
-              - rr[None, :, None] - torch.as_tensor(body.r, dtype=dt)[None, None])
+    d_body = (
+        segment_distance(a[:, :, None], b[:, :, None], ba[None, None], bb[None, None])
+        - rr[None, :, None]
+        - torch.as_tensor(body.r, dtype=dt)[None, None]
+    )
     d_desk = torch.minimum(a[..., 2], b[..., 2]) - rr[None] - table_height
     P = caps.self_pairs()
     i, j = torch.as_tensor(P[:, 0]), torch.as_tensor(P[:, 1])
@@ -103,8 +113,9 @@ def _distances(a, b, r, caps: CapsuleSet, body: Body, table_height: float):
     return d_body, d_desk, d_self
 
 
-def clearance(q: np.ndarray, scene: Scene, robot=None, holding: np.ndarray | None = None,
-              chunk: int = 4096) -> Clearance:
+def clearance(
+    q: np.ndarray, scene: Scene, robot=None, holding: np.ndarray | None = None, chunk: int = 4096
+) -> Clearance:
     """Clearances of joint configurations ``q`` (M, 6) rad in ``scene``.
 
     ``holding`` : (M,) bool, the bottle is in the gripper (default: every configuration).
@@ -118,9 +129,11 @@ def clearance(q: np.ndarray, scene: Scene, robot=None, holding: np.ndarray | Non
     out = []
     with torch.no_grad():
         for s in range(0, len(q), chunk):
-            links = robot.fk_links(torch.as_tensor(q[s:s + chunk], dtype=robot.dtype))
+            links = robot.fk_links(torch.as_tensor(q[s : s + chunk], dtype=robot.dtype))
             a, b = capsules_from_links(links, caps)
-            out.append([d.numpy() for d in _distances(a, b, caps.r, caps, body, scene.table_height)])
+            out.append(
+                [d.numpy() for d in _distances(a, b, caps.r, caps, body, scene.table_height)]
+            )
     d_body, d_desk, d_self = (np.concatenate([o[k] for o in out]) for k in range(3))
     if holding is not None:
         k = caps.index("bottle")
@@ -128,12 +141,19 @@ def clearance(q: np.ndarray, scene: Scene, robot=None, holding: np.ndarray | Non
         d_body[off, k] = np.inf
         d_desk[off, k] = np.inf
         d_self[off[:, None] & (caps.self_pairs() == k).any(axis=1)[None]] = np.inf
-    return Clearance(robot_names=caps.names, body_names=body.names, body=d_body, desk=d_desk,
-                     pairs=caps.self_pairs(), self_=d_self)
+    return Clearance(
+        robot_names=caps.names,
+        body_names=body.names,
+        body=d_body,
+        desk=d_desk,
+        pairs=caps.self_pairs(),
+        self_=d_self,
+    )
 
 
-def desk_limits(c: Clearance, tool_z: np.ndarray, scene: Scene,
-                limits: ClearanceLimits = ClearanceLimits()) -> np.ndarray:
+def desk_limits(
+    c: Clearance, tool_z: np.ndarray, scene: Scene, limits: ClearanceLimits = ClearanceLimits()
+) -> np.ndarray:
     """(M, L) m, the desk clearance every capsule must keep at each configuration (module
     docstring); ``tool_z`` (M,) m, the tool point heights."""
     lim = np.full(c.desk.shape, limits.desk)
@@ -144,9 +164,15 @@ def desk_limits(c: Clearance, tool_z: np.ndarray, scene: Scene,
     return lim
 
 
-def check_clearance(c: Clearance, t: np.ndarray, tool_z: np.ndarray, scene: Scene,
-                    limits: ClearanceLimits = ClearanceLimits(), where: str = "frame",
-                    to_index=lambda i: i) -> dict[str, float]:
+def check_clearance(
+    c: Clearance,
+    t: np.ndarray,
+    tool_z: np.ndarray,
+    scene: Scene,
+    limits: ClearanceLimits = ClearanceLimits(),
+    where: str = "frame",
+    to_index=lambda i: i,
+) -> dict[str, float]:
     """Refuse (SafetyError) the first configuration closer than a limit; else return :func:`margins`.
 
     The message names the sample (``where`` and its index ``to_index(i)``), its time ``t``, the
@@ -156,10 +182,22 @@ def check_clearance(c: Clearance, t: np.ndarray, tool_z: np.ndarray, scene: Scen
     L, K = len(c.robot_names), len(c.body_names)
     lim_body = np.broadcast_to(body_limits(c.robot_names, c.body_names, limits)[None], c.body.shape)
     lim_self = np.full(c.self_.shape, limits.self_)
-    tests = [(c.body, lim_body, lambda j: (c.robot_names[j // K], f"the user's {c.body_names[j % K]!r}")),
-             (c.desk, desk_limits(c, tool_z, scene, limits), lambda j: (c.robot_names[j], "the desk")),
-             (c.self_, lim_self, lambda j: (c.robot_names[c.pairs[j, 0]],
-                                            f"the robot's {c.robot_names[c.pairs[j, 1]]!r}"))]
+    tests = [
+        (
+            c.body,
+            lim_body,
+            lambda j: (c.robot_names[j // K], f"the user's {c.body_names[j % K]!r}"),
+        ),
+        (c.desk, desk_limits(c, tool_z, scene, limits), lambda j: (c.robot_names[j], "the desk")),
+        (
+            c.self_,
+            lim_self,
+            lambda j: (
+                c.robot_names[c.pairs[j, 0]],
+                f"the robot's {c.robot_names[c.pairs[j, 1]]!r}",
+            ),
+        ),
+    ]
     for dist, lim, name_of in tests:
         dist, lim = dist.reshape(len(dist), -1), lim.reshape(len(lim), -1)
         bad = dist < lim
@@ -170,9 +208,14 @@ def check_clearance(c: Clearance, t: np.ndarray, tool_z: np.ndarray, scene: Scen
             k = to_index(i)
             raise SafetyError(
                 f"{where} {k} (t = {t[k]:.3f} s): robot {link!r} is {dist[i, j]:.4f} m from {other}, "
-                f"below the clearance limit {lim[i, j]:.4f} m; trajectory refused", frame=k, t=float(t[k]),
-                quantity=f"clearance of {link} to {other}", value=float(dist[i, j]),
-                limit=float(lim[i, j]), unit="m")
+                f"below the clearance limit {lim[i, j]:.4f} m; trajectory refused",
+                frame=k,
+                t=float(t[k]),
+                quantity=f"clearance of {link} to {other}",
+                value=float(dist[i, j]),
+                limit=float(lim[i, j]),
+                unit="m",
+            )
     return margins(c, limits)
 
 
@@ -188,6 +231,10 @@ def margins(c: Clearance, limits: ClearanceLimits = ClearanceLimits()) -> dict[s
     body = c.body[:, strict]
     gripper_head = c.body[:, names == "gripper"][..., head]
     desk = c.desk[:, ~np.isin(names, ("base", "bottle"))]
-    return {"body": float(body.min()), "gripper_head": float(gripper_head.min()) if gripper_head.size else np.inf,
-            "mouth_tools": float(c.body[:, tools][..., ~head].min()), "desk": float(desk.min()),
-            "self": float(c.self_.min())}
+    return {
+        "body": float(body.min()),
+        "gripper_head": float(gripper_head.min()) if gripper_head.size else np.inf,
+        "mouth_tools": float(c.body[:, tools][..., ~head].min()),
+        "desk": float(desk.min()),
+        "self": float(c.self_.min()),
+    }

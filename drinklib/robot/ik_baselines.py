@@ -25,8 +25,13 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from drinklib.robot.retarget import RetargetResult, tool0_targets, tool_point
 from drinklib.robot.scene import Scene
-from drinklib.robot.timing import (BASELINE_ACCEL_FRACTION, JointTrajectory, interpolate_key_frames,
-                                   key_frame_parameter, timed)
+from drinklib.robot.timing import (
+    BASELINE_ACCEL_FRACTION,
+    JointTrajectory,
+    interpolate_key_frames,
+    key_frame_parameter,
+    timed,
+)
 from drinklib.robot.ur5e import UR5e
 
 
@@ -66,8 +71,13 @@ def _key_times(result: RetargetResult, keys: np.ndarray) -> np.ndarray:
     return np.interp(np.arange(n), keys, result.trajectory.t[keys])
 
 
-def joint_space_baseline(result: RetargetResult, scene: Scene, robot: UR5e | None = None, *,
-                         accel_fraction: float = BASELINE_ACCEL_FRACTION) -> BaselineMotion:
+def joint_space_baseline(
+    result: RetargetResult,
+    scene: Scene,
+    robot: UR5e | None = None,
+    *,
+    accel_fraction: float = BASELINE_ACCEL_FRACTION,
+) -> BaselineMotion:
     """Joint-space interpolation between key-pose IK solutions, trapezoidal timing.
 
     Parameters
@@ -82,13 +92,23 @@ def joint_space_baseline(result: RetargetResult, scene: Scene, robot: UR5e | Non
     n = len(result.trajectory.t)
     q = interpolate_key_frames(q_keys, keys, n, accel_fraction)
     xyz, rot = tool_point(robot, q, scene.tcp_offset)
-    return BaselineMotion(name="joint-space IK", trajectory=timed(q, _key_times(result, keys)),
-                          tool_xyz=xyz, tool_rot=rot, key_frames=keys,
-                          ik_found=np.repeat(found.all(), n))
+    return BaselineMotion(
+        name="joint-space IK",
+        trajectory=timed(q, _key_times(result, keys)),
+        tool_xyz=xyz,
+        tool_rot=rot,
+        key_frames=keys,
+        ik_found=np.repeat(found.all(), n),
+    )
 
 
-def task_space_baseline(result: RetargetResult, scene: Scene, robot: UR5e | None = None, *,
-                        accel_fraction: float = BASELINE_ACCEL_FRACTION) -> BaselineMotion:
+def task_space_baseline(
+    result: RetargetResult,
+    scene: Scene,
+    robot: UR5e | None = None,
+    *,
+    accel_fraction: float = BASELINE_ACCEL_FRACTION,
+) -> BaselineMotion:
     """Cartesian straight lines between key poses (slerped orientation), IK per frame.
 
     Parameters
@@ -110,5 +130,11 @@ def task_space_baseline(result: RetargetResult, scene: Scene, robot: UR5e | None
         rot[idx] = slerp(s[idx]).as_matrix()
     q, found = robot.ik_track(tool0_targets(xyz, rot, scene.tcp_offset), result.trajectory.q[0])
     xyz_a, rot_a = tool_point(robot, q, scene.tcp_offset)
-    return BaselineMotion(name="task-space line", trajectory=timed(q, _key_times(result, keys)),
-                          tool_xyz=xyz_a, tool_rot=rot_a, key_frames=keys, ik_found=found)
+    return BaselineMotion(
+        name="task-space line",
+        trajectory=timed(q, _key_times(result, keys)),
+        tool_xyz=xyz_a,
+        tool_rot=rot_a,
+        key_frames=keys,
+        ik_found=found,
+    )

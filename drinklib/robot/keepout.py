@@ -30,7 +30,12 @@ from drinklib.errors import SafetyError
 from drinklib.robot.body import Body
 from drinklib.robot.clearance import ClearanceLimits, _distances, body_limits
 from drinklib.robot.scene import Scene
-from drinklib.robot.volumes import (FINGER_THICKNESS_M, CapsuleSet, capsules_from_links, segment_distance)
+from drinklib.robot.volumes import (
+    FINGER_THICKNESS_M,
+    CapsuleSet,
+    capsules_from_links,
+    segment_distance,
+)
 
 WRIST_SINGULARITY_SIN = 0.2
 """A branch whose wrist 2 comes within asin(0.2) = 11.5 deg of 0 or pi is avoided when another
@@ -45,8 +50,14 @@ def _closest_on_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarr
     return a + t[:, None] * ab
 
 
-def push_out_of_body(xyz: np.ndarray, body: Body, scene: Scene, grasp: int,
-                     limits: ClearanceLimits = ClearanceLimits(), width: float = 0.02) -> np.ndarray:
+def push_out_of_body(
+    xyz: np.ndarray,
+    body: Body,
+    scene: Scene,
+    grasp: int,
+    limits: ClearanceLimits = ClearanceLimits(),
+    width: float = 0.02,
+) -> np.ndarray:
     """Tool point targets (N, 3) m pushed out of the inflated body parts but the head (module
     docstring, 1); ``grasp`` is the grasp frame (its target must not move).
 
@@ -69,21 +80,28 @@ def push_out_of_body(xyz: np.ndarray, body: Body, scene: Scene, grasp: int,
             raise SafetyError(
                 f"the bottle grasp point {np.round(out[grasp], 4).tolist()} m is {r[grasp, 0] - body.r[k]:.3f} m "
                 f"from the user's {name!r}; the gripper fingers ({finger_r:.3f} m around it) would come "
-                f"within the {limits.body:.3f} m clearance; refused", frame=grasp,
-                quantity=f"grasp point distance to the user's {name}", value=float(r[grasp, 0] - body.r[k]),
-                limit=float(need + width - body.r[k]), unit="m")
+                f"within the {limits.body:.3f} m clearance; refused",
+                frame=grasp,
+                quantity=f"grasp point distance to the user's {name}",
+                value=float(r[grasp, 0] - body.r[k]),
+                limit=float(need + width - body.r[k]),
+                unit="m",
+            )
         r_new = lift_above(r, need, width)
         out = c + d * (r_new / np.maximum(r, 1e-12))
     return out
 
 
-def _slack(q: np.ndarray, robot, caps: CapsuleSet, body: Body, scene: Scene,
-           limits: ClearanceLimits) -> np.ndarray:
+def _slack(
+    q: np.ndarray, robot, caps: CapsuleSet, body: Body, scene: Scene, limits: ClearanceLimits
+) -> np.ndarray:
     """(M,) m, each configuration's smallest clearance above its limit (body, desk but base, self)."""
     with torch.no_grad():
         links = robot.fk_links(torch.as_tensor(q, dtype=robot.dtype))
         a, b = capsules_from_links(links, caps)
-        d_body, d_desk, d_self = (d.numpy() for d in _distances(a, b, caps.r, caps, body, scene.table_height))
+        d_body, d_desk, d_self = (
+            d.numpy() for d in _distances(a, b, caps.r, caps, body, scene.table_height)
+        )
     lim = body_limits(caps.names, body.names, limits)
     s_body = (d_body - lim[None]).reshape(len(q), -1).min(axis=1)
     desk_cols = [i for i, n in enumerate(caps.names) if n not in ("base", "bottle")]
@@ -92,8 +110,15 @@ def _slack(q: np.ndarray, robot, caps: CapsuleSet, body: Body, scene: Scene,
     return np.minimum(np.minimum(s_body, s_desk), s_self)
 
 
-def choose_branch(robot, T_tool0: np.ndarray, scene: Scene, caps: CapsuleSet, body: Body,
-                  limits: ClearanceLimits = ClearanceLimits(), stride: int = 5) -> np.ndarray | None:
+def choose_branch(
+    robot,
+    T_tool0: np.ndarray,
+    scene: Scene,
+    caps: CapsuleSet,
+    body: Body,
+    limits: ClearanceLimits = ClearanceLimits(),
+    stride: int = 5,
+) -> np.ndarray | None:
     """(6,) rad: frame 0 on the IK branch whose path (every ``stride``-th frame, each branch
     followed by its index) keeps the largest clearance; the one nearest ``home_q`` among those
     that keep every limit. None when no branch has a solution at frame 0."""
@@ -118,8 +143,9 @@ def choose_branch(robot, T_tool0: np.ndarray, scene: Scene, caps: CapsuleSet, bo
     return _roomiest_turn(sol.q[:, k], sol.valid[:, k], robot.lower, robot.upper, home)
 
 
-def _roomiest_turn(path: np.ndarray, valid: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                   home: np.ndarray) -> np.ndarray:
+def _roomiest_turn(
+    path: np.ndarray, valid: np.ndarray, lower: np.ndarray, upper: np.ndarray, home: np.ndarray
+) -> np.ndarray:
     """(6,) rad: the branch's first configuration, each joint shifted by a multiple of 2 pi so that
     the branch's whole (unwrapped) path ``path`` (M, 6) keeps the largest margin to the joint
     limits (ties: nearest ``home``); a path that runs into a limit would jump to another branch."""
@@ -127,8 +153,10 @@ def _roomiest_turn(path: np.ndarray, valid: np.ndarray, lower: np.ndarray, upper
     best = p[0].copy()
     for j in range(6):
         shifts = 2 * np.pi * np.arange(-2, 3)
-        room = [min(float((p[:, j] + s - lower[j]).min()), float((upper[j] - p[:, j] - s).min()))
-                for s in shifts]
+        room = [
+            min(float((p[:, j] + s - lower[j]).min()), float((upper[j] - p[:, j] - s).min()))
+            for s in shifts
+        ]
         room = np.array(room) - 1e-6 * np.abs(p[0, j] + shifts - home[j])
         best[j] = p[0, j] + shifts[int(np.argmax(room))]
     return best
@@ -146,29 +174,47 @@ class ClearanceBarrier:
         limit at the warm start are not watched; weight : penalty weight (per m^2).
     """
 
-    def __init__(self, robot, caps: CapsuleSet, body: Body, scene: Scene, q_warm: np.ndarray,
-                 holding: np.ndarray, limits: ClearanceLimits = ClearanceLimits(), margin: float = 0.005,
-                 watch: float = 0.05, weight: float = 1e8):
+    def __init__(
+        self,
+        robot,
+        caps: CapsuleSet,
+        body: Body,
+        scene: Scene,
+        q_warm: np.ndarray,
+        holding: np.ndarray,
+        limits: ClearanceLimits = ClearanceLimits(),
+        margin: float = 0.005,
+        watch: float = 0.05,
+        weight: float = 1e8,
+    ):
         self.caps, self.body, self.weight = caps, body, weight
         self.table = scene.table_height
         lim = body_limits(caps.names, body.names, limits)
         with torch.no_grad():
-            a, b = capsules_from_links(robot.fk_links(torch.as_tensor(q_warm, dtype=robot.dtype)), caps)
-            d_body, d_desk, d_self = (d.numpy() for d in _distances(a, b, caps.r, caps, body, self.table))
+            a, b = capsules_from_links(
+                robot.fk_links(torch.as_tensor(q_warm, dtype=robot.dtype)), caps
+            )
+            d_body, d_desk, d_self = (
+                d.numpy() for d in _distances(a, b, caps.r, caps, body, self.table)
+            )
         held = np.asarray(holding, dtype=bool)
         bottle = caps.index("bottle")
         # Body pairs: (frame, capsule, part) within reach of their limit, the bottle only when held.
         near = (d_body < lim[None] + margin + watch) & np.isfinite(lim)[None]
         near[~held, bottle] = False
         self.body_idx = [torch.as_tensor(v) for v in np.nonzero(near)]
-        self.body_need = torch.as_tensor((lim[None] + margin).repeat(len(q_warm), 0)[near], dtype=robot.dtype)
+        self.body_need = torch.as_tensor(
+            (lim[None] + margin).repeat(len(q_warm), 0)[near], dtype=robot.dtype
+        )
         desk_lim = np.full(len(caps.names), limits.desk + margin)
         desk_lim[caps.index("base")] = -np.inf
         desk_lim[bottle] = 0.0005  # on the desk at the grasp and release (desk_limits: 0 there)
         near_d = (d_desk < desk_lim[None] + watch) & np.isfinite(desk_lim)[None]
         near_d[~held, bottle] = False
         self.desk_idx = [torch.as_tensor(v) for v in np.nonzero(near_d)]
-        self.desk_need = torch.as_tensor(np.broadcast_to(desk_lim, d_desk.shape)[near_d], dtype=robot.dtype)
+        self.desk_need = torch.as_tensor(
+            np.broadcast_to(desk_lim, d_desk.shape)[near_d], dtype=robot.dtype
+        )
         pairs = caps.self_pairs()
         near_s = d_self < limits.self_ + margin + watch
         near_s[~held] &= ~(pairs == bottle).any(axis=1)[None]

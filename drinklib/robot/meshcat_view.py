@@ -59,10 +59,14 @@ class MeshcatServer:
         self.proc: subprocess.Popen | None = None
         self.zmq_url = self.web_url = ""
 
-    def start(self) -> "MeshcatServer":
-        self.proc = subprocess.Popen([sys.executable, "-u", "-c", _LAUNCHER],
-                                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                                     start_new_session=True, text=True)
+    def start(self) -> MeshcatServer:
+        self.proc = subprocess.Popen(
+            [sys.executable, "-u", "-c", _LAUNCHER],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+            text=True,
+        )
         for _ in range(20):
             line = self.proc.stdout.readline().strip()
             if line.startswith("zmq_url="):
@@ -112,7 +116,7 @@ class MeshcatServer:
         if self.proc.stdout:
             self.proc.stdout.close()
 
-    def __enter__(self) -> "MeshcatServer":
+    def __enter__(self) -> MeshcatServer:
         return self.start()
 
     def __exit__(self, *exc) -> None:
@@ -149,8 +153,9 @@ def link_meshes(detail: str = "collision") -> dict[str, tuple[Path, np.ndarray]]
     return out
 
 
-def build_scene(vis, scene: Scene, *, bottle: np.ndarray | None = None,
-                detail: str = "collision") -> None:
+def build_scene(
+    vis, scene: Scene, *, bottle: np.ndarray | None = None, detail: str = "collision"
+) -> None:
     """Draw table, bottle grid (the active ``bottle`` (3,) m highlighted), mouth, the UR5e
     meshes (posed later by :func:`set_configuration` / :func:`animate`) and a gripper box."""
     # Lazy: meshcat pulls in zmq and tornado; only drawing needs it, not every CLI start.
@@ -159,34 +164,44 @@ def build_scene(vis, scene: Scene, *, bottle: np.ndarray | None = None,
 
     root = vis[ROOT]
     # Everything is drawn in the robot base frame, placed at the robot's pose in the room.
-    T_room = (tf.translation_matrix(scene.robot_base_xyz)
-              @ tf.rotation_matrix(scene.robot_base_yaw, [0, 0, 1]))
+    T_room = tf.translation_matrix(scene.robot_base_xyz) @ tf.rotation_matrix(
+        scene.robot_base_yaw, [0, 0, 1]
+    )
     root.set_transform(T_room)
     x0, x1, y0, y1 = scene.table_extent
-    root["table"].set_object(g.Box([x1 - x0, y1 - y0, 0.02]),
-                             g.MeshLambertMaterial(color=0x8b6f47))
-    root["table"].set_transform(tf.translation_matrix(
-        [(x0 + x1) / 2, (y0 + y1) / 2, scene.table_height - 0.01]))
+    root["table"].set_object(g.Box([x1 - x0, y1 - y0, 0.02]), g.MeshLambertMaterial(color=0x8B6F47))
+    root["table"].set_transform(
+        tf.translation_matrix([(x0 + x1) / 2, (y0 + y1) / 2, scene.table_height - 0.01])
+    )
     # The active bottle full size and blue; the other grid positions as slim, faint markers
     # (full-size grey bottles on a grid tighter than the view's depth overlap into one blob). A
     # bottle off the grid (the app's sliders) gets its own cylinder.
-    on_grid = [bottle is not None and np.allclose(b[:2], np.asarray(bottle)[:2])
-               for b in scene.bottles]
-    places = [(f"bottles/{i}", b, active) for i, (b, active) in enumerate(zip(scene.bottles,
-                                                                           on_grid))]
+    on_grid = [
+        bottle is not None and np.allclose(b[:2], np.asarray(bottle)[:2]) for b in scene.bottles
+    ]
+    places = [
+        (f"bottles/{i}", b, active) for i, (b, active) in enumerate(zip(scene.bottles, on_grid))
+    ]
     if bottle is not None and not any(on_grid):
         places.append(("bottles/active", np.asarray(bottle, dtype=float), True))
     for key, b, active in places:
-        cyl = g.Cylinder(scene.bottle_height if active else scene.bottle_height / 2,
-                         scene.bottle_radius if active else scene.bottle_radius / 3)
-        root[key].set_object(cyl, g.MeshLambertMaterial(
-            color=0x2e86de if active else 0x7f8c8d, opacity=1.0 if active else 0.35,
-            transparent=not active))
+        cyl = g.Cylinder(
+            scene.bottle_height if active else scene.bottle_height / 2,
+            scene.bottle_radius if active else scene.bottle_radius / 3,
+        )
+        root[key].set_object(
+            cyl,
+            g.MeshLambertMaterial(
+                color=0x2E86DE if active else 0x7F8C8D,
+                opacity=1.0 if active else 0.35,
+                transparent=not active,
+            ),
+        )
         # meshcat cylinders run along their y axis; stand them up on the desk.
         height = scene.bottle_height if active else scene.bottle_height / 2
         T = tf.translation_matrix([b[0], b[1], scene.table_height + height / 2])
         root[key].set_transform(T @ tf.rotation_matrix(np.pi / 2, [1, 0, 0]))
-    root["mouth"].set_object(g.Sphere(0.02), g.MeshLambertMaterial(color=0xe74c3c))
+    root["mouth"].set_object(g.Sphere(0.02), g.MeshLambertMaterial(color=0xE74C3C))
     root["mouth"].set_transform(tf.translation_matrix(scene.mouth_xyz))
     # Look at the workspace (between robot, bottles and mouth) from in front of the user and
     # to the right; the camera offset lives in meshcat's y-up "rotated" frame: (x, z, -y).
@@ -195,14 +210,16 @@ def build_scene(vis, scene: Scene, *, bottle: np.ndarray | None = None,
     vis["/Cameras/default/rotated/<object>"].set_property("position", [1.1, 0.6, 0.9])
     meshes = link_meshes(detail)
     for name, (path, T_mesh) in meshes.items():
-        root[f"ur5e/{name}/mesh"].set_object(g.ObjMeshGeometry.from_file(str(path)),
-                                             g.MeshLambertMaterial(color=0xaab7c4))
+        root[f"ur5e/{name}/mesh"].set_object(
+            g.ObjMeshGeometry.from_file(str(path)), g.MeshLambertMaterial(color=0xAAB7C4)
+        )
         root[f"ur5e/{name}/mesh"].set_transform(T_mesh)
     if scene.user_body:
         _draw_body(root["user"], scene)
     # The gripper is not in the URDF: a box from tool0 to the tool point stands in for it.
-    root["ur5e/tool0/gripper"].set_object(g.Box([0.06, 0.03, scene.tcp_offset]),
-                                          g.MeshLambertMaterial(color=0x34495e))
+    root["ur5e/tool0/gripper"].set_object(
+        g.Box([0.06, 0.03, scene.tcp_offset]), g.MeshLambertMaterial(color=0x34495E)
+    )
     root["ur5e/tool0/gripper"].set_transform(tf.translation_matrix([0, 0, scene.tcp_offset / 2]))
 
 
@@ -215,7 +232,7 @@ def _draw_body(node, scene: Scene) -> None:
     from drinklib.robot.body import user_body
 
     body = user_body(scene)
-    skin = g.MeshLambertMaterial(color=0xe59866, opacity=0.6, transparent=True)
+    skin = g.MeshLambertMaterial(color=0xE59866, opacity=0.6, transparent=True)
     for name, a, b, r in zip(body.names, body.a, body.b, body.r):
         for end, p in (("a", a), ("b", b)):
             node[f"{name}/{end}"].set_object(g.Sphere(float(r)), skin)
@@ -227,8 +244,11 @@ def _draw_body(node, scene: Scene) -> None:
         u = (b - a) / length
         axis = np.cross([0.0, 1.0, 0.0], u)
         angle = float(np.arccos(np.clip(u[1], -1.0, 1.0)))
-        R = tf.rotation_matrix(angle, axis) if np.linalg.norm(axis) > 1e-9 else tf.rotation_matrix(
-            0.0 if u[1] > 0 else np.pi, [1, 0, 0])
+        R = (
+            tf.rotation_matrix(angle, axis)
+            if np.linalg.norm(axis) > 1e-9
+            else tf.rotation_matrix(0.0 if u[1] > 0 else np.pi, [1, 0, 0])
+        )
         node[f"{name}/body"].set_object(g.Cylinder(length, float(r)), skin)
         node[f"{name}/body"].set_transform(tf.translation_matrix((a + b) / 2) @ R)
 
@@ -253,9 +273,11 @@ def draw_path(vis, name: str, xyz: np.ndarray, color: int) -> None:
 
     points = g.PointsGeometry(np.asarray(xyz, dtype=np.float32).T)
     vis[f"{ROOT}/paths/{name}/line"].set_object(
-        g.Line(points, g.LineBasicMaterial(color=color, linewidth=3)))
+        g.Line(points, g.LineBasicMaterial(color=color, linewidth=3))
+    )
     vis[f"{ROOT}/paths/{name}/points"].set_object(
-        g.Points(points, g.PointsMaterial(color=color, size=0.008)))
+        g.Points(points, g.PointsMaterial(color=color, size=0.008))
+    )
 
 
 def animate(vis, robot: UR5e, t: np.ndarray, q: np.ndarray, fps: float = 25.0) -> None:
@@ -275,9 +297,17 @@ def animate(vis, robot: UR5e, t: np.ndarray, q: np.ndarray, fps: float = 25.0) -
     vis.set_animation(anim, play=True, repetitions=0)
 
 
-def show_trajectory(vis, robot: UR5e, scene: Scene, t: np.ndarray, q: np.ndarray, *,
-                    bottle: np.ndarray | None = None, paths: dict | None = None,
-                    detail: str = "collision") -> None:
+def show_trajectory(
+    vis,
+    robot: UR5e,
+    scene: Scene,
+    t: np.ndarray,
+    q: np.ndarray,
+    *,
+    bottle: np.ndarray | None = None,
+    paths: dict | None = None,
+    detail: str = "collision",
+) -> None:
     """Scene + robot at ``q[0]`` + optional tool paths ({name: ((N, 3), colour)}) + animation."""
     build_scene(vis, scene, bottle=bottle, detail=detail)
     set_configuration(vis, robot, q[0])

@@ -52,8 +52,14 @@ from drinklib.robot.ur5e import DH_A, DH_ALPHA, DH_D, JOINT_NAMES, N_JOINTS
 
 LINK_MASSES = (3.761, 8.058, 2.846, 1.37, 1.3, 0.365)
 """kg, UR5e links 1..6 (UR's DH-parameters page, e-Series)."""
-LINK_COMS = ((0.0, -0.02561, 0.00193), (0.2125, 0.0, 0.11336), (0.15, 0.0, 0.0265),
-             (0.0, -0.0018, 0.01634), (0.0, 0.0018, 0.01634), (0.0, 0.0, -0.001159))
+LINK_COMS = (
+    (0.0, -0.02561, 0.00193),
+    (0.2125, 0.0, 0.11336),
+    (0.15, 0.0, 0.0265),
+    (0.0, -0.0018, 0.01634),
+    (0.0, 0.0018, 0.01634),
+    (0.0, 0.0, -0.001159),
+)
 """m, centre of mass of links 1..6 in their DH frames (UR's DH-parameters page)."""
 LINK_INERTIAS = (
     (0.00700210, 0.00648091, 0.00657286, 0.00000073, -0.00001053, 0.00049994),
@@ -61,7 +67,8 @@ LINK_INERTIAS = (
     (0.00399632, 0.07879254, 0.07848510, -0.00001365, 0.00137272, -0.00000660),
     (0.00165491, 0.00135962, 0.00126279, -0.00000282, -0.00000438, 0.00010157),
     (0.00135617, 0.00127827, 0.00096614, -0.00000274, 0.00000444, -0.00005048),
-    (0.00018694, 0.00018908, 0.00025756, 0.00000006, -0.00000017, -0.00000092))
+    (0.00018694, 0.00018908, 0.00025756, 0.00000006, -0.00000017, -0.00000092),
+)
 """kg m^2, (ixx, iyy, izz, ixy, ixz, iyz) of links 1..6 about their centres of mass
 (UR's ROS 2 description, ``physical_parameters.yaml``; MuJoCo ``fullinertia`` order)."""
 TORQUE_LIMITS = (150.0, 150.0, 150.0, 28.0, 28.0, 28.0)
@@ -103,7 +110,9 @@ class Payload:
     def __post_init__(self):
         for name in ("gripper_mass", "bottle_mass"):
             if not 0.0 <= getattr(self, name) <= 5.0:
-                raise ValueError(f"{name} = {getattr(self, name)!r} kg; expected 0..5 kg (UR5e payload)")
+                raise ValueError(
+                    f"{name} = {getattr(self, name)!r} kg; expected 0..5 kg (UR5e payload)"
+                )
         for name in ("gripper_radius", "gripper_length"):
             if not 0.0 < getattr(self, name) <= 0.5:
                 raise ValueError(f"{name} = {getattr(self, name)!r} m; expected 0..0.5 m")
@@ -133,7 +142,7 @@ def _vec(v) -> str:
 
 def _cylinder_inertia(mass: float, radius: float, length: float) -> tuple[float, float]:
     """(about a diameter, about the axis) kg m^2 of a solid cylinder, through its centre."""
-    return mass * (3 * radius ** 2 + length ** 2) / 12.0, 0.5 * mass * radius ** 2
+    return mass * (3 * radius**2 + length**2) / 12.0, 0.5 * mass * radius**2
 
 
 def _payload_xml(payload: Payload, scene, with_bottle: bool) -> str:
@@ -142,22 +151,30 @@ def _payload_xml(payload: Payload, scene, with_bottle: bool) -> str:
 
     parts = []
     if payload.gripper_mass > 0:
-        across, axial = _cylinder_inertia(payload.gripper_mass, payload.gripper_radius,
-                                          payload.gripper_length)
-        parts.append(f'<body name="gripper_mass" pos="0 0 {payload.gripper_length / 2:.9g}">'
-                     f'<inertial pos="0 0 0" mass="{payload.gripper_mass:.9g}" '
-                     f'diaginertia="{_vec((across, across, axial))}"/></body>')
+        across, axial = _cylinder_inertia(
+            payload.gripper_mass, payload.gripper_radius, payload.gripper_length
+        )
+        parts.append(
+            f'<body name="gripper_mass" pos="0 0 {payload.gripper_length / 2:.9g}">'
+            f'<inertial pos="0 0 0" mass="{payload.gripper_mass:.9g}" '
+            f'diaginertia="{_vec((across, across, axial))}"/></body>'
+        )
     if with_bottle and payload.bottle_mass > 0:
         _, _, a, b, _ = next(row for row in tool_capsules(scene) if row[0] == "bottle")
-        across, axial = _cylinder_inertia(payload.bottle_mass, scene.bottle_radius, scene.bottle_height)
-        parts.append(f'<body name="bottle_mass" pos="{_vec((np.add(a, b)) / 2)}">'
-                     f'<inertial pos="0 0 0" mass="{payload.bottle_mass:.9g}" '
-                     f'diaginertia="{_vec((across, axial, across))}"/></body>')
+        across, axial = _cylinder_inertia(
+            payload.bottle_mass, scene.bottle_radius, scene.bottle_height
+        )
+        parts.append(
+            f'<body name="bottle_mass" pos="{_vec((np.add(a, b)) / 2)}">'
+            f'<inertial pos="0 0 0" mass="{payload.bottle_mass:.9g}" '
+            f'diaginertia="{_vec((across, axial, across))}"/></body>'
+        )
     return "".join(parts)
 
 
-def arm_xml(scene, payload: Payload = Payload(), *, with_bottle: bool = True, geoms: bool = True,
-            robot=None) -> str:
+def arm_xml(
+    scene, payload: Payload = Payload(), *, with_bottle: bool = True, geoms: bool = True, robot=None
+) -> str:
     """MJCF text of the UR5e (DH bodies, UR's masses, inertias and torque limits) and payload.
 
     Parameters
@@ -172,21 +189,33 @@ def arm_xml(scene, payload: Payload = Payload(), *, with_bottle: bool = True, ge
     opened = []
     for i in range(N_JOINTS):
         pos, quat, jpos, jaxis = dh_body_placement(i)
-        extra = (f'<site name="tool0" pos="0 0 0"/><site name="tcp" pos="0 0 {scene.tcp_offset:.9g}"/>'
-                 + _payload_xml(payload, scene, with_bottle)) if i == N_JOINTS - 1 else ""
+        extra = (
+            (
+                f'<site name="tool0" pos="0 0 0"/><site name="tcp" pos="0 0 {scene.tcp_offset:.9g}"/>'
+                + _payload_xml(payload, scene, with_bottle)
+            )
+            if i == N_JOINTS - 1
+            else ""
+        )
         opened.append(
             f'<body name="link{i + 1}" pos="{_vec(pos)}" quat="{_vec(quat)}">'
             f'<joint name="{JOINT_NAMES[i]}" type="hinge" pos="{_vec(jpos)}" axis="{_vec(jaxis)}" '
             f'range="{-2 * math.pi:.9g} {2 * math.pi:.9g}"/>'
             f'<inertial pos="{_vec(LINK_COMS[i])}" mass="{LINK_MASSES[i]:.9g}" '
-            f'fullinertia="{_vec(LINK_INERTIAS[i])}"/>' + link_geoms.get(i + 1, "") + extra)
-    motors = "".join(f'<motor name="{n}" joint="{n}" gear="1" ctrllimited="true" '
-                     f'ctrlrange="{-lim:.9g} {lim:.9g}"/>' for n, lim in zip(JOINT_NAMES, TORQUE_LIMITS))
-    return (f'<mujoco model="drinklib_ur5e"><compiler angle="radian" autolimits="true"/>'
-            f'<option timestep="{SIM_DT:.9g}" gravity="0 0 -9.81" integrator="RK4">'
-            f'<flag contact="disable"/></option>'
-            f'<worldbody>{world_geoms}{"".join(opened)}{"</body>" * N_JOINTS}</worldbody>'
-            f'<actuator>{motors}</actuator></mujoco>')
+            f'fullinertia="{_vec(LINK_INERTIAS[i])}"/>' + link_geoms.get(i + 1, "") + extra
+        )
+    motors = "".join(
+        f'<motor name="{n}" joint="{n}" gear="1" ctrllimited="true" '
+        f'ctrlrange="{-lim:.9g} {lim:.9g}"/>'
+        for n, lim in zip(JOINT_NAMES, TORQUE_LIMITS)
+    )
+    return (
+        f'<mujoco model="drinklib_ur5e"><compiler angle="radian" autolimits="true"/>'
+        f'<option timestep="{SIM_DT:.9g}" gravity="0 0 -9.81" integrator="RK4">'
+        f'<flag contact="disable"/></option>'
+        f"<worldbody>{world_geoms}{''.join(opened)}{'</body>' * N_JOINTS}</worldbody>"
+        f"<actuator>{motors}</actuator></mujoco>"
+    )
 
 
 def build_model(xml: str):
@@ -288,11 +317,17 @@ class TrackingRun:
 def _servo_gains(bandwidth_hz: float) -> tuple[float, float, float]:
     """(kp 1/s^2, kd 1/s, ki 1/s^3) placing the PID error dynamics' three poles at -2 pi f."""
     wn = 2 * math.pi * bandwidth_hz
-    return 3 * wn * wn, 3 * wn, wn ** 3
+    return 3 * wn * wn, 3 * wn, wn**3
 
 
-def simulate_tracking(plant, controller, t: np.ndarray, q: np.ndarray,
-                      bandwidth_hz: float = SERVO_BANDWIDTH_HZ, settle_s: float = SETTLE_S) -> TrackingRun:
+def simulate_tracking(
+    plant,
+    controller,
+    t: np.ndarray,
+    q: np.ndarray,
+    bandwidth_hz: float = SERVO_BANDWIDTH_HZ,
+    settle_s: float = SETTLE_S,
+) -> TrackingRun:
     """Play set-points ``q`` (T, 6) rad at times ``t`` (T,) s on ``plant`` (module docstring, a).
 
     The servo: every :data:`SIM_DT` the joint-space acceleration ``qdd* + kp e + kd e' + ki int e``
@@ -383,8 +418,10 @@ def collision_geoms(scene, robot=None) -> tuple[dict[int, str], str]:
     caps = robot_capsule_set(scene, holding=True)
     offsets = dh_from_link_frames(robot)
     link_geoms: dict[int, str] = {}
-    world = [f'<geom name="desk" type="plane" pos="0 0 {scene.table_height:.9g}" size="0 0 1" '
-             f'contype="0" conaffinity="0" group="3"/>']
+    world = [
+        f'<geom name="desk" type="plane" pos="0 0 {scene.table_height:.9g}" size="0 0 1" '
+        f'contype="0" conaffinity="0" group="3"/>'
+    ]
     for name, f, a, b, r in zip(caps.names, caps.frame, caps.a, caps.b, caps.r):
         if f < 0:
             world.append(_capsule_geom(f"robot:{name}", a, b, r))
@@ -394,7 +431,10 @@ def collision_geoms(scene, robot=None) -> tuple[dict[int, str], str]:
         body = min(int(f) + 1, N_JOINTS)
         link_geoms[body] = link_geoms.get(body, "") + _capsule_geom(f"robot:{name}", a_dh, b_dh, r)
     person = user_body(scene)
-    world += [_capsule_geom(f"body:{n}", a, b, r) for n, a, b, r in zip(person.names, person.a, person.b, person.r)]
+    world += [
+        _capsule_geom(f"body:{n}", a, b, r)
+        for n, a, b, r in zip(person.names, person.a, person.b, person.r)
+    ]
     return link_geoms, "".join(world)
 
 
@@ -448,10 +488,13 @@ def read_servo_csv(path) -> tuple[np.ndarray, np.ndarray]:
         with open(path, newline="", encoding="utf-8") as f:
             rows = list(csv.reader(f))
     except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(path, f"cannot read ({type(exc).__name__}: {exc})",
-                        expected="an export's *_servo.csv") from None
+        raise DataError(
+            path, f"cannot read ({type(exc).__name__}: {exc})", expected="an export's *_servo.csv"
+        ) from None
     if not rows or rows[0] != SERVO_HEADER:
-        raise DataError(path, f"header {rows[0] if rows else 'missing'}", row=1, expected=",".join(SERVO_HEADER))
+        raise DataError(
+            path, f"header {rows[0] if rows else 'missing'}", row=1, expected=",".join(SERVO_HEADER)
+        )
     values = np.full((len(rows) - 1, 7), np.nan)
     for i, r in enumerate(rows[1:]):
         try:
@@ -459,13 +502,20 @@ def read_servo_csv(path) -> tuple[np.ndarray, np.ndarray]:
         except ValueError:
             pass
         if not np.all(np.isfinite(values[i])):
-            raise DataError(path, f"row {r!r:.80}", row=i + 2, expected="7 finite numbers t,q1..q6 (s, rad)")
+            raise DataError(
+                path, f"row {r!r:.80}", row=i + 2, expected="7 finite numbers t,q1..q6 (s, rad)"
+            )
     if len(values) < 4:
         raise DataError(path, f"{len(values)} set-points", expected="at least 4 rows")
     back = np.flatnonzero(np.diff(values[:, 0]) <= 0)
     if len(back):
-        raise DataError(path, f"t = {values[back[0] + 1, 0]!r} s after {values[back[0], 0]!r} s",
-                        row=int(back[0]) + 3, column="t", expected="t strictly increasing")
+        raise DataError(
+            path,
+            f"t = {values[back[0] + 1, 0]!r} s after {values[back[0], 0]!r} s",
+            row=int(back[0]) + 3,
+            column="t",
+            expected="t strictly increasing",
+        )
     return values[:, 0], values[:, 1:]
 
 
@@ -502,10 +552,12 @@ class PhysicsResult:
     def summary(self) -> str:
         """One line: the three measurements and the verdict."""
         ratios = ", ".join(f"{r:.2f}" for r in self.torque_ratio)
-        return (f"physics check (MuJoCo, {self.samples} set-points, {self.duration_s:.2f} s): tracking "
-                f"max {self.max_tracking_error_m * 1e3:.3f} mm, |torque|/limit per joint [{ratios}], "
-                f"distance disagreement max {self.max_distance_disagreement_m * 1e3:.4f} mm over "
-                f"{self.distance_pairs} pairs; {'pass' if self.ok else 'FAIL: ' + '; '.join(self.reasons)}")
+        return (
+            f"physics check (MuJoCo, {self.samples} set-points, {self.duration_s:.2f} s): tracking "
+            f"max {self.max_tracking_error_m * 1e3:.3f} mm, |torque|/limit per joint [{ratios}], "
+            f"distance disagreement max {self.max_distance_disagreement_m * 1e3:.4f} mm over "
+            f"{self.distance_pairs} pairs; {'pass' if self.ok else 'FAIL: ' + '; '.join(self.reasons)}"
+        )
 
 
 def _distance_pairs(scene, robot, q: np.ndarray, holding: np.ndarray):
@@ -514,7 +566,9 @@ def _distance_pairs(scene, robot, q: np.ndarray, holding: np.ndarray):
 
     c = clearance(q, scene, robot, holding=holding)
     L, K = len(c.robot_names), len(c.body_names)
-    pairs = [(f"robot:{c.robot_names[i]}", f"body:{c.body_names[k]}") for i in range(L) for k in range(K)]
+    pairs = [
+        (f"robot:{c.robot_names[i]}", f"body:{c.body_names[k]}") for i in range(L) for k in range(K)
+    ]
     pairs += [(f"robot:{n}", "desk") for n in c.robot_names]
     pairs += [(f"robot:{c.robot_names[i]}", f"robot:{c.robot_names[j]}") for i, j in c.pairs]
     ours = np.concatenate([c.body.reshape(len(q), -1), c.desk, c.self_], axis=1)
@@ -530,8 +584,16 @@ def _check_inputs(t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return t, q
 
 
-def physics_check(t: np.ndarray, q: np.ndarray, scene, *, grasp_s: float = 0.0,
-                  payload: Payload = Payload(), robot=None, distance_stride: int = 1) -> PhysicsResult:
+def physics_check(
+    t: np.ndarray,
+    q: np.ndarray,
+    scene,
+    *,
+    grasp_s: float = 0.0,
+    payload: Payload = Payload(),
+    robot=None,
+    distance_stride: int = 1,
+) -> PhysicsResult:
     """Re-check set-points in MuJoCo (module docstring: tracking, torques, distances).
 
     Parameters
@@ -565,19 +627,34 @@ def physics_check(t: np.ndarray, q: np.ndarray, scene, *, grasp_s: float = 0.0,
     reasons = []
     k = int(np.argmax(err))
     if err[k] > TRACKING_LIMIT_M:
-        reasons.append(f"tool point tracking error {err[k] * 1e3:.3f} mm at set-point {k} (t = {t[k]:.3f} s) "
-                       f"exceeds {TRACKING_LIMIT_M * 1e3:g} mm")
+        reasons.append(
+            f"tool point tracking error {err[k] * 1e3:.3f} mm at set-point {k} (t = {t[k]:.3f} s) "
+            f"exceeds {TRACKING_LIMIT_M * 1e3:g} mm"
+        )
     if run.saturated_steps:
-        reasons.append(f"a joint torque was clipped at its limit in {run.saturated_steps} servo steps")
+        reasons.append(
+            f"a joint torque was clipped at its limit in {run.saturated_steps} servo steps"
+        )
     for j in np.flatnonzero(ratio > 1.0):
         k = int(np.argmax(np.abs(tau[:, j])))
-        reasons.append(f"{JOINT_NAMES[j]} needs {peak[j]:.1f} N m at set-point {k} (t = {t[k]:.3f} s), "
-                       f"above its {TORQUE_LIMITS[j]:g} N m limit")
+        reasons.append(
+            f"{JOINT_NAMES[j]} needs {peak[j]:.1f} N m at set-point {k} (t = {t[k]:.3f} s), "
+            f"above its {TORQUE_LIMITS[j]:g} N m limit"
+        )
     if worst > DISTANCE_TOLERANCE_M:
         k, p = np.unravel_index(int(np.nanargmax(gap)), gap.shape)
-        reasons.append(f"MuJoCo and drinklib distances of {pairs[p][0]} to {pairs[p][1]} differ by "
-                       f"{worst * 1e3:.2f} mm at set-point {k * distance_stride}")
-    return PhysicsResult(samples=len(t), duration_s=float(t[-1] - t[0]), max_tracking_error_m=float(err.max()),
-                         saturated_steps=run.saturated_steps, peak_torque=peak, torque_ratio=ratio,
-                         max_distance_disagreement_m=float(worst), distance_pairs=len(pairs),
-                         reasons=tuple(reasons))
+        reasons.append(
+            f"MuJoCo and drinklib distances of {pairs[p][0]} to {pairs[p][1]} differ by "
+            f"{worst * 1e3:.2f} mm at set-point {k * distance_stride}"
+        )
+    return PhysicsResult(
+        samples=len(t),
+        duration_s=float(t[-1] - t[0]),
+        max_tracking_error_m=float(err.max()),
+        saturated_steps=run.saturated_steps,
+        peak_torque=peak,
+        torque_ratio=ratio,
+        max_distance_disagreement_m=float(worst),
+        distance_pairs=len(pairs),
+        reasons=tuple(reasons),
+    )

@@ -56,17 +56,22 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from drinklib.conventions import N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
-from drinklib.prep.segmentation import mouth_frame
 from drinklib.errors import SafetyError
+from drinklib.prep.segmentation import mouth_frame
+from drinklib.robot.body import user_body
+from drinklib.robot.clearance import ClearanceLimits
+from drinklib.robot.keepout import ClearanceBarrier, choose_branch, push_out_of_body
 from drinklib.robot.safety import SafetyLimits, check_scene, joint_accel_bound
 from drinklib.robot.scene import Scene
 from drinklib.robot.separation import separation_caps
-from drinklib.robot.timing import (JointTrajectory, on_servo_grid, retime_within_limits, stretch_to,
-                                   time_parameterise)
-from drinklib.robot.body import user_body
-from drinklib.robot.keepout import ClearanceBarrier, choose_branch, push_out_of_body
+from drinklib.robot.timing import (
+    JointTrajectory,
+    on_servo_grid,
+    retime_within_limits,
+    stretch_to,
+    time_parameterise,
+)
 from drinklib.robot.ur5e import UR5e
-from drinklib.robot.clearance import ClearanceLimits
 from drinklib.robot.volumes import FINGER_THICKNESS_M, grasp_height, robot_capsule_set
 from drinklib.signals import lowpass
 
@@ -123,9 +128,16 @@ def yaw_rotation(forward: np.ndarray) -> np.ndarray:
     return np.array([[f[0], -f[1], 0.0], [f[1], f[0], 0.0], [0.0, 0.0, 1.0]])
 
 
-def fit_landmark_scaling(human_bottle, human_mouth, robot_bottle, robot_mouth, *,
-                         forward=(1.0, 0.0, 0.0), min_delta: float = 0.03,
-                         scale_range: tuple[float, float] = (0.2, 5.0)) -> LandmarkScaling:
+def fit_landmark_scaling(
+    human_bottle,
+    human_mouth,
+    robot_bottle,
+    robot_mouth,
+    *,
+    forward=(1.0, 0.0, 0.0),
+    min_delta: float = 0.03,
+    scale_range: tuple[float, float] = (0.2, 5.0),
+) -> LandmarkScaling:
     """Fit :class:`LandmarkScaling` (module docstring, step 1).
 
     Parameters
@@ -141,8 +153,10 @@ def fit_landmark_scaling(human_bottle, human_mouth, robot_bottle, robot_mouth, *
     dh = R @ (hm - hb)
     dr = rm - rb
     if np.linalg.norm(dh) < min_delta:
-        raise ValueError(f"human bottle and mouth landmarks are {np.linalg.norm(dh):.3f} m "
-                         f"apart; expected at least {min_delta} m")
+        raise ValueError(
+            f"human bottle and mouth landmarks are {np.linalg.norm(dh):.3f} m "
+            f"apart; expected at least {min_delta} m"
+        )
     uniform = np.linalg.norm(dr) / np.linalg.norm(dh)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = dr / dh
@@ -150,8 +164,15 @@ def fit_landmark_scaling(human_bottle, human_mouth, robot_bottle, robot_mouth, *
     scale = np.where(exact, ratio, uniform)
     offset = rb - scale * (R @ hb)
     correction = rm - (offset + scale * (R @ hm))
-    return LandmarkScaling(rotation=R, scale=scale, offset=offset, correction=correction,
-                           human_bottle=hb, human_mouth=hm, exact_axes=exact)
+    return LandmarkScaling(
+        rotation=R,
+        scale=scale,
+        offset=offset,
+        correction=correction,
+        human_bottle=hb,
+        human_mouth=hm,
+        exact_axes=exact,
+    )
 
 
 def key_frames(traj: np.ndarray) -> tuple[int, int]:
@@ -176,9 +197,16 @@ def key_frames(traj: np.ndarray) -> tuple[int, int]:
     return grasp, int(mouth_frame(traj[:, HAND]))
 
 
-def tilt_angles(traj: np.ndarray, grasp: int, mouth: int, *, tilt_inner: float = 0.05,
-                tilt_outer: float = 0.20, max_tilt: float = np.deg2rad(45.0),
-                cutoff_per_frame: float = 0.04) -> np.ndarray:
+def tilt_angles(
+    traj: np.ndarray,
+    grasp: int,
+    mouth: int,
+    *,
+    tilt_inner: float = 0.05,
+    tilt_outer: float = 0.20,
+    max_tilt: float = np.deg2rad(45.0),
+    cutoff_per_frame: float = 0.04,
+) -> np.ndarray:
     """Bottle tilt per frame from the human hand vector (module docstring, step 2).
 
     Parameters
@@ -210,8 +238,7 @@ def lift_above(z: np.ndarray, floor: float, width: float = 0.02) -> np.ndarray:
     return np.where(z >= floor + width, z, floor + u * u / (4 * width))
 
 
-def orientation_targets(tilt: np.ndarray, approach: np.ndarray, forward: np.ndarray
-                        ) -> np.ndarray:
+def orientation_targets(tilt: np.ndarray, approach: np.ndarray, forward: np.ndarray) -> np.ndarray:
     """Tool orientations: horizontal approach, bottle upright, tilted toward the user.
 
     Parameters
@@ -269,8 +296,9 @@ class RetargetResult:
     solve_time_s: float
 
 
-def keep_away(xyz: np.ndarray, centre: np.ndarray, radius: float, width: float = 0.004
-              ) -> np.ndarray:
+def keep_away(
+    xyz: np.ndarray, centre: np.ndarray, radius: float, width: float = 0.004
+) -> np.ndarray:
     """Push points (N, 3) m radially out of a sphere: distances to ``centre`` below
     ``radius + 1 mm + width`` are softly floored (:func:`lift_above`) at ``radius + 1 mm``, so
     the scaled path never cuts into the mouth stand-off even where the human wrist came closer
@@ -281,8 +309,15 @@ def keep_away(xyz: np.ndarray, centre: np.ndarray, radius: float, width: float =
     return centre + d * (r_new / np.maximum(r, 1e-12))
 
 
-def approach_directions(xyz: np.ndarray, bottle: np.ndarray, scene: Scene, grasp: int, *,
-                        turn: bool = True, max_turn: float = np.deg2rad(MAX_TURN_DEG)) -> np.ndarray:
+def approach_directions(
+    xyz: np.ndarray,
+    bottle: np.ndarray,
+    scene: Scene,
+    grasp: int,
+    *,
+    turn: bool = True,
+    max_turn: float = np.deg2rad(MAX_TURN_DEG),
+) -> np.ndarray:
     """(N, 3) horizontal unit tool z (approach) per frame: from the robot base toward the bottle at
     the grasp (and before it); with ``turn``, turned about the bottle axis as the tool nears the
     mouth (smoothstep of the progress from the bottle to the mouth target) toward facing the user
@@ -303,7 +338,7 @@ def approach_directions(xyz: np.ndarray, bottle: np.ndarray, scene: Scene, grasp
     span = max(float(np.linalg.norm(bottle - m)), 1e-9)
     x = np.clip(1.0 - np.linalg.norm(xyz - m, axis=1) / span, 0.0, 1.0)
     w = x * x * (3.0 - 2.0 * x)
-    w[:grasp + 1] = 0.0
+    w[: grasp + 1] = 0.0
     a0, a1 = np.arctan2(grasp_dir[1], grasp_dir[0]), np.arctan2(mouth_dir[1], mouth_dir[0])
     turn = np.clip(np.angle(np.exp(1j * (a1 - a0))), -max_turn, max_turn)
     yaw = a0 + w * turn
@@ -325,11 +360,23 @@ def tool_point(robot: UR5e, q: np.ndarray, tcp_offset: float) -> tuple[np.ndarra
     return T[:, :3, 3] + tcp_offset * T[:, :3, 2], T[:, :3, :3]
 
 
-def solve_trajectory(robot: UR5e, xyz: np.ndarray, rot: np.ndarray, q_init: np.ndarray, *,
-                     tcp_offset: float, pos_sigma: float = 2e-4, rot_sigma: float = 2e-3,
-                     vel_weight: float = 1e-2, jerk_weight: float = 1e3,
-                     anchor_weight: float = 1e-3, limit_margin: float = 0.05,
-                     max_iter: int = 10, barrier=None, yaw_weight: float = 1e-3) -> np.ndarray:
+def solve_trajectory(
+    robot: UR5e,
+    xyz: np.ndarray,
+    rot: np.ndarray,
+    q_init: np.ndarray,
+    *,
+    tcp_offset: float,
+    pos_sigma: float = 2e-4,
+    rot_sigma: float = 2e-3,
+    vel_weight: float = 1e-2,
+    jerk_weight: float = 1e3,
+    anchor_weight: float = 1e-3,
+    limit_margin: float = 0.05,
+    max_iter: int = 10,
+    barrier=None,
+    yaw_weight: float = 1e-3,
+) -> np.ndarray:
     """Optimise all frames' joint angles jointly (module docstring, step 3).
 
     Cost (summed over frames)::
@@ -360,24 +407,30 @@ def solve_trajectory(robot: UR5e, xyz: np.ndarray, rot: np.ndarray, q_init: np.n
     lo = torch.as_tensor(robot.lower + limit_margin, dtype=dtype)
     hi = torch.as_tensor(robot.upper - limit_margin, dtype=dtype)
     q = q0.clone().requires_grad_(True)
-    opt = torch.optim.LBFGS([q], lr=1.0, max_iter=max_iter, history_size=10,
-                            tolerance_grad=1e-9, tolerance_change=1e-12,
-                            line_search_fn="strong_wolfe")
+    opt = torch.optim.LBFGS(
+        [q],
+        lr=1.0,
+        max_iter=max_iter,
+        history_size=10,
+        tolerance_grad=1e-9,
+        tolerance_change=1e-12,
+        line_search_fn="strong_wolfe",
+    )
 
     def closure():
         opt.zero_grad()
         links = robot.fk_links(q) if barrier is not None else None
         T = links[:, -1] if barrier is not None else robot.fk(q)
         p = T[:, :3, 3] + tcp_offset * T[:, :3, 2]
-        cost = ((p - tgt_p) ** 2).sum() / pos_sigma ** 2
+        cost = ((p - tgt_p) ** 2).sum() / pos_sigma**2
         if barrier is None:
-            cost = cost + ((T[:, :3, :3] - tgt_R) ** 2).sum() / rot_sigma ** 2
+            cost = cost + ((T[:, :3, :3] - tgt_R) ** 2).sum() / rot_sigma**2
         else:
-            cost = cost + ((T[:, :3, 1] - tgt_R[:, :, 1]) ** 2).sum() / rot_sigma ** 2
-            cost = cost + yaw_weight * ((T[:, :3, :3] - tgt_R) ** 2).sum() / rot_sigma ** 2
+            cost = cost + ((T[:, :3, 1] - tgt_R[:, :, 1]) ** 2).sum() / rot_sigma**2
+            cost = cost + yaw_weight * ((T[:, :3, :3] - tgt_R) ** 2).sum() / rot_sigma**2
             cost = cost + barrier.cost(links)
         dq = q[1:] - q[:-1]
-        cost = cost + vel_weight * (dq ** 2).sum()
+        cost = cost + vel_weight * (dq**2).sum()
         if q.shape[0] > 3:
             cost = cost + jerk_weight * (torch.diff(q, n=3, dim=0) ** 2).sum()
         cost = cost + anchor_weight * ((q - q0) ** 2).sum()
@@ -391,11 +444,19 @@ def solve_trajectory(robot: UR5e, xyz: np.ndarray, rot: np.ndarray, q_init: np.n
     return np.clip(q.detach().numpy(), robot.lower, robot.upper)
 
 
-def retarget(traj: np.ndarray, scene: Scene, *, bottle: np.ndarray | None = None,
-             robot: UR5e | None = None, duration_s: float | None = None,
-             pace_s: float | None = None, max_iter: int = 10,
-             limits: SafetyLimits = SafetyLimits(), floor_clearance: float = 0.03,
-             **solver_kwargs) -> RetargetResult:
+def retarget(
+    traj: np.ndarray,
+    scene: Scene,
+    *,
+    bottle: np.ndarray | None = None,
+    robot: UR5e | None = None,
+    duration_s: float | None = None,
+    pace_s: float | None = None,
+    max_iter: int = 10,
+    limits: SafetyLimits = SafetyLimits(),
+    floor_clearance: float = 0.03,
+    **solver_kwargs,
+) -> RetargetResult:
     """Retarget one human drinking trajectory onto the UR5e (module docstring).
 
     Parameters
@@ -433,15 +494,32 @@ def retarget(traj: np.ndarray, scene: Scene, *, bottle: np.ndarray | None = None
     check_scene(scene, rb, limits=limits, floor_clearance=floor_clearance)
     start = time.perf_counter()
     grasp, mouth = key_frames(traj)
-    scaling = fit_landmark_scaling(traj[grasp, WRIST], traj[mouth, WRIST], rb,
-                                   scene.mouth_target, forward=scene.user_forward)
+    scaling = fit_landmark_scaling(
+        traj[grasp, WRIST], traj[mouth, WRIST], rb, scene.mouth_target, forward=scene.user_forward
+    )
     scaled = scaling.apply(traj[:, WRIST])
     keep = _keepout(scene, rb, grasp) if scene.user_body else None
-    xyz, rot, tilt = _tool_targets(traj, scaled, scene, rb, grasp, mouth, keep,
-                                   scene.table_height + limits.table_margin + floor_clearance)
+    xyz, rot, tilt = _tool_targets(
+        traj,
+        scaled,
+        scene,
+        rb,
+        grasp,
+        mouth,
+        keep,
+        scene.table_height + limits.table_margin + floor_clearance,
+    )
     q_init, found, barrier = _warm_start(robot, xyz, rot, scene, grasp, keep, limits)
-    q = solve_trajectory(robot, xyz, rot, q_init, tcp_offset=scene.tcp_offset,
-                         max_iter=max_iter, barrier=barrier, **solver_kwargs)
+    q = solve_trajectory(
+        robot,
+        xyz,
+        rot,
+        q_init,
+        tcp_offset=scene.tcp_offset,
+        max_iter=max_iter,
+        barrier=barrier,
+        **solver_kwargs,
+    )
     solve_time = time.perf_counter() - start
     tool_xyz, tool_rot = tool_point(robot, q, scene.tcp_offset)
     rel = np.einsum("nji,njk->nik", rot, tool_rot)
@@ -449,29 +527,54 @@ def retarget(traj: np.ndarray, scene: Scene, *, bottle: np.ndarray | None = None
     _check_targets(tool_xyz, grasp, mouth, rb, scene)
     caps = None
     if limits.separation is not None and scene.user_body:
-        caps = separation_caps(q, scene, robot, limits.separation, limits.face_radius, limits.face_speed)
-    traj_t = retime_within_limits(time_parameterise(q, NOMINAL_DURATION_S), max_speed=limits.max_speed,
-                                  max_accel=joint_accel_bound(limits, scene), max_jerk=limits.max_jerk,
-                                  tool_xyz=tool_xyz, face_xyz=scene.mouth_xyz,
-                                  face_radius=limits.face_radius, face_speed=limits.face_speed,
-                                  tool_of=lambda qs: tool_point(robot, qs, scene.tcp_offset)[0], caps=caps)
+        caps = separation_caps(
+            q, scene, robot, limits.separation, limits.face_radius, limits.face_speed
+        )
+    traj_t = retime_within_limits(
+        time_parameterise(q, NOMINAL_DURATION_S),
+        max_speed=limits.max_speed,
+        max_accel=joint_accel_bound(limits, scene),
+        max_jerk=limits.max_jerk,
+        tool_xyz=tool_xyz,
+        face_xyz=scene.mouth_xyz,
+        face_radius=limits.face_radius,
+        face_speed=limits.face_speed,
+        tool_of=lambda qs: tool_point(robot, qs, scene.tcp_offset)[0],
+        caps=caps,
+    )
     if duration_s is None and pace_s is not None:
         duration_s = max(float(pace_s), traj_t.duration_s)
     if duration_s is not None:
         wanted = on_servo_grid(stretch_to(traj_t, max(duration_s, traj_t.duration_s)))
         if duration_s < traj_t.duration_s - 1e-9:
-            raise SafetyError(f"a duration of {duration_s:g} s is shorter than the {traj_t.duration_s:.2f} s "
-                              "this motion needs within the joint speed, acceleration and jerk bounds and "
-                              "the face slow zone; refused (ask for at least that, or leave the duration "
-                              "out for the shortest)", quantity="duration", value=float(duration_s),
-                              limit=traj_t.duration_s, unit="s")
+            raise SafetyError(
+                f"a duration of {duration_s:g} s is shorter than the {traj_t.duration_s:.2f} s "
+                "this motion needs within the joint speed, acceleration and jerk bounds and "
+                "the face slow zone; refused (ask for at least that, or leave the duration "
+                "out for the shortest)",
+                quantity="duration",
+                value=float(duration_s),
+                limit=traj_t.duration_s,
+                unit="s",
+            )
         traj_t = wanted
     traj_t = dataclasses.replace(traj_t, grasp_frame=grasp)
-    return RetargetResult(trajectory=traj_t, target_xyz=xyz, target_rot=rot, tool_xyz=tool_xyz,
-                          tool_rot=tool_rot, pos_error_m=np.linalg.norm(tool_xyz - xyz, axis=1),
-                          rot_error_rad=rot_err, tilt=tilt, grasp=grasp, mouth=mouth,
-                          scaling=scaling, human_wrist_robot=scaled, ik_found=found,
-                          solve_time_s=solve_time)
+    return RetargetResult(
+        trajectory=traj_t,
+        target_xyz=xyz,
+        target_rot=rot,
+        tool_xyz=tool_xyz,
+        tool_rot=tool_rot,
+        pos_error_m=np.linalg.norm(tool_xyz - xyz, axis=1),
+        rot_error_rad=rot_err,
+        tilt=tilt,
+        grasp=grasp,
+        mouth=mouth,
+        scaling=scaling,
+        human_wrist_robot=scaled,
+        ik_found=found,
+        solve_time_s=solve_time,
+    )
 
 
 def _tool_targets(traj, scaled, scene: Scene, bottle, grasp: int, mouth: int, keep, floor: float):
@@ -495,12 +598,17 @@ def _warm_start(robot: UR5e, xyz, rot, scene: Scene, grasp: int, keep, limits: S
     T_tool0 = tool0_targets(xyz, rot, scene.tcp_offset)
     q0 = choose_branch(robot, T_tool0, scene, *keep) if keep is not None else None
     if q0 is None:
-        q0 = robot.ik_nearest(T_tool0[:1], np.asarray(scene.home_q),
-                              min_link_z=scene.table_height + limits.table_margin)[0][0]
+        q0 = robot.ik_nearest(
+            T_tool0[:1],
+            np.asarray(scene.home_q),
+            min_link_z=scene.table_height + limits.table_margin,
+        )[0][0]
     q_init, found = robot.ik_track(T_tool0, q0)
     barrier = None
     if keep is not None:
-        barrier = ClearanceBarrier(robot, keep[0], keep[1], scene, q_init, np.arange(len(xyz)) >= grasp)
+        barrier = ClearanceBarrier(
+            robot, keep[0], keep[1], scene, q_init, np.arange(len(xyz)) >= grasp
+        )
     return q_init, found, barrier
 
 
@@ -515,14 +623,24 @@ def _keepout(scene: Scene, bottle: np.ndarray, grasp: int):
     return robot_capsule_set(scene), user_body(scene)
 
 
-def _check_targets(tool_xyz: np.ndarray, grasp: int, mouth: int, bottle: np.ndarray, scene: Scene) -> None:
+def _check_targets(
+    tool_xyz: np.ndarray, grasp: int, mouth: int, bottle: np.ndarray, scene: Scene
+) -> None:
     """Refuse a solution whose tool point (N, 3) m misses the requested bottle grasp point or
     mouth target by more than :data:`TARGET_TOLERANCE_M` at the grasp / mouth frame."""
-    for name, frame, target in (("bottle grasp point", grasp, bottle), ("mouth target", mouth, scene.mouth_target)):
+    for name, frame, target in (
+        ("bottle grasp point", grasp, bottle),
+        ("mouth target", mouth, scene.mouth_target),
+    ):
         miss = float(np.linalg.norm(tool_xyz[frame] - target))
         if miss > TARGET_TOLERANCE_M:
             raise SafetyError(
                 f"frame {frame}: the {name} {np.round(target, 4).tolist()} m is out of reach: the tool "
                 f"gets no closer than {miss:.4f} m (tolerance {TARGET_TOLERANCE_M:.3f} m; the target "
                 "would have been moved or a joint clipped at its limit); refused",
-                frame=frame, quantity=f"distance to the {name}", value=miss, limit=TARGET_TOLERANCE_M, unit="m")
+                frame=frame,
+                quantity=f"distance to the {name}",
+                value=miss,
+                limit=TARGET_TOLERANCE_M,
+                unit="m",
+            )

@@ -41,9 +41,20 @@ import numpy as np
 
 from drinklib.errors import SafetyError
 from drinklib.robot.scene import Scene
-from drinklib.robot.timing import (MAX_JOINT_JERK, JointTrajectory, ServoPath, servo_derivatives,
-                                   servo_path, servo_sample_of)
-from drinklib.robot.separation import FAR_JOINT_ACCEL, SeparationLaw, check_separation, separation_accel
+from drinklib.robot.separation import (
+    FAR_JOINT_ACCEL,
+    SeparationLaw,
+    check_separation,
+    separation_accel,
+)
+from drinklib.robot.timing import (
+    MAX_JOINT_JERK,
+    JointTrajectory,
+    ServoPath,
+    servo_derivatives,
+    servo_path,
+    servo_sample_of,
+)
 from drinklib.robot.ur5e import DH_A, DH_D, JOINT_NAMES, LINK_FRAMES, MAX_JOINT_SPEED, UR5e
 
 STANDOFF_TOLERANCE_M = 1e-3
@@ -114,8 +125,13 @@ def _first(mask: np.ndarray) -> int:
     return int(np.flatnonzero(mask)[0])
 
 
-def check_scene(scene: Scene, bottle: np.ndarray, *, limits: SafetyLimits = SafetyLimits(),
-                floor_clearance: float = 0.03) -> None:
+def check_scene(
+    scene: Scene,
+    bottle: np.ndarray,
+    *,
+    limits: SafetyLimits = SafetyLimits(),
+    floor_clearance: float = 0.03,
+) -> None:
     """Refuse a scene that cannot be served without altering a target (module docstring).
 
     Parameters
@@ -131,25 +147,39 @@ def check_scene(scene: Scene, bottle: np.ndarray, *, limits: SafetyLimits = Safe
     """
     bottle = np.asarray(bottle, dtype=float)
     if bottle.shape != (3,) or not np.all(np.isfinite(bottle)):
-        raise SafetyError(f"bottle grasp point {bottle.tolist()} is not a finite 3-vector (m); refused")
+        raise SafetyError(
+            f"bottle grasp point {bottle.tolist()} is not a finite 3-vector (m); refused"
+        )
     lowest = scene.table_height + limits.table_margin + floor_clearance
     if bottle[2] < lowest - 1e-9:
         raise SafetyError(
             f"bottle grasp point z = {bottle[2]:.4f} m is below the lowest target height {lowest:.4f} m "
             f"(table {scene.table_height:.4f} + margin {limits.table_margin:.3f} + clearance "
             f"{floor_clearance:.3f} m): the bottle must stand on or above the table; refused",
-            quantity="bottle height", value=float(bottle[2]), limit=lowest, unit="m")
+            quantity="bottle height",
+            value=float(bottle[2]),
+            limit=lowest,
+            unit="m",
+        )
     if scene.mouth_standoff < scene.bottle_radius:
         raise SafetyError(
             f"mouth stand-off {scene.mouth_standoff:.4f} m is shorter than the cup radius "
             f"{scene.bottle_radius:.4f} m: the cup would hit the face; refused",
-            quantity="mouth stand-off", value=scene.mouth_standoff, limit=scene.bottle_radius, unit="m")
+            quantity="mouth stand-off",
+            value=scene.mouth_standoff,
+            limit=scene.bottle_radius,
+            unit="m",
+        )
     mouth_floor = scene.table_height + limits.table_margin + floor_clearance
     if scene.mouth_xyz[2] < mouth_floor:
         raise SafetyError(
             f"mouth z = {scene.mouth_xyz[2]:.4f} m is not above the table (lowest target height "
-            f"{mouth_floor:.4f} m); refused", quantity="mouth height", value=float(scene.mouth_xyz[2]),
-            limit=mouth_floor, unit="m")
+            f"{mouth_floor:.4f} m); refused",
+            quantity="mouth height",
+            value=float(scene.mouth_xyz[2]),
+            limit=mouth_floor,
+            unit="m",
+        )
     for name, target in (("bottle", bottle), ("mouth target", scene.mouth_target)):
         # The wrist centre lies within tcp_offset + the flange offset d6 of the tool point; the
         # shoulder joint sits d1 above the base. Farther than the arm span plus those offsets (and
@@ -161,21 +191,36 @@ def check_scene(scene: Scene, bottle: np.ndarray, *, limits: SafetyLimits = Safe
             raise SafetyError(
                 f"{name} at {np.round(target, 4).tolist()} m is out of reach: {dist:.3f} m from the "
                 f"shoulder joint, the UR5e with a {scene.tcp_offset:.3f} m tool reaches at most "
-                f"{reach:.3f} m; refused", quantity=f"{name} distance", value=dist, limit=reach, unit="m")
+                f"{reach:.3f} m; refused",
+                quantity=f"{name} distance",
+                value=dist,
+                limit=reach,
+                unit="m",
+            )
 
 
 def _check_joints(q: np.ndarray, t: np.ndarray, robot: UR5e, where: str) -> None:
     if not np.all(np.isfinite(q)):
         i = _first(~np.isfinite(q).all(axis=1))
-        raise SafetyError.bound(i, t[i], "joint angle (not finite)", float("nan"), 0.0, "rad", "breaks", where)
+        raise SafetyError.bound(
+            i, t[i], "joint angle (not finite)", float("nan"), 0.0, "rad", "breaks", where
+        )
     for j, name in enumerate(JOINT_NAMES):
         lo, hi = robot.lower[j], robot.upper[j]
         bad = (q[:, j] < lo) | (q[:, j] > hi)
         if bad.any():
             i = _first(bad)
             below = q[i, j] < lo
-            raise SafetyError.bound(i, t[i], f"joint {name!r} position", q[i, j], lo if below else hi,
-                                    "rad", "is below" if below else "exceeds", where)
+            raise SafetyError.bound(
+                i,
+                t[i],
+                f"joint {name!r} position",
+                q[i, j],
+                lo if below else hi,
+                "rad",
+                "is below" if below else "exceeds",
+                where,
+            )
 
 
 def _check_rates(arrays, t: np.ndarray, where: str, to_index=lambda i: i) -> None:
@@ -187,12 +232,21 @@ def _check_rates(arrays, t: np.ndarray, where: str, to_index=lambda i: i) -> Non
             row = _first(over.any(axis=1))
             j = int(np.argmax(np.abs(arr[row])))
             i = to_index(row)
-            raise SafetyError.bound(i, t[i], f"joint {JOINT_NAMES[j]!r} {what}", abs(arr[row, j]),
-                                    float(lim[row]), unit, "exceeds", where)
+            raise SafetyError.bound(
+                i,
+                t[i],
+                f"joint {JOINT_NAMES[j]!r} {what}",
+                abs(arr[row, j]),
+                float(lim[row]),
+                unit,
+                "exceeds",
+                where,
+            )
 
 
-def _check_geometry(q: np.ndarray, t: np.ndarray, scene: Scene, limits: SafetyLimits, robot: UR5e,
-                    where: str) -> tuple[float, float, float]:
+def _check_geometry(
+    q: np.ndarray, t: np.ndarray, scene: Scene, limits: SafetyLimits, robot: UR5e, where: str
+) -> tuple[float, float, float]:
     """Table clearance, mouth stand-off and face slow zone; returns (lowest z, closest, face speed)."""
     links = robot.fk_links_np(q)
     tool = links[:, -1, :3, 3] + scene.tcp_offset * links[:, -1, :3, 2]
@@ -203,26 +257,44 @@ def _check_geometry(q: np.ndarray, t: np.ndarray, scene: Scene, limits: SafetyLi
         i = _first(low.any(axis=1))
         k = int(np.argmin(z[i]))
         name = (LINK_FRAMES + ("tool point",))[k]
-        raise SafetyError.bound(i, t[i], f"height of {name!r}", z[i, k], floor, "m", "is below", where)
+        raise SafetyError.bound(
+            i, t[i], f"height of {name!r}", z[i, k], floor, "m", "is below", where
+        )
     dist = np.linalg.norm(tool - scene.mouth_xyz, axis=1)
     min_dist = scene.mouth_standoff - STANDOFF_TOLERANCE_M
     close = dist < min_dist
     if close.any():
         i = _first(close)
-        raise SafetyError.bound(i, t[i], "tool point distance to the mouth", dist[i], min_dist, "m",
-                                "is below", where)
+        raise SafetyError.bound(
+            i, t[i], "tool point distance to the mouth", dist[i], min_dist, "m", "is below", where
+        )
     v = np.linalg.norm(np.gradient(tool, t, axis=0), axis=1)
     near = dist <= limits.face_radius
     fast = near & (v > limits.face_speed)
     if fast.any():
         i = _first(fast)
-        raise SafetyError.bound(i, t[i], f"tool speed within {limits.face_radius:.3f} m of the mouth",
-                                v[i], limits.face_speed, "m/s", "exceeds", where)
+        raise SafetyError.bound(
+            i,
+            t[i],
+            f"tool speed within {limits.face_radius:.3f} m of the mouth",
+            v[i],
+            limits.face_speed,
+            "m/s",
+            "exceeds",
+            where,
+        )
     return float(z.min()), float(dist.min()), float(v[near].max()) if near.any() else 0.0
 
 
-def _check_clearance(q: np.ndarray, t: np.ndarray, grasp_s: float, scene: Scene, robot: UR5e, where: str,
-                     to_index=lambda i: i) -> dict[str, float]:
+def _check_clearance(
+    q: np.ndarray,
+    t: np.ndarray,
+    grasp_s: float,
+    scene: Scene,
+    robot: UR5e,
+    where: str,
+    to_index=lambda i: i,
+) -> dict[str, float]:
     """Volumes against the user's body, the desk and each other (:mod:`drinklib.robot.clearance`)."""
     from drinklib.robot.clearance import check_clearance, clearance
 
@@ -234,9 +306,15 @@ def _check_clearance(q: np.ndarray, t: np.ndarray, grasp_s: float, scene: Scene,
     return check_clearance(c, t, tool_z, scene, where=where, to_index=to_index)
 
 
-def check_trajectory(traj: JointTrajectory, scene: Scene, limits: SafetyLimits = SafetyLimits(),
-                     robot: UR5e | None = None, *, streamed: ServoPath | None = None,
-                     streamed_jerk: bool = True) -> SafetyReport:
+def check_trajectory(
+    traj: JointTrajectory,
+    scene: Scene,
+    limits: SafetyLimits = SafetyLimits(),
+    robot: UR5e | None = None,
+    *,
+    streamed: ServoPath | None = None,
+    streamed_jerk: bool = True,
+) -> SafetyReport:
     """Refuse an unsafe trajectory (module docstring); return its margins otherwise.
 
     The frames are checked first (errors name ``frame i``), then the streamed path (errors name
@@ -263,8 +341,14 @@ def check_trajectory(traj: JointTrajectory, scene: Scene, limits: SafetyLimits =
     if limits.separation is not None and scene.user_body:
         frame_accel = np.minimum(max_accel, separation_accel(q, scene, robot, limits.separation))
     _check_joints(q, t, robot, "frame")
-    _check_rates(((traj.qd, "speed", limits.max_speed, "rad/s"),
-                  (traj.qdd, "acceleration", frame_accel, "rad/s^2")), t, "frame")
+    _check_rates(
+        (
+            (traj.qd, "speed", limits.max_speed, "rad/s"),
+            (traj.qdd, "acceleration", frame_accel, "rad/s^2"),
+        ),
+        t,
+        "frame",
+    )
     lowest, closest, face = _check_geometry(q, t, scene, limits, robot, "frame")
     _check_clearance(q, t, traj.grasp_s, scene, robot, "frame")
 
@@ -272,21 +356,38 @@ def check_trajectory(traj: JointTrajectory, scene: Scene, limits: SafetyLimits =
     where = "streamed sample"
     _check_joints(path.q, path.t, robot, where)
     v, a, j = servo_derivatives(path.q, path.dt)
-    rates = [(v, "speed (streamed)", limits.max_speed, "rad/s"),
-             (a, "acceleration (streamed)", max_accel, "rad/s^2")]
+    rates = [
+        (v, "speed (streamed)", limits.max_speed, "rad/s"),
+        (a, "acceleration (streamed)", max_accel, "rad/s^2"),
+    ]
     if streamed_jerk:
         rates.append((j, "jerk (streamed)", limits.max_jerk, "rad/s^3"))
     _check_rates(rates, path.t, where, lambda row: servo_sample_of(row, len(path.t)))
     s_lowest, s_closest, s_face = _check_geometry(path.q, path.t, scene, limits, robot, where)
     clear = _check_clearance(path.q, path.t, traj.grasp_s, scene, robot, where)
     if limits.separation is not None and scene.user_body:
-        check_separation(path.q, path.t, scene, robot, limits.separation, limits.face_radius,
-                         limits.face_speed, a, where, lambda row: servo_sample_of(row, len(path.t)))
-    return SafetyReport(peak_speed=float(max(np.abs(traj.qd).max(), np.abs(v).max())),
-                        peak_accel=float(max(np.abs(traj.qdd).max(), np.abs(a).max())),
-                        lowest_z=min(lowest, s_lowest), closest_to_mouth=min(closest, s_closest),
-                        peak_face_speed=max(face, s_face),
-                        peak_jerk=float(np.abs(j).max()) if streamed_jerk else float("nan"),
-                        body_clearance=clear["body"], tool_clearance=clear["mouth_tools"],
-                        desk_clearance=clear["desk"], self_clearance=clear["self"],
-                        gripper_head_clearance=clear["gripper_head"])
+        check_separation(
+            path.q,
+            path.t,
+            scene,
+            robot,
+            limits.separation,
+            limits.face_radius,
+            limits.face_speed,
+            a,
+            where,
+            lambda row: servo_sample_of(row, len(path.t)),
+        )
+    return SafetyReport(
+        peak_speed=float(max(np.abs(traj.qd).max(), np.abs(v).max())),
+        peak_accel=float(max(np.abs(traj.qdd).max(), np.abs(a).max())),
+        lowest_z=min(lowest, s_lowest),
+        closest_to_mouth=min(closest, s_closest),
+        peak_face_speed=max(face, s_face),
+        peak_jerk=float(np.abs(j).max()) if streamed_jerk else float("nan"),
+        body_clearance=clear["body"],
+        tool_clearance=clear["mouth_tools"],
+        desk_clearance=clear["desk"],
+        self_clearance=clear["self"],
+        gripper_head_clearance=clear["gripper_head"],
+    )

@@ -20,7 +20,6 @@ from drinklib.desk import DeskFrame
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_text, read_json
 
-
 DEFAULT_DESK = DeskFrame(origin=(0.35, 0.47, 0.08), forward=(1.0, 0.0, 0.0))
 """Desk frame of the default scene: grid centre 35 cm ahead of and 47 cm left of the robot base,
 at the 8 cm grasp height (so its grid rows are the default ``bottle_grasp_xyz`` points)."""
@@ -30,14 +29,30 @@ def _default_grid() -> tuple[tuple[float, float, float], ...]:
     return tuple(tuple(float(v) for v in p) for p in DEFAULT_DESK.grid())
 
 
-_SCENE_SHAPES = {"robot_base_xyz": (3,), "robot_base_yaw": (), "table_height": (), "table_extent": (4,),
-                 "bottle_grid": (6, 3), "bottle_height": (), "bottle_radius": (), "mouth": (3,),
-                 "user_forward": (3,), "mouth_standoff": (), "tcp_offset": (), "home_q": (6,),
-                 "body_size": ()}
+_SCENE_SHAPES = {
+    "robot_base_xyz": (3,),
+    "robot_base_yaw": (),
+    "table_height": (),
+    "table_extent": (4,),
+    "bottle_grid": (6, 3),
+    "bottle_height": (),
+    "bottle_radius": (),
+    "mouth": (3,),
+    "user_forward": (3,),
+    "mouth_standoff": (),
+    "tcp_offset": (),
+    "home_q": (6,),
+    "body_size": (),
+}
 _SCENE_BOUND = 10.0
 """m / rad; no scene coordinate of a desk-mounted UR5e lies farther (millimetres given as metres?)."""
-_SCENE_RANGES = {"bottle_height": (0.01, 1.0), "bottle_radius": (0.005, 0.2), "mouth_standoff": (0.0, 0.5),
-                 "tcp_offset": (0.0, 0.5), "body_size": (0.6, 1.4)}
+_SCENE_RANGES = {
+    "bottle_height": (0.01, 1.0),
+    "bottle_radius": (0.005, 0.2),
+    "mouth_standoff": (0.0, 0.5),
+    "tcp_offset": (0.0, 0.5),
+    "body_size": (0.6, 1.4),
+}
 
 
 @dataclass(frozen=True)
@@ -92,19 +107,30 @@ class Scene:
             try:
                 arr = np.asarray(value, dtype=float)
             except (TypeError, ValueError, OverflowError):
-                raise ValueError(f"{name} is {value!r:.60}; expected numbers of shape {shape}") from None
-            if (isinstance(value, bool) or any(isinstance(v, bool) for v in np.ravel(np.asarray(value, dtype=object)))):
+                raise ValueError(
+                    f"{name} is {value!r:.60}; expected numbers of shape {shape}"
+                ) from None
+            if isinstance(value, bool) or any(
+                isinstance(v, bool) for v in np.ravel(np.asarray(value, dtype=object))
+            ):
                 raise ValueError(f"{name} is {value!r}; expected numbers, not true/false")
             if arr.shape != shape:
                 raise ValueError(f"{name} has shape {arr.shape}; expected {shape}")
             if not np.all(np.abs(arr) <= _SCENE_BOUND):
-                raise ValueError(f"{name} is {arr.tolist()}; expected finite values within +-{_SCENE_BOUND:g} (m, rad)")
+                raise ValueError(
+                    f"{name} is {arr.tolist()}; expected finite values within +-{_SCENE_BOUND:g} (m, rad)"
+                )
         if self.user_shoulder is not None:
             sh = np.asarray(self.user_shoulder, dtype=object)
-            if (sh.shape != (3,) or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in sh)
-                    or not np.all(np.abs(sh.astype(float)) <= _SCENE_BOUND)):
-                raise ValueError(f"user_shoulder is {self.user_shoulder!r:.60}; expected null or 3 numbers "
-                                 f"within +-{_SCENE_BOUND:g} m")
+            if (
+                sh.shape != (3,)
+                or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in sh)
+                or not np.all(np.abs(sh.astype(float)) <= _SCENE_BOUND)
+            ):
+                raise ValueError(
+                    f"user_shoulder is {self.user_shoulder!r:.60}; expected null or 3 numbers "
+                    f"within +-{_SCENE_BOUND:g} m"
+                )
         if not isinstance(self.user_body, bool):
             raise ValueError(f"user_body is {self.user_body!r:.40}; expected true or false")
         f = np.asarray(self.user_forward, dtype=float)
@@ -123,8 +149,9 @@ class Scene:
     def desk(self) -> DeskFrame:
         """The desk frame (:mod:`drinklib.desk`) in the robot base frame: origin at the centre of
         ``bottle_grid`` (grasp height), x along the horizontal ``user_forward``."""
-        return DeskFrame(origin=tuple(float(v) for v in self.bottles.mean(axis=0)),
-                         forward=self.user_forward)
+        return DeskFrame(
+            origin=tuple(float(v) for v in self.bottles.mean(axis=0)), forward=self.user_forward
+        )
 
     @property
     def mouth_xyz(self) -> np.ndarray:
@@ -141,7 +168,7 @@ class Scene:
         atomic_write_text(path, json.dumps(asdict(self), indent=2) + "\n")
 
     @classmethod
-    def from_json(cls, path) -> "Scene":
+    def from_json(cls, path) -> Scene:
         """Read a scene JSON; keys left out take the defaults.
 
         Raises
@@ -149,18 +176,22 @@ class Scene:
         DataError naming the file and the offending key.
         """
         path = Path(path)
-        data = read_json(path, what="a UTF-8 JSON object with Scene fields")   # size, depth
+        data = read_json(path, what="a UTF-8 JSON object with Scene fields")  # size, depth
         if not isinstance(data, dict):
             raise DataError(path, "top level is not an object", expected="a JSON object")
         known = {f.name for f in fields(cls)}
         for key in data:
             if key not in known:
-                raise DataError(path, f"unknown key {key!r}", column=key,
-                                expected=f"one of {sorted(known)}")
+                raise DataError(
+                    path, f"unknown key {key!r}", column=key, expected=f"one of {sorted(known)}"
+                )
         kwargs = {}
         for key, value in data.items():
-            kwargs[key] = (tuple(tuple(v) if isinstance(v, list) else v for v in value)
-                           if isinstance(value, list) else value)
+            kwargs[key] = (
+                tuple(tuple(v) if isinstance(v, list) else v for v in value)
+                if isinstance(value, list)
+                else value
+            )
         try:
             return cls(**kwargs)
         except (TypeError, ValueError) as exc:

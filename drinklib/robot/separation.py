@@ -80,12 +80,18 @@ class SeparationLaw:
 
     def accel(self, d) -> np.ndarray:
         """rad/s^2 allowed on every joint when the smallest capsule clearance is ``d`` (any shape, m)."""
-        x = np.clip((np.asarray(d, float) - self.near_clearance)
-                    / (self.far_clearance - self.near_clearance), 0.0, 1.0)
+        x = np.clip(
+            (np.asarray(d, float) - self.near_clearance)
+            / (self.far_clearance - self.near_clearance),
+            0.0,
+            1.0,
+        )
         return self.near_accel + x * (self.far_accel - self.near_accel)
 
 
-def law_clearance(q: np.ndarray, scene: Scene, robot) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+def law_clearance(
+    q: np.ndarray, scene: Scene, robot
+) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
     """Per-capsule clearance the law uses and the capsule end points of configurations ``q`` (M, 6) rad.
 
     The held bottle is always included (conservative: it only lowers clearances).
@@ -131,20 +137,28 @@ class SpeedCaps:
     points_of: object
 
 
-def separation_caps(q: np.ndarray, scene: Scene, robot, law: SeparationLaw, face_radius: float,
-                    face_speed: float) -> SpeedCaps:
+def separation_caps(
+    q: np.ndarray, scene: Scene, robot, law: SeparationLaw, face_radius: float, face_speed: float
+) -> SpeedCaps:
     """The law's bounds (:class:`SpeedCaps`) at the frames ``q`` (N, 6) rad; tracked points: every
     moving capsule's two end points, then the tool point. Clearances less ``law.margin``."""
     d, _, _ = law_clearance(q, scene, robot)
     d = d - law.margin
     tool = _tool_points(q, scene, robot)
     r = np.linalg.norm(tool - scene.mouth_xyz, axis=1) - law.margin
-    caps = np.concatenate([np.repeat(law.link_speed(d), 2, axis=1),
-                           law.tool_speed(r, face_radius, face_speed)[:, None]], axis=1)
+    caps = np.concatenate(
+        [
+            np.repeat(law.link_speed(d), 2, axis=1),
+            law.tool_speed(r, face_radius, face_speed)[:, None],
+        ],
+        axis=1,
+    )
 
     def points_of(qs):
         _, pts, _ = law_clearance(qs, scene, robot)
-        return np.concatenate([pts.reshape(len(qs), -1, 3), _tool_points(qs, scene, robot)[:, None]], axis=1)
+        return np.concatenate(
+            [pts.reshape(len(qs), -1, 3), _tool_points(qs, scene, robot)[:, None]], axis=1
+        )
 
     return SpeedCaps(accel=law.accel(d.min(axis=1)), point_speed=caps, points_of=points_of)
 
@@ -154,9 +168,18 @@ def _tool_points(q, scene: Scene, robot) -> np.ndarray:
     return T[:, :3, 3] + scene.tcp_offset * T[:, :3, 2]
 
 
-def check_separation(q: np.ndarray, t: np.ndarray, scene: Scene, robot, law: SeparationLaw,
-                     face_radius: float, face_speed: float, accel: np.ndarray, where: str = "streamed sample",
-                     accel_index=lambda i: i) -> dict[str, float]:
+def check_separation(
+    q: np.ndarray,
+    t: np.ndarray,
+    scene: Scene,
+    robot,
+    law: SeparationLaw,
+    face_radius: float,
+    face_speed: float,
+    accel: np.ndarray,
+    where: str = "streamed sample",
+    accel_index=lambda i: i,
+) -> dict[str, float]:
     """Refuse (SafetyError) the first sample of ``q`` (M, 6) rad at ``t`` (M,) s whose capsule or tool
     point moves faster than the law allows, or whose joint acceleration ``accel`` (K, 6) rad/s^2
     (row ``i`` belongs to sample ``accel_index(i)``) exceeds the law's bound at that sample.
@@ -172,8 +195,11 @@ def check_separation(q: np.ndarray, t: np.ndarray, scene: Scene, robot, law: Sep
     rows = np.array([accel_index(i) for i in range(len(accel))], dtype=int)
     lim_acc = law.accel(d.min(axis=1))[rows]
     out = {}
-    for key, ratio in (("link", v_pts / lim_link), ("tool", (v_tool / lim_tool)[:, None]),
-                       ("accel", np.abs(accel).max(axis=1, keepdims=True) / lim_acc[:, None])):
+    for key, ratio in (
+        ("link", v_pts / lim_link),
+        ("tool", (v_tool / lim_tool)[:, None]),
+        ("accel", np.abs(accel).max(axis=1, keepdims=True) / lim_acc[:, None]),
+    ):
         out[key] = float(ratio.max())
         bad = ratio > 1.0 + 1e-9
         if not bad.any():
@@ -181,15 +207,36 @@ def check_separation(q: np.ndarray, t: np.ndarray, scene: Scene, robot, law: Sep
         i = int(np.flatnonzero(bad.any(axis=1))[0])
         k = int(np.argmax(ratio[i]))
         if key == "link":
-            what, val, lim, unit = f"speed of {names[k]!r} ({d[i, k]:.3f} m from the body)", v_pts[i, k], lim_link[i, k], "m/s"
+            what, val, lim, unit = (
+                f"speed of {names[k]!r} ({d[i, k]:.3f} m from the body)",
+                v_pts[i, k],
+                lim_link[i, k],
+                "m/s",
+            )
         elif key == "tool":
-            what, val, lim, unit = f"tool speed ({r[i]:.3f} m from the mouth)", v_tool[i], lim_tool[i], "m/s"
+            what, val, lim, unit = (
+                f"tool speed ({r[i]:.3f} m from the mouth)",
+                v_tool[i],
+                lim_tool[i],
+                "m/s",
+            )
         else:
             i_s = rows[i]
-            what, val, lim, unit = (f"joint acceleration ({d[i_s].min():.3f} m from the body)",
-                                    float(np.abs(accel[i]).max()), lim_acc[i], "rad/s^2")
+            what, val, lim, unit = (
+                f"joint acceleration ({d[i_s].min():.3f} m from the body)",
+                float(np.abs(accel[i]).max()),
+                lim_acc[i],
+                "rad/s^2",
+            )
             i = i_s
-        raise SafetyError(f"{where} {i} (t = {t[i]:.3f} s): {what} is {val:.4f} {unit}, above the "
-                          f"speed-and-separation bound {lim:.4f} {unit}; trajectory refused", frame=i,
-                          t=float(t[i]), quantity=what, value=float(val), limit=float(lim), unit=unit)
+        raise SafetyError(
+            f"{where} {i} (t = {t[i]:.3f} s): {what} is {val:.4f} {unit}, above the "
+            f"speed-and-separation bound {lim:.4f} {unit}; trajectory refused",
+            frame=i,
+            t=float(t[i]),
+            quantity=what,
+            value=float(val),
+            limit=float(lim),
+            unit=unit,
+        )
     return out

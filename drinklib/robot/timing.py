@@ -79,7 +79,6 @@ class JointTrajectory:
         return float(self.t[-1])
 
 
-
 def timed(q: np.ndarray, t: np.ndarray) -> JointTrajectory:
     """Joint path ``q`` (N, 6) rad at strictly increasing times ``t`` (N,) s (any spacing)."""
     q, t = np.asarray(q, dtype=float), np.asarray(t, dtype=float)
@@ -99,8 +98,14 @@ def time_parameterise(q: np.ndarray, duration_s: float) -> JointTrajectory:
     return timed(q, np.linspace(0.0, duration_s, np.asarray(q).shape[0]))
 
 
-def _face_stretch(traj: JointTrajectory, tool_xyz: np.ndarray, face_xyz: np.ndarray,
-                  face_radius: float, limit: float, taper: int) -> np.ndarray:
+def _face_stretch(
+    traj: JointTrajectory,
+    tool_xyz: np.ndarray,
+    face_xyz: np.ndarray,
+    face_radius: float,
+    limit: float,
+    taper: int,
+) -> np.ndarray:
     """Per-interval time-stretch factors (N-1,) >= 1 that bring the tool under ``limit``
     inside the face zone, tapered over ``taper`` intervals so the slow-down is gradual."""
     dt = np.diff(traj.t)
@@ -154,9 +159,14 @@ def servo_derivatives(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray,
         :func:`servo_sample_of`.
     """
     q = np.asarray(q, dtype=float)
-    pad = np.concatenate([np.repeat(q[:1], REST_PAD, axis=0), q, np.repeat(q[-1:], REST_PAD, axis=0)])
-    return (np.diff(pad, axis=0) / dt, np.diff(pad, 2, axis=0) / dt ** 2,
-            np.diff(pad, 3, axis=0) / dt ** 3)
+    pad = np.concatenate(
+        [np.repeat(q[:1], REST_PAD, axis=0), q, np.repeat(q[-1:], REST_PAD, axis=0)]
+    )
+    return (
+        np.diff(pad, axis=0) / dt,
+        np.diff(pad, 2, axis=0) / dt**2,
+        np.diff(pad, 3, axis=0) / dt**3,
+    )
 
 
 def servo_sample_of(row: int, n_samples: int) -> int:
@@ -181,8 +191,9 @@ def _frame_bound_at(frame_t: np.ndarray, at_t: np.ndarray, bound) -> np.ndarray:
     return np.minimum(bound[i], bound[i + 1])
 
 
-def _servo_excess(traj: JointTrajectory, max_speed: float, max_accel,
-                  max_jerk: float, rest_speed: float) -> tuple[np.ndarray, float]:
+def _servo_excess(
+    traj: JointTrajectory, max_speed: float, max_accel, max_jerk: float, rest_speed: float
+) -> tuple[np.ndarray, float]:
     """Per-interval stretch factors (N-1,) that bring the servo path under the bounds locally,
     and the uniform factor that would do it globally (1 when everything holds). ``max_accel``:
     rad/s^2, a scalar or one bound per frame (N,)."""
@@ -192,9 +203,11 @@ def _servo_excess(traj: JointTrajectory, max_speed: float, max_accel,
     path = servo_path(traj)
     v, a, j = servo_derivatives(path.q, path.dt)
     rows_t = path.t[[servo_sample_of(row, len(path.t)) for row in range(len(a))]]
-    ratios = [np.abs(v).max(axis=1) / max_speed,
-              np.sqrt(np.abs(a).max(axis=1) / _frame_bound_at(traj.t, rows_t, max_accel)),
-              np.cbrt(np.abs(j).max(axis=1) / max_jerk)]
+    ratios = [
+        np.abs(v).max(axis=1) / max_speed,
+        np.sqrt(np.abs(a).max(axis=1) / _frame_bound_at(traj.t, rows_t, max_accel)),
+        np.cbrt(np.abs(j).max(axis=1) / max_jerk),
+    ]
     k_interval = np.ones(len(traj.t) - 1)
     for r in ratios:
         rows = np.flatnonzero(r > 1.0)
@@ -220,14 +233,18 @@ def _streamed_point_excess(traj: JointTrajectory, caps, safety: float) -> tuple[
     return _interval_factors(traj.t, path.t[over], ratio[over]), max(1.0, float(ratio.max()))
 
 
-def _path_accel_range(qs: np.ndarray, qss: np.ndarray, u: float, accel: float) -> tuple[float, float]:
+def _path_accel_range(
+    qs: np.ndarray, qss: np.ndarray, u: float, accel: float
+) -> tuple[float, float]:
     """The path accelerations ``d2s/dt2`` that keep every joint within ``accel`` rad/s^2 at path
     speed squared ``u``: joint ``j`` accelerates at ``qss_j u + qs_j d2s/dt2`` (rad per frame, per
     frame^2)."""
     moving = np.abs(qs) > 1e-9
     lo = (-accel - qss[moving] * u) / qs[moving]
     hi = (accel - qss[moving] * u) / qs[moving]
-    return float(np.minimum(lo, hi).max(initial=-np.inf)), float(np.maximum(lo, hi).min(initial=np.inf))
+    return float(np.minimum(lo, hi).max(initial=-np.inf)), float(
+        np.maximum(lo, hi).min(initial=np.inf)
+    )
 
 
 def planned_profile(q: np.ndarray, caps, max_speed: float, safety: float = 0.9) -> JointTrajectory:
@@ -243,9 +260,11 @@ def planned_profile(q: np.ndarray, caps, max_speed: float, safety: float = 0.9) 
     qss = np.gradient(qs, axis=0)
     acc = safety * np.asarray(caps.accel, float)
     pts = np.gradient(caps.points_of(q), axis=0)
-    sd = np.minimum(safety * max_speed / (np.abs(qs).max(axis=1) + 1e-12),
-                    (safety * caps.point_speed / (np.linalg.norm(pts, axis=-1) + 1e-12)).min(axis=1))
-    u = np.minimum(sd ** 2, acc / (np.abs(qss).max(axis=1) + 1e-12))
+    sd = np.minimum(
+        safety * max_speed / (np.abs(qs).max(axis=1) + 1e-12),
+        (safety * caps.point_speed / (np.linalg.norm(pts, axis=-1) + 1e-12)).min(axis=1),
+    )
+    u = np.minimum(sd**2, acc / (np.abs(qss).max(axis=1) + 1e-12))
     u[0] = min(u[0], 2.0 * max(_path_accel_range(qs[0], qss[0], 0.0, acc[0])[1], 0.0))
     u[-1] = min(u[-1], -2.0 * min(_path_accel_range(qs[-1], qss[-1], 0.0, acc[-1])[0], 0.0))
     for i in range(1, len(u)):
@@ -255,13 +274,16 @@ def planned_profile(q: np.ndarray, caps, max_speed: float, safety: float = 0.9) 
         lo = _path_accel_range(qs[i + 1], qss[i + 1], u[i + 1], acc[i + 1])[0]
         u[i] = min(u[i], max(u[i + 1] - 2.0 * lo, 0.0))
     w = SMOOTH_FRAMES
-    low = np.array([np.sqrt(u[max(0, i - w):i + w + 1]).min() for i in range(len(u))])
-    smooth = np.maximum(np.array([low[max(0, i - w):i + w + 1].mean() for i in range(len(u))]), 1e-3)
+    low = np.array([np.sqrt(u[max(0, i - w) : i + w + 1]).min() for i in range(len(u))])
+    smooth = np.maximum(
+        np.array([low[max(0, i - w) : i + w + 1].mean() for i in range(len(u))]), 1e-3
+    )
     return timed(q, np.r_[0.0, np.cumsum(2.0 / (smooth[:-1] + smooth[1:]))])
 
 
-def _streamed_face_excess(traj: JointTrajectory, tool_of, face_xyz: np.ndarray,
-                          face_radius: float, limit: float) -> tuple[np.ndarray, float]:
+def _streamed_face_excess(
+    traj: JointTrajectory, tool_of, face_xyz: np.ndarray, face_radius: float, limit: float
+) -> tuple[np.ndarray, float]:
     """Per-interval stretch factors (N-1,) that bring the *streamed* tool point under ``limit``
     m/s inside the face zone, and the uniform factor that would do it (1 when it holds).
 
@@ -284,19 +306,30 @@ def _taper(k: np.ndarray, taper: int, smooth: bool = False) -> np.ndarray:
     if taper <= 0:
         return k
     pad = np.pad(k, taper, mode="edge")
-    wide = np.array([pad[i:i + 2 * taper + 1].max() for i in range(len(k))])
+    wide = np.array([pad[i : i + 2 * taper + 1].max() for i in range(len(k))])
     if not smooth:
         return wide
     pad = np.pad(wide, taper, mode="edge")
-    return np.array([pad[i:i + 2 * taper + 1].mean() for i in range(len(k))])
+    return np.array([pad[i : i + 2 * taper + 1].mean() for i in range(len(k))])
 
 
-def retime_within_limits(traj: JointTrajectory, *, max_speed: float = MAX_JOINT_SPEED,
-                         max_accel: float = MAX_JOINT_ACCEL, max_jerk: float = MAX_JOINT_JERK,
-                         safety: float = 0.9, tool_xyz: np.ndarray | None = None,
-                         face_xyz: np.ndarray | None = None, face_radius: float = 0.0,
-                         face_speed: float = np.inf, tool_of=None, taper: int = 5,
-                         max_rounds: int = 12, dt: float = SERVO_DT, caps=None) -> JointTrajectory:
+def retime_within_limits(
+    traj: JointTrajectory,
+    *,
+    max_speed: float = MAX_JOINT_SPEED,
+    max_accel: float = MAX_JOINT_ACCEL,
+    max_jerk: float = MAX_JOINT_JERK,
+    safety: float = 0.9,
+    tool_xyz: np.ndarray | None = None,
+    face_xyz: np.ndarray | None = None,
+    face_radius: float = 0.0,
+    face_speed: float = np.inf,
+    tool_of=None,
+    taper: int = 5,
+    max_rounds: int = 12,
+    dt: float = SERVO_DT,
+    caps=None,
+) -> JointTrajectory:
     """Slow ``traj`` down (never speed it up) until the bounds hold with a ``safety`` factor.
 
     Each round: (1) the whole trajectory is stretched uniformly (speed scales with 1/k,
@@ -335,14 +368,22 @@ def retime_within_limits(traj: JointTrajectory, *, max_speed: float = MAX_JOINT_
     for _ in range(max_rounds):
         changed = False
         if caps is not None:
-            k_frame = np.maximum(np.abs(traj.qd).max(axis=1) / limits[0],
-                                 np.sqrt(np.abs(traj.qdd).max(axis=1) / limits[1]))
+            k_frame = np.maximum(
+                np.abs(traj.qd).max(axis=1) / limits[0],
+                np.sqrt(np.abs(traj.qdd).max(axis=1) / limits[1]),
+            )
             k_int = np.maximum(np.maximum(k_frame[:-1], k_frame[1:]), 1.0)
             if (k_int > 1.0 + 1e-9).any():
-                traj = timed(traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_int, taper, smooth))])
+                traj = timed(
+                    traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_int, taper, smooth))]
+                )
                 changed = True
         else:
-            k = max(1.0, np.abs(traj.qd).max() / limits[0], float(np.sqrt(np.abs(traj.qdd).max() / limits[1])))
+            k = max(
+                1.0,
+                np.abs(traj.qd).max() / limits[0],
+                float(np.sqrt(np.abs(traj.qdd).max() / limits[1])),
+            )
             if k > 1.0 + 1e-9:
                 traj = timed(traj.q, traj.t * k)
                 changed = True
@@ -353,27 +394,37 @@ def retime_within_limits(traj: JointTrajectory, *, max_speed: float = MAX_JOINT_
                 changed = True
         k_interval, _ = _servo_excess(traj, *limits)
         if (k_interval > 1.0 + 1e-9).any():
-            traj = timed(traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_interval, taper, smooth))])
+            traj = timed(
+                traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_interval, taper, smooth))]
+            )
             changed = True
         # The streamed tool point needs forward kinematics of every set-point: checked only once
         # the cheaper bounds hold, so once or twice per motion rather than every round.
         if not changed and ((use_face and tool_of is not None) or caps is not None):
             k_face = np.ones(len(traj.t) - 1)
             if use_face and tool_of is not None:
-                k_face = _streamed_face_excess(traj, tool_of, face_xyz, face_radius, safety * face_speed)[0]
+                k_face = _streamed_face_excess(
+                    traj, tool_of, face_xyz, face_radius, safety * face_speed
+                )[0]
             if caps is not None:
                 k_face = np.maximum(k_face, _streamed_point_excess(traj, caps, safety)[0])
             if (k_face > 1.0 + 1e-9).any():
-                traj = timed(traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_face, taper, smooth))])
+                traj = timed(
+                    traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_face, taper, smooth))]
+                )
                 changed = True
         if not changed:
             break
     _, k = _servo_excess(traj, *limits)
-    k = max(k, np.abs(traj.qd).max() / limits[0],
-            float(np.sqrt((np.abs(traj.qdd).max(axis=1) / limits[1]).max())))
+    k = max(
+        k,
+        np.abs(traj.qd).max() / limits[0],
+        float(np.sqrt((np.abs(traj.qdd).max(axis=1) / limits[1]).max())),
+    )
     if use_face and tool_of is not None:
-        k = max(k, _streamed_face_excess(traj, tool_of, face_xyz, face_radius,
-                                         safety * face_speed)[1])
+        k = max(
+            k, _streamed_face_excess(traj, tool_of, face_xyz, face_radius, safety * face_speed)[1]
+        )
     if caps is not None:
         k = max(k, _streamed_point_excess(traj, caps, safety)[1])
     if k > 1.0 + 1e-9:
@@ -399,8 +450,14 @@ class MoveJSegment:
     duration_s: float
 
 
-def movej_segments(traj: JointTrajectory, stride: int, *, max_speed: float = MAX_JOINT_SPEED,
-                   max_accel: float = MAX_JOINT_ACCEL, safety: float = 0.9) -> list[MoveJSegment]:
+def movej_segments(
+    traj: JointTrajectory,
+    stride: int,
+    *,
+    max_speed: float = MAX_JOINT_SPEED,
+    max_accel: float = MAX_JOINT_ACCEL,
+    safety: float = 0.9,
+) -> list[MoveJSegment]:
     """The rest-to-rest ``movej`` moves through every ``stride``-th frame (and the last).
 
     Each move keeps the frames' time between its waypoints when a trapezoid with acceleration
@@ -422,18 +479,21 @@ def movej_segments(traj: JointTrajectory, stride: int, *, max_speed: float = MAX
         # Never faster than the frames themselves move the leading joint there: the frames were
         # slowed for the face zone, and a straight joint line at the same speed stays as slow.
         # (times ``safety``: a joint-space line does not move the tool exactly as the frames do.)
-        cap = min(V, safety * float(np.abs(traj.qd[a:b + 1, lead]).max()))
+        cap = min(V, safety * float(np.abs(traj.qd[a : b + 1, lead]).max()))
         want = float(traj.t[b] - traj.t[a])
         if A * want * want >= 4.0 * delta:
             v = min(cap, (A * want - np.sqrt(A * A * want * want - 4.0 * A * delta)) / 2.0)
         else:
             v = min(cap, np.sqrt(delta * A))
-        out.append(MoveJSegment(q=traj.q[b].copy(), accel=A, speed=float(v),
-                                duration_s=delta / v + v / A))
+        out.append(
+            MoveJSegment(q=traj.q[b].copy(), accel=A, speed=float(v), duration_s=delta / v + v / A)
+        )
     return out
 
 
-def movej_path(q_start: np.ndarray, segments: list[MoveJSegment], dt: float = SERVO_DT) -> ServoPath:
+def movej_path(
+    q_start: np.ndarray, segments: list[MoveJSegment], dt: float = SERVO_DT
+) -> ServoPath:
     """Where the robot is every ``dt`` s while it executes ``segments`` from ``q_start`` (6,) rad:
     each segment a joint-space straight line timed by its leading axis' trapezoid
     (:func:`trapezoidal_profile`); the last sample is the final waypoint.
@@ -448,8 +508,11 @@ def movej_path(q_start: np.ndarray, segments: list[MoveJSegment], dt: float = SE
     prev = np.asarray(q_start, float)
     for k, seg in enumerate(segments):
         inside = ts > starts[k] - 1e-12
-        s, _, _ = trapezoidal_profile(ts[inside] - starts[k], seg.duration_s,
-                                      accel_fraction=(seg.speed / seg.accel) / seg.duration_s)
+        s, _, _ = trapezoidal_profile(
+            ts[inside] - starts[k],
+            seg.duration_s,
+            accel_fraction=(seg.speed / seg.accel) / seg.duration_s,
+        )
         q[inside] = prev + s[:, None] * (seg.q - prev)
         prev = seg.q
     return ServoPath(t=ts, q=q, dt=float(dt))
@@ -470,8 +533,9 @@ def stretch_to(traj: JointTrajectory, duration_s: float) -> JointTrajectory:
     return timed(traj.q, traj.t * (duration_s / traj.duration_s))
 
 
-def trapezoidal_profile(t: np.ndarray, duration_s: float, accel_fraction: float = 0.25
-                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def trapezoidal_profile(
+    t: np.ndarray, duration_s: float, accel_fraction: float = 0.25
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Trapezoidal velocity profile of a path parameter s: 0 -> 1 over ``duration_s``.
 
     Three phases: constant acceleration for ``ta = accel_fraction * T``, cruise at
@@ -497,16 +561,19 @@ def trapezoidal_profile(t: np.ndarray, duration_s: float, accel_fraction: float 
     v = 1.0 / (T - ta)
     a = v / ta
     t = np.clip(np.asarray(t, dtype=float), 0.0, T)
-    s = np.where(t < ta, 0.5 * a * t ** 2,
-                 np.where(t <= T - ta, 0.5 * a * ta ** 2 + v * (t - ta),
-                          1.0 - 0.5 * a * (T - t) ** 2))
+    s = np.where(
+        t < ta,
+        0.5 * a * t**2,
+        np.where(t <= T - ta, 0.5 * a * ta**2 + v * (t - ta), 1.0 - 0.5 * a * (T - t) ** 2),
+    )
     sd = np.where(t < ta, a * t, np.where(t <= T - ta, v, a * (T - t)))
     sdd = np.where(t < ta, a, np.where(t <= T - ta, 0.0, -a))
     return s, sd, sdd
 
 
-def key_frame_parameter(n: int, key_frames, accel_fraction: float = BASELINE_ACCEL_FRACTION
-                        ) -> tuple[np.ndarray, np.ndarray]:
+def key_frame_parameter(
+    n: int, key_frames, accel_fraction: float = BASELINE_ACCEL_FRACTION
+) -> tuple[np.ndarray, np.ndarray]:
     """Segment and trapezoidal path parameter of every frame of a motion through key frames.
 
     The motion of ``n`` frames passes through key poses at the frames ``key_frames``; each
@@ -526,7 +593,13 @@ def key_frame_parameter(n: int, key_frames, accel_fraction: float = BASELINE_ACC
     s : (n,) float in [0, 1], the path parameter along that segment.
     """
     keys = np.asarray(key_frames, dtype=int)
-    if keys.ndim != 1 or len(keys) < 2 or keys[0] != 0 or keys[-1] != n - 1 or np.any(np.diff(keys) <= 0):
+    if (
+        keys.ndim != 1
+        or len(keys) < 2
+        or keys[0] != 0
+        or keys[-1] != n - 1
+        or np.any(np.diff(keys) <= 0)
+    ):
         raise ValueError(f"key frames {keys.tolist()} must increase from 0 to {n - 1}")
     segment = np.clip(np.searchsorted(keys, np.arange(n), side="right") - 1, 0, len(keys) - 2)
     s = np.zeros(n)
@@ -536,8 +609,9 @@ def key_frame_parameter(n: int, key_frames, accel_fraction: float = BASELINE_ACC
     return segment, s
 
 
-def interpolate_key_frames(key_values, key_frames, n: int, accel_fraction: float = BASELINE_ACCEL_FRACTION
-                           ) -> np.ndarray:
+def interpolate_key_frames(
+    key_values, key_frames, n: int, accel_fraction: float = BASELINE_ACCEL_FRACTION
+) -> np.ndarray:
     """Straight lines between key values, each segment timed by :func:`trapezoidal_profile`.
 
     The one interpolation of the paper's baselines: joint angles (the joint-space IK baselines

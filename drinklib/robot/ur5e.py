@@ -32,8 +32,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-JOINT_NAMES = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
-               "wrist_1_joint", "wrist_2_joint", "wrist_3_joint")
+JOINT_NAMES = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+)
 N_JOINTS = 6
 MAX_JOINT_SPEED = math.pi
 """rad/s on every joint (UR5e data sheet: 180 deg/s)."""
@@ -43,14 +49,22 @@ DH_A = (0.0, -0.425, -0.3922, 0.0, 0.0, 0.0)
 DH_ALPHA = (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0)
 """UR's published DH parameters of the UR5e (metres, radians), standard DH convention."""
 
-LINK_FRAMES = ("shoulder_link", "upper_arm_link", "forearm_link",
-               "wrist_1_link", "wrist_2_link", "wrist_3_link", "tool0")
+LINK_FRAMES = (
+    "shoulder_link",
+    "upper_arm_link",
+    "forearm_link",
+    "wrist_1_link",
+    "wrist_2_link",
+    "wrist_3_link",
+    "tool0",
+)
 """Moving link frames FK reports for collision-style checks (base links excluded: they are
 fixed at the mounting flange)."""
 
 _DRAKE_ATTR = re.compile(r'\s+drake:([A-Za-z_]+)="([^"]*)"')
-BASE_FROM_BASE_LINK = np.array([[-1.0, 0.0, 0.0, 0.0], [0.0, -1.0, 0.0, 0.0],
-                                [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+BASE_FROM_BASE_LINK = np.array(
+    [[-1.0, 0.0, 0.0, 0.0], [0.0, -1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+)
 """(4, 4) pose of the URDF root ``base_link`` in the robot base frame (UR ``Base``): pi about z."""
 
 
@@ -244,23 +258,29 @@ class UR5e:
                 sing = np.abs(sn5) < 1e-9
                 safe5 = np.where(sing, 1.0, sn5)
                 X, Y = Tinv[:, :3, 0], Tinv[:, :3, 1]
-                t6 = np.where(sing, 0.0, np.arctan2((-X[:, 1] * sn1 + Y[:, 1] * c1) / safe5,
-                                                    (X[:, 0] * sn1 - Y[:, 0] * c1) / safe5))
+                t6 = np.where(
+                    sing,
+                    0.0,
+                    np.arctan2(
+                        (-X[:, 1] * sn1 + Y[:, 1] * c1) / safe5,
+                        (X[:, 0] * sn1 - Y[:, 0] * c1) / safe5,
+                    ),
+                )
                 T01 = _dh_matrix(t1, d1, 0.0, DH_ALPHA[0])
                 T45 = _dh_matrix(t5, d5, 0.0, DH_ALPHA[4])
                 T56 = _dh_matrix(t6, d6, 0.0, DH_ALPHA[5])
                 T14 = np.linalg.inv(T01) @ T @ np.linalg.inv(T45 @ T56)
                 px, pz = T14[:, 0, 3], T14[:, 1, 3]
                 # T14's y entry is the planar 3R's second coordinate (alpha1 = pi/2 folds z->y).
-                rho2 = px ** 2 + pz ** 2
-                c3v = (rho2 - a2 ** 2 - a3 ** 2) / (2 * a2 * a3)
+                rho2 = px**2 + pz**2
+                c3v = (rho2 - a2**2 - a3**2) / (2 * a2 * a3)
                 reach3 = np.abs(c3v) <= 1.0 + 1e-9
                 acos3 = np.arccos(np.clip(c3v, -1.0, 1.0))
                 for s3 in (1.0, -1.0):
                     t3 = s3 * acos3
-                    t2 = (np.arctan2(-pz, -px)
-                          - np.arcsin(np.clip(-a3 * np.sin(t3) / np.sqrt(np.maximum(rho2, 1e-18)),
-                                              -1.0, 1.0)))
+                    t2 = np.arctan2(-pz, -px) - np.arcsin(
+                        np.clip(-a3 * np.sin(t3) / np.sqrt(np.maximum(rho2, 1e-18)), -1.0, 1.0)
+                    )
                     T12 = _dh_matrix(t2, 0.0, a2, 0.0)
                     T23 = _dh_matrix(t3, 0.0, a3, 0.0)
                     T34 = np.linalg.inv(T12 @ T23) @ T14
@@ -275,8 +295,9 @@ class UR5e:
         ok &= (pos_err < tol_m) & (rot_err < tol_m)
         return IKSolutions(q=sols, valid=ok)
 
-    def ik_nearest(self, T: np.ndarray, q_ref: np.ndarray, min_link_z: float | None = None
-                   ) -> tuple[np.ndarray, np.ndarray]:
+    def ik_nearest(
+        self, T: np.ndarray, q_ref: np.ndarray, min_link_z: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Analytic IK branch nearest (in joint space, after 2 pi unwrapping) to ``q_ref``.
 
         Parameters

@@ -71,12 +71,27 @@ ROBOT_CAPSULES = (
 """UR5e link capsules fitted to the airo-models collision meshes (module docstring)."""
 
 TOOL_NAMES = ("gripper", "fingers", "bottle")
-GROUPS = {"base": 0, "shoulder": 1, "upper_arm_lower": 2, "upper_arm_upper": 2, "forearm_lower": 3,
-          "forearm_upper": 3, "wrist_1": 4, "wrist_2": 5, "wrist_3": 6, "gripper": 6, "fingers": 6,
-          "bottle": 6}
+GROUPS = {
+    "base": 0,
+    "shoulder": 1,
+    "upper_arm_lower": 2,
+    "upper_arm_upper": 2,
+    "forearm_lower": 3,
+    "forearm_upper": 3,
+    "wrist_1": 4,
+    "wrist_2": 5,
+    "wrist_3": 6,
+    "gripper": 6,
+    "fingers": 6,
+    "bottle": 6,
+}
 """Rigid body (chain position) of every capsule; capsules two or more apart are non-adjacent."""
-STRUCTURAL_PAIRS = (("base", "upper_arm_lower"), ("base", "upper_arm_upper"),
-                    ("forearm_lower", "wrist_2"), ("forearm_upper", "wrist_2"))
+STRUCTURAL_PAIRS = (
+    ("base", "upper_arm_lower"),
+    ("base", "upper_arm_upper"),
+    ("forearm_lower", "wrist_2"),
+    ("forearm_upper", "wrist_2"),
+)
 """Non-adjacent pairs left out of the self-collision check. The upper arm's shoulder end turns
 about the shoulder-lift axis 3 mm above the base capsule in every configuration (the distance does
 not depend on q). Wrist 1 is shorter than the capsule radii around it: the forearm's wrist-end
@@ -113,8 +128,10 @@ class CapsuleSet:
         i, j = np.triu_indices(len(self.names), 1)
         keep = np.abs(g[i] - g[j]) >= 2
         structural = {frozenset(p) for p in STRUCTURAL_PAIRS}
-        keep &= np.array([frozenset((self.names[a], self.names[b])) not in structural
-                          for a, b in zip(i, j)], dtype=bool)
+        keep &= np.array(
+            [frozenset((self.names[a], self.names[b])) not in structural for a, b in zip(i, j)],
+            dtype=bool,
+        )
         return np.stack([i[keep], j[keep]], axis=1)
 
 
@@ -133,9 +150,16 @@ def tool_capsules(scene: Scene, holding: bool = True) -> list[tuple[str, str, tu
     ga = (0.0, 0.0, min(ga[2], tcp))
     gb = (0.0, 0.0, min(gb[2], tcp))
     start = min(GRIPPER_BODY_END_M, tcp)
-    rows = [("gripper", "tool0", ga, gb, gr),
-            ("fingers", "tool0", (0.0, 0.0, start), (0.0, 0.0, tcp + FINGERTIP_BEYOND_M),
-             scene.bottle_radius + FINGER_THICKNESS_M)]
+    rows = [
+        ("gripper", "tool0", ga, gb, gr),
+        (
+            "fingers",
+            "tool0",
+            (0.0, 0.0, start),
+            (0.0, 0.0, tcp + FINGERTIP_BEYOND_M),
+            scene.bottle_radius + FINGER_THICKNESS_M,
+        ),
+    ]
     if holding:
         r = scene.bottle_radius
         below = grasp_height(scene) - r
@@ -148,11 +172,13 @@ def tool_capsules(scene: Scene, holding: bool = True) -> list[tuple[str, str, tu
 def robot_capsule_set(scene: Scene | None = None, holding: bool = True) -> CapsuleSet:
     """The link capsules plus the tool capsules of ``scene`` (default scene) as a :class:`CapsuleSet`."""
     rows = list(ROBOT_CAPSULES) + tool_capsules(scene or Scene(), holding)
-    return CapsuleSet(names=tuple(r[0] for r in rows),
-                      frame=np.array([-1 if r[1] == "base" else _FRAME_INDEX[r[1]] for r in rows]),
-                      a=np.array([r[2] for r in rows], dtype=float),
-                      b=np.array([r[3] for r in rows], dtype=float),
-                      r=np.array([r[4] for r in rows], dtype=float))
+    return CapsuleSet(
+        names=tuple(r[0] for r in rows),
+        frame=np.array([-1 if r[1] == "base" else _FRAME_INDEX[r[1]] for r in rows]),
+        a=np.array([r[2] for r in rows], dtype=float),
+        b=np.array([r[3] for r in rows], dtype=float),
+        r=np.array([r[4] for r in rows], dtype=float),
+    )
 
 
 def capsules_from_links(links: torch.Tensor, caps: CapsuleSet) -> tuple[torch.Tensor, torch.Tensor]:
@@ -169,15 +195,16 @@ def capsules_from_links(links: torch.Tensor, caps: CapsuleSet) -> tuple[torch.Te
     """
     B = links.shape[0]
     eye = torch.eye(4, dtype=links.dtype).expand(B, 1, 4, 4)
-    frames = torch.cat([links, eye], dim=1)[:, torch.as_tensor(caps.frame)]   # -1 -> identity
+    frames = torch.cat([links, eye], dim=1)[:, torch.as_tensor(caps.frame)]  # -1 -> identity
     R, p = frames[..., :3, :3], frames[..., :3, 3]
     a = (R @ torch.as_tensor(caps.a, dtype=links.dtype)[..., None])[..., 0] + p
     b = (R @ torch.as_tensor(caps.b, dtype=links.dtype)[..., None])[..., 0] + p
     return a, b
 
 
-def robot_capsules_world(q: np.ndarray, scene: Scene | None = None, robot=None, holding: bool = True
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def robot_capsules_world(
+    q: np.ndarray, scene: Scene | None = None, robot=None, holding: bool = True
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every robot capsule posed at joint configurations ``q``.
 
     Parameters
@@ -222,19 +249,25 @@ def segment_distance(p0, p1, q0, q1, eps: float = 1e-12):
     denom = a * e - b * b
     # Second segment a point (e = 0, e.g. a sphere): s is the first segment's nearest point to it.
     point_s = torch.where(a > eps, (-c / a.clamp_min(eps)).clamp(0.0, 1.0), torch.zeros_like(a))
-    s = torch.where(denom > eps, ((b * f - c * e) / denom.clamp_min(eps)).clamp(0.0, 1.0),
-                    torch.where(e > eps, torch.zeros_like(denom), point_s))
+    s = torch.where(
+        denom > eps,
+        ((b * f - c * e) / denom.clamp_min(eps)).clamp(0.0, 1.0),
+        torch.where(e > eps, torch.zeros_like(denom), point_s),
+    )
     t = torch.where(e > eps, (b * s + f) / e.clamp_min(eps), torch.zeros_like(e))
     # t outside [0, 1]: clamp it and recompute s for the clamped t.
     s = torch.where(t < 0.0, torch.where(a > eps, (-c / a.clamp_min(eps)).clamp(0.0, 1.0), s), s)
-    s = torch.where(t > 1.0, torch.where(a > eps, ((b - c) / a.clamp_min(eps)).clamp(0.0, 1.0), s), s)
+    s = torch.where(
+        t > 1.0, torch.where(a > eps, ((b - c) / a.clamp_min(eps)).clamp(0.0, 1.0), s), s
+    )
     t = t.clamp(0.0, 1.0)
     diff = (p0 + s[..., None] * d1) - (q0 + t[..., None] * d2)
     return torch.sqrt((diff * diff).sum(-1) + 1e-18)
 
 
-def fit_capsule(points: np.ndarray, axis, n_radii: int = 161, extra: float = 0.08
-                ) -> tuple[np.ndarray, np.ndarray, float]:
+def fit_capsule(
+    points: np.ndarray, axis, n_radii: int = 161, extra: float = 0.08
+) -> tuple[np.ndarray, np.ndarray, float]:
     """Smallest-volume capsule along ``axis`` containing every point (how :data:`ROBOT_CAPSULES`
     were made).
 
@@ -266,7 +299,7 @@ def fit_capsule(points: np.ndarray, axis, n_radii: int = 161, extra: float = 0.0
         t1, t0 = (s - h).max(), (s + h).min()
         if t1 < t0:
             t0 = t1 = (t0 + t1) / 2
-        vol = np.pi * r * r * (t1 - t0) + 4.0 / 3.0 * np.pi * r ** 3
+        vol = np.pi * r * r * (t1 - t0) + 4.0 / 3.0 * np.pi * r**3
         if best is None or vol < best[0]:
             best = (vol, c + t0 * u, c + t1 * u, float(r))
     return best[1], best[2], best[3]

@@ -46,8 +46,13 @@ from drinklib.learn.run import TrainConfig, load_run, paper_config, simlpe_confi
 from drinklib.learn.train import train_or_continue
 from drinklib.prep.dataset import Split, load_dataset, participant_splits
 from drinklib.studies.jobs import run_jobs
-from drinklib.studies.naturalness import (TEXTURE_GRID, naturalness, select_texture,
-                                          texture_parts, texture_tradeoff)
+from drinklib.studies.naturalness import (
+    TEXTURE_GRID,
+    naturalness,
+    select_texture,
+    texture_parts,
+    texture_tradeoff,
+)
 from drinklib.studies.reports import crossval_markdown, texture_markdown
 from drinklib.studies.results import CrossvalResult, JobResult, MethodScore
 from drinklib.studies.statistics import paired_at_equal_texture, paired_to_model
@@ -58,8 +63,11 @@ ENSEMBLE = "model (seed ensemble)"
 
 def learned_methods(config: TrainConfig) -> dict[str, TrainConfig]:
     """The learned methods compared: the given (default) config, the paper's, the siMLPe peer."""
-    return {MODEL: config, "ar-stsgcn (paper config)": paper_config(config),
-            "simlpe (peer)": simlpe_config(config)}
+    return {
+        MODEL: config,
+        "ar-stsgcn (paper config)": paper_config(config),
+        "simlpe (peer)": simlpe_config(config),
+    }
 
 
 @dataclass(frozen=True)
@@ -82,9 +90,12 @@ class CrossvalJob:
 
     def config(self, name: str) -> TrainConfig:
         """Method ``name``'s config for this split and seed."""
-        return replace(self.methods[name], seed=self.seed,
-                       holdout_participants=self.split.holdout_participants,
-                       holdout_bottles=self.split.holdout_bottles)
+        return replace(
+            self.methods[name],
+            seed=self.seed,
+            holdout_participants=self.split.holdout_participants,
+            holdout_bottles=self.split.holdout_bottles,
+        )
 
     def run_dir(self, name: str) -> Path:
         """``out_dir/runs/m<i>/<split>_s<seed>``, ``i`` the method's position in ``methods``."""
@@ -112,10 +123,18 @@ def run_job(job: CrossvalJob) -> JobResult:
         for name, b in baselines.items():
             preds[name] = b.predict(reach)
         template = preds[KNNTemplate.name]
-        template_texture = (template,
-                            baselines[KNNTemplate.name].predict(reach, texture=1.0) - template)
-    return JobResult(split=job.split.name, seed=job.seed, test=test, preds=preds,
-                     texture=texture, template_texture=template_texture)
+        template_texture = (
+            template,
+            baselines[KNNTemplate.name].predict(reach, texture=1.0) - template,
+        )
+    return JobResult(
+        split=job.split.name,
+        seed=job.seed,
+        test=test,
+        preds=preds,
+        texture=texture,
+        template_texture=template_texture,
+    )
 
 
 def _check(ds, data_path, methods: dict, seeds: int) -> None:
@@ -138,8 +157,7 @@ def _stacked(results: list[JobResult], get, seeds: int, n: int) -> np.ndarray:
     return out
 
 
-def _accuracy(ds, tested: np.ndarray, pred: dict, rng: np.random.Generator
-              ) -> tuple[dict, dict]:
+def _accuracy(ds, tested: np.ndarray, pred: dict, rng: np.random.Generator) -> tuple[dict, dict]:
     """Per-trial errors ``{method: (seeds, trials) mm}`` and per-method accuracy rows (the
     per-participant means and, against the model, :func:`paired_to_model`)."""
     true = ds.joints[tested, N_REACH:].astype(float)
@@ -149,22 +167,28 @@ def _accuracy(ds, tested: np.ndarray, pred: dict, rng: np.random.Generator
     per_part = {n: np.array([e[:, parts == p].mean() for p in people]) for n, e in err.items()}
     accuracy = {}
     for n in pred:
-        row = {"mpjpe_mm": float(per_part[n].mean()),
-               "mpjpe_mm_per_seed": [float(e.mean()) for e in err[n]],
-               "per_participant_mm": dict(zip(people, map(float, per_part[n])))}
+        row = {
+            "mpjpe_mm": float(per_part[n].mean()),
+            "mpjpe_mm_per_seed": [float(e.mean()) for e in err[n]],
+            "per_participant_mm": dict(zip(people, map(float, per_part[n]))),
+        }
         if n != MODEL:
             row |= paired_to_model(per_part[n], per_part[MODEL], rng)
         accuracy[n] = row
     return err, accuracy
 
 
-def _tradeoffs(ds, tested: np.ndarray, results: list[JobResult], seeds: int,
-               rng: np.random.Generator) -> tuple[dict | None, dict]:
+def _tradeoffs(
+    ds, tested: np.ndarray, results: list[JobResult], seeds: int, rng: np.random.Generator
+) -> tuple[dict | None, dict]:
     """The model's texture trade-off (None without a template) and the k-NN template's with the
     same texture, paired against the model at equal texture."""
+
     def parts(get):
-        return tuple(_stacked(results, lambda r, k=k: get(r)[k], seeds, len(ds))[:, tested]
-                     for k in (0, 1))
+        return tuple(
+            _stacked(results, lambda r, k=k: get(r)[k], seeds, len(ds))[:, tested] for k in (0, 1)
+        )
+
     tradeoff = None
     if all(r.texture is not None for r in results):
         tradeoff = texture_tradeoff(ds, tested, *parts(lambda r: r.texture), rng)
@@ -176,9 +200,18 @@ def _tradeoffs(ds, tested: np.ndarray, results: list[JobResult], seeds: int,
     return tradeoff, template
 
 
-def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jobs: int = 1,
-             config: TrainConfig | None = None, methods: dict | None = None,
-             seed: int = 0, select: bool = False) -> CrossvalResult:
+def crossval(
+    data_path,
+    out_dir,
+    *,
+    folds: int | None = None,
+    seeds: int = 3,
+    jobs: int = 1,
+    config: TrainConfig | None = None,
+    methods: dict | None = None,
+    seed: int = 0,
+    select: bool = False,
+) -> CrossvalResult:
     """Run the protocol of the module docstring; write ``crossval.json`` and ``crossval.md``.
 
     Parameters
@@ -203,21 +236,24 @@ def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jo
     splits = participant_splits(ds, folds)
     chosen = None
     if select:
-        selection = nested_texture_selection(data_path, out_dir, folds=folds, jobs=jobs,
-                                             config=methods[MODEL], seed=seed)
+        selection = nested_texture_selection(
+            data_path, out_dir, folds=folds, jobs=jobs, config=methods[MODEL], seed=seed
+        )
         chosen = {f["name"]: f["chosen"] for f in selection["folds"]}
     work = [CrossvalJob(data_path, out_dir, s, k, methods) for k in range(seeds) for s in splits]
     results = run_jobs(jobs, run_job, [(job,) for job in work])
     if chosen is not None:
-        for r in results:           # the same weights, the split's own texture weight
+        for r in results:  # the same weights, the split's own texture weight
             base, offset = r.texture
             r.preds[MODEL] = base + chosen[r.split] * offset
     names = list(results[0].preds)
     pred = {n: _stacked(results, lambda r, n=n: r.preds[n], seeds, len(ds)) for n in names}
     tested = np.flatnonzero(np.isfinite(pred[MODEL][0, :, 0, 0, 0]))
-    pred = {names[0]: pred[names[0]],
-            ENSEMBLE: pred[MODEL].mean(axis=0, keepdims=True).repeat(seeds, axis=0),
-            **{n: pred[n] for n in names[1:]}}
+    pred = {
+        names[0]: pred[names[0]],
+        ENSEMBLE: pred[MODEL].mean(axis=0, keepdims=True).repeat(seeds, axis=0),
+        **{n: pred[n] for n in names[1:]},
+    }
     rng = np.random.default_rng(seed)
     err, accuracy = _accuracy(ds, tested, pred, rng)
     nat = naturalness(ds, tested, {n: p[0, tested] for n, p in pred.items()}, rng)
@@ -227,33 +263,57 @@ def crossval(data_path, out_dir, *, folds: int | None = None, seeds: int = 3, jo
     best = min(non_learned, key=lambda n: score[n].mpjpe_mm)
     people = sorted(set(ds.participant[tested].tolist()))
     result = CrossvalResult(
-        data={"path": str(Path(data_path).resolve()), "hash": ds.data_hash,
-              "synthetic": bool(ds.synthetic.any()), "n_trials": int(len(tested)),
-              "participants": people},
-        protocol={"folds": "loo" if folds is None else int(folds), "seeds": seeds,
-                  "splits": [{"name": s.name, "holdout_participants": list(
-                      s.holdout_participants)} for s in splits]},
+        data={
+            "path": str(Path(data_path).resolve()),
+            "hash": ds.data_hash,
+            "synthetic": bool(ds.synthetic.any()),
+            "n_trials": int(len(tested)),
+            "participants": people,
+        },
+        protocol={
+            "folds": "loo" if folds is None else int(folds),
+            "seeds": seeds,
+            "splits": [
+                {"name": s.name, "holdout_participants": list(s.holdout_participants)}
+                for s in splits
+            ],
+        },
         methods={n: cfg.to_dict() for n, cfg in methods.items()},
-        model=score[MODEL], baselines={n: s for n, s in score.items() if n != MODEL},
-        human=nat["human"], best_non_learned=best,
+        model=score[MODEL],
+        baselines={n: s for n, s in score.items() if n != MODEL},
+        human=nat["human"],
+        best_non_learned=best,
         ratio_to_best_non_learned=score[MODEL].mpjpe_mm / score[best].mpjpe_mm,
         model_texture=chosen or float(methods[MODEL].model_cfg().texture),
-        texture_tradeoff=tradeoff, template_texture_tradeoff=template_tradeoff,
-        per_trial_mm={"trial_ids": ds.trial_ids[tested].tolist(),
-                      **{n: e.tolist() for n, e in err.items()}})
+        texture_tradeoff=tradeoff,
+        template_texture_tradeoff=template_tradeoff,
+        per_trial_mm={
+            "trial_ids": ds.trial_ids[tested].tolist(),
+            **{n: e.tolist() for n, e in err.items()},
+        },
+    )
     # One set: the README table never describes another run than the JSON beside it.
-    write_file_set(out_dir, {"crossval.json": json.dumps(result.to_json(), indent=2),
-                             "crossval.md": crossval_markdown(result)})
+    write_file_set(
+        out_dir,
+        {
+            "crossval.json": json.dumps(result.to_json(), indent=2),
+            "crossval.md": crossval_markdown(result),
+        },
+    )
     return result
 
 
 def _inner_job(data_path, out_dir: Path, split: Split, config: TrainConfig) -> tuple:
     """Train the model without one inner participant; ``(test index, base, offset)`` on them."""
     ds = load_dataset(data_path)
-    cfg = replace(config, holdout_participants=split.holdout_participants,
-                  holdout_bottles=split.holdout_bottles)
-    run = load_run(train_or_continue(cfg, data_path,
-                                      out_dir / "runs" / f"{split.name}_s{cfg.seed}"))
+    cfg = replace(
+        config,
+        holdout_participants=split.holdout_participants,
+        holdout_bottles=split.holdout_bottles,
+    )
+    run = load_run(
+        train_or_continue(cfg, data_path, out_dir / "runs" / f"{split.name}_s{cfg.seed}")
+    )
     parts = texture_parts(run, ds.joints[split.test_index, :N_REACH])
     if parts is None:
         raise ValueError(f"model {cfg.model} with template 'none' has no texture to select")
@@ -265,15 +325,30 @@ def _inner_splits(ds, outer: list[Split]) -> list[tuple[Split, Split]]:
     work = []
     for o in outer:
         for q in sorted(set(ds.participant.tolist()) - set(o.holdout_participants)):
-            work.append((o, Split(name=f"{o.name}-{q}",
-                                  holdout_participants=tuple(sorted((*o.holdout_participants, q))),
-                                  test_index=np.flatnonzero(ds.participant == q))))
+            work.append(
+                (
+                    o,
+                    Split(
+                        name=f"{o.name}-{q}",
+                        holdout_participants=tuple(sorted((*o.holdout_participants, q))),
+                        test_index=np.flatnonzero(ds.participant == q),
+                    ),
+                )
+            )
     return work
 
 
-def nested_texture_selection(data_path, out_dir, *, folds: int | None = None, jobs: int = 1,
-                             config: TrainConfig | None = None, seed: int = 0,
-                             grid=TEXTURE_GRID, bar: float = DISCRIMINATOR_BAR) -> dict:
+def nested_texture_selection(
+    data_path,
+    out_dir,
+    *,
+    folds: int | None = None,
+    jobs: int = 1,
+    config: TrainConfig | None = None,
+    seed: int = 0,
+    grid=TEXTURE_GRID,
+    bar: float = DISCRIMINATOR_BAR,
+) -> dict:
     """Choose ``ModelConfig.texture`` on training participants only (nested cross-validation).
 
     For each outer split of :func:`crossval` (the same ``folds``), every training participant is
@@ -293,27 +368,54 @@ def nested_texture_selection(data_path, out_dir, *, folds: int | None = None, jo
     config = config or TrainConfig()
     outer = participant_splits(ds, folds)
     work = _inner_splits(ds, outer)
-    results = run_jobs(jobs, _inner_job, [(data_path, out_dir, inner, config)
-                                           for _, inner in work])
+    results = run_jobs(jobs, _inner_job, [(data_path, out_dir, inner, config) for _, inner in work])
     rng = np.random.default_rng(seed)
     per_fold = []
     for o in outer:
         mine = [r for (oo, _), r in zip(work, results) if oo is o]
         index = np.concatenate([r[0] for r in mine])
-        per_fold.append({"name": o.name, "holdout_participants": list(o.holdout_participants),
-                         "inner_participants": sorted(set(ds.participant[index].tolist())),
-                         **select_texture(ds, mine, rng, grid, bar)})
+        per_fold.append(
+            {
+                "name": o.name,
+                "holdout_participants": list(o.holdout_participants),
+                "inner_participants": sorted(set(ds.participant[index].tolist())),
+                **select_texture(ds, mine, rng, grid, bar),
+            }
+        )
     chosen = [f["chosen"] for f in per_fold]
-    result = {"data": {"path": str(Path(data_path).resolve()), "hash": ds.data_hash,
-                       "synthetic": bool(ds.synthetic.any())},
-              "protocol": {"folds": "loo" if folds is None else int(folds), "seed": config.seed,
-                           "grid": list(map(float, grid)), "discriminator_bar": bar,
-                           "config": config.to_dict()},
-              "folds": per_fold, "chosen": chosen, "agreed": len(set(chosen)) == 1}
-    write_file_set(out_dir, {"texture_selection.json": json.dumps(result, indent=2),
-                             "texture_selection.md": texture_markdown(result)})
+    result = {
+        "data": {
+            "path": str(Path(data_path).resolve()),
+            "hash": ds.data_hash,
+            "synthetic": bool(ds.synthetic.any()),
+        },
+        "protocol": {
+            "folds": "loo" if folds is None else int(folds),
+            "seed": config.seed,
+            "grid": list(map(float, grid)),
+            "discriminator_bar": bar,
+            "config": config.to_dict(),
+        },
+        "folds": per_fold,
+        "chosen": chosen,
+        "agreed": len(set(chosen)) == 1,
+    }
+    write_file_set(
+        out_dir,
+        {
+            "texture_selection.json": json.dumps(result, indent=2),
+            "texture_selection.md": texture_markdown(result),
+        },
+    )
     return result
 
 
-__all__ = ["MODEL", "ENSEMBLE", "learned_methods", "CrossvalJob", "run_job", "crossval",
-           "nested_texture_selection"]
+__all__ = [
+    "MODEL",
+    "ENSEMBLE",
+    "learned_methods",
+    "CrossvalJob",
+    "run_job",
+    "crossval",
+    "nested_texture_selection",
+]

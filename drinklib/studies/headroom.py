@@ -87,8 +87,11 @@ def best_mixture(bank: np.ndarray, target: np.ndarray) -> np.ndarray:
     """
     a = bank.reshape(len(bank), -1).T
     weight = _SIMPLEX_WEIGHT * max(float(np.abs(a).max()), 1e-12)
-    w = nnls(np.vstack([a, np.full(a.shape[1], weight)]), np.append(target.ravel(), weight),
-             maxiter=50 * a.shape[1])[0]
+    w = nnls(
+        np.vstack([a, np.full(a.shape[1], weight)]),
+        np.append(target.ravel(), weight),
+        maxiter=50 * a.shape[1],
+    )[0]
     return w / w.sum()
 
 
@@ -108,30 +111,36 @@ def motion_headroom(ds) -> dict:
     joints = np.asarray(ds.joints, dtype=float)
     parts = np.asarray(ds.participant)
     if len(np.unique(parts)) < 2:
-        raise DataError(ds.path or "<in-memory dataset>", f"{len(np.unique(parts))} participant",
-                        column="participant", expected="at least 2 participants")
+        raise DataError(
+            ds.path or "<in-memory dataset>",
+            f"{len(np.unique(parts))} participant",
+            column="participant",
+            expected="at least 2 participants",
+        )
     disp = grasp_displacements(joints)
     lm = Landmarks.from_dataset(ds)
-    drink = {m: np.full(len(joints), np.nan) for m in (OTHERS_MEAN, OWN_MEAN, BEST_DEMO,
-                                                       BEST_MIXTURE)}
+    drink = {
+        m: np.full(len(joints), np.nan) for m in (OTHERS_MEAN, OWN_MEAN, BEST_DEMO, BEST_MIXTURE)
+    }
     whole = {m: np.full(len(joints), np.nan) for m in (OTHERS_WARPED, OWN_WARPED)}
-    with threadpool_limits(limits=1):    # the same bits on any machine's BLAS
+    with threadpool_limits(limits=1):  # the same bits on any machine's BLAS
         for person in np.unique(parts):
-            others = parts != person   # the same for each of the person's trials: fitted once
+            others = parts != person  # the same for each of the person's trials: fitted once
             others_mean = disp[others].mean(0)
             others_warp = WarpedMean().fit(joints[others])
             for i in np.flatnonzero(~others):
-                truth, one = disp[i:i + 1], lm.subset([i])
+                truth, one = disp[i : i + 1], lm.subset([i])
                 own = ~others & (np.arange(len(joints)) != i)
                 drink[OTHERS_MEAN][i] = _mm(others_mean[None], truth)[0]
                 drink[BEST_DEMO][i] = _mm(disp[others], truth).min()
                 mixture = np.tensordot(best_mixture(disp[others], disp[i]), disp[others], 1)
                 drink[BEST_MIXTURE][i] = _mm(mixture[None], truth)[0]
-                whole[OTHERS_WARPED][i] = _mm(others_warp.predict(one), joints[i:i + 1])[0]
+                whole[OTHERS_WARPED][i] = _mm(others_warp.predict(one), joints[i : i + 1])[0]
                 if own.any():
                     drink[OWN_MEAN][i] = _mm(disp[own].mean(0)[None], truth)[0]
-                    whole[OWN_WARPED][i] = _mm(WarpedMean().fit(joints[own]).predict(one),
-                                               joints[i:i + 1])[0]
+                    whole[OWN_WARPED][i] = _mm(
+                        WarpedMean().fit(joints[own]).predict(one), joints[i : i + 1]
+                    )[0]
 
     def table(errors: dict) -> dict:
         out = {}
@@ -140,8 +149,11 @@ def motion_headroom(ds) -> dict:
             out[method] = {"mpjpe_mm": mean, "per_participant": per}
         return out
 
-    return {"drink_from_reach": table(drink), "motion_from_landmarks": table(whole),
-            "durations": duration_ceiling(ds)}
+    return {
+        "drink_from_reach": table(drink),
+        "motion_from_landmarks": table(whole),
+        "durations": duration_ceiling(ds),
+    }
 
 
 def duration_ceiling(ds) -> dict:
@@ -172,9 +184,11 @@ def duration_ceiling(ds) -> dict:
                 own.append(abs(np.median(dur[mine, j]) / dur[i, j] - 1.0))
             if (parts != parts[i]).any():
                 others.append(abs(np.median(dur[parts != parts[i], j]) / dur[i, j] - 1.0))
-        out[phase] = {"between_share": float(between),
-                      "own_median_rel_error": float(np.median(own)) if own else None,
-                      "others_median_rel_error": float(np.median(others)) if others else None}
+        out[phase] = {
+            "between_share": float(between),
+            "own_median_rel_error": float(np.median(own)) if own else None,
+            "others_median_rel_error": float(np.median(others)) if others else None,
+        }
     return out
 
 
@@ -191,9 +205,12 @@ def curve_plan(participants, sizes, draws: int, seed: int) -> list[CurveFit]:
     names = sorted(set(np.asarray(participants).tolist()))
     sizes = sorted(set(int(n) for n in sizes))
     if not sizes or sizes[0] < 2 or sizes[-1] > len(names) - 1:
-        raise DataError("learning curve", f"training sizes {sizes}",
-                        expected=f"sizes between 2 and {len(names) - 1} participants "
-                                 f"(the dataset has {len(names)})")
+        raise DataError(
+            "learning curve",
+            f"training sizes {sizes}",
+            expected=f"sizes between 2 and {len(names) - 1} participants "
+            f"(the dataset has {len(names)})",
+        )
     rng = np.random.default_rng(seed)
     plan = []
     for test in names:
@@ -205,8 +222,14 @@ def curve_plan(participants, sizes, draws: int, seed: int) -> list[CurveFit]:
     return plan
 
 
-def _curve_job(data_path, out_dir: Path | None, item: CurveFit, model_epochs: int | None,
-               landmark_epochs: int | None, seed: int) -> CurveFit:
+def _curve_job(
+    data_path,
+    out_dir: Path | None,
+    item: CurveFit,
+    model_epochs: int | None,
+    landmark_epochs: int | None,
+    seed: int,
+) -> CurveFit:
     """Errors (mm, per test trial) of every curve method on one plan item."""
     ds = load_dataset(data_path)
     joints = np.asarray(ds.joints, dtype=float)
@@ -219,8 +242,10 @@ def _curve_job(data_path, out_dir: Path | None, item: CurveFit, model_epochs: in
         errors = {
             MeanTemplate.name: _mm(MeanTemplate().fit(joints[train]).predict(reach), true),
             KNN: _mm(KNNTemplate().fit(joints[train], groups=parts[train]).predict(reach), true),
-            OTHERS_WARPED: _mm(WarpedMean().fit(joints[train]).predict(lm.subset(test)),
-                               joints[test])}
+            OTHERS_WARPED: _mm(
+                WarpedMean().fit(joints[train]).predict(lm.subset(test)), joints[test]
+            ),
+        }
     held = tuple(sorted(set(parts.tolist()) - set(item.train)))
     if model_epochs:
         cfg = TrainConfig(seed=seed, epochs=model_epochs, holdout_participants=held)
@@ -237,9 +262,17 @@ def _curve_job(data_path, out_dir: Path | None, item: CurveFit, model_epochs: in
     return replace(item, errors={k: v.tolist() for k, v in errors.items()})
 
 
-def learning_curve(data_path, out_dir=None, *, sizes=CURVE_SIZES, draws: int = 2,
-                   model_epochs: int | None = None, landmark_epochs: int | None = None,
-                   seed: int = 0, jobs: int = 1) -> LearningCurve:
+def learning_curve(
+    data_path,
+    out_dir=None,
+    *,
+    sizes=CURVE_SIZES,
+    draws: int = 2,
+    model_epochs: int | None = None,
+    landmark_epochs: int | None = None,
+    seed: int = 0,
+    jobs: int = 1,
+) -> LearningCurve:
     """The participant learning curve of the module docstring.
 
     Parameters
@@ -268,45 +301,77 @@ def learning_curve(data_path, out_dir=None, *, sizes=CURVE_SIZES, draws: int = 2
         raise ValueError("learning_curve with model_epochs needs out_dir for its runs")
     plan = curve_plan(ds.participant, sizes, draws, seed)
     out_dir = Path(out_dir) if out_dir is not None else None
-    fits = run_jobs(jobs, _curve_job, [(data_path, out_dir, item, model_epochs,
-                                        landmark_epochs, seed) for item in plan])
+    fits = run_jobs(
+        jobs,
+        _curve_job,
+        [(data_path, out_dir, item, model_epochs, landmark_epochs, seed) for item in plan],
+    )
     sizes = sorted({f.n for f in fits})
     curve = {}
     for m in fits[0].errors:
         curve[m] = []
         for n in sizes:
-            per = {}   # participant -> mean over trials and draws
+            per = {}  # participant -> mean over trials and draws
             for f in fits:
                 if f.n == n:
                     per.setdefault(f.test, []).append(np.mean(f.errors[m]))
             curve[m].append(float(np.mean([np.mean(v) for v in per.values()])))
-    out = LearningCurve(sizes=sizes, draws=draws, seed=seed, model_epochs=model_epochs,
-                        landmark_epochs=landmark_epochs, mpjpe_mm=curve, ratio={},
-                        ratio_trend={}, fits=fits)
-    baselines = {MODEL: np.minimum(curve[MeanTemplate.name], curve[KNN]),
-                 LANDMARK: np.asarray(curve[OTHERS_WARPED])}
+    out = LearningCurve(
+        sizes=sizes,
+        draws=draws,
+        seed=seed,
+        model_epochs=model_epochs,
+        landmark_epochs=landmark_epochs,
+        mpjpe_mm=curve,
+        ratio={},
+        ratio_trend={},
+        fits=fits,
+    )
+    baselines = {
+        MODEL: np.minimum(curve[MeanTemplate.name], curve[KNN]),
+        LANDMARK: np.asarray(curve[OTHERS_WARPED]),
+    }
     for learned, best in baselines.items():
         if learned in curve:
             ratio = np.asarray(curve[learned]) / best
             out.ratio[learned] = ratio.tolist()
-            if len(sizes) > 1:     # a line needs two sizes
-                out.ratio_trend[learned] = log_line_crossing(np.asarray(sizes), ratio,
-                                                                ACCURACY_BAR)
+            if len(sizes) > 1:  # a line needs two sizes
+                out.ratio_trend[learned] = log_line_crossing(np.asarray(sizes), ratio, ACCURACY_BAR)
     return out
 
 
-def headroom(data_path, out_dir, *, sizes=CURVE_SIZES, draws: int = 2,
-             model_epochs: int | None = None, landmark_epochs: int | None = None,
-             seed: int = 0, jobs: int = 1) -> HeadroomResult:
+def headroom(
+    data_path,
+    out_dir,
+    *,
+    sizes=CURVE_SIZES,
+    draws: int = 2,
+    model_epochs: int | None = None,
+    landmark_epochs: int | None = None,
+    seed: int = 0,
+    jobs: int = 1,
+) -> HeadroomResult:
     """:func:`motion_headroom` and, with ``sizes``, :func:`learning_curve`; writes
     ``out_dir/headroom.json`` and ``headroom.md`` together."""
-    check_writable_target(Path(out_dir), folder=True)   # before minutes of fitting, not after
+    check_writable_target(Path(out_dir), folder=True)  # before minutes of fitting, not after
     ds = load_dataset(data_path)
     result = HeadroomResult(data=str(data_path), oracles=motion_headroom(ds))
     if sizes:
-        result.curve = learning_curve(data_path, out_dir, sizes=sizes, draws=draws,
-                                         model_epochs=model_epochs,
-                                         landmark_epochs=landmark_epochs, seed=seed, jobs=jobs)
-    write_file_set(out_dir, {"headroom.json": json.dumps(result.to_json(), indent=2),
-                             "headroom.md": headroom_markdown(result, ACCURACY_BAR)})
+        result.curve = learning_curve(
+            data_path,
+            out_dir,
+            sizes=sizes,
+            draws=draws,
+            model_epochs=model_epochs,
+            landmark_epochs=landmark_epochs,
+            seed=seed,
+            jobs=jobs,
+        )
+    write_file_set(
+        out_dir,
+        {
+            "headroom.json": json.dumps(result.to_json(), indent=2),
+            "headroom.md": headroom_markdown(result, ACCURACY_BAR),
+        },
+    )
     return result

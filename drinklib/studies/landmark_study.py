@@ -47,8 +47,13 @@ from drinklib.conventions import N_REACH, N_SAMPLES
 from drinklib.fileio import write_file_set
 from drinklib.learn.evaluate import errors_mm, evaluation_split
 from drinklib.learn.landmark_train import LandmarkConfig, fit_generator, load_landmark_run
-from drinklib.learn.landmarks import (HAND, VARIANTS, DurationModel, Landmarks,
-                                      fit_landmark_baselines)
+from drinklib.learn.landmarks import (
+    HAND,
+    VARIANTS,
+    DurationModel,
+    Landmarks,
+    fit_landmark_baselines,
+)
 from drinklib.learn.run import TrainConfig, load_run
 from drinklib.learn.rundir import deterministic_torch
 from drinklib.learn.train import train_or_continue
@@ -91,8 +96,7 @@ def select_texture(ds, config: LandmarkConfig, rng: np.random.Generator) -> dict
     inner = np.setdiff1d(np.arange(len(ds)), test)
     predictions = []
     for q in sorted(set(ds.participant[inner].tolist())):
-        cfg = replace(config, holdout_participants=tuple(sorted(
-            {*config.holdout_participants, q})))
+        cfg = replace(config, holdout_participants=tuple(sorted({*config.holdout_participants, q})))
         tr, va, te = split_trials(ds, cfg)
         mine = np.intersect1d(te, inner)
         model, _, _, _ = fit_generator(cfg, ds, tr, va)
@@ -101,8 +105,14 @@ def select_texture(ds, config: LandmarkConfig, rng: np.random.Generator) -> dict
     return _select(ds, predictions, rng)
 
 
-def warped_with_texture(model, lm: Landmarks, joints: np.ndarray, train_idx: np.ndarray,
-                        test_idx: np.ndarray, weight: float) -> np.ndarray:
+def warped_with_texture(
+    model,
+    lm: Landmarks,
+    joints: np.ndarray,
+    train_idx: np.ndarray,
+    test_idx: np.ndarray,
+    weight: float,
+) -> np.ndarray:
     """The generator's own warped mean plus ``weight`` times the nearest-landmark training
     motion's deviation from the warped mean at its landmarks: texture without a learned part.
 
@@ -115,9 +125,17 @@ def warped_with_texture(model, lm: Landmarks, joints: np.ndarray, train_idx: np.
     return base + weight * deviation
 
 
-def run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
-              base_config: LandmarkConfig | None = None, proxy_epochs: int | None = None,
-              progress: bool = False, select: bool = False) -> dict:
+def run_study(
+    data_path,
+    out_dir,
+    splits: list[dict],
+    *,
+    seeds=(0, 1),
+    base_config: LandmarkConfig | None = None,
+    proxy_epochs: int | None = None,
+    progress: bool = False,
+    select: bool = False,
+) -> dict:
     """Run the study (module docstring); write ``study.json`` and ``predictions.npz``.
 
     On one torch thread, as :func:`drinklib.learn.landmark_train.train_landmarks` trains: the
@@ -143,13 +161,29 @@ def run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
     ``validation_mm`` {variant: list}, plus the dataset.
     """
     with deterministic_torch(threads=1, algorithms=False):
-        return _run_study(data_path, out_dir, splits, seeds=seeds, base_config=base_config,
-                          proxy_epochs=proxy_epochs, progress=progress, select=select)
+        return _run_study(
+            data_path,
+            out_dir,
+            splits,
+            seeds=seeds,
+            base_config=base_config,
+            proxy_epochs=proxy_epochs,
+            progress=progress,
+            select=select,
+        )
 
 
-def _run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
-               base_config: LandmarkConfig | None = None, proxy_epochs: int | None = None,
-               progress: bool = False, select: bool = False) -> dict:
+def _run_study(
+    data_path,
+    out_dir,
+    splits: list[dict],
+    *,
+    seeds=(0, 1),
+    base_config: LandmarkConfig | None = None,
+    proxy_epochs: int | None = None,
+    progress: bool = False,
+    select: bool = False,
+) -> dict:
     """The body of :func:`run_study`."""
     ds = load_dataset(data_path)
     lm = Landmarks.from_dataset(ds)
@@ -169,8 +203,10 @@ def _run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
 
     for s, seed in enumerate(seeds):
         for sp in splits:
-            over = {"holdout_participants": sp.holdout_participants,
-                    "holdout_bottles": sp.holdout_bottles}
+            over = {
+                "holdout_participants": sp.holdout_participants,
+                "holdout_bottles": sp.holdout_bottles,
+            }
             cfg0 = replace(base_config, seed=seed, **over)
             tr, va, te = split_trials(ds, cfg0)
             fit = np.sort(np.concatenate([tr, va]))
@@ -184,46 +220,100 @@ def _run_study(data_path, out_dir, splits: list[dict], *, seeds=(0, 1),
                 if best is None or val_mm < best[1]:
                     best = (variant, val_mm, pred, model)
             if sp.name not in texture:
-                texture[sp.name] = (select_texture(ds, replace(cfg0, variant=best[0]), rng)
-                                    if select else {"chosen": base_config.texture})
+                texture[sp.name] = (
+                    select_texture(ds, replace(cfg0, variant=best[0]), rng)
+                    if select
+                    else {"chosen": base_config.texture}
+                )
             weight = texture[sp.name]["chosen"]
             put(preds, SELECTED, s, te, best[3].generate(lm.subset(te), weight), joints.shape)
             if weight:
                 put(preds, NO_TEXTURE, s, te, best[2], joints.shape)
-                put(preds, BASE_TEXTURE, s, te, warped_with_texture(best[3], lm, joints, tr, te,
-                                                                    weight), joints.shape)
+                put(
+                    preds,
+                    BASE_TEXTURE,
+                    s,
+                    te,
+                    warped_with_texture(best[3], lm, joints, tr, te, weight),
+                    joints.shape,
+                )
             # Duration model: penalty chosen on the validation participants.
             f_tr, f_va = lm.subset(tr).features(), lm.subset(va).features()
-            scores = {a: np.median(_rel(DurationModel(a).fit(f_tr, dur[tr]).predict(f_va),
-                                        dur[va])[:, 1]) for a in DURATION_ALPHAS}
+            scores = {
+                a: np.median(_rel(DurationModel(a).fit(f_tr, dur[tr]).predict(f_va), dur[va])[:, 1])
+                for a in DURATION_ALPHAS
+            }
             alpha = min(scores, key=scores.get)
             f_fit, f_te = lm.subset(fit).features(), lm.subset(te).features()
-            put(durs, SELECTED, s, te, DurationModel(alpha).fit(f_fit, dur[fit]).predict(f_te),
-                dur.shape)
-            put(durs, "training median", s, te,
-                DurationModel(None).fit(f_fit, dur[fit]).predict(f_te), dur.shape)
-            selected.append({"split": sp.name, "seed": seed, "variant": best[0],
-                             "val_mm": best[1], "duration_alpha": alpha, "texture": weight})
+            put(
+                durs,
+                SELECTED,
+                s,
+                te,
+                DurationModel(alpha).fit(f_fit, dur[fit]).predict(f_te),
+                dur.shape,
+            )
+            put(
+                durs,
+                "training median",
+                s,
+                te,
+                DurationModel(None).fit(f_fit, dur[fit]).predict(f_te),
+                dur.shape,
+            )
+            selected.append(
+                {
+                    "split": sp.name,
+                    "seed": seed,
+                    "variant": best[0],
+                    "val_mm": best[1],
+                    "duration_alpha": alpha,
+                    "texture": weight,
+                }
+            )
             reach_run = None
             if proxy_epochs:
-                reach_run = load_run(train_or_continue(
-                    TrainConfig(seed=seed, epochs=proxy_epochs, **over), data_path,
-                    out_dir / "proxy_runs" / f"{sp.name}_seed{seed}", progress=progress))
+                reach_run = load_run(
+                    train_or_continue(
+                        TrainConfig(seed=seed, epochs=proxy_epochs, **over),
+                        data_path,
+                        out_dir / "proxy_runs" / f"{sp.name}_seed{seed}",
+                        progress=progress,
+                    )
+                )
             for name, b in fit_landmark_baselines(joints[fit], lm.subset(fit), reach_run).items():
                 put(preds, name, s, te, b.predict(lm.subset(te)), joints.shape)
             if progress:
-                print(f"seed {seed} {sp.name}: selected {best[0]} (val {best[1]:.1f} mm), "
-                      f"texture {weight:g}, duration alpha {alpha}", flush=True)
+                print(
+                    f"seed {seed} {sp.name}: selected {best[0]} (val {best[1]:.1f} mm), "
+                    f"texture {weight:g}, duration alpha {alpha}",
+                    flush=True,
+                )
     predictions = io.BytesIO()
-    np.savez_compressed(predictions, **{f"joints/{k}": v for k, v in preds.items()},
-                        **{f"durations/{k}": v for k, v in durs.items()})
-    study = {"predictions": preds, "durations": durs, "selected": selected,
-             "texture_selection": {k: v for k, v in texture.items() if "rows" in v},
-             "validation_mm": val_log, "dataset": ds, "splits": splits, "seeds": list(seeds)}
+    np.savez_compressed(
+        predictions,
+        **{f"joints/{k}": v for k, v in preds.items()},
+        **{f"durations/{k}": v for k, v in durs.items()},
+    )
+    study = {
+        "predictions": preds,
+        "durations": durs,
+        "selected": selected,
+        "texture_selection": {k: v for k, v in texture.items() if "rows" in v},
+        "validation_mm": val_log,
+        "dataset": ds,
+        "splits": splits,
+        "seeds": list(seeds),
+    }
     summary = summarise_study(study)
     # One set: the summary always describes the predictions beside it.
-    write_file_set(out_dir, {"predictions.npz": predictions.getvalue(),
-                             "study.json": json.dumps(summary, indent=2, default=float)})
+    write_file_set(
+        out_dir,
+        {
+            "predictions.npz": predictions.getvalue(),
+            "study.json": json.dumps(summary, indent=2, default=float),
+        },
+    )
     return study | {"summary": summary}
 
 
@@ -243,14 +333,23 @@ def drink_paths(ds, predictions: dict, durations_s: np.ndarray | None = None) ->
     out = []
     for i in range(len(ds)):
         t = drink_time(ds.phase_durations_s[i, 1], N_SAMPLES - N_REACH + 1)
-        common = dict(trial=i, participant=str(ds.participant[i]), t=t,
-                      synthetic=bool(ds.synthetic[i]))
-        for method, p in [("human", np.asarray(ds.joints[i], float)),
-                          *((m, v[i]) for m, v in predictions.items())]:
+        common = dict(
+            trial=i, participant=str(ds.participant[i]), t=t, synthetic=bool(ds.synthetic[i])
+        )
+        for method, p in [
+            ("human", np.asarray(ds.joints[i], float)),
+            *((m, v[i]) for m, v in predictions.items()),
+        ]:
             if not np.all(np.isfinite(p)):
                 continue
-            out.append(DrinkPath(method=method, positions=p[N_REACH - 1:, HAND],
-                                 split=int(mouth_frame(p[:, HAND])) - (N_REACH - 1), **common))
+            out.append(
+                DrinkPath(
+                    method=method,
+                    positions=p[N_REACH - 1 :, HAND],
+                    split=int(mouth_frame(p[:, HAND])) - (N_REACH - 1),
+                    **common,
+                )
+            )
     return out
 
 
@@ -264,19 +363,29 @@ def summarise_study(study: dict) -> dict:
         rows = []
         for s in range(pred.shape[0]):
             e = _errors_mm(pred[s], true)
-            rows.append([participant_mean(e.mean(axis=1), parts)[0],
-                         participant_mean(e[:, :N_REACH].mean(axis=1), parts)[0],
-                         participant_mean(e[:, N_REACH:].mean(axis=1), parts)[0]])
+            rows.append(
+                [
+                    participant_mean(e.mean(axis=1), parts)[0],
+                    participant_mean(e[:, :N_REACH].mean(axis=1), parts)[0],
+                    participant_mean(e[:, N_REACH:].mean(axis=1), parts)[0],
+                ]
+            )
         r = np.asarray(rows)
-        mpjpe[method] = {"mpjpe_mm": r[:, 0].mean(), "mpjpe_sd_over_seeds_mm": r[:, 0].std(),
-                         "reach_mm": r[:, 1].mean(), "drink_mm": r[:, 2].mean(),
-                         "per_seed_mm": r[:, 0].tolist()}
+        mpjpe[method] = {
+            "mpjpe_mm": r[:, 0].mean(),
+            "mpjpe_sd_over_seeds_mm": r[:, 0].std(),
+            "reach_mm": r[:, 1].mean(),
+            "drink_mm": r[:, 2].mean(),
+            "per_seed_mm": r[:, 0].tolist(),
+        }
     true_d = np.asarray(ds.phase_durations_s[:, :2], dtype=float)
     durations = {}
     for method, d in study["durations"].items():
         rel = _rel(d, true_d[None])
-        durations[method] = {"reach_median_rel_error": float(np.nanmedian(rel[..., 0])),
-                             "drink_median_rel_error": float(np.nanmedian(rel[..., 1]))}
+        durations[method] = {
+            "reach_median_rel_error": float(np.nanmedian(rel[..., 0])),
+            "drink_median_rel_error": float(np.nanmedian(rel[..., 1])),
+        }
     first = {m: v[0] for m, v in study["predictions"].items()}
     long = metrics_long(drink_paths(ds, first))
     table = summary_table(long, list(NATURALNESS))
@@ -292,20 +401,32 @@ def summarise_study(study: dict) -> dict:
     rng = np.random.default_rng(0)
     for res in discriminate_methods(long, "human", rng=rng, n_repeats=3):
         natural[res.method]["discriminator_accuracy"] = res.accuracy
-    return {"mpjpe": mpjpe, "durations": durations, "naturalness": natural,
-            "selected": study["selected"],
-            "texture_selection": study.get("texture_selection", {}),
-            "validation_mm_mean": {k: float(np.mean(v)) for k, v in study["validation_mm"].items()},
-            "extrapolation": extrapolation_curve(study),
-            "duration_ceiling": duration_ceiling(ds),
-            "splits": [{"name": sp.name, "holdout_participants": list(sp.holdout_participants),
-                        "holdout_bottles": list(sp.holdout_bottles)} for sp in study["splits"]],
-            "seeds": study["seeds"], "n_trials": len(ds),
-            "synthetic": bool(ds.synthetic.any())}
+    return {
+        "mpjpe": mpjpe,
+        "durations": durations,
+        "naturalness": natural,
+        "selected": study["selected"],
+        "texture_selection": study.get("texture_selection", {}),
+        "validation_mm_mean": {k: float(np.mean(v)) for k, v in study["validation_mm"].items()},
+        "extrapolation": extrapolation_curve(study),
+        "duration_ceiling": duration_ceiling(ds),
+        "splits": [
+            {
+                "name": sp.name,
+                "holdout_participants": list(sp.holdout_participants),
+                "holdout_bottles": list(sp.holdout_bottles),
+            }
+            for sp in study["splits"]
+        ],
+        "seeds": study["seeds"],
+        "n_trials": len(ds),
+        "synthetic": bool(ds.synthetic.any()),
+    }
 
 
-def extrapolation_curve(study: dict, methods=(SELECTED, "warped mean", "nearest-landmark demo"),
-                        n_bins: int = 4) -> dict:
+def extrapolation_curve(
+    study: dict, methods=(SELECTED, "warped mean", "nearest-landmark demo"), n_bins: int = 4
+) -> dict:
     """Test MPJPE against the distance of the test grasp from the nearest training grasp.
 
     The training grasps of a test trial are those of every trial outside its split's test set.
@@ -320,8 +441,10 @@ def extrapolation_curve(study: dict, methods=(SELECTED, "warped mean", "nearest-
     grasp = np.asarray(ds.bottle, dtype=float)
     dist = np.full(len(ds), np.nan)
     for sp in study["splits"]:
-        over = {"holdout_participants": sp.holdout_participants,
-                "holdout_bottles": sp.holdout_bottles}
+        over = {
+            "holdout_participants": sp.holdout_participants,
+            "holdout_bottles": sp.holdout_bottles,
+        }
         _, _, te = split_trials(ds, LandmarkConfig(**over))
         train = np.setdiff1d(np.arange(len(ds)), te)
         dist[te] = np.linalg.norm(grasp[te, None] - grasp[None, train], axis=-1).min(axis=1)
@@ -330,8 +453,10 @@ def extrapolation_curve(study: dict, methods=(SELECTED, "warped mean", "nearest-
     out = {"bin_edges_m": edges.tolist(), "n": np.bincount(which, minlength=n_bins).tolist()}
     for m in methods:
         if m in study["predictions"]:
-            e = np.nanmean(np.stack([_errors_mm(p, true).mean(axis=1)
-                                     for p in study["predictions"][m]]), axis=0)
+            e = np.nanmean(
+                np.stack([_errors_mm(p, true).mean(axis=1) for p in study["predictions"][m]]),
+                axis=0,
+            )
             out[m] = [float(np.mean(e[which == b])) for b in range(n_bins)]
     return out
 
@@ -369,21 +494,34 @@ def evaluate_landmark_run(run_dir, data_path, participants=None) -> dict:
     def scores(name, pred, durations):
         e = _errors_mm(pred, true)
         rel = _rel(durations, true_d)
-        return {"name": name, "mpjpe_mm": float(e.mean()), "reach_mm": float(e[:, :N_REACH].mean()),
-                "drink_mm": float(e[:, N_REACH:].mean()),
-                "reach_duration_rel_error": float(np.median(rel[:, 0])),
-                "drink_duration_rel_error": float(np.median(rel[:, 1]))}
+        return {
+            "name": name,
+            "mpjpe_mm": float(e.mean()),
+            "reach_mm": float(e[:, :N_REACH].mean()),
+            "drink_mm": float(e[:, N_REACH:].mean()),
+            "reach_duration_rel_error": float(np.median(rel[:, 0])),
+            "drink_duration_rel_error": float(np.median(rel[:, 1])),
+        }
 
     pred, durations = run.generate(lm.subset(test))
     median = DurationModel(None).fit(lm_fit.features(), train_ds.phase_durations_s[fit, :2])
     median_d = median.predict(lm.subset(test).features())
-    baselines = {name: scores(name, b.predict(lm.subset(test)), median_d) for name, b in
-                 fit_landmark_baselines(np.asarray(train_ds.joints, float)[fit], lm_fit).items()}
-    result = {"condition": "landmarks", "model": scores(run.name, pred, durations),
-              "baselines": baselines, "n_trials": int(len(test)),
-              "participants": sorted(set(ds.participant[test].tolist())),
-              "synthetic": bool(ds.synthetic[test].any()), "test_set": split.test_set,
-              "seen_in_training": split.seen}
+    baselines = {
+        name: scores(name, b.predict(lm.subset(test)), median_d)
+        for name, b in fit_landmark_baselines(
+            np.asarray(train_ds.joints, float)[fit], lm_fit
+        ).items()
+    }
+    result = {
+        "condition": "landmarks",
+        "model": scores(run.name, pred, durations),
+        "baselines": baselines,
+        "n_trials": int(len(test)),
+        "participants": sorted(set(ds.participant[test].tolist())),
+        "synthetic": bool(ds.synthetic[test].any()),
+        "test_set": split.test_set,
+        "seen_in_training": split.seen,
+    }
     if split.warning:
         result["warning"] = split.warning
     return result

@@ -57,15 +57,23 @@ def drink_hand_paths(ds, index: np.ndarray, preds: dict) -> list[DrinkPath]:
     out = []
     for k, i in enumerate(index):
         t = drink_time(ds.phase_durations_s[i, 1])
-        grasp = ds.joints[i, N_REACH - 1:N_REACH].astype(float)
+        grasp = ds.joints[i, N_REACH - 1 : N_REACH].astype(float)
         drinks = {"human": ds.joints[i, N_REACH:].astype(float)}
         drinks |= {name: p[k] for name, p in preds.items()}
         for name, drink in drinks.items():
             full = np.concatenate([ds.joints[i, :N_REACH], drink])[:, HAND]
             split = int(np.clip(mouth_frame(full) - (N_REACH - 1), 1, len(t) - 2))
-            out.append(DrinkPath(method=name, trial=int(i), participant=str(ds.participant[i]),
-                                 t=t, positions=np.concatenate([grasp, drink])[:, HAND],
-                                 split=split, synthetic=bool(ds.synthetic[i])))
+            out.append(
+                DrinkPath(
+                    method=name,
+                    trial=int(i),
+                    participant=str(ds.participant[i]),
+                    t=t,
+                    positions=np.concatenate([grasp, drink])[:, HAND],
+                    split=split,
+                    synthetic=bool(ds.synthetic[i]),
+                )
+            )
     return out
 
 
@@ -84,17 +92,20 @@ def naturalness(ds, index: np.ndarray, preds: dict, rng: np.random.Generator) ->
     ``{"<measure>_median", "<measure>_iqr"}``.
     """
     # A path that does not move (hold-last-pose) has no speed profile: no naturalness for it.
-    paths = [p for p in drink_hand_paths(ds, index, preds)
-             if np.ptp(p.positions, axis=0).max() > 0]
+    paths = [p for p in drink_hand_paths(ds, index, preds) if np.ptp(p.positions, axis=0).max() > 0]
     long = metrics_long(paths)
     disc = {d.method: d for d in discriminate_methods(long, "human", rng=rng)}
-    out = {m: {f"{k}_median": None for k in NATURALNESS} | {"discriminator_balanced_accuracy": None}
-           for m in preds}
+    out = {
+        m: {f"{k}_median": None for k in NATURALNESS} | {"discriminator_balanced_accuracy": None}
+        for m in preds
+    }
     for method, rows in long.groupby("method", sort=False):
         entry = {f"{m}_median": float(rows[m].median()) for m in NATURALNESS}
         if method == "human":
-            entry |= {f"{m}_iqr": [float(rows[m].quantile(0.25)), float(rows[m].quantile(0.75))]
-                      for m in NATURALNESS}
+            entry |= {
+                f"{m}_iqr": [float(rows[m].quantile(0.25)), float(rows[m].quantile(0.75))]
+                for m in NATURALNESS
+            }
         else:
             entry["discriminator_balanced_accuracy"] = disc[method].accuracy
             entry["discriminator_ci95"] = [disc[method].ci_low, disc[method].ci_high]
@@ -102,8 +113,14 @@ def naturalness(ds, index: np.ndarray, preds: dict, rng: np.random.Generator) ->
     return out
 
 
-def texture_tradeoff(ds, index: np.ndarray, base: np.ndarray, offset: np.ndarray,
-                     rng: np.random.Generator, grid=TEXTURE_GRID) -> dict:
+def texture_tradeoff(
+    ds,
+    index: np.ndarray,
+    base: np.ndarray,
+    offset: np.ndarray,
+    rng: np.random.Generator,
+    grid=TEXTURE_GRID,
+) -> dict:
     """Accuracy and naturalness of one set of model weights at each texture weight.
 
     Parameters
@@ -122,24 +139,32 @@ def texture_tradeoff(ds, index: np.ndarray, base: np.ndarray, offset: np.ndarray
     them); ``human``: the human medians and IQRs.
     """
     parts = ds.participant[index]
-    true = ds.joints[index, N_SAMPLES - base.shape[2]:].astype(float)
+    true = ds.joints[index, N_SAMPLES - base.shape[2] :].astype(float)
     preds = {f"texture {t:g}": base + t * offset for t in grid}
     nat = naturalness(ds, index, {n: p[0, :, -N_DRINK:] for n, p in preds.items()}, rng)
     rows = []
     people = sorted(set(parts.tolist()))
     for t, (name, p) in zip(grid, preds.items()):
-        err = mpjpe_mm(p, true[None])   # (S, N)
+        err = mpjpe_mm(p, true[None])  # (S, N)
         per = {q: float(err[:, parts == q].mean()) for q in people}
-        rows.append({"texture": float(t), "mpjpe_mm": float(np.mean(list(per.values()))),
-                     "per_participant_mm": per} | nat[name])
+        rows.append(
+            {
+                "texture": float(t),
+                "mpjpe_mm": float(np.mean(list(per.values()))),
+                "per_participant_mm": per,
+            }
+            | nat[name]
+        )
     return {"rows": rows, "human": nat["human"]}
 
 
 def human_like(row: dict, human: dict, bar: float = DISCRIMINATOR_BAR) -> bool:
     """Whether a method's naturalness passes issue 9's bars: median speed peaks and SPARC inside
     the human interquartile range and a discriminator balanced accuracy of at most ``bar``."""
-    inside = all(human[f"{m}_iqr"][0] <= row[f"{m}_median"] <= human[f"{m}_iqr"][1]
-                 for m in ("n_speed_peaks", "sparc"))
+    inside = all(
+        human[f"{m}_iqr"][0] <= row[f"{m}_median"] <= human[f"{m}_iqr"][1]
+        for m in ("n_speed_peaks", "sparc")
+    )
     return inside and row["discriminator_balanced_accuracy"] <= bar
 
 
@@ -156,9 +181,13 @@ def choose_texture(tradeoff: dict, bar: float = DISCRIMINATOR_BAR) -> float:
     return min(rows, key=lambda r: r["discriminator_balanced_accuracy"])["texture"]
 
 
-def select_texture(ds, inner: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
-                   rng: np.random.Generator, grid=TEXTURE_GRID,
-                   bar: float = DISCRIMINATOR_BAR) -> dict:
+def select_texture(
+    ds,
+    inner: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    rng: np.random.Generator,
+    grid=TEXTURE_GRID,
+    bar: float = DISCRIMINATOR_BAR,
+) -> dict:
     """The texture weight chosen on predictions of participants held out inside a training set.
 
     Parameters
@@ -181,5 +210,15 @@ def select_texture(ds, inner: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
     return {**trade, "chosen": choose_texture(trade, bar)}
 
 
-__all__ = ["HAND", "NATURALNESS", "TEXTURE_GRID", "texture_parts", "drink_hand_paths",
-           "naturalness", "texture_tradeoff", "human_like", "choose_texture", "select_texture"]
+__all__ = [
+    "HAND",
+    "NATURALNESS",
+    "TEXTURE_GRID",
+    "texture_parts",
+    "drink_hand_paths",
+    "naturalness",
+    "texture_tradeoff",
+    "human_like",
+    "choose_texture",
+    "select_texture",
+]

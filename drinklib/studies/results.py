@@ -23,8 +23,12 @@ import numpy as np
 from drinklib.errors import DataError
 from drinklib.fileio import read_json
 
-_NATURALNESS_KEYS = ("n_speed_peaks_median", "sparc_median", "ldlj_median",
-                     "hysteresis_closed_m2_median")
+_NATURALNESS_KEYS = (
+    "n_speed_peaks_median",
+    "sparc_median",
+    "ldlj_median",
+    "hysteresis_closed_m2_median",
+)
 _PAIRED_KEYS = ("diff_to_model_mm", "diff_ci95_mm", "participants_model_better", "wilcoxon_p")
 _TRADEOFF_ROW_KEYS = ("texture", "mpjpe_mm", "discriminator_balanced_accuracy")
 _MAX_RESULT_BYTES = 200_000_000
@@ -43,18 +47,26 @@ class _Reader:
     def obj(self, d, key: str) -> dict:
         value = d.get(key) if isinstance(d, dict) else None
         if not isinstance(value, dict):
-            self.fail(key, "missing" if not isinstance(d, dict) or key not in d
-                      else f"{type(value).__name__}, not an object")
+            self.fail(
+                key,
+                "missing"
+                if not isinstance(d, dict) or key not in d
+                else f"{type(value).__name__}, not an object",
+            )
         return value
 
     def number(self, d: dict, key: str, *, optional: bool = False, where: str = ""):
         value = d.get(key)
         if value is None and optional:
             return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not math.isfinite(value):
-            self.fail(where + key,
-                      "missing" if key not in d else f"{value!r} is not a finite number")
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
+            self.fail(
+                where + key, "missing" if key not in d else f"{value!r} is not a finite number"
+            )
         return value
 
     def text(self, d: dict, key: str, *, where: str = "") -> str:
@@ -66,8 +78,7 @@ class _Reader:
     def flag(self, d: dict, key: str, *, where: str = "") -> bool:
         value = d.get(key)
         if not isinstance(value, bool):
-            self.fail(where + key,
-                      "missing" if key not in d else f"{value!r} is not true / false")
+            self.fail(where + key, "missing" if key not in d else f"{value!r} is not true / false")
         return value
 
     def rows(self, d: dict, key: str) -> list:
@@ -78,8 +89,12 @@ class _Reader:
             if not isinstance(row, dict):
                 self.fail(f"{key}.rows[{i}]", "not an object")
             for k in _TRADEOFF_ROW_KEYS:
-                self.number(row, k, optional=k == "discriminator_balanced_accuracy",
-                            where=f"{key}.rows[{i}].")
+                self.number(
+                    row,
+                    k,
+                    optional=k == "discriminator_balanced_accuracy",
+                    where=f"{key}.rows[{i}].",
+                )
         return value
 
 
@@ -105,17 +120,27 @@ class JobResult:
     template_texture: tuple
 
     def to_json(self) -> dict:
-        pair = (lambda p: None if p is None else [np.asarray(a).tolist() for a in p])
-        return {"split": self.split, "seed": self.seed, "test": np.asarray(self.test).tolist(),
-                "preds": {k: np.asarray(v).tolist() for k, v in self.preds.items()},
-                "texture": pair(self.texture), "template_texture": pair(self.template_texture)}
+        pair = lambda p: None if p is None else [np.asarray(a).tolist() for a in p]
+        return {
+            "split": self.split,
+            "seed": self.seed,
+            "test": np.asarray(self.test).tolist(),
+            "preds": {k: np.asarray(v).tolist() for k, v in self.preds.items()},
+            "texture": pair(self.texture),
+            "template_texture": pair(self.template_texture),
+        }
 
     @classmethod
-    def from_json(cls, d: dict) -> "JobResult":
-        pair = (lambda p: None if p is None else tuple(np.asarray(a, float) for a in p))
-        return cls(split=d["split"], seed=int(d["seed"]), test=np.asarray(d["test"], np.int64),
-                   preds={k: np.asarray(v, float) for k, v in d["preds"].items()},
-                   texture=pair(d["texture"]), template_texture=pair(d["template_texture"]))
+    def from_json(cls, d: dict) -> JobResult:
+        pair = lambda p: None if p is None else tuple(np.asarray(a, float) for a in p)
+        return cls(
+            split=d["split"],
+            seed=int(d["seed"]),
+            test=np.asarray(d["test"], np.int64),
+            preds={k: np.asarray(v, float) for k, v in d["preds"].items()},
+            texture=pair(d["texture"]),
+            template_texture=pair(d["template_texture"]),
+        )
 
 
 @dataclass
@@ -148,15 +173,22 @@ class MethodScore:
     wilcoxon_p: float | None = None
 
     @classmethod
-    def build(cls, name: str, accuracy: dict, natural: dict) -> "MethodScore":
+    def build(cls, name: str, accuracy: dict, natural: dict) -> MethodScore:
         """From the accuracy row and the naturalness entry of the protocol."""
-        return cls(name=name, naturalness={k: natural[k] for k in _NATURALNESS_KEYS},
-                   discriminator_balanced_accuracy=natural["discriminator_balanced_accuracy"],
-                   discriminator_ci95=natural.get("discriminator_ci95"), **accuracy)
+        return cls(
+            name=name,
+            naturalness={k: natural[k] for k in _NATURALNESS_KEYS},
+            discriminator_balanced_accuracy=natural["discriminator_balanced_accuracy"],
+            discriminator_ci95=natural.get("discriminator_ci95"),
+            **accuracy,
+        )
 
     def to_json(self) -> dict:
-        out = {"mpjpe_mm": self.mpjpe_mm, "mpjpe_mm_per_seed": self.mpjpe_mm_per_seed,
-               "per_participant_mm": self.per_participant_mm}
+        out = {
+            "mpjpe_mm": self.mpjpe_mm,
+            "mpjpe_mm_per_seed": self.mpjpe_mm_per_seed,
+            "per_participant_mm": self.per_participant_mm,
+        }
         if self.diff_to_model_mm is not None:
             out |= {k: getattr(self, k) for k in _PAIRED_KEYS}
         out |= self.naturalness
@@ -166,21 +198,24 @@ class MethodScore:
         return out | {"name": self.name}
 
     @classmethod
-    def from_json(cls, d: dict, read: _Reader, where: str) -> "MethodScore":
+    def from_json(cls, d: dict, read: _Reader, where: str) -> MethodScore:
         if not isinstance(d, dict):
             read.fail(where, "not an object")
         at = where + "."
         for k in _PAIRED_KEYS[::3]:
             read.number(d, k, optional=True, where=at)
-        return cls(name=read.text(d, "name", where=at),
-                   mpjpe_mm=read.number(d, "mpjpe_mm", where=at),
-                   mpjpe_mm_per_seed=list(d.get("mpjpe_mm_per_seed", [])),
-                   per_participant_mm=dict(d.get("per_participant_mm", {})),
-                   naturalness={k: d.get(k) for k in _NATURALNESS_KEYS},
-                   discriminator_balanced_accuracy=read.number(
-                       d, "discriminator_balanced_accuracy", optional=True, where=at),
-                   discriminator_ci95=d.get("discriminator_ci95"),
-                   **{k: d.get(k) for k in _PAIRED_KEYS})
+        return cls(
+            name=read.text(d, "name", where=at),
+            mpjpe_mm=read.number(d, "mpjpe_mm", where=at),
+            mpjpe_mm_per_seed=list(d.get("mpjpe_mm_per_seed", [])),
+            per_participant_mm=dict(d.get("per_participant_mm", {})),
+            naturalness={k: d.get(k) for k in _NATURALNESS_KEYS},
+            discriminator_balanced_accuracy=read.number(
+                d, "discriminator_balanced_accuracy", optional=True, where=at
+            ),
+            discriminator_ci95=d.get("discriminator_ci95"),
+            **{k: d.get(k) for k in _PAIRED_KEYS},
+        )
 
 
 @dataclass
@@ -223,7 +258,7 @@ class CrossvalResult:
         return out
 
     @classmethod
-    def from_json(cls, d, path="crossval.json") -> "CrossvalResult":
+    def from_json(cls, d, path="crossval.json") -> CrossvalResult:
         """Every key the tables and figures read, checked; DataError naming ``path`` and key."""
         read = _Reader(path, "a crossval.json written by drinklib crossval")
         if not isinstance(d, dict):
@@ -240,17 +275,25 @@ class CrossvalResult:
         for key in ("texture_tradeoff", "template_texture_tradeoff"):
             if d.get(key) is not None:
                 read.rows(d, key)
-        return cls(**{**d, "model": MethodScore.from_json(read.obj(d, "model"), read, "model"),
-                      "baselines": {k: MethodScore.from_json(v, read, f"baselines.{k}")
-                                    for k, v in baselines.items()},
-                      "ratio_to_best_non_learned": read.number(d, "ratio_to_best_non_learned")})
+        return cls(
+            **{
+                **d,
+                "model": MethodScore.from_json(read.obj(d, "model"), read, "model"),
+                "baselines": {
+                    k: MethodScore.from_json(v, read, f"baselines.{k}")
+                    for k, v in baselines.items()
+                },
+                "ratio_to_best_non_learned": read.number(d, "ratio_to_best_non_learned"),
+            }
+        )
 
 
 def read_crossval(path) -> CrossvalResult:
     """A ``crossval.json`` written by ``drinklib crossval``, checked (:meth:`CrossvalResult.
     from_json`); DataError for a missing, unreadable or incomplete file."""
-    raw = read_json(path, what="a crossval.json written by drinklib crossval",
-                    max_bytes=_MAX_RESULT_BYTES)
+    raw = read_json(
+        path, what="a crossval.json written by drinklib crossval", max_bytes=_MAX_RESULT_BYTES
+    )
     return CrossvalResult.from_json(raw, Path(path))
 
 
@@ -266,13 +309,23 @@ class CurveFit:
     errors: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
-        return {"test": self.test, "n": self.n, "draw": self.draw, "train": list(self.train),
-                "errors": self.errors}
+        return {
+            "test": self.test,
+            "n": self.n,
+            "draw": self.draw,
+            "train": list(self.train),
+            "errors": self.errors,
+        }
 
     @classmethod
-    def from_json(cls, d: dict) -> "CurveFit":
-        return cls(test=d["test"], n=int(d["n"]), draw=int(d["draw"]), train=tuple(d["train"]),
-                   errors=dict(d.get("errors", {})))
+    def from_json(cls, d: dict) -> CurveFit:
+        return cls(
+            test=d["test"],
+            n=int(d["n"]),
+            draw=int(d["draw"]),
+            train=tuple(d["train"]),
+            errors=dict(d.get("errors", {})),
+        )
 
 
 @dataclass
@@ -304,7 +357,7 @@ class LearningCurve:
         return out | {"fits": [f.to_json() for f in self.fits]}
 
     @classmethod
-    def from_json(cls, d: dict) -> "LearningCurve":
+    def from_json(cls, d: dict) -> LearningCurve:
         return cls(**{**d, "fits": [CurveFit.from_json(f) for f in d["fits"]]})
 
 
@@ -322,22 +375,37 @@ class HeadroomResult:
         return out | ({"curve": self.curve.to_json()} if self.curve is not None else {})
 
     @classmethod
-    def from_json(cls, d: dict) -> "HeadroomResult":
+    def from_json(cls, d: dict) -> HeadroomResult:
         curve = d.get("curve")
-        return cls(data=d["data"], oracles=d["oracles"],
-                   curve=LearningCurve.from_json(curve) if curve is not None else None)
+        return cls(
+            data=d["data"],
+            oracles=d["oracles"],
+            curve=LearningCurve.from_json(curve) if curve is not None else None,
+        )
 
 
 def read_headroom(path) -> HeadroomResult:
     """A ``headroom.json`` written by ``drinklib headroom``."""
-    raw = read_json(path, what="a headroom.json written by drinklib headroom",
-                    max_bytes=_MAX_RESULT_BYTES)
+    raw = read_json(
+        path, what="a headroom.json written by drinklib headroom", max_bytes=_MAX_RESULT_BYTES
+    )
     try:
         return HeadroomResult.from_json(raw)
     except (KeyError, TypeError, ValueError) as exc:
-        raise DataError(path, f"lacks or mistypes {exc}",
-                        expected="a headroom.json written by drinklib headroom") from None
+        raise DataError(
+            path,
+            f"lacks or mistypes {exc}",
+            expected="a headroom.json written by drinklib headroom",
+        ) from None
 
 
-__all__ = ["JobResult", "MethodScore", "CrossvalResult", "read_crossval", "CurveFit",
-           "LearningCurve", "HeadroomResult", "read_headroom"]
+__all__ = [
+    "JobResult",
+    "MethodScore",
+    "CrossvalResult",
+    "read_crossval",
+    "CurveFit",
+    "LearningCurve",
+    "HeadroomResult",
+    "read_headroom",
+]

@@ -29,16 +29,22 @@ from pathlib import Path
 import numpy as np
 
 from drinklib.conventions import N_REACH
+from drinklib.fileio import write_file_set
 from drinklib.learn.baselines import KNNTemplate, grasp_displacements
 from drinklib.learn.landmark_train import LandmarkConfig, fit_generator
 from drinklib.learn.landmarks import DurationModel, Landmarks, WarpedMean
-from drinklib.learn.personalise import (arm_keys, fit_landmark_prior, fit_reach_prior,
-                                        landmark_person,
-                                        personalise_landmarks, personalise_reach,
-                                        styled_landmarks, styled_reach)
+from drinklib.learn.personalise import (
+    arm_keys,
+    fit_landmark_prior,
+    fit_reach_prior,
+    landmark_person,
+    personalise_landmarks,
+    personalise_reach,
+    styled_landmarks,
+    styled_reach,
+)
 from drinklib.learn.run import TrainConfig, load_run
 from drinklib.learn.train import train_or_continue
-from drinklib.fileio import write_file_set
 from drinklib.prep.dataset import Split, load_dataset, participant_splits, split_trials
 from drinklib.studies.jobs import run_jobs
 from drinklib.studies.naturalness import naturalness
@@ -93,10 +99,15 @@ class _Context:
         self.lm = Landmarks.from_dataset(ds)
         self.dur = np.asarray(ds.phase_durations_s[:, :2], dtype=float)
         self.arms = arm_keys(ds.participant, ds.hand)
-        over = {"holdout_participants": job.split.holdout_participants,
-                "holdout_bottles": job.split.holdout_bottles}
-        self.run = load_run(train_or_continue(replace(job.train, seed=job.seed, **over),
-                                              job.data_path, job.run_dir()))
+        over = {
+            "holdout_participants": job.split.holdout_participants,
+            "holdout_bottles": job.split.holdout_bottles,
+        }
+        self.run = load_run(
+            train_or_continue(
+                replace(job.train, seed=job.seed, **over), job.data_path, job.run_dir()
+            )
+        )
         cfg = replace(job.landmark, seed=job.seed, **over)
         tr, va, _ = split_trials(ds, cfg)
         fit = self.fit = np.sort(np.concatenate([tr, va]))
@@ -107,8 +118,9 @@ class _Context:
         self.median_pace = DurationModel(None).fit(feats[fit], self.dur[fit])
         part, hand = ds.participant[fit], ds.hand[fit]
         self.reach_prior = fit_reach_prior(self.joints[fit], part, hand)
-        self.landmark_prior = fit_landmark_prior(self.joints[fit], self.lm.subset(fit),
-                                                 self.dur[fit], part, hand, cfg.duration_alpha)
+        self.landmark_prior = fit_landmark_prior(
+            self.joints[fit], self.lm.subset(fit), self.dur[fit], part, hand, cfg.duration_alpha
+        )
         self.knn = KNNTemplate().fit(self.joints[fit], groups=part)
         self.warped = WarpedMean().fit(self.joints[fit])
 
@@ -118,11 +130,16 @@ def _person_blind(c: _Context, idx: np.ndarray) -> dict:
     durations (B, 2)."""
     reach, lm = c.joints[idx, :N_REACH], c.lm.subset(idx)
     feats = lm.features()
-    return {"model": c.run.generate(reach), "knn template": c.knn.predict(reach),
-            "model (texture 0)": c.run.generate(reach, texture=0.0),
-            "generator": c.generator.generate(lm, c.texture), "warped mean": c.warped.predict(lm),
-            "generator (texture 0)": c.generator.generate(lm, 0.0),
-            "generator pace": c.pace.predict(feats), "training median": c.median_pace.predict(feats)}
+    return {
+        "model": c.run.generate(reach),
+        "knn template": c.knn.predict(reach),
+        "model (texture 0)": c.run.generate(reach, texture=0.0),
+        "generator": c.generator.generate(lm, c.texture),
+        "warped mean": c.warped.predict(lm),
+        "generator (texture 0)": c.generator.generate(lm, 0.0),
+        "generator pace": c.pace.predict(feats),
+        "training median": c.median_pace.predict(feats),
+    }
 
 
 def _oracle(c: _Context, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -139,19 +156,24 @@ def _oracle(c: _Context, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nd
 def _k_shot(c: _Context, demos: np.ndarray, rest: np.ndarray, blind: dict) -> dict:
     """K-shot predictions of ``rest`` from ``demos`` (indices of one arm's trials)."""
     reach, lm = c.joints[rest, :N_REACH], c.lm.subset(rest)
-    naive = c.joints[rest, N_REACH - 1:N_REACH] + grasp_displacements(c.joints[demos]).mean(0)
+    naive = c.joints[rest, N_REACH - 1 : N_REACH] + grasp_displacements(c.joints[demos]).mean(0)
     s = c.reach_prior.shots_weight(len(demos))
     shrunk = blind["knn template"] + s * (naive - blind["knn template"])
     mine = personalise_reach(c.reach_prior, blind["model"], reach, c.joints[demos])
     warped = WarpedMean().fit(c.joints[demos]).predict(lm)
     demo_base = c.pace.predict(c.lm.subset(demos).features())
     person = landmark_person(c.joints[demos], c.dur[demos], demo_base)
-    motion, pace = personalise_landmarks(c.landmark_prior, blind["generator"],
-                                         blind["generator pace"], lm, person)
-    return {"reach": {"naive": naive, "shrunk naive": shrunk, "personalised": mine},
-            "landmarks": {"naive": warped, "personalised": motion},
-            "durations": {"naive": np.broadcast_to(c.dur[demos].mean(0), pace.shape),
-                          "personalised": pace}}
+    motion, pace = personalise_landmarks(
+        c.landmark_prior, blind["generator"], blind["generator pace"], lm, person
+    )
+    return {
+        "reach": {"naive": naive, "shrunk naive": shrunk, "personalised": mine},
+        "landmarks": {"naive": warped, "personalised": motion},
+        "durations": {
+            "naive": np.broadcast_to(c.dur[demos].mean(0), pace.shape),
+            "personalised": pace,
+        },
+    }
 
 
 def _rows(store: list, c: _Context, idx, k: int, draw: int, seed: int, preds: dict) -> None:
@@ -167,10 +189,13 @@ def _rows(store: list, c: _Context, idx, k: int, draw: int, seed: int, preds: di
 
 
 def _blind_preds(blind: dict, sel) -> dict:
-    return {"reach": {m: blind[m][sel] for m in ("model", "model (texture 0)", "knn template")},
-            "landmarks": {m: blind[m][sel] for m in ("generator", "generator (texture 0)",
-                                                     "warped mean")},
-            "durations": {m: blind[m][sel] for m in ("generator pace", "training median")}}
+    return {
+        "reach": {m: blind[m][sel] for m in ("model", "model (texture 0)", "knn template")},
+        "landmarks": {
+            m: blind[m][sel] for m in ("generator", "generator (texture 0)", "warped mean")
+        },
+        "durations": {m: blind[m][sel] for m in ("generator pace", "training median")},
+    }
 
 
 def _styles(c: _Context, idx: np.ndarray, blind: dict, arm: int) -> dict:
@@ -182,10 +207,12 @@ def _styles(c: _Context, idx: np.ndarray, blind: dict, arm: int) -> dict:
     out = {"reach": {}, "landmarks": {}, "durations": {}}
     for s in STYLE_SEEDS:
         seed = 1000 * s + arm
-        out["reach"][f"style {s}"] = styled_reach(c.reach_prior, base,
-                                                  c.joints[idx, :N_REACH], seed)
-        motion, pace = styled_landmarks(c.landmark_prior, gen0, blind["generator pace"],
-                                        c.lm.subset(idx), seed, c.pace)
+        out["reach"][f"style {s}"] = styled_reach(
+            c.reach_prior, base, c.joints[idx, :N_REACH], seed
+        )
+        motion, pace = styled_landmarks(
+            c.landmark_prior, gen0, blind["generator pace"], c.lm.subset(idx), seed, c.pace
+        )
         out["landmarks"][f"style {s}"], out["durations"][f"style {s}"] = motion, pace
     return out
 
@@ -211,13 +238,26 @@ def run_shots_job(job: ShotsJob) -> dict:
             _rows(rows, c, idx, 0, 0, job.seed, _blind_preds(blind, slice(None)))
             styles = _styles(c, idx, blind, every_arm.index(a) + 100 * job.seed)
             _rows(rows, c, idx, 0, 0, job.seed, styles)
-            _keep(drinks, idx, {"model": blind["model"],
-                                "model (texture 0)": blind["model (texture 0)"]}
-                  | styles["reach"])
+            _keep(
+                drinks,
+                idx,
+                {"model": blind["model"], "model (texture 0)": blind["model (texture 0)"]}
+                | styles["reach"],
+            )
         o_drink, o_motion, o_dur = _oracle(c, idx)
-        _rows(rows, c, idx, -1, 0, job.seed, {"reach": {"oracle": o_drink},
-                                               "landmarks": {"oracle": o_motion},
-                                               "durations": {"oracle": o_dur}})
+        _rows(
+            rows,
+            c,
+            idx,
+            -1,
+            0,
+            job.seed,
+            {
+                "reach": {"oracle": o_drink},
+                "landmarks": {"oracle": o_motion},
+                "durations": {"oracle": o_dur},
+            },
+        )
         for k in (k for k in job.shots if 0 < k < len(idx)):
             for draw in range(job.draws):
                 demos = np.sort(rng.choice(idx, size=k, replace=False))
@@ -227,8 +267,14 @@ def run_shots_job(job: ShotsJob) -> dict:
                 _rows(rows, c, rest, k, draw, job.seed, preds)
                 _rows(rows, c, rest, k, draw, job.seed, _blind_preds(blind, sel))
                 if draw == 0:
-                    _keep(drinks, rest, {f"personalised K={k}": preds["reach"]["personalised"],
-                                         f"naive K={k}": preds["reach"]["naive"]})
+                    _keep(
+                        drinks,
+                        rest,
+                        {
+                            f"personalised K={k}": preds["reach"]["personalised"],
+                            f"naive K={k}": preds["reach"]["naive"],
+                        },
+                    )
     return {"rows": rows, "drinks": drinks}
 
 
@@ -240,16 +286,25 @@ def _keep(store: dict, idx, preds: dict) -> None:
 __all__ = ["SHOTS", "ShotsJob", "run_shots_job"]
 
 
-PERSON_BLIND = ("model", "model (texture 0)", "knn template", "generator",
-                "generator (texture 0)", "warped mean", "generator pace", "training median")
+PERSON_BLIND = (
+    "model",
+    "model (texture 0)",
+    "knn template",
+    "generator",
+    "generator (texture 0)",
+    "warped mean",
+    "generator pace",
+    "training median",
+)
 """The person-blind methods of the study (the runs, their templates, the duration models)."""
 ERROR_TASKS = ("reach", "landmarks", "drink duration")
 """Row tasks: drink MPJPE (reach runs), whole-motion MPJPE (landmark runs), drink-duration
 relative error (landmark runs)."""
 
 
-def per_participant(rows, task: str, method: str, k: int, participants: np.ndarray
-                    ) -> dict[str, float]:
+def per_participant(
+    rows, task: str, method: str, k: int, participants: np.ndarray
+) -> dict[str, float]:
     """{participant: mean error} of one (task, method, K) over trials, draws and seeds."""
     vals: dict[str, list] = {}
     for t, m, kk, _, _, trial, e in rows:
@@ -264,8 +319,7 @@ def _paired(mine: dict, other: dict, rng) -> dict:
     a = np.array([mine[p] for p in people])
     b = np.array([other[p] for p in people])
     ratio = float(a.mean() / b.mean()) if b.mean() > 0 else None
-    return {"participants": len(people), "ratio": ratio} | \
-        paired_to_model(b, a, rng)
+    return {"participants": len(people), "ratio": ratio} | paired_to_model(b, a, rng)
 
 
 def summarise(rows, participants: np.ndarray, shots, seed: int = 0) -> dict:
@@ -278,8 +332,9 @@ def summarise(rows, participants: np.ndarray, shots, seed: int = 0) -> dict:
         oracle = per_participant(rows, task, "oracle", -1, participants)
         table = {}
         for k in shots:
-            entry = {m: per_participant(rows, task, m, k, participants)
-                     for t, m in methods if t == task}
+            entry = {
+                m: per_participant(rows, task, m, k, participants) for t, m in methods if t == task
+            }
             entry = {m: v for m, v in entry.items() if v}
             means = {m: float(np.mean(list(v.values()))) for m, v in entry.items()}
             blind = [m for m in means if m in PERSON_BLIND]
@@ -309,30 +364,61 @@ def style_spread(ds, drinks: dict) -> dict:
     Both are mean pairwise MPJPE (mm) of grasp-aligned drinks: between the sampled styles of
     each trial, and between the mean drinks of different arms of the dataset.
     """
-    grasp = np.asarray(ds.joints[:, N_REACH - 1:N_REACH], float)
+    grasp = np.asarray(ds.joints[:, N_REACH - 1 : N_REACH], float)
     styles = [drinks[f"style {s}"] for s in STYLE_SEEDS if f"style {s}" in drinks]
     trials = sorted(set.intersection(*(set(d) for d in styles)))
-    sample = [_mm(styles[a][i][None] - grasp[i], styles[b][i][None] - grasp[i])[0]
-              for i in trials for a in range(len(styles)) for b in range(a + 1, len(styles))]
+    sample = [
+        _mm(styles[a][i][None] - grasp[i], styles[b][i][None] - grasp[i])[0]
+        for i in trials
+        for a in range(len(styles))
+        for b in range(a + 1, len(styles))
+    ]
     arms = arm_keys(ds.participant, ds.hand)
     disp = grasp_displacements(np.asarray(ds.joints, float))
     means = np.stack([disp[arms == a].mean(axis=0) for a in np.unique(arms)])
-    people = [_mm(means[a][None], means[b][None])[0]
-              for a in range(len(means)) for b in range(a + 1, len(means))]
-    return {"samples_mm": float(np.mean(sample)), "people_mm": float(np.mean(people)),
-            "ratio": float(np.mean(sample) / np.mean(people))}
+    people = [
+        _mm(means[a][None], means[b][None])[0]
+        for a in range(len(means))
+        for b in range(a + 1, len(means))
+    ]
+    return {
+        "samples_mm": float(np.mean(sample)),
+        "people_mm": float(np.mean(people)),
+        "ratio": float(np.mean(sample) / np.mean(people)),
+    }
 
 
-def shots_study(data_path, out_dir, *, folds: int | None = 4, seeds: int = 2,
-                shots=SHOTS, draws: int = 3, jobs: int = 1, train: TrainConfig | None = None,
-                landmark: LandmarkConfig | None = None, progress: bool = False) -> dict:
+def shots_study(
+    data_path,
+    out_dir,
+    *,
+    folds: int | None = 4,
+    seeds: int = 2,
+    shots=SHOTS,
+    draws: int = 3,
+    jobs: int = 1,
+    train: TrainConfig | None = None,
+    landmark: LandmarkConfig | None = None,
+    progress: bool = False,
+) -> dict:
     """Run the K-shot study; write ``shots.json`` and ``shots.md`` as one set; return the
     summary (module docstring). Runs already in ``out_dir/runs`` are reused."""
     ds = load_dataset(data_path)
     shots = tuple(sorted(set(int(k) for k in shots)))
-    job_list = [ShotsJob(data_path, Path(out_dir), sp, seed, shots, draws,
-                         train or TrainConfig(), landmark or LandmarkConfig())
-                for seed in range(seeds) for sp in participant_splits(ds, folds)]
+    job_list = [
+        ShotsJob(
+            data_path,
+            Path(out_dir),
+            sp,
+            seed,
+            shots,
+            draws,
+            train or TrainConfig(),
+            landmark or LandmarkConfig(),
+        )
+        for seed in range(seeds)
+        for sp in participant_splits(ds, folds)
+    ]
     results = run_jobs(jobs, run_shots_job, [(j,) for j in job_list])
     rows = [r for res in results for r in res["rows"]]
     drinks: dict = {}
@@ -341,18 +427,37 @@ def shots_study(data_path, out_dir, *, folds: int | None = 4, seeds: int = 2,
             for m, d in res["drinks"].items():
                 drinks.setdefault(m, {}).update(d)
     rng = np.random.default_rng(0)
-    summary = {"dataset": str(data_path), "synthetic": bool(np.any(ds.synthetic)),
-               "folds": len(job_list) // seeds, "seeds": seeds, "shots": list(shots),
-               "draws": draws, "participants": int(len(np.unique(ds.participant))),
-               "errors": summarise(rows, ds.participant, shots)}
-    groups = [[m for m in ("model", "model (texture 0)") + tuple(f"style {s}" for s in STYLE_SEEDS)
-               if m in drinks]]
-    groups += [[f"personalised K={k}", f"naive K={k}"] for k in shots if k > 0
-               and f"personalised K={k}" in drinks]
+    summary = {
+        "dataset": str(data_path),
+        "synthetic": bool(np.any(ds.synthetic)),
+        "folds": len(job_list) // seeds,
+        "seeds": seeds,
+        "shots": list(shots),
+        "draws": draws,
+        "participants": int(len(np.unique(ds.participant))),
+        "errors": summarise(rows, ds.participant, shots),
+    }
+    groups = [
+        [
+            m
+            for m in ("model", "model (texture 0)") + tuple(f"style {s}" for s in STYLE_SEEDS)
+            if m in drinks
+        ]
+    ]
+    groups += [
+        [f"personalised K={k}", f"naive K={k}"]
+        for k in shots
+        if k > 0 and f"personalised K={k}" in drinks
+    ]
     summary["naturalness"] = {" / ".join(g): _naturalness(ds, drinks, g, rng) for g in groups}
     if "style 0" in drinks:
         summary["style_spread"] = style_spread(ds, drinks)
 
-    write_file_set(Path(out_dir), {"shots.json": json.dumps(summary, indent=2, default=float),
-                                   "shots.md": shots_markdown(summary)})
+    write_file_set(
+        Path(out_dir),
+        {
+            "shots.json": json.dumps(summary, indent=2, default=float),
+            "shots.md": shots_markdown(summary),
+        },
+    )
     return summary

@@ -23,13 +23,15 @@ def participant_mean(values: np.ndarray, participants: np.ndarray) -> tuple[floa
     ``(mean, {participant: mean})``, the units of ``values``.
     """
     ok = np.isfinite(values)
-    per = {str(p): float(values[ok & (participants == p)].mean())
-           for p in np.unique(participants[ok])}
+    per = {
+        str(p): float(values[ok & (participants == p)].mean()) for p in np.unique(participants[ok])
+    }
     return float(np.mean(list(per.values()))), per
 
 
-def cluster_bootstrap_ci(diff_by_participant: np.ndarray, rng: np.random.Generator,
-                         n_boot: int = 2000) -> tuple[float, float]:
+def cluster_bootstrap_ci(
+    diff_by_participant: np.ndarray, rng: np.random.Generator, n_boot: int = 2000
+) -> tuple[float, float]:
     """95 % percentile CI of the mean of per-participant differences, participants resampled.
 
     Parameters
@@ -48,8 +50,7 @@ def cluster_bootstrap_ci(diff_by_participant: np.ndarray, rng: np.random.Generat
     return float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
 
 
-def paired_to_model(other_mm: np.ndarray, model_mm: np.ndarray, rng: np.random.Generator
-                    ) -> dict:
+def paired_to_model(other_mm: np.ndarray, model_mm: np.ndarray, rng: np.random.Generator) -> dict:
     """Another method against the model, paired by participant.
 
     Parameters
@@ -63,11 +64,14 @@ def paired_to_model(other_mm: np.ndarray, model_mm: np.ndarray, rng: np.random.G
     (1 when the two agree everywhere).
     """
     diff = other_mm - model_mm
-    return {"diff_to_model_mm": float(diff.mean()),
-            "diff_ci95_mm": list(cluster_bootstrap_ci(diff, rng)),
-            "participants_model_better": int((diff > 0).sum()),
-            "wilcoxon_p": (float(stats.wilcoxon(other_mm, model_mm).pvalue)
-                           if np.any(diff != 0) else 1.0)}
+    return {
+        "diff_to_model_mm": float(diff.mean()),
+        "diff_ci95_mm": list(cluster_bootstrap_ci(diff, rng)),
+        "participants_model_better": int((diff > 0).sum()),
+        "wilcoxon_p": (
+            float(stats.wilcoxon(other_mm, model_mm).pvalue) if np.any(diff != 0) else 1.0
+        ),
+    }
 
 
 def paired_at_equal_texture(model: dict, other: dict, rng: np.random.Generator) -> list[dict]:
@@ -88,8 +92,14 @@ def paired_at_equal_texture(model: dict, other: dict, rng: np.random.Generator) 
         people = sorted(a["per_participant_mm"])
         mine = np.array([a["per_participant_mm"][q] for q in people])
         theirs = np.array([b["per_participant_mm"][q] for q in people])
-        out.append({"texture": a["texture"], "model_mpjpe_mm": a["mpjpe_mm"],
-                    "other_mpjpe_mm": b["mpjpe_mm"]} | paired_to_model(theirs, mine, rng))
+        out.append(
+            {
+                "texture": a["texture"],
+                "model_mpjpe_mm": a["mpjpe_mm"],
+                "other_mpjpe_mm": b["mpjpe_mm"],
+            }
+            | paired_to_model(theirs, mine, rng)
+        )
     return out
 
 
@@ -107,5 +117,10 @@ def log_line_crossing(sizes: np.ndarray, values: np.ndarray, level: float) -> di
     return {"intercept": float(a), "slope_per_log_n": float(b), "crossing_n": crossing}
 
 
-__all__ = ["participant_mean", "cluster_bootstrap_ci", "paired_to_model",
-           "paired_at_equal_texture", "log_line_crossing"]
+__all__ = [
+    "participant_mean",
+    "cluster_bootstrap_ci",
+    "paired_to_model",
+    "paired_at_equal_texture",
+    "log_line_crossing",
+]

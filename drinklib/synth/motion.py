@@ -176,7 +176,7 @@ class _Unit:
     t0: float
     duration: float
     delta: np.ndarray
-    bulges: tuple = ()      # ((vector (3,), skew), ...)
+    bulges: tuple = ()  # ((vector (3,), skew), ...)
     peak_time: float = 0.5
 
     @property
@@ -191,8 +191,9 @@ class _Unit:
         return out
 
 
-def _bulge_vectors(start: np.ndarray, end: np.ndarray, arc_frac: float, lateral_frac: float, *,
-                   outward: bool) -> tuple[np.ndarray, np.ndarray]:
+def _bulge_vectors(
+    start: np.ndarray, end: np.ndarray, arc_frac: float, lateral_frac: float, *, outward: bool
+) -> tuple[np.ndarray, np.ndarray]:
     """Bulge vectors of the chord ``start -> end``, m.
 
     The arc direction is up (``outward=False``: the reach and the return lift the hand off the
@@ -219,16 +220,29 @@ _FITTS = {"transport": (0.40, 1.45), "reach": (0.60, 1.8), "return": (0.40, 1.35
 precise (Fitts 1954: more time for a smaller target), the return to rest the least."""
 
 
-def _duration(distance: float, speed: float, rng: np.random.Generator, kind: str, slow: float = 1.0) -> float:
+def _duration(
+    distance: float, speed: float, rng: np.random.Generator, kind: str, slow: float = 1.0
+) -> float:
     """Fitts-like movement time :data:`_FITTS` times ``slow / speed``, with 6 % log-normal trial jitter, s."""
     a, b = _FITTS[kind]
     return (a + b * distance) * slow / speed * float(np.exp(rng.normal(0.0, 0.06)))
 
 
-def _targeted(units: list, t0: float, start: np.ndarray, end: np.ndarray, duration: float,
-              bulge: np.ndarray, peak_time: float, rng: np.random.Generator, *,
-              undershoot: float, correction_s: float, correction_start: tuple = (0.5, 0.7),
-              outward: bool = False) -> tuple[_Unit, float]:
+def _targeted(
+    units: list,
+    t0: float,
+    start: np.ndarray,
+    end: np.ndarray,
+    duration: float,
+    bulge: np.ndarray,
+    peak_time: float,
+    rng: np.random.Generator,
+    *,
+    undershoot: float,
+    correction_s: float,
+    correction_start: tuple = (0.5, 0.7),
+    outward: bool = False,
+) -> tuple[_Unit, float]:
     """Main sub-movement start -> end that falls short by ``undershoot`` of the chord (plus a small
     random miss), and the overlapping corrective sub-movement of ``correction_s`` seconds that
     starts at a fraction drawn uniformly from ``correction_start`` of the main one and brings the
@@ -242,18 +256,32 @@ def _targeted(units: list, t0: float, start: np.ndarray, end: np.ndarray, durati
     """
     chord = end - start
     d = float(np.linalg.norm(chord))
-    arc_vec, lat_vec = _bulge_vectors(start, end, *(bulge * np.exp(rng.normal(0.0, 0.15, 2))), outward=outward)
-    miss = -chord * undershoot * float(np.exp(rng.normal(0.0, 0.25))) + rng.normal(0.0, 0.01 * d + 0.002, 3)
-    main = _Unit(t0, duration, chord + miss,
-                 ((arc_vec, rng.uniform(-0.3, 0.3)), (lat_vec, rng.uniform(-0.3, 0.3))), peak_time)
+    arc_vec, lat_vec = _bulge_vectors(
+        start, end, *(bulge * np.exp(rng.normal(0.0, 0.15, 2))), outward=outward
+    )
+    miss = -chord * undershoot * float(np.exp(rng.normal(0.0, 0.25))) + rng.normal(
+        0.0, 0.01 * d + 0.002, 3
+    )
+    main = _Unit(
+        t0,
+        duration,
+        chord + miss,
+        ((arc_vec, rng.uniform(-0.3, 0.3)), (lat_vec, rng.uniform(-0.3, 0.3))),
+        peak_time,
+    )
     t_corr = t0 + duration * rng.uniform(*correction_start)
     corr_duration = correction_s * float(np.exp(rng.normal(0.0, 0.15)))
     units += [main, _Unit(t_corr, corr_duration, -miss, (), 0.5)]
     return main, max(main.t1, t_corr + corr_duration)
 
 
-def _motor_noise(time_s: np.ndarray, hand: np.ndarray, amplitude_m: float, rng: np.random.Generator,
-                 rate_hz: float) -> np.ndarray:
+def _motor_noise(
+    time_s: np.ndarray,
+    hand: np.ndarray,
+    amplitude_m: float,
+    rng: np.random.Generator,
+    rate_hz: float,
+) -> np.ndarray:
     """Signal-dependent motor noise (Harris & Wolpert 1998): a smooth random deviation of the hand
     from its planned path whose size grows with the planned hand speed and vanishes at rest.
 
@@ -310,8 +338,9 @@ def _hand_orientation(t: np.ndarray, keys: list[Rotation], units: list[_Unit]) -
     return Rotation.from_quat(q)
 
 
-def _elbow_ik(shoulder: np.ndarray, wrist: np.ndarray, upper: float, fore: float,
-              swivel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _elbow_ik(
+    shoulder: np.ndarray, wrist: np.ndarray, upper: float, fore: float, swivel: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Two-link inverse kinematics with a swivel angle.
 
     Parameters
@@ -333,12 +362,12 @@ def _elbow_ik(shoulder: np.ndarray, wrist: np.ndarray, upper: float, fore: float
     d_vec = wrist - shoulder
     dist = np.linalg.norm(d_vec, axis=1)
     n = d_vec / dist[:, None]
-    lo = np.sqrt(upper ** 2 + fore ** 2 - 2 * upper * fore * np.cos(np.pi - MAX_ELBOW_FLEXION_RAD))
-    hi = np.sqrt(upper ** 2 + fore ** 2 - 2 * upper * fore * np.cos(np.pi - MIN_ELBOW_FLEXION_RAD))
+    lo = np.sqrt(upper**2 + fore**2 - 2 * upper * fore * np.cos(np.pi - MAX_ELBOW_FLEXION_RAD))
+    hi = np.sqrt(upper**2 + fore**2 - 2 * upper * fore * np.cos(np.pi - MIN_ELBOW_FLEXION_RAD))
     clamped = (dist < lo) | (dist > hi)
     dist = np.clip(dist, lo, hi)
     wrist = shoulder + n * dist[:, None]
-    cos_a = (upper ** 2 + dist ** 2 - fore ** 2) / (2 * upper * dist)
+    cos_a = (upper**2 + dist**2 - fore**2) / (2 * upper * dist)
     alpha = np.arccos(np.clip(cos_a, -1.0, 1.0))
     down = -_UP - n * (n @ -_UP)[:, None]
     down = down / np.linalg.norm(down, axis=1, keepdims=True)
@@ -361,8 +390,10 @@ def _segment_quaternions(joints: np.ndarray, hand_rot: Rotation) -> dict:
     z_f = z_f / np.linalg.norm(z_f, axis=1, keepdims=True)
     y_f = np.cross(z_f, xf)
     fore = np.stack([xf, y_f, z_f], axis=-1)
-    return {seg: quat_continuous(Rotation.from_matrix(m).as_quat())
-            for seg, m in zip(SEGMENTS, (upper, fore, hand_m))}
+    return {
+        seg: quat_continuous(Rotation.from_matrix(m).as_quat())
+        for seg, m in zip(SEGMENTS, (upper, fore, hand_m))
+    }
 
 
 @dataclass(frozen=True)
@@ -391,8 +422,9 @@ def _keypoints(p: ParticipantStyle, bottle: np.ndarray, rng: np.random.Generator
     return _Keypoints(start, grasp, mouth, at_mouth, put_down, home)
 
 
-def _movement_units(p: ParticipantStyle, k: _Keypoints, pauses: dict, peak: float,
-                    rng: np.random.Generator) -> tuple[list, dict, list]:
+def _movement_units(
+    p: ParticipantStyle, k: _Keypoints, pauses: dict, peak: float, rng: np.random.Generator
+) -> tuple[list, dict, list]:
     """The hand's movement units of the four movements and the sip between them.
 
     Returns ``(units, times, segments)``: the :class:`_Unit` list, the event and tilt times (s,
@@ -403,51 +435,99 @@ def _movement_units(p: ParticipantStyle, k: _Keypoints, pauses: dict, peak: floa
     corr, corr_transport = p.correction_s, TRANSPORT_CORRECTION_SCALE * p.correction_s
     t_onset = pauses["rest_start"]
     reach, t_at_bottle = _targeted(
-        units, t_onset, k.start, k.grasp,
+        units,
+        t_onset,
+        k.start,
+        k.grasp,
         _duration(np.linalg.norm(k.grasp - k.start), p.speed, rng, "reach"),
-        p.bulge_reach, peak, rng, undershoot=p.undershoot, correction_s=corr)
+        p.bulge_reach,
+        peak,
+        rng,
+        undershoot=p.undershoot,
+        correction_s=corr,
+    )
     t = t_at_bottle + pauses["grasp"]
     t_grasp = 0.5 * (t_at_bottle + t)
     out, t_at_mouth = _targeted(
-        units, t, k.grasp, k.at_mouth,
+        units,
+        t,
+        k.grasp,
+        k.at_mouth,
         _duration(np.linalg.norm(k.at_mouth - k.grasp), p.speed, rng, "transport"),
-        p.bulge_out, peak, rng, undershoot=p.undershoot, correction_s=corr_transport,
-        correction_start=TRANSPORT_CORRECTION_START, outward=True)
+        p.bulge_out,
+        peak,
+        rng,
+        undershoot=p.undershoot,
+        correction_s=corr_transport,
+        correction_start=TRANSPORT_CORRECTION_START,
+        outward=True,
+    )
     tilt_up = rng.uniform(0.3, 0.5)
     tilt_down = rng.uniform(0.3, 0.5)
     t_tilt_back = t_at_mouth + tilt_up + pauses["drink_hold"]
     t_mouth = t_at_mouth + tilt_up + 0.5 * pauses["drink_hold"]
-    t = t_tilt_back + tilt_down * rng.uniform(0.3, 0.6)   # the hand leaves while the bottle comes upright
+    t = t_tilt_back + tilt_down * rng.uniform(
+        0.3, 0.6
+    )  # the hand leaves while the bottle comes upright
     # While drinking the hand keeps moving slowly: it draws the bottle to the lips and lifts its base.
     sip = k.mouth - k.at_mouth
     sip = (sip / np.linalg.norm(sip) + _UP) / np.sqrt(2.0) * rng.uniform(0.03, 0.06)
     units.append(_Unit(t_at_mouth - 0.1, t - t_at_mouth + 0.1, sip))
     leave = k.at_mouth + sip
     back, t_on_desk = _targeted(
-        units, t, leave, k.put_down,
+        units,
+        t,
+        leave,
+        k.put_down,
         _duration(np.linalg.norm(k.put_down - leave), p.speed, rng, "transport", 0.95),
-        p.bulge_back, peak, rng, undershoot=p.undershoot, correction_s=corr_transport,
-        correction_start=TRANSPORT_CORRECTION_START, outward=True)
+        p.bulge_back,
+        peak,
+        rng,
+        undershoot=p.undershoot,
+        correction_s=corr_transport,
+        correction_start=TRANSPORT_CORRECTION_START,
+        outward=True,
+    )
     t = t_on_desk + pauses["release"]
     t_release = 0.5 * (t_on_desk + t)
     ret, t_offset = _targeted(
-        units, t, k.put_down, k.home,
+        units,
+        t,
+        k.put_down,
+        k.home,
         _duration(np.linalg.norm(k.home - k.put_down), p.speed, rng, "return"),
-        p.bulge_reach * [1.0, -1.0], peak, rng, undershoot=p.undershoot, correction_s=corr)
-    times = {"onset": t_onset, "grasp": t_grasp, "at_mouth": t_at_mouth, "mouth": t_mouth,
-             "tilt_back": t_tilt_back, "release": t_release, "offset": t_offset,
-             "end": t_offset + pauses["rest_end"], "tilt_up": tilt_up, "tilt_down": tilt_down}
+        p.bulge_reach * [1.0, -1.0],
+        peak,
+        rng,
+        undershoot=p.undershoot,
+        correction_s=corr,
+    )
+    times = {
+        "onset": t_onset,
+        "grasp": t_grasp,
+        "at_mouth": t_at_mouth,
+        "mouth": t_mouth,
+        "tilt_back": t_tilt_back,
+        "release": t_release,
+        "offset": t_offset,
+        "end": t_offset + pauses["rest_end"],
+        "tilt_up": tilt_up,
+        "tilt_down": tilt_down,
+    }
     return units, times, [reach, out, back, ret]
 
 
-def _bottle_tilt(p: ParticipantStyle, k: _Keypoints, times: dict, time_s: np.ndarray,
-                 rng: np.random.Generator) -> tuple[Rotation, np.ndarray, float, np.ndarray]:
+def _bottle_tilt(
+    p: ParticipantStyle, k: _Keypoints, times: dict, time_s: np.ndarray, rng: np.random.Generator
+) -> tuple[Rotation, np.ndarray, float, np.ndarray]:
     """The bottle tilt while drinking: ``(rotation per sample, angle theta (N,) rad, peak angle
     rad, the hand's lever about the pivot near the mouth (3,) m)``; the tilt moves the hand by
     ``rotation.apply(lever) - lever``."""
     tilt_angle = p.tilt_rad * float(np.exp(rng.normal(0.0, 0.1)))
-    theta = tilt_angle * (_timing(time_s, times["at_mouth"], times["tilt_up"], 0.5)
-                          - _timing(time_s, times["tilt_back"], times["tilt_down"], 0.5))
+    theta = tilt_angle * (
+        _timing(time_s, times["at_mouth"], times["tilt_up"], 0.5)
+        - _timing(time_s, times["tilt_back"], times["tilt_down"], 0.5)
+    )
     face = k.mouth[:2] - k.at_mouth[:2]
     axis = np.cross(_UP, np.array([*(face / np.linalg.norm(face)), 0.0]))
     tilt = Rotation.from_rotvec(theta[:, None] * axis)
@@ -455,32 +535,48 @@ def _bottle_tilt(p: ParticipantStyle, k: _Keypoints, times: dict, time_s: np.nda
     return tilt, theta, tilt_angle, k.at_mouth - pivot
 
 
-def _hand_rotation(p: ParticipantStyle, time_s: np.ndarray, segments: list, tilt: Rotation,
-                   rng: np.random.Generator) -> Rotation:
+def _hand_rotation(
+    p: ParticipantStyle,
+    time_s: np.ndarray,
+    segments: list,
+    tilt: Rotation,
+    rng: np.random.Generator,
+) -> Rotation:
     """Hand orientation (hand -> body frame) per sample: the five key orientations (rest, grasp,
     mouth, grasp, rest) blended over the movements, then the bottle tilt."""
     pron = np.deg2rad(rng.normal(15.0, 5.0))
-    keys = [_hand_key(p.rest_yaw_rad, np.deg2rad(-5.0), thumb_up=False),
-            _hand_key(p.grasp_yaw_rad + rng.normal(0.0, 0.05), 0.0, thumb_up=True, pronation=pron),
-            _hand_key(p.mouth_yaw_rad + rng.normal(0.0, 0.05), np.deg2rad(10.0), thumb_up=True,
-                      pronation=pron),
-            _hand_key(p.grasp_yaw_rad + rng.normal(0.0, 0.05), 0.0, thumb_up=True, pronation=pron),
-            _hand_key(p.rest_yaw_rad + rng.normal(0.0, 0.05), np.deg2rad(-5.0), thumb_up=False)]
+    keys = [
+        _hand_key(p.rest_yaw_rad, np.deg2rad(-5.0), thumb_up=False),
+        _hand_key(p.grasp_yaw_rad + rng.normal(0.0, 0.05), 0.0, thumb_up=True, pronation=pron),
+        _hand_key(
+            p.mouth_yaw_rad + rng.normal(0.0, 0.05), np.deg2rad(10.0), thumb_up=True, pronation=pron
+        ),
+        _hand_key(p.grasp_yaw_rad + rng.normal(0.0, 0.05), 0.0, thumb_up=True, pronation=pron),
+        _hand_key(p.rest_yaw_rad + rng.normal(0.0, 0.05), np.deg2rad(-5.0), thumb_up=False),
+    ]
     return tilt * _hand_orientation(time_s, keys, segments)
 
 
-def _arm_joints(p: ParticipantStyle, k: _Keypoints, hand: np.ndarray, hand_rot: Rotation,
-                theta: np.ndarray, tilt_angle: float) -> tuple[np.ndarray, np.ndarray]:
+def _arm_joints(
+    p: ParticipantStyle,
+    k: _Keypoints,
+    hand: np.ndarray,
+    hand_rot: Rotation,
+    theta: np.ndarray,
+    tilt_angle: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """Shoulder (swaying with the hand), elbow by IK with the participant's swivel, wrist and
     hand: ``(joints (N, 4, 3) m body frame, IK-clamped frames (N,) bool)``."""
     shoulder = (hand - hand[0]) * p.sway_gain
     lift = (hand[:, 2] - k.start[2]) / (k.at_mouth[2] - k.start[2])
-    swivel = p.swivel_rad + p.swivel_lift_rad * lift \
-        + p.swivel_tilt_rad * theta / max(tilt_angle, 1e-9)
+    swivel = (
+        p.swivel_rad + p.swivel_lift_rad * lift + p.swivel_tilt_rad * theta / max(tilt_angle, 1e-9)
+    )
     l_hand = p.segment_lengths_m["hand"]
     wrist = hand - l_hand * hand_rot.as_matrix()[:, :, 0]
-    elbow, wrist, clamped = _elbow_ik(shoulder, wrist, p.segment_lengths_m["upperarm"],
-                                      p.segment_lengths_m["forearm"], swivel)
+    elbow, wrist, clamped = _elbow_ik(
+        shoulder, wrist, p.segment_lengths_m["upperarm"], p.segment_lengths_m["forearm"], swivel
+    )
     hand = wrist + l_hand * hand_rot.as_matrix()[:, :, 0]
     return np.stack([shoulder, elbow, wrist, hand], axis=1), clamped
 
@@ -492,15 +588,21 @@ def _trial_info(joints: np.ndarray, clamped: np.ndarray, tilt_angle: float, time
     f = joints[:, 2] - joints[:, 1]
     cos_flex = np.sum(u * f, axis=1) / (np.linalg.norm(u, axis=1) * np.linalg.norm(f, axis=1))
     flexion = np.arccos(np.clip(cos_flex, -1.0, 1.0))
-    return {"elbow_flexion_rad": (float(flexion.min()), float(flexion.max())),
-            "ik_clamped_frames": int(clamped.sum()), "tilt_rad": float(tilt_angle),
-            "phase_durations_s": {"reach": float(times["grasp"] - times["onset"]),
-                                  "drink": float(times["release"] - times["grasp"]),
-                                  "return": float(times["offset"] - times["release"])}}
+    return {
+        "elbow_flexion_rad": (float(flexion.min()), float(flexion.max())),
+        "ik_clamped_frames": int(clamped.sum()),
+        "tilt_rad": float(tilt_angle),
+        "phase_durations_s": {
+            "reach": float(times["grasp"] - times["onset"]),
+            "drink": float(times["release"] - times["grasp"]),
+            "return": float(times["offset"] - times["release"]),
+        },
+    }
 
 
-def synthesize_trial(participant: ParticipantStyle, bottle_xyz, rng: np.random.Generator,
-                     rate_hz: float = RATE_HZ) -> SyntheticTrial:
+def synthesize_trial(
+    participant: ParticipantStyle, bottle_xyz, rng: np.random.Generator, rate_hz: float = RATE_HZ
+) -> SyntheticTrial:
     """Generate one SYNTHETIC drinking demonstration (no files).
 
     Parameters
@@ -535,10 +637,18 @@ def synthesize_trial(participant: ParticipantStyle, bottle_xyz, rng: np.random.G
     hand = hand + tilt.apply(lever) - lever
     hand_rot = _hand_rotation(p, time_s, segments, tilt, rng)
     joints, clamped = _arm_joints(p, k, hand, hand_rot, theta, tilt_angle)
-    idx = {name: int(round(times[key] * rate_hz)) for name, key in
-           zip(EVENT_NAMES, ("onset", "grasp", "mouth", "release", "offset"))}
-    return SyntheticTrial(time_s=time_s, joints=joints,
-                          segment_orientation=_segment_quaternions(joints, hand_rot),
-                          events=idx, bottle_xyz=bottle, mouth_xyz=k.mouth, rate_hz=float(rate_hz),
-                          static_window_s=(0.0, STATIC_WINDOW_S),
-                          info=_trial_info(joints, clamped, tilt_angle, times))
+    idx = {
+        name: int(round(times[key] * rate_hz))
+        for name, key in zip(EVENT_NAMES, ("onset", "grasp", "mouth", "release", "offset"))
+    }
+    return SyntheticTrial(
+        time_s=time_s,
+        joints=joints,
+        segment_orientation=_segment_quaternions(joints, hand_rot),
+        events=idx,
+        bottle_xyz=bottle,
+        mouth_xyz=k.mouth,
+        rate_hz=float(rate_hz),
+        static_window_s=(0.0, STATIC_WINDOW_S),
+        info=_trial_info(joints, clamped, tilt_angle, times),
+    )

@@ -162,15 +162,22 @@ def sample_participant(rng: np.random.Generator, name: str) -> ParticipantStyle:
     ParticipantStyle
     """
     height = float(np.clip(rng.normal(1.72, 0.08), 1.55, 1.95))
-    lengths = {seg: float(DRILLIS_RATIOS[seg] * height * np.exp(rng.normal(0.0, 0.03))) for seg in SEGMENTS}
+    lengths = {
+        seg: float(DRILLIS_RATIOS[seg] * height * np.exp(rng.normal(0.0, 0.03))) for seg in SEGMENTS
+    }
     scale = height / 1.72
     desk_z = float(-rng.uniform(0.25, 0.35))
     start = np.array([rng.uniform(0.20, 0.24) * scale, rng.uniform(-0.07, -0.02), desk_z + 0.03])
     mouth = np.array([0.10, 0.17, 0.17]) * scale + rng.normal(0.0, 0.008, 3)
     mouth_offset = np.array([0.16, -0.05, -0.04]) * scale + rng.normal(0.0, 0.008, 3)
     return ParticipantStyle(
-        name=name, height_m=height, segment_lengths_m=lengths, desk_z_m=desk_z,
-        grid_x_m=float(rng.uniform(0.33, 0.37) * scale), start_xyz=start, mouth_xyz=mouth,
+        name=name,
+        height_m=height,
+        segment_lengths_m=lengths,
+        desk_z_m=desk_z,
+        grid_x_m=float(rng.uniform(0.33, 0.37) * scale),
+        start_xyz=start,
+        mouth_xyz=mouth,
         mouth_hand_offset=mouth_offset,
         speed=float(np.exp(rng.normal(0.0, 0.2))),
         peak_time=float(rng.uniform(0.40, 0.50)),
@@ -182,10 +189,16 @@ def sample_participant(rng: np.random.Generator, name: str) -> ParticipantStyle:
         bulge_reach=np.array([rng.uniform(0.25, 0.45), rng.uniform(-0.15, 0.15)]),
         tilt_rad=float(np.deg2rad(rng.uniform(35.0, 60.0))),
         tilt_pivot=float(rng.uniform(0.8, 0.95)),
-        pauses_s={"rest_start": float(rng.uniform(0.8, 1.2)), "grasp": float(rng.uniform(0.02, 0.2)),
-                  "drink_hold": float(rng.uniform(0.05, 0.3)), "release": float(rng.uniform(0.02, 0.15)),
-                  "rest_end": float(rng.uniform(0.8, 1.5))},
-        sway_gain=np.array([rng.uniform(0.04, 0.08), rng.uniform(0.01, 0.03), rng.uniform(0.01, 0.03)]),
+        pauses_s={
+            "rest_start": float(rng.uniform(0.8, 1.2)),
+            "grasp": float(rng.uniform(0.02, 0.2)),
+            "drink_hold": float(rng.uniform(0.05, 0.3)),
+            "release": float(rng.uniform(0.02, 0.15)),
+            "rest_end": float(rng.uniform(0.8, 1.5)),
+        },
+        sway_gain=np.array(
+            [rng.uniform(0.04, 0.08), rng.uniform(0.01, 0.03), rng.uniform(0.01, 0.03)]
+        ),
         rest_yaw_rad=float(np.deg2rad(rng.uniform(10.0, 30.0))),
         grasp_yaw_rad=float(np.deg2rad(rng.uniform(10.0, 25.0))),
         mouth_yaw_rad=float(np.deg2rad(rng.uniform(75.0, 100.0))),
@@ -201,8 +214,13 @@ def desk_frame(participant: ParticipantStyle) -> DeskFrame:
     Origin: the grid centre (half a grid spacing beyond the near row at ``grid_x_m``, in line
     with the shoulder) on the desk top ``desk_z_m``; forward = body x.
     """
-    return DeskFrame(origin=(participant.grid_x_m + GRID_SPACING_M * (GRID_ROWS - 1) / 2, 0.0,
-                             participant.desk_z_m))
+    return DeskFrame(
+        origin=(
+            participant.grid_x_m + GRID_SPACING_M * (GRID_ROWS - 1) / 2,
+            0.0,
+            participant.desk_z_m,
+        )
+    )
 
 
 def bottle_grid(participant: ParticipantStyle) -> np.ndarray:

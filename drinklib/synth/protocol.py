@@ -36,7 +36,8 @@ from drinklib.synth.participants import bottle_grid, sample_participant
 SYNTHETIC_NOTE = (
     "SYNTHETIC DATA made by drinklib.synth.protocol: not recorded from any person. A stand-in for the "
     "protocol of Lee & Spiers (5 participants x 6 bottle positions x 10 demonstrations, three "
-    "MetaMotion IMUs), generated from a documented kinematic model with known ground truth.")
+    "MetaMotion IMUs), generated from a documented kinematic model with known ground truth."
+)
 
 BOTTLE_JITTER_M = 0.007
 """Per-axis standard deviation of the bottle placement in a trial (about 1 cm radial), m."""
@@ -73,7 +74,9 @@ def trial_dir_name(participant: int, bottle: int, demo: int) -> Path:
     return Path(f"P{participant + 1:02d}") / f"B{bottle + 1}" / f"T{demo + 1:02d}"
 
 
-def write_truth(path, trial: SyntheticTrial, *, participant: str, bottle_index: int, demo: int) -> Path:
+def write_truth(
+    path, trial: SyntheticTrial, *, participant: str, bottle_index: int, demo: int
+) -> Path:
     """Write the ground truth of one SYNTHETIC trial as an NPZ (atomically).
 
     Keys: ``joints`` (N, 4, 3) m body frame, ``time_s`` (N,) s, ``node_names`` (4,),
@@ -83,11 +86,19 @@ def write_truth(path, trial: SyntheticTrial, *, participant: str, bottle_index: 
     (True) and ``note`` (:data:`SYNTHETIC_NOTE`).
     """
     arrays = {
-        "joints": trial.joints, "time_s": trial.time_s, "node_names": np.array(NODE_NAMES),
-        "event_names": np.array(EVENT_NAMES), "events": np.array([trial.events[e] for e in EVENT_NAMES]),
-        "bottle_xyz": trial.bottle_xyz, "mouth_xyz": trial.mouth_xyz, "rate_hz": np.float64(trial.rate_hz),
-        "participant": np.array(participant), "bottle_index": np.int64(bottle_index), "trial": np.int64(demo),
-        "static_window_s": np.array(trial.static_window_s, dtype=float), "synthetic": np.bool_(True),
+        "joints": trial.joints,
+        "time_s": trial.time_s,
+        "node_names": np.array(NODE_NAMES),
+        "event_names": np.array(EVENT_NAMES),
+        "events": np.array([trial.events[e] for e in EVENT_NAMES]),
+        "bottle_xyz": trial.bottle_xyz,
+        "mouth_xyz": trial.mouth_xyz,
+        "rate_hz": np.float64(trial.rate_hz),
+        "participant": np.array(participant),
+        "bottle_index": np.int64(bottle_index),
+        "trial": np.int64(demo),
+        "static_window_s": np.array(trial.static_window_s, dtype=float),
+        "synthetic": np.bool_(True),
         "note": np.array(SYNTHETIC_NOTE),
     }
     arrays.update({f"q_{seg}": trial.segment_orientation[seg] for seg in SEGMENTS})
@@ -109,22 +120,45 @@ def read_truth(path) -> SyntheticTrial:
     if path.is_dir():
         path = path / TRUTH_FILE
     if not path.is_file():
-        raise DataError(path, "no ground-truth file", expected=f"{TRUTH_FILE} written by drinklib.synth.protocol")
+        raise DataError(
+            path,
+            "no ground-truth file",
+            expected=f"{TRUTH_FILE} written by drinklib.synth.protocol",
+        )
     with np.load(path, allow_pickle=False) as z:
-        need = ("joints", "time_s", "events", "bottle_xyz", "mouth_xyz", "rate_hz", "static_window_s",
-                *(f"q_{s}" for s in SEGMENTS))
+        need = (
+            "joints",
+            "time_s",
+            "events",
+            "bottle_xyz",
+            "mouth_xyz",
+            "rate_hz",
+            "static_window_s",
+            *(f"q_{s}" for s in SEGMENTS),
+        )
         for key in need:
             if key not in z.files:
-                raise DataError(path, f"missing key {key!r}", column=key, expected=f"the keys {list(need)}")
+                raise DataError(
+                    path, f"missing key {key!r}", column=key, expected=f"the keys {list(need)}"
+                )
         joints, time_s = z["joints"], z["time_s"]
         if joints.ndim != 3 or joints.shape[1:] != (4, 3) or len(joints) != len(time_s):
-            raise DataError(path, f"joints have shape {joints.shape} for {len(time_s)} times", column="joints",
-                            expected="(N, 4, 3) with N = len(time_s)")
+            raise DataError(
+                path,
+                f"joints have shape {joints.shape} for {len(time_s)} times",
+                column="joints",
+                expected="(N, 4, 3) with N = len(time_s)",
+            )
         return SyntheticTrial(
-            time_s=time_s, joints=joints, segment_orientation={s: z[f"q_{s}"] for s in SEGMENTS},
-            events={e: int(i) for e, i in zip(EVENT_NAMES, z["events"])}, bottle_xyz=z["bottle_xyz"],
-            mouth_xyz=z["mouth_xyz"], rate_hz=float(z["rate_hz"]),
-            static_window_s=tuple(float(x) for x in z["static_window_s"]))
+            time_s=time_s,
+            joints=joints,
+            segment_orientation={s: z[f"q_{s}"] for s in SEGMENTS},
+            events={e: int(i) for e, i in zip(EVENT_NAMES, z["events"])},
+            bottle_xyz=z["bottle_xyz"],
+            mouth_xyz=z["mouth_xyz"],
+            rate_hz=float(z["rate_hz"]),
+            static_window_s=tuple(float(x) for x in z["static_window_s"]),
+        )
 
 
 def _readme(seed: int, n_participants: int, n_bottles: int, n_demos: int, rate_hz: float) -> str:
@@ -146,8 +180,16 @@ def _readme(seed: int, n_participants: int, n_bottles: int, n_demos: int, rate_h
 """
 
 
-def generate_protocol(out_dir, *, seed: int = 0, n_participants: int = 5, n_bottles: int = 6,
-                      n_demos: int = 10, rate_hz: float = RATE_HZ, sensor_model=None) -> SynthResult:
+def generate_protocol(
+    out_dir,
+    *,
+    seed: int = 0,
+    n_participants: int = 5,
+    n_bottles: int = 6,
+    n_demos: int = 10,
+    rate_hz: float = RATE_HZ,
+    sensor_model=None,
+) -> SynthResult:
     """Write the SYNTHETIC protocol: per trial three MetaMotion Euler CSVs, session.json, truth.npz.
 
     Every random draw comes from ``numpy.random.SeedSequence(seed)``: one child sequence per
@@ -179,7 +221,9 @@ def generate_protocol(out_dir, *, seed: int = 0, n_participants: int = 5, n_bott
     if not 1 <= n_bottles <= GRID_ROWS * GRID_COLUMNS:
         raise ValueError(f"n_bottles must lie in 1..{GRID_ROWS * GRID_COLUMNS}, got {n_bottles}")
     if not (1 <= n_participants <= 99 and 1 <= n_demos <= 99):
-        raise ValueError(f"n_participants and n_demos must lie in 1..99, got {n_participants}, {n_demos}")
+        raise ValueError(
+            f"n_participants and n_demos must lie in 1..99, got {n_participants}, {n_demos}"
+        )
     model = SensorModel(rate_hz=rate_hz) if sensor_model is None else sensor_model
     out_dir = Path(out_dir)
     t_start = time.perf_counter()
@@ -200,25 +244,74 @@ def generate_protocol(out_dir, *, seed: int = 0, n_participants: int = 5, n_bott
                 directory = out_dir / rel
                 start, duration = trial.static_window_s
                 meta = SessionMetadata(
-                    participant=style.name, hand="R", trial=d + 1,
+                    participant=style.name,
+                    hand="R",
+                    trial=d + 1,
                     segment_lengths_m=dict(style.segment_lengths_m),
-                    calibration=Calibration(start_s=start, duration_s=duration,
-                                            segment_directions_body=trial.calibration_directions(),
-                                            pose="synthetic rest: hand flat on the desk, arm still"),
-                    facing_heading_deg=facing, bottle_index=b, synthetic=True,
-                    extra={"synthetic_note": SYNTHETIC_NOTE, "ground_truth": TRUTH_FILE,
-                           "bottle_xyz_body_m": trial.bottle_xyz.tolist(),
-                           "generator": {"module": "drinklib.synth.protocol", "seed": seed,
-                                         "participant_index": pi, "bottle_index": b, "demo": d}})
-                write_imu_session(directory, trial.segment_orientation, trial.time_s, meta,
-                                  np.random.default_rng(sensor_seq), replace(model))
-                write_truth(directory / TRUTH_FILE, trial, participant=style.name, bottle_index=b, demo=d + 1)
+                    calibration=Calibration(
+                        start_s=start,
+                        duration_s=duration,
+                        segment_directions_body=trial.calibration_directions(),
+                        pose="synthetic rest: hand flat on the desk, arm still",
+                    ),
+                    facing_heading_deg=facing,
+                    bottle_index=b,
+                    synthetic=True,
+                    extra={
+                        "synthetic_note": SYNTHETIC_NOTE,
+                        "ground_truth": TRUTH_FILE,
+                        "bottle_xyz_body_m": trial.bottle_xyz.tolist(),
+                        "generator": {
+                            "module": "drinklib.synth.protocol",
+                            "seed": seed,
+                            "participant_index": pi,
+                            "bottle_index": b,
+                            "demo": d,
+                        },
+                    },
+                )
+                write_imu_session(
+                    directory,
+                    trial.segment_orientation,
+                    trial.time_s,
+                    meta,
+                    np.random.default_rng(sensor_seq),
+                    replace(model),
+                )
+                write_truth(
+                    directory / TRUTH_FILE,
+                    trial,
+                    participant=style.name,
+                    bottle_index=b,
+                    demo=d + 1,
+                )
                 trial_dirs.append(directory)
-    atomic_write_text(out_dir / "SYNTHETIC.md", _readme(seed, n_participants, n_bottles, n_demos, rate_hz))
-    atomic_write_text(out_dir / "protocol.json", json.dumps({
-        "synthetic": True, "note": SYNTHETIC_NOTE, "seed": seed, "rate_hz": rate_hz,
-        "n_participants": n_participants, "n_bottles": n_bottles, "n_demos": n_demos,
-        "grid_spacing_m": GRID_SPACING_M, "trial_dirs": [str(p.relative_to(out_dir)) for p in trial_dirs],
-        "participants": [s.to_json() for s in participants]}, indent=2) + "\n")
-    return SynthResult(out_dir=out_dir, trial_dirs=trial_dirs, participants=participants, seed=seed,
-                       elapsed_s=time.perf_counter() - t_start)
+    atomic_write_text(
+        out_dir / "SYNTHETIC.md", _readme(seed, n_participants, n_bottles, n_demos, rate_hz)
+    )
+    atomic_write_text(
+        out_dir / "protocol.json",
+        json.dumps(
+            {
+                "synthetic": True,
+                "note": SYNTHETIC_NOTE,
+                "seed": seed,
+                "rate_hz": rate_hz,
+                "n_participants": n_participants,
+                "n_bottles": n_bottles,
+                "n_demos": n_demos,
+                "grid_spacing_m": GRID_SPACING_M,
+                "trial_dirs": [str(p.relative_to(out_dir)) for p in trial_dirs],
+                "participants": [s.to_json() for s in participants],
+            },
+            indent=2,
+        )
+        + "\n",
+    )
+    return SynthResult(
+        out_dir=out_dir,
+        trial_dirs=trial_dirs,
+        participants=participants,
+        seed=seed,
+        elapsed_s=time.perf_counter() - t_start,
+    )

@@ -10,7 +10,7 @@
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 import plotly.graph_objects as go
@@ -21,8 +21,15 @@ from drinklib.conventions import NODE_NAMES
 from drinklib.viz.plots import cube_ranges, paths_figure
 
 
-def fig3_figure(gnn_path: np.ndarray, ik_path: np.ndarray, *, markers: Mapping | None = None,
-                frame: str, title: str, extra: Mapping[str, np.ndarray] | None = None):
+def fig3_figure(
+    gnn_path: np.ndarray,
+    ik_path: np.ndarray,
+    *,
+    markers: Mapping | None = None,
+    frame: str,
+    title: str,
+    extra: Mapping[str, np.ndarray] | None = None,
+):
     """The paper's Fig. 3: the GNN drinking path vs the joint-space IK trapezoid path, in 3D.
 
     Parameters
@@ -37,8 +44,11 @@ def fig3_figure(gnn_path: np.ndarray, ik_path: np.ndarray, *, markers: Mapping |
     -------
     plotly Figure (:func:`drinklib.viz.plots.paths_figure`, cube axes).
     """
-    paths = {"GNN": np.asarray(gnn_path, float), "joint-space IK (trapezoid)":
-             np.asarray(ik_path, float), **{k: np.asarray(v, float) for k, v in (extra or {}).items()}}
+    paths = {
+        "GNN": np.asarray(gnn_path, float),
+        "joint-space IK (trapezoid)": np.asarray(ik_path, float),
+        **{k: np.asarray(v, float) for k, v in (extra or {}).items()},
+    }
     ranges = cube_ranges(*paths.values(), margin=0.02)
     return paths_figure(paths, markers=markers, frame=frame, title=title, ranges=ranges)
 
@@ -47,9 +57,14 @@ LATENT_HEIGHT = 620
 """Pixel height of a latent scatter: room for the dropdown and title above a near-square panel."""
 
 
-def latent_figure(coords: np.ndarray, colourings: dict[str, np.ndarray], *, title: str,
-                  hover: np.ndarray | None = None, axis_names: tuple[str, str] = ("1", "2")
-                  ) -> go.Figure:
+def latent_figure(
+    coords: np.ndarray,
+    colourings: dict[str, np.ndarray],
+    *,
+    title: str,
+    hover: np.ndarray | None = None,
+    axis_names: tuple[str, str] = ("1", "2"),
+) -> go.Figure:
     """Scatter of 2-D latent coordinates with a dropdown choosing the colouring.
 
     Categorical colourings (strings, bools, few integers) get one trace per value (legend
@@ -76,40 +91,82 @@ def latent_figure(coords: np.ndarray, colourings: dict[str, np.ndarray], *, titl
         first = len(fig.data)
         visible = not groups
         if values.dtype.kind == "f":
-            fig.add_trace(go.Scattergl(x=coords[:, 0], y=coords[:, 1], mode="markers", name=name,
-                                       text=hover, visible=visible,
-                                       marker={"color": values, "colorscale": "Viridis",
-                                               "showscale": True, "size": 6,
-                                               "colorbar": {"title": name}}))
+            fig.add_trace(
+                go.Scattergl(
+                    x=coords[:, 0],
+                    y=coords[:, 1],
+                    mode="markers",
+                    name=name,
+                    text=hover,
+                    visible=visible,
+                    marker={
+                        "color": values,
+                        "colorscale": "Viridis",
+                        "showscale": True,
+                        "size": 6,
+                        "colorbar": {"title": name},
+                    },
+                )
+            )
         else:
             classes = np.unique(values.astype(str))
             # one colour per class: plotly's default cycle repeats after 10 (12 participants)
             colours = qualitative.D3 if len(classes) <= 10 else qualitative.Dark24
             for k, value in enumerate(classes):
                 mask = values.astype(str) == value
-                fig.add_trace(go.Scattergl(x=coords[mask, 0], y=coords[mask, 1], mode="markers",
-                                           name=f"{name}: {value}", visible=visible,
-                                           text=None if hover is None else np.asarray(hover)[mask],
-                                           marker={"size": 7,
-                                                   "color": colours[k % len(colours)]}))
+                fig.add_trace(
+                    go.Scattergl(
+                        x=coords[mask, 0],
+                        y=coords[mask, 1],
+                        mode="markers",
+                        name=f"{name}: {value}",
+                        visible=visible,
+                        text=None if hover is None else np.asarray(hover)[mask],
+                        marker={"size": 7, "color": colours[k % len(colours)]},
+                    )
+                )
         groups.append((name, first, len(fig.data)))
     buttons = []
     for name, lo, hi in groups:
         mask = [lo <= i < hi for i in range(len(fig.data))]
-        buttons.append({"label": name, "method": "update",
-                        "args": [{"visible": mask}, {"title": f"{title} -- coloured by {name}"}]})
+        buttons.append(
+            {
+                "label": name,
+                "method": "update",
+                "args": [{"visible": mask}, {"title": f"{title} -- coloured by {name}"}],
+            }
+        )
     # The dropdown sits in the top margin, left of the plot area and below the title, so it
     # covers neither; equal axis scales keep a 2-D embedding's shape (no squashed panel).
-    fig.update_layout(title={"text": f"{title} -- coloured by {groups[0][0]}", "y": 0.97,
-                             "yanchor": "top"},
-                      xaxis_title=axis_names[0], yaxis={"title": axis_names[1],
-                                                        "scaleanchor": "x", "scaleratio": 1},
-                      height=LATENT_HEIGHT, margin={"t": 110, "l": 60, "r": 20, "b": 50},
-                      updatemenus=[{"buttons": buttons, "x": 0.1, "y": 1.02, "xanchor": "left",
-                                    "yanchor": "bottom", "showactive": True}],
-                      annotations=[{"text": "colour by:", "x": 0.0, "y": 1.045, "xref": "paper",
-                                    "yref": "paper", "xanchor": "left", "yanchor": "bottom",
-                                    "showarrow": False}])
+    fig.update_layout(
+        title={"text": f"{title} -- coloured by {groups[0][0]}", "y": 0.97, "yanchor": "top"},
+        xaxis_title=axis_names[0],
+        yaxis={"title": axis_names[1], "scaleanchor": "x", "scaleratio": 1},
+        height=LATENT_HEIGHT,
+        margin={"t": 110, "l": 60, "r": 20, "b": 50},
+        updatemenus=[
+            {
+                "buttons": buttons,
+                "x": 0.1,
+                "y": 1.02,
+                "xanchor": "left",
+                "yanchor": "bottom",
+                "showactive": True,
+            }
+        ],
+        annotations=[
+            {
+                "text": "colour by:",
+                "x": 0.0,
+                "y": 1.045,
+                "xref": "paper",
+                "yref": "paper",
+                "xanchor": "left",
+                "yanchor": "bottom",
+                "showarrow": False,
+            }
+        ],
+    )
     return fig
 
 
@@ -127,13 +184,31 @@ def adjacency_figure(summary: list[dict], *, node_names=NODE_NAMES, title: str) 
     Figure with ``len(summary)`` rows and 2 columns of heatmaps.
     """
     rows = len(summary)
-    fig = make_subplots(rows=rows, cols=2, subplot_titles=[
-        text for s in summary for text in (f"layer {s['layer']}: spatial mean |A| (source -> target)",
-                                           f"layer {s['layer']}: temporal mean |B| (input t -> output q)")],
-        horizontal_spacing=0.17, vertical_spacing=0.06)
+    fig = make_subplots(
+        rows=rows,
+        cols=2,
+        subplot_titles=[
+            text
+            for s in summary
+            for text in (
+                f"layer {s['layer']}: spatial mean |A| (source -> target)",
+                f"layer {s['layer']}: temporal mean |B| (input t -> output q)",
+            )
+        ],
+        horizontal_spacing=0.17,
+        vertical_spacing=0.06,
+    )
     for r, s in enumerate(summary, start=1):
-        fig.add_trace(go.Heatmap(z=s["spatial_mean_abs"], x=list(node_names), y=list(node_names),
-                                 colorscale="Viridis"), row=r, col=1)
+        fig.add_trace(
+            go.Heatmap(
+                z=s["spatial_mean_abs"],
+                x=list(node_names),
+                y=list(node_names),
+                colorscale="Viridis",
+            ),
+            row=r,
+            col=1,
+        )
         fig.add_trace(go.Heatmap(z=s["temporal_mean_abs"], colorscale="Viridis"), row=r, col=2)
         fig.update_yaxes(autorange="reversed", row=r, col=1)
         fig.update_yaxes(autorange="reversed", title_text="t", row=r, col=2)
@@ -143,8 +218,13 @@ def adjacency_figure(summary: list[dict], *, node_names=NODE_NAMES, title: str) 
     for k, trace in enumerate(fig.data):
         axis = "" if k == 0 else str(k + 1)
         xd, yd = fig.layout[f"xaxis{axis}"].domain, fig.layout[f"yaxis{axis}"].domain
-        trace.colorbar = {"x": xd[1] + 0.01, "xanchor": "left", "y": (yd[0] + yd[1]) / 2,
-                          "len": yd[1] - yd[0], "thickness": 12,
-                          "title": {"text": "|A|" if k % 2 == 0 else "|B|"}}
+        trace.colorbar = {
+            "x": xd[1] + 0.01,
+            "xanchor": "left",
+            "y": (yd[0] + yd[1]) / 2,
+            "len": yd[1] - yd[0],
+            "thickness": 12,
+            "title": {"text": "|A|" if k % 2 == 0 else "|B|"},
+        }
     fig.update_layout(title=title, height=320 * rows, width=900, margin={"r": 70})
     return fig

@@ -25,8 +25,15 @@ from plotly.subplots import make_subplots
 from drinklib.conventions import EVENT_NAMES, N_DRINK, N_REACH, N_RETURN, NODE_NAMES
 from drinklib.errors import DataError
 from drinklib.prep.segmentation import HAND, Events, detect_events, hand_speed, time_normalise
-from drinklib.viz.plots import (ARM_COLOUR, HEIGHT_3D, PALETTE, cube_ranges, layout_3d, scene_layout,
-                                table_figure)
+from drinklib.viz.plots import (
+    ARM_COLOUR,
+    HEIGHT_3D,
+    PALETTE,
+    cube_ranges,
+    layout_3d,
+    scene_layout,
+    table_figure,
+)
 
 EULER_NAMES = ("pitch", "roll", "heading")
 """Column order of MetaMotion Euler arrays ``[pitch, roll, heading]`` (deg)."""
@@ -59,8 +66,12 @@ def euler_jumps(euler_deg, threshold_deg: float = JUMP_DEG) -> np.ndarray:
     return out
 
 
-def euler_figure(stages: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]], *,
-                 title: str = "", threshold_deg: float = JUMP_DEG) -> go.Figure:
+def euler_figure(
+    stages: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
+    *,
+    title: str = "",
+    threshold_deg: float = JUMP_DEG,
+) -> go.Figure:
     """Euler angles of each sensor through the cleaning stages, one panel per sensor and angle.
 
     Parameters
@@ -81,9 +92,14 @@ def euler_figure(stages: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]
     """
     names = list(stages)
     sensors = list(stages[names[0]])
-    fig = make_subplots(rows=len(sensors), cols=3, shared_xaxes=True, vertical_spacing=0.06,
-                        horizontal_spacing=0.06,
-                        subplot_titles=[f"{s} {a}" for s in sensors for a in EULER_NAMES])
+    fig = make_subplots(
+        rows=len(sensors),
+        cols=3,
+        shared_xaxes=True,
+        vertical_spacing=0.06,
+        horizontal_spacing=0.06,
+        subplot_titles=[f"{s} {a}" for s in sensors for a in EULER_NAMES],
+    )
     jump_name = f"jump (|Δ| > {threshold_deg:g}°)"
     widths = [1.0] + [2.0] * (len(names) - 1)
     for r, sensor in enumerate(sensors, start=1):
@@ -92,27 +108,55 @@ def euler_figure(stages: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]
         for c in range(3):
             for i, stage in enumerate(names):
                 t, e = (np.asarray(x, dtype=float) for x in stages[stage][sensor])
-                fig.add_trace(go.Scatter(x=t, y=e[:, c], mode="lines", name=stage, legendgroup=stage,
-                                         showlegend=(r == 1 and c == 0),
-                                         line={"color": PALETTE[i % len(PALETTE)], "width": widths[i],
-                                               "dash": "solid" if i != 1 else "dash"}),
-                              row=r, col=c + 1)
+                fig.add_trace(
+                    go.Scatter(
+                        x=t,
+                        y=e[:, c],
+                        mode="lines",
+                        name=stage,
+                        legendgroup=stage,
+                        showlegend=(r == 1 and c == 0),
+                        line={
+                            "color": PALETTE[i % len(PALETTE)],
+                            "width": widths[i],
+                            "dash": "solid" if i != 1 else "dash",
+                        },
+                    ),
+                    row=r,
+                    col=c + 1,
+                )
             k = np.flatnonzero(jumps[:, c])
-            fig.add_trace(go.Scatter(x=first_t[k], y=first_e[k, c], mode="markers", name=jump_name,
-                                     legendgroup="jump", showlegend=(r == 1 and c == 0),
-                                     marker={"symbol": "x", "size": 8, "color": "black"}),
-                          row=r, col=c + 1)
+            fig.add_trace(
+                go.Scatter(
+                    x=first_t[k],
+                    y=first_e[k, c],
+                    mode="markers",
+                    name=jump_name,
+                    legendgroup="jump",
+                    showlegend=(r == 1 and c == 0),
+                    marker={"symbol": "x", "size": 8, "color": "black"},
+                ),
+                row=r,
+                col=c + 1,
+            )
         fig.update_yaxes(title_text="deg", row=r, col=1)
     for c in range(1, 4):
         fig.update_xaxes(title_text="time (s)", row=len(sensors), col=c)
-    fig.update_layout(title=title, height=260 * len(sensors) + 80,
-                      margin={"l": 50, "r": 10, "t": 80, "b": 40})
+    fig.update_layout(
+        title=title, height=260 * len(sensors) + 80, margin={"l": 50, "r": 10, "t": 80, "b": 40}
+    )
     return fig
 
 
-def arm_animation_figure(motions: Mapping[str, np.ndarray], time_s, *, step: int = 5,
-                         frame: str = "body frame", title: str = "",
-                         ranges: np.ndarray | None = None) -> go.Figure:
+def arm_animation_figure(
+    motions: Mapping[str, np.ndarray],
+    time_s,
+    *,
+    step: int = 5,
+    frame: str = "body frame",
+    title: str = "",
+    ranges: np.ndarray | None = None,
+) -> go.Figure:
     """Animated 3D view of one or more arm motions of the same trial (e.g. mocap vs IMU path).
 
     Each motion is drawn as its shoulder-elbow-wrist-hand chain (``NODE_NAMES`` order), moving
@@ -144,7 +188,9 @@ def arm_animation_figure(motions: Mapping[str, np.ndarray], time_s, *, step: int
     n = len(t)
     for name, j in arrays.items():
         if j.shape != (n, len(NODE_NAMES), 3):
-            raise ValueError(f"motion {name!r} has shape {j.shape}; expected ({n}, {len(NODE_NAMES)}, 3)")
+            raise ValueError(
+                f"motion {name!r} has shape {j.shape}; expected ({n}, {len(NODE_NAMES)}, 3)"
+            )
     if ranges is None:
         ranges = cube_ranges(*arrays.values())
     samples = list(range(0, n, max(1, int(step))))
@@ -154,35 +200,87 @@ def arm_animation_figure(motions: Mapping[str, np.ndarray], time_s, *, step: int
     colours = {name: PALETTE[i % len(PALETTE)] for i, name in enumerate(arrays)}
     fig = go.Figure()
     for name, j in arrays.items():
-        fig.add_trace(go.Scatter3d(x=j[:, hand, 0], y=j[:, hand, 1], z=j[:, hand, 2], mode="lines",
-                                   name=f"{name}: hand path", line={"color": colours[name], "width": 2}))
+        fig.add_trace(
+            go.Scatter3d(
+                x=j[:, hand, 0],
+                y=j[:, hand, 1],
+                z=j[:, hand, 2],
+                mode="lines",
+                name=f"{name}: hand path",
+                line={"color": colours[name], "width": 2},
+            )
+        )
 
     def chain(name, j, k):
-        return go.Scatter3d(x=j[k, :, 0], y=j[k, :, 1], z=j[k, :, 2], mode="lines+markers",
-                            name=f"{name}: arm", text=list(NODE_NAMES), hoverinfo="text+x+y+z",
-                            line={"color": colours[name] if len(arrays) > 1 else ARM_COLOUR, "width": 7},
-                            marker={"size": 4, "color": colours[name]})
+        return go.Scatter3d(
+            x=j[k, :, 0],
+            y=j[k, :, 1],
+            z=j[k, :, 2],
+            mode="lines+markers",
+            name=f"{name}: arm",
+            text=list(NODE_NAMES),
+            hoverinfo="text+x+y+z",
+            line={"color": colours[name] if len(arrays) > 1 else ARM_COLOUR, "width": 7},
+            marker={"size": 4, "color": colours[name]},
+        )
 
     for name, j in arrays.items():
         fig.add_trace(chain(name, j, samples[0]))
     chain_idx = list(range(len(arrays), 2 * len(arrays)))
-    fig.frames = [go.Frame(name=str(k), traces=chain_idx,
-                           data=[chain(name, j, k) for name, j in arrays.items()]) for k in samples]
+    fig.frames = [
+        go.Frame(
+            name=str(k), traces=chain_idx, data=[chain(name, j, k) for name, j in arrays.items()]
+        )
+        for k in samples
+    ]
     ms = 1000.0 * float(np.median(np.diff(t))) * max(1, int(step)) if n > 1 else 100.0
-    play = {"args": [None, {"frame": {"duration": ms, "redraw": True}, "fromcurrent": True,
-                            "transition": {"duration": 0}}], "label": "Play", "method": "animate"}
-    pause = {"args": [[None], {"frame": {"duration": 0, "redraw": False}, "mode": "immediate"}],
-             "label": "Pause", "method": "animate"}
+    play = {
+        "args": [
+            None,
+            {
+                "frame": {"duration": ms, "redraw": True},
+                "fromcurrent": True,
+                "transition": {"duration": 0},
+            },
+        ],
+        "label": "Play",
+        "method": "animate",
+    }
+    pause = {
+        "args": [[None], {"frame": {"duration": 0, "redraw": False}, "mode": "immediate"}],
+        "label": "Pause",
+        "method": "animate",
+    }
     # Step labels are hidden (hundreds would overprint); the current time is shown above the slider.
-    slider = {"active": 0, "currentvalue": {"prefix": "t = ", "suffix": " s", "font": {"color": ARM_COLOUR}},
-              "font": {"color": "rgba(0,0,0,0)"}, "pad": {"t": 30},
-              "steps": [{"label": f"{t[k]:.2f}", "method": "animate",
-                         "args": [[str(k)], {"frame": {"duration": 0, "redraw": True}, "mode": "immediate"}]}
-                        for k in samples]}
+    slider = {
+        "active": 0,
+        "currentvalue": {"prefix": "t = ", "suffix": " s", "font": {"color": ARM_COLOUR}},
+        "font": {"color": "rgba(0,0,0,0)"},
+        "pad": {"t": 30},
+        "steps": [
+            {
+                "label": f"{t[k]:.2f}",
+                "method": "animate",
+                "args": [[str(k)], {"frame": {"duration": 0, "redraw": True}, "mode": "immediate"}],
+            }
+            for k in samples
+        ],
+    }
     layout_3d(fig, title=title, frame=frame, ranges=ranges, height=HEIGHT_3D + 60)
-    fig.update_layout(updatemenus=[{"type": "buttons", "buttons": [play, pause], "x": 0.05, "y": 0.05,
-                                    "xanchor": "left", "yanchor": "bottom", "direction": "left"}],
-                      sliders=[slider])
+    fig.update_layout(
+        updatemenus=[
+            {
+                "type": "buttons",
+                "buttons": [play, pause],
+                "x": 0.05,
+                "y": 0.05,
+                "xanchor": "left",
+                "yanchor": "bottom",
+                "direction": "left",
+            }
+        ],
+        sliders=[slider],
+    )
     return fig
 
 
@@ -205,7 +303,11 @@ def normalised_source_indices(events: Events) -> dict[str, np.ndarray]:
     ramp = np.arange(events.offset + 1, dtype=float)
     main, back = time_normalise(np.repeat(ramp[:, None, None], 3, axis=2), events)
     idx = main[:, 0, 0]
-    return {"reach": idx[:N_REACH], "drink": idx[N_REACH:N_REACH + N_DRINK], "return": back[:N_RETURN, 0, 0]}
+    return {
+        "reach": idx[:N_REACH],
+        "drink": idx[N_REACH : N_REACH + N_DRINK],
+        "return": back[:N_RETURN, 0, 0],
+    }
 
 
 def phase_split_figure(time_s, speed, events: Events, *, title: str = "") -> go.Figure:
@@ -234,34 +336,79 @@ def phase_split_figure(time_s, speed, events: Events, *, title: str = "") -> go.
     v = np.asarray(speed, dtype=float)
     idx = normalised_source_indices(events)
     samples = np.arange(len(v), dtype=float)
-    fig = make_subplots(rows=2, cols=1, vertical_spacing=0.14, subplot_titles=(
-        "hand speed at the source rate: events and the normalised samples",
-        f"time-normalised: {N_REACH} reach + {N_DRINK} drink (+ {N_RETURN} return) samples"))
-    fig.add_trace(go.Scatter(x=t, y=v, mode="lines", name="hand speed", line={"color": ARM_COLOUR}),
-                  row=1, col=1)
+    fig = make_subplots(
+        rows=2,
+        cols=1,
+        vertical_spacing=0.14,
+        subplot_titles=(
+            "hand speed at the source rate: events and the normalised samples",
+            f"time-normalised: {N_REACH} reach + {N_DRINK} drink (+ {N_RETURN} return) samples",
+        ),
+    )
+    fig.add_trace(
+        go.Scatter(x=t, y=v, mode="lines", name="hand speed", line={"color": ARM_COLOUR}),
+        row=1,
+        col=1,
+    )
     for phase, s in idx.items():
-        fig.add_trace(go.Scatter(x=np.interp(s, samples, t), y=np.interp(s, samples, v), mode="markers",
-                                 name=f"{phase}: {len(s)} samples", legendgroup=phase,
-                                 marker={"size": 4, "color": PHASE_COLOURS[phase]}), row=1, col=1)
+        fig.add_trace(
+            go.Scatter(
+                x=np.interp(s, samples, t),
+                y=np.interp(s, samples, v),
+                mode="markers",
+                name=f"{phase}: {len(s)} samples",
+                legendgroup=phase,
+                marker={"size": 4, "color": PHASE_COLOURS[phase]},
+            ),
+            row=1,
+            col=1,
+        )
     start = 0
     for phase, s in idx.items():
         k = np.arange(start, start + len(s))
-        fig.add_trace(go.Scatter(x=k, y=np.interp(s, samples, v), mode="lines+markers", name=phase,
-                                 legendgroup=phase, showlegend=False,
-                                 line={"color": PHASE_COLOURS[phase]}, marker={"size": 3}), row=2, col=1)
+        fig.add_trace(
+            go.Scatter(
+                x=k,
+                y=np.interp(s, samples, v),
+                mode="lines+markers",
+                name=phase,
+                legendgroup=phase,
+                showlegend=False,
+                line={"color": PHASE_COLOURS[phase]},
+                marker={"size": 3},
+            ),
+            row=2,
+            col=1,
+        )
         start += len(s)
     e = events.as_array()
     for (phase, colour), a, b in zip(PHASE_COLOURS.items(), (e[0], e[1], e[3]), (e[1], e[3], e[4])):
         fig.add_vrect(x0=t[a], x1=t[b], fillcolor=colour, opacity=0.08, line_width=0, row=1, col=1)
     for name, k in zip(EVENT_NAMES, e):
         fig.add_vline(x=float(t[k]), line_dash="dot", line_color="grey", row=1, col=1)
-        fig.add_annotation(x=float(t[k]), y=float(v.max()), text=f"{name}<br>{t[k]:.2f} s", showarrow=False,
-                           yanchor="bottom", font={"size": 10}, bgcolor="rgba(255,255,255,0.8)", row=1, col=1)
+        fig.add_annotation(
+            x=float(t[k]),
+            y=float(v.max()),
+            text=f"{name}<br>{t[k]:.2f} s",
+            showarrow=False,
+            yanchor="bottom",
+            font={"size": 10},
+            bgcolor="rgba(255,255,255,0.8)",
+            row=1,
+            col=1,
+        )
     start = 0
     for phase, s in idx.items():
-        fig.add_annotation(x=start + (len(s) - 1) / 2, y=float(v.max()), text=f"{len(s)} {phase}",
-                           showarrow=False, yanchor="bottom", font={"color": PHASE_COLOURS[phase]},
-                           row=2, col=1)
+        fig.add_annotation(
+            x=start + (len(s) - 1) / 2,
+            y=float(v.max()),
+            text=f"{len(s)} {phase}",
+            showarrow=False,
+            yanchor="bottom",
+            font={"color": PHASE_COLOURS[phase]},
+            row=2,
+            col=1,
+        )
         if start:
             fig.add_vline(x=start - 0.5, line_dash="dot", line_color="grey", row=2, col=1)
         start += len(s)
@@ -293,11 +440,15 @@ def moving_part(joints, rate_hz: float) -> tuple[np.ndarray, tuple[np.ndarray, n
         return None
     _, speed = hand_speed(joints, rate_hz)
     part = slice(events.onset, events.offset + 1)
-    return np.asarray(joints)[part, HAND], (np.arange(part.stop - part.start) / rate_hz, speed[part])
+    return np.asarray(joints)[part, HAND], (
+        np.arange(part.stop - part.start) / rate_hz,
+        speed[part],
+    )
 
 
-def hand_paths_figure(groups: Mapping[str, Mapping[str, np.ndarray]], *, frame: str = "body frame",
-                      title: str = "") -> go.Figure:
+def hand_paths_figure(
+    groups: Mapping[str, Mapping[str, np.ndarray]], *, frame: str = "body frame", title: str = ""
+) -> go.Figure:
     """Hand paths side by side, one 3D scene per group, all on the same axis ranges.
 
     Parameters
@@ -312,24 +463,46 @@ def hand_paths_figure(groups: Mapping[str, Mapping[str, np.ndarray]], *, frame: 
     the first group, then of the second, ...; each named ``"<group>: <path name>"``.
     """
     names = list(groups)
-    fig = make_subplots(rows=1, cols=len(names), specs=[[{"type": "scene"}] * len(names)],
-                        subplot_titles=names, horizontal_spacing=0.02)
+    fig = make_subplots(
+        rows=1,
+        cols=len(names),
+        specs=[[{"type": "scene"}] * len(names)],
+        subplot_titles=names,
+        horizontal_spacing=0.02,
+    )
     ranges = cube_ranges(*[p for g in groups.values() for p in g.values()])
     for c, group in enumerate(names, start=1):
         for i, (label, path) in enumerate(groups[group].items()):
             p = np.asarray(path, dtype=float)
-            fig.add_trace(go.Scatter3d(x=p[:, 0], y=p[:, 1], z=p[:, 2], mode="lines",
-                                       name=f"{group}: {label}", legendgroup=group, showlegend=(i == 0),
-                                       line={"color": PALETTE[(c - 1) % len(PALETTE)], "width": 3}),
-                          row=1, col=c)
+            fig.add_trace(
+                go.Scatter3d(
+                    x=p[:, 0],
+                    y=p[:, 1],
+                    z=p[:, 2],
+                    mode="lines",
+                    name=f"{group}: {label}",
+                    legendgroup=group,
+                    showlegend=(i == 0),
+                    line={"color": PALETTE[(c - 1) % len(PALETTE)], "width": 3},
+                ),
+                row=1,
+                col=c,
+            )
         fig.update_layout({f"scene{c if c > 1 else ''}": scene_layout(frame, ranges)})
-    fig.update_layout(title={"text": title, "subtitle": {"text": f"{frame}, metres"}},
-                      height=HEIGHT_3D, margin={"l": 30, "r": 0, "t": 110, "b": 0})
+    fig.update_layout(
+        title={"text": title, "subtitle": {"text": f"{frame}, metres"}},
+        height=HEIGHT_3D,
+        margin={"l": 30, "r": 0, "t": 110, "b": 0},
+    )
     return fig
 
 
-def speed_profiles_figure(groups: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]], *,
-                          title: str = "", x_title: str = "time from onset (s)") -> go.Figure:
+def speed_profiles_figure(
+    groups: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
+    *,
+    title: str = "",
+    x_title: str = "time from onset (s)",
+) -> go.Figure:
     """Speed profiles side by side, one panel per group, shared y axis.
 
     Parameters
@@ -343,22 +516,38 @@ def speed_profiles_figure(groups: Mapping[str, Mapping[str, tuple[np.ndarray, np
     Figure, one column per group; traces in group order, each named ``"<group>: <curve name>"``.
     """
     names = list(groups)
-    fig = make_subplots(rows=1, cols=len(names), shared_yaxes=True, subplot_titles=names,
-                        horizontal_spacing=0.04)
+    fig = make_subplots(
+        rows=1, cols=len(names), shared_yaxes=True, subplot_titles=names, horizontal_spacing=0.04
+    )
     for c, group in enumerate(names, start=1):
         for i, (label, (t, v)) in enumerate(groups[group].items()):
-            fig.add_trace(go.Scatter(x=np.asarray(t, float), y=np.asarray(v, float), mode="lines",
-                                     name=f"{group}: {label}", legendgroup=group, showlegend=(i == 0),
-                                     opacity=0.7, line={"color": PALETTE[(c - 1) % len(PALETTE)], "width": 1}),
-                          row=1, col=c)
+            fig.add_trace(
+                go.Scatter(
+                    x=np.asarray(t, float),
+                    y=np.asarray(v, float),
+                    mode="lines",
+                    name=f"{group}: {label}",
+                    legendgroup=group,
+                    showlegend=(i == 0),
+                    opacity=0.7,
+                    line={"color": PALETTE[(c - 1) % len(PALETTE)], "width": 1},
+                ),
+                row=1,
+                col=c,
+            )
         fig.update_xaxes(title_text=x_title, row=1, col=c)
     fig.update_yaxes(title_text="hand speed (m/s)", row=1, col=1)
     fig.update_layout(title=title, height=380, margin={"l": 50, "r": 10, "t": 70, "b": 40})
     return fig
 
 
-def reference_ranges_figure(ranges: Mapping[str, Mapping[str, Sequence[float]]],
-                            metrics: Mapping[str, str], *, title: str = "", cols: int = 4) -> go.Figure:
+def reference_ranges_figure(
+    ranges: Mapping[str, Mapping[str, Sequence[float]]],
+    metrics: Mapping[str, str],
+    *,
+    title: str = "",
+    cols: int = 4,
+) -> go.Figure:
     """5-50-95 % ranges of kinematic measures per group (output of ``human_reference_ranges``).
 
     Parameters
@@ -380,22 +569,43 @@ def reference_ranges_figure(ranges: Mapping[str, Mapping[str, Sequence[float]]],
     keys = list(metrics)
     names = list(ranges)
     rows = -(-len(keys) // cols)
-    fig = make_subplots(rows=rows, cols=cols, subplot_titles=[metrics[k] for k in keys],
-                        vertical_spacing=0.25 / max(rows, 1) + 0.08, horizontal_spacing=0.08)
+    fig = make_subplots(
+        rows=rows,
+        cols=cols,
+        subplot_titles=[metrics[k] for k in keys],
+        vertical_spacing=0.25 / max(rows, 1) + 0.08,
+        horizontal_spacing=0.08,
+    )
     for m, key in enumerate(keys):
         r, c = m // cols + 1, m % cols + 1
         for g, group in enumerate(names):
             p5, p50, p95 = (float(x) for x in ranges[group][key])
-            fig.add_trace(go.Scatter(x=[p50], y=[group], mode="markers", name=group, legendgroup=group,
-                                     showlegend=(m == 0),
-                                     marker={"size": 9, "color": PALETTE[g % len(PALETTE)]},
-                                     error_x={"type": "data", "symmetric": False, "array": [p95 - p50],
-                                              "arrayminus": [p50 - p5], "thickness": 3},
-                                     hovertemplate=f"{group}<br>p5 {p5:.3g}<br>p50 {p50:.3g}<br>p95 {p95:.3g}"
-                                                   "<extra></extra>"),
-                          row=r, col=c)
+            fig.add_trace(
+                go.Scatter(
+                    x=[p50],
+                    y=[group],
+                    mode="markers",
+                    name=group,
+                    legendgroup=group,
+                    showlegend=(m == 0),
+                    marker={"size": 9, "color": PALETTE[g % len(PALETTE)]},
+                    error_x={
+                        "type": "data",
+                        "symmetric": False,
+                        "array": [p95 - p50],
+                        "arrayminus": [p50 - p5],
+                        "thickness": 3,
+                    },
+                    hovertemplate=f"{group}<br>p5 {p5:.3g}<br>p50 {p50:.3g}<br>p95 {p95:.3g}"
+                    "<extra></extra>",
+                ),
+                row=r,
+                col=c,
+            )
         fig.update_yaxes(showticklabels=(c == 1), row=r, col=c)
-    fig.update_layout(title=title, height=170 * rows + 100, margin={"l": 10, "r": 10, "t": 80, "b": 30})
+    fig.update_layout(
+        title=title, height=170 * rows + 100, margin={"l": 10, "r": 10, "t": 80, "b": 30}
+    )
     return fig
 
 
@@ -416,6 +626,7 @@ def report_figure(report: Mapping, *, title: str = "", relative_to=None) -> go.F
     Figure with one ``go.Table``: columns ``status``, ``recording``, ``detail``; accepted rows
     first (detail ``"ok"``), then one row per rejected recording with its error text.
     """
+
     def show(p):
         p = Path(p)
         if relative_to is not None:
@@ -427,8 +638,10 @@ def report_figure(report: Mapping, *, title: str = "", relative_to=None) -> go.F
 
     rows = [("accepted", show(p), "ok") for p in report["accepted"]]
     prefix = f"{Path(relative_to)}/" if relative_to is not None else None
-    rows += [("REJECTED", show(r["file"]), r["error"].replace(prefix, "") if prefix else r["error"])
-             for r in report["rejected"]]
+    rows += [
+        ("REJECTED", show(r["file"]), r["error"].replace(prefix, "") if prefix else r["error"])
+        for r in report["rejected"]
+    ]
     fig = table_figure(("status", "recording", "detail"), rows, title=title)
     fig.data[0].columnwidth = [1, 2, 7]
     return fig

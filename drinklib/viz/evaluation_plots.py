@@ -21,8 +21,16 @@ from drinklib.prep.segmentation import mouth_frame
 from drinklib.viz.plots import layout_3d
 
 
-def plot_trajectories(true: np.ndarray, preds: dict[str, np.ndarray], reach: np.ndarray,
-                      path, *, title: str, node: int = 3, max_trials: int = 3) -> Path:
+def plot_trajectories(
+    true: np.ndarray,
+    preds: dict[str, np.ndarray],
+    reach: np.ndarray,
+    path,
+    *,
+    title: str,
+    node: int = 3,
+    max_trials: int = 3,
+) -> Path:
     """Static PNG of generated vs true paths of one node (default: hand), 3D, a few trials.
 
     Parameters
@@ -39,9 +47,11 @@ def plot_trajectories(true: np.ndarray, preds: dict[str, np.ndarray], reach: np.
     # A bare Figure (no pyplot): no global backend switch, nothing left open in a notebook.
     fig = Figure(figsize=(5 * n, 5))
     # the default cycle without its grey (#7f7f7f): grey and black are the reach and the truth
-    colours = [c for c in map(to_hex,
-                              matplotlib.rcParams["axes.prop_cycle"].by_key()["color"])
-               if c != "#7f7f7f"] + ["#393b79", "#637939", "#843c39"]
+    colours = [
+        c
+        for c in map(to_hex, matplotlib.rcParams["axes.prop_cycle"].by_key()["color"])
+        if c != "#7f7f7f"
+    ] + ["#393b79", "#637939", "#843c39"]
     for i in range(n):
         ax = fig.add_subplot(1, n, i + 1, projection="3d")
         ax.plot(*reach[i, :, node].T, color="0.6", label="observed reach")
@@ -52,9 +62,13 @@ def plot_trajectories(true: np.ndarray, preds: dict[str, np.ndarray], reach: np.
         ax.set_ylabel("y left (m)")
         ax.set_zlabel("z up (m)")
         ax.set_title(f"trial {i + 1}, {NODE_NAMES[node]}")
-        if i == 0:   # one legend, right of the panels (not over the first one)
-            fig.legend(*ax.get_legend_handles_labels(), fontsize=8, loc="center left",
-                       bbox_to_anchor=(0.98, 0.5))
+        if i == 0:  # one legend, right of the panels (not over the first one)
+            fig.legend(
+                *ax.get_legend_handles_labels(),
+                fontsize=8,
+                loc="center left",
+                bbox_to_anchor=(0.98, 0.5),
+            )
     fig.suptitle(title)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
@@ -76,15 +90,25 @@ def loss_figure(run_dirs: dict):
         rows = list(csv.DictReader(open(Path(run_dir) / "log.csv", encoding="utf-8")))
         epoch = [int(r["epoch"]) for r in rows]
         for col, dash in (("train_loss_mm", "solid"), ("val_loss_mm", "dot")):
-            fig.add_scatter(x=epoch, y=[float(r[col]) for r in rows], mode="lines",
-                            line={"dash": dash}, name=f"{label} {col.split('_')[0]}")
-    fig.update_layout(xaxis_title="epoch", yaxis_title="MPJPE (mm)", yaxis_type="log",
-                      title="training curves (validation = held-out training participants)")
+            fig.add_scatter(
+                x=epoch,
+                y=[float(r[col]) for r in rows],
+                mode="lines",
+                line={"dash": dash},
+                name=f"{label} {col.split('_')[0]}",
+            )
+    fig.update_layout(
+        xaxis_title="epoch",
+        yaxis_title="MPJPE (mm)",
+        yaxis_type="log",
+        title="training curves (validation = held-out training participants)",
+    )
     return fig
 
 
-def trajectory_figure(true: np.ndarray, preds: dict, reach: np.ndarray, *, title: str,
-                      node: int = 3):
+def trajectory_figure(
+    true: np.ndarray, preds: dict, reach: np.ndarray, *, title: str, node: int = 3
+):
     """Plotly 3D figure of one trial: observed reach, true drink and each method's drink.
 
     Parameters
@@ -108,13 +132,25 @@ def trajectory_figure(true: np.ndarray, preds: dict, reach: np.ndarray, *, title
     for name, p in preds.items():
         line(p[:, node], name, line={"width": 3})
     top = int(mouth_frame(true[:, node]))
-    line(true[top], "true arm at the mouth event", line={"color": "black", "width": 2, "dash": "dot"})
+    line(
+        true[top], "true arm at the mouth event", line={"color": "black", "width": 2, "dash": "dot"}
+    )
     # One size for every 3D view in the notebooks (height, margins, axis titles, camera).
     return layout_3d(fig, title=title, frame="body frame (x forward, y left, z up)")
 
 
-OTHER_COLOURS = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf",
-                 "#ff7f0e", "#393b79", "#637939")
+OTHER_COLOURS = (
+    "#2ca02c",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#7f7f7f",
+    "#bcbd22",
+    "#17becf",
+    "#ff7f0e",
+    "#393b79",
+    "#637939",
+)
 """Colours of the other methods in :func:`tradeoff_figure` (none is a curve's colour)."""
 
 
@@ -150,10 +186,16 @@ def tradeoff_figure(result: dict, *, bar: float = DISCRIMINATOR_BAR) -> go.Figur
     fig = go.Figure()
     # Weights whose points (nearly) coincide share one label ("0, 0.2"); the other methods are
     # named in the legend, not beside their points, so no label overlaps another.
-    curves = (("texture_tradeoff", "model weights, texture weight", "middle right", None,
-               "#1f77b4"),
-              ("template_texture_tradeoff", "k-NN template, texture weight (no learning)",
-               "top right", "dot", "#d62728"))
+    curves = (
+        ("texture_tradeoff", "model weights, texture weight", "middle right", None, "#1f77b4"),
+        (
+            "template_texture_tradeoff",
+            "k-NN template, texture weight (no learning)",
+            "top right",
+            "dot",
+            "#d62728",
+        ),
+    )
     xs = []
     for key, name, where, dash, colour in curves:
         if result.get(key):
@@ -161,36 +203,81 @@ def tradeoff_figure(result: dict, *, bar: float = DISCRIMINATOR_BAR) -> go.Figur
             x = [r["mpjpe_mm"] for r in rows]
             y = [r["discriminator_balanced_accuracy"] for r in rows]
             xs += x
-            fig.add_trace(go.Scatter(x=x, y=y, mode="lines+markers+text",
-                                     text=_merged_labels(x, y, [r["texture"] for r in rows]),
-                                     textposition=where, line={"dash": dash, "color": colour},
-                                     marker={"color": colour}, name=name))
-    others = sorted((e for e in result["baselines"].values()
-                     if e.get("discriminator_balanced_accuracy") is not None),
-                    key=lambda e: e["mpjpe_mm"])
-    symbols = ("circle", "square", "diamond", "triangle-up", "triangle-down", "cross", "x",
-               "pentagon", "hexagon", "star-triangle-up")
+            fig.add_trace(
+                go.Scatter(
+                    x=x,
+                    y=y,
+                    mode="lines+markers+text",
+                    text=_merged_labels(x, y, [r["texture"] for r in rows]),
+                    textposition=where,
+                    line={"dash": dash, "color": colour},
+                    marker={"color": colour},
+                    name=name,
+                )
+            )
+    others = sorted(
+        (
+            e
+            for e in result["baselines"].values()
+            if e.get("discriminator_balanced_accuracy") is not None
+        ),
+        key=lambda e: e["mpjpe_mm"],
+    )
+    symbols = (
+        "circle",
+        "square",
+        "diamond",
+        "triangle-up",
+        "triangle-down",
+        "cross",
+        "x",
+        "pentagon",
+        "hexagon",
+        "star-triangle-up",
+    )
     for k, e in enumerate(others):
         xs.append(e["mpjpe_mm"])
-        fig.add_trace(go.Scatter(x=[e["mpjpe_mm"]], y=[e["discriminator_balanced_accuracy"]],
-                                 mode="markers", name=e["name"],
-                                 marker={"size": 10, "symbol": symbols[k % len(symbols)],
-                                         "color": OTHER_COLOURS[k % len(OTHER_COLOURS)]}))
+        fig.add_trace(
+            go.Scatter(
+                x=[e["mpjpe_mm"]],
+                y=[e["discriminator_balanced_accuracy"]],
+                mode="markers",
+                name=e["name"],
+                marker={
+                    "size": 10,
+                    "symbol": symbols[k % len(symbols)],
+                    "color": OTHER_COLOURS[k % len(OTHER_COLOURS)],
+                },
+            )
+        )
     model = result["model"]
     xs.append(model["mpjpe_mm"])
-    fig.add_trace(go.Scatter(x=[model["mpjpe_mm"]], y=[model["discriminator_balanced_accuracy"]],
-                             mode="markers", marker={"symbol": "star", "size": 16,
-                                                     "color": "#1f77b4"},
-                             name="model (reported)"))
-    fig.add_hline(y=bar, line_dash="dash", annotation_text=f"discriminator bar {bar:g}",
-                  annotation_position="bottom right")
+    fig.add_trace(
+        go.Scatter(
+            x=[model["mpjpe_mm"]],
+            y=[model["discriminator_balanced_accuracy"]],
+            mode="markers",
+            marker={"symbol": "star", "size": 16, "color": "#1f77b4"},
+            name="model (reported)",
+        )
+    )
+    fig.add_hline(
+        y=bar,
+        line_dash="dash",
+        annotation_text=f"discriminator bar {bar:g}",
+        annotation_position="bottom right",
+    )
     label = "SYNTHETIC data: " if result["data"]["synthetic"] else "real UE-ADL: "
     span = max(xs) - min(xs) if xs else 1.0
-    fig.update_layout(title=f"{label}accuracy against naturalness on held-out participants",
-                      xaxis={"title": "MPJPE on unseen participants, mm",
-                             "range": [min(xs, default=0) - 0.06 * span,
-                                       max(xs, default=1) + 0.06 * span]},
-                      yaxis_title="human-vs-method discriminator, balanced accuracy",
-                      yaxis_range=[0.3, 1.05], height=650,
-                      margin={"l": 70, "r": 20, "t": 70, "b": 60})
+    fig.update_layout(
+        title=f"{label}accuracy against naturalness on held-out participants",
+        xaxis={
+            "title": "MPJPE on unseen participants, mm",
+            "range": [min(xs, default=0) - 0.06 * span, max(xs, default=1) + 0.06 * span],
+        },
+        yaxis_title="human-vs-method discriminator, balanced accuracy",
+        yaxis_range=[0.3, 1.05],
+        height=650,
+        margin={"l": 70, "r": 20, "t": 70, "b": 60},
+    )
     return fig

@@ -18,8 +18,8 @@ import numpy as np
 import plotly
 import plotly.graph_objects as go
 from plotly.offline import get_plotlyjs
-from scipy import stats
 from plotly.subplots import make_subplots
+from scipy import stats
 
 from drinklib.conventions import N_REACH, N_SAMPLES, NODE_NAMES
 from drinklib.fileio import atomic_write, atomic_write_text
@@ -46,9 +46,13 @@ def pose_label(frame: int) -> str:
 
 def _pose_trace(points, frame: int, k: int, *, width: int) -> go.Scatter3d:
     colour = POSE_COLOURS[k % len(POSE_COLOURS)]
-    return go.Scatter3d(**_xyz(points), mode="lines+markers", name=f"pose: {pose_label(frame)}",
-                        line={"color": colour, "width": width},
-                        marker={"size": 3, "color": colour})
+    return go.Scatter3d(
+        **_xyz(points),
+        mode="lines+markers",
+        name=f"pose: {pose_label(frame)}",
+        line={"color": colour, "width": width},
+        marker={"size": 3, "color": colour},
+    )
 
 
 def _xyz(points) -> dict[str, np.ndarray]:
@@ -74,27 +78,42 @@ def scene_layout(frame: str, ranges: np.ndarray | None = None, *, camera_eye=Non
     ``aspectmode`` ``"cube"`` on fixed ``ranges`` ((2, 3) m, :func:`cube_ranges`) or ``"data"``."""
     axes = {}
     for i, axis in enumerate("xyz"):
-        spec = {"title": {"text": f"{axis} (m)", "font": {"size": 15}}, "tickfont": {"size": 12},
-                "nticks": 5}
+        spec = {
+            "title": {"text": f"{axis} (m)", "font": {"size": 15}},
+            "tickfont": {"size": 12},
+            "nticks": 5,
+        }
         if ranges is not None:
             spec["range"] = [float(ranges[0, i]), float(ranges[1, i])]
         axes[f"{axis}axis"] = spec
-    return {**axes, "aspectmode": "cube" if ranges is not None else "data",
-            "camera": {"eye": camera_eye or CAMERA_EYE, "center": {"x": 0, "y": 0, "z": -0.08}}}
+    return {
+        **axes,
+        "aspectmode": "cube" if ranges is not None else "data",
+        "camera": {"eye": camera_eye or CAMERA_EYE, "center": {"x": 0, "y": 0, "z": -0.08}},
+    }
 
 
 def _trace_points(fig: go.Figure) -> np.ndarray:
     """Every finite (x, y, z) of the figure's 3D traces, metres, (P, 3)."""
-    parts = [np.column_stack([np.asarray(t.x, float), np.asarray(t.y, float),
-                              np.asarray(t.z, float)])
-             for t in fig.data if getattr(t, "type", "") == "scatter3d" and t.x is not None]
+    parts = [
+        np.column_stack([np.asarray(t.x, float), np.asarray(t.y, float), np.asarray(t.z, float)])
+        for t in fig.data
+        if getattr(t, "type", "") == "scatter3d" and t.x is not None
+    ]
     p = np.concatenate(parts) if parts else np.zeros((0, 3))
     return p[np.isfinite(p).all(axis=1)]
 
 
-def layout_3d(fig: go.Figure, *, title: str, frame: str, ranges: np.ndarray | None = None,
-              height: int = HEIGHT_3D, width: int | None = WIDTH_3D,
-              camera_eye=None) -> go.Figure:
+def layout_3d(
+    fig: go.Figure,
+    *,
+    title: str,
+    frame: str,
+    ranges: np.ndarray | None = None,
+    height: int = HEIGHT_3D,
+    width: int | None = WIDTH_3D,
+    camera_eye=None,
+) -> go.Figure:
     """Size and label a one-scene 3D figure for JupyterLab and PNG export (explicit size and
     margins, the frame as subtitle, the legend left of the scene); returns ``fig``. Without
     ``ranges`` the axes are a cube around every drawn point (:func:`cube_ranges`), so the view
@@ -102,12 +121,15 @@ def layout_3d(fig: go.Figure, *, title: str, frame: str, ranges: np.ndarray | No
     (e.g. two figures side by side in a widget box)."""
     if ranges is None and len(points := _trace_points(fig)):
         ranges = cube_ranges(points, margin=0.02)
-    fig.update_layout(title={"text": title, "subtitle": {"text": f"{frame}, metres"}},
-                      scene=scene_layout(frame, ranges, camera_eye=camera_eye)
-                      | {"domain": {"x": [0.22, 1.0], "y": [0.0, 1.0]}},   # legend on the left
-                      height=height,
-                      width=width, margin=MARGIN_3D,
-                      legend={"x": 0, "y": 0.98, "bgcolor": "rgba(255,255,255,0.7)"})
+    fig.update_layout(
+        title={"text": title, "subtitle": {"text": f"{frame}, metres"}},
+        scene=scene_layout(frame, ranges, camera_eye=camera_eye)
+        | {"domain": {"x": [0.22, 1.0], "y": [0.0, 1.0]}},  # legend on the left
+        height=height,
+        width=width,
+        margin=MARGIN_3D,
+        legend={"x": 0, "y": 0.98, "bgcolor": "rgba(255,255,255,0.7)"},
+    )
     return fig
 
 
@@ -132,8 +154,12 @@ def cube_ranges(*point_sets, margin: float = 0.05) -> np.ndarray:
 
 
 def _grid_trace(grid) -> go.Scatter3d:
-    return go.Scatter3d(**_xyz(grid), mode="markers", name="bottle grid",
-                        marker={"size": 4, "color": PALETTE[2], "symbol": "square-open"})
+    return go.Scatter3d(
+        **_xyz(grid),
+        mode="markers",
+        name="bottle grid",
+        marker={"size": 4, "color": PALETTE[2], "symbol": "square-open"},
+    )
 
 
 def _add_landmarks(fig, grid, bottle, mouth) -> None:
@@ -141,17 +167,36 @@ def _add_landmarks(fig, grid, bottle, mouth) -> None:
     if grid is not None:
         fig.add_trace(_grid_trace(grid))
     if bottle is not None:
-        fig.add_trace(go.Scatter3d(**_xyz(bottle), mode="markers", name="bottle",
-                                   marker={"size": 7, "color": PALETTE[2], "symbol": "diamond"}))
+        fig.add_trace(
+            go.Scatter3d(
+                **_xyz(bottle),
+                mode="markers",
+                name="bottle",
+                marker={"size": 7, "color": PALETTE[2], "symbol": "diamond"},
+            )
+        )
     if mouth is not None:
-        fig.add_trace(go.Scatter3d(**_xyz(mouth), mode="markers", name="mouth",
-                                   marker={"size": 7, "color": PALETTE[3]}))
+        fig.add_trace(
+            go.Scatter3d(
+                **_xyz(mouth), mode="markers", name="mouth", marker={"size": 7, "color": PALETTE[3]}
+            )
+        )
 
 
-def arm_figure(reach: np.ndarray, drink: np.ndarray, *, bottle=None, mouth=None, grid=None,
-               extra_paths: Mapping[str, np.ndarray] | None = None, poses: Sequence[int] = (),
-               frame: str = "body frame", title: str = "", ranges: np.ndarray | None = None,
-               width: int | None = WIDTH_3D) -> go.Figure:
+def arm_figure(
+    reach: np.ndarray,
+    drink: np.ndarray,
+    *,
+    bottle=None,
+    mouth=None,
+    grid=None,
+    extra_paths: Mapping[str, np.ndarray] | None = None,
+    poses: Sequence[int] = (),
+    frame: str = "body frame",
+    title: str = "",
+    ranges: np.ndarray | None = None,
+    width: int | None = WIDTH_3D,
+) -> go.Figure:
     """3D view of one arm motion: hand path of reach and drink, arm skeleton at chosen frames.
 
     Parameters
@@ -184,17 +229,34 @@ def arm_figure(reach: np.ndarray, drink: np.ndarray, *, bottle=None, mouth=None,
     motion = np.concatenate([np.asarray(reach, float), np.asarray(drink, float)])
     hand = len(NODE_NAMES) - 1
     fig = go.Figure()
-    fig.add_trace(go.Scatter3d(**_xyz(reach[:, hand]), mode="lines", name="reach (hand)",
-                               line={"color": PALETTE[0], "width": 5}))
-    fig.add_trace(go.Scatter3d(**_xyz(drink[:, hand]), mode="lines", name="drink (hand)",
-                               line={"color": PALETTE[1], "width": 5}))
+    fig.add_trace(
+        go.Scatter3d(
+            **_xyz(reach[:, hand]),
+            mode="lines",
+            name="reach (hand)",
+            line={"color": PALETTE[0], "width": 5},
+        )
+    )
+    fig.add_trace(
+        go.Scatter3d(
+            **_xyz(drink[:, hand]),
+            mode="lines",
+            name="drink (hand)",
+            line={"color": PALETTE[1], "width": 5},
+        )
+    )
     for i, k in enumerate(poses):
         fig.add_trace(_pose_trace(motion[k], k, i, width=4))
     _add_landmarks(fig, grid, bottle, mouth)
     for i, (name, path) in enumerate((extra_paths or {}).items()):
-        fig.add_trace(go.Scatter3d(**_xyz(path), mode="lines", name=name,
-                                   line={"color": PALETTE[(4 + i) % len(PALETTE)], "width": 4,
-                                         "dash": "dash"}))
+        fig.add_trace(
+            go.Scatter3d(
+                **_xyz(path),
+                mode="lines",
+                name=name,
+                line={"color": PALETTE[(4 + i) % len(PALETTE)], "width": 4, "dash": "dash"},
+            )
+        )
     return layout_3d(fig, title=title, frame=frame, ranges=ranges, width=width)
 
 
@@ -204,9 +266,14 @@ def _nested_widths(n: int, widest: float, thinnest: float) -> list[float]:
     return [widest] if n == 1 else list(np.linspace(widest, thinnest, n))
 
 
-def paths_figure(paths: Mapping[str, np.ndarray], *, markers: Mapping[str, np.ndarray] | None = None,
-                 frame: str = "robot base frame", title: str = "",
-                 ranges: np.ndarray | None = None) -> go.Figure:
+def paths_figure(
+    paths: Mapping[str, np.ndarray],
+    *,
+    markers: Mapping[str, np.ndarray] | None = None,
+    frame: str = "robot base frame",
+    title: str = "",
+    ranges: np.ndarray | None = None,
+) -> go.Figure:
     """3D view of named point paths (e.g. GNN vs joint-space IK tool paths, Lee & Spiers Fig. 3).
 
     Parameters
@@ -227,18 +294,35 @@ def paths_figure(paths: Mapping[str, np.ndarray], *, markers: Mapping[str, np.nd
     for i, (name, path) in enumerate(paths.items()):
         colour = PALETTE[i % len(PALETTE)]
         p = np.asarray(path, dtype=float)
-        fig.add_trace(go.Scatter3d(**_xyz(p), mode="lines", name=name,
-                                   line={"color": colour, "width": widths[i]}))
+        fig.add_trace(
+            go.Scatter3d(
+                **_xyz(p), mode="lines", name=name, line={"color": colour, "width": widths[i]}
+            )
+        )
     for i, (name, point) in enumerate((markers or {}).items()):
-        fig.add_trace(go.Scatter3d(**_xyz(point), mode="markers", name=name,
-                                   marker={"size": 6, "color": PALETTE[(i + 2) % len(PALETTE)],
-                                           "symbol": "diamond"}))
+        fig.add_trace(
+            go.Scatter3d(
+                **_xyz(point),
+                mode="markers",
+                name=name,
+                marker={"size": 6, "color": PALETTE[(i + 2) % len(PALETTE)], "symbol": "diamond"},
+            )
+        )
     return layout_3d(fig, title=title, frame=frame, ranges=ranges)
 
 
-def robot_figure(links: np.ndarray, tool_path: np.ndarray, *, poses: Sequence[int] = (),
-                 bottle=None, mouth=None, grid=None, title: str = "",
-                 ranges: np.ndarray | None = None, width: int | None = WIDTH_3D) -> go.Figure:
+def robot_figure(
+    links: np.ndarray,
+    tool_path: np.ndarray,
+    *,
+    poses: Sequence[int] = (),
+    bottle=None,
+    mouth=None,
+    grid=None,
+    title: str = "",
+    ranges: np.ndarray | None = None,
+    width: int | None = WIDTH_3D,
+) -> go.Figure:
     """3D view of a UR5e motion: tool path and the link chain at chosen frames.
 
     Parameters
@@ -261,8 +345,14 @@ def robot_figure(links: np.ndarray, tool_path: np.ndarray, *, poses: Sequence[in
     """
     links = np.asarray(links, dtype=float)
     fig = go.Figure()
-    fig.add_trace(go.Scatter3d(**_xyz(tool_path), mode="lines", name="tool path",
-                               line={"color": PALETTE[1], "width": 5}))
+    fig.add_trace(
+        go.Scatter3d(
+            **_xyz(tool_path),
+            mode="lines",
+            name="tool path",
+            line={"color": PALETTE[1], "width": 5},
+        )
+    )
     for i, k in enumerate(poses):
         fig.add_trace(_pose_trace(links[k], k, i, width=6))
     _add_landmarks(fig, grid, bottle, mouth)
@@ -282,11 +372,18 @@ def _plane_basis(forward) -> dict[str, np.ndarray]:
     return {"forward": f, "left": np.cross(up, f), "up": up}
 
 
-def projections_figure(paths: Mapping[str, np.ndarray | Sequence[np.ndarray]], *,
-                       splits: Mapping[str, int | Sequence[int]] | None = None,
-                       markers: Mapping[str, np.ndarray] | None = None, forward=(1.0, 0.0, 0.0),
-                       planes: Sequence[str] = ("sagittal", "frontal"), frame: str = "body frame",
-                       title: str = "", note: str = "", height: int = 480) -> go.Figure:
+def projections_figure(
+    paths: Mapping[str, np.ndarray | Sequence[np.ndarray]],
+    *,
+    splits: Mapping[str, int | Sequence[int]] | None = None,
+    markers: Mapping[str, np.ndarray] | None = None,
+    forward=(1.0, 0.0, 0.0),
+    planes: Sequence[str] = ("sagittal", "frontal"),
+    frame: str = "body frame",
+    title: str = "",
+    note: str = "",
+    height: int = 480,
+) -> go.Figure:
     """2D side projections of 3D paths, one panel per plane, with hysteresis loops shaded.
 
     Where a 3D view hides the shape (is the way back different from the way out?), the sagittal
@@ -318,51 +415,104 @@ def projections_figure(paths: Mapping[str, np.ndarray | Sequence[np.ndarray]], *
     loops (if a split is given) and its lines; then the markers.
     """
     basis = _plane_basis(forward)
-    groups = {name: [np.asarray(p, float)] if np.asarray(p[0]).ndim == 1 else
-              [np.asarray(q, float) for q in p] for name, p in paths.items()}
-    split_lists = {name: ([v] if np.ndim(v) == 0 else list(v)) for name, v in (splits or {}).items()}
+    groups = {
+        name: [np.asarray(p, float)]
+        if np.asarray(p[0]).ndim == 1
+        else [np.asarray(q, float) for q in p]
+        for name, p in paths.items()
+    }
+    split_lists = {
+        name: ([v] if np.ndim(v) == 0 else list(v)) for name, v in (splits or {}).items()
+    }
     widths = _nested_widths(len(groups), 4.0, 1.8)
-    fig = make_subplots(rows=1, cols=len(planes), horizontal_spacing=0.08,
-                        subplot_titles=[f"{plane} ({a} / {b})" for plane in planes
-                                        for a, b in [PLANES[plane]]])
+    fig = make_subplots(
+        rows=1,
+        cols=len(planes),
+        horizontal_spacing=0.08,
+        subplot_titles=[f"{plane} ({a} / {b})" for plane in planes for a, b in [PLANES[plane]]],
+    )
     for c, plane in enumerate(planes, start=1):
         ax, ay = (basis[k] for k in PLANES[plane])
         for i, (name, group) in enumerate(groups.items()):
             colour = PALETTE[i % len(PALETTE)]
             for k, p in enumerate(group):
                 if name in split_lists:
-                    loop = np.concatenate([p, p[:1]])   # outbound + return, closed
-                    fig.add_trace(go.Scatter(x=loop @ ax, y=loop @ ay, mode="none", fill="toself",
-                                             fillcolor=colour, opacity=0.15, hoverinfo="skip",
-                                             showlegend=False, legendgroup=name), row=1, col=c)
-                fig.add_trace(go.Scatter(x=p @ ax, y=p @ ay, mode="lines", name=name,
-                                         legendgroup=name, showlegend=(c == 1 and k == 0),
-                                         line={"color": colour, "width": widths[i]}),
-                              row=1, col=c)
+                    loop = np.concatenate([p, p[:1]])  # outbound + return, closed
+                    fig.add_trace(
+                        go.Scatter(
+                            x=loop @ ax,
+                            y=loop @ ay,
+                            mode="none",
+                            fill="toself",
+                            fillcolor=colour,
+                            opacity=0.15,
+                            hoverinfo="skip",
+                            showlegend=False,
+                            legendgroup=name,
+                        ),
+                        row=1,
+                        col=c,
+                    )
+                fig.add_trace(
+                    go.Scatter(
+                        x=p @ ax,
+                        y=p @ ay,
+                        mode="lines",
+                        name=name,
+                        legendgroup=name,
+                        showlegend=(c == 1 and k == 0),
+                        line={"color": colour, "width": widths[i]},
+                    ),
+                    row=1,
+                    col=c,
+                )
         for i, (name, point) in enumerate((markers or {}).items()):
             q = np.asarray(point, float).reshape(-1, 3)
-            fig.add_trace(go.Scatter(x=q @ ax, y=q @ ay, mode="markers", name=name,
-                                     legendgroup=f"marker {name}", showlegend=(c == 1),
-                                     marker={"size": 11, "color": "black",
-                                             "symbol": ("diamond", "star", "square")[i % 3]}),
-                          row=1, col=c)
+            fig.add_trace(
+                go.Scatter(
+                    x=q @ ax,
+                    y=q @ ay,
+                    mode="markers",
+                    name=name,
+                    legendgroup=f"marker {name}",
+                    showlegend=(c == 1),
+                    marker={
+                        "size": 11,
+                        "color": "black",
+                        "symbol": ("diamond", "star", "square")[i % 3],
+                    },
+                ),
+                row=1,
+                col=c,
+            )
         a_name, b_name = PLANES[plane]
         fig.update_xaxes(title_text=f"{a_name} (m)", row=1, col=c)
-        fig.update_yaxes(title_text=f"{b_name} (m)", scaleanchor=f"x{c if c > 1 else ''}",
-                         scaleratio=1, row=1, col=c)
+        fig.update_yaxes(
+            title_text=f"{b_name} (m)",
+            scaleanchor=f"x{c if c > 1 else ''}",
+            scaleratio=1,
+            row=1,
+            col=c,
+        )
     shading = "; shaded: the loop between the way out and the way back" if split_lists else ""
-    fig.update_layout(title={"text": title,
-                             "subtitle": {"text": f"{frame}, metres{shading}{note}"}},
-                      # room for the title, each subtitle line and the panel titles below them
-                      height=height, margin={"l": 60, "r": 10, "t": 120 + 26 * note.count("<br>"),
-                                             "b": 50},
-                      legend={"orientation": "h", "y": -0.18})
+    fig.update_layout(
+        title={"text": title, "subtitle": {"text": f"{frame}, metres{shading}{note}"}},
+        # room for the title, each subtitle line and the panel titles below them
+        height=height,
+        margin={"l": 60, "r": 10, "t": 120 + 26 * note.count("<br>"), "b": 50},
+        legend={"orientation": "h", "y": -0.18},
+    )
     return fig
 
 
-def speed_figure(curves: Mapping[str, tuple[np.ndarray, np.ndarray]], *, limit: float | None = None,
-                 phase_edges: Sequence[float] = (), title: str = "",
-                 y_title: str = "speed (m/s)") -> go.Figure:
+def speed_figure(
+    curves: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    *,
+    limit: float | None = None,
+    phase_edges: Sequence[float] = (),
+    title: str = "",
+    y_title: str = "speed (m/s)",
+) -> go.Figure:
     """Speed profiles against time.
 
     Parameters
@@ -381,27 +531,53 @@ def speed_figure(curves: Mapping[str, tuple[np.ndarray, np.ndarray]], *, limit: 
     """
     fig = go.Figure()
     for i, (name, (t, v)) in enumerate(curves.items()):
-        fig.add_trace(go.Scatter(x=np.asarray(t, float), y=np.asarray(v, float), mode="lines",
-                                 name=name, line={"color": PALETTE[i % len(PALETTE)]}))
+        fig.add_trace(
+            go.Scatter(
+                x=np.asarray(t, float),
+                y=np.asarray(v, float),
+                mode="lines",
+                name=name,
+                line={"color": PALETTE[i % len(PALETTE)]},
+            )
+        )
     if limit is not None:
         t_all = np.concatenate([np.asarray(t, float) for t, _ in curves.values()])
-        fig.add_trace(go.Scatter(x=[t_all.min(), t_all.max()], y=[limit, limit], mode="lines",
-                                 name="limit", line={"color": "black", "dash": "dash"}))
+        fig.add_trace(
+            go.Scatter(
+                x=[t_all.min(), t_all.max()],
+                y=[limit, limit],
+                mode="lines",
+                name="limit",
+                line={"color": "black", "dash": "dash"},
+            )
+        )
     for edge in phase_edges:
         fig.add_vline(x=float(edge), line_dash="dot", line_color="grey")
-    fig.update_layout(title=title, xaxis_title="time (s)", yaxis_title=y_title,
-                      margin={"l": 50, "r": 10, "t": 40, "b": 40})
+    fig.update_layout(
+        title=title,
+        xaxis_title="time (s)",
+        yaxis_title=y_title,
+        margin={"l": 50, "r": 10, "t": 40, "b": 40},
+    )
     return fig
 
 
 def _limit_trace(t, value: float, *, name: str, colour: str, show: bool) -> go.Scatter:
-    return go.Scatter(x=[float(t[0]), float(t[-1])], y=[value, value], mode="lines", name=name,
-                      legendgroup=name, showlegend=show, hoverinfo="name",
-                      line={"color": colour, "dash": "dash", "width": 1.5})
+    return go.Scatter(
+        x=[float(t[0]), float(t[-1])],
+        y=[value, value],
+        mode="lines",
+        name=name,
+        legendgroup=name,
+        showlegend=show,
+        hoverinfo="name",
+        line={"color": colour, "dash": "dash", "width": 1.5},
+    )
 
 
-def joint_trajectory_figure(t, q, qd, *, names: Sequence[str], lower, upper,
-                            speed_limit: float, title: str = "") -> go.Figure:
+def joint_trajectory_figure(
+    t, q, qd, *, names: Sequence[str], lower, upper, speed_limit: float, title: str = ""
+) -> go.Figure:
     """A robot joint trajectory: angles (top) and speeds (bottom) with their limits.
 
     Every joint has one colour in both panels and one legend entry (clicking it hides both of
@@ -425,34 +601,48 @@ def joint_trajectory_figure(t, q, qd, *, names: Sequence[str], lower, upper,
     t, q, qd = np.asarray(t, float), np.asarray(q, float), np.asarray(qd, float)
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
     colours = [PALETTE[j % len(PALETTE)] for j in range(len(names))]
-    fig = make_subplots(rows=2, cols=1, shared_xaxes=True, vertical_spacing=0.08,
-                        subplot_titles=("joint angles (rad)", "joint speeds (rad/s)"))
+    fig = make_subplots(
+        rows=2,
+        cols=1,
+        shared_xaxes=True,
+        vertical_spacing=0.08,
+        subplot_titles=("joint angles (rad)", "joint speeds (rad/s)"),
+    )
     for j, name in enumerate(names):
         line = {"color": colours[j], "width": 2}
         fig.add_trace(go.Scatter(x=t, y=q[:, j], name=name, legendgroup=name, line=line), 1, 1)
-        fig.add_trace(go.Scatter(x=t, y=qd[:, j], name=name, legendgroup=name, line=line,
-                                 showlegend=False), 2, 1)
+        fig.add_trace(
+            go.Scatter(x=t, y=qd[:, j], name=name, legendgroup=name, line=line, showlegend=False),
+            2,
+            1,
+        )
     limits: dict[tuple[float, float], list[int]] = {}
     for j in range(len(names)):
         limits.setdefault((float(lower[j]), float(upper[j])), []).append(j)
     for (lo, hi), joints in limits.items():
         one = len(joints) == 1
-        label = (f"{names[joints[0]]} limit" if one else f"limit of {len(joints)} joints") + \
-            f" ({np.degrees(lo):+.0f}° / {np.degrees(hi):+.0f}°)"
+        label = (
+            f"{names[joints[0]]} limit" if one else f"limit of {len(joints)} joints"
+        ) + f" ({np.degrees(lo):+.0f}° / {np.degrees(hi):+.0f}°)"
         colour = colours[joints[0]] if one else "#888888"
         for k, value in enumerate((lo, hi)):
             fig.add_trace(_limit_trace(t, value, name=label, colour=colour, show=k == 0), 1, 1)
     speed_name = f"speed limit (±{np.degrees(speed_limit):.0f}°/s, every joint)"
     for k, value in enumerate((speed_limit, -speed_limit)):
         fig.add_trace(_limit_trace(t, value, name=speed_name, colour="black", show=k == 0), 2, 1)
-    fig.update_layout(height=600, title=title, legend={"tracegroupgap": 2},
-                      margin={"l": 60, "r": 10, "t": 80, "b": 50})
+    fig.update_layout(
+        height=600,
+        title=title,
+        legend={"tracegroupgap": 2},
+        margin={"l": 60, "r": 10, "t": 80, "b": 50},
+    )
     fig.update_xaxes(title_text="t (s)", row=2, col=1)
     return fig
 
 
-def spread_figure(values: Mapping[str, Mapping[str, float]], *, y_title: str, title: str = "",
-                  height: int = 480) -> go.Figure:
+def spread_figure(
+    values: Mapping[str, Mapping[str, float]], *, y_title: str, title: str = "", height: int = 480
+) -> go.Figure:
     """Per-group points (e.g. one per held-out participant) of each method, with the mean and
     its 95 % t-interval across groups.
 
@@ -474,26 +664,61 @@ def spread_figure(values: Mapping[str, Mapping[str, float]], *, y_title: str, ti
         groups = list(values[method])
         v = np.array([values[method][g] for g in groups], float)
         jitter = np.linspace(-0.15, 0.15, len(v)) if len(v) > 1 else np.zeros(1)
-        fig.add_trace(go.Scatter(x=k + jitter, y=v, mode="markers", name=method, text=groups,
-                                 hovertemplate="%{text}: %{y:.1f}<extra>" + method + "</extra>",
-                                 marker={"size": 8, "color": PALETTE[k % len(PALETTE)],
-                                         "opacity": 0.75}, showlegend=False))
+        fig.add_trace(
+            go.Scatter(
+                x=k + jitter,
+                y=v,
+                mode="markers",
+                name=method,
+                text=groups,
+                hovertemplate="%{text}: %{y:.1f}<extra>" + method + "</extra>",
+                marker={"size": 8, "color": PALETTE[k % len(PALETTE)], "opacity": 0.75},
+                showlegend=False,
+            )
+        )
     means = np.array([np.mean(list(values[m].values())) for m in methods])
-    half = np.array([stats.t.ppf(0.975, len(values[m]) - 1) * np.std(list(values[m].values()), ddof=1)
-                     / np.sqrt(len(values[m])) if len(values[m]) > 1 else 0.0 for m in methods])
-    fig.add_trace(go.Scatter(x=np.arange(len(methods)) + 0.3, y=means, mode="markers+text",
-                             name="mean, 95 % CI", text=[f"{m:.1f}" for m in means],
-                             textposition="middle right",
-                             error_y={"type": "data", "array": half, "visible": True,
-                                      "thickness": 2, "width": 6, "color": "black"},
-                             marker={"symbol": "line-ew-open", "size": 18, "color": "black",
-                                     "line": {"width": 3}}))
-    fig.update_layout(title=title, height=height, yaxis_title=y_title,
-                      xaxis={"tickmode": "array", "tickvals": list(range(len(methods))),
-                             "ticktext": [textwrap.fill(m, 14).replace("\n", "<br>")
-                                          for m in methods],
-                             "range": [-0.6, len(methods) - 0.1]},
-                      margin={"l": 60, "r": 20, "t": 80, "b": 90}, legend={"x": 1, "xanchor": "right"})
+    half = np.array(
+        [
+            stats.t.ppf(0.975, len(values[m]) - 1)
+            * np.std(list(values[m].values()), ddof=1)
+            / np.sqrt(len(values[m]))
+            if len(values[m]) > 1
+            else 0.0
+            for m in methods
+        ]
+    )
+    fig.add_trace(
+        go.Scatter(
+            x=np.arange(len(methods)) + 0.3,
+            y=means,
+            mode="markers+text",
+            name="mean, 95 % CI",
+            text=[f"{m:.1f}" for m in means],
+            textposition="middle right",
+            error_y={
+                "type": "data",
+                "array": half,
+                "visible": True,
+                "thickness": 2,
+                "width": 6,
+                "color": "black",
+            },
+            marker={"symbol": "line-ew-open", "size": 18, "color": "black", "line": {"width": 3}},
+        )
+    )
+    fig.update_layout(
+        title=title,
+        height=height,
+        yaxis_title=y_title,
+        xaxis={
+            "tickmode": "array",
+            "tickvals": list(range(len(methods))),
+            "ticktext": [textwrap.fill(m, 14).replace("\n", "<br>") for m in methods],
+            "range": [-0.6, len(methods) - 0.1],
+        },
+        margin={"l": 60, "r": 20, "t": 80, "b": 90},
+        legend={"x": 1, "xanchor": "right"},
+    )
     return fig
 
 
@@ -524,11 +749,15 @@ def table_figure(header: Sequence[str], rows: Sequence[Sequence], *, title: str 
     Figure with a single ``go.Table`` trace.
     """
     columns = [[str(row[i]) for row in rows] for i in range(len(header))]
-    fig = go.Figure(go.Table(header={"values": list(header), "align": "left",
-                                     "fill_color": "#dddddd"},
-                             cells={"values": columns, "align": "left"}))
-    fig.update_layout(title=title, margin={"l": 10, "r": 10, "t": 40, "b": 10},
-                      height=80 + 28 * (len(rows) + 1))
+    fig = go.Figure(
+        go.Table(
+            header={"values": list(header), "align": "left", "fill_color": "#dddddd"},
+            cells={"values": columns, "align": "left"},
+        )
+    )
+    fig.update_layout(
+        title=title, margin={"l": 10, "r": 10, "t": 40, "b": 10}, height=80 + 28 * (len(rows) + 1)
+    )
     return fig
 
 
@@ -544,8 +773,10 @@ def update_in_place(widget: go.Figure, new: go.Figure) -> None:
         If the trace structure differs (number or types of traces).
     """
     if [t.type for t in widget.data] != [t.type for t in new.data]:
-        raise ValueError("figure structure changed: "
-                         f"{[t.type for t in widget.data]} -> {[t.type for t in new.data]}")
+        raise ValueError(
+            "figure structure changed: "
+            f"{[t.type for t in widget.data]} -> {[t.type for t in new.data]}"
+        )
     with widget.batch_update():
         for old, fresh in zip(widget.data, new.data):
             for key in ("x", "y", "z", "name"):
@@ -564,8 +795,16 @@ PLOTLY_JS = "plotly.min.js"
 (offline, and one 4.8 MB copy instead of one per figure)."""
 
 
-def write_figure(fig, figures_dir, stem: str, *, width: int = 900, height: int = 700,
-                 png: bool = True, scale: float = 2.0) -> tuple[Path | None, Path]:
+def write_figure(
+    fig,
+    figures_dir,
+    stem: str,
+    *,
+    width: int = 900,
+    height: int = 700,
+    png: bool = True,
+    scale: float = 2.0,
+) -> tuple[Path | None, Path]:
     """Write a plotly figure as ``<stem>.png`` + ``<stem>.svg`` (kaleido) and ``<stem>.html``.
 
     All files are written atomically. The PNG is rendered at ``scale`` times the layout size
@@ -591,15 +830,20 @@ def write_figure(fig, figures_dir, stem: str, *, width: int = 900, height: int =
     png_path = None
     if png:
         png_path = figures_dir / f"{stem}.png"
-        for path, options in ((png_path, {"format": "png", "scale": scale}),
-                              (figures_dir / f"{stem}.svg", {"format": "svg"})):
+        for path, options in (
+            (png_path, {"format": "png", "scale": scale}),
+            (figures_dir / f"{stem}.svg", {"format": "svg"}),
+        ):
             data = fig.to_image(width=width, height=height, **options)
             with atomic_write(path, "wb") as f:
                 f.write(data)
     bundle = figures_dir / PLOTLY_JS
     version_stamp = figures_dir / f"{PLOTLY_JS}.version"
-    if not bundle.is_file() or not version_stamp.is_file() \
-            or version_stamp.read_text().strip() != plotly.__version__:
+    if (
+        not bundle.is_file()
+        or not version_stamp.is_file()
+        or version_stamp.read_text().strip() != plotly.__version__
+    ):
         atomic_write_text(bundle, get_plotlyjs())
         atomic_write_text(version_stamp, plotly.__version__ + "\n")
     html = figures_dir / f"{stem}.html"
