@@ -36,9 +36,7 @@ MAX_FUNCTION_LINES = 80
 PENDING: dict[str, str] = {}
 """Functions over the limit that their owners are splitting now: each must still be too long
 (the test fails once one is split, so the list cannot go stale) -- remove it then."""
-PENDING_FILES = {
-    "drinklib/viz/plots.py": "grew past the limit in e4bc0bd (figures); its owner splits it",
-}
+PENDING_FILES: dict[str, str] = {}
 """Library files over the limit, on the same terms as :data:`PENDING`."""
 
 

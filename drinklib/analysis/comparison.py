@@ -130,9 +130,10 @@ def metrics_long(
     paths : DrinkPath sequence (any methods)
     reference_method : str, optional
         With it, ``dtw_nearest_reference_m``: the DTW distance
-        (:func:`drinklib.analysis.path_distance.dtw_to_nearest`, mean per point, m) from each path to the
-        nearest path of this method (e.g. the human demonstrations) of *another* participant,
-        so a human trial is never matched with itself or its own participant's other trials.
+        (:func:`drinklib.analysis.path_distance.dtw_to_nearest`, mean per point, m) from each
+        path to the nearest path of this method (e.g. the human demonstrations) of *another*
+        participant, so a human trial is never matched with itself or its own participant's
+        other trials.
     dtw_points : int
         Points each path is resampled to for the DTW (time-uniform).
 

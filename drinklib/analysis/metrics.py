@@ -483,6 +483,25 @@ def default_split(positions) -> int:
     return int(np.argmax(np.linalg.norm(p - p[0], axis=1)))
 
 
+def _uniform_rate(t: np.ndarray, n: int) -> float:
+    """Sample rate (Hz, ``1 / median dt``) of ``n`` strictly increasing, uniform times ``t``.
+
+    Raises
+    ------
+    ValueError
+        ``t`` is not of shape (n,), not strictly increasing or not uniform within 1 %.
+    """
+    if t.shape != (n,):
+        raise ValueError(f"t must have shape ({n},), got {t.shape}")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        raise ValueError("t must be strictly increasing")
+    step = float(np.median(dt))
+    if np.max(np.abs(dt - step)) > 0.01 * step:
+        raise ValueError("t must be uniformly sampled (within 1 % of the median step)")
+    return 1.0 / step
+
+
 def trajectory_metrics(
     t, positions, *, outbound_return_split: int | None = None, references: Sequence | None = None
 ) -> dict[str, float]:
@@ -514,15 +533,7 @@ def trajectory_metrics(
     """
     t = np.asarray(t, dtype=float)
     p = as_path(positions, min_len=5)
-    if t.shape != (len(p),):
-        raise ValueError(f"t must have shape ({len(p)},), got {t.shape}")
-    dt = np.diff(t)
-    if np.any(dt <= 0):
-        raise ValueError("t must be strictly increasing")
-    step = float(np.median(dt))
-    if np.max(np.abs(dt - step)) > 0.01 * step:
-        raise ValueError("t must be uniformly sampled (within 1 % of the median step)")
-    rate = 1.0 / step
+    rate = _uniform_rate(t, len(p))
     if outbound_return_split is None:
         split = default_split(p)
     else:

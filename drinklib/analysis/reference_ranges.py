@@ -57,47 +57,14 @@ def human_reference_ranges(
     rows: dict[str, list[float]] = {}
     n_ok = n_rejected = 0
     for item in motions:
-        if isinstance(item, tuple):
-            joints, rate_hz, path = item[0], float(item[1]), None
-        else:
-            joints, rate_hz = item.joints, float(item.rate_hz)
-            info = getattr(item, "info", None) or {}
-            path = getattr(item, "path", None) or (
-                info.get("path") if isinstance(info, Mapping) else None
-            )
+        joints, rate_hz, path = _motion_parts(item)
         try:
             events = detect_events(joints, rate_hz, path=path)
         except DataError:
             n_rejected += 1
             continue
         n_ok += 1
-        hand = np.asarray(joints, float)[events.onset : events.offset + 1, hand_node]
-        reach = np.asarray(joints, float)[events.onset : events.grasp + 1, hand_node]
-        reach_s, drink_s, return_s = phase_durations_s(events, rate_hz)
-        split = events.mouth - events.onset
-        kinematics = kinematic_measures(hand, rate_hz)
-        values = {
-            "reach_s": reach_s,
-            "drink_s": drink_s,
-            "return_s": return_s,
-            "total_s": (events.offset - events.onset) / rate_hz,
-            "peak_speed_m_s": kinematics["peak_speed_m_s"],
-            "sparc": kinematics["sparc"],
-            "sparc_reach": sparc(reach, rate_hz),
-            "ldlj": kinematics["ldlj"],
-            "curvature_1_m": kinematics["curvature_median_1_m"],
-            "n_speed_peaks": kinematics["n_speed_peaks"],
-            "straightness_reach": straightness(reach),
-            "mouth_height_m": float(
-                joints[events.mouth, hand_node, 2] - joints[events.grasp, hand_node, 2]
-            ),
-            "hysteresis_area_m2": hysteresis_area(hand[: split + 1], hand[split:]),
-            "frechet_outbound_return_m": frechet_distance(
-                resample_by_arc_length(hand[: split + 1]),
-                resample_by_arc_length(hand[split:][::-1]),
-            ),
-        }
-        for key, value in values.items():
+        for key, value in _trial_values(joints, rate_hz, events, hand_node).items():
             rows.setdefault(key, []).append(float(value))
     if n_ok == 0:
         raise ValueError(f"no trial gave drinking events ({n_rejected} rejected)")
@@ -107,3 +74,43 @@ def human_reference_ranges(
     out["n_trials"] = (float(n_ok),) * 3
     out["n_rejected"] = (float(n_rejected),) * 3
     return out
+
+
+def _motion_parts(item) -> tuple:
+    """``(joints, rate_hz, path or None)`` of an ``ArmMotion``-like item or a
+    ``(joints, rate_hz)`` pair."""
+    if isinstance(item, tuple):
+        return item[0], float(item[1]), None
+    info = getattr(item, "info", None) or {}
+    path = getattr(item, "path", None) or (info.get("path") if isinstance(info, Mapping) else None)
+    return item.joints, float(item.rate_hz), path
+
+
+def _trial_values(joints, rate_hz: float, events, hand_node: int) -> dict[str, float]:
+    """The measures of one accepted trial (see :func:`human_reference_ranges`)."""
+    hand = np.asarray(joints, float)[events.onset : events.offset + 1, hand_node]
+    reach = np.asarray(joints, float)[events.onset : events.grasp + 1, hand_node]
+    reach_s, drink_s, return_s = phase_durations_s(events, rate_hz)
+    split = events.mouth - events.onset
+    kinematics = kinematic_measures(hand, rate_hz)
+    return {
+        "reach_s": reach_s,
+        "drink_s": drink_s,
+        "return_s": return_s,
+        "total_s": (events.offset - events.onset) / rate_hz,
+        "peak_speed_m_s": kinematics["peak_speed_m_s"],
+        "sparc": kinematics["sparc"],
+        "sparc_reach": sparc(reach, rate_hz),
+        "ldlj": kinematics["ldlj"],
+        "curvature_1_m": kinematics["curvature_median_1_m"],
+        "n_speed_peaks": kinematics["n_speed_peaks"],
+        "straightness_reach": straightness(reach),
+        "mouth_height_m": float(
+            joints[events.mouth, hand_node, 2] - joints[events.grasp, hand_node, 2]
+        ),
+        "hysteresis_area_m2": hysteresis_area(hand[: split + 1], hand[split:]),
+        "frechet_outbound_return_m": frechet_distance(
+            resample_by_arc_length(hand[: split + 1]),
+            resample_by_arc_length(hand[split:][::-1]),
+        ),
+    }

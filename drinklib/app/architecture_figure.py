@@ -148,8 +148,6 @@ def architecture_figure(rows: list[list[str]], config, *, title: str):
     encoder = [r for r in rows if ".encoder." in r[0]]
     decoder = [r for r in rows if ".decoder." in r[0]]
     whole = rows[-1]
-    autoregressive = config.name == "ar-stsgcn"
-    rollout_steps = config.rollout_steps
     fig = go.Figure()
     fig.add_trace(
         go.Scatter(
@@ -161,6 +159,31 @@ def architecture_figure(rows: list[list[str]], config, *, title: str):
             showlegend=False,
         )
     )
+    _draw_layers(fig, encoder, decoder, whole)
+    if config.name == "ar-stsgcn":
+        _draw_rollout(fig, whole, config.rollout_steps)
+    else:
+        _draw_one_pass(fig, whole, config)
+    fig.add_annotation(
+        x=50,
+        y=3,
+        showarrow=False,
+        font={"size": 11, "color": "#555555"},
+        text=f"{whole[4].removesuffix(' total')} parameters in total; B batch, C channels, "
+        "T frames, V = 4 joints (shoulder, elbow, wrist, hand); shapes recorded with forward "
+        "hooks",
+    )
+    fig.update_xaxes(visible=False, range=[0, 100])
+    fig.update_yaxes(visible=False, range=[0, 60])
+    fig.update_layout(
+        title=title, plot_bgcolor="white", margin={"l": 10, "r": 10, "t": 50, "b": 10}, height=620
+    )
+    return fig
+
+
+def _draw_layers(fig, encoder: list, decoder: list, whole: list) -> None:
+    """Reach in, the encoder's GCN layers, the latent and the decoder's TCN layers, left to
+    right with arrows between them (and one to the output box)."""
     _box(
         fig,
         1,
@@ -207,59 +230,51 @@ def architecture_figure(rows: list[list[str]], config, *, title: str):
         line="#e6550d",
     )
     _arrow(fig, 84, 36, 87, 36)
-    if autoregressive:
-        _box(fig, 87, 99, 30, 42, "<b>next 30 frames</b><br>(B, 30, V, xyz) m", fill="#f0f0f0")
-        # The rollout loop: output back to the input, drawn below the blocks.
-        fig.add_shape(
-            type="path",
-            path="M 93,30 L 93,7 L 7.5,7 L 7.5,29.5",
-            line={"color": "#333333", "width": 2, "dash": "dot"},
-        )
-        _arrow(fig, 7.5, 20, 7.5, 29.5)
-        fig.add_annotation(
-            x=50,
-            y=9.5,
-            showarrow=False,
-            font={"size": 12},
-            text=f"<b>autoregressive rollout x {rollout_steps}</b>: the 30 "
-            f"generated frames are the next input; {rollout_steps} x 30 = "
-            f"{30 * rollout_steps}-frame drink {whole[2]} m",
-        )
-    else:
-        _box(
-            fig,
-            87,
-            99,
-            30,
-            42,
-            f"<b>the drink</b><br>{whole[2]}<br>(B, T, V, xyz) m",
-            fill="#f0f0f0",
-        )
-        extras = [f"template: {config.template}"] if config.template != "none" else []
-        extras += [f"{config.dct_coefficients} DCT coefficients"] if config.dct_coefficients else []
-        fig.add_annotation(
-            x=50,
-            y=9.5,
-            showarrow=False,
-            font={"size": 12},
-            text="<b>one pass</b> (no rollout): the decoder gives all "
-            f"{whole[2].split(',')[1].strip()} frames at once"
-            + (f"; {', '.join(extras)} (ModelConfig)" if extras else ""),
-        )
+
+
+def _draw_rollout(fig, whole: list, rollout_steps: int) -> None:
+    """The autoregressive output (next 30 frames) and the loop that feeds it back as input."""
+    _box(fig, 87, 99, 30, 42, "<b>next 30 frames</b><br>(B, 30, V, xyz) m", fill="#f0f0f0")
+    # The rollout loop: output back to the input, drawn below the blocks.
+    fig.add_shape(
+        type="path",
+        path="M 93,30 L 93,7 L 7.5,7 L 7.5,29.5",
+        line={"color": "#333333", "width": 2, "dash": "dot"},
+    )
+    _arrow(fig, 7.5, 20, 7.5, 29.5)
     fig.add_annotation(
         x=50,
-        y=3,
+        y=9.5,
         showarrow=False,
-        font={"size": 11, "color": "#555555"},
-        text=f"{whole[4].removesuffix(' total')} parameters in total; B batch, C channels, T frames, V = 4 joints "
-        "(shoulder, elbow, wrist, hand); shapes recorded with forward hooks",
+        font={"size": 12},
+        text=f"<b>autoregressive rollout x {rollout_steps}</b>: the 30 "
+        f"generated frames are the next input; {rollout_steps} x 30 = "
+        f"{30 * rollout_steps}-frame drink {whole[2]} m",
     )
-    fig.update_xaxes(visible=False, range=[0, 100])
-    fig.update_yaxes(visible=False, range=[0, 60])
-    fig.update_layout(
-        title=title, plot_bgcolor="white", margin={"l": 10, "r": 10, "t": 50, "b": 10}, height=620
+
+
+def _draw_one_pass(fig, whole: list, config) -> None:
+    """The one-shot output (the whole drink) and what shapes it (template, DCT)."""
+    _box(
+        fig,
+        87,
+        99,
+        30,
+        42,
+        f"<b>the drink</b><br>{whole[2]}<br>(B, T, V, xyz) m",
+        fill="#f0f0f0",
     )
-    return fig
+    extras = [f"template: {config.template}"] if config.template != "none" else []
+    extras += [f"{config.dct_coefficients} DCT coefficients"] if config.dct_coefficients else []
+    fig.add_annotation(
+        x=50,
+        y=9.5,
+        showarrow=False,
+        font={"size": 12},
+        text="<b>one pass</b> (no rollout): the decoder gives all "
+        f"{whole[2].split(',')[1].strip()} frames at once"
+        + (f"; {', '.join(extras)} (ModelConfig)" if extras else ""),
+    )
 
 
 __all__ = ["architecture_rows", "architecture_figure"]

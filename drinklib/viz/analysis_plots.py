@@ -18,7 +18,8 @@ from plotly.colors import qualitative
 from plotly.subplots import make_subplots
 
 from drinklib.conventions import NODE_NAMES
-from drinklib.viz.plots import cube_ranges, paths_figure
+from drinklib.viz.style import cube_ranges
+from drinklib.viz.views3d import paths_figure
 
 
 def fig3_figure(
@@ -91,51 +92,12 @@ def latent_figure(
         first = len(fig.data)
         visible = not groups
         if values.dtype.kind == "f":
-            fig.add_trace(
-                go.Scattergl(
-                    x=coords[:, 0],
-                    y=coords[:, 1],
-                    mode="markers",
-                    name=name,
-                    text=hover,
-                    visible=visible,
-                    marker={
-                        "color": values,
-                        "colorscale": "Viridis",
-                        "showscale": True,
-                        "size": 6,
-                        "colorbar": {"title": name},
-                    },
-                )
-            )
+            fig.add_trace(_float_colouring(coords, values, name, hover=hover, visible=visible))
         else:
-            classes = np.unique(values.astype(str))
-            # one colour per class: plotly's default cycle repeats after 10 (12 participants)
-            colours = qualitative.D3 if len(classes) <= 10 else qualitative.Dark24
-            for k, value in enumerate(classes):
-                mask = values.astype(str) == value
-                fig.add_trace(
-                    go.Scattergl(
-                        x=coords[mask, 0],
-                        y=coords[mask, 1],
-                        mode="markers",
-                        name=f"{name}: {value}",
-                        visible=visible,
-                        text=None if hover is None else np.asarray(hover)[mask],
-                        marker={"size": 7, "color": colours[k % len(colours)]},
-                    )
-                )
+            for trace in _class_colouring(coords, values, name, hover=hover, visible=visible):
+                fig.add_trace(trace)
         groups.append((name, first, len(fig.data)))
-    buttons = []
-    for name, lo, hi in groups:
-        mask = [lo <= i < hi for i in range(len(fig.data))]
-        buttons.append(
-            {
-                "label": name,
-                "method": "update",
-                "args": [{"visible": mask}, {"title": f"{title} -- coloured by {name}"}],
-            }
-        )
+    buttons = _colouring_buttons(groups, len(fig.data), title)
     # The dropdown sits in the top margin, left of the plot area and below the title, so it
     # covers neither; equal axis scales keep a 2-D embedding's shape (no squashed panel).
     fig.update_layout(
@@ -168,6 +130,63 @@ def latent_figure(
         ],
     )
     return fig
+
+
+def _colouring_buttons(groups: list[tuple[str, int, int]], n: int, title: str) -> list[dict]:
+    """One dropdown button per colouring ``(name, first trace, end trace)``: shows its traces
+    of the ``n`` and names it in the title."""
+    buttons = []
+    for name, lo, hi in groups:
+        mask = [lo <= i < hi for i in range(n)]
+        buttons.append(
+            {
+                "label": name,
+                "method": "update",
+                "args": [{"visible": mask}, {"title": f"{title} -- coloured by {name}"}],
+            }
+        )
+    return buttons
+
+
+def _float_colouring(coords, values, name: str, *, hover, visible: bool) -> go.Scattergl:
+    """One trace of every point coloured by a float value, with a colour bar."""
+    return go.Scattergl(
+        x=coords[:, 0],
+        y=coords[:, 1],
+        mode="markers",
+        name=name,
+        text=hover,
+        visible=visible,
+        marker={
+            "color": values,
+            "colorscale": "Viridis",
+            "showscale": True,
+            "size": 6,
+            "colorbar": {"title": name},
+        },
+    )
+
+
+def _class_colouring(coords, values, name: str, *, hover, visible: bool) -> list[go.Scattergl]:
+    """One trace per class of a categorical colouring, each in its own colour."""
+    classes = np.unique(values.astype(str))
+    # one colour per class: plotly's default cycle repeats after 10 (12 participants)
+    colours = qualitative.D3 if len(classes) <= 10 else qualitative.Dark24
+    traces = []
+    for k, value in enumerate(classes):
+        mask = values.astype(str) == value
+        traces.append(
+            go.Scattergl(
+                x=coords[mask, 0],
+                y=coords[mask, 1],
+                mode="markers",
+                name=f"{name}: {value}",
+                visible=visible,
+                text=None if hover is None else np.asarray(hover)[mask],
+                marker={"size": 7, "color": colours[k % len(colours)]},
+            )
+        )
+    return traces
 
 
 def adjacency_figure(summary: list[dict], *, node_names=NODE_NAMES, title: str) -> go.Figure:

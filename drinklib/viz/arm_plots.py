@@ -2,10 +2,12 @@
 
 IMU Euler angles through the cleaning steps, the reconstructed arm as an animation, the phase
 split of a hand speed profile with its 30 + 120 + 30 sample mapping, real-vs-synthetic hand paths
-and speed profiles, the calibration ranges of :func:`drinklib.analysis.reference_ranges.human_reference_ranges`,
-and the batch-preprocessing report. The general 3D / speed / table builders live in
-:mod:`drinklib.viz.plots` and are reused here (e.g. per-joint error curves are
-:func:`drinklib.viz.plots.speed_figure` with ``y_title="error (mm)"``).
+and speed profiles, the calibration ranges of
+:func:`drinklib.analysis.reference_ranges.human_reference_ranges`, and the batch-preprocessing
+report; the animation lives in :mod:`drinklib.viz.animation` (re-exported here). The general
+3D / speed / table builders live in :mod:`drinklib.viz.plots` and are reused here (e.g.
+per-joint error curves are :func:`drinklib.viz.plots.speed_figure` with
+``y_title="error (mm)"``).
 
 Builders take plain arrays and return a new ``plotly.graph_objects.Figure`` whose trace order
 each docstring states. Positions are metres in the frame named by ``frame``, times seconds,
@@ -22,18 +24,28 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-from drinklib.conventions import EVENT_NAMES, N_DRINK, N_REACH, N_RETURN, NODE_NAMES
+from drinklib.conventions import EVENT_NAMES, N_DRINK, N_REACH, N_RETURN
 from drinklib.errors import DataError
 from drinklib.prep.segmentation import HAND, Events, detect_events, hand_speed, time_normalise
-from drinklib.viz.plots import (
-    ARM_COLOUR,
-    HEIGHT_3D,
-    PALETTE,
-    cube_ranges,
-    layout_3d,
-    scene_layout,
-    table_figure,
-)
+from drinklib.viz.animation import arm_animation_figure
+from drinklib.viz.charts import table_figure
+from drinklib.viz.style import ARM_COLOUR, HEIGHT_3D, PALETTE, cube_ranges, scene_layout
+
+__all__ = [
+    "EULER_NAMES",
+    "JUMP_DEG",
+    "PHASE_COLOURS",
+    "arm_animation_figure",
+    "euler_figure",
+    "euler_jumps",
+    "hand_paths_figure",
+    "moving_part",
+    "normalised_source_indices",
+    "phase_split_figure",
+    "reference_ranges_figure",
+    "report_figure",
+    "speed_profiles_figure",
+]
 
 EULER_NAMES = ("pitch", "roll", "heading")
 """Column order of MetaMotion Euler arrays ``[pitch, roll, heading]`` (deg)."""
@@ -148,142 +160,6 @@ def euler_figure(
     return fig
 
 
-def arm_animation_figure(
-    motions: Mapping[str, np.ndarray],
-    time_s,
-    *,
-    step: int = 5,
-    frame: str = "body frame",
-    title: str = "",
-    ranges: np.ndarray | None = None,
-) -> go.Figure:
-    """Animated 3D view of one or more arm motions of the same trial (e.g. mocap vs IMU path).
-
-    Each motion is drawn as its shoulder-elbow-wrist-hand chain (``NODE_NAMES`` order), moving
-    through the frames, over its full hand path. Plotly frames with a Play / Pause button and a
-    time slider; the axes are fixed so the view does not rescale while playing.
-
-    Parameters
-    ----------
-    motions : mapping name -> ndarray (N, 4, 3)
-        Joint positions, metres, all in ``frame`` and sampled at the same times.
-    time_s : array_like, shape (N,)
-        Seconds.
-    step : int
-        Every ``step``-th sample becomes an animation frame (the last sample is always one).
-    frame : str
-        Coordinate frame, shown on the axes.
-    title : str
-    ranges : ndarray (2, 3), optional
-        Axis ranges; default :func:`drinklib.viz.plots.cube_ranges` of all motions.
-
-    Returns
-    -------
-    Figure with traces, in order: for each motion its hand path, then for each motion its chain
-    at the first sample. ``frames`` (named by sample index) update only the chains; one
-    ``updatemenus`` entry holds the Play and Pause buttons, ``sliders[0]`` one step per frame.
-    """
-    arrays = {name: np.asarray(j, dtype=float) for name, j in motions.items()}
-    t = np.asarray(time_s, dtype=float)
-    n = len(t)
-    for name, j in arrays.items():
-        if j.shape != (n, len(NODE_NAMES), 3):
-            raise ValueError(
-                f"motion {name!r} has shape {j.shape}; expected ({n}, {len(NODE_NAMES)}, 3)"
-            )
-    if ranges is None:
-        ranges = cube_ranges(*arrays.values())
-    samples = list(range(0, n, max(1, int(step))))
-    if samples[-1] != n - 1:
-        samples.append(n - 1)
-    hand = len(NODE_NAMES) - 1
-    colours = {name: PALETTE[i % len(PALETTE)] for i, name in enumerate(arrays)}
-    fig = go.Figure()
-    for name, j in arrays.items():
-        fig.add_trace(
-            go.Scatter3d(
-                x=j[:, hand, 0],
-                y=j[:, hand, 1],
-                z=j[:, hand, 2],
-                mode="lines",
-                name=f"{name}: hand path",
-                line={"color": colours[name], "width": 2},
-            )
-        )
-
-    def chain(name, j, k):
-        return go.Scatter3d(
-            x=j[k, :, 0],
-            y=j[k, :, 1],
-            z=j[k, :, 2],
-            mode="lines+markers",
-            name=f"{name}: arm",
-            text=list(NODE_NAMES),
-            hoverinfo="text+x+y+z",
-            line={"color": colours[name] if len(arrays) > 1 else ARM_COLOUR, "width": 7},
-            marker={"size": 4, "color": colours[name]},
-        )
-
-    for name, j in arrays.items():
-        fig.add_trace(chain(name, j, samples[0]))
-    chain_idx = list(range(len(arrays), 2 * len(arrays)))
-    fig.frames = [
-        go.Frame(
-            name=str(k), traces=chain_idx, data=[chain(name, j, k) for name, j in arrays.items()]
-        )
-        for k in samples
-    ]
-    ms = 1000.0 * float(np.median(np.diff(t))) * max(1, int(step)) if n > 1 else 100.0
-    play = {
-        "args": [
-            None,
-            {
-                "frame": {"duration": ms, "redraw": True},
-                "fromcurrent": True,
-                "transition": {"duration": 0},
-            },
-        ],
-        "label": "Play",
-        "method": "animate",
-    }
-    pause = {
-        "args": [[None], {"frame": {"duration": 0, "redraw": False}, "mode": "immediate"}],
-        "label": "Pause",
-        "method": "animate",
-    }
-    # Step labels are hidden (hundreds would overprint); the current time is shown above the slider.
-    slider = {
-        "active": 0,
-        "currentvalue": {"prefix": "t = ", "suffix": " s", "font": {"color": ARM_COLOUR}},
-        "font": {"color": "rgba(0,0,0,0)"},
-        "pad": {"t": 30},
-        "steps": [
-            {
-                "label": f"{t[k]:.2f}",
-                "method": "animate",
-                "args": [[str(k)], {"frame": {"duration": 0, "redraw": True}, "mode": "immediate"}],
-            }
-            for k in samples
-        ],
-    }
-    layout_3d(fig, title=title, frame=frame, ranges=ranges, height=HEIGHT_3D + 60)
-    fig.update_layout(
-        updatemenus=[
-            {
-                "type": "buttons",
-                "buttons": [play, pause],
-                "x": 0.05,
-                "y": 0.05,
-                "xanchor": "left",
-                "yanchor": "bottom",
-                "direction": "left",
-            }
-        ],
-        sliders=[slider],
-    )
-    return fig
-
-
 def normalised_source_indices(events: Events) -> dict[str, np.ndarray]:
     """Fractional source-sample index of every time-normalised sample, per phase.
 
@@ -335,7 +211,6 @@ def phase_split_figure(time_s, speed, events: Events, *, title: str = "") -> go.
     t = np.asarray(time_s, dtype=float)
     v = np.asarray(speed, dtype=float)
     idx = normalised_source_indices(events)
-    samples = np.arange(len(v), dtype=float)
     fig = make_subplots(
         rows=2,
         cols=1,
@@ -350,6 +225,20 @@ def phase_split_figure(time_s, speed, events: Events, *, title: str = "") -> go.
         row=1,
         col=1,
     )
+    _add_normalised_samples(fig, t, v, idx)
+    _add_event_marks(fig, t, v, events)
+    _add_sample_counts(fig, v, idx)
+    fig.update_xaxes(title_text="time (s)", row=1, col=1)
+    fig.update_xaxes(title_text="normalised sample", row=2, col=1)
+    fig.update_yaxes(title_text="speed (m/s)", rangemode="tozero")
+    fig.update_layout(title=title, height=650, margin={"l": 50, "r": 10, "t": 80, "b": 40})
+    return fig
+
+
+def _add_normalised_samples(fig: go.Figure, t, v, idx: dict[str, np.ndarray]) -> None:
+    """Per phase: its normalised samples as dots on the speed curve (top), then the speed at them
+    against the normalised sample index (bottom)."""
+    samples = np.arange(len(v), dtype=float)
     for phase, s in idx.items():
         fig.add_trace(
             go.Scatter(
@@ -381,8 +270,12 @@ def phase_split_figure(time_s, speed, events: Events, *, title: str = "") -> go.
             col=1,
         )
         start += len(s)
+
+
+def _add_event_marks(fig: go.Figure, t, v, events: Events) -> None:
+    """The phases shaded and each event as a dotted line with its name and time (top)."""
     e = events.as_array()
-    for (phase, colour), a, b in zip(PHASE_COLOURS.items(), (e[0], e[1], e[3]), (e[1], e[3], e[4])):
+    for colour, a, b in zip(PHASE_COLOURS.values(), (e[0], e[1], e[3]), (e[1], e[3], e[4])):
         fig.add_vrect(x0=t[a], x1=t[b], fillcolor=colour, opacity=0.08, line_width=0, row=1, col=1)
     for name, k in zip(EVENT_NAMES, e):
         fig.add_vline(x=float(t[k]), line_dash="dot", line_color="grey", row=1, col=1)
@@ -397,6 +290,10 @@ def phase_split_figure(time_s, speed, events: Events, *, title: str = "") -> go.
             row=1,
             col=1,
         )
+
+
+def _add_sample_counts(fig: go.Figure, v, idx: dict[str, np.ndarray]) -> None:
+    """Each phase's sample count above its stretch and dotted lines between them (bottom)."""
     start = 0
     for phase, s in idx.items():
         fig.add_annotation(
@@ -412,11 +309,6 @@ def phase_split_figure(time_s, speed, events: Events, *, title: str = "") -> go.
         if start:
             fig.add_vline(x=start - 0.5, line_dash="dot", line_color="grey", row=2, col=1)
         start += len(s)
-    fig.update_xaxes(title_text="time (s)", row=1, col=1)
-    fig.update_xaxes(title_text="normalised sample", row=2, col=1)
-    fig.update_yaxes(title_text="speed (m/s)", rangemode="tozero")
-    fig.update_layout(title=title, height=650, margin={"l": 50, "r": 10, "t": 80, "b": 40})
-    return fig
 
 
 def moving_part(joints, rate_hz: float) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]] | None:
@@ -610,7 +502,8 @@ def reference_ranges_figure(
 
 
 def report_figure(report: Mapping, *, title: str = "", relative_to=None) -> go.Figure:
-    """The batch-preprocessing report (:func:`drinklib.prep.pipeline.preprocess_directory`) as a table.
+    """The batch-preprocessing report (:func:`drinklib.prep.pipeline.preprocess_directory`) as a
+    table.
 
     Parameters
     ----------

@@ -87,7 +87,7 @@ def capsules_figure(
 ) -> go.Figure:
     """3D view of capsule groups: name -> (a (K, 3) m, b (K, 3) m, r (K,) m, part names, colour),
     with optional paths name -> (N, 3) m, in ``frame``."""
-    from drinklib.viz.plots import PALETTE, cube_ranges, layout_3d
+    from drinklib.viz.style import PALETTE, cube_ranges, layout_3d
 
     fig = go.Figure()
     for group, (a, b, r, names, color) in groups.items():

@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 from drinklib.conventions import DISCRIMINATOR_BAR, NODE_NAMES
 from drinklib.fileio import atomic_write
 from drinklib.prep.segmentation import mouth_frame
-from drinklib.viz.plots import layout_3d
+from drinklib.viz.style import layout_3d
 
 
 def plot_trajectories(
@@ -87,7 +87,8 @@ def loss_figure(run_dirs: dict):
     """
     fig = go.Figure()
     for label, run_dir in run_dirs.items():
-        rows = list(csv.DictReader(open(Path(run_dir) / "log.csv", encoding="utf-8")))
+        with open(Path(run_dir) / "log.csv", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
         epoch = [int(r["epoch"]) for r in rows]
         for col, dash in (("train_loss_mm", "solid"), ("val_loss_mm", "dot")):
             fig.add_scatter(
@@ -184,72 +185,8 @@ def tradeoff_figure(result: dict, *, bar: float = DISCRIMINATOR_BAR) -> go.Figur
     plotly Figure; lower-left is better on both axes.
     """
     fig = go.Figure()
-    # Weights whose points (nearly) coincide share one label ("0, 0.2"); the other methods are
-    # named in the legend, not beside their points, so no label overlaps another.
-    curves = (
-        ("texture_tradeoff", "model weights, texture weight", "middle right", None, "#1f77b4"),
-        (
-            "template_texture_tradeoff",
-            "k-NN template, texture weight (no learning)",
-            "top right",
-            "dot",
-            "#d62728",
-        ),
-    )
-    xs = []
-    for key, name, where, dash, colour in curves:
-        if result.get(key):
-            rows = result[key]["rows"]
-            x = [r["mpjpe_mm"] for r in rows]
-            y = [r["discriminator_balanced_accuracy"] for r in rows]
-            xs += x
-            fig.add_trace(
-                go.Scatter(
-                    x=x,
-                    y=y,
-                    mode="lines+markers+text",
-                    text=_merged_labels(x, y, [r["texture"] for r in rows]),
-                    textposition=where,
-                    line={"dash": dash, "color": colour},
-                    marker={"color": colour},
-                    name=name,
-                )
-            )
-    others = sorted(
-        (
-            e
-            for e in result["baselines"].values()
-            if e.get("discriminator_balanced_accuracy") is not None
-        ),
-        key=lambda e: e["mpjpe_mm"],
-    )
-    symbols = (
-        "circle",
-        "square",
-        "diamond",
-        "triangle-up",
-        "triangle-down",
-        "cross",
-        "x",
-        "pentagon",
-        "hexagon",
-        "star-triangle-up",
-    )
-    for k, e in enumerate(others):
-        xs.append(e["mpjpe_mm"])
-        fig.add_trace(
-            go.Scatter(
-                x=[e["mpjpe_mm"]],
-                y=[e["discriminator_balanced_accuracy"]],
-                mode="markers",
-                name=e["name"],
-                marker={
-                    "size": 10,
-                    "symbol": symbols[k % len(symbols)],
-                    "color": OTHER_COLOURS[k % len(OTHER_COLOURS)],
-                },
-            )
-        )
+    xs = _add_texture_curves(fig, result)
+    xs += _add_other_methods(fig, result["baselines"].values())
     model = result["model"]
     xs.append(model["mpjpe_mm"])
     fig.add_trace(
@@ -281,3 +218,78 @@ def tradeoff_figure(result: dict, *, bar: float = DISCRIMINATOR_BAR) -> go.Figur
         margin={"l": 70, "r": 20, "t": 70, "b": 60},
     )
     return fig
+
+
+TEXTURE_CURVES = (
+    ("texture_tradeoff", "model weights, texture weight", "middle right", None, "#1f77b4"),
+    (
+        "template_texture_tradeoff",
+        "k-NN template, texture weight (no learning)",
+        "top right",
+        "dot",
+        "#d62728",
+    ),
+)
+"""The curves of :func:`tradeoff_figure`: result key, name, label position, dash, colour."""
+OTHER_SYMBOLS = (
+    "circle",
+    "square",
+    "diamond",
+    "triangle-up",
+    "triangle-down",
+    "cross",
+    "x",
+    "pentagon",
+    "hexagon",
+    "star-triangle-up",
+)
+"""Marker symbols of the other methods in :func:`tradeoff_figure`."""
+
+
+def _add_texture_curves(fig: go.Figure, result: dict) -> list[float]:
+    """The model's and the k-NN template's texture-weight curves; returns their MPJPEs (mm)."""
+    # Weights whose points (nearly) coincide share one label ("0, 0.2"); the other methods are
+    # named in the legend, not beside their points, so no label overlaps another.
+    xs = []
+    for key, name, where, dash, colour in TEXTURE_CURVES:
+        if result.get(key):
+            rows = result[key]["rows"]
+            x = [r["mpjpe_mm"] for r in rows]
+            y = [r["discriminator_balanced_accuracy"] for r in rows]
+            xs += x
+            fig.add_trace(
+                go.Scatter(
+                    x=x,
+                    y=y,
+                    mode="lines+markers+text",
+                    text=_merged_labels(x, y, [r["texture"] for r in rows]),
+                    textposition=where,
+                    line={"dash": dash, "color": colour},
+                    marker={"color": colour},
+                    name=name,
+                )
+            )
+    return xs
+
+
+def _add_other_methods(fig: go.Figure, baselines) -> list[float]:
+    """One point per other method with a discriminator, by MPJPE; returns their MPJPEs (mm)."""
+    others = sorted(
+        (e for e in baselines if e.get("discriminator_balanced_accuracy") is not None),
+        key=lambda e: e["mpjpe_mm"],
+    )
+    for k, e in enumerate(others):
+        fig.add_trace(
+            go.Scatter(
+                x=[e["mpjpe_mm"]],
+                y=[e["discriminator_balanced_accuracy"]],
+                mode="markers",
+                name=e["name"],
+                marker={
+                    "size": 10,
+                    "symbol": OTHER_SYMBOLS[k % len(OTHER_SYMBOLS)],
+                    "color": OTHER_COLOURS[k % len(OTHER_COLOURS)],
+                },
+            )
+        )
+    return [e["mpjpe_mm"] for e in others]
