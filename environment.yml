@@ -41,3 +41,4 @@ dependencies:
       - pytest==9.2.0
       - pytest-timeout==2.4.0
       - pytest-xdist==3.9.0
+      - ruff==0.17.8

@@ -1,4 +1,5 @@
-"""The packaging promises of the README: pins agree, the console script exists, CI calls make test."""
+"""The packaging promises of the README: pins agree, the console script exists, CI calls make
+test, and make test runs the lint (ruff) first."""
 
 from __future__ import annotations
 
@@ -193,3 +194,37 @@ def test_ci_only_calls_make_test():
         if line.strip() and not line.startswith("#")
     ]
     assert lines[-1] == "make test" and "set -euo pipefail" in lines
+
+
+LINT_PATHS = "drinklib tests benchmarks notebooks"
+
+
+def _recipe(target: str) -> list[str]:
+    """The recipe lines (tab-indented, after ``target:``) of one Makefile rule."""
+    lines = (REPO / "Makefile").read_text().splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(f"{target}:"))
+    recipe = []
+    for line in lines[start + 1 :]:
+        if not line.startswith("\t"):
+            break
+        recipe.append(line.strip())
+    return recipe
+
+
+def test_make_test_runs_ruff_check_and_format_check_before_pytest():
+    recipe = _recipe("test")
+    check = f"$(VENV)/bin/ruff check {LINT_PATHS}"
+    form = f"$(VENV)/bin/ruff format --check {LINT_PATHS}"
+    assert check in recipe, f"make test does not run `{check}`: {recipe}"
+    assert form in recipe, f"make test does not run `{form}`: {recipe}"
+    pytest_line = next(i for i, line in enumerate(recipe) if "/bin/pytest" in line)
+    assert recipe.index(check) < pytest_line and recipe.index(form) < pytest_line
+
+
+def test_ruff_is_pinned_and_the_venv_runs_that_version():
+    pin = _requirements()["ruff"]
+    ruff = REPO / ".venv" / "bin" / "ruff"
+    if not ruff.is_file():
+        pytest.skip(f"no {ruff} (make test installs it)")
+    version = subprocess.run([ruff, "--version"], check=True, capture_output=True, text=True)
+    assert version.stdout.split() == ["ruff", pin]
