@@ -111,7 +111,8 @@ def read_json(path, *, what: str, max_bytes: int = 1_000_000, max_depth: int = 3
 
 
 TERMINATION_REQUESTED = threading.Event()
-"""Set by :func:`request_termination` (the CLI's SIGTERM handler): no output set commits after it."""
+"""Set by :func:`request_termination` (the CLI's SIGTERM handler): no output set commits after
+it."""
 
 
 def request_termination() -> None:
@@ -207,7 +208,8 @@ class FileSet:
         self._created += missing
 
     def write(self, target, content: bytes | str) -> Path:
-        """Write ``content`` (``str`` as UTF-8) to a temporary beside ``target``; returns ``target``."""
+        """Write ``content`` (``str`` as UTF-8) to a temporary beside ``target``; returns
+        ``target``."""
         target = Path(target)
         check_writable_target(target)
         self._make_folder(target.parent)

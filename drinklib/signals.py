@@ -77,7 +77,8 @@ def fill_gaps(x: np.ndarray, max_gap: int) -> tuple[np.ndarray, list[Gap]]:
 
 
 def lowpass(x: np.ndarray, rate_hz: float, cutoff_hz: float, order: int = 4) -> np.ndarray:
-    """Zero-phase Butterworth low-pass along axis 0 (forward-backward, so the effective order is 2*order).
+    """Zero-phase Butterworth low-pass along axis 0 (forward-backward, so the effective order is
+    2*order).
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """C3D marker files (Vicon Nexus, Qualisys, OptiTrack, Motion Analysis) -> :class:`MocapTrial`.
 
-C3D is the biomechanics field's binary standard for marker trajectories.  :func:`read_c3d` reads
-one with ``ezc3d`` (MIT) and returns the same :class:`~drinklib.io.mocap_trial.MocapTrial` the UE-ADL
+C3D is the biomechanics field's binary standard for marker trajectories.  :func:`read_c3d` reads one
+with ``ezc3d`` (MIT) and returns the same :class:`~drinklib.io.mocap_trial.MocapTrial` the UE-ADL
 CSV reader does, so reconstruction, segmentation and the report are shared:
 
 * marker labels with or without a ``Subject:`` prefix (``ADL001:RSHO1`` or ``RSHO1``; the
@@ -23,18 +23,19 @@ Trial names follow the UE-ADL scheme (``ADL003DR2.c3d``, ``ADL003CL1.c3d``,
 Another lab's marker set
 ------------------------
 drinklib needs, per arm side ``R``/``L``, four 4-marker clusters (``SHO1..4`` acromion, ``UAR1..4``
-upper arm, ``LAR1..4`` forearm, ``HAN1..4`` back of the hand), plus the other side's ``SHO``
-cluster and ``STRN`` (:func:`drinklib.io.mocap_trial.required_markers`), and for the anatomical check
-the static trial's ``LEP``/``MEP`` epicondyles and ``SPR``/``SPU`` styloids.  A JSON file maps
+upper arm, ``LAR1..4`` forearm, ``HAN1..4`` back of the hand), plus the other side's ``SHO`` cluster
+and ``STRN`` (:func:`drinklib.io.mocap_trial.required_markers`), and for the anatomical check the
+static trial's ``LEP``/``MEP`` epicondyles and ``SPR``/``SPU`` styloids.  A JSON file maps
 drinklib's names onto the lab's labels (:func:`read_marker_map`; ``--markers MAP.json``)::
 
     {"markers": {"RSHO1": "R_ACR_A", "RSHO2": "R_ACR_B", "RUAR1": "RUPA1", "STRN": "CLAV"}}
 
-Names not listed are looked up under their own name; a listed name only under its label (a
-label missing from the file is not replaced by a marker of the drinklib name: a required one is
-refused, naming the mapping). Labels are stripped; one label may serve one drinklib marker only.  Any four markers rigid with a segment serve
-as its cluster (a technical cluster or, with care, anatomical markers on bony landmarks); the
-order of the four does not matter.  ``docs/c3d.md`` walks through it.
+Names not listed are looked up under their own name; a listed name only under its label (a label
+missing from the file is not replaced by a marker of the drinklib name: a required one is refused,
+naming the mapping). Labels are stripped; one label may serve one drinklib marker only.  Any four
+markers rigid with a segment serve as its cluster (a technical cluster or, with care, anatomical
+markers on bony landmarks); the order of the four does not matter.  ``docs/c3d.md`` walks through
+it.
 """
 
 from __future__ import annotations
@@ -189,19 +190,7 @@ def read_c3d(
     labels = _point_labels(c3d, path)
     unit, rate_hz = _point_unit_and_rate(c3d, path)
     xyz = _point_positions(c3d, path, labels, unit)
-    by_label: dict[str, np.ndarray] = {}
-    for k, label in enumerate(labels):
-        name = str(label).split(":")[-1].strip()
-        if not name:
-            continue
-        if name in by_label:
-            raise DataError(
-                path,
-                f"marker label {name!r} twice",
-                column="POINT:LABELS",
-                expected="unique marker labels (after the Subject: prefix)",
-            )
-        by_label[name] = xyz[k]
+    by_label = _by_label(path, labels, xyz)
     required = required_markers(hand) if required is None else tuple(required)
     markers = _resolve_markers(path, by_label, marker_map or {}, required)
     first = int(c3d["header"]["points"]["first_frame"]) + 1
@@ -228,6 +217,25 @@ def read_c3d(
     )
 
 
+def _by_label(path: Path, labels: list[str], xyz: np.ndarray) -> dict[str, np.ndarray]:
+    """Label without the ``Subject:`` prefix -> (N, 3) positions; empty labels are skipped, a
+    label present twice is a DataError."""
+    by_label: dict[str, np.ndarray] = {}
+    for k, label in enumerate(labels):
+        name = str(label).split(":")[-1].strip()
+        if not name:
+            continue
+        if name in by_label:
+            raise DataError(
+                path,
+                f"marker label {name!r} twice",
+                column="POINT:LABELS",
+                expected="unique marker labels (after the Subject: prefix)",
+            )
+        by_label[name] = xyz[k]
+    return by_label
+
+
 def _open_c3d(path: Path):
     """The file parsed by ezc3d, its data frames checked against the header's frame count."""
     if not path.is_file():
@@ -248,7 +256,8 @@ def _open_c3d(path: Path):
             path,
             f"the header declares {declared} frames, the data hold {n_frames}",
             column="header first/last frame",
-            expected="as many frames as the header declares (a file cut short or a damaged header?)",
+            expected="as many frames as the header declares "
+            "(a file cut short or a damaged header?)",
         )
     return c3d
 
@@ -426,7 +435,8 @@ def _resolve_markers(
             "required marker not in the file",
             marker=missing if mapped is None else f"{missing} (mapped to {mapped!r})",
             column="POINT:LABELS",
-            expected=f"all of {', '.join(required)} (or a --markers mapping onto the file's labels)",
+            expected=f"all of {', '.join(required)} "
+            "(or a --markers mapping onto the file's labels)",
         )
     return markers
 

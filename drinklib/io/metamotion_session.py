@@ -25,7 +25,8 @@ from drinklib.io.names import check_name
 from drinklib.orientation import slerp_resample
 
 SESSION_MAX_BYTES = 1_000_000
-"""Bytes; a larger ``session.json`` is refused unread (a symlink to an endless file, a damaged export)."""
+"""Bytes; a larger ``session.json`` is refused unread (a symlink to an endless file, a damaged
+export)."""
 
 N_POSE = {seg: (0.0, 0.0, -1.0) for seg in SEGMENTS}
 """Default calibration pose ("n-pose"): arm hanging straight down beside the trunk, so every
@@ -267,7 +268,8 @@ def _segment_lengths(path, lengths) -> dict:
     if not isinstance(lengths, dict) or set(lengths) != set(SEGMENTS):
         raise DataError(
             path,
-            f"segment_lengths_m has keys {sorted(lengths) if isinstance(lengths, dict) else lengths}",
+            "segment_lengths_m has keys "
+            f"{sorted(lengths) if isinstance(lengths, dict) else lengths}",
             column="segment_lengths_m",
             expected=f"keys {list(SEGMENTS)}",
         )
@@ -344,9 +346,10 @@ def read_session_metadata(directory) -> SessionMetadata:
     DataError
         Missing or unreadable file, non-UTF-8 text, invalid JSON (its line), a missing key, a value
         of the wrong JSON type (e.g. ``trial: "abc"``, ``calibration`` as a list), a non-finite or
-        implausible number (segment lengths outside :data:`drinklib.conventions.SEGMENT_LENGTH_RANGE_M`
-        metres, a heading outside +-720 deg), a hand other than R / L, or a calibration direction
-        that is not a non-zero 3-vector. The message names the key.
+        implausible number (segment lengths outside
+        :data:`drinklib.conventions.SEGMENT_LENGTH_RANGE_M` metres, a heading outside +-720 deg),
+        a hand other than R / L, or a calibration direction that is not a non-zero 3-vector. The
+        message names the key.
     """
     path = Path(directory) / "session.json"
     if not path.is_file():
@@ -354,7 +357,8 @@ def read_session_metadata(directory) -> SessionMetadata:
             path,
             "no session.json",
             expected="session metadata written by "
-            "drinklib.io.metamotion_session.write_session_metadata (segment lengths, facing, calibration)",
+            "drinklib.io.metamotion_session.write_session_metadata (segment lengths, facing, "
+            "calibration)",
         )
     d = read_json(path, what="a session.json object", max_bytes=SESSION_MAX_BYTES)
     if not isinstance(d, dict):

@@ -27,7 +27,8 @@ CLUSTERS = ("SHO", "UAR", "LAR", "HAN")
 CLUSTER_SIZE = 4
 
 MAX_GAP_S = 0.2
-"""Longest run of missing samples of a required marker that is filled (PCHIP); longer -> DataError."""
+"""Longest run of missing samples of a required marker that is filled (PCHIP); longer ->
+DataError."""
 
 RATE_RANGE_HZ = (1.0, 10000.0)
 """Plausible marker frame rates, Hz; outside is a damaged rate field."""
@@ -170,7 +171,8 @@ def fill_required_gaps(
     path : path
         The file, named in errors.
     markers : dict[str, ndarray]
-        Marker -> (N, 3) positions, m, NaN = missing; the required ones are replaced by filled copies.
+        Marker -> (N, 3) positions, m, NaN = missing; the required ones are replaced by filled
+        copies.
     frame : ndarray, shape (N,), int
         Frame numbers, named in errors.
     rate_hz : float
@@ -200,7 +202,8 @@ def fill_required_gaps(
         if longest.length > max_gap:
             raise DataError(
                 path,
-                f"gap of {longest.length} frames ({frame[longest.start]}-{frame[longest.stop - 1]})",
+                f"gap of {longest.length} frames "
+                f"({frame[longest.start]}-{frame[longest.stop - 1]})",
                 marker=name,
                 frame=int(frame[longest.start]),
                 expected=f"gaps of at most {max_gap} frames ({max_gap_s:g} s) in a required marker",

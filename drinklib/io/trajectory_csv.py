@@ -50,12 +50,12 @@ def read_trajectory_csv(path, *, uniform: bool = True) -> tuple[np.ndarray, np.n
     Raises
     ------
     DataError
-        A file over :data:`MAX_BYTES`, not UTF-8 or binary, missing or repeated columns, a value that
-        is not a finite number or beyond +-:data:`MAX_VALUE` (row and column named), fewer than
+        A file over :data:`MAX_BYTES`, not UTF-8 or binary, missing or repeated columns, a value
+        that is not a finite number or beyond +-:data:`MAX_VALUE` (row and column named), fewer than
         :data:`MIN_ROWS` rows, time not strictly increasing (row named), a median step outside
         :data:`STEP_RANGE_S`, steps not uniform (or, ``uniform=False``, beyond
-        :data:`MAX_STEP_RATIO` of the median; row named), more than :data:`MAX_SAMPLES` samples,
-        or a path that does not move.
+        :data:`MAX_STEP_RATIO` of the median; row named), more than :data:`MAX_SAMPLES` samples, or
+        a path that does not move.
     """
     path = Path(path)
     lines, data = _read_rows(path)
@@ -100,7 +100,8 @@ def _read_text(path: Path) -> str:
 
 
 def _read_rows(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """``(file row of each sample (N,), values (N, 4) t,x,y,z)``: finite, within +-:data:`MAX_VALUE`."""
+    """``(file row of each sample (N,), values (N, 4) t,x,y,z)``: finite, within
+    +-:data:`MAX_VALUE`."""
     rows = list(csv.reader(_read_text(path).splitlines()))
     if not rows:
         raise DataError(path, "the file is empty", expected="a header t,x,y,z")
@@ -190,7 +191,8 @@ def _check_times(path: Path, t: np.ndarray, lines: np.ndarray, uniform: bool) ->
         expected = (
             "uniformly sampled times"
             if uniform
-            else f"steps within {MAX_STEP_RATIO:g}x of the median either way (no gaps, no near-duplicate times)"
+            else f"steps within {MAX_STEP_RATIO:g}x of the median either way "
+            "(no gaps, no near-duplicate times)"
         )
         raise DataError(
             path,

@@ -1,4 +1,5 @@
-"""UE-ADL database readers: Vicon Nexus trajectory CSVs, ``ADLinfo.xlsx``, drinking-trial discovery.
+"""UE-ADL database readers: Vicon Nexus trajectory CSVs, trial discovery (``ADLinfo.xlsx``:
+:mod:`drinklib.io.adl_info`, re-exported here).
 
 The UE-ADL upper-limb database (Huang et al., San Francisco State University, MIT licence) holds
 raw Vicon marker trajectories at 100 Hz in millimetres, one CSV per trial, named
@@ -28,11 +29,12 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-import openpyxl
 import pandas as pd
 
 from drinklib.errors import DataError
 from drinklib.fileio import existing_directory, find_files
+from drinklib.io.adl_info import ParticipantInfo as ParticipantInfo
+from drinklib.io.adl_info import read_adl_info as read_adl_info
 from drinklib.io.mocap_trial import (
     MAX_GAP_S,
     MocapTrial,
@@ -54,50 +56,6 @@ _TRIAL_NAME = re.compile(
 )
 _STATIC_NAME = re.compile(r"^(?P<participant>.+?)_static\.(csv|c3d)$", re.IGNORECASE)
 _AXES = ("X", "Y", "Z")
-
-
-@dataclass(frozen=True)
-class ParticipantInfo:
-    """One row of ``ADLinfo.xlsx``.
-
-    Participants listed in the sheet but not (yet) recorded have ``None`` for every measured
-    field; only ``hand_to_start`` and ``task_order`` (the planned protocol) are filled for them.
-
-    Attributes
-    ----------
-    participant : str
-    age : int or None
-        Years.
-    gender : str or None
-    height_m : float or None
-        Metres.
-    weight_kg : float or None
-    handedness_score : float or None
-        As the sheet gives it (``HandednessScore``).
-    segment_lengths_m : dict[str, float or None]
-        Keys ``LUA``, ``LLA``, ``RUA``, ``RLA`` (left/right upper arm, lower arm), metres
-        (the sheet stores millimetres).
-    hand_to_start : str or None
-        ``"R"`` or ``"L"``: the hand used first.
-    task_order : tuple of str
-        e.g. ``("Comb", "Across", "Forward", "Drink")``.
-    notes : str or None
-    """
-
-    participant: str
-    age: int | None
-    gender: str | None
-    height_m: float | None
-    weight_kg: float | None
-    handedness_score: float | None
-    segment_lengths_m: dict[str, float | None]
-    hand_to_start: str | None
-    task_order: tuple[str, ...]
-    notes: str | None = None
-
-    def arm_lengths_m(self, hand: str) -> tuple[float | None, float | None]:
-        """``(upper arm, lower arm)`` length of the ``"R"`` or ``"L"`` arm, metres (None if unknown)."""
-        return self.segment_lengths_m[f"{hand}UA"], self.segment_lengths_m[f"{hand}LA"]
 
 
 def parse_trial_name(path) -> tuple[str, str, int, str] | None:
@@ -186,8 +144,9 @@ def read_vicon_csv(
     DataError
         Missing section/rate/header rows, unit other than mm/m, a truncated file (header only or
         a short row), a non-numeric value (row, column), frame numbers that are not consecutive
-        (row), a position beyond :data:`drinklib.io.mocap_trial.MAX_COORDINATE_M`, a missing required marker, or a
-        required marker gap longer than ``max_gap_s`` (marker and frame range).
+        (row), a position beyond :data:`drinklib.io.mocap_trial.MAX_COORDINATE_M`, a missing
+        required marker, or a required marker gap longer than ``max_gap_s`` (marker and frame
+        range).
     """
     path = Path(path)
     participant, hand, trial, task = trial_identity(path, participant, hand, trial)
@@ -238,7 +197,8 @@ class _Header:
 
 
 def _read_lines(path: Path) -> list[str]:
-    """The file's lines (UTF-8, BOM dropped); DataError for unreadable, non-UTF-8 or binary files."""
+    """The file's lines (UTF-8, BOM dropped); DataError for unreadable, non-UTF-8 or binary
+    files."""
     try:
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -260,7 +220,8 @@ def _read_lines(path: Path) -> list[str]:
 
 
 def _read_header(path: Path, lines: list[str]) -> _Header:
-    """Section start, rate, marker-name, axis and unit rows (rows named as a text editor shows them)."""
+    """Section start, rate, marker-name, axis and unit rows (rows named as a text editor shows
+    them)."""
     start = next(
         (i for i, line in enumerate(lines) if line.strip().strip(",") == "Trajectories"), None
     )
@@ -360,7 +321,8 @@ def _data_lines(path: Path, lines: list[str], first_data: int, n_cols: int) -> l
         if not line.strip():
             break
         data_lines.append(line)
-    # A blank line ends the section; more frame rows after it mean a damaged file, not a new section.
+    # A blank line ends the section; more frame rows after it mean a damaged file, not a new
+    # section.
     after = next(
         (i for i in range(first_data + len(data_lines), len(lines)) if lines[i].strip()), None
     )
@@ -419,7 +381,8 @@ def _frame_numbers(path: Path, frame_col: np.ndarray, first_data: int) -> np.nda
 def _parse_numbers(
     path: Path, data_lines: list[str], first_data: int, n_cols: int, names: list[str]
 ) -> np.ndarray:
-    """(rows, n_cols) float array; empty fields -> NaN; a non-numeric field -> DataError (row, column)."""
+    """(rows, n_cols) float array; empty fields -> NaN; a non-numeric field -> DataError (row,
+    column)."""
     try:
         table = pd.read_csv(
             io.StringIO("\n".join(data_lines)),
@@ -485,13 +448,15 @@ def find_trials(root, task: str = "drink", suffix: str = ".csv") -> list[Path]:
 
 
 def static_trial_participant(path) -> str | None:
-    """The participant of a static-trial name ``<participant>_static.csv`` (or ``.c3d``); None otherwise."""
+    """The participant of a static-trial name ``<participant>_static.csv`` (or ``.c3d``); None
+    otherwise."""
     m = _STATIC_NAME.match(Path(path).name)
     return m.group("participant") if m else None
 
 
 def find_static_trial(directory, participant: str, suffix: str = ".csv") -> Path | None:
-    """The static calibration trial ``<participant>_static<suffix>`` in ``directory`` (any case); None if absent."""
+    """The static calibration trial ``<participant>_static<suffix>`` in ``directory`` (any case);
+    None if absent."""
     directory = Path(directory)
     if not directory.is_dir():
         return None
@@ -532,110 +497,6 @@ def read_static_trial(path, participant: str | None = None) -> MocapTrial:
     return replace(trial, hand="RL", task="static")
 
 
-_INFO_COLUMNS = (
-    "Participant",
-    "Age",
-    "Gender",
-    "Height",
-    "Weight",
-    "HandednessScore",
-    "LUA",
-    "LLA",
-    "RUA",
-    "RLA",
-    "HandtoStart",
-)
-
-
-def read_adl_info(path) -> dict[str, ParticipantInfo]:
-    """Read ``ADLinfo.xlsx`` (first sheet): participant -> :class:`ParticipantInfo`.
-
-    Header names are matched after stripping spaces (the sheet writes ``'Height '``).  Segment
-    lengths are stored in millimetres and returned in metres; height is metres in the sheet.
-
-    Raises
-    ------
-    DataError
-        Unreadable workbook, a missing column, or a non-numeric / implausible value (row, column).
-    """
-    path = Path(path)
-    try:
-        wb = openpyxl.load_workbook(path, read_only=True, data_only=True)
-    except Exception as exc:  # openpyxl raises several unrelated types for a bad file
-        raise DataError(
-            path, f"cannot open as an xlsx workbook ({exc})", expected="ADLinfo.xlsx"
-        ) from exc
-    try:
-        rows = list(wb.worksheets[0].iter_rows(values_only=True))
-    finally:
-        wb.close()
-    if not rows:
-        raise DataError(path, "empty sheet", row=1, expected="a header row")
-    header = [str(h).strip() if h is not None else "" for h in rows[0]]
-    col = {}
-    for name in _INFO_COLUMNS:
-        if name not in header:
-            raise DataError(
-                path,
-                "column missing",
-                row=1,
-                column=name,
-                expected=f"columns {', '.join(_INFO_COLUMNS)}",
-            )
-        col[name] = header.index(name)
-    task_cols = sorted((h for h in header if re.fullmatch(r"Task\d+", h)), key=lambda h: int(h[4:]))
-    notes_col = header.index("Notes") if "Notes" in header else None
-
-    def number(row, r, name, lo, hi):
-        v = row[col[name]] if col[name] < len(row) else None
-        if v is None or (isinstance(v, str) and not v.strip()):
-            return None
-        try:
-            v = float(v)
-        except (TypeError, ValueError):
-            raise DataError(
-                path, f"non-numeric value {v!r}", row=r, column=name, expected="a number"
-            ) from None
-        if not lo <= v <= hi:
-            raise DataError(
-                path, f"value {v:g} out of range", row=r, column=name, expected=f"{lo:g}..{hi:g}"
-            )
-        return v
-
-    out = {}
-    for r, row in enumerate(rows[1:], start=2):
-        pid = row[col["Participant"]]
-        if pid is None or not str(pid).strip():
-            continue
-        pid = str(pid).strip()
-        age = number(row, r, "Age", 1, 120)
-        lengths = {k: number(row, r, k, 100, 700) for k in ("LUA", "LLA", "RUA", "RLA")}
-        hand = row[col["HandtoStart"]]
-        hand = str(hand).strip().upper() if hand is not None else None
-        if hand not in (None, "R", "L"):
-            raise DataError(path, f"hand {hand!r}", row=r, column="HandtoStart", expected="R or L")
-        gender = row[col["Gender"]]
-        out[pid] = ParticipantInfo(
-            participant=pid,
-            age=None if age is None else int(age),
-            gender=None if gender is None else str(gender).strip(),
-            height_m=number(row, r, "Height", 0.5, 2.5),
-            weight_kg=number(row, r, "Weight", 10, 300),
-            handedness_score=number(row, r, "HandednessScore", -100, 100),
-            segment_lengths_m={k: None if v is None else v / 1000.0 for k, v in lengths.items()},
-            hand_to_start=hand,
-            task_order=tuple(
-                str(row[header.index(t)]).strip()
-                for t in task_cols
-                if header.index(t) < len(row) and row[header.index(t)] is not None
-            ),
-            notes=None
-            if notes_col is None or notes_col >= len(row) or row[notes_col] is None
-            else str(row[notes_col]),
-        )
-    return out
-
-
 DATA_ENV = "DRINKLIB_DATA"
 """Environment variable naming the UE-ADL folder itself (the one holding ``ADLinfo.xlsx``)."""
 SHARED_ENV = "DRINKLIB_SHARED"
@@ -663,5 +524,6 @@ def ue_adl_search_path() -> list[Path]:
 
 
 def find_ue_adl_root() -> Path | None:
-    """The first folder of :func:`ue_adl_search_path` that holds ``ADLinfo.xlsx``; None if none does."""
+    """The first folder of :func:`ue_adl_search_path` that holds ``ADLinfo.xlsx``; None if none
+    does."""
     return next((p for p in ue_adl_search_path() if (p / "ADLinfo.xlsx").is_file()), None)

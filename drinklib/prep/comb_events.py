@@ -64,7 +64,8 @@ class CombEvents(TaskEvents):
 
 
 def detect_comb_events(joints, rate_hz: float, *, path=None) -> CombEvents:
-    """Onset, head, top, neck and offset of a combing-hair trial (definitions in the module docstring).
+    """Onset, head, top, neck and offset of a combing-hair trial (definitions in the module
+    docstring).
 
     Parameters
     ----------
@@ -92,6 +93,18 @@ def detect_comb_events(joints, rate_hz: float, *, path=None) -> CombEvents:
         where, joints, rate_hz, COMB_PHASE_LIMITS_S, "combing"
     )
     z = hand[:, 2]
+    highest, head = _head(where, z, speed, onset, offset)
+    neck = _neck(where, speed, peak, highest, head, offset)
+    top = head + 1 + int(np.argmax(z[head + 1 : neck])) if neck - head >= 2 else head
+    _check_comb_shape(where, hand, onset, head, neck)
+    events = CombEvents(onset, head, top, neck, offset)
+    check_phases(where, events, rate_hz, COMB_PHASE_LIMITS_S)
+    return events
+
+
+def _head(where, z: np.ndarray, speed: np.ndarray, onset: int, offset: int) -> tuple[int, int]:
+    """``(highest, head)``: the hand's highest sample of the movement, and the first sample after
+    the lift's speed peak where the speed has fallen to :data:`HEAD_FRACTION` of it."""
     highest = onset + int(np.argmax(z[onset : offset + 1]))
     if not onset + 2 <= highest <= offset - 2:
         raise DataError(
@@ -103,6 +116,12 @@ def detect_comb_events(joints, rate_hz: float, *, path=None) -> CombEvents:
     lift_peak = onset + int(np.argmax(speed[onset:highest]))
     slowed = np.flatnonzero(speed[lift_peak : highest + 1] <= HEAD_FRACTION * speed[lift_peak])
     head = lift_peak + int(slowed[0]) if len(slowed) else highest
+    return highest, head
+
+
+def _neck(where, speed: np.ndarray, peak: float, highest: int, head: int, offset: int) -> int:
+    """The middle of the slowest stretch between the top (after ``head``) and the return's speed
+    peak (within :data:`SLOW_MARGIN` of the peak speed of its minimum)."""
     return_peak = highest + int(np.argmax(speed[highest : offset + 1]))
     lo = max(highest, head + 1)
     if return_peak - lo < 2:
@@ -117,9 +136,13 @@ def detect_comb_events(joints, rate_hz: float, *, path=None) -> CombEvents:
     slow = np.zeros(len(speed), dtype=bool)
     slow[lo:return_peak] = speed[lo:return_peak] <= speed[k] + SLOW_MARGIN * peak
     start, stop = run_around(slow, k)
-    neck = (start + stop - 1) // 2
-    top = head + 1 + int(np.argmax(z[head + 1 : neck])) if neck - head >= 2 else head
+    return (start + stop - 1) // 2
 
+
+def _check_comb_shape(where, hand: np.ndarray, onset: int, head: int, neck: int) -> None:
+    """The plausibility checks of the module docstring (item 5) but the phase durations: the lift
+    to the head, the hand above the shoulder at head and neck, and the stroke over the head."""
+    z = hand[:, 2]
     lift = float(z[head] - z[onset])
     if lift < MIN_HEAD_LIFT_M:
         raise DataError(
@@ -144,6 +167,3 @@ def detect_comb_events(joints, rate_hz: float, *, path=None) -> CombEvents:
             frame=neck,
             expected=f"a stroke of at least {MIN_STROKE_M * 100:.0f} cm over the head",
         )
-    events = CombEvents(onset, head, top, neck, offset)
-    check_phases(where, events, rate_hz, COMB_PHASE_LIMITS_S)
-    return events

@@ -22,9 +22,7 @@ import numpy as np
 
 from drinklib.conventions import (
     EVENT_NAMES,
-    N_DRINK,
     N_NODES,
-    N_REACH,
     N_RETURN,
     N_SAMPLES,
     NODE_NAMES,
@@ -33,7 +31,7 @@ from drinklib.conventions import (
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_npz
 from drinklib.io.names import check_name, name_problem
-from drinklib.signals import minimum_jerk
+from drinklib.prep.toy import toy_trials
 
 FORMAT_VERSION = 1
 
@@ -164,39 +162,51 @@ def _validate(arrays: dict, path) -> dict[str, np.ndarray]:
     n = None
     out = {}
     for key, (kind, shape, dtype) in _SPEC.items():
-        a = np.asarray(arrays[key])
-        if (
-            a.dtype.kind != kind
-            and not (kind == "f" and a.dtype.kind == "i")
-            and not (kind == "i" and a.dtype.kind == "u")
-        ):
+        out[key], n = _checked_array(path, key, np.asarray(arrays[key]), kind, shape, dtype, n)
+    _check_labels(path, out)
+    return out
+
+
+def _checked_array(path, key: str, a: np.ndarray, kind: str, shape: tuple, dtype, n):
+    """``(a cast to dtype, N)``: ``a`` checked for the key's dtype kind, shape (``"N"`` = the
+    trial count, fixed by the first per-trial key: ``n``, or None before it) and finiteness."""
+    if (
+        a.dtype.kind != kind
+        and not (kind == "f" and a.dtype.kind == "i")
+        and not (kind == "i" and a.dtype.kind == "u")
+    ):
+        raise DataError(
+            path,
+            f"dtype {a.dtype} (kind {a.dtype.kind!r})",
+            column=key,
+            expected={"f": "float", "i": "integer", "b": "bool", "U": "str"}[kind],
+        )
+    if shape and shape[0] == "N":
+        if a.ndim == 0:
             raise DataError(
                 path,
-                f"dtype {a.dtype} (kind {a.dtype.kind!r})",
+                "scalar where a per-trial array belongs",
                 column=key,
-                expected={"f": "float", "i": "integer", "b": "bool", "U": "str"}[kind],
+                expected=f"shape {shape}",
             )
-        if shape and shape[0] == "N":
-            if a.ndim == 0:
-                raise DataError(
-                    path,
-                    "scalar where a per-trial array belongs",
-                    column=key,
-                    expected=f"shape {shape}",
-                )
-            n = a.shape[0] if n is None else n
-        want = tuple(n if s == "N" else s for s in shape)
-        if a.shape != want:
-            raise DataError(path, f"shape {a.shape}", column=key, expected=f"shape {want}")
-        if kind == "f" and not np.isfinite(a).all():
-            bad = np.argwhere(~np.isfinite(a))[0]
-            raise DataError(
-                path,
-                f"non-finite value at index {tuple(int(i) for i in bad)}",
-                column=key,
-                expected="finite numbers",
-            )
-        out[key] = a.astype(dtype) if dtype != "U" else a.astype(str)
+        n = a.shape[0] if n is None else n
+    want = tuple(n if s == "N" else s for s in shape)
+    if a.shape != want:
+        raise DataError(path, f"shape {a.shape}", column=key, expected=f"shape {want}")
+    if kind == "f" and not np.isfinite(a).all():
+        bad = np.argwhere(~np.isfinite(a))[0]
+        raise DataError(
+            path,
+            f"non-finite value at index {tuple(int(i) for i in bad)}",
+            column=key,
+            expected="finite numbers",
+        )
+    return (a.astype(dtype) if dtype != "U" else a.astype(str)), n
+
+
+def _check_labels(path, out: dict) -> None:
+    """The names and labels of checked arrays: participant and hand names (never a path), the
+    node names, known tasks with their event names, and the format version."""
     for key in ("participant", "hand"):  # names become output names: never a path
         for name in np.unique(out[key]).tolist():
             if name_problem(name) is not None:
@@ -230,7 +240,6 @@ def _validate(arrays: dict, path) -> dict[str, np.ndarray]:
             column="format_version",
             expected=str(FORMAT_VERSION),
         )
-    return out
 
 
 def save_dataset(path, **arrays) -> Path:
@@ -507,8 +516,8 @@ def toy_dataset(
 ) -> Dataset:
     """A SYNTHETIC stand-in dataset of smooth arm-like drinking curves (for tests and smoke runs).
 
-    Not human data and not the paper's protocol (that is :mod:`drinklib.synth.protocol`): each trial is a
-    shoulder at the origin, a hand that reaches to a random bottle on a desk, lifts to a
+    Not human data and not the paper's protocol (that is :mod:`drinklib.synth.protocol`): each
+    trial is a shoulder at the origin, a hand that reaches to a random bottle on a desk, lifts to a
     participant-specific mouth point and returns to the bottle, with the elbow and wrist placed
     on a bent chain and per-participant arm length. Flagged ``synthetic`` and ``source='toy'``.
 
@@ -521,41 +530,7 @@ def toy_dataset(
     -------
     Dataset with N = n_participants * trials_per_participant trials.
     """
-    n_frames = N_SAMPLES + N_RETURN
-    min_jerk, _ = minimum_jerk(np.arange(n_frames) / (N_REACH - 1))
-    u = np.clip((np.arange(n_frames) - (N_REACH - 1)) / N_DRINK, 0.0, 1.0)
-    joints, parts, trials = [], [], []
-    bottles, mouths = [], []
-    for p in range(n_participants):
-        arm = rng.uniform(0.55, 0.7)
-        mouth = np.array([0.15, -0.18, 0.25]) + rng.normal(0.0, 0.02, 3)
-        start = np.array([0.15, -0.05, -0.45])
-        for k in range(trials_per_participant):
-            bottle = np.array([0.45, -0.15, -0.3]) + rng.uniform(-0.1, 0.1, 3) * [1, 1, 0.2]
-            lift = np.sin(np.pi * u) ** 2
-            bulge = np.array([0.0, -0.06, 0.04]) * np.sin(2 * np.pi * u)[:, None]
-            hand = (
-                start
-                + (bottle - start) * min_jerk[:, None]
-                + (mouth - bottle) * lift[:, None]
-                + bulge
-            )
-            hand += rng.normal(0.0, 0.001, 3)
-            shoulder = np.zeros_like(hand)
-            mid = hand / 2
-            out = np.cross(hand, [0.0, 0.0, 1.0])
-            out /= np.linalg.norm(out, axis=1, keepdims=True) + 1e-9
-            half = np.linalg.norm(hand, axis=1, keepdims=True) / 2
-            drop = np.sqrt(np.clip((arm * 0.45) ** 2 - half**2, 1e-4, None))
-            elbow = mid - out * drop * 0.5 + np.array([0, 0, -1.0]) * drop * 0.85
-            wrist = (
-                hand - (hand - elbow) / np.linalg.norm(hand - elbow, axis=1, keepdims=True) * 0.08
-            )
-            joints.append(np.stack([shoulder, elbow, wrist, hand], axis=1))
-            parts.append(f"TOY{p + 1:03d}")
-            trials.append(k + 1)
-            bottles.append(bottle)
-            mouths.append(mouth)
+    joints, parts, trials, bottles, mouths = toy_trials(rng, n_participants, trials_per_participant)
     j = np.asarray(joints, dtype=np.float32)
     n = len(j)
     arrays = dict(

@@ -103,7 +103,8 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def run_around(mask: np.ndarray, index: int) -> tuple[int, int]:
-    """``[start, stop)`` of the run of True in ``mask`` (N,) holding ``index``; ``(index, index + 1)`` if none."""
+    """``[start, stop)`` of the run of True in ``mask`` (N,) holding ``index``;
+    ``(index, index + 1)`` if none."""
     for start, stop in _runs(mask):
         if start <= index < stop:
             return start, stop
@@ -163,19 +164,7 @@ def detect_events(joints, rate_hz: float, *, path=None) -> Events:
     )
     z = hand[:, 2]
 
-    top = onset + int(np.argmax(z[onset : offset + 1]))
-    base = max(z[onset], z[offset])
-    lift = float(z[top] - base)
-    if lift < MIN_LIFT_M:
-        raise DataError(
-            where,
-            f"mouth: the hand rises only {lift * 100:.1f} cm above its start/end height",
-            frame=top,
-            expected=f"a lift of at least {MIN_LIFT_M * 100:.0f} cm to the mouth",
-        )
-    start, stop = run_around(z >= z[top] - MOUTH_BAND * lift, top)
-    start, stop = max(start, onset), min(stop, offset + 1)
-    mouth = (start + stop - 1) // 2
+    top, mouth = _mouth(where, z, onset, offset)
 
     vz = np.gradient(z, 1.0 / rate_hz)
     grasp = _slow_point(
@@ -204,6 +193,34 @@ def detect_events(joints, rate_hz: float, *, path=None) -> Events:
         before_top=False,
         low_z=z[offset] + LOW_BAND * (z[top] - z[offset]),
     )
+    _check_reach(where, hand, onset, grasp, release, offset)
+    events = Events(onset, grasp, mouth, release, offset)
+    check_phases(where, events, rate_hz, PHASE_LIMITS_S)
+    return events
+
+
+def _mouth(where, z: np.ndarray, onset: int, offset: int) -> tuple[int, int]:
+    """``(top, mouth)``: the hand's highest sample of the movement, and the middle of the run of
+    samples within :data:`MOUTH_BAND` of the lift below it (the lift at least :data:`MIN_LIFT_M`
+    above the start / end height)."""
+    top = onset + int(np.argmax(z[onset : offset + 1]))
+    base = max(z[onset], z[offset])
+    lift = float(z[top] - base)
+    if lift < MIN_LIFT_M:
+        raise DataError(
+            where,
+            f"mouth: the hand rises only {lift * 100:.1f} cm above its start/end height",
+            frame=top,
+            expected=f"a lift of at least {MIN_LIFT_M * 100:.0f} cm to the mouth",
+        )
+    start, stop = run_around(z >= z[top] - MOUTH_BAND * lift, top)
+    start, stop = max(start, onset), min(stop, offset + 1)
+    return top, (start + stop - 1) // 2
+
+
+def _check_reach(where, hand: np.ndarray, onset: int, grasp: int, release: int, offset: int):
+    """Grasp and release each at least :data:`MIN_REACH_M` (horizontally) from the hand's start
+    and end positions: the cup stands away from the rest position."""
     for name, k, anchor, label in (
         ("grasp", grasp, onset, "start"),
         ("release", release, offset, "end"),
@@ -217,9 +234,6 @@ def detect_events(joints, rate_hz: float, *, path=None) -> Events:
                 frame=k,
                 expected=f"a cup at least {MIN_REACH_M * 100:.0f} cm away",
             )
-    events = Events(onset, grasp, mouth, release, offset)
-    check_phases(where, events, rate_hz, PHASE_LIMITS_S)
-    return events
 
 
 def detect_movement(where, joints, rate_hz: float, phase_limits_s: dict, task: str):
@@ -288,13 +302,13 @@ def mouth_frame(path, *, band: float = MOUTH_BAND) -> np.ndarray:
     The one mouth-event rule for motions that have no source-rate events (generated drinks,
     retargeted tool paths, the app's trials) and, so that every method is split alike, for the
     dataset's trials too. Over the drink -- frames ``GRASP_FRAME .. N_SAMPLES - 1`` (grasp ..
-    release) of a 150-frame trial, or all frames of a 120-frame drink -- the samples within
-    ``band`` (10 %) of the lift (top height minus the mean of the drink's first and last heights)
-    of the top form runs; the run around the highest sample is the drinking pause and its middle
-    the mouth event: step 3 of :func:`detect_events`, applied to a drink that starts at the grasp
-    and ends at the release instead of a recording from onset to offset. On the 12 UE-ADL
-    participants it lies within about one frame of the detected event mapped through
-    :func:`time_normalise`.
+    release) of a 150-frame trial, or all frames of a 120-frame drink -- the samples within ``band``
+    (10 %) of the lift (top height minus the mean of the drink's first and last heights) of the top
+    form runs; the run around the highest sample is the drinking pause and its middle the mouth
+    event: step 3 of :func:`detect_events`, applied to a drink that starts at the grasp and ends at
+    the release instead of a recording from onset to offset. On real trials it lies close to the
+    detected event mapped through :func:`time_normalise` (``tests/test_segmentation.py`` checks it;
+    the measured agreement: ``docs/data.md``).
 
     Parameters
     ----------

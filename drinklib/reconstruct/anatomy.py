@@ -22,19 +22,20 @@ Method (:func:`anatomical_landmarks`, :func:`anatomical_check`)
 
 This assumes the markers stayed on between the static and the task trials (one session).
 
-On the 12 shared UE-ADL participants (24 arms, pooled drinking trials; checked by
-``tests/test_anatomy.py``): elbow median 18.6 mm (target 20 mm).  The SARA axis line passes a
-median 12 mm from the epicondyle midpoint but is tilted 9 deg from the epicondyle line, so the
-former construction (the axis point nearest the shoulder centre) was a median 33 mm (up to
-90 mm) off; the elbow centre is now the SCoRE point (:mod:`drinklib.reconstruct.mocap`).  Wrist
-median 23.5 mm (target 15 mm), and not scatter: the functional centre lies volar of the styloid
-midpoint on every arm (median 19.7 mm; proximodistal 4 mm, radioulnar -6.5 mm), the same in the
-hand cluster (22.6 mm) and when the combing trials are pooled in (22.8 mm), so neither cluster
-choice nor pooling explains it, and swapped ``SPR``/``SPU`` labels would not move a midpoint.
-The likely reason: the hand rotates about the carpus (capitate head), inside the wrist, while the styloid markers
-sit on the skin over the dorsally placed ulnar styloid and the radial styloid: a landmark
-convention for the forearm frame's origin, not the rotation centre.  The functional centre is
-kept; ``--centres anatomical`` uses the midpoints instead.
+What the check showed, and why the centres are what they are (the measured distances on the
+shared UE-ADL participants, which ``tests/test_anatomy.py`` checks: ``docs/data.md``):
+
+* Elbow: the SARA axis line passes close to the epicondyle midpoint but is tilted from the
+  epicondyle line, so the axis point nearest the shoulder centre (the former construction) lay
+  far off along the axis; the elbow centre is therefore the SCoRE point
+  (:mod:`drinklib.reconstruct.mocap`).
+* Wrist: the functional centre lies volar of the styloid midpoint on every arm, in the hand
+  cluster as in the forearm cluster and with the combing trials pooled in, so it is not scatter,
+  cluster choice or pooling, and swapped ``SPR``/``SPU`` labels would not move a midpoint. The
+  likely reason: the hand rotates about the carpus (capitate head), inside the wrist, while the
+  styloid markers sit on the skin over the dorsally placed ulnar styloid and the radial styloid:
+  a landmark convention for the forearm frame's origin, not the rotation centre. The functional
+  centre is kept; ``--centres anatomical`` uses the midpoints instead.
 """
 
 from __future__ import annotations
@@ -55,7 +56,8 @@ JOINT_CLUSTERS = {"elbow": ("UAR", "LAR"), "wrist": ("LAR", "HAN")}
 """Joint -> (proximal, distal) cluster; the check's distance is taken in the proximal one."""
 
 TARGET_MM = {"elbow": 20.0, "wrist": 15.0}
-"""Median distance (mm) the project aims for between functional and anatomical centres (issue 14)."""
+"""Median distance (mm) the project aims for between functional and anatomical centres (issue
+14)."""
 
 
 @dataclass(frozen=True)
@@ -72,7 +74,8 @@ class AnatomicalLandmarks:
         :func:`anatomical_landmarks`.
     directions : dict[str, ndarray]
         Joint -> (3,) unit vector from the first to the second landmark of :data:`LANDMARKS`
-        (lateral -> medial epicondyle; radial -> ulnar styloid) in the joint's proximal cluster frame.
+        (lateral -> medial epicondyle; radial -> ulnar styloid) in the joint's proximal cluster
+        frame.
     n_frames : int
         Static-trial frames used (all markers recorded).
     source : str
@@ -240,8 +243,9 @@ def with_anatomical_centres(
 
 
 def summarise_check(rows: list[dict]) -> dict:
-    """Per joint over the arms checked: ``median_mm``, ``max_mm``, ``n``, ``target_mm``, ``meets_target``,
-    and the median of every decomposition key of :func:`anatomical_check` (``median_<key>``)."""
+    """Per joint over the arms checked: ``median_mm``, ``max_mm``, ``n``, ``target_mm``,
+    ``meets_target``, and the median of every decomposition key of :func:`anatomical_check`
+    (``median_<key>``)."""
     out = {}
     for joint in LANDMARKS:
         sel = [r for r in rows if r["joint"] == joint]

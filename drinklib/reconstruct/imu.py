@@ -1,15 +1,18 @@
-"""Three arm IMUs -> shoulder, elbow, wrist, hand paths: static-pose calibration + forward kinematics.
+"""Three arm IMUs -> shoulder, elbow, wrist, hand paths: static-pose calibration + forward
+kinematics.
 
 Algorithm (:func:`imu_to_joints`)
 ---------------------------------
-1. Zero-phase low-pass of each sensor's orientation (:func:`drinklib.orientation.lowpass_orientation`).
+1. Zero-phase low-pass of each sensor's orientation
+   (:func:`drinklib.orientation.lowpass_orientation`).
 2. Static-window sensor-to-segment calibration. In the window ``metadata.calibration`` names,
    each segment is assumed to point along a known body-frame direction ``d_body`` (default: the
    n-pose, arm hanging down, ``(0, 0, -1)``). With ``R_world_body = Rz(facing_heading_deg)``,
    ``d_world = R_world_body d_body`` and, with ``R_s`` the mean sensor orientation over the window,
    the segment axis in the sensor frame is ``d_sensor = R_s^-1 d_world`` (constant: the strap
    does not slip).
-3. Segment directions over time, in the body frame: ``d(t) = R_world_body^-1 R_world_sensor(t) d_sensor``.
+3. Segment directions over time, in the body frame: ``d(t) = R_world_body^-1 R_world_sensor(t)
+   d_sensor``.
 4. Forward kinematics with the session's segment lengths: shoulder fixed at the body origin
    (the IMU set has no trunk sensor, so trunk motion is not observed and the shoulder cannot
    move), ``elbow = L_upperarm d_upperarm``, ``wrist = elbow + L_forearm d_forearm``,
@@ -17,9 +20,10 @@ Algorithm (:func:`imu_to_joints`)
 5. Left arm (``metadata.hand == "L"``): mirrored y -> -y into the right-arm frame.
 
 Limits: a direction-only calibration from one pose cannot tell a sensor's heading offset (its
-magnetometer's error) apart from its mounting, so heading offsets between sensors turn the
-rotation axes about the vertical and show up as joint error (measured in
-:mod:`drinklib.reconstruct.virtual_imu`); rotation about a segment's own long axis does not move the joints.
+magnetometer's error) apart from its mounting, so heading offsets between sensors turn the rotation
+axes about the vertical and show up as joint error (measured in
+:mod:`drinklib.reconstruct.virtual_imu`); rotation about a segment's own long axis does not move the
+joints.
 
 Segment frames in ``ArmMotion.segment_orientation``: each segment frame is fixed to its sensor and
 coincides with the body frame during the calibration window (the IMU path knows no anatomical
@@ -40,11 +44,13 @@ from drinklib.reconstruct import ArmMotion
 MIRROR = np.diag([1.0, -1.0, 1.0])
 
 CALIBRATION_MOTION_WARN_DEG = 5.0
-"""A segment that rotates more than this inside the calibration window gets a warning in ``info``."""
+"""A segment that rotates more than this inside the calibration window gets a warning in
+``info``."""
 
 
 def imu_to_joints(recording: IMURecording, *, cutoff_hz: float = 6.0) -> ArmMotion:
-    """Reconstruct the instrumented arm from an aligned IMU session (algorithm in the module docstring).
+    """Reconstruct the instrumented arm from an aligned IMU session (algorithm in the module
+    docstring).
 
     Parameters
     ----------
@@ -73,15 +79,7 @@ def imu_to_joints(recording: IMURecording, *, cutoff_hz: float = 6.0) -> ArmMoti
     rate = recording.rate_hz
     cal = meta.calibration
     t = recording.time_s
-    window = np.flatnonzero((t >= cal.start_s - 1e-9) & (t < cal.start_s + cal.duration_s - 1e-9))
-    if len(window) < 2:
-        raise DataError(
-            recording.directory / "session.json",
-            f"calibration window {cal.start_s:.3f}..{cal.start_s + cal.duration_s:.3f} s holds "
-            f"{len(window)} sample(s) of a {t[-1]:.2f} s recording",
-            column="calibration",
-            expected="a static window inside the recording",
-        )
+    window = _calibration_window(recording)
     R_wb = rotation_world_body(meta)
     R_bw = R_wb.inv()
     joints = np.zeros((len(t), 4, 3))
@@ -128,3 +126,20 @@ def imu_to_joints(recording: IMURecording, *, cutoff_hz: float = 6.0) -> ArmMoti
         segment_orientation={s: quat_continuous(r.as_quat()) for s, r in orient.items()},
         info=info,
     )
+
+
+def _calibration_window(recording: IMURecording) -> np.ndarray:
+    """Sample indices of the recording inside the calibration window (at least 2, else a
+    DataError naming ``session.json``)."""
+    cal = recording.metadata.calibration
+    t = recording.time_s
+    window = np.flatnonzero((t >= cal.start_s - 1e-9) & (t < cal.start_s + cal.duration_s - 1e-9))
+    if len(window) < 2:
+        raise DataError(
+            recording.directory / "session.json",
+            f"calibration window {cal.start_s:.3f}..{cal.start_s + cal.duration_s:.3f} s holds "
+            f"{len(window)} sample(s) of a {t[-1]:.2f} s recording",
+            column="calibration",
+            expected="a static window inside the recording",
+        )
+    return window

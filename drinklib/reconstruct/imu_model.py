@@ -227,6 +227,16 @@ def write_imu_session(
         )
         paths.append(path)
 
+    cal = replace(metadata.calibration, start_s=metadata.calibration.start_s - recording_start)
+    extra = dict(metadata.extra)
+    extra["sensor_model"] = _sensor_model_record(model, draws, recording_start)
+    paths.append(write_session_metadata(out_dir, replace(metadata, calibration=cal, extra=extra)))
+    return paths
+
+
+def _sensor_model_record(model: SensorModel, draws: dict, recording_start: float) -> dict:
+    """``session.json``'s ``"sensor_model"``: the settings, each board's draws (angles in deg)
+    and the motion time of the aligned recording's start."""
     applied = {
         seg: {
             "heading_offset_deg": d["heading_offset_deg"],
@@ -239,16 +249,13 @@ def write_imu_session(
         }
         for seg, d in draws.items()
     }
-    cal = replace(metadata.calibration, start_s=metadata.calibration.start_s - recording_start)
-    extra = dict(metadata.extra)
-    extra["sensor_model"] = {
+    return {
         "settings": asdict(model),
         "per_sensor": applied,
         "recording_start_in_motion_time_s": recording_start,
-        "note": "simulated MetaMotion output (drinklib.reconstruct.imu_model), not a real recording",
+        "note": "simulated MetaMotion output (drinklib.reconstruct.imu_model), "
+        "not a real recording",
     }
-    paths.append(write_session_metadata(out_dir, replace(metadata, calibration=cal, extra=extra)))
-    return paths
 
 
 def _sensor_draws(rng: np.random.Generator, model: SensorModel) -> dict:

@@ -5,14 +5,15 @@ Method
 1. Zero-phase low-pass of every marker (4th-order Butterworth, 10 Hz by default, as the UE-ADL
    authors filter; :func:`drinklib.signals.lowpass`).
 2. Cluster frames: each 4-marker cluster (shoulder/acromion ``SHO``, upper arm ``UAR``, forearm
-   ``LAR``, hand ``HAN``) gets a reference shape (Procrustes mean over the fitted frames, centred, expressed
-   on its principal axes) and per-frame rotation + translation by SVD/Kabsch (Arun et al. 1987;
-   the geometry is in :mod:`drinklib.reconstruct.functional`).
+   ``LAR``, hand ``HAN``) gets a reference shape (Procrustes mean over the fitted frames, centred,
+   expressed on its principal axes) and per-frame rotation + translation by SVD/Kabsch (Arun et
+   al. 1987; the geometry is in :mod:`drinklib.reconstruct.functional`).
 3. Functional joint centres from the relative motion of two clusters, fitted once per arm
    (:func:`fit_joint_centres`): on the trial itself (:func:`mocap_to_joints` default) or pooled
    over the trials of a participant's arm that agree with each other (:func:`fit_pooled`,
-   :mod:`drinklib.reconstruct.pooling`; :func:`reconstruct_trials`, recommended: it makes a
-   participant's segment lengths agree across trials within 4 mm instead of up to 20 mm):
+   :mod:`drinklib.reconstruct.pooling`; :func:`reconstruct_trials`, recommended: a participant's
+   segment lengths then agree across trials far more closely than with per-trial fits; the
+   measured spreads are in ``docs/data.md``):
 
    * shoulder (glenohumeral) centre: SCoRE (Ehrig et al. 2006, J Biomech 39:2798) of the upper-arm
      cluster relative to the acromion cluster;
@@ -25,7 +26,8 @@ Method
      place along the axis is not observable and the axis point nearest the glenohumeral centre
      is used instead (the humeral long axis runs from the glenohumeral centre perpendicular to
      the flexion axis); on real arms that foot is far off, as a few degrees of axis tilt move it
-     along the axis by the humerus' lever (numbers: :mod:`drinklib.reconstruct.anatomy`);
+     along the axis by the humerus' lever (the anatomical check,
+     :mod:`drinklib.reconstruct.anatomy`; its numbers: ``docs/data.md``);
    * wrist: SCoRE of the hand cluster relative to the forearm cluster.
 
    Each centre is a fixed point in both clusters' frames; per frame, the joint is the mean of the
@@ -82,7 +84,8 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def _segment_offset(x_local: np.ndarray, y_hint_local: np.ndarray) -> np.ndarray:
-    """(3, 3) segment -> cluster rotation: x along ``x_local``, y = ``y_hint_local`` made orthogonal."""
+    """(3, 3) segment -> cluster rotation: x along ``x_local``, y = ``y_hint_local`` made
+    orthogonal."""
     x = _unit(x_local)
     y = _unit(y_hint_local - (y_hint_local @ x) * x)
     return np.stack([x, y, np.cross(x, y)], axis=1)
@@ -90,19 +93,22 @@ def _segment_offset(x_local: np.ndarray, y_hint_local: np.ndarray) -> np.ndarray
 
 @dataclass(frozen=True)
 class JointCentreModel:
-    """Functional joint centres of one arm, fixed in its cluster frames (fitted by :func:`fit_joint_centres`).
+    """Functional joint centres of one arm, fixed in its cluster frames (fitted by
+    :func:`fit_joint_centres`).
 
     Attributes
     ----------
     participant, side : str
         Whose arm (``side`` ``"R"``/``"L"``, the acting arm).
     shapes : dict[str, ndarray]
-        Cluster (``SHO``, ``UAR``, ``LAR``, ``HAN``) -> (4, 3) marker positions in its cluster frame, m.
+        Cluster (``SHO``, ``UAR``, ``LAR``, ``HAN``) -> (4, 3) marker positions in its cluster
+        frame, m.
     centres : dict[str, dict[str, ndarray]]
-        Joint (``shoulder``, ``elbow``, ``wrist``) -> {cluster: (3,) centre in that cluster frame, m}
-        for the two clusters either side of the joint.
+        Joint (``shoulder``, ``elbow``, ``wrist``) -> {cluster: (3,) centre in that cluster
+        frame, m} for the two clusters either side of the joint.
     flexion_axis : dict[str, ndarray]
-        ``UAR`` and ``LAR`` -> (3,) unit elbow flexion axis in that cluster frame (SARA), sign arbitrary.
+        ``UAR`` and ``LAR`` -> (3,) unit elbow flexion axis in that cluster frame (SARA), sign
+        arbitrary.
     quality : dict
         Residuals over the fitting frames: ``shoulder_score_rms_mm``, ``elbow_sara_rms_mm`` (RMS
         distance of the two clusters' elbow estimates, whichever method placed it),
@@ -174,7 +180,8 @@ def _smoothed_clusters(trial: MocapTrial, cutoff_hz: float) -> dict[str, np.ndar
 
 
 def fit_joint_centres(trials, *, cutoff_hz: float = 10.0) -> JointCentreModel:
-    """Fit shoulder (SCoRE), elbow (SARA) and wrist (SCoRE) centres of one arm in its cluster frames.
+    """Fit shoulder (SCoRE), elbow (SARA) and wrist (SCoRE) centres of one arm in its cluster
+    frames.
 
     The frames of all ``trials`` are pooled into one least-squares system: the centres are fixed in
     the clusters for as long as the markers stay on, so more trials mean more range of motion.
@@ -202,7 +209,8 @@ def fit_joint_centres(trials, *, cutoff_hz: float = 10.0) -> JointCentreModel:
 
 
 def _check_one_arm(trials: list[MocapTrial]) -> None:
-    """DataError for no trials or trials of different participants or hands (names the first odd file)."""
+    """DataError for no trials or trials of different participants or hands (names the first odd
+    file)."""
     if not trials:
         raise DataError(
             ".", "no trials to fit joint centres on", expected="at least one MocapTrial"
@@ -287,7 +295,8 @@ def fit_pooled(trials, *, cutoff_hz: float = 10.0) -> PooledFit:
 
 
 def _fit_model(trials: list[MocapTrial], smooth: list[dict]) -> tuple[JointCentreModel, dict]:
-    """The :func:`fit_joint_centres` fit on smoothed clusters; also returns the pooled cluster poses."""
+    """The :func:`fit_joint_centres` fit on smoothed clusters; also returns the pooled cluster
+    poses."""
     first = trials[0]
     poses = {c: fit_cluster_frames(np.concatenate([sm[c] for sm in smooth])) for c in CLUSTERS}
     (R_s, t_s, *_), (R_u, t_u, *_), (R_l, t_l, *_), (R_h, t_h, *_) = (poses[c] for c in CLUSTERS)
@@ -299,7 +308,8 @@ def _fit_model(trials: list[MocapTrial], smooth: list[dict]) -> tuple[JointCentr
         el = np.concatenate(score_centre(R_u, t_u, R_l, t_l)[:2])
         elbow_method = "score"
     else:
-        # Slide along the axis to the foot of the glenohumeral centre (upper-arm cluster coordinates).
+        # Slide along the axis to the foot of the glenohumeral centre (upper-arm cluster
+        # coordinates).
         step = (gh_u - axis["point"][:3]) @ d[:3] / (d[:3] @ d[:3])
         el = axis["point"] + step * d
         elbow_method = "sara_shoulder_foot"
@@ -396,12 +406,7 @@ def mocap_to_joints(
         segment_R = {seg: MIRROR @ Rs @ MIRROR for seg, Rs in segment_R.items()}
     segment_orientation = {seg: Rotation.from_matrix(segment_R[seg]).as_quat() for seg in SEGMENTS}
     lengths = _checked_lengths_mm(trial, joints)
-    quality = {
-        **residual_mm,
-        "cluster_fit_rms_mm": {cl: float(poses[cl][3].mean() * 1000.0) for cl in CLUSTERS},
-        "model": model.quality,
-        "model_trials": len(model.sources),
-    }
+    quality = _quality(residual_mm, poses, model)
     out_info = _trial_info(
         trial, cutoff_hz, lengths, quality, {"origin_lab_m": origin, "R_body_lab": R_bl}
     )
@@ -415,10 +420,22 @@ def mocap_to_joints(
     )
 
 
+def _quality(residual_mm: dict, poses: dict, model: JointCentreModel) -> dict:
+    """``info["joint_centre_quality"]`` of :func:`mocap_to_joints`: the two clusters' joint-centre
+    disagreement, each cluster's rigid-fit RMS (mm) and the model's own fit."""
+    return {
+        **residual_mm,
+        "cluster_fit_rms_mm": {cl: float(poses[cl][3].mean() * 1000.0) for cl in CLUSTERS},
+        "model": model.quality,
+        "model_trials": len(model.sources),
+    }
+
+
 def _trial_info(
     trial: MocapTrial, cutoff_hz: float, lengths: np.ndarray, quality: dict, body_frame: dict
 ) -> dict:
-    """The ``info`` dict of :func:`mocap_to_joints` (its docstring lists the keys) but the ADLinfo lengths."""
+    """The ``info`` dict of :func:`mocap_to_joints` (its docstring lists the keys) but the ADLinfo
+    lengths."""
     return {
         "participant": trial.participant,
         "trial": trial.trial,
@@ -518,7 +535,8 @@ def _checked_lengths_mm(trial: MocapTrial, joints: np.ndarray) -> np.ndarray:
                 trial.path,
                 f"reconstructed {seg} length {median_m:.3f} m",
                 marker=f"{trial.hand}{CLUSTERS[i + 1]}",
-                expected=f"an adult {seg} of {lo:g}..{hi:g} m (marker units wrong, or markers swapped?)",
+                expected=f"an adult {seg} of {lo:g}..{hi:g} m "
+                "(marker units wrong, or markers swapped?)",
             )
     return lengths
 
@@ -542,10 +560,10 @@ def reconstruct_trials(
 
     All trials of a (participant, hand) pair are pooled in :func:`fit_pooled` (more range
     of motion, one consistent set of centres), then each trial goes through
-    :func:`mocap_to_joints` with that model (or alone, where two trials disagree).  On the 121 UE-ADL drinking trials this brings the
-    spread of a participant's per-trial median segment lengths from up to 16 mm (upper arm) and
-    20 mm (forearm) with per-trial fits down to 4 mm; it assumes the markers stayed on between
-    the trials of one hand (one session), as in UE-ADL.
+    :func:`mocap_to_joints` with that model (or alone, where two trials disagree). This narrows
+    the spread of a participant's per-trial median segment lengths against per-trial fits
+    (measured on the UE-ADL drinking trials: ``docs/data.md``); it assumes the markers stayed on
+    between the trials of one hand (one session), as in UE-ADL.
 
     Parameters
     ----------

@@ -28,12 +28,14 @@ import numpy as np
 from drinklib.io.mocap_trial import CLUSTER_SIZE, CLUSTERS
 
 MADS = 5.0
-"""Robust standard deviations (1.4826 x MAD over an arm's trials) a feature may lie off the median."""
+"""Robust standard deviations (1.4826 x MAD over an arm's trials) a feature may lie off the
+median."""
 SHAPE_FLOOR_MM = 5.0
 """mm; a cluster's inter-marker distance may always differ this much from the arm's median
 (skin and plate movement between trials stays well inside it)."""
 CHAIN_FLOOR_MM = 50.0
-"""mm; a centroid-to-centroid distance (which follows the joint angles) may always differ this much."""
+"""mm; a centroid-to-centroid distance (which follows the joint angles) may always differ this
+much."""
 MIN_TRIALS = 3
 """Trials needed to tell the odd one out."""
 

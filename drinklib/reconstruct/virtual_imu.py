@@ -1,12 +1,13 @@
-"""Virtual IMUs from real motion: UE-ADL Vicon trials -> simulated MetaMotion sessions -> IMU path error.
+"""Virtual IMUs from real motion: UE-ADL Vicon trials -> simulated MetaMotion sessions -> IMU path
+error.
 
 :func:`make_virtual_session` takes a real drinking trial, reconstructs it from the markers
 (:func:`drinklib.reconstruct.mocap.mocap_to_joints`), and straps three simulated MetaMotion boards
-(:mod:`drinklib.reconstruct.imu_model`) onto the segment frames, which are rigid with the marker clusters.
-The session's calibration pose is the trial's own start-window segment directions from mocap
-and its segment lengths are the mocap joint-centre distances, so the IMU path is measured
-*given a correct calibration pose and correct lengths*. The sessions are synthetic (virtual
-sensors on real motion) and are labelled so in session.json.
+(:mod:`drinklib.reconstruct.imu_model`) onto the segment frames, which are rigid with the marker
+clusters. The session's calibration pose is the trial's own start-window segment directions from
+mocap and its segment lengths are the mocap joint-centre distances, so the IMU path is measured
+*given a correct calibration pose and correct lengths*. The sessions are synthetic (virtual sensors
+on real motion) and are labelled so in session.json.
 
 :func:`virtual_imu_errors` runs the whole IMU path (CSV -> :func:`read_imu_session` ->
 :func:`imu_to_joints`) on such sessions and compares its joints with the mocap joints. The
@@ -24,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
-from tqdm.auto import tqdm
+from tqdm.std import tqdm
 
 from drinklib.conventions import NODE_NAMES, SEGMENTS, STATIC_WINDOW_S
 from drinklib.errors import DataError

@@ -9,9 +9,9 @@ human data.
 
 The motion model (one trial)
 ----------------------------
-Phases, in order: rest at the start pose (hand flat on the desk near the body, palm down, 0.20-0.24 m
-forward of the shoulder (times height / 1.72 m) and 2-7 cm to its right, at
-least :data:`~drinklib.conventions.STATIC_WINDOW_S` plus :data:`STATIC_MARGIN_S` still: the IMU
+Phases, in order: rest at the start pose (hand flat on the desk near the body, palm down,
+0.20-0.24 m forward of the shoulder (times height / 1.72 m) and 2-7 cm to its right, at least
+:data:`~drinklib.conventions.STATIC_WINDOW_S` plus :data:`STATIC_MARGIN_S` still: the IMU
 calibration window, whose true segment directions go into session.json), reach to the bottle,
 grasp pause, transport to the mouth, drink, transport back to the desk, release pause, return to
 the start pose, rest.
@@ -25,9 +25,9 @@ the start pose, rest.
   length, and ``g_k`` skews each bulge, so the path is a smooth 3-D curve. The reach and the
   return arc upwards (lifting the hand off the desk); the transports arc away from the shoulder.
   The transport to the mouth arcs more and swings out to the right; the transport back is
-  flatter and swings the other way. Together with the drinking motion (the way back starts where the drink left the
-  hand) and the independent corrections this gives the hysteresis of human reaching: outbound
-  and return paths differ.
+  flatter and swings the other way. Together with the drinking motion (the way back starts where
+  the drink left the hand) and the independent corrections this gives the hysteresis of human
+  reaching: outbound and return paths differ.
 * Every movement unit is a main sub-movement that falls short by ``undershoot`` (10-18 %, plus a
   random miss of about 1 % of the distance) and an overlapping corrective sub-movement that
   starts at 50-70 % (transports: 40-55 %) of the main one and brings the hand onto the target
@@ -75,16 +75,14 @@ from scipy.spatial.transform import Rotation
 from scipy.special import betainc
 
 from drinklib.conventions import EVENT_NAMES, RATE_HZ, SEGMENTS, STATIC_WINDOW_S
-from drinklib.orientation import quat_continuous
 from drinklib.signals import lowpass
+from drinklib.synth.arm import elbow_ik, hand_key, segment_quaternions
 from drinklib.synth.participants import ParticipantStyle
 
 GRASP_HEIGHT_M = 0.08
 """Height of the hand node above the desk when holding the bottle, m."""
 GRASP_STANDOFF_M = 0.05
 """Horizontal distance from the bottle axis back to the hand node at the grasp, m."""
-MAX_ELBOW_FLEXION_RAD = np.deg2rad(145.0)
-MIN_ELBOW_FLEXION_RAD = np.deg2rad(10.0)
 STATIC_MARGIN_S = 0.2
 """The start rest lasts at least STATIC_WINDOW_S plus this, so the calibration window is still."""
 
@@ -223,7 +221,8 @@ precise (Fitts 1954: more time for a smaller target), the return to rest the lea
 def _duration(
     distance: float, speed: float, rng: np.random.Generator, kind: str, slow: float = 1.0
 ) -> float:
-    """Fitts-like movement time :data:`_FITTS` times ``slow / speed``, with 6 % log-normal trial jitter, s."""
+    """Fitts-like movement time :data:`_FITTS` times ``slow / speed``, with 6 % log-normal trial
+    jitter, s."""
     a, b = _FITTS[kind]
     return (a + b * distance) * slow / speed * float(np.exp(rng.normal(0.0, 0.06)))
 
@@ -304,29 +303,6 @@ def _motor_noise(
     return amplitude_m * (spd / spd.max())[:, None] * xi
 
 
-def _frame_from_axes(x: np.ndarray, y_hint: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) with columns x, y (``y_hint`` made perpendicular to x), z = x cross y."""
-    x = x / np.linalg.norm(x, axis=-1, keepdims=True)
-    y = y_hint - x * np.sum(y_hint * x, axis=-1, keepdims=True)
-    y = y / np.linalg.norm(y, axis=-1, keepdims=True)
-    z = np.cross(x, y)
-    return np.stack([x, y, z], axis=-1)
-
-
-def _hand_key(yaw: float, pitch: float, thumb_up: bool, pronation: float = 0.0) -> Rotation:
-    """Hand orientation: long axis at heading ``yaw`` and elevation ``pitch``; palm down (dorsal up)
-    or thumb up (radial side up), then pronated by ``pronation`` (rad) about the long axis: for the
-    right hand that is a rotation about -x of the hand frame, the thumb turning towards the palm
-    side."""
-    x = np.array([np.cos(pitch) * np.cos(yaw), np.cos(pitch) * np.sin(yaw), np.sin(pitch)])
-    if thumb_up:
-        m = _frame_from_axes(x, _UP)
-    else:
-        left = np.cross(_UP, x)  # z = x cross y = up when y points left of the long axis
-        m = _frame_from_axes(x, left)
-    return Rotation.from_matrix(m) * Rotation.from_rotvec([-pronation, 0.0, 0.0])
-
-
 def _hand_orientation(t: np.ndarray, keys: list[Rotation], units: list[_Unit]) -> Rotation:
     """Slerp key ``i`` -> ``i + 1`` with the timing of ``units[i]``; held between units."""
     q = np.tile(keys[0].as_quat(), (len(t), 1))
@@ -336,64 +312,6 @@ def _hand_orientation(t: np.ndarray, keys: list[Rotation], units: list[_Unit]) -
         rel = (key_a.inv() * key_b).as_rotvec()
         q[active] = (key_a * Rotation.from_rotvec(s[:, None] * rel)).as_quat()
     return Rotation.from_quat(q)
-
-
-def _elbow_ik(
-    shoulder: np.ndarray, wrist: np.ndarray, upper: float, fore: float, swivel: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Two-link inverse kinematics with a swivel angle.
-
-    Parameters
-    ----------
-    shoulder, wrist : ndarray, shape (N, 3), m
-    upper, fore : float
-        Segment lengths, m.
-    swivel : ndarray, shape (N,), rad
-        Rotation of the elbow about the shoulder -> wrist axis from its lowest position,
-        positive towards the body's right (elbow out).
-
-    Returns
-    -------
-    elbow, wrist : ndarray, shape (N, 3), m
-        The wrist is moved along the shoulder -> wrist line where it lay outside the reachable
-        shell (elbow flexion outside [MIN, MAX]_ELBOW_FLEXION_RAD).
-    clamped : ndarray of bool, shape (N,)
-    """
-    d_vec = wrist - shoulder
-    dist = np.linalg.norm(d_vec, axis=1)
-    n = d_vec / dist[:, None]
-    lo = np.sqrt(upper**2 + fore**2 - 2 * upper * fore * np.cos(np.pi - MAX_ELBOW_FLEXION_RAD))
-    hi = np.sqrt(upper**2 + fore**2 - 2 * upper * fore * np.cos(np.pi - MIN_ELBOW_FLEXION_RAD))
-    clamped = (dist < lo) | (dist > hi)
-    dist = np.clip(dist, lo, hi)
-    wrist = shoulder + n * dist[:, None]
-    cos_a = (upper**2 + dist**2 - fore**2) / (2 * upper * dist)
-    alpha = np.arccos(np.clip(cos_a, -1.0, 1.0))
-    down = -_UP - n * (n @ -_UP)[:, None]
-    down = down / np.linalg.norm(down, axis=1, keepdims=True)
-    out = np.cross(down, n)  # for n forward, down x n points to the right (-y)
-    centre = shoulder + n * (upper * np.cos(alpha))[:, None]
-    radius = (upper * np.sin(alpha))[:, None]
-    elbow = centre + radius * (np.cos(swivel)[:, None] * down + np.sin(swivel)[:, None] * out)
-    return elbow, wrist, clamped
-
-
-def _segment_quaternions(joints: np.ndarray, hand_rot: Rotation) -> dict:
-    """Segment -> body quaternions (N, 4) from the joints and the hand orientation (module docstring)."""
-    x_u = joints[:, 1] - joints[:, 0]
-    x_f = joints[:, 2] - joints[:, 1]
-    hand_m = hand_rot.as_matrix()
-    upper = _frame_from_axes(x_u, np.cross(x_f, x_u))
-    z_h = hand_m[:, :, 2]
-    xf = x_f / np.linalg.norm(x_f, axis=1, keepdims=True)
-    z_f = z_h - xf * np.sum(z_h * xf, axis=1, keepdims=True)
-    z_f = z_f / np.linalg.norm(z_f, axis=1, keepdims=True)
-    y_f = np.cross(z_f, xf)
-    fore = np.stack([xf, y_f, z_f], axis=-1)
-    return {
-        seg: quat_continuous(Rotation.from_matrix(m).as_quat())
-        for seg, m in zip(SEGMENTS, (upper, fore, hand_m))
-    }
 
 
 @dataclass(frozen=True)
@@ -422,6 +340,73 @@ def _keypoints(p: ParticipantStyle, bottle: np.ndarray, rng: np.random.Generator
     return _Keypoints(start, grasp, mouth, at_mouth, put_down, home)
 
 
+def _sub_movement(
+    units: list,
+    t0: float,
+    start: np.ndarray,
+    end: np.ndarray,
+    kind: str,
+    bulge: np.ndarray,
+    p: ParticipantStyle,
+    peak: float,
+    rng: np.random.Generator,
+    slow: float = 1.0,
+) -> tuple[_Unit, float]:
+    """One targeted movement ``start -> end`` of ``kind`` (:data:`_FITTS`) at the participant's
+    speed (:func:`_duration`, then :func:`_targeted`); transports get the longer, earlier
+    corrections and arc away from the shoulder."""
+    duration = _duration(np.linalg.norm(end - start), p.speed, rng, kind, slow)
+    if kind == "transport":
+        return _targeted(
+            units,
+            t0,
+            start,
+            end,
+            duration,
+            bulge,
+            peak,
+            rng,
+            undershoot=p.undershoot,
+            correction_s=TRANSPORT_CORRECTION_SCALE * p.correction_s,
+            correction_start=TRANSPORT_CORRECTION_START,
+            outward=True,
+        )
+    return _targeted(
+        units,
+        t0,
+        start,
+        end,
+        duration,
+        bulge,
+        peak,
+        rng,
+        undershoot=p.undershoot,
+        correction_s=p.correction_s,
+    )
+
+
+def _sip(
+    units: list, k: _Keypoints, t_at_mouth: float, pauses: dict, rng: np.random.Generator
+) -> tuple[dict, float, np.ndarray]:
+    """The drink at the mouth: the tilt timing and the slow sip movement appended to ``units``.
+
+    While drinking the hand keeps moving slowly: it draws the bottle to the lips and lifts its
+    base. Returns ``(times, t_leave, leave)``: ``tilt_up`` / ``tilt_down`` durations and the
+    ``mouth`` / ``tilt_back`` times (s), when the hand leaves (while the bottle comes upright),
+    and where it leaves from (m).
+    """
+    tilt_up = rng.uniform(0.3, 0.5)
+    tilt_down = rng.uniform(0.3, 0.5)
+    t_tilt_back = t_at_mouth + tilt_up + pauses["drink_hold"]
+    t_mouth = t_at_mouth + tilt_up + 0.5 * pauses["drink_hold"]
+    t_leave = t_tilt_back + tilt_down * rng.uniform(0.3, 0.6)
+    sip = k.mouth - k.at_mouth
+    sip = (sip / np.linalg.norm(sip) + _UP) / np.sqrt(2.0) * rng.uniform(0.03, 0.06)
+    units.append(_Unit(t_at_mouth - 0.1, t_leave - t_at_mouth + 0.1, sip))
+    times = {"mouth": t_mouth, "tilt_back": t_tilt_back, "tilt_up": tilt_up, "tilt_down": tilt_down}
+    return times, t_leave, k.at_mouth + sip
+
+
 def _movement_units(
     p: ParticipantStyle, k: _Keypoints, pauses: dict, peak: float, rng: np.random.Generator
 ) -> tuple[list, dict, list]:
@@ -432,87 +417,35 @@ def _movement_units(
     ``end``; ``tilt_up`` / ``tilt_down`` durations) and the four movements' (start, end) times.
     """
     units: list[_Unit] = []
-    corr, corr_transport = p.correction_s, TRANSPORT_CORRECTION_SCALE * p.correction_s
     t_onset = pauses["rest_start"]
-    reach, t_at_bottle = _targeted(
-        units,
-        t_onset,
-        k.start,
-        k.grasp,
-        _duration(np.linalg.norm(k.grasp - k.start), p.speed, rng, "reach"),
-        p.bulge_reach,
-        peak,
-        rng,
-        undershoot=p.undershoot,
-        correction_s=corr,
+    reach, t_at_bottle = _sub_movement(
+        units, t_onset, k.start, k.grasp, "reach", p.bulge_reach, p, peak, rng
     )
     t = t_at_bottle + pauses["grasp"]
     t_grasp = 0.5 * (t_at_bottle + t)
-    out, t_at_mouth = _targeted(
-        units,
-        t,
-        k.grasp,
-        k.at_mouth,
-        _duration(np.linalg.norm(k.at_mouth - k.grasp), p.speed, rng, "transport"),
-        p.bulge_out,
-        peak,
-        rng,
-        undershoot=p.undershoot,
-        correction_s=corr_transport,
-        correction_start=TRANSPORT_CORRECTION_START,
-        outward=True,
+    out, t_at_mouth = _sub_movement(
+        units, t, k.grasp, k.at_mouth, "transport", p.bulge_out, p, peak, rng
     )
-    tilt_up = rng.uniform(0.3, 0.5)
-    tilt_down = rng.uniform(0.3, 0.5)
-    t_tilt_back = t_at_mouth + tilt_up + pauses["drink_hold"]
-    t_mouth = t_at_mouth + tilt_up + 0.5 * pauses["drink_hold"]
-    t = t_tilt_back + tilt_down * rng.uniform(
-        0.3, 0.6
-    )  # the hand leaves while the bottle comes upright
-    # While drinking the hand keeps moving slowly: it draws the bottle to the lips and lifts its base.
-    sip = k.mouth - k.at_mouth
-    sip = (sip / np.linalg.norm(sip) + _UP) / np.sqrt(2.0) * rng.uniform(0.03, 0.06)
-    units.append(_Unit(t_at_mouth - 0.1, t - t_at_mouth + 0.1, sip))
-    leave = k.at_mouth + sip
-    back, t_on_desk = _targeted(
-        units,
-        t,
-        leave,
-        k.put_down,
-        _duration(np.linalg.norm(k.put_down - leave), p.speed, rng, "transport", 0.95),
-        p.bulge_back,
-        peak,
-        rng,
-        undershoot=p.undershoot,
-        correction_s=corr_transport,
-        correction_start=TRANSPORT_CORRECTION_START,
-        outward=True,
+    drink, t, leave = _sip(units, k, t_at_mouth, pauses, rng)
+    back, t_on_desk = _sub_movement(
+        units, t, leave, k.put_down, "transport", p.bulge_back, p, peak, rng, 0.95
     )
     t = t_on_desk + pauses["release"]
     t_release = 0.5 * (t_on_desk + t)
-    ret, t_offset = _targeted(
-        units,
-        t,
-        k.put_down,
-        k.home,
-        _duration(np.linalg.norm(k.home - k.put_down), p.speed, rng, "return"),
-        p.bulge_reach * [1.0, -1.0],
-        peak,
-        rng,
-        undershoot=p.undershoot,
-        correction_s=corr,
+    ret, t_offset = _sub_movement(
+        units, t, k.put_down, k.home, "return", p.bulge_reach * [1.0, -1.0], p, peak, rng
     )
     times = {
         "onset": t_onset,
         "grasp": t_grasp,
         "at_mouth": t_at_mouth,
-        "mouth": t_mouth,
-        "tilt_back": t_tilt_back,
+        "mouth": drink["mouth"],
+        "tilt_back": drink["tilt_back"],
         "release": t_release,
         "offset": t_offset,
         "end": t_offset + pauses["rest_end"],
-        "tilt_up": tilt_up,
-        "tilt_down": tilt_down,
+        "tilt_up": drink["tilt_up"],
+        "tilt_down": drink["tilt_down"],
     }
     return units, times, [reach, out, back, ret]
 
@@ -546,13 +479,13 @@ def _hand_rotation(
     mouth, grasp, rest) blended over the movements, then the bottle tilt."""
     pron = np.deg2rad(rng.normal(15.0, 5.0))
     keys = [
-        _hand_key(p.rest_yaw_rad, np.deg2rad(-5.0), thumb_up=False),
-        _hand_key(p.grasp_yaw_rad + rng.normal(0.0, 0.05), 0.0, thumb_up=True, pronation=pron),
-        _hand_key(
+        hand_key(p.rest_yaw_rad, np.deg2rad(-5.0), thumb_up=False),
+        hand_key(p.grasp_yaw_rad + rng.normal(0.0, 0.05), 0.0, thumb_up=True, pronation=pron),
+        hand_key(
             p.mouth_yaw_rad + rng.normal(0.0, 0.05), np.deg2rad(10.0), thumb_up=True, pronation=pron
         ),
-        _hand_key(p.grasp_yaw_rad + rng.normal(0.0, 0.05), 0.0, thumb_up=True, pronation=pron),
-        _hand_key(p.rest_yaw_rad + rng.normal(0.0, 0.05), np.deg2rad(-5.0), thumb_up=False),
+        hand_key(p.grasp_yaw_rad + rng.normal(0.0, 0.05), 0.0, thumb_up=True, pronation=pron),
+        hand_key(p.rest_yaw_rad + rng.normal(0.0, 0.05), np.deg2rad(-5.0), thumb_up=False),
     ]
     return tilt * _hand_orientation(time_s, keys, segments)
 
@@ -574,7 +507,7 @@ def _arm_joints(
     )
     l_hand = p.segment_lengths_m["hand"]
     wrist = hand - l_hand * hand_rot.as_matrix()[:, :, 0]
-    elbow, wrist, clamped = _elbow_ik(
+    elbow, wrist, clamped = elbow_ik(
         shoulder, wrist, p.segment_lengths_m["upperarm"], p.segment_lengths_m["forearm"], swivel
     )
     hand = wrist + l_hand * hand_rot.as_matrix()[:, :, 0]
@@ -644,7 +577,7 @@ def synthesize_trial(
     return SyntheticTrial(
         time_s=time_s,
         joints=joints,
-        segment_orientation=_segment_quaternions(joints, hand_rot),
+        segment_orientation=segment_quaternions(joints, hand_rot),
         events=idx,
         bottle_xyz=bottle,
         mouth_xyz=k.mouth,

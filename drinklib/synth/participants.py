@@ -13,13 +13,13 @@ angles in radians. Quaternions ``(x, y, z, w)``, segment -> body.
 The desk and the bottle grid
 ----------------------------
 The desk surface lies ``desk_z_m`` (0.25-0.35 m, per participant) below the shoulder. The bottle
-grid has 2 rows x 3 columns with :data:`drinklib.desk.GRID_SPACING_M` = 0.10 m between neighbours in both
-directions: rows at ``grid_x_m`` (0.33-0.37 m times height / 1.72 m, per participant) and ``grid_x_m + 0.10``
-forward of the shoulder (near row first),
-columns at y = +0.10, 0, -0.10 m (the participant's left, in line with the right shoulder,
-right). Index ``b = 3 * row + column`` (0..5; trial directories call it ``B{b+1}``). Each trial
-jitters the placement by N(0, 7 mm) per horizontal axis (about 1 cm radial). The bottle
-position is the centre of the bottle's base on the desk.
+grid has 2 rows x 3 columns with :data:`drinklib.desk.GRID_SPACING_M` = 0.10 m between neighbours
+in both directions: rows at ``grid_x_m`` (0.33-0.37 m times height / 1.72 m, per participant) and
+``grid_x_m + 0.10`` forward of the shoulder (near row first), columns at y = +0.10, 0, -0.10 m
+(the participant's left, in line with the right shoulder, right). Index ``b = 3 * row + column``
+(0..5; trial directories call it ``B{b+1}``). Each trial jitters the placement by N(0, 7 mm) per
+horizontal axis (about 1 cm radial). The bottle position is the centre of the bottle's base on the
+desk.
 
 Participants
 ------------
@@ -35,11 +35,12 @@ durations (6 %), bulges (15 %), peak time, start/target points (a few mm) and th
 Calibration
 -----------
 The style ranges are chosen so that phase durations, peak hand speed, path curvature, SPARC
-(and the other statistics of :func:`drinklib.analysis.reference_ranges.human_reference_ranges`) of the synthetic
-trials fall inside the 5-95 % range of the real right-hand UE-ADL drinking trials (Vicon,
-reconstructed by :func:`drinklib.reconstruct.mocap.mocap_to_joints`); ``tests/test_synth.py``
-checks the medians and that most trials lie inside. The UE-ADL cup stands closer to the start
-than this grid's bottles, so the synthetic reach is a little faster than the real one.
+(and the other statistics of :func:`drinklib.analysis.reference_ranges.human_reference_ranges`)
+of the synthetic trials fall inside the 5-95 % range of the real right-hand UE-ADL drinking
+trials (Vicon, reconstructed by :func:`drinklib.reconstruct.mocap.mocap_to_joints`);
+``tests/test_synth.py`` checks the medians and that most trials lie inside. The UE-ADL cup stands
+closer to the start than this grid's bottles, so the synthetic reach is a little faster than the
+real one.
 """
 
 from __future__ import annotations
@@ -52,7 +53,8 @@ from drinklib.conventions import SEGMENTS
 from drinklib.desk import GRID_ROWS, GRID_SPACING_M, DeskFrame
 
 DRILLIS_RATIOS = {"upperarm": 0.186, "forearm": 0.146, "hand": 0.054}
-"""Segment length / body height (Drillis & Contini 1966 via Winter 2009); hand = wrist -> palm centre."""
+"""Segment length / body height (Drillis & Contini 1966 via Winter 2009); hand = wrist -> palm
+centre."""
 
 
 @dataclass(frozen=True)

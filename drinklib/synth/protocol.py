@@ -34,9 +34,10 @@ from drinklib.synth.motion import SyntheticTrial, synthesize_trial
 from drinklib.synth.participants import bottle_grid, sample_participant
 
 SYNTHETIC_NOTE = (
-    "SYNTHETIC DATA made by drinklib.synth.protocol: not recorded from any person. A stand-in for the "
-    "protocol of Lee & Spiers (5 participants x 6 bottle positions x 10 demonstrations, three "
-    "MetaMotion IMUs), generated from a documented kinematic model with known ground truth."
+    "SYNTHETIC DATA made by drinklib.synth.protocol: not recorded from any person. "
+    "A stand-in for the protocol of Lee & Spiers (5 participants x 6 bottle positions x 10 "
+    "demonstrations, three MetaMotion IMUs), generated from a documented kinematic model with "
+    "known ground truth."
 )
 
 BOTTLE_JITTER_M = 0.007
@@ -70,7 +71,8 @@ class SynthResult:
 
 
 def trial_dir_name(participant: int, bottle: int, demo: int) -> Path:
-    """Relative trial directory ``P{participant+1:02d}/B{bottle+1}/T{demo+1:02d}`` (0-based arguments)."""
+    """Relative trial directory ``P{participant+1:02d}/B{bottle+1}/T{demo+1:02d}`` (0-based
+    arguments)."""
     return Path(f"P{participant + 1:02d}") / f"B{bottle + 1}" / f"T{demo + 1:02d}"
 
 
@@ -114,7 +116,8 @@ def read_truth(path) -> SyntheticTrial:
     Raises
     ------
     DataError
-        Missing file, a missing key, or a ``joints`` array that is not (N, 4, 3) matching ``time_s``.
+        Missing file, a missing key, or a ``joints`` array that is not (N, 4, 3) matching
+        ``time_s``.
     """
     path = Path(path)
     if path.is_dir():
@@ -166,15 +169,16 @@ def _readme(seed: int, n_participants: int, n_bottles: int, n_demos: int, rate_h
 
 {SYNTHETIC_NOTE}
 
-* seed {seed}; {n_participants} participants x {n_bottles} bottle positions x {n_demos} demonstrations
-  = {n_participants * n_bottles * n_demos} trials, {rate_hz:g} Hz.
+* seed {seed}; {n_participants} participants x {n_bottles} bottle positions x {n_demos}
+  demonstrations = {n_participants * n_bottles * n_demos} trials, {rate_hz:g} Hz.
 * Layout: `P01/B1/T01/` = participant 1, bottle position 1, demonstration 1. Each trial holds three
-  simulated MetaMotion Euler-angle CSVs (upper arm, forearm, hand), `session.json` (segment lengths,
-  facing heading, the static calibration window with its true segment directions, the simulated
-  sensor perturbations, `"synthetic": true`) and `{TRUTH_FILE}` (true joints, segment orientations and
-  events).
-* Bottle grid: 2 rows x 3 columns, {GRID_SPACING_M:.2f} m apart, on the desk in front of the right shoulder;
-  index 3 * row + column, near row first, columns left / in line with the shoulder / right.
+  simulated MetaMotion Euler-angle CSVs (upper arm, forearm, hand), `session.json` (segment
+  lengths, facing heading, the static calibration window with its true segment directions, the
+  simulated sensor perturbations, `"synthetic": true`) and `{TRUTH_FILE}` (true joints, segment
+  orientations and events).
+* Bottle grid: 2 rows x 3 columns, {GRID_SPACING_M:.2f} m apart, on the desk in front of the right
+  shoulder; index 3 * row + column, near row first, columns left / in line with the shoulder /
+  right.
 * `protocol.json` lists the synthetic participants' anthropometrics and style parameters.
 * The motion model is documented in the `drinklib.synth.motion` module docstring.
 """
@@ -236,59 +240,92 @@ def generate_protocol(
         grid = bottle_grid(style)
         for b in range(n_bottles):
             for d in range(n_demos):
-                motion_seq, sensor_seq = trial_seqs[b * n_demos + d].spawn(2)
-                rng = np.random.default_rng(motion_seq)
-                bottle = grid[b] + np.array([*rng.normal(0.0, BOTTLE_JITTER_M, 2), 0.0])
-                trial = synthesize_trial(style, bottle, rng, rate_hz)
-                rel = trial_dir_name(pi, b, d)
-                directory = out_dir / rel
-                start, duration = trial.static_window_s
-                meta = SessionMetadata(
-                    participant=style.name,
-                    hand="R",
-                    trial=d + 1,
-                    segment_lengths_m=dict(style.segment_lengths_m),
-                    calibration=Calibration(
-                        start_s=start,
-                        duration_s=duration,
-                        segment_directions_body=trial.calibration_directions(),
-                        pose="synthetic rest: hand flat on the desk, arm still",
-                    ),
-                    facing_heading_deg=facing,
-                    bottle_index=b,
-                    synthetic=True,
-                    extra={
-                        "synthetic_note": SYNTHETIC_NOTE,
-                        "ground_truth": TRUTH_FILE,
-                        "bottle_xyz_body_m": trial.bottle_xyz.tolist(),
-                        "generator": {
-                            "module": "drinklib.synth.protocol",
-                            "seed": seed,
-                            "participant_index": pi,
-                            "bottle_index": b,
-                            "demo": d,
-                        },
-                    },
-                )
-                write_imu_session(
-                    directory,
-                    trial.segment_orientation,
-                    trial.time_s,
-                    meta,
-                    np.random.default_rng(sensor_seq),
-                    replace(model),
-                )
-                write_truth(
-                    directory / TRUTH_FILE,
-                    trial,
-                    participant=style.name,
-                    bottle_index=b,
-                    demo=d + 1,
-                )
+                directory = out_dir / trial_dir_name(pi, b, d)
+                where = {"seed": seed, "participant_index": pi, "bottle_index": b, "demo": d}
+                seq = trial_seqs[b * n_demos + d]
+                _write_trial(directory, style, grid[b], facing, seq, rate_hz, model, where)
                 trial_dirs.append(directory)
     atomic_write_text(
         out_dir / "SYNTHETIC.md", _readme(seed, n_participants, n_bottles, n_demos, rate_hz)
     )
+    counts = {"n_participants": n_participants, "n_bottles": n_bottles, "n_demos": n_demos}
+    _write_protocol_json(out_dir, seed, rate_hz, counts, trial_dirs, participants)
+    return SynthResult(
+        out_dir=out_dir,
+        trial_dirs=trial_dirs,
+        participants=participants,
+        seed=seed,
+        elapsed_s=time.perf_counter() - t_start,
+    )
+
+
+def _write_trial(
+    directory: Path,
+    style,
+    grid_xyz: np.ndarray,
+    facing: float,
+    trial_seq: np.random.SeedSequence,
+    rate_hz: float,
+    model: SensorModel,
+    where: dict,
+) -> None:
+    """Synthesise one demonstration at the bottle position ``grid_xyz`` (jittered), sampled at
+    ``rate_hz``, and write its IMU session and ground truth to ``directory``. ``where`` holds the
+    generator's ``seed``, ``participant_index``, ``bottle_index`` and ``demo`` (0-based)."""
+    motion_seq, sensor_seq = trial_seq.spawn(2)
+    rng = np.random.default_rng(motion_seq)
+    bottle = grid_xyz + np.array([*rng.normal(0.0, BOTTLE_JITTER_M, 2), 0.0])
+    trial = synthesize_trial(style, bottle, rng, rate_hz)
+    meta = _session_metadata(style, trial, facing, where)
+    write_imu_session(
+        directory,
+        trial.segment_orientation,
+        trial.time_s,
+        meta,
+        np.random.default_rng(sensor_seq),
+        replace(model),
+    )
+    write_truth(
+        directory / TRUTH_FILE,
+        trial,
+        participant=style.name,
+        bottle_index=where["bottle_index"],
+        demo=where["demo"] + 1,
+    )
+
+
+def _session_metadata(style, trial: SyntheticTrial, facing: float, where: dict) -> SessionMetadata:
+    """The ``session.json`` of one SYNTHETIC trial: the true segment lengths and calibration
+    directions, the facing heading and the generator's coordinates (``where``)."""
+    start, duration = trial.static_window_s
+    return SessionMetadata(
+        participant=style.name,
+        hand="R",
+        trial=where["demo"] + 1,
+        segment_lengths_m=dict(style.segment_lengths_m),
+        calibration=Calibration(
+            start_s=start,
+            duration_s=duration,
+            segment_directions_body=trial.calibration_directions(),
+            pose="synthetic rest: hand flat on the desk, arm still",
+        ),
+        facing_heading_deg=facing,
+        bottle_index=where["bottle_index"],
+        synthetic=True,
+        extra={
+            "synthetic_note": SYNTHETIC_NOTE,
+            "ground_truth": TRUTH_FILE,
+            "bottle_xyz_body_m": trial.bottle_xyz.tolist(),
+            "generator": {"module": "drinklib.synth.protocol", **where},
+        },
+    )
+
+
+def _write_protocol_json(
+    out_dir: Path, seed: int, rate_hz: float, counts: dict, trial_dirs: list, participants: list
+) -> None:
+    """``protocol.json``: the seed, rate, counts (``n_participants``, ``n_bottles``,
+    ``n_demos``), the trial directories and the participants' parameters."""
     atomic_write_text(
         out_dir / "protocol.json",
         json.dumps(
@@ -297,9 +334,7 @@ def generate_protocol(
                 "note": SYNTHETIC_NOTE,
                 "seed": seed,
                 "rate_hz": rate_hz,
-                "n_participants": n_participants,
-                "n_bottles": n_bottles,
-                "n_demos": n_demos,
+                **counts,
                 "grid_spacing_m": GRID_SPACING_M,
                 "trial_dirs": [str(p.relative_to(out_dir)) for p in trial_dirs],
                 "participants": [s.to_json() for s in participants],
@@ -307,11 +342,4 @@ def generate_protocol(
             indent=2,
         )
         + "\n",
-    )
-    return SynthResult(
-        out_dir=out_dir,
-        trial_dirs=trial_dirs,
-        participants=participants,
-        seed=seed,
-        elapsed_s=time.perf_counter() - t_start,
     )
