@@ -16,11 +16,19 @@ from drinklib.app.bottle_app import (
     generate_for_scene,
     median_update_time,
 )
-from drinklib.app.bottle_view import BottleView, readouts_html, speed_figure
+from drinklib.app.bottle_inputs import input_fields
+from drinklib.app.bottle_view import (
+    BottleView,
+    human_figure,
+    readouts_html,
+    robot_figure,
+    speed_figure,
+)
 from drinklib.app.workflows import default_landmark_run
 from drinklib.cli import main
 from drinklib.desk import grid_xy
 from drinklib.learn.landmark_train import POPULATION
+from drinklib.robot.export import export_names
 from drinklib.robot.scene import Scene
 from drinklib.robot.timing import REST_SPEED
 
@@ -131,7 +139,7 @@ def test_readouts_html_escapes_and_tags_each_value():
 
 
 def test_view_updates_readouts_and_figures_in_place(app, tmp_path):
-    view = BottleView(app, debounce_s=None, export_dir=tmp_path / "export")
+    view = BottleView(app, (0.0, 0.0), debounce_s=None, export_dir=tmp_path / "export")
     first = view.readouts.value
     view.sliders["bottle y"].value = -0.10
     expected = app.update((0.0, -0.10))
@@ -222,7 +230,7 @@ def test_refused_speed_plot_keeps_the_human_time_axis(app):
 
 def test_each_export_gets_its_own_name_and_says_where(app, tmp_path):
     out = tmp_path / "export"
-    view = BottleView(app, debounce_s=None, export_dir=out)
+    view = BottleView(app, (0.0, 0.0), debounce_s=None, export_dir=out)
     first = view.export()
     view.sliders["bottle x"].value = 0.05
     second = view.export()
@@ -231,7 +239,14 @@ def test_each_export_gets_its_own_name_and_says_where(app, tmp_path):
     assert first.joints_csv.is_file() and second.joints_csv.is_file()
     assert second.joints_csv.name.startswith("drink_x0.050_y0.000_mouth")
     assert second.joints_csv.name == f"{export_stem(view.state)}_joints.csv"
-    assert str(out) in view.status.value and second.urscript.name in view.status.value
+    assert str(out) in view.status.value
+    # the status names every file of the set (export_names: all the export writes)
+    for role in export_names():
+        written = getattr(second, role)
+        assert written.is_file() and written.name in view.status.value, role
+    assert sorted(p.name for p in out.glob(f"{export_stem(view.state)}*")) == sorted(
+        getattr(second, role).name for role in export_names()
+    )
     # deterministic: the same inputs again replace their own set, not another one
     view.sliders["bottle x"].value = 0.0
     again = view.export()
@@ -254,12 +269,123 @@ def _end_step_speeds(servo_csv) -> tuple[float, float]:
 
 
 def test_exported_motion_starts_and_ends_at_rest(app, tmp_path, capsys):
-    state = app.update((0.0, 0.0))
+    # The app opens on the command's default bottle, and both give the same motion for it.
+    state = app.update(app.default_bottle)
     files = app.export(state, tmp_path / "app")
     rc = main(["retarget", "--run", str(app.run.run_dir), "--out", str(tmp_path / "cli")])
     assert rc == 0, capsys.readouterr().err
+    cli = np.loadtxt(tmp_path / "cli" / "drink_joints.csv", delimiter=",", skiprows=1)
+    ours = np.loadtxt(files.joints_csv, delimiter=",", skiprows=1)
+    assert cli.shape == ours.shape
+    np.testing.assert_allclose(cli, ours, atol=1e-9)
     for servo_csv in (files.servo_csv, tmp_path / "cli" / "drink_servo.csv"):
         first, last = _end_step_speeds(servo_csv)
         print(f"{servo_csv.name}: first step {first:.2e} rad/s, last step {last:.2e} rad/s")
         assert first <= REST_SPEED * (1 + 1e-6) and last <= REST_SPEED * (1 + 1e-6)
     assert REST_SPEED < 1e-3  # issue 13: "ends still moving" means above 1e-3 rad/s
+
+
+def _cli_bottle_desk_xy(app, cli_args: str) -> np.ndarray:
+    """Where ``drinklib retarget`` puts the ``--bottle X Y`` of ``cli_args`` (desk frame, m)."""
+    words = cli_args.split()
+    i = words.index("--bottle")
+    x, y = float(words[i + 1]), float(words[i + 2])
+    return app.scene.desk.to_desk(np.array([x, y, app.scene.bottles[0, 2]]))
+
+
+def test_the_app_gives_the_cli_arguments_of_its_bottle_in_the_base_frame(app):
+    default = app.update(app.default_bottle, robot=False)
+    assert default.cli_args.startswith("--bottle ")
+    np.testing.assert_allclose(app.scene.desk.to_host(default.bottle_desk_xy), app.scene.bottles[1])
+    moved = app.update((0.03, -0.02), participant=app.participants[1], robot=False)
+    np.testing.assert_allclose(_cli_bottle_desk_xy(app, moved.cli_args), [0.03, -0.02], atol=5e-4)
+    assert f"--participant {app.participants[1]}" in moved.cli_args
+    mouth = [float(v) for v in moved.cli_args.split("--mouth ")[1].split()[:3]]
+    np.testing.assert_allclose(mouth, app.scene.mouth_xyz, atol=5e-4)
+    assert moved.readouts()["same motion from the CLI"].endswith(moved.cli_args)
+    # the base frame is not the desk frame: the numbers differ from the slider values
+    assert abs(_cli_bottle_desk_xy(app, moved.cli_args)[0] - float(moved.cli_args.split()[1])) > 0.1
+
+
+def test_typed_values_are_refused_when_out_of_range_or_not_numbers(app):
+    view = BottleView(app, (0.0, 0.0), debounce_s=None)
+    shown = view.state
+    for text, why in (("0.5", "out of range"), ("abc", "not a number"), ("nan", "not a finite")):
+        view.entries["bottle x"].value = text
+        message = view.input_message.value
+        assert "bottle x" in message and why in message, message
+        assert "allowed -0.120 to +0.120 m, desk frame" in message, message
+        assert view.sliders["bottle x"].value == 0.0  # not clamped to the range end
+        assert view.entries["bottle x"].value == "+0.000"  # the kept value shown again
+        assert view.state is shown  # nothing recomputed
+    view.entries["mouth z"].value = "-3"
+    assert "mouth z" in view.input_message.value and "robot base frame" in view.input_message.value
+    view.entries["bottle x"].value = " 0.034 "
+    assert view.input_message.value == ""
+    assert view.sliders["bottle x"].value == pytest.approx(0.034)
+    np.testing.assert_allclose(view.state.bottle_desk_xy, [0.034, 0.0])
+    view.sliders["bottle y"].value = 0.05  # a slider move updates its entry box
+    assert view.entries["bottle y"].value == "+0.050"
+
+
+def test_inputs_name_their_frame_and_range(app):
+    fields = input_fields(app.scene)
+    assert fields["bottle x"].label == "bottle x (desk, m)"
+    assert fields["mouth z"].label == "mouth z (base, m)"
+    assert fields["bottle y"].parse("0.18") == 0.18 and fields["bottle y"].parse("-0.1804") == -0.18
+    with pytest.raises(ValueError, match=r"bottle y: 0.181 m is out of range \(allowed -0.180"):
+        fields["bottle y"].parse("0.181")
+    with pytest.raises(ValueError, match="bottle y: '' is not a number"):
+        fields["bottle y"].parse("")
+    view = BottleView(app, (0.0, 0.0), debounce_s=None)
+    assert view.sliders["bottle x"].description == "bottle x (desk, m)"
+    assert not view.sliders["bottle x"].readout  # typed values go through the checked entry box
+    assert not any(view.sliders[k].continuous_update for k in fields)
+
+
+def _assert_shows(fig, built):
+    """The FigureWidget ``fig`` draws what the freshly built figure ``built`` draws."""
+    assert [t.type for t in fig.data] == [t.type for t in built.data]
+    for ours, fresh in zip(fig.data, built.data):
+        assert ours.name == fresh.name
+        for key in ("x", "y", "z"):
+            if key in fresh and fresh[key] is not None:
+                np.testing.assert_allclose(np.asarray(ours[key], float), fresh[key], atol=1e-12)
+    assert fig.layout.title.text == built.layout.title.text
+    for axis in ("xaxis", "yaxis", "zaxis"):
+        if built.layout.scene[axis].range is not None:
+            np.testing.assert_allclose(fig.layout.scene[axis].range, built.layout.scene[axis].range)
+    assert [s.x0 for s in fig.layout.shapes] == pytest.approx([s.x0 for s in built.layout.shapes])
+
+
+def test_in_place_updates_draw_what_a_rebuilt_figure_draws(app):
+    view = BottleView(app, (0.0, 0.0), debounce_s=None)
+    for change in (
+        ("bottle x", 0.05),
+        ("mouth z", app.scene.mouth_xyz[2] + 0.05),
+        ("participant", app.participants[1]),
+        ("bottle y", -0.12),
+    ):
+        view.sliders[change[0]].value = change[1]
+        _assert_shows(view.human_fig, human_figure(app, view.state))
+        _assert_shows(view.robot_fig, robot_figure(app, view.state))
+        _assert_shows(view.speed_fig, speed_figure(view.state))
+
+
+def test_a_bottle_change_sends_only_what_depends_on_it(app):
+    view = BottleView(app, (0.0, 0.0), debounce_s=1000.0)  # the robot side never comes
+    human, robot, speed = view._updaters
+    view.sliders["bottle x"].value = 0.02
+    view.sliders["bottle x"].value = 0.04
+    # human: hand paths, poses, bottle; not the grid, the mouth, the title or the ranges
+    n = len(view.human_fig.data)
+    assert {0, 1, n - 2} <= set(human.changed_traces)  # reach and drink paths, bottle
+    assert n - 3 not in human.changed_traces and n - 1 not in human.changed_traces  # grid, mouth
+    assert human.changes <= 3 * len(human.changed_traces)  # x, y, z only: no layout change
+    # robot (placeholder while retargeting): the bottle marker only, no title, no ranges
+    assert robot.changed_traces == [len(view.robot_fig.data) - 2] and robot.changes <= 3
+    assert speed.changed_traces == [0]  # the human curve; the robot one stays a placeholder
+    view._timer.cancel()
+    t = time.perf_counter()
+    view.sliders["bottle x"].value = 0.06
+    print(f"human-side slider change incl. figures: {1000 * (time.perf_counter() - t):.1f} ms")

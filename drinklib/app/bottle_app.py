@@ -24,15 +24,15 @@ sliders are the user's mouth in the robot base frame; its offset from the scene'
 into the desk axes, moves the participant's hand-at-mouth landmark by the same amount.
 ``drinklib retarget --run RUN --bottle X Y [--mouth X Y Z]`` uses the same
 :func:`scene_landmarks` and :func:`generate_for_scene`, so the app and the CLI give the same
-motion for the same inputs.
+motion for the same inputs; its ``--bottle`` is in the robot base frame, and the readout
+"same motion from the CLI" gives those numbers (:mod:`drinklib.app.bottle_inputs`).
 
 Robot side (lazy)
 -----------------
 :func:`drinklib.robot.retarget.retarget` maps the motion onto the UR5e (landmark scaling,
 whole-trajectory IK, limit retiming) and :func:`drinklib.robot.safety.check_trajectory` gives
-the verdict. That costs a few hundred ms, too slow to follow a drag, so
-:meth:`BottleApp.update` computes it only with ``robot=True``; the view runs it after a short
-debounce.
+the verdict. That is too slow to follow a drag, so :meth:`BottleApp.update` computes it only
+with ``robot=True``; the view runs it after a short debounce.
 """
 
 from __future__ import annotations
@@ -45,6 +45,13 @@ from pathlib import Path
 
 import numpy as np
 
+from drinklib.app.bottle_inputs import (
+    DESK_X_RANGE_M,
+    DESK_Y_RANGE_M,
+    PERSON_BLIND,
+    default_bottle_desk_xy,
+    retarget_arguments,
+)
 from drinklib.conventions import N_DRINK, N_REACH, NODE_NAMES
 from drinklib.desk import grid_xy
 from drinklib.errors import DataError, SafetyError
@@ -58,9 +65,6 @@ from drinklib.robot.scene import Scene
 from drinklib.robot.ur5e import UR5e
 
 HAND = NODE_NAMES.index("hand")
-DESK_X_RANGE_M = (-0.12, 0.12)
-DESK_Y_RANGE_M = (-0.18, 0.18)
-"""Slider ranges of the desk frame (grid +- 7-8 cm beyond its outer positions), m."""
 POSE_FRAMES = (0, N_REACH - 1, N_REACH + 40, N_REACH + N_DRINK - 1)
 """Frames (of reach + drink) at which the arm / robot skeleton is drawn."""
 
@@ -196,10 +200,6 @@ class RobotState:
     safety: object | None
 
 
-PERSON_BLIND = "person-blind"
-"""The style choice of the run's own motion (no demonstrations, no sampled style)."""
-
-
 @dataclass(frozen=True)
 class AppState:
     """Everything the view shows for one (bottle, mouth, participant).
@@ -217,6 +217,11 @@ class AppState:
         None until computed (``update(..., robot=True)``).
     timings_s : dict
         Wall time of each step of the update, s.
+    style : str
+        A key of :attr:`BottleApp.styles`.
+    cli_args : str
+        The ``drinklib retarget --run RUN`` arguments of the same motion
+        (:func:`drinklib.app.bottle_inputs.retarget_arguments`: bottle in the robot base frame).
     """
 
     bottle_desk_xy: np.ndarray
@@ -227,6 +232,7 @@ class AppState:
     robot: RobotState | None
     timings_s: dict
     style: str = PERSON_BLIND
+    cli_args: str = ""
 
     def readouts(self) -> dict[str, str]:
         """The readouts as label -> formatted text (what the view prints, what tests compare)."""
@@ -243,6 +249,7 @@ class AppState:
             "peak hand speed": f"{h.hand_speed.max():.3f} m/s",
             "style": self.style,
             "generator": self.generator_label,
+            "same motion from the CLI": f"drinklib retarget --run RUN {self.cli_args}",
         }
         if self.robot is None:
             out["robot"] = "retargeting..."
@@ -331,6 +338,11 @@ class BottleApp:
         return [POPULATION] + sorted(p for p in self.run.profiles if p != POPULATION)
 
     @property
+    def default_bottle(self) -> np.ndarray:
+        """(2,) desk frame, m: the bottle ``drinklib retarget`` uses without ``--bottle``."""
+        return default_bottle_desk_xy(self.scene)
+
+    @property
     def robot(self) -> UR5e:
         """The UR5e model (built on first use: loading the URDF takes about a second)."""
         if self._robot is None:
@@ -402,7 +414,7 @@ class BottleApp:
         pace = float(time_s[-1]) if self.styles[style] is not None else None
         robot_state = self.retarget(motion, xy, mouth, timings, pace) if robot else None
         timings["total"] = time.perf_counter() - start
-        return AppState(
+        state = AppState(
             bottle_desk_xy=xy,
             mouth_xyz=mouth,
             participant=participant,
@@ -412,6 +424,7 @@ class BottleApp:
             timings_s=timings,
             style=style,
         )
+        return dataclasses.replace(state, cli_args=retarget_arguments(self.scene, state))
 
     def with_robot(self, state: AppState) -> AppState:
         """``state`` with its robot side computed (no-op if it already has one)."""
@@ -484,7 +497,8 @@ class BottleApp:
         )
 
     def export(self, state: AppState, out_dir, *, name: str | None = None):
-        """Write the robot trajectory of ``state`` (:func:`drinklib.robot.export.export_trajectory`).
+        """Write the robot trajectory of ``state``
+        (:func:`drinklib.robot.export.export_trajectory`).
 
         The export checks safety again and writes nothing for a refused trajectory. ``name``
         (the file stem) defaults to :func:`export_stem` of the state, so exports of different
@@ -520,9 +534,9 @@ class BottleApp:
 def export_stem(state: AppState) -> str:
     """File stem of an app export, from its inputs (deterministic, no clock or counter).
 
-    ``drink_x<bottle x>_y<bottle y>_mouth<x>_<y>_<z>_<participant>[_<style>]``: bottle in the desk frame,
-    mouth in the robot base frame, m to 3 decimals (the sliders step by 0.01 m); characters
-    other than letters, digits, ``-`` and ``.`` in the participant become ``_``.
+    ``drink_x<bottle x>_y<bottle y>_mouth<x>_<y>_<z>_<participant>[_<style>]``: bottle in the
+    desk frame, mouth in the robot base frame, m to 3 decimals (the sliders step by 0.01 m);
+    characters other than letters, digits, ``-`` and ``.`` in the participant become ``_``.
     """
 
     def num(v):  # + 0.0 turns a rounded -0.0 into 0.0: one name per position

@@ -1,14 +1,20 @@
 """The bottle app's browser side: plotly figures of an :class:`~drinklib.app.bottle_app.AppState`
 and the ipywidgets view (sliders, three ``FigureWidget``s, readouts, export button).
 
-The robot side is recomputed in a timer thread ``ROBOT_DEBOUNCE_S`` after the last slider
-change (a timer, not the kernel's event loop: ipykernel may handle widget messages on another
-thread than the loop, whose timers then do not fire until something else wakes it).
+The sliders send their value when a drag ends (``continuous_update=False``); the human side
+is recomputed at once and only the figure traces that changed are sent
+(:class:`drinklib.app.bottle_traces.TraceUpdater`). The robot side is recomputed in a timer
+thread ``ROBOT_DEBOUNCE_S`` after the last change (a timer, not the kernel's event loop:
+ipykernel may handle widget messages on another thread than the loop, whose timers then do not
+fire until something else wakes it). Typed values go through an entry box per slider and are
+refused, with a message, when out of range or not a number
+(:meth:`drinklib.app.bottle_inputs.NumberField.parse`).
 """
 
 from __future__ import annotations
 
 import threading
+import time
 from html import escape
 from pathlib import Path
 
@@ -25,18 +31,29 @@ from drinklib.app.bottle_app import (
     BottleApp,
     scene_landmarks,
 )
-from drinklib.conventions import N_DRINK, N_REACH
+from drinklib.app.bottle_inputs import NumberField, input_fields
+from drinklib.app.bottle_traces import (
+    FigureData,
+    TraceUpdater,
+    human_data,
+    human_title,
+    robot_arrays,
+    robot_data,
+    speed_curves,
+    speed_data,
+)
+from drinklib.conventions import N_REACH
 from drinklib.errors import SafetyError
 from drinklib.learn.landmark_train import POPULATION
+from drinklib.robot.export import export_names
 from drinklib.viz import plots
 
-ROBOT_DEBOUNCE_S = 0.4
+ROBOT_DEBOUNCE_S = 0.2
 
 
 def human_figure(app: BottleApp, state: AppState) -> go.Figure:
     """Body-frame 3D view (plotly Figure) of the generated reach + drink and its landmarks."""
     h = state.human
-    title = f"Human space (body frame), {state.participant}: {state.generator_label}"
     return plots.arm_figure(
         h.reach,
         h.drink,
@@ -44,7 +61,7 @@ def human_figure(app: BottleApp, state: AppState) -> go.Figure:
         mouth=h.landmarks.mouth[0],
         grid=app.human_grid(state.participant),
         poses=POSE_FRAMES,
-        title=title,
+        title=human_title(app, state),
         ranges=human_ranges(app, state.participant),
         width=None,
     )  # two views side by side: the box sets the width
@@ -65,20 +82,7 @@ def human_ranges(app: BottleApp, participant: str) -> np.ndarray:
 
 def robot_figure(app: BottleApp, state: AppState) -> go.Figure:
     """Robot-base-frame 3D view (plotly Figure); a placeholder path while not retargeted."""
-    if state.robot is None or state.robot.retarget is None:
-        # Not retargeted yet, or refused before any motion existed: a placeholder path.
-        n = N_REACH + N_DRINK
-        links, tool = np.zeros((n, 8, 3)), np.zeros((n, 3))
-        grasp = app.scene.desk.to_host(state.bottle_desk_xy)
-        title = (
-            "Robot space: retargeting..."
-            if state.robot is None
-            else f"Robot space: {state.robot.verdict}"
-        )
-    else:
-        r = state.robot
-        links, tool, grasp = r.links, r.retarget.tool_xyz, r.bottle_grasp_xyz
-        title = f"Robot space (UR5e base frame): {r.verdict.split(':')[0]}"
+    links, tool, grasp, title = robot_arrays(app, state)
     return plots.robot_figure(
         links,
         tool,
@@ -106,18 +110,9 @@ def speed_figure(state: AppState) -> go.Figure:
     refused motion can be slowed to minutes and would flatten the human curve, and it is not
     a motion the robot will make.
     """
-    h = state.human
-    curves = {"human hand (body frame)": (h.time_s, h.hand_speed)}
-    r = state.robot
-    title = "Speed profile (reach | drink)"
-    if r is not None and r.safe:
-        curves["UR5e tool point"] = (r.retarget.trajectory.t, r.tool_speed)
-    elif r is None:
-        curves["UR5e tool point (retargeting...)"] = (h.time_s[:1], np.zeros(1))
-    else:
-        curves["UR5e tool point (refused: not drawn)"] = (h.time_s[:1], np.zeros(1))
-        title += ": robot REFUSED, see the safety verdict"
-    return plots.speed_figure(curves, phase_edges=(h.time_s[N_REACH - 1],), title=title)
+    curves, title = speed_curves(state)
+    edge = state.human.time_s[N_REACH - 1]
+    return plots.speed_figure(curves, phase_edges=(edge,), title=title)
 
 
 def readouts_html(readouts: dict[str, str]) -> str:
@@ -130,17 +125,44 @@ def readouts_html(readouts: dict[str, str]) -> str:
     return f"<table class='drinklib-readouts'>{rows}</table>"
 
 
-def _slider(description, value, lo, hi, continuous):
+def _slider(field: NumberField, value: float) -> w.FloatSlider:
+    """A slider without its own editable readout: typed values go through the entry box beside
+    it, which refuses what is out of range (the slider's readout clamps silently)."""
     return w.FloatSlider(
         value=float(value),
-        min=lo,
-        max=hi,
+        min=field.lo,
+        max=field.hi,
         step=0.01,
-        description=description,
-        readout_format=".2f",
-        continuous_update=continuous,
-        style={"description_width": "7em"},
+        description=field.label,
+        readout=False,
+        # One update when the drag ends, not one per step (each costs a model call and a
+        # figure update: a queue of them lags the drag by seconds).
+        continuous_update=False,
+        style={"description_width": "9em"},
         layout={"width": "24em"},
+    )
+
+
+def _entry(field: NumberField, value: float) -> w.Text:
+    return w.Text(
+        value=_shown(value),
+        continuous_update=False,  # checked on Enter or when the box loses focus
+        tooltip=f"type a value and press Enter; {field.allowed()}",
+        layout={"width": "6em"},
+    )
+
+
+def _shown(value: float) -> str:
+    return f"{float(value):+.3f}"
+
+
+def _dropdown(description: str, options, value, width: str | None = None) -> w.Dropdown:
+    return w.Dropdown(
+        options=options,
+        value=value,
+        description=description,
+        style={"description_width": "9em"},
+        layout={"width": width} if width else {},
     )
 
 
@@ -150,7 +172,8 @@ class BottleView:
     Parameters
     ----------
     app : BottleApp
-    bottle_desk_xy : (2,) initial desk-frame bottle, m.
+    bottle_desk_xy : (2,) initial desk-frame bottle, m; default ``app.default_bottle`` (the
+        bottle ``drinklib retarget`` uses without ``--bottle``).
     participant : str
         Initial participant (one of ``app.participants``).
     debounce_s : float or None
@@ -166,15 +189,20 @@ class BottleView:
     state : AppState
         The state shown now (``state.robot`` may lag behind by ``debounce_s``).
     sliders : dict name -> widget
-        ``bottle x``, ``bottle y``, ``mouth x``, ``mouth y``, ``mouth z``, ``participant``,
-        ``style`` (a key of ``app.styles``; add choices with ``app.add_style_samples`` /
-        ``app.add_demos`` before building the view).
+        ``bottle x``, ``bottle y`` (desk frame), ``mouth x``, ``mouth y``, ``mouth z`` (robot
+        base frame), ``participant``, ``style`` (a key of ``app.styles``; add choices with
+        ``app.add_style_samples`` / ``app.add_demos`` before building the view).
+    entries : dict name -> ipywidgets.Text
+        The typed-value box beside each numeric slider; a value out of range or not a number
+        is refused, :attr:`input_message` says why, and the box shows the kept value again.
+    input_message : ipywidgets.HTML
+        The last refusal of a typed value (empty after any accepted change).
     """
 
     def __init__(
         self,
         app: BottleApp,
-        bottle_desk_xy=(0.0, 0.0),
+        bottle_desk_xy=None,
         participant: str = POPULATION,
         *,
         debounce_s: float | None = ROBOT_DEBOUNCE_S,
@@ -188,46 +216,75 @@ class BottleView:
         # state and figures consistent.
         self._lock = threading.RLock()
         self._timer: threading.Timer | None = None
-        mouth = app.scene.mouth_xyz
-        self.sliders = {
-            "bottle x": _slider("bottle x (m)", bottle_desk_xy[0], *DESK_X_RANGE_M, True),
-            "bottle y": _slider("bottle y (m)", bottle_desk_xy[1], *DESK_Y_RANGE_M, True),
-            "mouth x": _slider("mouth x (m)", mouth[0], mouth[0] - 0.15, mouth[0] + 0.15, False),
-            "mouth y": _slider("mouth y (m)", mouth[1], mouth[1] - 0.15, mouth[1] + 0.15, False),
-            "mouth z": _slider("mouth z (m)", mouth[2], mouth[2] - 0.15, mouth[2] + 0.15, False),
-            "participant": w.Dropdown(
-                options=app.participants,
-                value=participant,
-                description="participant",
-                style={"description_width": "7em"},
-            ),
-            "style": w.Dropdown(
-                options=list(app.styles),
-                value=style,
-                description="style",
-                style={"description_width": "7em"},
-                layout={"width": "30em"},
-            ),
-        }
-        self.state = app.update(bottle_desk_xy, mouth, participant, robot=True, style=style)
-        self.human_fig = go.FigureWidget(human_figure(app, self.state))
-        self.robot_fig = go.FigureWidget(robot_figure(app, self.state))
+        self._syncing = False  # entries being set from the sliders, not typed
+        self._human_geometry: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        xy = app.default_bottle if bottle_desk_xy is None else bottle_desk_xy
+        self.fields = input_fields(app.scene)
+        self._build_inputs(xy, participant, style)
+        self.state = app.update(xy, app.scene.mouth_xyz, participant, robot=True, style=style)
+        self._build_figures()
+        self.readouts = w.HTML(readouts_html(self.state.readouts()))
+        self.status = w.HTML("")
+        self.input_message = w.HTML("")
+        self.widget = self._layout()
+        for widget in self.sliders.values():
+            widget.observe(self._on_change, names="value")
+        for name, entry in self.entries.items():
+            entry.observe(lambda change, name=name: self._on_entry(name, change), names="value")
+
+    def _build_inputs(self, bottle_desk_xy, participant: str, style: str) -> None:
+        start = dict(zip(("bottle x", "bottle y"), bottle_desk_xy))
+        start.update(zip(("mouth x", "mouth y", "mouth z"), self.app.scene.mouth_xyz))
+        self.sliders = {name: _slider(f, start[name]) for name, f in self.fields.items()}
+        self.entries = {name: _entry(f, start[name]) for name, f in self.fields.items()}
+        self.sliders["participant"] = _dropdown("participant", self.app.participants, participant)
+        self.sliders["style"] = _dropdown("style", list(self.app.styles), style, "30em")
+
+    def _geometry(self, participant: str) -> tuple[np.ndarray, np.ndarray]:
+        """(grid (6, 3), axis ranges (2, 3)) of the human view: they change with the participant
+        only, so they are computed once per participant."""
+        if participant not in self._human_geometry:
+            self._human_geometry[participant] = (
+                self.app.human_grid(participant),
+                human_ranges(self.app, participant),
+            )
+        return self._human_geometry[participant]
+
+    def _figure_data(self) -> tuple[FigureData, FigureData, FigureData]:
+        grid, ranges = self._geometry(self.state.participant)
+        return (
+            human_data(self.app, self.state, grid, ranges),
+            robot_data(self.app, self.state),
+            speed_data(self.state),
+        )
+
+    def _build_figures(self) -> None:
+        self.human_fig = go.FigureWidget(human_figure(self.app, self.state))
+        self.robot_fig = go.FigureWidget(robot_figure(self.app, self.state))
         self.speed_fig = go.FigureWidget(speed_figure(self.state))
         for fig, height in ((self.human_fig, 480), (self.robot_fig, 480), (self.speed_fig, 300)):
             fig.update_layout(height=height)
-        self.readouts = w.HTML(readouts_html(self.state.readouts()))
-        self.status = w.HTML("")
+        figs = (self.human_fig, self.robot_fig, self.speed_fig)
+        self._updaters = [TraceUpdater(f, d) for f, d in zip(figs, self._figure_data())]
+
+    def _layout(self) -> w.Box:
+        def row(name):
+            return w.HBox([self.sliders[name], self.entries[name]])
+
         controls = [
             w.HTML(
-                "<b>Bottle on the desk</b> (desk frame: grid centre, x forward, "
-                "y left; grid cells at x = &plusmn;0.05, y = 0, &plusmn;0.10)"
+                "<b>Bottle on the desk</b>, <b>desk frame</b> (origin at the grid centre, x "
+                "forward, y to the user's left; grid cells at x = &plusmn;0.05, y = 0, "
+                "&plusmn;0.10). <code>drinklib retarget --bottle</code> takes the robot base "
+                "frame: see <i>same motion from the CLI</i> below."
             ),
-            self.sliders["bottle x"],
-            self.sliders["bottle y"],
-            w.HTML("<b>User's mouth</b> (robot base frame)"),
-            self.sliders["mouth x"],
-            self.sliders["mouth y"],
-            self.sliders["mouth z"],
+            row("bottle x"),
+            row("bottle y"),
+            w.HTML("<b>User's mouth</b>, <b>robot base frame</b> (as <code>--mouth</code>)"),
+            row("mouth x"),
+            row("mouth y"),
+            row("mouth z"),
+            self.input_message,
             w.HTML(
                 "<b>Participant</b> (sets rest position, segment lengths, the "
                 "landmarks at the grid centre)"
@@ -246,9 +303,7 @@ class BottleView:
             self.export_button.on_click(lambda _: self.export())
             controls.append(self.export_button)
         controls += [self.readouts, self.status]
-        for widget in self.sliders.values():
-            widget.observe(self._on_change, names="value")
-        self.widget = w.VBox(
+        return w.VBox(
             [
                 w.HBox([w.VBox(controls, layout={"width": "44em"}), self.speed_fig]),
                 w.HBox([self.human_fig, self.robot_fig]),
@@ -264,6 +319,33 @@ class BottleView:
             s["style"].value,
         )
 
+    def _set_entry(self, name: str, value: float) -> None:
+        self._syncing = True
+        try:
+            self.entries[name].value = _shown(value)
+        finally:
+            self._syncing = False
+
+    def _on_entry(self, name: str, change) -> None:
+        """A typed value: accepted into the slider, or refused with a message (never clamped)."""
+        if self._syncing:
+            return
+        slider = self.sliders[name]
+        try:
+            value = self.fields[name].parse(change["new"])
+        except ValueError as exc:
+            self.input_message.value = (
+                f"<span class='drinklib-input-refused' style='color:#b00'>refused: "
+                f"{escape(str(exc))}; kept {_shown(slider.value)}</span>"
+            )
+            self._set_entry(name, slider.value)
+            return
+        self.input_message.value = ""
+        if value == slider.value:
+            self._set_entry(name, value)
+        else:
+            slider.value = value  # -> _on_change
+
     def _on_change(self, _change=None) -> None:
         bottle, mouth, participant, style = self._inputs()
         state = self.app.update(bottle, mouth, participant, robot=False, style=style)
@@ -272,6 +354,9 @@ class BottleView:
             # The status line (an export's result or refusal) belongs to the state it was
             # made for; a new input makes a new state, so the old message goes.
             self.status.value = ""
+            self.input_message.value = ""
+            for name in self.entries:
+                self._set_entry(name, self.sliders[name].value)
             self._show()
             if self._timer is not None:
                 self._timer.cancel()
@@ -311,14 +396,16 @@ class BottleView:
         except SafetyError as exc:
             self.status.value = f"<b style='color:#b00'>export refused: {escape(str(exc))}</b>"
             return None
+        written = [getattr(files, role) for role in export_names()]  # every file of the set
         self.status.value = f"exported to {escape(str(files.joints_csv.parent))}: " + ", ".join(
-            escape(p.name)
-            for p in (files.joints_csv, files.tool_csv, files.urscript, files.rtde_script)
+            escape(p.name) for p in written
         )
         return files
 
     def _show(self) -> None:
-        plots.update_in_place(self.human_fig, human_figure(self.app, self.state))
-        plots.update_in_place(self.robot_fig, robot_figure(self.app, self.state))
-        plots.update_in_place(self.speed_fig, speed_figure(self.state))
+        """Send what changed since the last show into the figures, and the readouts."""
+        t = time.perf_counter()
+        for updater, data in zip(self._updaters, self._figure_data()):
+            updater.apply(data)
         self.readouts.value = readouts_html(self.state.readouts())
+        self.last_show_s = time.perf_counter() - t
