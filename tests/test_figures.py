@@ -1,4 +1,5 @@
-"""``drinklib figures`` in its smoke setting: every PNG (2x) and SVG exists, decodes, and is indexed."""
+"""``drinklib figures`` in its smoke setting: every PNG (2x) and SVG exists, decodes, and is
+indexed."""
 
 from __future__ import annotations
 

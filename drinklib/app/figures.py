@@ -27,7 +27,9 @@ on the SYNTHETIC protocol (:func:`drinklib.app.workflows.default_run`, the setti
 * ``ur5e_drinking_meshcat.html`` -- the Fig. 1b motion animated in meshcat, titled and labelled.
 
 ``figures/README.md`` lists each file, what it shows, the command that made it and whether the
-data are synthetic.
+data are synthetic. The table of figures (:data:`FIGURES`: stem, caption, builder) and what they
+are built from live in :mod:`drinklib.app.figure_specs`; this module loads the inputs, builds
+and writes the figures and the index.
 """
 
 from __future__ import annotations
@@ -36,32 +38,51 @@ import contextlib
 import json
 import time
 import warnings
-from collections.abc import Callable
 from dataclasses import dataclass
 from html import escape
 from pathlib import Path
 
 import kaleido
-import numpy as np
-import plotly.graph_objects as go
 import torch
 
-from drinklib.analysis.comparison import metrics_long
-from drinklib.analysis.drink_paths import generate_held_out, human_space_paths
-from drinklib.app.architecture_figure import architecture_figure, architecture_rows
 from drinklib.app.bottle_app import BottleApp
-from drinklib.app.bottle_view import human_figure, robot_figure, speed_figure
+from drinklib.app.figure_specs import (
+    FIG3_TRIALS,
+    FIGURES,
+    METHOD_NAMES,
+    FigureInputs,
+    FigureSpec,
+    data_label,
+    drink_projections_figure,
+    fig3_projections,
+    held_out_mpjpe,
+)
 from drinklib.app.workflows import cached_landmark_run, default_run
-from drinklib.conventions import N_REACH
 from drinklib.errors import DataError
 from drinklib.fileio import FileSet, atomic_write_text, check_writable_target
-from drinklib.learn.evaluate import evaluate_run, mpjpe_mm
 from drinklib.learn.run import load_run
 from drinklib.prep.dataset import load_dataset
 from drinklib.robot.meshcat_view import MeshcatServer, save_static_html, show_trajectory
-from drinklib.studies.results import CrossvalResult, read_crossval
+from drinklib.studies.results import read_crossval
 from drinklib.viz import plots
-from drinklib.viz.evaluation_plots import tradeoff_figure
+
+__all__ = [
+    "DEFAULT_WORK_DIR",
+    "FIG3_TRIALS",
+    "FIGURES",
+    "MESHCAT_HTML",
+    "METHOD_NAMES",
+    "FigureEntry",
+    "FigureInputs",
+    "FigureSpec",
+    "drink_projections_figure",
+    "fig3_projections",
+    "held_out_mpjpe",
+    "make_figures",
+    "notebook_sources",
+    "png_size",
+    "write_index",
+]
 
 DEFAULT_WORK_DIR = Path("outputs") / "figures_run"
 """Relative to the working directory (the repository root under ``make figures``)."""
@@ -105,302 +126,6 @@ def _kaleido():
         kaleido.stop_sync_server(silence_warnings=True)
 
 
-def _write(
-    fig,
-    out: Path,
-    stem: str,
-    shows: str,
-    data: str,
-    start: float,
-    *,
-    width: int = 900,
-    height: int = 700,
-) -> FigureEntry:
-    png, html = plots.write_figure(fig, out, stem, width=width, height=height)
-    return FigureEntry(
-        stem=stem, shows=shows, data=data, png=png, html=html, seconds=time.perf_counter() - start
-    )
-
-
-FIG3_TRIALS = 3
-"""Held-out trials drawn in Fig. 3 (spread over the held-out set)."""
-METHOD_NAMES = {
-    "ar-stsgcn": "AR STS-GCN",
-    "stsgcn-oneshot": "one-shot STS-GCN",
-    "simlpe": "siMLPe",
-    "hold-last-pose": "hold last pose",
-    "mean-template": "mean training drink",
-    "knn-template": "k-NN template",
-    "body-scaled-template": "body-scaled template",
-    "nearest-neighbour": "nearest demonstration",
-    "promp": "ProMP",
-    "dmp": "DMP",
-}
-"""Readable names of the method ids of :func:`drinklib.learn.evaluate.evaluate_run`."""
-
-
-def drink_projections_figure(
-    paths, *, title: str, note: str = "", frame: str = "body frame", forward=(1.0, 0.0, 0.0)
-) -> go.Figure:
-    """Side projections (sagittal, frontal) of drink paths of several methods and trials, each
-    method in one colour, its hysteresis loops shaded and its median ``hysteresis_closed_m2``
-    (:func:`drinklib.analysis.comparison.metrics_long`, in cm²) in the legend.
-
-    Parameters
-    ----------
-    paths : sequence of drinklib.analysis.drink_paths.DrinkPath
-        Positions (N, 3) m in ``frame``.
-    title, note, frame : str
-        ``note`` is appended to the subtitle.
-    forward : array_like (3,), the person's forward direction in ``frame``.
-
-    Returns
-    -------
-    plotly Figure (:func:`drinklib.viz.plots.projections_figure`).
-    """
-    hysteresis_cm2 = metrics_long(paths).groupby("method")["hysteresis_closed_m2"].median() * 1e4
-    groups, splits = {}, {}
-    for p in paths:
-        name = f"{p.method} ({hysteresis_cm2[p.method]:.1f} cm²)"
-        groups.setdefault(name, []).append(p.positions)
-        splits.setdefault(name, []).append(p.split)
-    return plots.projections_figure(
-        groups, splits=splits, frame=frame, forward=forward, height=560, title=title, note=note
-    )
-
-
-def fig3_projections(run, ds, *, tag: str) -> go.Figure:
-    """Fig. 3 as side projections: human, GNN, joint-space IK and straight-line drink paths of
-    :data:`FIG3_TRIALS` trials ``run`` held out (:func:`drink_projections_figure`).
-
-    Raises
-    ------
-    DataError
-        The run holds no trial of ``ds`` out.
-    """
-    generated, covered = generate_held_out([run], ds)
-    held = np.flatnonzero(covered)
-    if not len(held):
-        raise DataError(
-            run.run_dir / "config.json",
-            "no held-out trial in the dataset",
-            expected="a run trained on this dataset with a test set",
-        )
-    # One trial per held-out participant first (their first trial), then further trials.
-    firsts = [held[ds.participant[held] == p][0] for p in dict.fromkeys(ds.participant[held])]
-    pick = np.array(list(dict.fromkeys([*firsts, *held]))[:FIG3_TRIALS])
-    paths = human_space_paths(ds, generated[pick], index=pick, human_label="human demonstration")
-    trials = ", ".join(str(t) for t in ds.trial_ids[pick])
-    return drink_projections_figure(
-        paths,
-        title=f"Fig. 3: GNN vs joint-space IK vs straight line vs human; {tag}",
-        note=f"<br>held-out trials {trials}; legend: median closed hysteresis of these trials",
-    )
-
-
-def held_out_mpjpe(run_dirs, data_path) -> dict[str, dict[str, float]]:
-    """MPJPE (mm, 120 frames x 4 joints) of the model and every baseline per held-out
-    participant, over the runs' held-out trials (:func:`drinklib.learn.evaluate.evaluate_run`).
-
-    Returns
-    -------
-    dict method name (:data:`METHOD_NAMES`; the runs' own model marked ``(model)``) ->
-    participant -> mean MPJPE over that participant's held-out trials, mm. A participant held
-    out by several runs counts once (the first run).
-    """
-    ds = load_dataset(data_path)
-    per_trial: dict[str, dict[str, list[float]]] = {}
-    seen: set[str] = set()
-    for run_dir in run_dirs:
-        result = evaluate_run(run_dir, data_path, return_predictions=True)
-        index = result["_index"]
-        true = np.asarray(ds.joints[index, N_REACH:], float)
-        people = ds.participant[index]
-        fresh = ~np.isin(people, sorted(seen))
-        for method, pred in result["_predictions"].items():
-            errors = mpjpe_mm(pred, true)
-            name = METHOD_NAMES.get(method, method)
-            name += " (model)" if method == result["model"]["name"] else ""
-            target = per_trial.setdefault(name, {})
-            for person, e in zip(people[fresh], errors[fresh]):
-                target.setdefault(str(person), []).append(float(e))
-        seen |= set(people.tolist())
-    return {m: {p: float(np.mean(v)) for p, v in sorted(by.items())} for m, by in per_trial.items()}
-
-
-@dataclass
-class FigureInputs:
-    """Everything the figures are made from, loaded and checked once before any is built.
-
-    Attributes
-    ----------
-    run : TrainedRun; run_dir, data_path : Path; ds : Dataset (the run's, loaded once).
-    data : ``"SYNTHETIC"`` or ``"real (UE-ADL)"``; tag : the same for titles.
-    app : BottleApp on the landmarks run of the same data; state : its centre-bottle state.
-    runs, results_path : the results figure's runs and their dataset; results_ds : that dataset.
-    per_participant : :func:`held_out_mpjpe` of ``runs``.
-    crossval : CrossvalResult or None; crossval_json : its path.
-    """
-
-    run: object
-    run_dir: Path
-    data_path: Path
-    ds: object
-    data: str
-    tag: str
-    runs: list
-    results_path: Path
-    results_ds: object
-    per_participant: dict
-    crossval: CrossvalResult | None
-    crossval_json: Path | None
-    app: object = None
-    state: object = None
-
-
-def _label(ds) -> tuple[str, str]:
-    """(data label of the index, tag of the titles) of a dataset."""
-    synthetic = bool(ds.synthetic.any())
-    return ("SYNTHETIC", "SYNTHETIC data") if synthetic else ("real (UE-ADL)", "real UE-ADL data")
-
-
-def _fig1_human(f: FigureInputs) -> go.Figure:
-    fig = human_figure(f.app, f.state)
-    fig.update_layout(
-        title_text=f"Fig. 1a: reach and drink generated from the landmarks, "
-        f"body frame; model trained on {f.tag}"
-    )
-    return fig
-
-
-def _fig1_robot(f: FigureInputs) -> go.Figure:
-    fig = robot_figure(f.app, f.state)
-    verdict = f.state.robot.verdict.split(":")[0]
-    fig.update_layout(title_text=f"Fig. 1b: retargeted UR5e motion, safety verdict {verdict}")
-    return fig
-
-
-def _fig1_speed(f: FigureInputs) -> go.Figure:
-    fig = speed_figure(f.state)
-    fig.update_layout(title_text=f"Fig. 1c: speed profiles (human hand, UR5e tool point); {f.tag}")
-    return fig
-
-
-def _fig2(f: FigureInputs) -> go.Figure:
-    kind = "autoregressive" if f.run.model.config.name == "ar-stsgcn" else "one-shot"
-    return architecture_figure(
-        architecture_rows(f.run),
-        f.run.model.config,
-        title=f"Fig. 2: the {kind} STS-GCN of run {f.run.name}",
-    )
-
-
-def _results(f: FigureInputs) -> go.Figure:
-    n_people = len(next(iter(f.per_participant.values())))
-    return plots.spread_figure(
-        f.per_participant,
-        y_title="MPJPE (mm), 120-frame drink",
-        title=f"Results: held-out MPJPE per participant ({n_people} "
-        f"participants, {len(f.runs)} run(s)); "
-        f"{_label(f.results_ds)[1]}",
-    )
-
-
-@dataclass(frozen=True)
-class FigureSpec:
-    """One figure of :data:`FIGURES`: file stem, what it shows (``caption(inputs)``), how it is
-    built (``build(inputs)`` -> plotly Figure), its size in CSS pixels (``height`` None: the
-    figure's own) and which data it shows (``data(inputs)``)."""
-
-    stem: str
-    caption: Callable[[FigureInputs], str]
-    build: Callable[[FigureInputs], go.Figure]
-    width: int = 900
-    height: int | None = 700
-    data: Callable[[FigureInputs], str] = lambda f: f.data
-    wanted: Callable[[FigureInputs], bool] = lambda f: True
-
-
-FIGURES = (
-    FigureSpec(
-        "fig1_human_space",
-        lambda f: (
-            "Centre bottle: the whole motion the landmark generator makes from rest position, "
-            "bottle, mouth and segment lengths, arm skeleton at onset, grasp, mid-drink and "
-            "release (body frame)."
-        ),
-        _fig1_human,
-    ),
-    FigureSpec(
-        "fig1_robot_space",
-        lambda f: (
-            "The same motion retargeted onto the UR5e (tool path, link chain at four frames) with "
-            "the safety verdict (robot base frame)."
-        ),
-        _fig1_robot,
-    ),
-    FigureSpec(
-        "fig1_speed",
-        lambda f: (
-            "Hand speed of reach + generated drink and tool-point speed of the retargeted UR5e "
-            "motion."
-        ),
-        _fig1_speed,
-        height=450,
-    ),
-    FigureSpec(
-        "fig2_architecture",
-        lambda f: (
-            "Block diagram of the run's model: encoder and decoder layers with the tensor shapes "
-            "recorded by forward hooks, and the 4x autoregressive rollout (or the one-shot model's "
-            "single pass)."
-        ),
-        _fig2,
-        width=1200,
-        height=620,
-    ),
-    FigureSpec(
-        "fig3_gnn_vs_joint_space",
-        lambda f: (
-            "Drink hand paths (grasp -> mouth -> release) of several held-out trials: the human "
-            "demonstration, the GNN, joint-space IK interpolation and the straight line through "
-            "the same key poses, in the sagittal and frontal planes, the hysteresis loop shaded "
-            "and its median area in the legend (body frame)."
-        ),
-        lambda f: fig3_projections(f.run, f.ds, tag=f.tag),
-        width=1200,
-        height=None,
-    ),
-    FigureSpec(
-        "results_table",
-        lambda f: (
-            "MPJPE of the model and every baseline on held-out trials: one point per held-out "
-            "participant (mean over their trials), the mean and its 95 % t-interval across "
-            f"participants ({f.results_path.name}, {len(f.runs)} run(s))."
-        ),
-        _results,
-        width=1100,
-        height=520,
-        data=lambda f: _label(f.results_ds)[0],
-    ),
-    FigureSpec(
-        "accuracy_vs_naturalness",
-        lambda f: (
-            "Accuracy against naturalness on unseen participants: MPJPE and the human-vs-method "
-            "discriminator of the model at each texture weight (same weights), of the k-NN "
-            "template with the same texture, and of every other method "
-            f"(`{f.crossval_json}`)."
-        ),
-        lambda f: tradeoff_figure(f.crossval.to_json()),
-        width=1000,
-        height=650,
-        data=lambda f: "SYNTHETIC" if f.crossval.data["synthetic"] else "real (UE-ADL)",
-        wanted=lambda f: f.crossval is not None,
-    ),
-)
-"""Every figure of ``drinklib figures``, in index order."""
-
-
 def _inputs(
     run_dir,
     data_path,
@@ -421,7 +146,7 @@ def _inputs(
     ds = load_dataset(data_path)
     runs = list(results_runs) if results_runs else [run_dir]
     results_path = Path(results_data) if results_data else data_path
-    data, tag = _label(ds)
+    data, tag = data_label(ds)
     return FigureInputs(
         run=load_run(run_dir),
         run_dir=run_dir,
@@ -513,41 +238,56 @@ def make_figures(
         crossval_json=crossval_json,
     )
     _with_app(inputs, work, smoke=smoke, seed=seed)
+    built = _build_all(inputs)
+    with FileSet() as files:
+        entries = _write_outputs(files, built, inputs, out, smoke=smoke)
+    print(f"{out / MESHCAT_HTML}  (meshcat animation)")
+    return entries
+
+
+def _build_all(inputs: FigureInputs) -> list[tuple[FigureSpec, object, float]]:
+    """``(spec, figure, seconds to build it)`` of every wanted figure of :data:`FIGURES`."""
     built = []
     for spec in FIGURES:
         if spec.wanted(inputs):
             start = time.perf_counter()
             built.append((spec, spec.build(inputs), time.perf_counter() - start))
-    with FileSet() as files:
-        stage = files.stage_directory(out)
-        entries = _write_all(built, inputs, stage, out)
-        meshcat_html = _meshcat_animation(inputs.app, inputs.state, stage, tag=inputs.tag)
-        files.write(
-            out / "results_per_participant.json",
-            json.dumps(
-                {
-                    "data": str(inputs.results_path),
-                    "runs": [str(r) for r in inputs.runs],
-                    "unit": "mm, MPJPE over the 120-frame drink, mean over each participant's held-out "
-                    "trials",
-                    "mpjpe_mm": inputs.per_participant,
-                },
-                indent=2,
-            )
-            + "\n",
+    return built
+
+
+def _write_outputs(
+    files: FileSet, built: list, inputs: FigureInputs, out: Path, *, smoke: bool
+) -> list[FigureEntry]:
+    """Stage every file of ``out`` in ``files``: the figures, the meshcat page,
+    ``results_per_participant.json`` and the index; returns the figures' entries."""
+    stage = files.stage_directory(out)
+    entries = _write_all(built, inputs, stage, out)
+    meshcat_html = _meshcat_animation(inputs.app, inputs.state, stage, tag=inputs.tag)
+    files.write(
+        out / "results_per_participant.json",
+        json.dumps(
+            {
+                "data": str(inputs.results_path),
+                "runs": [str(r) for r in inputs.runs],
+                "unit": "mm, MPJPE over the 120-frame drink, mean over each participant's "
+                "held-out trials",
+                "mpjpe_mm": inputs.per_participant,
+            },
+            indent=2,
         )
-        write_index(
-            entries,
-            stage,
-            run_dir=inputs.run_dir,
-            data_path=inputs.data_path,
-            smoke=smoke,
-            meshcat_html=meshcat_html,
-            results_runs=inputs.runs,
-            results_data=inputs.results_path,
-            listed_dir=out,
-        )
-    print(f"{out / MESHCAT_HTML}  (meshcat animation)")
+        + "\n",
+    )
+    write_index(
+        entries,
+        stage,
+        run_dir=inputs.run_dir,
+        data_path=inputs.data_path,
+        smoke=smoke,
+        meshcat_html=meshcat_html,
+        results_runs=inputs.runs,
+        results_data=inputs.results_path,
+        listed_dir=out,
+    )
     return entries
 
 
@@ -655,7 +395,29 @@ def write_index(
     """
     out = Path(out_dir)
     listed = Path(listed_dir) if listed_dir is not None else out
-    lines = [
+    lines = _index_header(run_dir, data_path, smoke, results_runs, results_data)
+    for e in entries:
+        lines.append(
+            f"| `{e.stem}.png`, `.svg`, `.html` | {e.shows} | `drinklib figures` "
+            f"(`drinklib.app.figures.make_figures`) | {e.data} |"
+        )
+    if meshcat_html is not None:
+        lines.append(
+            f"| `{Path(meshcat_html).name}` | The retargeted UR5e drinking motion of "
+            "Fig. 1b animated in meshcat (UR5e meshes, table, bottle, tool path); a "
+            "self-contained page. | `drinklib figures` (`drinklib.robot.meshcat_view`) "
+            f"| {entries[0].data if entries else ''} |"
+        )
+    lines += _other_files_lines({e.stem for e in entries}, listed, notebooks_dir)
+    lines += ["", "The interactive version of Fig. 1 is `notebooks/06_interactive_bottle.py`.", ""]
+    path = out / "README.md"
+    atomic_write_text(path, "\n".join(lines))
+    return path
+
+
+def _index_header(run_dir, data_path, smoke: bool, results_runs, results_data) -> list[str]:
+    """The index's title, what made the figures, and the head of its table."""
+    return [
         "# Figures",
         "",
         "Regenerate with `make figures` (= `drinklib figures --out figures`; the `Makefile` "
@@ -675,19 +437,13 @@ def write_index(
         "| file | shows | made by | data |",
         "|---|---|---|---|",
     ]
-    for e in entries:
-        lines.append(
-            f"| `{e.stem}.png`, `.svg`, `.html` | {e.shows} | `drinklib figures` "
-            f"(`drinklib.app.figures.make_figures`) | {e.data} |"
-        )
-    if meshcat_html is not None:
-        lines.append(
-            f"| `{Path(meshcat_html).name}` | The retargeted UR5e drinking motion of "
-            "Fig. 1b animated in meshcat (UR5e meshes, table, bottle, tool path); a "
-            "self-contained page. | `drinklib figures` (`drinklib.robot.meshcat_view`) "
-            f"| {entries[0].data if entries else ''} |"
-        )
-    ours, known = {e.stem for e in entries}, {spec.stem for spec in FIGURES}
+
+
+def _other_files_lines(ours: set[str], listed: Path, notebooks_dir) -> list[str]:
+    """Index lines for the PNGs in ``listed`` this call did not write: figures of an earlier
+    call, then a table of the notebooks' figures with the notebook that mentions each."""
+    lines = []
+    known = {spec.stem for spec in FIGURES}
     stale = sorted(p.stem for p in listed.glob("*.png") if p.stem in known - ours)
     if stale:  # e.g. the trade-off figure of an earlier call with --crossval
         lines += [
@@ -711,10 +467,7 @@ def write_index(
             makers = notebook_sources(stem, notebooks_dir)
             maker = ", ".join(f"`notebooks/{m}`" for m in makers) or "not known to this index"
             lines.append(f"| `{stem}.png` | {maker} |")
-    lines += ["", "The interactive version of Fig. 1 is `notebooks/06_interactive_bottle.py`.", ""]
-    path = out / "README.md"
-    atomic_write_text(path, "\n".join(lines))
-    return path
+    return lines
 
 
 def png_size(path) -> tuple[int, int]:

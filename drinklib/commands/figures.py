@@ -1,4 +1,5 @@
-"""``drinklib figures``: regenerate every figure (PNG at 2x, SVG, HTML) and the index ``README.md``."""
+"""``drinklib figures``: regenerate every figure (PNG at 2x, SVG, HTML) and the index
+``README.md``."""
 
 from __future__ import annotations
 
@@ -124,7 +125,6 @@ def run(args) -> int:
     )
     for e in entries:
         print(f"{e.png}  ({e.seconds:.1f} s, {e.data})")
-    print(
-        f"{len(entries)} figures and {args.out / 'README.md'} in {time.perf_counter() - start:.1f} s"
-    )
+    seconds = time.perf_counter() - start
+    print(f"{len(entries)} figures and {args.out / 'README.md'} in {seconds:.1f} s")
     return 0

@@ -186,16 +186,7 @@ def spread_figure(
             )
         )
     means = np.array([np.mean(list(values[m].values())) for m in methods])
-    half = np.array(
-        [
-            stats.t.ppf(0.975, len(values[m]) - 1)
-            * np.std(list(values[m].values()), ddof=1)
-            / np.sqrt(len(values[m]))
-            if len(values[m]) > 1
-            else 0.0
-            for m in methods
-        ]
-    )
+    half = np.array([_t_half_width(list(values[m].values())) for m in methods])
     fig.add_trace(
         go.Scatter(
             x=np.arange(len(methods)) + 0.3,
@@ -229,6 +220,13 @@ def spread_figure(
         legend={"x": 1, "xanchor": "right"},
     )
     return fig
+
+
+def _t_half_width(v: list[float]) -> float:
+    """Half-width of the 95 % t-interval of the mean of ``v`` (0 for a single value)."""
+    if len(v) <= 1:
+        return 0.0
+    return stats.t.ppf(0.975, len(v) - 1) * np.std(v, ddof=1) / np.sqrt(len(v))
 
 
 def p_value_text(p: float, *, digits: int = 2, floor: float = 1e-300) -> str:
