@@ -183,9 +183,10 @@ trajectory_figure(
 # participant folds and seeds; per-participant means, paired Wilcoxon tests and cluster-bootstrap
 # CIs against the default model; naturalness (raw output) beside the human interquartile range;
 # the participant-grouped discriminator (0.5 = indistinguishable from human). Produce it with
-# `drinklib crossval --data outputs/final/ue_adl.npz --out outputs/final/crossval --folds 4 --seeds 2
-# --select-texture`. The second table and the figure after it are the accuracy / naturalness
-# trade-off: the same model weights at each texture weight, beside every other method. On the
+# `drinklib crossval --data outputs/final/ue_adl.npz --out outputs/final/crossval --folds 4
+# --seeds 2 --select-texture`. The second table and the figure after it are the accuracy /
+# naturalness trade-off: the same model weights at each texture weight, beside every other
+# method. On the
 # 12 UE-ADL participants no point reaches both targets: the texture that brings the
 # discriminator under 0.75 (0.8) costs the model its accuracy lead over the plain k-NN template.
 # The third and fourth tables, and the dotted curve, put the same texture on the k-NN template

@@ -28,9 +28,9 @@
 #    1 / n_participants), hand and phase -- each with a shuffled-label control that must land at
 #    chance;
 # 4. shows the learned spatial (V x V per frame) and temporal (T x T per joint) adjacencies and
-#    reads them with `drinklib.analysis.latent.describe_adjacencies` (computed, not hand-written), next
-#    to the same numbers for the run's own initial weights (what random initialisation alone
-#    gives) and how much training moved them.
+#    reads them with `drinklib.analysis.latent.describe_adjacencies` (computed, not
+#    hand-written), next to the same numbers for the run's own initial weights (what random
+#    initialisation alone gives) and how much training moved them.
 #
 # All logic lives in `drinklib.analysis.latent`; the set-up is `drinklib.app.workflows`. The run
 # is trained on first use (about half a minute on UE-ADL, with a progress bar) and cached in
@@ -91,7 +91,8 @@ tc = run.record.train_config
 print(data.description)
 print(
     f"run {RUN_DIR}: {run.name}, {tc.epochs} epochs max, best epoch {run.record.best_epoch}, "
-    f"best validation MPJPE {run.record.best_val_mm:.1f} mm, held out {', '.join(tc.holdout_participants)}"
+    f"best validation MPJPE {run.record.best_val_mm:.1f} mm, "
+    f"held out {', '.join(tc.holdout_participants)}"
 )
 
 # %% [markdown]

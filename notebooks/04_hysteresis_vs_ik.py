@@ -29,8 +29,8 @@
 #   through a zero-phase `SMOOTH_HZ` low-pass -- a diagnostic that separates the gross path
 #   shape from frame-to-frame jitter and jumps between rollout chunks, not the model's output;
 # * `joint-space IK` / `task-space line` -- human-space analogues of the paper's baselines
-#   (`drinklib.analysis.human_baselines` docstring: a 4-DOF arm interpolated in joint space, and straight
-#   lines, both trapezoidal);
+#   (`drinklib.analysis.human_baselines` docstring: a 4-DOF arm interpolated in joint space, and
+#   straight lines, both trapezoidal);
 # * in robot space, the UR5e tool paths of the retargeted human and GNN motions and the robot
 #   module's own two baselines (`drinklib.robot.ik_baselines`), on `N_ROBOT` trials.
 #
@@ -43,18 +43,30 @@
 #
 # **Measures** (per path; `drinklib.analysis.metrics`, `drinklib.analysis.comparison`):
 #
-# | name | meaning | human-like |
-# |---|---|---|
-# | `hysteresis_closed_m2` | **the hysteresis**: area (m²) of the band between the way to the mouth and the way back, after closing the grasp-release gap; a path that comes back the way it went (e.g. a straight line out and back) gives 0 | > 0 |
-# | `hysteresis_area_m2` | the same band *without* closing the gap: counts the distance between grasp and release points too, so it is not hysteresis alone (a straight line out and back to another point gives > 0) | -- |
-# | `frechet_closed_m` / `frechet_outbound_return_m` | Fréchet distance (m) between the way out and the way back, closed / not closed | > 0 |
-# | `sparc` | spectral arc length of the speed profile (dimensionless, negative; closer to 0 = smoother) | about -1.5 to -2 |
-# | `ldlj` | log dimensionless jerk, from the velocity (more negative = jerkier) | like the human row |
-# | `n_speed_peaks` | local maxima of the hand speed (1 per smooth movement segment) | few |
-# | `min_jerk_r2` | R² of the speed profile against the best-fitting minimum-jerk profile (1 = a minimum-jerk movement) | high |
-# | `straightness` | path length / distance start-to-end (1 = straight; inf for a closed path) | > 1 |
-# | `curvature_median_1_m` | median curvature (1/m) along the path | like the human row |
-# | `dtw_nearest_reference_m` | mean per-point DTW distance (m) to the nearest human demonstration of *another* participant | small (human space: with `DTW = True`) |
+# (name: meaning; human-like values)
+#
+# * `hysteresis_closed_m2`: **the hysteresis**: area (m²) of the band between the way to the
+#   mouth and the way back, after closing the grasp-release gap; a path that comes back the way
+#   it went (e.g. a straight line out and back) gives 0. Human-like: > 0.
+# * `hysteresis_area_m2`: the same band *without* closing the gap: counts the distance between
+#   grasp and release points too, so it is not hysteresis alone (a straight line out and back to
+#   another point gives > 0). Human-like: --.
+# * `frechet_closed_m` / `frechet_outbound_return_m`: Fréchet distance (m) between the way out
+#   and the way back, closed / not closed. Human-like: > 0.
+# * `sparc`: spectral arc length of the speed profile (dimensionless, negative; closer to 0 =
+#   smoother). Human-like: about -1.5 to -2.
+# * `ldlj`: log dimensionless jerk, from the velocity (more negative = jerkier). Human-like: like
+#   the human row.
+# * `n_speed_peaks`: local maxima of the hand speed (1 per smooth movement segment). Human-like:
+#   few.
+# * `min_jerk_r2`: R² of the speed profile against the best-fitting minimum-jerk profile (1 = a
+#   minimum-jerk movement). Human-like: high.
+# * `straightness`: path length / distance start-to-end (1 = straight; inf for a closed path).
+#   Human-like: > 1.
+# * `curvature_median_1_m`: median curvature (1/m) along the path. Human-like: like the human
+#   row.
+# * `dtw_nearest_reference_m`: mean per-point DTW distance (m) to the nearest human
+#   demonstration of *another* participant. Human-like: small (human space: with `DTW = True`).
 
 # %% tags=["parameters"]
 SMOKE = False
@@ -227,8 +239,8 @@ display(hyst.round(5).assign(wilcoxon_p=[plots.p_value_text(p) for p in hyst["wi
 # %% [markdown]
 # ## Can a classifier tell a method's paths from real human ones?
 # Logistic regression (and, with `FOREST = True`, a random forest) on the per-path measures
-# (`drinklib.analysis.comparison.DISCRIMINATOR_FEATURES`), 5-fold stratified CV grouped by participant,
-# 5 repeats; balanced accuracy, 95 % CI across folds. 0.5 = indistinguishable.
+# (`drinklib.analysis.comparison.DISCRIMINATOR_FEATURES`), 5-fold stratified CV grouped by
+# participant, 5 repeats; balanced accuracy, 95 % CI across folds. 0.5 = indistinguishable.
 
 # %%
 disc = []

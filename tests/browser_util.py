@@ -225,8 +225,8 @@ def py_percent_to_ipynb(source: Path, target: Path, parameters: dict | None = No
     """Convert a jupytext ``py:percent`` file to ``.ipynb``, injecting ``parameters``.
 
     The parameters are injected as papermill injects them (a cell tagged
-    ``injected-parameters`` right after the first cell tagged ``parameters``), and the notebook is bound to the ``python3``
-    kernel so JupyterLab does not ask for one.
+    ``injected-parameters`` right after the first cell tagged ``parameters``), and the notebook is
+    bound to the ``python3`` kernel so JupyterLab does not ask for one.
     """
     import jupytext
     import nbformat

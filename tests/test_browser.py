@@ -47,7 +47,8 @@ def _chromium_present(chromium_path):
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    """A smoke landmarks run on a tiny SYNTHETIC protocol (what the notebook's SMOKE setting trains)."""
+    """A smoke landmarks run on a tiny SYNTHETIC protocol (what the notebook's SMOKE setting
+    trains)."""
     from drinklib.app.workflows import default_landmark_run
 
     run, _ = default_landmark_run(tmp_path_factory.mktemp("tiny_run"), smoke=True)

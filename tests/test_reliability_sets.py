@@ -169,7 +169,8 @@ def test_train_disk_full_leaves_a_complete_epoch_set_that_resumes_bitwise(
             continue
         # the previous epoch's set, whole and of one epoch
         assert sorted(left) == sorted(RUN_SET), (k, sorted(left))
-        rows = list(csv.DictReader(open(out / "log.csv", encoding="utf-8")))
+        with open(out / "log.csv", encoding="utf-8") as log:
+            rows = list(csv.DictReader(log))
         ckpt = torch.load(out / "checkpoint.pt", weights_only=True)
         assert len(rows) == ckpt["epoch"] == epochs_done
         assert json.loads(left["config.json"])["finished"] is False

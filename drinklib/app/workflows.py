@@ -1,4 +1,5 @@
-"""Notebook and figure set-up in one place: which dataset to read, the tiny smoke model, cached runs.
+"""Notebook and figure set-up in one place: which dataset to read, the tiny smoke model, cached
+runs.
 
 Every notebook starts the same way: with ``SMOKE`` a seconds-long SYNTHETIC toy dataset, otherwise
 the preprocessed UE-ADL dataset (built on first use from the database found by

@@ -1,4 +1,5 @@
-"""``drinklib metrics``: human-likeness metrics of any trajectory CSV (columns t,x,y,z in s and m)."""
+"""``drinklib metrics``: human-likeness metrics of any trajectory CSV (columns t,x,y,z in s and
+m)."""
 
 from __future__ import annotations
 

@@ -85,7 +85,8 @@ def run(args) -> int:
     )
     for joint, row in report.get("anatomical_summary", {}).items():
         print(
-            f"anatomical check, {joint}: median {row['median_mm']:.1f} mm from the static trial's midpoint "
+            f"anatomical check, {joint}: median {row['median_mm']:.1f} mm from the static "
+            "trial's midpoint "
             f"over {row['n']} arms (target <= {row['target_mm']:g} mm: "
             f"{'met' if row['meets_target'] else 'missed'})"
         )
