@@ -11,6 +11,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+MIRROR = np.diag([1.0, -1.0, 1.0])
+"""The left-to-right mirror (y -> -y) that maps a left-arm trial into the right-arm frame:
+positions ``p @ MIRROR``, rotations ``MIRROR @ R @ MIRROR``."""
+
 
 @dataclass(frozen=True)
 class ArmMotion:

@@ -39,9 +39,7 @@ from drinklib.conventions import SEGMENTS
 from drinklib.errors import DataError
 from drinklib.io.metamotion_session import IMURecording, rotation_world_body
 from drinklib.orientation import lowpass_orientation, quat_continuous
-from drinklib.reconstruct import ArmMotion
-
-MIRROR = np.diag([1.0, -1.0, 1.0])
+from drinklib.reconstruct import MIRROR, ArmMotion
 
 CALIBRATION_MOTION_WARN_DEG = 5.0
 """A segment that rotates more than this inside the calibration window gets a warning in

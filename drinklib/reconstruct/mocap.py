@@ -68,12 +68,11 @@ from drinklib.conventions import NODE_NAMES, SEGMENT_LENGTH_RANGE_M, SEGMENTS, S
 from drinklib.errors import DataError
 from drinklib.io.mocap_trial import CLUSTER_SIZE, CLUSTERS, MocapTrial
 from drinklib.io.ue_adl import ParticipantInfo
-from drinklib.reconstruct import ArmMotion
+from drinklib.reconstruct import MIRROR, ArmMotion
 from drinklib.reconstruct.functional import fit_cluster_frames, pair_rms, sara_axis, score_centre
 from drinklib.reconstruct.pooling import disagreements, pair_disagrees, pool_features
 from drinklib.signals import lowpass
 
-MIRROR = np.diag([1.0, -1.0, 1.0])
 FOREARM_ROTATION_RATIO = 0.2
 """SARA singular ratio from which the elbow centre is the SCoRE point (forearm rotation seen);
 below it the elbow moved as a hinge and the centre is the axis point nearest the shoulder centre."""

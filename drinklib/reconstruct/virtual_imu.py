@@ -31,8 +31,8 @@ from drinklib.conventions import NODE_NAMES, SEGMENTS, STATIC_WINDOW_S
 from drinklib.errors import DataError
 from drinklib.io.metamotion_session import Calibration, SessionMetadata, read_imu_session
 from drinklib.io.ue_adl import read_vicon_csv
-from drinklib.reconstruct import ArmMotion
-from drinklib.reconstruct.imu import MIRROR, imu_to_joints
+from drinklib.reconstruct import MIRROR, ArmMotion
+from drinklib.reconstruct.imu import imu_to_joints
 from drinklib.reconstruct.imu_model import SensorModel, motion_sample_index, write_imu_session
 from drinklib.reconstruct.mocap import mocap_to_joints
 

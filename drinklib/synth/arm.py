@@ -17,7 +17,8 @@ from drinklib.orientation import quat_continuous
 MAX_ELBOW_FLEXION_RAD = np.deg2rad(145.0)
 MIN_ELBOW_FLEXION_RAD = np.deg2rad(10.0)
 
-_UP = np.array([0.0, 0.0, 1.0])
+UP = np.array([0.0, 0.0, 1.0])
+"""Body-frame up (+z)."""
 
 
 def frame_from_axes(x: np.ndarray, y_hint: np.ndarray) -> np.ndarray:
@@ -37,9 +38,9 @@ def hand_key(yaw: float, pitch: float, thumb_up: bool, pronation: float = 0.0) -
     side."""
     x = np.array([np.cos(pitch) * np.cos(yaw), np.cos(pitch) * np.sin(yaw), np.sin(pitch)])
     if thumb_up:
-        m = frame_from_axes(x, _UP)
+        m = frame_from_axes(x, UP)
     else:
-        left = np.cross(_UP, x)  # z = x cross y = up when y points left of the long axis
+        left = np.cross(UP, x)  # z = x cross y = up when y points left of the long axis
         m = frame_from_axes(x, left)
     return Rotation.from_matrix(m) * Rotation.from_rotvec([-pronation, 0.0, 0.0])
 
@@ -75,7 +76,7 @@ def elbow_ik(
     wrist = shoulder + n * dist[:, None]
     cos_a = (upper**2 + dist**2 - fore**2) / (2 * upper * dist)
     alpha = np.arccos(np.clip(cos_a, -1.0, 1.0))
-    down = -_UP - n * (n @ -_UP)[:, None]
+    down = -UP - n * (n @ -UP)[:, None]
     down = down / np.linalg.norm(down, axis=1, keepdims=True)
     out = np.cross(down, n)  # for n forward, down x n points to the right (-y)
     centre = shoulder + n * (upper * np.cos(alpha))[:, None]

@@ -76,7 +76,7 @@ from scipy.special import betainc
 
 from drinklib.conventions import EVENT_NAMES, RATE_HZ, SEGMENTS, STATIC_WINDOW_S
 from drinklib.signals import lowpass
-from drinklib.synth.arm import elbow_ik, hand_key, segment_quaternions
+from drinklib.synth.arm import UP, elbow_ik, hand_key, segment_quaternions
 from drinklib.synth.participants import ParticipantStyle
 
 GRASP_HEIGHT_M = 0.08
@@ -94,8 +94,6 @@ fraction of the main sub-movement, instead of 0.5-0.7): carrying a bottle near t
 slowly, in one long deceleration rather than a second movement."""
 NOISE_CUTOFF_HZ = 4.0
 """Bandwidth of the signal-dependent motor noise, Hz."""
-
-_UP = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -204,7 +202,7 @@ def _bulge_vectors(
     chord = end - start
     length = np.linalg.norm(chord)
     c = chord / length
-    arc = 0.5 * (start + end) if outward else _UP
+    arc = 0.5 * (start + end) if outward else UP
     arc = arc - c * (c @ arc)
     arc = arc / np.linalg.norm(arc)
     right = np.array([0.0, -1.0, 0.0])
@@ -401,7 +399,7 @@ def _sip(
     t_mouth = t_at_mouth + tilt_up + 0.5 * pauses["drink_hold"]
     t_leave = t_tilt_back + tilt_down * rng.uniform(0.3, 0.6)
     sip = k.mouth - k.at_mouth
-    sip = (sip / np.linalg.norm(sip) + _UP) / np.sqrt(2.0) * rng.uniform(0.03, 0.06)
+    sip = (sip / np.linalg.norm(sip) + UP) / np.sqrt(2.0) * rng.uniform(0.03, 0.06)
     units.append(_Unit(t_at_mouth - 0.1, t_leave - t_at_mouth + 0.1, sip))
     times = {"mouth": t_mouth, "tilt_back": t_tilt_back, "tilt_up": tilt_up, "tilt_down": tilt_down}
     return times, t_leave, k.at_mouth + sip
@@ -462,7 +460,7 @@ def _bottle_tilt(
         - _timing(time_s, times["tilt_back"], times["tilt_down"], 0.5)
     )
     face = k.mouth[:2] - k.at_mouth[:2]
-    axis = np.cross(_UP, np.array([*(face / np.linalg.norm(face)), 0.0]))
+    axis = np.cross(UP, np.array([*(face / np.linalg.norm(face)), 0.0]))
     tilt = Rotation.from_rotvec(theta[:, None] * axis)
     pivot = k.mouth + p.tilt_pivot * (k.at_mouth - k.mouth)
     return tilt, theta, tilt_angle, k.at_mouth - pivot
