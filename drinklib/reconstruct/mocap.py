@@ -64,12 +64,18 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from drinklib.conventions import NODE_NAMES, SEGMENT_LENGTH_RANGE_M, SEGMENTS, STATIC_WINDOW_S
+from drinklib.conventions import SEGMENTS, STATIC_WINDOW_S
 from drinklib.errors import DataError
 from drinklib.io.mocap_trial import CLUSTER_SIZE, CLUSTERS, MocapTrial
 from drinklib.io.ue_adl import ParticipantInfo
 from drinklib.reconstruct import MIRROR, ArmMotion
 from drinklib.reconstruct.functional import fit_cluster_frames, pair_rms, sara_axis, score_centre
+from drinklib.reconstruct.mocap_info import (
+    adlinfo_lengths,
+    checked_lengths_mm,
+    joint_centre_quality,
+    trial_info,
+)
 from drinklib.reconstruct.pooling import disagreements, pair_disagrees, pool_features
 from drinklib.signals import lowpass
 
@@ -404,12 +410,12 @@ def mocap_to_joints(
         joints = joints @ MIRROR
         segment_R = {seg: MIRROR @ Rs @ MIRROR for seg, Rs in segment_R.items()}
     segment_orientation = {seg: Rotation.from_matrix(segment_R[seg]).as_quat() for seg in SEGMENTS}
-    lengths = _checked_lengths_mm(trial, joints)
-    quality = _quality(residual_mm, poses, model)
-    out_info = _trial_info(
+    lengths = checked_lengths_mm(trial, joints)
+    quality = joint_centre_quality(residual_mm, poses, model)
+    out_info = trial_info(
         trial, cutoff_hz, lengths, quality, {"origin_lab_m": origin, "R_body_lab": R_bl}
     )
-    out_info.update(_adlinfo_lengths(info, side, out_info["segment_length_mm"]))
+    out_info.update(adlinfo_lengths(info, side, out_info["segment_length_mm"]))
     return ArmMotion(
         joints=joints,
         rate_hz=trial.rate_hz,
@@ -417,37 +423,6 @@ def mocap_to_joints(
         segment_orientation=segment_orientation,
         info=out_info,
     )
-
-
-def _quality(residual_mm: dict, poses: dict, model: JointCentreModel) -> dict:
-    """``info["joint_centre_quality"]`` of :func:`mocap_to_joints`: the two clusters' joint-centre
-    disagreement, each cluster's rigid-fit RMS (mm) and the model's own fit."""
-    return {
-        **residual_mm,
-        "cluster_fit_rms_mm": {cl: float(poses[cl][3].mean() * 1000.0) for cl in CLUSTERS},
-        "model": model.quality,
-        "model_trials": len(model.sources),
-    }
-
-
-def _trial_info(
-    trial: MocapTrial, cutoff_hz: float, lengths: np.ndarray, quality: dict, body_frame: dict
-) -> dict:
-    """The ``info`` dict of :func:`mocap_to_joints` (its docstring lists the keys) but the ADLinfo
-    lengths."""
-    return {
-        "participant": trial.participant,
-        "trial": trial.trial,
-        "side": trial.hand,
-        "path": str(trial.path),
-        "cutoff_hz": cutoff_hz,
-        "node_names": NODE_NAMES,
-        "hand_node": f"{trial.hand}HAN cluster centroid",
-        "segment_length_mm": {s: float(np.median(lengths[:, i])) for i, s in enumerate(SEGMENTS)},
-        "segment_length_std_mm": {s: float(np.std(lengths[:, i])) for i, s in enumerate(SEGMENTS)},
-        "joint_centre_quality": quality,
-        "body_frame": body_frame,
-    }
 
 
 def _trial_poses(
@@ -520,36 +495,6 @@ def _segment_rotations(model: JointCentreModel, R: dict, R_bl: np.ndarray, n_sta
         "hand": (R["HAN"], _segment_offset(-c["wrist"]["HAN"], flex_h)),
     }
     return {seg: np.einsum("ij,njk,kl->nil", R_bl, Rc, off) for seg, (Rc, off) in offsets.items()}
-
-
-def _checked_lengths_mm(trial: MocapTrial, joints: np.ndarray) -> np.ndarray:
-    """(N, 3) segment lengths per frame, mm (:data:`SEGMENTS` order); DataError when the median
-    upper arm or forearm is not an adult's (:data:`SEGMENT_LENGTH_RANGE_M`)."""
-    lengths = np.linalg.norm(np.diff(joints, axis=1), axis=-1) * 1000.0
-    for i, seg in enumerate(SEGMENTS[:2]):  # the hand node is a cluster centroid, not a joint
-        lo, hi = SEGMENT_LENGTH_RANGE_M[seg]
-        median_m = float(np.median(lengths[:, i])) / 1000.0
-        if not lo <= median_m <= hi:
-            raise DataError(
-                trial.path,
-                f"reconstructed {seg} length {median_m:.3f} m",
-                marker=f"{trial.hand}{CLUSTERS[i + 1]}",
-                expected=f"an adult {seg} of {lo:g}..{hi:g} m "
-                "(marker units wrong, or markers swapped?)",
-            )
-    return lengths
-
-
-def _adlinfo_lengths(info: ParticipantInfo | None, side: str, measured_mm: dict) -> dict:
-    """``adlinfo_length_mm`` and ``length_error_mm`` (measured - ADLinfo) of upper arm and forearm,
-    mm, when ``info`` has both lengths; else empty."""
-    if info is None:
-        return {}
-    ua, la = info.arm_lengths_m(side)
-    if ua is None or la is None:
-        return {}
-    ref = {"upperarm": ua * 1000.0, "forearm": la * 1000.0}
-    return {"adlinfo_length_mm": ref, "length_error_mm": {s: measured_mm[s] - ref[s] for s in ref}}
 
 
 def reconstruct_trials(
