@@ -22,8 +22,8 @@
 # arm, split each drink into reaching, drinking and returning and down-sample it to 150 samples.
 # Their recordings are not public, so this notebook shows every step on two sources:
 #
-# * a **SYNTHETIC** trial of the paper's protocol (`drinklib.synth.protocol`: known ground truth, written
-#   as MetaMotion CSVs by a realistic sensor model) for the IMU signals;
+# * a **SYNTHETIC** trial of the paper's protocol (`drinklib.synth.protocol`: known ground truth,
+#   written as MetaMotion CSVs by a realistic sensor model) for the IMU signals;
 # * a **real** human drinking trial of the UE-ADL database (Vicon markers) for the arm, both
 #   through the mocap path and through virtual IMUs strapped onto the same real motion.
 #
@@ -224,8 +224,10 @@ else:
     ref = arm.info.get("adlinfo_length_mm", {})
     display(
         Markdown(
-            f"**{real_path.name}** ({mocap.participant}, {'right' if mocap.hand == 'R' else 'left'} hand"
-            f"{', mirrored into the right-arm frame' if arm.mirrored else ''}): {len(mocap.frame)} frames at {rate:g} Hz. "
+            f"**{real_path.name}** ({mocap.participant}, "
+            f"{'right' if mocap.hand == 'R' else 'left'} hand"
+            f"{', mirrored into the right-arm frame' if arm.mirrored else ''}): "
+            f"{len(mocap.frame)} frames at {rate:g} Hz. "
             "Mocap segment lengths (median): "
             + ", ".join(
                 f"{s} {lengths[s]:.0f} mm" + (f" (ADLinfo {ref[s]:.0f} mm)" if s in ref else "")
@@ -261,7 +263,8 @@ else:
         speed_figure(
             {j: (t_arm, error_mm[:, i]) for i, j in enumerate(NODE_NAMES)},
             y_title="error (mm)",
-            title=f"real UE-ADL {real_path.stem}: IMU-path joint error vs mocap (SYNTHETIC sensors)",
+            title=f"real UE-ADL {real_path.stem}: IMU-path joint error vs mocap "
+            "(SYNTHETIC sensors)",
         ),
         "joint_error",
         figures,
@@ -426,8 +429,8 @@ else:
 # %% [markdown]
 # How to read this: each bar spans the 5th to 95th percentile over trials, the dot is the median.
 # The last column of the table says, per measure, whether the synthetic median lies inside the
-# real trials' 5-95 % range; where it does not, the motion model (`drinklib.synth.motion`) is off for
-# that measure. In smoke mode both groups hold only three trials, so the ranges mean little.
+# real trials' 5-95 % range; where it does not, the motion model (`drinklib.synth.motion`) is off
+# for that measure. In smoke mode both groups hold only three trials, so the ranges mean little.
 
 # %% [markdown]
 # ## 5 Batch preprocessing with a report
@@ -468,7 +471,8 @@ for r in report["rejected"]:
     print("REJECTED", r["error"])
 ds = load_dataset(out / "batch.npz")
 print(
-    f"dataset {out / 'batch.npz'}: joints {ds.joints.shape}, return_joints {ds.return_joints.shape}, "
+    f"dataset {out / 'batch.npz'}: joints {ds.joints.shape}, "
+    f"return_joints {ds.return_joints.shape}, "
     f"synthetic {bool(ds.synthetic.all())}; report {out / 'batch.report.json'}"
 )
 

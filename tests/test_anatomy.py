@@ -1,4 +1,5 @@
-"""Anatomical check: functional elbow/wrist centres against the static trial's epicondyles and styloids."""
+"""Anatomical check: functional elbow/wrist centres against the static trial's epicondyles and
+styloids."""
 
 from __future__ import annotations
 
@@ -22,11 +23,12 @@ from test_mocap_reconstruction import synthetic_right_arm, synthetic_trial
 
 
 def synthetic_static(rng, shift_m=np.zeros(3), n=30):
-    """SYNTHETIC static trial of the synthetic arm: landmarks either side of the true elbow and wrist.
+    """SYNTHETIC static trial of the synthetic arm: landmarks either side of the true elbow and
+    wrist.
 
     Epicondyles 40 mm either side of the elbow along the hinge axis (lab x in the start pose),
-    styloids 28 mm either side of the wrist; ``shift_m`` moves both epicondyles (a misplaced marker).
-    Returns the static trial and the joint-centre model fitted on the synthetic motion.
+    styloids 28 mm either side of the wrist; ``shift_m`` moves both epicondyles (a misplaced
+    marker). Returns the static trial and the joint-centre model fitted on the synthetic motion.
     """
     markers, truth = synthetic_right_arm(rng, pronation_deg=40.0)
     model = fit_joint_centres(synthetic_trial(markers))
@@ -53,7 +55,8 @@ def synthetic_static(rng, shift_m=np.zeros(3), n=30):
 
 
 def test_synthetic_landmarks_agree_with_true_centres(rng):
-    """SYNTHETIC: landmarks placed symmetrically about the true centres -> the functional centres are within 2 mm."""
+    """SYNTHETIC: landmarks placed symmetrically about the true centres -> the functional centres
+    are within 2 mm."""
     static, model = synthetic_static(rng)
     rows = {r["joint"]: r for r in anatomical_check(model, anatomical_landmarks(static, model))}
     assert set(rows) == {"elbow", "wrist"}
@@ -62,7 +65,8 @@ def test_synthetic_landmarks_agree_with_true_centres(rng):
 
 
 def test_synthetic_misplaced_marker_shows_as_distance(rng):
-    """SYNTHETIC: epicondyles 12 mm off -> the check reports ~12 mm at the elbow, nothing at the wrist."""
+    """SYNTHETIC: epicondyles 12 mm off -> the check reports ~12 mm at the elbow, nothing at the
+    wrist."""
     static, model = synthetic_static(rng, shift_m=np.array([0.0, 0.012, 0.0]))
     rows = {r["joint"]: r for r in anatomical_check(model, anatomical_landmarks(static, model))}
     assert abs(rows["elbow"]["distance_mm"] - 12.0) < 2.0 and rows["wrist"]["distance_mm"] < 2.0, (
@@ -112,9 +116,9 @@ def test_real_static_trials_found_and_read(ue_adl_root):
 
 
 def test_real_anatomical_check_in_the_report(ue_adl_drink_run, ue_adl_root):
-    """Every shared participant's two arms are checked; the elbow meets its target, the wrist's miss is
-    the documented systematic volar offset (measured: elbow median 18.6 mm, wrist 23.5 mm of which
-    19.7 mm volar, every arm volar)."""
+    """Every shared participant's two arms are checked; the elbow meets its target, the wrist's miss
+    is the documented systematic volar offset (measured: elbow median 18.6 mm, wrist 23.5 mm of
+    which 19.7 mm volar, every arm volar)."""
     _, report = ue_adl_drink_run
     participants = sorted(
         p.name for p in ue_adl_root.iterdir() if find_static_trial(p, p.name) is not None
@@ -130,8 +134,8 @@ def test_real_anatomical_check_in_the_report(ue_adl_drink_run, ue_adl_root):
     assert summary["elbow"]["max_mm"] < 40.0
     wrist = [r for r in rows if r["joint"] == "wrist"]
     assert summary["wrist"]["median_mm"] < 30.0
-    # The wrist miss is one direction, not scatter: the functional (rotation) centre lies volar of the
-    # styloid-marker midpoint on every arm, and the volar part dominates the distance.
+    # The wrist miss is one direction, not scatter: the functional (rotation) centre lies volar of
+    # the styloid-marker midpoint on every arm, and the volar part dominates the distance.
     volar = np.array([r["volar_mm"] for r in wrist])
     assert (volar > 0).all() and (volar > 10.0).mean() > 0.9, (
         volar

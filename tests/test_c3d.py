@@ -21,7 +21,8 @@ PARTICIPANT = "ADL002"
 
 @pytest.fixture(scope="module")
 def c3d_tree(tmp_path_factory, ue_adl_root):
-    """ADL002's drinking and static trials, read from the real CSVs and written as C3D (Subject: prefix, mm)."""
+    """ADL002's drinking and static trials, read from the real CSVs and written as C3D (Subject:
+    prefix, mm)."""
     root = tmp_path_factory.mktemp("c3d")
     for src in sorted((ue_adl_root / PARTICIPANT).glob(f"{PARTICIPANT}D[RL][0-9].csv")):
         trial = read_vicon_csv(src, required=())
@@ -42,8 +43,8 @@ def test_c3d_gives_the_csv_joints(c3d_tree, ue_adl_root):
 
 
 def test_labels_without_prefix_metres_and_occlusions(tmp_path, ue_adl_root):
-    """No Subject: prefix, POINT:UNITS m, POINT:RATE 120 Hz, and occluded samples (residual -1) as gaps
-    filled like the CSV's."""
+    """No Subject: prefix, POINT:UNITS m, POINT:RATE 120 Hz, and occluded samples (residual -1) as
+    gaps filled like the CSV's."""
     src = read_vicon_csv(ue_adl_root / PARTICIPANT / f"{PARTICIPANT}DL2.csv", required=())
     markers = {k: v.copy() for k, v in src.markers.items()}
     markers["LUAR2"][100:110] = np.nan  # a 10-frame occlusion
@@ -89,7 +90,8 @@ def test_preprocess_c3d_matches_csv(c3d_tree, ue_adl_root, tmp_path):
 
 
 def test_marker_map_for_another_lab(tmp_path, ue_adl_root, capsys):
-    """Another lab's labels, mapped onto drinklib's by a JSON file (``--markers``), give the same joints."""
+    """Another lab's labels, mapped onto drinklib's by a JSON file (``--markers``), give the same
+    joints."""
     src = read_vicon_csv(ue_adl_root / PARTICIPANT / f"{PARTICIPANT}DR3.csv", required=())
     theirs = {
         f"{name}": f"lab_{name.lower()}"

@@ -1,4 +1,5 @@
-"""Combing hair, the second activity: event definitions on a synthetic path and on every shared trial."""
+"""Combing hair, the second activity: event definitions on a synthetic path and on every shared
+trial."""
 
 from __future__ import annotations
 
@@ -56,7 +57,8 @@ def synthetic_comb(
 
 
 def test_synthetic_comb_events_found():
-    """SYNTHETIC: head at the end of the lift, neck in the middle of the neck pause, top the highest point."""
+    """SYNTHETIC: head at the end of the lift, neck in the middle of the neck pause, top the highest
+    point."""
     joints, true_head, true_neck = synthetic_comb()
     ev = detect_comb_events(joints, RATE)
     e = ev.as_array()
@@ -80,7 +82,8 @@ def test_synthetic_comb_events_found():
     ],
 )
 def test_synthetic_not_a_comb_is_refused(change, match):
-    """SYNTHETIC: a hand that stays below the head, or never strokes back over it, is no combing trial."""
+    """SYNTHETIC: a hand that stays below the head, or never strokes back over it, is no combing
+    trial."""
     joints, *_ = synthetic_comb(**change)
     with pytest.raises(DataError, match=match):
         detect_comb_events(joints, RATE, path="synthetic.csv")
@@ -137,7 +140,8 @@ def test_find_trials_by_task(tmp_path):
 
 
 def test_real_tasks_are_told_apart(ue_adl_root):
-    """Drinking trials fail the comb definitions and combing trials the drinking ones (4 participants each)."""
+    """Drinking trials fail the comb definitions and combing trials the drinking ones (4
+    participants each)."""
     for participant in ("ADL001", "ADL004", "ADL007", "ADL010"):
         for task, other in (("D", detect_comb_events), ("C", detect_events)):
             path = ue_adl_root / participant / f"{participant}{task}R1.csv"
@@ -147,7 +151,8 @@ def test_real_tasks_are_told_apart(ue_adl_root):
 
 
 def test_real_every_comb_trial_segmented_or_rejected_with_reason(ue_adl_comb_run, ue_adl_root):
-    """All shared combing-hair trials: each read and segmented, or its rejection reported (measured: 120 of 120)."""
+    """All shared combing-hair trials: each read and segmented, or its rejection reported (measured:
+    120 of 120)."""
     out, report = ue_adl_comb_run
     on_disk = sorted(
         p for p in ue_adl_root.rglob("*.csv") if re.fullmatch(r".+C[RL]\d+\.csv", p.name)
@@ -164,8 +169,9 @@ def test_real_every_comb_trial_segmented_or_rejected_with_reason(ue_adl_comb_run
 
 
 def test_real_comb_events_are_where_the_task_says(ue_adl_comb_run):
-    """Per accepted trial: at the head the hand is above the shoulder and far above its start; the main
-    movement goes backwards over the top of the head and ends lower, at the neck; phases in their limits."""
+    """Per accepted trial: at the head the hand is above the shoulder and far above its start; the
+    main movement goes backwards over the top of the head and ends lower, at the neck; phases in
+    their limits."""
     out, _ = ue_adl_comb_run
     ds = load_dataset(out)
     hand = ds.joints[:, :, 3]  # (N, 150, 3) body frame

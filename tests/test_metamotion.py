@@ -63,9 +63,9 @@ def _meta(**kw):
 
 def test_filename_round_trip():
     name = metamotion_filename("forearm", EPOCH0, "C8-4B-AA-97-50-05", utc_offset_min=-780)
-    assert (
-        name
-        == "forearm_MetaWear_2019-01-14T21.40.05.123_C8-4B-AA-97-50-05_Euler Angles_100.000Hz_1.7.3.csv"
+    assert name == (
+        "forearm_MetaWear_2019-01-14T21.40.05.123_C8-4B-AA-97-50-05_Euler Angles_100.000Hz_1.7.3"
+        ".csv"
     )
     parts = parse_metamotion_filename(name)
     assert (

@@ -1,4 +1,5 @@
-"""Mocap reconstruction: synthetic checks of the estimators and the whole path, then all real UE-ADL trials."""
+"""Mocap reconstruction: synthetic checks of the estimators and the whole path, then all real UE-ADL
+trials."""
 
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ from drinklib.reconstruct.mocap import (
 from drinklib.signals import speed
 from scipy.spatial.transform import Rotation
 
-# ---------------------------------------------------------------- synthetic arm (labelled synthetic)
+# ------------------------------------------------------------- synthetic arm (labelled synthetic)
 
 RATE = 100.0
 L_UA, L_FA = 0.30, 0.25
@@ -44,11 +45,12 @@ def synthetic_right_arm(
 ):
     """SYNTHETIC right-arm drinking-like motion: markers (lab, Z up, facing +Y) and the true joints.
 
-    Shoulder (glenohumeral) centre fixed in a slowly moving acromion cluster; 3-DoF humerus about it;
-    a hinge elbow (axis = humerus x, through the humeral long axis 0.30 m below the shoulder), pure
-    unless ``pronation_deg`` > 0 turns the forearm (and its cluster) about its own long axis through
-    the elbow centre by up to that angle; 2-DoF wrist 0.25 m further.  Returns ``(markers, truth)`` where truth holds the lab joint
-    positions (N, 4, 3) and the humerus/forearm/hand rotations (N, 3, 3).
+    Shoulder (glenohumeral) centre fixed in a slowly moving acromion cluster; 3-DoF humerus about
+    it; a hinge elbow (axis = humerus x, through the humeral long axis 0.30 m below the shoulder),
+    pure unless ``pronation_deg`` > 0 turns the forearm (and its cluster) about its own long axis
+    through the elbow centre by up to that angle; 2-DoF wrist 0.25 m further.  Returns ``(markers,
+    truth)`` where truth holds the lab joint positions (N, 4, 3) and the humerus/forearm/hand
+    rotations (N, 3, 3).
     """
     t = np.arange(int(duration_s * RATE)) / RATE
     w = _bump(t)
@@ -137,7 +139,8 @@ R_BODY_LAB = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 
 
 def test_synthetic_score_recovers_known_centre(rng):
-    """SYNTHETIC: a centre fixed in two clusters, wide 3-DoF motion, 0.5 mm marker noise -> < 1.5 mm."""
+    """SYNTHETIC: a centre fixed in two clusters, wide 3-DoF motion, 0.5 mm marker noise -> < 1.5
+    mm."""
     n = 600
     t = np.arange(n) / RATE
     R1 = Rotation.from_rotvec(
@@ -168,7 +171,8 @@ def test_synthetic_score_recovers_known_centre(rng):
 
 
 def test_synthetic_sara_recovers_hinge_axis(rng):
-    """SYNTHETIC: a pure hinge with 0.5 mm marker noise -> axis direction within 1 deg, point within 1.5 mm."""
+    """SYNTHETIC: a pure hinge with 0.5 mm marker noise -> axis direction within 1 deg, point within
+    1.5 mm."""
     n = 500
     t = np.arange(n) / RATE
     R1 = Rotation.from_rotvec(
@@ -188,7 +192,8 @@ def test_synthetic_sara_recovers_hinge_axis(rng):
     Ra, ta, _, _ = fit_cluster_frames(x1)
     Rb, tb, _, _ = fit_cluster_frames(x2)
     fit = sara_axis(Ra, ta, Rb, tb)
-    # Compare in cluster-1 coordinates: Q maps them onto the true frame-1 axes (constant up to noise).
+    # Compare in cluster-1 coordinates: Q maps them onto the true frame-1 axes (constant up to
+    # noise).
     Q = Rotation.from_matrix(np.einsum("nji,njk->nik", R1, Ra)).mean().as_matrix()
     d = fit["direction"][:3] / np.linalg.norm(fit["direction"][:3])
     angle = np.degrees(np.arccos(abs(Q @ d @ axis_1)))
@@ -201,7 +206,8 @@ def test_synthetic_sara_recovers_hinge_axis(rng):
 
 
 def test_synthetic_arm_joint_centres_recovered(rng):
-    """SYNTHETIC whole path: joint centres in the body frame within 2 mm, rigid segment frames along the bones."""
+    """SYNTHETIC whole path: joint centres in the body frame within 2 mm, rigid segment frames along
+    the bones."""
     markers, truth = synthetic_right_arm(rng)
     motion = mocap_to_joints(synthetic_trial(markers))
     assert isinstance(motion, ArmMotion) and not motion.mirrored
@@ -233,8 +239,9 @@ def test_synthetic_arm_joint_centres_recovered(rng):
 
 @pytest.mark.parametrize("pronation_deg, method", [(0.0, "sara_shoulder_foot"), (60.0, "score")])
 def test_synthetic_elbow_centre_with_and_without_forearm_rotation(rng, pronation_deg, method):
-    """SYNTHETIC: a pure hinge places the elbow by the shoulder foot; forearm rotation (as the UE-ADL
-    forearm cluster shows) makes the SCoRE point observable, and either way the centre is found."""
+    """SYNTHETIC: a pure hinge places the elbow by the shoulder foot; forearm rotation (as the
+    UE-ADL forearm cluster shows) makes the SCoRE point observable, and either way the centre is
+    found."""
     markers, truth = synthetic_right_arm(rng, pronation_deg=pronation_deg)
     trial = synthetic_trial(markers)
     model = fit_joint_centres(trial)
@@ -295,8 +302,9 @@ def real(ue_adl_root) -> list[Result]:
 
 
 def cup_and_mouth(joints: np.ndarray, rate_hz: float) -> tuple[int, int]:
-    """Test-side landmarks: mouth = highest hand node; cup = lowest-speed hand sample before it among
-    samples in the forward half of the pre-mouth excursion and within 5 cm of the start height."""
+    """Test-side landmarks: mouth = highest hand node; cup = lowest-speed hand sample before it
+    among samples in the forward half of the pre-mouth excursion and within 5 cm of the start
+    height."""
     hand = joints[:, 3]
     n0 = int(STATIC_WINDOW_S * rate_hz)
     start = hand[:n0].mean(axis=0)
@@ -335,10 +343,11 @@ def test_real_segment_lengths_constant_and_agree_with_adlinfo(real):
     err = np.array(
         [[m.info["length_error_mm"][s] for s in ("upperarm", "forearm")] for _, m in real]
     )
-    # Forearm (elbow centre -> wrist centre) vs the tape-measured lower arm: median -3 mm, range -20..+29.
+    # Forearm (elbow centre -> wrist centre) vs the tape-measured lower arm: median -3 mm, range
+    # -20..+29.
     assert abs(np.median(err[:, 1])) < 10 and (np.abs(err[:, 1]) < 35).all()
-    # Upper arm is systematically shorter (median -31 mm, range -80..-9): the functional shoulder centre
-    # lies below the acromion that a tape measure starts from.
+    # Upper arm is systematically shorter (median -31 mm, range -80..-9): the functional shoulder
+    # centre lies below the acromion that a tape measure starts from.
     assert -45 < np.median(err[:, 0]) < -20 and (err[:, 0] < 0).all() and (err[:, 0] > -90).all()
     # One model per arm: a participant's trials agree on their segment lengths (measured <= 4.0 mm).
     by_arm = collections.defaultdict(list)
@@ -385,14 +394,15 @@ def test_real_mirroring_left_trials(real):
     cups = collections.defaultdict(list)
     for trial, motion in real:
         assert motion.mirrored == (trial.hand == "L")
-        # The elbow stays lateral (right, -y) of the shoulder for right and mirrored left arms alike,
-        # but for a moment of horizontal adduction at the mouth: ADL010DL5 crosses by 1.0 cm (the
-        # static trial's epicondyle midpoint, 16.5 mm from this centre, crosses by 1.5 cm).
+        # The elbow stays lateral (right, -y) of the shoulder for right and mirrored left arms
+        # alike, but for a moment of horizontal adduction at the mouth: ADL010DL5 crosses by 1.0 cm
+        # (the static trial's epicondyle midpoint, 16.5 mm from this centre, crosses by 1.5 cm).
         y = motion.joints[:, 1, 1]
         assert (y < 0).mean() > 0.8 and y.max() < 0.02, trial.path.name
         cup, _ = cup_and_mouth(motion.joints, trial.rate_hz)
         cups[trial.participant, trial.hand].append(motion.joints[cup, 3])
-    # Cups were placed in front of each hand: mirrored left cups land on the right ones (measured <= 87 mm).
+    # Cups were placed in front of each hand: mirrored left cups land on the right ones (measured <=
+    # 87 mm).
     for participant in {p for p, _ in cups}:
         gap = np.linalg.norm(
             np.mean(cups[participant, "L"], 0) - np.mean(cups[participant, "R"], 0)

@@ -98,8 +98,8 @@ def test_report_task_and_anatomical_check(processed):
 
 
 def test_anatomical_centres_need_the_static_trial(small_ue_adl, processed, tmp_path):
-    """--centres anatomical: ADL002 is rebuilt on its epicondyle/styloid midpoints, ADL007 (no static
-    trial) is rejected trial by trial with the reason."""
+    """--centres anatomical: ADL002 is rebuilt on its epicondyle/styloid midpoints, ADL007 (no
+    static trial) is rejected trial by trial with the reason."""
     functional = load_dataset(processed[0])
     out = tmp_path / "anat.npz"
     report = preprocess_directory("ue-adl", small_ue_adl, out, progress=False, centres="anatomical")

@@ -121,22 +121,26 @@ C3D_CASES = [  # (case, corrupt the file, the report's line for it)
     (
         "1e30 point",
         lambda p: _edit_points(p, 1e30),
-        r"ADL001DR1\.c3d: marker 'RUAR1', frame 51, column 'X': position 1e\+27 m; expected finite metres within 10 m",
+        r"ADL001DR1\.c3d: marker 'RUAR1', frame 51, column 'X': position 1e\+27 m; expected "
+        r"finite metres within 10 m",
     ),
     (
         "inf point",
         lambda p: _edit_points(p, np.inf),
-        r"ADL001DR1\.c3d: marker 'RUAR1', frame 51, column 'X': position inf m; expected finite metres within 10 m",
+        r"ADL001DR1\.c3d: marker 'RUAR1', frame 51, column 'X': position inf m; expected finite "
+        r"metres within 10 m",
     ),
     (
         "12 m point",
         lambda p: _edit_points(p, 12000.0),
-        r"ADL001DR1\.c3d: marker 'RUAR1', frame 51, column 'X': position 12 m; expected finite metres within 10 m",
+        r"ADL001DR1\.c3d: marker 'RUAR1', frame 51, column 'X': position 12 m; expected finite "
+        r"metres within 10 m",
     ),
     (
         "0.5 Hz rate",
         lambda p: _edit_rate(p, 0.5),
-        r"ADL001DR1\.c3d: column 'POINT:RATE': rate 0\.5; expected a positive sampling rate in Hz, 1\.\.10000",
+        r"ADL001DR1\.c3d: column 'POINT:RATE': rate 0\.5; expected a positive sampling rate in "
+        r"Hz, 1\.\.10000",
     ),
     (
         "15 Hz rate",
@@ -146,8 +150,8 @@ C3D_CASES = [  # (case, corrupt the file, the report's line for it)
     (
         "cut to 90 %",
         _cut,
-        rf"ADL001DR1\.c3d: column 'header first/last frame': the header declares {N_FRAMES} frames, "
-        r"the data hold \d+; expected as many frames as the header declares",
+        rf"ADL001DR1\.c3d: column 'header first/last frame': the header declares {N_FRAMES} "
+        r"frames, the data hold \d+; expected as many frames as the header declares",
     ),
     (
         "damaged parameter record",
@@ -158,7 +162,8 @@ C3D_CASES = [  # (case, corrupt the file, the report's line for it)
     (
         "header frames 65000",
         lambda p: _header_last_frame(p, 65000),
-        rf"ADL001DR1\.c3d: column 'header first/last frame': the header declares 65000 frames, the data hold {N_FRAMES}",
+        r"ADL001DR1\.c3d: column 'header first/last frame': the header declares 65000 frames, "
+        rf"the data hold {N_FRAMES}",
     ),
 ]
 
@@ -217,7 +222,8 @@ MAP_CASES = [  # (case, map document (text), where the line comes from, the line
         "padded duplicate label",
         json.dumps({"markers": {**MAP_OK, "RUAR2": " UPA1 "}}),
         "err",
-        r"map\.json: column 'markers\.RUAR2': label 'UPA1' used for RUAR1 and RUAR2; expected one drinklib marker per label",
+        r"map\.json: column 'markers\.RUAR2': label 'UPA1' used for RUAR1 and RUAR2; expected one "
+        r"drinklib marker per label",
     ),
     (
         "one marker under two names",
@@ -229,21 +235,22 @@ MAP_CASES = [  # (case, map document (text), where the line comes from, the line
         "label missing from the file",
         json.dumps({"markers": {**MAP_OK, "RUAR4": "NOPE"}}),
         "report",
-        r"ADL001DR1\.c3d: marker \"RUAR4 \(mapped to 'NOPE'\)\", column 'POINT:LABELS': required marker not in the "
-        r"file; expected all of",
+        r"ADL001DR1\.c3d: marker \"RUAR4 \(mapped to 'NOPE'\)\", column 'POINT:LABELS': required "
+        r"marker not in the file; expected all of",
     ),
     (
         "label that is another marker's own name",
         json.dumps({"markers": {**MAP_OK, "RUAR4": "RLAR1"}}),
         "report",
-        r"ADL001DR1\.c3d: marker '\w+', column 'POINT:LABELS': label 'RLAR1' serves both \w+ and \w+; "
-        r"expected one file label per drinklib marker",
+        r"ADL001DR1\.c3d: marker '\w+', column 'POINT:LABELS': label 'RLAR1' serves both \w+ and "
+        r"\w+; expected one file label per drinklib marker",
     ),
     (
         "nested 100 deep",
         '{"markers": ' + "[" * 100 + "]" * 100 + "}",
         "err",
-        r"map\.json: JSON nested 101 levels deep \(more than 32\); expected a marker-mapping JSON object",
+        r"map\.json: JSON nested 101 levels deep \(more than 32\); expected a marker-mapping JSON "
+        r"object",
     ),
     (
         "not JSON",
@@ -322,7 +329,7 @@ def test_marker_map_symlink_to_an_endless_file_is_refused(tmp_path, capsys):
     assert _files_under(tmp_path / "out") == []
 
 
-# --------------------------------------------------------------------------- names never become paths
+# ------------------------------------------------------------------------ names never become paths
 
 BAD_NAMES = [  # (case, the name, what the line says about it)
     ("parent folder", "../evil", r"holds '\.\.'"),
@@ -415,8 +422,8 @@ def test_participant_from_a_file_name_is_a_name(tmp_path, capsys, file_name, say
 
 
 def _dataset_with(tmp_path: Path, key: str, name: str) -> Path:
-    """A SYNTHETIC toy dataset NPZ whose first trial's ``key`` is ``name``, written raw (save_dataset
-    itself refuses it)."""
+    """A SYNTHETIC toy dataset NPZ whose first trial's ``key`` is ``name``, written raw
+    (save_dataset itself refuses it)."""
     arrays = toy_dataset(
         np.random.default_rng(0), n_participants=3, trials_per_participant=3
     ).arrays()
@@ -512,7 +519,8 @@ METRICS_CASES = [  # (case, CSV text, the line)
     (
         "time goes back",
         _rows(np.r_[T[:50], 0.3, T[51:]]),
-        r"row 52, column 't': time 0\.3 s does not increase \(going back, after 0\.49 s\); expected strictly increasing",
+        r"row 52, column 't': time 0\.3 s does not increase \(going back, after 0\.49 s\); "
+        r"expected strictly increasing",
     ),
     (
         "time repeated",
@@ -522,12 +530,14 @@ METRICS_CASES = [  # (case, CSV text, the line)
     (
         "9000 s gap",
         _rows(np.r_[T, 9000.0]),
-        r"row 202, column 't': time step 8998\.01 s differs from the median 0\.01 s; expected steps within 10x",
+        r"row 202, column 't': time step 8998\.01 s differs from the median 0\.01 s; expected "
+        r"steps within 10x",
     ),
     (
         "near-duplicate time",
         _rows(np.r_[T[:50], T[49] + 1e-9, T[50:]]),
-        r"row 52, column 't': time step 1e-09 s differs from the median 0\.01 s; expected steps within 10x",
+        r"row 52, column 't': time step 1e-09 s differs from the median 0\.01 s; expected steps "
+        r"within 10x",
     ),
     (
         "times in ms",
@@ -572,7 +582,7 @@ def test_uneven_metrics_csv_within_the_step_ratio_still_reads(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["resampled"]
 
 
-# --------------------------------------------------------------------------- pooled fit (synthetic features)
+# ----------------------------------------------------------------- pooled fit (synthetic features)
 
 
 def _features(**odd) -> list[dict]:

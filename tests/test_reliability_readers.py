@@ -74,7 +74,7 @@ def _session_json(directory, **changes):
     return path
 
 
-# --------------------------------------------------------------------------- MetaMotion, named cases
+# ------------------------------------------------------------------------ MetaMotion, named cases
 
 
 def test_binary_and_latin1_csv_named(tmp_path):

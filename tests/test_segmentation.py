@@ -37,7 +37,8 @@ def min_jerk_legs(legs, rest_s=1.0):
 
 
 def arm_from_hand(hand):
-    """SYNTHETIC arm (N, 4, 3) m around a hand path (N, 3): shoulder fixed, wrist and elbow offset."""
+    """SYNTHETIC arm (N, 4, 3) m around a hand path (N, 3): shoulder fixed, wrist and elbow
+    offset."""
     shoulder = np.zeros_like(hand)
     wrist = hand - [0.08, 0.0, 0.0]
     elbow = 0.5 * (shoulder + wrist) - [0.0, 0.0, 0.05]

@@ -1,5 +1,5 @@
-"""Tests of the SYNTHETIC protocol generator (drinklib.synth: participants, motion, protocol), including its calibration against
-the real UE-ADL drinking trials."""
+"""Tests of the SYNTHETIC protocol generator (drinklib.synth: participants, motion, protocol),
+including its calibration against the real UE-ADL drinking trials."""
 
 from __future__ import annotations
 
@@ -114,7 +114,8 @@ def test_true_events_agree_with_detection(synthetic_trials):
         / 100.0
     )
     # onset/grasp/release are sharp; mouth (middle of the highest stretch vs middle of the hold) and
-    # offset (3 % speed threshold vs the end of the corrective sub-movement) are defined differently.
+    # offset (3 % speed threshold vs the end of the corrective sub-movement) are defined
+    # differently.
     assert np.all(np.abs(err[:, [0, 1, 3]]) < 0.2), np.abs(err).max(axis=0)
     assert np.all(np.abs(err[:, [2, 4]]) < 0.6), np.abs(err).max(axis=0)
 

@@ -22,7 +22,8 @@ N_HEADER = 5  # Trajectories, rate, names, axes, units
 
 @pytest.fixture(scope="module")
 def dr1_lines(ue_adl_root) -> list[str]:
-    """ADL001DR1.csv as lines (BOM kept on line 1), first 200 frames: small enough to copy and break."""
+    """ADL001DR1.csv as lines (BOM kept on line 1), first 200 frames: small enough to copy and
+    break."""
     text = (ue_adl_root / "ADL001" / "ADL001DR1.csv").read_text(encoding="utf-8")
     return text.splitlines()[: N_HEADER + 200]
 
