@@ -6,11 +6,15 @@ participants and the population median) and each of the 6 default-grid bottles: 
 is generated (:func:`drinklib.app.bottle_app.generate_for_scene`, as ``drinklib retarget --run``),
 retargeted (:func:`drinklib.robot.retarget.retarget`) and exported
 (:func:`drinklib.robot.export.export_trajectory`, which refuses anything closer than the clearance
-limits on the streamed servo path) into a temporary directory. Prints one line per motion (exported:
-the smallest clearances to the body (5 cm-bound capsules), of the fingers / bottle to anything but the
-head, to the desk and between links, and the duration; refused: the one-line reason) and a summary.
+limits on the streamed servo path) into a temporary directory. Prints one line per motion
+(exported: the smallest clearances to the body (5 cm-bound capsules), of the fingers / bottle to
+anything but the head, to the desk and between links, and the duration; refused: the one-line
+reason) and a summary: every participant's reach + drink durations (min / median / max) and their
+ratio to the human median reach + drink of ``--human`` (``phase_durations_s[:, :2].sum(1)`` of a
+preprocessed dataset; issue 21's target is at most 2x).
 
-    .venv/bin/python benchmarks/clearance_grid.py --run outputs/R1_landmarks
+    .venv/bin/python benchmarks/clearance_grid.py --run outputs/R1_landmarks \
+        --human outputs/final/ue_adl.npz
 """
 
 from __future__ import annotations
@@ -37,11 +41,15 @@ def main(argv=None) -> None:
     parser.add_argument(
         "--participants", nargs="*", help="default: all of the run and the population"
     )
+    parser.add_argument(
+        "--human", help="preprocessed dataset (.npz) for the human median reach + drink duration"
+    )
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     run, scene, robot = load_landmark_run(args.run), Scene(), UR5e()
     people = args.participants or sorted(run.profiles, key=lambda p: (p != POPULATION, p))
     refused, exported, durations = collections.Counter(), collections.Counter(), []
+    per_person = collections.defaultdict(list)
     start = time.perf_counter()
     for who in people:
         for b in range(len(scene.bottles)):
@@ -60,11 +68,13 @@ def main(argv=None) -> None:
                 continue
             exported[who] += 1
             durations.append(res.trajectory.duration_s)
+            per_person[who].append(res.trajectory.duration_s)
             print(
                 f"{who} bottle {b}: exported, body {rep.body_clearance:.3f} m, gripper-head "
                 f"{rep.gripper_head_clearance:.3f} m, fingers/bottle "
-                f"{rep.tool_clearance:.3f} m, desk {rep.desk_clearance:.3f} m, self {rep.self_clearance:.3f} m, "
-                f"duration {res.trajectory.duration_s:.1f} s, tool error {res.pos_error_m.max() * 1e3:.2f} mm"
+                f"{rep.tool_clearance:.3f} m, desk {rep.desk_clearance:.3f} m, self "
+                f"{rep.self_clearance:.3f} m, duration {res.trajectory.duration_s:.2f} s, "
+                f"tool error {res.pos_error_m.max() * 1e3:.2f} mm"
             )
     total = sum(exported.values()) + sum(refused.values())
     print(
@@ -73,10 +83,30 @@ def main(argv=None) -> None:
     )
     if durations:
         print(
-            f"duration median {np.median(durations):.1f} s [{min(durations):.1f}, {max(durations):.1f}]"
+            f"duration median {np.median(durations):.2f} s "
+            f"[{min(durations):.2f}, {max(durations):.2f}]"
         )
+    human = _human_median(args.human)
     for who in people:
-        print(f"  {who}: {exported[who]} exported, {refused[who]} refused")
+        print(f"  {who}: {exported[who]} exported, {refused[who]} refused", end="")
+        d = per_person[who]
+        if d:
+            ratio = f" ({np.median(d) / human:.2f}x the human {human:.2f} s)" if human else ""
+            print(
+                f"; reach + drink {min(d):.2f} / {np.median(d):.2f} / {max(d):.2f} s "
+                f"(min / median / max){ratio}",
+                end="",
+            )
+        print()
+
+
+def _human_median(path) -> float | None:
+    """s, the median reach + drink duration of a preprocessed dataset (None without one)."""
+    if not path:
+        return None
+    from drinklib.prep.dataset import load_dataset
+
+    return float(np.median(load_dataset(path).phase_durations_s[:, :2].sum(axis=1)))
 
 
 if __name__ == "__main__":

@@ -98,7 +98,8 @@ CASES = {
     ),
     "acceleration only": (
         _accel_only,
-        r"row 20\d: joint q3 acceleration 15\.\d+ rad/s\^2 exceeds 2\.5000",
+        # 15.6 rad/s^2 from the step plus the motion's own acceleration there (up to 5 rad/s^2)
+        r"row 20\d: joint q3 acceleration 1\d\.\d+ rad/s\^2 exceeds 5\.0000",
     ),
     "time goes back": (_backwards, r"row 42: t = .* expected 0\.320000 s"),
     "uneven time": (_uneven, r"row 32: t = "),
@@ -125,8 +126,11 @@ def test_empty_and_missing_files_refused(exported, tmp_path):
 
 
 def test_player_limits_are_the_exporters(exported):
+    # The player cannot know the clearance: it re-checks the speed-and-separation law's far bound
+    # (SafetyLimits.max_accel, 5.0 rad/s^2), the largest the exporter allows anywhere; the law
+    # itself was checked on every streamed sample before the files were written.
     text = exported.rtde_script.read_text()
     assert (
-        "MAX_SPEED = 3.14159" in text and "MAX_ACCEL = 2.5" in text and "SERVO_DT = 0.008" in text
+        "MAX_SPEED = 3.14159" in text and "MAX_ACCEL = 5.0" in text and "SERVO_DT = 0.008" in text
     )
     assert "JOINT_LOWER = [" in text and "JOINT_UPPER = [" in text

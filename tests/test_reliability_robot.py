@@ -17,12 +17,14 @@ from drinklib.robot.export import export_trajectory
 from drinklib.robot.retarget import retarget
 from drinklib.robot.safety import SafetyLimits, check_scene, check_trajectory
 from drinklib.robot.scene import Scene
+from drinklib.robot.separation import FAR_JOINT_ACCEL, SeparationLaw, separation_accel
 from drinklib.robot.timing import (
     MAX_JOINT_JERK,
     movej_path,
     movej_segments,
     servo_derivatives,
     servo_path,
+    servo_sample_of,
     time_parameterise,
 )
 from drinklib.robot.ur5e import MAX_JOINT_ACCEL, MAX_JOINT_SPEED
@@ -202,7 +204,8 @@ def test_unreached_target_is_refused_not_exported(human, robot):
     scene = Scene()
     with pytest.raises(
         SafetyError,
-        match=r"frame \d+: the (bottle grasp point|mouth target) .* is out of reach: the tool gets no closer than",
+        match=r"frame \d+: the (bottle grasp point|mouth target) .* is out of reach: "
+        r"the tool gets no closer than",
     ):
         retarget(human[0], scene, bottle=np.array([0.02, 0.02, 0.08]), robot=robot)
 
@@ -225,11 +228,15 @@ def test_cli_duration_half_second_refused(human, tmp_path, capsys):
     assert code == 3 and "a duration of 0.5 s is shorter" in err
 
 
-def test_streamed_servo_path_within_bounds(result):
+def test_streamed_servo_path_within_bounds(result, robot):
+    # The acceleration bound is the speed-and-separation law's at each streamed sample (2.5 rad/s^2
+    # near the body, up to 5.0 from 10 cm): rows of ``a`` belong to set-points by servo_sample_of.
     path = servo_path(result.trajectory)
     v, a, j = servo_derivatives(path.q, path.dt)
-    assert np.abs(v).max() <= MAX_JOINT_SPEED and np.abs(a).max() <= MAX_JOINT_ACCEL
-    assert np.abs(j).max() <= MAX_JOINT_JERK
+    bound = separation_accel(path.q, Scene(), robot, SeparationLaw())
+    rows = [servo_sample_of(row, len(path.t)) for row in range(len(a))]
+    assert np.abs(v).max() <= MAX_JOINT_SPEED and np.all(np.abs(a).max(axis=1) <= bound[rows])
+    assert np.abs(a).max() <= FAR_JOINT_ACCEL and np.abs(j).max() <= MAX_JOINT_JERK
     np.testing.assert_allclose(np.diff(path.t), 0.008, atol=1e-9)
 
 
@@ -237,7 +244,8 @@ def test_streamed_acceleration_is_checked_not_the_smoothed_one(result, robot):
     # The same frames in half the time: the frames' np.gradient accelerations are 4x, which the
     # frame check sees; a loose frame bound must still be caught on the streamed path.
     fast = time_parameterise(result.trajectory.q, result.trajectory.duration_s / 2)
-    limits = SafetyLimits(max_accel=1e9, max_speed=1e9, face_speed=1e9)
+    # The speed-and-separation law off: its acceleration bound would refuse the frames first.
+    limits = SafetyLimits(max_accel=1e9, max_speed=1e9, face_speed=1e9, separation=None)
     err = pytest.raises(SafetyError, check_trajectory, fast, Scene(), limits, robot).value
     assert "streamed sample" in str(err) and "jerk (streamed)" in str(err)
 

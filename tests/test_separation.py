@@ -1,4 +1,5 @@
-"""Speed and separation: the allowed speeds grow with the clearance to the user (issue 21, item 5)."""
+"""Speed and separation: the allowed speeds grow with the clearance to the user (issue 21,
+item 5)."""
 
 from __future__ import annotations
 

@@ -17,7 +17,8 @@ robot is sent: the servo path of :func:`drinklib.robot.timing.servo_path` every 
   :data:`drinklib.robot.ur5e.MAX_JOINT_ACCEL` everywhere), or (servo path only: ``movej``
   profiles are the controller's own) the jerk bound :data:`drinklib.robot.timing.MAX_JOINT_JERK`,
 * (``scene.user_body``, streamed path) move a robot capsule or the tool point faster than the
-  speed-and-separation law allows at its clearance (:func:`drinklib.robot.separation.check_separation`),
+  speed-and-separation law allows at its clearance
+  (:func:`drinklib.robot.separation.check_separation`),
 * put any moving link frame or the tool point below ``table_height + table_margin``,
 * bring the tool point closer to the mouth than the scene's stand-off (minus a 1 mm
   numerical tolerance),
@@ -153,7 +154,8 @@ def check_scene(
     lowest = scene.table_height + limits.table_margin + floor_clearance
     if bottle[2] < lowest - 1e-9:
         raise SafetyError(
-            f"bottle grasp point z = {bottle[2]:.4f} m is below the lowest target height {lowest:.4f} m "
+            f"bottle grasp point z = {bottle[2]:.4f} m is below the lowest target height "
+            f"{lowest:.4f} m "
             f"(table {scene.table_height:.4f} + margin {limits.table_margin:.3f} + clearance "
             f"{floor_clearance:.3f} m): the bottle must stand on or above the table; refused",
             quantity="bottle height",
@@ -189,7 +191,8 @@ def check_scene(
         dist = float(np.linalg.norm(target - shoulder))
         if dist > reach:
             raise SafetyError(
-                f"{name} at {np.round(target, 4).tolist()} m is out of reach: {dist:.3f} m from the "
+                f"{name} at {np.round(target, 4).tolist()} m is out of reach: {dist:.3f} m "
+                "from the "
                 f"shoulder joint, the UR5e with a {scene.tcp_offset:.3f} m tool reaches at most "
                 f"{reach:.3f} m; refused",
                 quantity=f"{name} distance",
@@ -247,7 +250,8 @@ def _check_rates(arrays, t: np.ndarray, where: str, to_index=lambda i: i) -> Non
 def _check_geometry(
     q: np.ndarray, t: np.ndarray, scene: Scene, limits: SafetyLimits, robot: UR5e, where: str
 ) -> tuple[float, float, float]:
-    """Table clearance, mouth stand-off and face slow zone; returns (lowest z, closest, face speed)."""
+    """Table clearance, mouth stand-off and face slow zone; returns (lowest z, closest, face
+    speed)."""
     links = robot.fk_links_np(q)
     tool = links[:, -1, :3, 3] + scene.tcp_offset * links[:, -1, :3, 2]
     z = np.concatenate([links[:, :, 2, 3], tool[:, None, 2]], axis=1)
@@ -295,7 +299,8 @@ def _check_clearance(
     where: str,
     to_index=lambda i: i,
 ) -> dict[str, float]:
-    """Volumes against the user's body, the desk and each other (:mod:`drinklib.robot.clearance`)."""
+    """Volumes against the user's body, the desk and each other
+    (:mod:`drinklib.robot.clearance`)."""
     from drinklib.robot.clearance import check_clearance, clearance
 
     if not scene.user_body:
@@ -304,6 +309,46 @@ def _check_clearance(
     tool = robot.fk_np(q)
     tool_z = tool[:, 2, 3] + scene.tcp_offset * tool[:, 2, 2]
     return check_clearance(c, t, tool_z, scene, where=where, to_index=to_index)
+
+
+def _check_streamed(
+    path: ServoPath,
+    grasp_s: float,
+    scene: Scene,
+    limits: SafetyLimits,
+    robot: UR5e,
+    max_accel: float,
+    streamed_jerk: bool,
+):
+    """The streamed half of :func:`check_trajectory`; returns the streamed speed, acceleration and
+    jerk (:func:`drinklib.robot.timing.servo_derivatives`), (lowest z, closest, face speed) and
+    the clearances."""
+    where = "streamed sample"
+    _check_joints(path.q, path.t, robot, where)
+    v, a, j = servo_derivatives(path.q, path.dt)
+    rates = [
+        (v, "speed (streamed)", limits.max_speed, "rad/s"),
+        (a, "acceleration (streamed)", max_accel, "rad/s^2"),
+    ]
+    if streamed_jerk:
+        rates.append((j, "jerk (streamed)", limits.max_jerk, "rad/s^3"))
+    _check_rates(rates, path.t, where, lambda row: servo_sample_of(row, len(path.t)))
+    geometry = _check_geometry(path.q, path.t, scene, limits, robot, where)
+    clear = _check_clearance(path.q, path.t, grasp_s, scene, robot, where)
+    if limits.separation is not None and scene.user_body:
+        check_separation(
+            path.q,
+            path.t,
+            scene,
+            robot,
+            limits.separation,
+            limits.face_radius,
+            limits.face_speed,
+            a,
+            where,
+            lambda row: servo_sample_of(row, len(path.t)),
+        )
+    return v, a, j, geometry, clear
 
 
 def check_trajectory(
@@ -353,31 +398,9 @@ def check_trajectory(
     _check_clearance(q, t, traj.grasp_s, scene, robot, "frame")
 
     path = servo_path(traj) if streamed is None else streamed
-    where = "streamed sample"
-    _check_joints(path.q, path.t, robot, where)
-    v, a, j = servo_derivatives(path.q, path.dt)
-    rates = [
-        (v, "speed (streamed)", limits.max_speed, "rad/s"),
-        (a, "acceleration (streamed)", max_accel, "rad/s^2"),
-    ]
-    if streamed_jerk:
-        rates.append((j, "jerk (streamed)", limits.max_jerk, "rad/s^3"))
-    _check_rates(rates, path.t, where, lambda row: servo_sample_of(row, len(path.t)))
-    s_lowest, s_closest, s_face = _check_geometry(path.q, path.t, scene, limits, robot, where)
-    clear = _check_clearance(path.q, path.t, traj.grasp_s, scene, robot, where)
-    if limits.separation is not None and scene.user_body:
-        check_separation(
-            path.q,
-            path.t,
-            scene,
-            robot,
-            limits.separation,
-            limits.face_radius,
-            limits.face_speed,
-            a,
-            where,
-            lambda row: servo_sample_of(row, len(path.t)),
-        )
+    v, a, j, (s_lowest, s_closest, s_face), clear = _check_streamed(
+        path, traj.grasp_s, scene, limits, robot, max_accel, streamed_jerk
+    )
     return SafetyReport(
         peak_speed=float(max(np.abs(traj.qd).max(), np.abs(v).max())),
         peak_accel=float(max(np.abs(traj.qdd).max(), np.abs(a).max())),

@@ -1,18 +1,20 @@
-"""Speed and separation (ISO/TS 15066 style): the allowed speeds grow with the clearance to the user.
+"""Speed and separation (ISO/TS 15066 style): allowed speeds grow with the clearance to the user.
 
 One speed law (:class:`SeparationLaw`), used by the retiming (:mod:`drinklib.robot.timing`, via
 :func:`separation_caps`) and by the safety check (:func:`check_separation`, called from
 :func:`drinklib.robot.safety.check_trajectory`):
 
 * **link speed**: every end point of every moving robot capsule (:mod:`drinklib.robot.volumes`)
-  moves at most ``v(d) = clip(near_speed + (d - near_clearance) / stop_time, near_speed, far_speed)``
-  m/s, ``d`` the capsule's clearance to the user's body (:mod:`drinklib.robot.clearance`). The
+  moves at most
+  ``v(d) = clip(near_speed + (d - near_clearance) / stop_time, near_speed, far_speed)`` m/s,
+  ``d`` the capsule's clearance to the user's body (:mod:`drinklib.robot.clearance`). The
   slope ``1 / stop_time`` is speed and separation monitoring's rule: the robot must be able to stop
   within the separation it has left. The gripper, the fingers and the bottle are measured without
   the head (they bring the drink to the mouth; near it the face zone below bounds them).
 * **tool speed**: the tool point moves at most ``face_speed`` m/s within ``face_radius`` m of the
   mouth (the face slow zone of :class:`drinklib.robot.safety.SafetyLimits`), and beyond it
-  ``face_speed + (r - face_radius) / stop_time`` up to ``far_speed``, ``r`` its distance to the mouth.
+  ``face_speed + (r - face_radius) / stop_time`` up to ``far_speed``, ``r`` its distance to the
+  mouth.
 * **joint acceleration**: every joint at most ``near_accel`` rad/s^2 while the smallest capsule
   clearance is at most ``near_clearance``, rising linearly with it to ``far_accel`` at
   ``far_clearance`` and beyond.
@@ -39,7 +41,8 @@ FAR_JOINT_ACCEL = 5.0
 """rad/s^2, the joint acceleration bound far from the user (:class:`SeparationLaw`'s ``far_accel``);
 not a UR figure (UR publishes none), see ``docs/body_and_clearance.md``."""
 MOUTH_TOOLS = ("gripper",) + ClearanceLimits().mouth_tools
-"""Capsules whose clearance for the link-speed law leaves the head out (the face zone bounds them)."""
+"""Capsules whose clearance for the link-speed law leaves the head out (the face zone bounds
+them)."""
 
 
 @dataclass(frozen=True)
@@ -79,7 +82,7 @@ class SeparationLaw:
         return np.clip(v, face_speed, max(face_speed, self.far_speed))
 
     def accel(self, d) -> np.ndarray:
-        """rad/s^2 allowed on every joint when the smallest capsule clearance is ``d`` (any shape, m)."""
+        """rad/s^2 allowed on every joint at a smallest capsule clearance ``d`` (any shape, m)."""
         x = np.clip(
             (np.asarray(d, float) - self.near_clearance)
             / (self.far_clearance - self.near_clearance),
@@ -92,7 +95,7 @@ class SeparationLaw:
 def law_clearance(
     q: np.ndarray, scene: Scene, robot
 ) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
-    """Per-capsule clearance the law uses and the capsule end points of configurations ``q`` (M, 6) rad.
+    """Per-capsule clearance the law uses, and the capsule end points, at ``q`` (M, 6) rad.
 
     The held bottle is always included (conservative: it only lowers clearances).
 
@@ -114,6 +117,17 @@ def law_clearance(
     moving = np.array([n != "base" for n in caps.names])
     pts = np.stack([a.numpy(), b.numpy()], axis=2)
     return d_body.min(axis=2)[:, moving], pts[:, moving], tuple(np.array(caps.names)[moving])
+
+
+def capsule_points(q: np.ndarray, scene: Scene, robot) -> np.ndarray:
+    """(M, L, 2, 3) m, the end points of the moving capsules of :func:`law_clearance` (same order)
+    at configurations ``q`` (M, 6) rad, without the clearances."""
+    caps = robot_capsule_set(scene, holding=True)
+    with torch.no_grad():
+        links = robot.fk_links(torch.as_tensor(np.atleast_2d(q), dtype=robot.dtype))
+        a, b = capsules_from_links(links, caps)
+    moving = np.array([n != "base" for n in caps.names])
+    return np.stack([a.numpy(), b.numpy()], axis=2)[:, moving]
 
 
 def separation_accel(q: np.ndarray, scene: Scene, robot, law: SeparationLaw) -> np.ndarray:
@@ -155,7 +169,7 @@ def separation_caps(
     )
 
     def points_of(qs):
-        _, pts, _ = law_clearance(qs, scene, robot)
+        pts = capsule_points(qs, scene, robot)
         return np.concatenate(
             [pts.reshape(len(qs), -1, 3), _tool_points(qs, scene, robot)[:, None]], axis=1
         )
@@ -180,11 +194,12 @@ def check_separation(
     where: str = "streamed sample",
     accel_index=lambda i: i,
 ) -> dict[str, float]:
-    """Refuse (SafetyError) the first sample of ``q`` (M, 6) rad at ``t`` (M,) s whose capsule or tool
-    point moves faster than the law allows, or whose joint acceleration ``accel`` (K, 6) rad/s^2
-    (row ``i`` belongs to sample ``accel_index(i)``) exceeds the law's bound at that sample.
+    """Refuse (SafetyError) the first sample of ``q`` (M, 6) rad at ``t`` (M,) s whose capsule or
+    tool point moves faster than the law allows, or whose joint acceleration ``accel`` (K, 6)
+    rad/s^2 (row ``i`` belongs to sample ``accel_index(i)``) exceeds the law's bound at that sample.
 
-    Returns the largest ratio of speed to its bound (``link``, ``tool``) and of acceleration (``accel``).
+    Returns the largest ratio of speed to its bound (``link``, ``tool``) and of acceleration
+    (``accel``).
     """
     d, pts, names = law_clearance(q, scene, robot)
     tool = _tool_points(q, scene, robot)

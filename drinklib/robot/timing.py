@@ -30,13 +30,6 @@ BASELINE_ACCEL_FRACTION = 0.25
 """Share of each key-frame segment of the paper's IK baselines spent accelerating (and as much
 decelerating): :func:`trapezoidal_profile`'s ``accel_fraction``."""
 
-SMOOTH_FRAMES = 2
-"""Half-width (frames) of the windowed minimum and mean that smooth :func:`planned_profile`."""
-
-SEPARATION_TAPER = 2
-"""Intervals each side over which :func:`retime_within_limits` widens a local stretch when it
-starts from :func:`planned_profile` (a wider taper slows more of an already tight profile)."""
-
 REST_PAD = 3
 """Samples of rest held before and after the servo path when differencing it: the robot is still
 before the first set-point and after the last, so starting and stopping count as motion."""
@@ -221,66 +214,6 @@ def _servo_excess(
     return k_interval, max(1.0, float(r_end.max()), max(float(r.max()) for r in ratios))
 
 
-def _streamed_point_excess(traj: JointTrajectory, caps, safety: float) -> tuple[np.ndarray, float]:
-    """Per-interval stretch factors (N-1,) that bring every tracked point of ``caps``
-    (:class:`drinklib.robot.separation.SpeedCaps`) on the streamed path under ``safety`` times its
-    per-frame speed bound, and the uniform factor that would do it (1 when it holds)."""
-    path = servo_path(on_servo_grid(traj))
-    pts = caps.points_of(path.q)
-    v = np.linalg.norm(np.gradient(pts, path.t, axis=0), axis=-1)
-    ratio = (v / (safety * _frame_bound_at(traj.t, path.t, caps.point_speed))).max(axis=1)
-    over = np.flatnonzero(ratio > 1.0)
-    return _interval_factors(traj.t, path.t[over], ratio[over]), max(1.0, float(ratio.max()))
-
-
-def _path_accel_range(
-    qs: np.ndarray, qss: np.ndarray, u: float, accel: float
-) -> tuple[float, float]:
-    """The path accelerations ``d2s/dt2`` that keep every joint within ``accel`` rad/s^2 at path
-    speed squared ``u``: joint ``j`` accelerates at ``qss_j u + qs_j d2s/dt2`` (rad per frame, per
-    frame^2)."""
-    moving = np.abs(qs) > 1e-9
-    lo = (-accel - qss[moving] * u) / qs[moving]
-    hi = (accel - qss[moving] * u) / qs[moving]
-    return float(np.minimum(lo, hi).max(initial=-np.inf)), float(
-        np.maximum(lo, hi).min(initial=np.inf)
-    )
-
-
-def planned_profile(q: np.ndarray, caps, max_speed: float, safety: float = 0.9) -> JointTrajectory:
-    """A first timing of the path ``q`` (N, 6) rad within per-frame bounds ``caps``
-    (:class:`drinklib.robot.separation.SpeedCaps`), time-optimal path parameterisation on the
-    frame grid (s = frame index): the fastest path speed ``ds/dt`` each frame allows (joint speed
-    ``max_speed``, every tracked point's speed bound, every joint's acceleration ``q'' (ds/dt)^2``
-    on the curvature alone), then a forward pass accelerating and a backward pass decelerating as
-    hard as every joint's acceleration bound allows (``q'' (ds/dt)^2 + q' d2s/dt2``), from rest to
-    rest, then a windowed minimum and mean (a smoother profile that stays under the bound). All
-    bounds times ``safety``; jerk and the streamed path are left to :func:`retime_within_limits`."""
-    qs = np.gradient(q, axis=0)
-    qss = np.gradient(qs, axis=0)
-    acc = safety * np.asarray(caps.accel, float)
-    pts = np.gradient(caps.points_of(q), axis=0)
-    sd = np.minimum(
-        safety * max_speed / (np.abs(qs).max(axis=1) + 1e-12),
-        (safety * caps.point_speed / (np.linalg.norm(pts, axis=-1) + 1e-12)).min(axis=1),
-    )
-    u = np.minimum(sd**2, acc / (np.abs(qss).max(axis=1) + 1e-12))
-    u[0] = min(u[0], 2.0 * max(_path_accel_range(qs[0], qss[0], 0.0, acc[0])[1], 0.0))
-    u[-1] = min(u[-1], -2.0 * min(_path_accel_range(qs[-1], qss[-1], 0.0, acc[-1])[0], 0.0))
-    for i in range(1, len(u)):
-        hi = _path_accel_range(qs[i - 1], qss[i - 1], u[i - 1], acc[i - 1])[1]
-        u[i] = min(u[i], max(u[i - 1] + 2.0 * hi, 0.0))
-    for i in range(len(u) - 2, -1, -1):
-        lo = _path_accel_range(qs[i + 1], qss[i + 1], u[i + 1], acc[i + 1])[0]
-        u[i] = min(u[i], max(u[i + 1] - 2.0 * lo, 0.0))
-    w = SMOOTH_FRAMES
-    low = np.array([np.sqrt(u[max(0, i - w) : i + w + 1]).min() for i in range(len(u))])
-    smooth = np.maximum(
-        np.array([low[max(0, i - w) : i + w + 1].mean() for i in range(len(u))]), 1e-3
-    )
-    return timed(q, np.r_[0.0, np.cumsum(2.0 / (smooth[:-1] + smooth[1:]))])
-
-
 def _streamed_face_excess(
     traj: JointTrajectory, tool_of, face_xyz: np.ndarray, face_radius: float, limit: float
 ) -> tuple[np.ndarray, float]:
@@ -299,18 +232,32 @@ def _streamed_face_excess(
     return _interval_factors(traj.t, path.t[over], ratio[over]), max(1.0, float(ratio.max()))
 
 
-def _taper(k: np.ndarray, taper: int, smooth: bool = False) -> np.ndarray:
-    """Widen stretch factors over ``taper`` intervals each side so the slow-down is gradual; with
-    ``smooth`` then a moving mean over as many (still at least ``k`` everywhere: each mean is over
-    maxima of windows holding the interval itself), so the interval lengths change without steps."""
+def _taper(k: np.ndarray, taper: int) -> np.ndarray:
+    """Widen stretch factors over ``taper`` intervals each side so the slow-down is gradual."""
     if taper <= 0:
         return k
     pad = np.pad(k, taper, mode="edge")
-    wide = np.array([pad[i : i + 2 * taper + 1].max() for i in range(len(k))])
-    if not smooth:
-        return wide
-    pad = np.pad(wide, taper, mode="edge")
-    return np.array([pad[i : i + 2 * taper + 1].mean() for i in range(len(k))])
+    return np.array([pad[i : i + 2 * taper + 1].max() for i in range(len(k))])
+
+
+def _retime_with_caps(
+    traj, caps, limits: tuple, safety: float, face, tool_xyz, dt: float
+) -> JointTrajectory:
+    """:func:`retime_within_limits` with the law's bounds ``caps``: planned from scratch by
+    :func:`drinklib.robot.tempo.plan_within_limits`; ``limits`` are (speed, acceleration, jerk,
+    rest speed), ``safety`` already applied."""
+    from drinklib.robot.tempo import StreamBounds, plan_within_limits
+
+    bounds = StreamBounds(
+        max_speed=limits[0],
+        accel=np.minimum(safety * np.asarray(caps.accel, float), limits[1]),
+        max_jerk=limits[2],
+        rest_speed=limits[3],
+        point_scale=safety,
+        face=face,
+        tool_xyz=tool_xyz,
+    )
+    return on_servo_grid(plan_within_limits(traj.q, caps, bounds), dt)
 
 
 def retime_within_limits(
@@ -348,71 +295,25 @@ def retime_within_limits(
     again by a later uniform factor. The duration is finally rounded up to the ``dt`` grid.
 
     With ``caps`` (:class:`drinklib.robot.separation.SpeedCaps`: per-frame acceleration bounds
-    and speed bounds of tracked points, the speed-and-separation law) the trajectory is first
-    re-timed by :func:`planned_profile` (faster or slower), the acceleration bound is the per-frame
-    one (``max_accel`` stays the bound of the frames), step (1) stretches locally instead of
-    uniformly, and the streamed tracked points are held under ``safety`` times their bounds
-    like the face zone.
+    and speed bounds of tracked points, the speed-and-separation law) the rounds above are not
+    used: the path is planned from scratch (faster or slower than ``traj``) by
+    :func:`drinklib.robot.tempo.plan_within_limits`, which holds the frames and the streamed path
+    to the same bounds (the acceleration bound per frame, at most ``max_accel``) and the tracked
+    points to ``safety`` times theirs; ``taper`` and ``max_rounds`` do not apply.
 
     Returns
     -------
     JointTrajectory with the same q (N, 6) rad and new t (N,) s.
     """
     use_face = tool_xyz is not None and face_xyz is not None and np.isfinite(face_speed)
-    smooth = caps is not None
-    if caps is not None:
-        traj = planned_profile(traj.q, caps, max_speed, safety)
-        max_accel = np.minimum(caps.accel, max_accel)
-        taper = SEPARATION_TAPER
+    face = (tool_of, face_xyz, face_radius, safety * face_speed) if use_face else None
     limits = (safety * max_speed, safety * max_accel, safety * max_jerk, REST_SPEED)
+    if caps is not None:
+        return _retime_with_caps(
+            traj, caps, limits, safety, face, tool_xyz if use_face else None, dt
+        )
     for _ in range(max_rounds):
-        changed = False
-        if caps is not None:
-            k_frame = np.maximum(
-                np.abs(traj.qd).max(axis=1) / limits[0],
-                np.sqrt(np.abs(traj.qdd).max(axis=1) / limits[1]),
-            )
-            k_int = np.maximum(np.maximum(k_frame[:-1], k_frame[1:]), 1.0)
-            if (k_int > 1.0 + 1e-9).any():
-                traj = timed(
-                    traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_int, taper, smooth))]
-                )
-                changed = True
-        else:
-            k = max(
-                1.0,
-                np.abs(traj.qd).max() / limits[0],
-                float(np.sqrt(np.abs(traj.qdd).max() / limits[1])),
-            )
-            if k > 1.0 + 1e-9:
-                traj = timed(traj.q, traj.t * k)
-                changed = True
-        if use_face:
-            step = _face_stretch(traj, tool_xyz, face_xyz, face_radius, safety * face_speed, taper)
-            if not np.allclose(step, np.diff(traj.t)):
-                traj = timed(traj.q, np.r_[0.0, np.cumsum(step)])
-                changed = True
-        k_interval, _ = _servo_excess(traj, *limits)
-        if (k_interval > 1.0 + 1e-9).any():
-            traj = timed(
-                traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_interval, taper, smooth))]
-            )
-            changed = True
-        # The streamed tool point needs forward kinematics of every set-point: checked only once
-        # the cheaper bounds hold, so once or twice per motion rather than every round.
-        if not changed and ((use_face and tool_of is not None) or caps is not None):
-            k_face = np.ones(len(traj.t) - 1)
-            if use_face and tool_of is not None:
-                k_face = _streamed_face_excess(
-                    traj, tool_of, face_xyz, face_radius, safety * face_speed
-                )[0]
-            if caps is not None:
-                k_face = np.maximum(k_face, _streamed_point_excess(traj, caps, safety)[0])
-            if (k_face > 1.0 + 1e-9).any():
-                traj = timed(
-                    traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_face, taper, smooth))]
-                )
-                changed = True
+        traj, changed = _retime_round(traj, limits, face, tool_xyz, taper)
         if not changed:
             break
     _, k = _servo_excess(traj, *limits)
@@ -421,15 +322,45 @@ def retime_within_limits(
         np.abs(traj.qd).max() / limits[0],
         float(np.sqrt((np.abs(traj.qdd).max(axis=1) / limits[1]).max())),
     )
-    if use_face and tool_of is not None:
-        k = max(
-            k, _streamed_face_excess(traj, tool_of, face_xyz, face_radius, safety * face_speed)[1]
-        )
-    if caps is not None:
-        k = max(k, _streamed_point_excess(traj, caps, safety)[1])
+    if face is not None and tool_of is not None:
+        k = max(k, _streamed_face_excess(traj, *face)[1])
     if k > 1.0 + 1e-9:
         traj = timed(traj.q, traj.t * k)
     return on_servo_grid(traj, dt)
+
+
+def _stretched(traj: JointTrajectory, k_interval: np.ndarray, taper: int) -> JointTrajectory:
+    """``traj`` with each interval ``i`` made ``k_interval[i]`` times longer (tapered)."""
+    return timed(traj.q, np.r_[0.0, np.cumsum(np.diff(traj.t) * _taper(k_interval, taper))])
+
+
+def _retime_round(
+    traj: JointTrajectory, limits: tuple, face, tool_xyz, taper: int
+) -> tuple[JointTrajectory, bool]:
+    """One round of :func:`retime_within_limits` without ``caps``, steps (1)-(3); ``face`` is
+    None or (tool_of, face_xyz, face_radius, safety * face_speed). Returns (traj, changed)."""
+    changed = False
+    k = max(
+        1.0,
+        np.abs(traj.qd).max() / limits[0],
+        float(np.sqrt(np.abs(traj.qdd).max() / limits[1])),
+    )
+    if k > 1.0 + 1e-9:
+        traj, changed = timed(traj.q, traj.t * k), True
+    if face is not None:
+        step = _face_stretch(traj, tool_xyz, face[1], face[2], face[3], taper)
+        if not np.allclose(step, np.diff(traj.t)):
+            traj, changed = timed(traj.q, np.r_[0.0, np.cumsum(step)]), True
+    k_interval, _ = _servo_excess(traj, *limits)
+    if (k_interval > 1.0 + 1e-9).any():
+        traj, changed = _stretched(traj, k_interval, taper), True
+    # The streamed tool point needs forward kinematics of every set-point: checked only once
+    # the cheaper bounds hold, so once or twice per motion rather than every round.
+    if not changed and face is not None and face[0] is not None:
+        k_face = _streamed_face_excess(traj, *face)[0]
+        if (k_face > 1.0 + 1e-9).any():
+            traj, changed = _stretched(traj, k_face, taper), True
+    return traj, changed
 
 
 @dataclass(frozen=True)
@@ -511,7 +442,8 @@ def movej_path(
         s, _, _ = trapezoidal_profile(
             ts[inside] - starts[k],
             seg.duration_s,
-            accel_fraction=(seg.speed / seg.accel) / seg.duration_s,
+            # A triangular move (speed sqrt(delta * accel)) is 0.5 up to rounding.
+            accel_fraction=min(0.5, (seg.speed / seg.accel) / seg.duration_s),
         )
         q[inside] = prev + s[:, None] * (seg.q - prev)
         prev = seg.q
@@ -519,7 +451,7 @@ def movej_path(
 
 
 def on_servo_grid(traj: JointTrajectory, dt: float = SERVO_DT) -> JointTrajectory:
-    """``traj`` stretched uniformly (by less than one period) so its duration is a multiple of ``dt``."""
+    """``traj`` stretched uniformly (by less than one period) to a duration on the ``dt`` grid."""
     periods = np.ceil(traj.duration_s / dt - 1e-6)
     if abs(periods * dt - traj.duration_s) < 1e-9:
         return traj

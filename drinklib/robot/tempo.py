@@ -1,0 +1,296 @@
+"""Jerk-aware time-optimal timing of a joint path under the speed-and-separation law.
+
+:func:`plan_within_limits` is what :func:`drinklib.robot.timing.retime_within_limits` does when it
+is given the law's per-frame bounds (:class:`drinklib.robot.separation.SpeedCaps`). The path
+``q`` (N, 6) rad is parameterised by the frame index ``s``; its derivatives ``q'``, ``q''``,
+``q'''`` come from the cubic spline through the frames in ``s`` (:func:`path_derivatives`). The
+path speed ``ds/dt`` is planned per frame (:func:`planned_profile`):
+
+1. a ceiling from every static bound (:func:`speed_ceiling`): joint speed ``|q'| ds/dt``, each
+   tracked point's speed, joint acceleration on the curvature alone ``|q''| (ds/dt)^2`` and joint
+   jerk on the path's third derivative alone ``|q'''| (ds/dt)^3``;
+2. a forward pass accelerating and a backward pass decelerating as hard as every joint's
+   acceleration bound allows (``q'' (ds/dt)^2 + q' d2s/dt2``), from rest to rest;
+3. a windowed minimum then a windowed mean over :data:`SMOOTH_WINDOW_S` **seconds** (not frames):
+   the path acceleration then changes over at least that long, which is what keeps the jerk of
+   the starts and stops bounded; each mean is over minima of windows that hold the frame itself,
+   so the result never exceeds the ceiling.
+
+What the robot is sent is the clamped cubic spline through the timed frames sampled every 8 ms
+(:func:`drinklib.robot.timing.servo_path`); :func:`plan_within_limits` checks that streamed path
+(joint speed, acceleration, jerk, the rest at both ends, every tracked point's speed, the tool
+point in the face zone) and the frames, lowers the ceiling at the frames around every sample that
+breaks a bound by the excess (power 1 for speeds, 1/2 for accelerations, 1/3 for jerk) and plans
+again, until everything holds. The ceiling only ever goes down, so the rounds end; what still
+breaks a bound after :data:`PLAN_ROUNDS` is left to the uniform stretch of the caller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from drinklib.robot.timing import (
+    MAX_JOINT_JERK,
+    JointTrajectory,
+    on_servo_grid,
+    servo_derivatives,
+    servo_path,
+    servo_sample_of,
+    timed,
+)
+
+SMOOTH_WINDOW_S = 0.12
+"""s, the width of the windowed minimum and mean that smooth the planned path speed; the path
+acceleration builds up over about this long (at the far acceleration bound and the jerk bound of
+:data:`drinklib.robot.timing.MAX_JOINT_JERK`, the time to build the full acceleration up)."""
+
+SMOOTH_PASSES = 2
+"""Times the minimum-then-mean smoothing is applied (two: a triangular rather than a box kernel,
+so the jerk changes gradually too)."""
+
+PLAN_ROUNDS = 24
+"""Most plan-check rounds of :func:`plan_within_limits`."""
+
+OVERSHOOT = 1.01
+"""Each round lowers the ceiling around an offending sample by its excess times this (so a round
+fixes it rather than getting it to just above the bound)."""
+
+
+@dataclass(frozen=True)
+class PathDerivatives:
+    """Derivatives of a joint path in its frame index ``s`` (cubic spline through the frames).
+
+    Attributes
+    ----------
+    qs : (N, 6) rad per frame; qss : (N, 6) rad per frame^2, at the frames.
+    q3 : (N,) rad per frame^3, the largest ``|q'''|`` over the joints and the two intervals
+        beside each frame.
+    """
+
+    qs: np.ndarray
+    qss: np.ndarray
+    q3: np.ndarray
+
+
+def path_derivatives(q: np.ndarray) -> PathDerivatives:
+    """:class:`PathDerivatives` of ``q`` (N, 6) rad."""
+    s = np.arange(len(q), dtype=float)
+    spline = CubicSpline(s, q, axis=0)
+    q3 = np.abs(6.0 * spline.c[0]).max(axis=1)
+    return PathDerivatives(
+        qs=spline(s, 1),
+        qss=spline(s, 2),
+        q3=np.maximum(np.r_[q3[:1], q3], np.r_[q3, q3[-1:]]),
+    )
+
+
+def speed_ceiling(
+    q: np.ndarray,
+    caps,
+    der: PathDerivatives,
+    accel: np.ndarray,
+    max_speed: float,
+    max_jerk: float,
+    safety: float,
+) -> np.ndarray:
+    """(N,) frames per second, the fastest path speed each frame's static bounds allow: joint speed
+    ``max_speed``, the tracked points' speed bounds ``safety * caps.point_speed``, joint
+    acceleration ``accel`` (N,) on the curvature alone and joint jerk ``max_jerk`` on ``q'''``
+    alone (``accel``, ``max_speed``, ``max_jerk`` already times the safety factor)."""
+    pts = np.gradient(caps.points_of(q), axis=0)
+    eps = 1e-12
+    return np.minimum.reduce(
+        [
+            max_speed / (np.abs(der.qs).max(axis=1) + eps),
+            (safety * caps.point_speed / (np.linalg.norm(pts, axis=-1) + eps)).min(axis=1),
+            np.sqrt(accel / (np.abs(der.qss).max(axis=1) + eps)),
+            np.cbrt(max_jerk / (der.q3 + eps)),
+        ]
+    )
+
+
+def _path_accel_range(
+    qs: np.ndarray, qss: np.ndarray, u: float, accel: float
+) -> tuple[float, float]:
+    """The path accelerations ``d2s/dt2`` that keep every joint within ``accel`` rad/s^2 at path
+    speed squared ``u``: joint ``j`` accelerates at ``qss_j u + qs_j d2s/dt2`` (rad per frame, per
+    frame^2)."""
+    moving = np.abs(qs) > 1e-9
+    lo = (-accel - qss[moving] * u) / qs[moving]
+    hi = (accel - qss[moving] * u) / qs[moving]
+    return float(np.minimum(lo, hi).max(initial=-np.inf)), float(
+        np.maximum(lo, hi).min(initial=np.inf)
+    )
+
+
+def _accel_passes(sd: np.ndarray, der: PathDerivatives, accel: np.ndarray) -> np.ndarray:
+    """Path speed (N,) under the ceiling ``sd`` (N,) reachable from rest and stopping at rest with
+    every joint within ``accel`` (N,) rad/s^2 (forward, then backward pass on ``u = (ds/dt)^2``)."""
+    qs, qss = der.qs, der.qss
+    u = np.minimum(sd, 1e9) ** 2
+    u[0] = min(u[0], 2.0 * max(_path_accel_range(qs[0], qss[0], 0.0, accel[0])[1], 0.0))
+    u[-1] = min(u[-1], -2.0 * min(_path_accel_range(qs[-1], qss[-1], 0.0, accel[-1])[0], 0.0))
+    for i in range(1, len(u)):
+        hi = _path_accel_range(qs[i - 1], qss[i - 1], u[i - 1], accel[i - 1])[1]
+        u[i] = min(u[i], max(u[i - 1] + 2.0 * hi, 0.0))
+    for i in range(len(u) - 2, -1, -1):
+        lo = _path_accel_range(qs[i + 1], qss[i + 1], u[i + 1], accel[i + 1])[0]
+        u[i] = min(u[i], max(u[i + 1] - 2.0 * lo, 0.0))
+    return np.sqrt(u)
+
+
+def frame_times(sd: np.ndarray) -> np.ndarray:
+    """(N,) s, the frame times of path speeds ``sd`` (N,) frames/s (each interval at the mean of
+    its two ends' speeds)."""
+    sd = np.maximum(sd, 1e-3)
+    return np.r_[0.0, np.cumsum(2.0 / (sd[:-1] + sd[1:]))]
+
+
+def _time_smooth(sd: np.ndarray, window_s: float, passes: int = SMOOTH_PASSES) -> np.ndarray:
+    """Windowed minimum then time-weighted windowed mean of ``sd`` (N,), windows of ``window_s``
+    seconds around each frame (never above ``sd``: the windows are symmetric)."""
+    for _ in range(passes):
+        t = frame_times(sd)
+        lo = np.searchsorted(t, t - window_s / 2, side="left")
+        hi = np.searchsorted(t, t + window_s / 2, side="right")
+        low = np.array([sd[a:b].min() for a, b in zip(lo, hi)])
+        w = np.gradient(t)
+        sd = np.array([np.dot(low[a:b], w[a:b]) / w[a:b].sum() for a, b in zip(lo, hi)])
+    return sd
+
+
+def _plan(ceiling: np.ndarray, der: PathDerivatives, accel: np.ndarray, window_s: float):
+    """The planned path speed (N,) frames/s under ``ceiling`` (module docstring, steps 2-3)."""
+    return _time_smooth(_accel_passes(ceiling, der, accel), window_s)
+
+
+def planned_profile(
+    q: np.ndarray,
+    caps,
+    max_speed: float,
+    safety: float = 0.9,
+    *,
+    max_jerk: float = MAX_JOINT_JERK,
+    window_s: float = SMOOTH_WINDOW_S,
+) -> JointTrajectory:
+    """The planned timing (module docstring, steps 1-3) of ``q`` (N, 6) rad within ``caps``
+    (:class:`drinklib.robot.separation.SpeedCaps`), joint speed ``max_speed`` rad/s and jerk
+    ``max_jerk`` rad/s^3, all times ``safety``; the streamed path is not checked (that is
+    :func:`plan_within_limits`)."""
+    der = path_derivatives(q)
+    accel = safety * np.asarray(caps.accel, float)
+    ceiling = speed_ceiling(q, caps, der, accel, safety * max_speed, safety * max_jerk, safety)
+    return timed(q, frame_times(_plan(ceiling, der, accel, window_s)))
+
+
+@dataclass(frozen=True)
+class StreamBounds:
+    """What :func:`plan_within_limits` holds the frames and the streamed path to (SI units, the
+    safety factor already applied).
+
+    Attributes
+    ----------
+    max_speed : rad/s; accel : (N,) rad/s^2 per frame; max_jerk : rad/s^3 (streamed path).
+    rest_speed : rad/s, the first and last streamed step (:data:`drinklib.robot.timing.REST_SPEED`).
+    point_scale : the tracked points' speed bounds are ``point_scale * caps.point_speed``.
+    face : None, or (tool_of, face_xyz, face_radius, face_speed): ``tool_of`` maps set-points
+        (M, 6) rad to tool points (M, 3) m, which move at most ``face_speed`` m/s within
+        ``face_radius`` m of ``face_xyz``.
+    tool_xyz : (N, 3) m, the frames' tool points (face zone at the frames), or None.
+    """
+
+    max_speed: float
+    accel: np.ndarray
+    max_jerk: float
+    rest_speed: float
+    point_scale: float
+    face: tuple | None = None
+    tool_xyz: np.ndarray | None = None
+
+
+def _bracket(frame_t: np.ndarray, at_t: np.ndarray) -> np.ndarray:
+    """(K,) the frame interval (its first frame) holding each time of ``at_t`` (K,) s."""
+    return np.clip(np.searchsorted(frame_t, at_t) - 1, 0, len(frame_t) - 2)
+
+
+def _add_need(need: np.ndarray, frame_t, at_t, ratio, power: float) -> None:
+    """Raise ``need`` (N,) at both frames around each time ``at_t`` (K,) to ``ratio ** power``."""
+    over = ratio > 1.0
+    if over.any():
+        i = _bracket(frame_t, at_t[over])
+        factor = ratio[over] ** power
+        np.maximum.at(need, i, factor)
+        np.maximum.at(need, i + 1, factor)
+
+
+def _frame_need(traj: JointTrajectory, b: StreamBounds) -> np.ndarray:
+    """(N,) the speed factors the frames need: joint speed, acceleration, face zone."""
+    need = np.maximum(
+        np.abs(traj.qd).max(axis=1) / b.max_speed,
+        np.sqrt(np.abs(traj.qdd).max(axis=1) / b.accel),
+    )
+    if b.face is not None and b.tool_xyz is not None:
+        _, face_xyz, radius, face_speed = b.face
+        v = np.linalg.norm(np.gradient(b.tool_xyz, traj.t, axis=0), axis=1)
+        near = np.linalg.norm(b.tool_xyz - face_xyz, axis=1) <= radius
+        need = np.maximum(need, np.where(near, v / face_speed, 1.0))
+    return np.maximum(need, 1.0)
+
+
+def _stream_need(traj: JointTrajectory, caps, b: StreamBounds) -> np.ndarray:
+    """(N,) the speed factors the frames around every streamed sample that breaks a bound need."""
+    need = np.ones(len(traj.t))
+    path = servo_path(traj)
+    v, a, j = servo_derivatives(path.q, path.dt)
+    for arr, lim, power in ((v, b.max_speed, 1.0), (a, b.accel, 0.5), (j, b.max_jerk, 1.0 / 3.0)):
+        at = path.t[[servo_sample_of(row, len(path.t)) for row in range(len(arr))]]
+        if np.ndim(lim):
+            i = _bracket(traj.t, at)
+            lim = np.minimum(lim[i], lim[i + 1])
+        _add_need(need, traj.t, at, np.abs(arr).max(axis=1) / lim, power)
+    steps = np.abs(path.q[[1, -1]] - path.q[[0, -2]]).max(axis=1) / np.diff(path.t)[[0, -1]]
+    r_end = np.sqrt(steps / b.rest_speed)
+    need[:2] = np.maximum(need[:2], r_end[0])
+    need[-2:] = np.maximum(need[-2:], r_end[1])
+    pts = caps.points_of(path.q)
+    i = _bracket(traj.t, path.t)
+    lim = b.point_scale * np.minimum(caps.point_speed[i], caps.point_speed[i + 1])
+    v_pts = np.linalg.norm(np.gradient(pts, path.t, axis=0), axis=-1)
+    _add_need(need, traj.t, path.t, (v_pts / lim).max(axis=1), 1.0)
+    if b.face is not None and b.face[0] is not None:
+        tool_of, face_xyz, radius, face_speed = b.face
+        tool = tool_of(path.q)
+        v_tool = np.linalg.norm(np.gradient(tool, path.t, axis=0), axis=1)
+        near = np.linalg.norm(tool - face_xyz, axis=1) <= radius
+        _add_need(need, traj.t, path.t, np.where(near, v_tool / face_speed, 0.0), 1.0)
+    return need
+
+
+def plan_within_limits(
+    q: np.ndarray,
+    caps,
+    b: StreamBounds,
+    *,
+    rounds: int = PLAN_ROUNDS,
+    window_s: float = SMOOTH_WINDOW_S,
+) -> JointTrajectory:
+    """Plan ``q`` (N, 6) rad within ``caps`` (:class:`drinklib.robot.separation.SpeedCaps`) and
+    ``b`` (module docstring), on the servo grid; after ``rounds`` it returns the last plan, which
+    may still break a bound by a little (the caller stretches it uniformly).
+    """
+    der = path_derivatives(q)
+    ceiling = speed_ceiling(q, caps, der, b.accel, b.max_speed, b.max_jerk, b.point_scale)
+    for _ in range(rounds):
+        sd = _plan(ceiling, der, b.accel, window_s)
+        traj = on_servo_grid(timed(q, frame_times(sd)))
+        need = np.maximum(_frame_need(traj, b), _stream_need(traj, caps, b))
+        if need.max() <= 1.0 + 1e-9:
+            return traj
+        # Lowered from the speed the plan reached there (the ceiling may be far above it).
+        over = need > 1.0 + 1e-9
+        ceiling[over] = sd[over] / (need[over] * OVERSHOOT)
+    # Speeds scale with 1 / k, accelerations with 1 / k^2, jerk with 1 / k^3: ``need`` is in k.
+    return on_servo_grid(timed(q, traj.t * float(need.max())))
