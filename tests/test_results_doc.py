@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from drinklib.app import results_doc
 from drinklib.app.results_doc import MODEL_KEY, main, render
+from drinklib.studies.results import LandmarkStudyResult, read_landmark_study
 from scipy import stats
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -214,6 +215,55 @@ def test_bad_source_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, con
     )
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and str(bad) in err and expected in err
+    assert not out.exists()
+
+
+FULL_STUDY = {
+    "mpjpe": {m: r | {"per_seed_mm": [r["mpjpe_mm"]]} for m, r in STUDY["mpjpe"].items()},
+    "durations": STUDY["durations"],
+    "naturalness": STUDY["naturalness"],
+    "selected": [s | {"val_mm": 30.1, "duration_alpha": None} for s in STUDY["selected"]],
+    "texture_selection": {},
+    "validation_mm_mean": {"gcn-dct": 30.1},
+    "extrapolation": {"bin_edges_m": [0.0, 0.1], "n": [9], "warped mean": [37.5]},
+    "duration_ceiling": STUDY["duration_ceiling"],
+    "splits": STUDY["splits"],
+    "seeds": [0],
+    "n_trials": 9,
+    "synthetic": False,
+}
+
+
+def test_study_json_is_read_and_written_through_its_record(tmp_path):
+    record = read_landmark_study(_write(tmp_path, "study.json", FULL_STUDY))
+    assert isinstance(record, LandmarkStudyResult)
+    assert list(record.to_json()) == list(FULL_STUDY)  # the file's keys, in the file's order
+    assert record.to_json() == FULL_STUDY
+    # an older file without the optional keys still reads, with empty defaults
+    short = read_landmark_study(_write(tmp_path, "short.json", STUDY))
+    assert short.extrapolation == {} and short.texture_selection == {}
+
+
+@pytest.mark.parametrize(
+    "change, expected",
+    [
+        ({"n_trials": None}, "n_trials"),
+        ({"extra": 1}, "unknown key(s) ['extra']"),
+        ({"seeds": 0}, "seeds"),
+        ({"synthetic": "no"}, "synthetic"),
+        (
+            {"mpjpe": {"warped mean": STUDY["mpjpe"]["warped mean"] | {"reach_mm": "x"}}},
+            "mpjpe.warped mean.reach_mm",
+        ),
+    ],
+)
+def test_bad_study_json_is_refused_naming_the_key(tmp_path, capsys, change, expected):
+    content = {k: v for k, v in (FULL_STUDY | change).items() if v is not None}
+    bad = _write(tmp_path, "study.json", content)
+    out = tmp_path / "results.md"
+    assert main(["--out", str(out), "--study", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(bad) in err and expected in err, err
     assert not out.exists()
 
 

@@ -1,4 +1,5 @@
-"""``docs/results.md`` from the result files of the runs: every table, with the command that made it.
+"""``docs/results.md`` from the result files of the runs: every table, with the command that made
+it.
 
 One command regenerates the page (run from the repository root)::
 
@@ -8,9 +9,12 @@ It reads the JSON files the runs write (their format is the contract, not any Py
 
 * ``figures/results_per_participant.json`` -- ``drinklib figures --results-runs ...`` (the
   README's hero figure): held-out MPJPE per participant of the model and every baseline;
-* ``crossval.json`` -- ``drinklib crossval`` (tables of :func:`drinklib.studies.reports.crossval_markdown`);
-* ``headroom.json`` -- ``drinklib headroom`` (tables of :func:`drinklib.studies.reports.headroom_markdown`);
-* ``study.json`` -- ``drinklib evaluate --landmark-study`` (the landmark generator's study).
+* ``crossval.json`` -- ``drinklib crossval`` (tables of
+  :func:`drinklib.studies.reports.crossval_markdown`);
+* ``headroom.json`` -- ``drinklib headroom`` (tables of
+  :func:`drinklib.studies.reports.headroom_markdown`);
+* ``study.json`` -- ``drinklib evaluate --landmark-study`` (the landmark generator's study, read
+  through :class:`drinklib.studies.results.LandmarkStudyResult`).
 
 A source that is not there gets a section saying which command writes it; nothing is made up.
 Paths are as given (relative paths stay relative, so the page does not name a local folder).
@@ -23,12 +27,16 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import stats
 
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_text, read_json
+
+if TYPE_CHECKING:
+    from drinklib.studies.results import LandmarkStudyResult
 
 MODEL_KEY = "one-shot STS-GCN (model)"
 """The model's name in ``results_per_participant.json`` (``drinklib.app.figures``)."""
@@ -110,16 +118,16 @@ def headroom_section(path: Path) -> str:
     return headroom_markdown(read_headroom(path), ACCURACY_BAR)
 
 
-def study_section(result: dict) -> str:
+def study_section(result: LandmarkStudyResult) -> str:
     """Markdown of a landmark-study ``study.json`` (``summarise_study``): MPJPE over the 150
     frames and per phase, naturalness of the drink against the human IQR, the discriminator,
     duration errors, the texture weights chosen per split and the duration ceiling."""
-    natural = result.get("naturalness", {})
+    natural = result.naturalness
     human = natural.get("human", {})
-    label = "SYNTHETIC data; " if result.get("synthetic") else ""
+    label = "SYNTHETIC data; " if result.synthetic else ""
     lines = [
-        f"{label}{result['n_trials']} trials, {len(result['splits'])} splits × "
-        f"{len(result['seeds'])} seed(s); MPJPE = mean over participants of their mean, "
+        f"{label}{result.n_trials} trials, {len(result.splits)} splits × "
+        f"{len(result.seeds)} seed(s); MPJPE = mean over participants of their mean, "
         "then over seeds. Naturalness on the first seed's raw drink hand paths.",
         "",
         "| method | MPJPE 150 frames mm | SD over seeds | reach mm | drink mm | speed peaks "
@@ -145,7 +153,7 @@ def study_section(result: dict) -> str:
             )
             + " | - |"
         )
-    for method, r in sorted(result["mpjpe"].items(), key=lambda kv: kv[1]["mpjpe_mm"]):
+    for method, r in sorted(result.mpjpe.items(), key=lambda kv: kv[1]["mpjpe_mm"]):
         disc = natural.get(method, {}).get("discriminator_accuracy")
         lines.append(
             f"| {method} | {r['mpjpe_mm']:.1f} | {r['mpjpe_sd_over_seeds_mm']:.1f} | "
@@ -162,9 +170,9 @@ def study_section(result: dict) -> str:
     lines += [
         f"| {m} | {100 * d['reach_median_rel_error']:.1f} % | "
         f"{100 * d['drink_median_rel_error']:.1f} % |"
-        for m, d in result.get("durations", {}).items()
+        for m, d in result.durations.items()
     ]
-    chosen = result.get("selected", [])
+    chosen = result.selected
     if chosen:
         lines += [
             "",
@@ -175,7 +183,7 @@ def study_section(result: dict) -> str:
             )
             + ".",
         ]
-    ceiling = result.get("duration_ceiling")
+    ceiling = result.duration_ceiling
     if ceiling:
         lines += [
             "",
@@ -214,10 +222,11 @@ def per_participant_file(path: Path) -> str:
 
 
 def study_file(path: Path) -> str:
-    """:func:`study_section` of the file ``path``."""
-    return study_section(
-        read_object(path, "the study.json that drinklib evaluate --landmark-study writes")
-    )
+    """:func:`study_section` of the file ``path``, read through
+    :class:`drinklib.studies.results.LandmarkStudyResult`."""
+    from drinklib.studies.results import read_landmark_study
+
+    return study_section(read_landmark_study(path))
 
 
 def shots_file(path: Path) -> str:

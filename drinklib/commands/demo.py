@@ -1,4 +1,5 @@
-"""``drinklib demo``: the end-to-end pipeline on the embedded default (SYNTHETIC protocol, no download).
+"""``drinklib demo``: the end-to-end pipeline on the embedded default (SYNTHETIC protocol, no
+download).
 
 The demo runs the public commands in sequence, exactly as a user would type them (it prints
 each one; they are parsed by the command modules themselves, not through :func:`drinklib.cli.main`,
@@ -7,7 +8,8 @@ which would make the CLI import itself):
 1. ``drinklib synth`` — the paper's 5 participants x 6 bottles x 10 demonstrations, SYNTHETIC,
    as MetaMotion CSVs;
 2. ``drinklib preprocess --source metamotion`` — IMU path -> 150-sample dataset + report;
-3. ``drinklib train`` — the reach-conditioned STS-GCN (default configuration), with one bottle position held out;
+3. ``drinklib train`` — the reach-conditioned STS-GCN (default configuration), with one bottle
+   position held out;
 4. ``drinklib evaluate`` — MPJPE of the model and the baselines on the held-out bottle;
 5. ``drinklib train --condition landmarks`` and ``drinklib evaluate`` — the landmark generator
    (the whole motion from start, bottle, mouth and segment lengths, no human reach), same
@@ -85,17 +87,27 @@ def run(args) -> int:
     out: Path = args.out
     seed = str(args.seed)
     steps = [
-        [
-            "synth",
-            "--out",
-            str(out / "synthetic"),
-            "--seed",
-            seed,
-            "--participants",
-            str(args.participants),
-            "--demos",
-            str(args.demos),
-        ],
+        *_data_steps(args, out, seed),
+        *_reach_steps(args, out, seed),
+        *_landmark_steps(out, seed),
+    ]
+    for step in steps:
+        start = time.perf_counter()
+        print(f"\n$ drinklib {' '.join(step)}", flush=True)
+        code = _run_step(step)
+        if code:
+            print(f"demo stopped: 'drinklib {step[0]}' exited with {code}")
+            return code
+        print(f"[{step[0]} took {time.perf_counter() - start:.1f} s]", flush=True)
+    _print_summary(out, seed)
+    return 0
+
+
+def _data_steps(args, out: Path, seed: str) -> list[list[str]]:
+    """Steps 1 and 2: the SYNTHETIC protocol's CSVs, preprocessed into the dataset."""
+    synth_args = ["--seed", seed, "--participants", str(args.participants)]
+    return [
+        ["synth", "--out", str(out / "synthetic"), *synth_args, "--demos", str(args.demos)],
         [
             "preprocess",
             "--source",
@@ -106,10 +118,16 @@ def run(args) -> int:
             str(out / "synth.npz"),
             "--no-progress",
         ],
+    ]
+
+
+def _reach_steps(args, out: Path, seed: str) -> list[list[str]]:
+    """Steps 3 and 4: the reach model trained without the held-out bottle, then evaluated."""
+    data = ["--data", str(out / "synth.npz")]
+    return [
         [
             "train",
-            "--data",
-            str(out / "synth.npz"),
+            *data,
             "--out",
             str(out / "run"),
             "--seed",
@@ -125,19 +143,25 @@ def run(args) -> int:
             "evaluate",
             "--run",
             str(out / "run"),
-            "--data",
-            str(out / "synth.npz"),
+            *data,
             "--json",
             str(out / "evaluation.json"),
             "--figures",
             str(out / "figures"),
         ],
+    ]
+
+
+def _landmark_steps(out: Path, seed: str) -> list[list[str]]:
+    """Steps 5 and 6: the landmark generator trained and evaluated, its motion retargeted."""
+    data = ["--data", str(out / "synth.npz")]
+    run_dir = str(out / "landmarks_run")
+    return [
         [
             "train",
-            "--data",
-            str(out / "synth.npz"),
+            *data,
             "--out",
-            str(out / "landmarks_run"),
+            run_dir,
             "--condition",
             "landmarks",
             "--seed",
@@ -146,26 +170,13 @@ def run(args) -> int:
             str(HELD_OUT_BOTTLE),
             "--force",
         ],
-        [
-            "evaluate",
-            "--run",
-            str(out / "landmarks_run"),
-            "--data",
-            str(out / "synth.npz"),
-            "--json",
-            str(out / "evaluation_landmarks.json"),
-        ],
-        ["retarget", "--run", str(out / "landmarks_run"), "--out", str(out / "robot")],
+        ["evaluate", "--run", run_dir, *data, "--json", str(out / "evaluation_landmarks.json")],
+        ["retarget", "--run", run_dir, "--out", str(out / "robot")],
     ]
-    for step in steps:
-        start = time.perf_counter()
-        print(f"\n$ drinklib {' '.join(step)}", flush=True)
-        code = _run_step(step)
-        if code:
-            print(f"demo stopped: 'drinklib {step[0]}' exited with {code}")
-            return code
-        print(f"[{step[0]} took {time.perf_counter() - start:.1f} s]", flush=True)
 
+
+def _print_summary(out: Path, seed: str) -> None:
+    """What the demo wrote, and the two evaluations' MPJPE on the held-out bottle."""
     evaluation = json.loads((out / "evaluation.json").read_text())
     print(f"\nDemo finished (data: SYNTHETIC protocol, seed {seed}). Outputs under {out}/:")
     for name, what in [
@@ -190,4 +201,3 @@ def run(args) -> int:
         f"{landmarks['model']['mpjpe_mm']:.1f} mm; "
         + ", ".join(f"{k} {v['mpjpe_mm']:.1f} mm" for k, v in landmarks["baselines"].items())
     )
-    return 0

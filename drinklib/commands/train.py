@@ -37,13 +37,30 @@ def torch_device(text: str) -> str:
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "train",
-        help="train a drinking generator (STS-GCN, siMLPe, or the landmark generator) on a dataset NPZ",
+        help="train a drinking generator (STS-GCN, siMLPe, or the landmark generator) on a "
+        "dataset NPZ",
         description="Train a drinking model on a dataset NPZ into a run directory (model.pt, "
         "config.json, log.csv, train_config.json). Settings come from TrainConfig's "
         "defaults, then --config, then the options given here.",
     )
     p.add_argument("--data", required=True, help="dataset .npz from drinklib preprocess")
     p.add_argument("--out", required=True, type=Path, help="run directory to write")
+    _add_training_options(p)
+    _add_holdout_options(p)
+    _add_condition_options(p)
+    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="train into an --out that already holds a run, replacing it (without "
+        "--force or --resume such an --out is refused)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def _add_training_options(p) -> None:
+    """``--config`` and the TrainConfig options of the optimisation (model, seed, epochs, ...)."""
     p.add_argument(
         "--config",
         type=Path,
@@ -87,6 +104,10 @@ def add_parser(subparsers) -> None:
         "0 = pure rollout; the one-shot default has no rollout) "
         f"(default: {_DEFAULTS.teacher_forcing})",
     )
+
+
+def _add_holdout_options(p) -> None:
+    """The trials kept out (participants, bottle positions) and the device."""
     p.add_argument(
         "--holdout-participants",
         nargs="*",
@@ -106,6 +127,10 @@ def add_parser(subparsers) -> None:
         default=None,
         help=f"any torch device string, e.g. cpu, cuda, cuda:1, mps (default: {_DEFAULTS.device})",
     )
+
+
+def _add_condition_options(p) -> None:
+    """What the model is given (reach or landmarks), and the starting points of training."""
     p.add_argument(
         "--condition",
         choices=("reach", "landmarks"),
@@ -140,15 +165,6 @@ def add_parser(subparsers) -> None:
         "to pretrain on first, using only its trials of this run's training "
         "participants (OUT/pretrain/) (default: none)",
     )
-    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
-    p.add_argument(
-        "--force",
-        action="store_true",
-        help="train into an --out that already holds a run, replacing it (without "
-        "--force or --resume such an --out is refused)",
-    )
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=run)
 
 
 def read_config_file(path: Path) -> dict:

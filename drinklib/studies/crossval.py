@@ -246,51 +246,13 @@ def crossval(
         for r in results:  # the same weights, the split's own texture weight
             base, offset = r.texture
             r.preds[MODEL] = base + chosen[r.split] * offset
-    names = list(results[0].preds)
-    pred = {n: _stacked(results, lambda r, n=n: r.preds[n], seeds, len(ds)) for n in names}
-    tested = np.flatnonzero(np.isfinite(pred[MODEL][0, :, 0, 0, 0]))
-    pred = {
-        names[0]: pred[names[0]],
-        ENSEMBLE: pred[MODEL].mean(axis=0, keepdims=True).repeat(seeds, axis=0),
-        **{n: pred[n] for n in names[1:]},
-    }
-    rng = np.random.default_rng(seed)
-    err, accuracy = _accuracy(ds, tested, pred, rng)
-    nat = naturalness(ds, tested, {n: p[0, tested] for n, p in pred.items()}, rng)
-    tradeoff, template_tradeoff = _tradeoffs(ds, tested, results, seeds, rng)
-    score = {n: MethodScore.build(n, accuracy[n], nat[n]) for n in pred}
-    non_learned = [n for n in pred if n not in methods and n != ENSEMBLE]
-    best = min(non_learned, key=lambda n: score[n].mpjpe_mm)
-    people = sorted(set(ds.participant[tested].tolist()))
+    pred, tested = _predictions(results, seeds, len(ds))
     result = CrossvalResult(
-        data={
-            "path": str(Path(data_path).resolve()),
-            "hash": ds.data_hash,
-            "synthetic": bool(ds.synthetic.any()),
-            "n_trials": int(len(tested)),
-            "participants": people,
-        },
-        protocol={
-            "folds": "loo" if folds is None else int(folds),
-            "seeds": seeds,
-            "splits": [
-                {"name": s.name, "holdout_participants": list(s.holdout_participants)}
-                for s in splits
-            ],
-        },
+        data=_data_block(ds, data_path, tested),
+        protocol=_protocol_block(folds, seeds, splits),
         methods={n: cfg.to_dict() for n, cfg in methods.items()},
-        model=score[MODEL],
-        baselines={n: s for n, s in score.items() if n != MODEL},
-        human=nat["human"],
-        best_non_learned=best,
-        ratio_to_best_non_learned=score[MODEL].mpjpe_mm / score[best].mpjpe_mm,
         model_texture=chosen or float(methods[MODEL].model_cfg().texture),
-        texture_tradeoff=tradeoff,
-        template_texture_tradeoff=template_tradeoff,
-        per_trial_mm={
-            "trial_ids": ds.trial_ids[tested].tolist(),
-            **{n: e.tolist() for n, e in err.items()},
-        },
+        **_scores(ds, tested, pred, results, methods, seeds, np.random.default_rng(seed)),
     )
     # One set: the README table never describes another run than the JSON beside it.
     write_file_set(
@@ -301,6 +263,74 @@ def crossval(
         },
     )
     return result
+
+
+def _predictions(results: list[JobResult], seeds: int, n: int) -> tuple[dict, np.ndarray]:
+    """Every method's drinks ``{method: (seeds, n, 120, 4, 3)}`` (NaN where not tested), the
+    seed ensemble second, and the trials tested."""
+    names = list(results[0].preds)
+    pred = {m: _stacked(results, lambda r, m=m: r.preds[m], seeds, n) for m in names}
+    tested = np.flatnonzero(np.isfinite(pred[MODEL][0, :, 0, 0, 0]))
+    pred = {
+        names[0]: pred[names[0]],
+        ENSEMBLE: pred[MODEL].mean(axis=0, keepdims=True).repeat(seeds, axis=0),
+        **{m: pred[m] for m in names[1:]},
+    }
+    return pred, tested
+
+
+def _scores(
+    ds,
+    tested: np.ndarray,
+    pred: dict,
+    results: list[JobResult],
+    methods: dict,
+    seeds: int,
+    rng: np.random.Generator,
+) -> dict:
+    """Accuracy, naturalness and texture trade-offs of every method (steps 4 and 5, in that
+    order on ``rng``): the :class:`CrossvalResult` fields they fill."""
+    err, accuracy = _accuracy(ds, tested, pred, rng)
+    nat = naturalness(ds, tested, {n: p[0, tested] for n, p in pred.items()}, rng)
+    tradeoff, template_tradeoff = _tradeoffs(ds, tested, results, seeds, rng)
+    score = {n: MethodScore.build(n, accuracy[n], nat[n]) for n in pred}
+    non_learned = [n for n in pred if n not in methods and n != ENSEMBLE]
+    best = min(non_learned, key=lambda n: score[n].mpjpe_mm)
+    return dict(
+        model=score[MODEL],
+        baselines={n: s for n, s in score.items() if n != MODEL},
+        human=nat["human"],
+        best_non_learned=best,
+        ratio_to_best_non_learned=score[MODEL].mpjpe_mm / score[best].mpjpe_mm,
+        texture_tradeoff=tradeoff,
+        template_texture_tradeoff=template_tradeoff,
+        per_trial_mm={
+            "trial_ids": ds.trial_ids[tested].tolist(),
+            **{n: e.tolist() for n, e in err.items()},
+        },
+    )
+
+
+def _data_block(ds, data_path, tested: np.ndarray) -> dict:
+    """``crossval.json``'s ``data``: the dataset and the trials and participants tested."""
+    return {
+        "path": str(Path(data_path).resolve()),
+        "hash": ds.data_hash,
+        "synthetic": bool(ds.synthetic.any()),
+        "n_trials": int(len(tested)),
+        "participants": sorted(set(ds.participant[tested].tolist())),
+    }
+
+
+def _protocol_block(folds: int | None, seeds: int, splits: list[Split]) -> dict:
+    """``crossval.json``'s ``protocol``: the folds, the seeds and the splits' held-out people."""
+    return {
+        "folds": "loo" if folds is None else int(folds),
+        "seeds": seeds,
+        "splits": [
+            {"name": s.name, "holdout_participants": list(s.holdout_participants)} for s in splits
+        ],
+    }
 
 
 def _inner_job(data_path, out_dir: Path, split: Split, config: TrainConfig) -> tuple:

@@ -61,6 +61,7 @@ from drinklib.prep.dataset import load_dataset, split_trials
 from drinklib.prep.segmentation import mouth_frame
 from drinklib.studies.headroom import duration_ceiling
 from drinklib.studies.naturalness import select_texture as _select
+from drinklib.studies.results import LandmarkStudyResult
 from drinklib.studies.statistics import participant_mean
 
 SELECTED = "landmark generator (selected)"
@@ -185,136 +186,184 @@ def _run_study(
     select: bool = False,
 ) -> dict:
     """The body of :func:`run_study`."""
-    ds = load_dataset(data_path)
-    lm = Landmarks.from_dataset(ds)
-    joints = np.asarray(ds.joints, dtype=float)
-    dur = np.asarray(ds.phase_durations_s[:, :2], dtype=float)
-    base_config = base_config or LandmarkConfig()
-    out_dir = Path(out_dir)
-    preds: dict[str, np.ndarray] = {}
-    durs: dict[str, np.ndarray] = {}
-    selected, val_log = [], {v: [] for v in VARIANTS}
-    texture, rng = {}, np.random.default_rng(0)
-
-    def put(store, name, s, index, value, shape):
-        if name not in store:
-            store[name] = np.full((len(seeds),) + shape, np.nan)
-        store[name][s, index] = value
-
+    study = _Study(
+        data_path,
+        out_dir,
+        seeds,
+        base_config or LandmarkConfig(),
+        proxy_epochs=proxy_epochs,
+        progress=progress,
+        select=select,
+    )
     for s, seed in enumerate(seeds):
         for sp in splits:
-            over = {
-                "holdout_participants": sp.holdout_participants,
-                "holdout_bottles": sp.holdout_bottles,
-            }
-            cfg0 = replace(base_config, seed=seed, **over)
-            tr, va, te = split_trials(ds, cfg0)
-            fit = np.sort(np.concatenate([tr, va]))
-            best = None
-            for variant in VARIANTS:
-                cfg = replace(cfg0, variant=variant)
-                model, _, _, val_mm = fit_generator(cfg, ds, tr, va)
-                val_log[variant].append(val_mm)
-                pred = model.generate(lm.subset(te))
-                put(preds, f"landmarks: {variant}", s, te, pred, joints.shape)
-                if best is None or val_mm < best[1]:
-                    best = (variant, val_mm, pred, model)
-            if sp.name not in texture:
-                texture[sp.name] = (
-                    select_texture(ds, replace(cfg0, variant=best[0]), rng)
-                    if select
-                    else {"chosen": base_config.texture}
-                )
-            weight = texture[sp.name]["chosen"]
-            put(preds, SELECTED, s, te, best[3].generate(lm.subset(te), weight), joints.shape)
-            if weight:
-                put(preds, NO_TEXTURE, s, te, best[2], joints.shape)
-                put(
-                    preds,
-                    BASE_TEXTURE,
-                    s,
-                    te,
-                    warped_with_texture(best[3], lm, joints, tr, te, weight),
-                    joints.shape,
-                )
-            # Duration model: penalty chosen on the validation participants.
-            f_tr, f_va = lm.subset(tr).features(), lm.subset(va).features()
-            scores = {
-                a: np.median(_rel(DurationModel(a).fit(f_tr, dur[tr]).predict(f_va), dur[va])[:, 1])
-                for a in DURATION_ALPHAS
-            }
-            alpha = min(scores, key=scores.get)
-            f_fit, f_te = lm.subset(fit).features(), lm.subset(te).features()
-            put(
-                durs,
-                SELECTED,
-                s,
-                te,
-                DurationModel(alpha).fit(f_fit, dur[fit]).predict(f_te),
-                dur.shape,
-            )
-            put(
-                durs,
-                "training median",
-                s,
-                te,
-                DurationModel(None).fit(f_fit, dur[fit]).predict(f_te),
-                dur.shape,
-            )
-            selected.append(
-                {
-                    "split": sp.name,
-                    "seed": seed,
-                    "variant": best[0],
-                    "val_mm": best[1],
-                    "duration_alpha": alpha,
-                    "texture": weight,
-                }
-            )
-            reach_run = None
-            if proxy_epochs:
-                reach_run = load_run(
-                    train_or_continue(
-                        TrainConfig(seed=seed, epochs=proxy_epochs, **over),
-                        data_path,
-                        out_dir / "proxy_runs" / f"{sp.name}_seed{seed}",
-                        progress=progress,
-                    )
-                )
-            for name, b in fit_landmark_baselines(joints[fit], lm.subset(fit), reach_run).items():
-                put(preds, name, s, te, b.predict(lm.subset(te)), joints.shape)
-            if progress:
-                print(
-                    f"seed {seed} {sp.name}: selected {best[0]} (val {best[1]:.1f} mm), "
-                    f"texture {weight:g}, duration alpha {alpha}",
-                    flush=True,
-                )
-    predictions = io.BytesIO()
-    np.savez_compressed(
-        predictions,
-        **{f"joints/{k}": v for k, v in preds.items()},
-        **{f"durations/{k}": v for k, v in durs.items()},
-    )
-    study = {
-        "predictions": preds,
-        "durations": durs,
-        "selected": selected,
-        "texture_selection": {k: v for k, v in texture.items() if "rows" in v},
-        "validation_mm": val_log,
-        "dataset": ds,
-        "splits": splits,
-        "seeds": list(seeds),
-    }
-    summary = summarise_study(study)
-    # One set: the summary always describes the predictions beside it.
-    write_file_set(
+            study.fit_split(s, seed, sp)
+    return study.write(splits)
+
+
+class _Study:
+    """The study's dataset and what its (seed, split) fits gather: the predictions
+    ``{method: (S, N, 150, 4, 3)}`` and durations ``{method: (S, N, 2)}`` (NaN outside the test
+    trials), the choice per split and seed, the validation MPJPE per variant and the texture
+    choice per split (drawn on one generator, in the order of the fits)."""
+
+    def __init__(
+        self,
+        data_path,
         out_dir,
-        {
-            "predictions.npz": predictions.getvalue(),
-            "study.json": json.dumps(summary, indent=2, default=float),
-        },
-    )
-    return study | {"summary": summary}
+        seeds,
+        base_config: LandmarkConfig,
+        *,
+        proxy_epochs: int | None,
+        progress: bool,
+        select: bool,
+    ):
+        self.data_path, self.out_dir, self.seeds = data_path, Path(out_dir), seeds
+        self.ds = load_dataset(data_path)
+        self.lm = Landmarks.from_dataset(self.ds)
+        self.joints = np.asarray(self.ds.joints, dtype=float)
+        self.dur = np.asarray(self.ds.phase_durations_s[:, :2], dtype=float)
+        self.base_config = base_config
+        self.proxy_epochs, self.progress, self.select = proxy_epochs, progress, select
+        self.preds: dict[str, np.ndarray] = {}
+        self.durs: dict[str, np.ndarray] = {}
+        self.selected, self.val_log = [], {v: [] for v in VARIANTS}
+        self.texture, self.rng = {}, np.random.default_rng(0)
+
+    def put(self, store: dict, name: str, s: int, index: np.ndarray, value) -> None:
+        """``store[name][s, index] = value``; a new method's array starts all NaN."""
+        if name not in store:
+            shape = (self.joints if store is self.preds else self.dur).shape
+            store[name] = np.full((len(self.seeds),) + shape, np.nan)
+        store[name][s, index] = value
+
+    def fit_split(self, s: int, seed: int, sp) -> None:
+        """Steps 1 to 5 of the module docstring for seed number ``s`` (``seed``) and split
+        ``sp``."""
+        over = {
+            "holdout_participants": sp.holdout_participants,
+            "holdout_bottles": sp.holdout_bottles,
+        }
+        cfg0 = replace(self.base_config, seed=seed, **over)
+        tr, va, te = split_trials(self.ds, cfg0)
+        fit = np.sort(np.concatenate([tr, va]))
+        variant, val_mm, plain, model = self._variants(s, cfg0, tr, va, te)
+        weight = self._texture_weight(sp.name, replace(cfg0, variant=variant))
+        self._textured(s, model, plain, tr, te, weight)
+        alpha = self._durations(s, tr, va, fit, te)
+        self.selected.append(
+            {
+                "split": sp.name,
+                "seed": seed,
+                "variant": variant,
+                "val_mm": val_mm,
+                "duration_alpha": alpha,
+                "texture": weight,
+            }
+        )
+        self._baselines(s, seed, sp.name, over, fit, te)
+        if self.progress:
+            print(
+                f"seed {seed} {sp.name}: selected {variant} (val {val_mm:.1f} mm), "
+                f"texture {weight:g}, duration alpha {alpha}",
+                flush=True,
+            )
+
+    def _variants(self, s: int, cfg0: LandmarkConfig, tr, va, te) -> tuple:
+        """Step 1: every variant fitted and its test drinks stored; the one of the lowest
+        validation MPJPE as ``(variant, val_mm, its test drinks, model)``."""
+        best = None
+        for variant in VARIANTS:
+            model, _, _, val_mm = fit_generator(replace(cfg0, variant=variant), self.ds, tr, va)
+            self.val_log[variant].append(val_mm)
+            pred = model.generate(self.lm.subset(te))
+            self.put(self.preds, f"landmarks: {variant}", s, te, pred)
+            if best is None or val_mm < best[1]:
+                best = (variant, val_mm, pred, model)
+        return best
+
+    def _texture_weight(self, split: str, config: LandmarkConfig) -> float:
+        """Step 5: the split's texture weight, chosen at its first seed (``config``: the
+        selected generator's) or the base config's."""
+        if split not in self.texture:
+            self.texture[split] = (
+                select_texture(self.ds, config, self.rng)
+                if self.select
+                else {"chosen": self.base_config.texture}
+            )
+        return self.texture[split]["chosen"]
+
+    def _textured(self, s: int, model, plain, tr, te, weight: float) -> None:
+        """Step 4: the selected generator's test drinks with the texture ``weight``; with
+        texture, also without it (``plain``) and the warped mean + texture."""
+        self.put(self.preds, SELECTED, s, te, model.generate(self.lm.subset(te), weight))
+        if weight:
+            self.put(self.preds, NO_TEXTURE, s, te, plain)
+            textured = warped_with_texture(model, self.lm, self.joints, tr, te, weight)
+            self.put(self.preds, BASE_TEXTURE, s, te, textured)
+
+    def _durations(self, s: int, tr, va, fit, te):
+        """Step 2: the duration model's penalty chosen on the validation participants, refitted
+        on ``fit``, and the training median; returns the penalty."""
+        lm, dur = self.lm, self.dur
+        f_tr, f_va = lm.subset(tr).features(), lm.subset(va).features()
+        scores = {
+            a: np.median(_rel(DurationModel(a).fit(f_tr, dur[tr]).predict(f_va), dur[va])[:, 1])
+            for a in DURATION_ALPHAS
+        }
+        alpha = min(scores, key=scores.get)
+        f_fit, f_te = lm.subset(fit).features(), lm.subset(te).features()
+        chosen = DurationModel(alpha).fit(f_fit, dur[fit]).predict(f_te)
+        self.put(self.durs, SELECTED, s, te, chosen)
+        median = DurationModel(None).fit(f_fit, dur[fit]).predict(f_te)
+        self.put(self.durs, "training median", s, te, median)
+        return alpha
+
+    def _baselines(self, s: int, seed: int, split: str, over: dict, fit, te) -> None:
+        """Step 3: the baselines fitted on the non-test trials ``fit`` (with ``proxy_epochs``,
+        the proxy pipeline's reach run trained first) generate the test trials."""
+        reach_run = None
+        if self.proxy_epochs:
+            reach_run = load_run(
+                train_or_continue(
+                    TrainConfig(seed=seed, epochs=self.proxy_epochs, **over),
+                    self.data_path,
+                    self.out_dir / "proxy_runs" / f"{split}_seed{seed}",
+                    progress=self.progress,
+                )
+            )
+        lm_fit = self.lm.subset(fit)
+        for name, b in fit_landmark_baselines(self.joints[fit], lm_fit, reach_run).items():
+            self.put(self.preds, name, s, te, b.predict(self.lm.subset(te)))
+
+    def write(self, splits) -> dict:
+        """Write ``predictions.npz`` and ``study.json`` (one set); :func:`run_study`'s dict."""
+        predictions = io.BytesIO()
+        np.savez_compressed(
+            predictions,
+            **{f"joints/{k}": v for k, v in self.preds.items()},
+            **{f"durations/{k}": v for k, v in self.durs.items()},
+        )
+        study = {
+            "predictions": self.preds,
+            "durations": self.durs,
+            "selected": self.selected,
+            "texture_selection": {k: v for k, v in self.texture.items() if "rows" in v},
+            "validation_mm": self.val_log,
+            "dataset": self.ds,
+            "splits": splits,
+            "seeds": list(self.seeds),
+        }
+        summary = summarise_study(study).to_json()
+        # One set: the summary always describes the predictions beside it.
+        write_file_set(
+            self.out_dir,
+            {
+                "predictions.npz": predictions.getvalue(),
+                "study.json": json.dumps(summary, indent=2, default=float),
+            },
+        )
+        return study | {"summary": summary}
 
 
 def drink_paths(ds, predictions: dict, durations_s: np.ndarray | None = None) -> list[DrinkPath]:
@@ -353,8 +402,8 @@ def drink_paths(ds, predictions: dict, durations_s: np.ndarray | None = None) ->
     return out
 
 
-def summarise_study(study: dict) -> dict:
-    """The study's numbers (module docstring) as a JSON-ready dict."""
+def summarise_study(study: dict) -> LandmarkStudyResult:
+    """The study's numbers (module docstring): ``study.json``'s record."""
     ds = study["dataset"]
     true = np.asarray(ds.joints, dtype=float)
     parts = ds.participant
@@ -401,16 +450,16 @@ def summarise_study(study: dict) -> dict:
     rng = np.random.default_rng(0)
     for res in discriminate_methods(long, "human", rng=rng, n_repeats=3):
         natural[res.method]["discriminator_accuracy"] = res.accuracy
-    return {
-        "mpjpe": mpjpe,
-        "durations": durations,
-        "naturalness": natural,
-        "selected": study["selected"],
-        "texture_selection": study.get("texture_selection", {}),
-        "validation_mm_mean": {k: float(np.mean(v)) for k, v in study["validation_mm"].items()},
-        "extrapolation": extrapolation_curve(study),
-        "duration_ceiling": duration_ceiling(ds),
-        "splits": [
+    return LandmarkStudyResult(
+        mpjpe=mpjpe,
+        durations=durations,
+        naturalness=natural,
+        selected=study["selected"],
+        texture_selection=study.get("texture_selection", {}),
+        validation_mm_mean={k: float(np.mean(v)) for k, v in study["validation_mm"].items()},
+        extrapolation=extrapolation_curve(study),
+        duration_ceiling=duration_ceiling(ds),
+        splits=[
             {
                 "name": sp.name,
                 "holdout_participants": list(sp.holdout_participants),
@@ -418,10 +467,10 @@ def summarise_study(study: dict) -> dict:
             }
             for sp in study["splits"]
         ],
-        "seeds": study["seeds"],
-        "n_trials": len(ds),
-        "synthetic": bool(ds.synthetic.any()),
-    }
+        seeds=study["seeds"],
+        n_trials=len(ds),
+        synthetic=bool(ds.synthetic.any()),
+    )
 
 
 def extrapolation_curve(

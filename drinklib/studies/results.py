@@ -5,7 +5,8 @@
 * :class:`MethodScore` -- one method's row of ``crossval.json`` (accuracy, paired statistics
   against the model, naturalness);
 * :class:`CrossvalResult` -- ``crossval.json``;
-* :class:`CurveFit`, :class:`LearningCurve`, :class:`HeadroomResult` -- ``headroom.json``.
+* :class:`CurveFit`, :class:`LearningCurve`, :class:`HeadroomResult` -- ``headroom.json``;
+* :class:`LandmarkStudyResult` -- the landmark study's ``study.json``.
 
 ``to_json`` gives the JSON object written to disk (the file format does not change with the
 record); ``from_json`` checks every key a reader needs and raises ``DataError`` naming the file
@@ -98,6 +99,16 @@ class _Reader:
         return value
 
 
+def _pair_to_json(pair: tuple | None) -> list | None:
+    """A ``(base, offset)`` pair of arrays as nested lists (None stays None)."""
+    return None if pair is None else [np.asarray(a).tolist() for a in pair]
+
+
+def _pair_from_json(pair: list | None) -> tuple | None:
+    """The inverse of :func:`_pair_to_json`: float64 arrays."""
+    return None if pair is None else tuple(np.asarray(a, float) for a in pair)
+
+
 @dataclass
 class JobResult:
     """One (split, seed) job of the cross-validation.
@@ -120,26 +131,24 @@ class JobResult:
     template_texture: tuple
 
     def to_json(self) -> dict:
-        pair = lambda p: None if p is None else [np.asarray(a).tolist() for a in p]
         return {
             "split": self.split,
             "seed": self.seed,
             "test": np.asarray(self.test).tolist(),
             "preds": {k: np.asarray(v).tolist() for k, v in self.preds.items()},
-            "texture": pair(self.texture),
-            "template_texture": pair(self.template_texture),
+            "texture": _pair_to_json(self.texture),
+            "template_texture": _pair_to_json(self.template_texture),
         }
 
     @classmethod
     def from_json(cls, d: dict) -> JobResult:
-        pair = lambda p: None if p is None else tuple(np.asarray(a, float) for a in p)
         return cls(
             split=d["split"],
             seed=int(d["seed"]),
             test=np.asarray(d["test"], np.int64),
             preds={k: np.asarray(v, float) for k, v in d["preds"].items()},
-            texture=pair(d["texture"]),
-            template_texture=pair(d["template_texture"]),
+            texture=_pair_from_json(d["texture"]),
+            template_texture=_pair_from_json(d["template_texture"]),
         )
 
 
@@ -399,6 +408,99 @@ def read_headroom(path) -> HeadroomResult:
         ) from None
 
 
+_STUDY_ROW_KEYS = ("mpjpe_mm", "mpjpe_sd_over_seeds_mm", "reach_mm", "drink_mm")
+_STUDY_WHAT = "a study.json written by drinklib evaluate --landmark-study"
+
+
+@dataclass
+class LandmarkStudyResult:
+    """``study.json``: the landmark generator against its baselines
+    (:func:`drinklib.studies.landmark_study.summarise_study`); mm throughout.
+
+    Attributes
+    ----------
+    mpjpe : dict method -> ``mpjpe_mm``, ``mpjpe_sd_over_seeds_mm``, ``reach_mm``, ``drink_mm``,
+        ``per_seed_mm``.
+    durations : dict method -> ``reach_median_rel_error``, ``drink_median_rel_error``.
+    naturalness : dict method (``"human"`` included) -> measure -> ``median``, ``human_iqr``,
+        ``inside``, and ``discriminator_accuracy``.
+    selected : list of dict ``split``, ``seed``, ``variant``, ``val_mm``, ``duration_alpha``,
+        ``texture``: the choice per split and seed.
+    texture_selection : dict split -> the texture trade-off it was chosen on (empty without).
+    validation_mm_mean : dict variant -> mean validation MPJPE.
+    extrapolation : dict, the error against the distance to the nearest training grasp.
+    duration_ceiling : dict phase -> the share of the duration that is who moves, or None.
+    splits : list of dict ``name``, ``holdout_participants``, ``holdout_bottles``.
+    seeds : list of int; n_trials : int; synthetic : bool.
+    """
+
+    mpjpe: dict
+    splits: list
+    seeds: list
+    n_trials: int
+    synthetic: bool = False
+    durations: dict = field(default_factory=dict)
+    naturalness: dict = field(default_factory=dict)
+    selected: list = field(default_factory=list)
+    texture_selection: dict = field(default_factory=dict)
+    validation_mm_mean: dict = field(default_factory=dict)
+    extrapolation: dict = field(default_factory=dict)
+    duration_ceiling: dict | None = None
+
+    _ORDER = (
+        "mpjpe",
+        "durations",
+        "naturalness",
+        "selected",
+        "texture_selection",
+        "validation_mm_mean",
+        "extrapolation",
+        "duration_ceiling",
+        "splits",
+        "seeds",
+        "n_trials",
+        "synthetic",
+    )
+    """The key order of the file (as written before the record)."""
+
+    def to_json(self) -> dict:
+        return {k: getattr(self, k) for k in self._ORDER}
+
+    @classmethod
+    def from_json(cls, d, path="study.json") -> LandmarkStudyResult:
+        """Every key the tables read, checked; DataError naming ``path`` and the key. The keys
+        with a default (all but ``mpjpe``, ``splits``, ``seeds``, ``n_trials``) may be absent."""
+        read = _Reader(path, _STUDY_WHAT)
+        if not isinstance(d, dict):
+            read.fail("(top level)", "not a JSON object")
+        names = [f.name for f in fields(cls)]
+        missing = [k for k in ("mpjpe", "splits", "seeds", "n_trials") if k not in d]
+        if missing:
+            read.fail(missing[0], f"lacks {missing}")
+        unknown = sorted(set(d) - set(names))
+        if unknown:
+            read.fail(unknown[0], f"unknown key(s) {unknown}")
+        for key in ("splits", "seeds", "selected"):
+            if key in d and not isinstance(d[key], list):
+                read.fail(key, f"{type(d[key]).__name__}, not a list")
+        for method in read.obj(d, "mpjpe"):
+            row = read.obj(d["mpjpe"], method)
+            for k in _STUDY_ROW_KEYS:
+                read.number(row, k, where=f"mpjpe.{method}.")
+        read.number(d, "n_trials")
+        if "synthetic" in d:
+            read.flag(d, "synthetic")
+        return cls(**d)
+
+
+def read_landmark_study(path) -> LandmarkStudyResult:
+    """A ``study.json`` written by ``drinklib evaluate --landmark-study``, checked
+    (:meth:`LandmarkStudyResult.from_json`); DataError for a missing, unreadable or incomplete
+    file."""
+    raw = read_json(path, what=_STUDY_WHAT, max_bytes=_MAX_RESULT_BYTES)
+    return LandmarkStudyResult.from_json(raw, Path(path))
+
+
 __all__ = [
     "JobResult",
     "MethodScore",
@@ -408,4 +510,6 @@ __all__ = [
     "LearningCurve",
     "HeadroomResult",
     "read_headroom",
+    "LandmarkStudyResult",
+    "read_landmark_study",
 ]
