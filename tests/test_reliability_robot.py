@@ -229,14 +229,19 @@ def test_cli_duration_half_second_refused(human, tmp_path, capsys):
 
 
 def test_streamed_servo_path_within_bounds(result, robot):
-    # The acceleration bound is the speed-and-separation law's at each streamed sample (2.5 rad/s^2
-    # near the body, up to 5.0 from 10 cm): rows of ``a`` belong to set-points by servo_sample_of.
+    # The acceleration and jerk bounds are the speed-and-separation law's at each streamed sample
+    # (2.5 rad/s^2 and 50 rad/s^3 near the body, up to 5.0 and 100 from 10 cm): rows of ``a`` and
+    # ``j`` belong to set-points by servo_sample_of.
     path = servo_path(result.trajectory)
     v, a, j = servo_derivatives(path.q, path.dt)
-    bound = separation_accel(path.q, Scene(), robot, SeparationLaw())
-    rows = [servo_sample_of(row, len(path.t)) for row in range(len(a))]
-    assert np.abs(v).max() <= MAX_JOINT_SPEED and np.all(np.abs(a).max(axis=1) <= bound[rows])
-    assert np.abs(a).max() <= FAR_JOINT_ACCEL and np.abs(j).max() <= MAX_JOINT_JERK
+    law = SeparationLaw()
+    bound = separation_accel(path.q, Scene(), robot, law)
+    rows_a = [servo_sample_of(row, len(path.t)) for row in range(len(a))]
+    rows_j = [servo_sample_of(row, len(path.t)) for row in range(len(j))]
+    assert np.abs(v).max() <= MAX_JOINT_SPEED and np.all(np.abs(a).max(axis=1) <= bound[rows_a])
+    jerk_bound = MAX_JOINT_JERK * bound / law.near_accel
+    assert np.all(np.abs(j).max(axis=1) <= jerk_bound[rows_j])
+    assert np.abs(a).max() <= FAR_JOINT_ACCEL and np.abs(j).max() <= 2 * MAX_JOINT_JERK
     np.testing.assert_allclose(np.diff(path.t), 0.008, atol=1e-9)
 
 

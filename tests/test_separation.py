@@ -12,7 +12,13 @@ from drinklib.robot.retarget import retarget, tool_point
 from drinklib.robot.safety import SafetyLimits, check_trajectory
 from drinklib.robot.scene import Scene
 from drinklib.robot.separation import SeparationLaw, check_separation
-from drinklib.robot.timing import servo_derivatives, servo_path, servo_sample_of, timed
+from drinklib.robot.timing import (
+    MAX_JOINT_JERK,
+    servo_derivatives,
+    servo_path,
+    servo_sample_of,
+    timed,
+)
 from drinklib.robot.ur5e import MAX_JOINT_ACCEL, UR5e
 
 LAW = SeparationLaw()
@@ -121,3 +127,24 @@ def test_check_refuses_a_motion_too_fast_near_the_body(robot, motions):
             accel_index=lambda row: servo_sample_of(row, len(path.t)),
         )
     assert "speed-and-separation bound" in str(err.value) and err.value.value > err.value.limit
+
+
+def test_jerk_bound_follows_the_acceleration_bound():
+    # The same shortest build-up of the full acceleration everywhere: 50 rad/s^3 at 2.5 rad/s^2.
+    assert float(LAW.jerk(0.0)) == pytest.approx(MAX_JOINT_JERK)
+    far = MAX_JOINT_JERK * LAW.far_accel / LAW.near_accel
+    assert float(LAW.jerk(1.0)) == pytest.approx(far)
+    d = np.linspace(-0.05, 1.0, 400)
+    assert np.all(np.diff(LAW.jerk(d)) >= 0)
+
+
+def test_check_refuses_a_streamed_jerk_above_the_law(robot, motions):
+    """The motion's own streamed samples pass; its jerk tripled does not (accelerations as is)."""
+    scene, new, _ = motions
+    path = servo_path(new.trajectory)
+    _, a, j = servo_derivatives(path.q, path.dt)
+    args = (path.q, path.t, scene, robot, LAW, LIMITS.face_radius, LIMITS.face_speed, a)
+    index = {"accel_index": lambda row: servo_sample_of(row, len(path.t))}
+    assert check_separation(*args, **index, jerk=j)["jerk"] <= 1.0
+    with pytest.raises(SafetyError, match="joint jerk .* above the speed-and-separation bound"):
+        check_separation(*args, **index, jerk=3.0 * j)

@@ -330,23 +330,28 @@ def _check_streamed(
         (v, "speed (streamed)", limits.max_speed, "rad/s"),
         (a, "acceleration (streamed)", max_accel, "rad/s^2"),
     ]
+    law = limits.separation if scene.user_body else None
     if streamed_jerk:
-        rates.append((j, "jerk (streamed)", limits.max_jerk, "rad/s^3"))
+        # With the law, the bound far from the body; the law's own at each sample is checked below.
+        top = 1.0 if law is None else law.far_accel / law.near_accel
+        rates.append((j, "jerk (streamed)", top * limits.max_jerk, "rad/s^3"))
     _check_rates(rates, path.t, where, lambda row: servo_sample_of(row, len(path.t)))
     geometry = _check_geometry(path.q, path.t, scene, limits, robot, where)
     clear = _check_clearance(path.q, path.t, grasp_s, scene, robot, where)
-    if limits.separation is not None and scene.user_body:
+    if law is not None:
         check_separation(
             path.q,
             path.t,
             scene,
             robot,
-            limits.separation,
+            law,
             limits.face_radius,
             limits.face_speed,
             a,
             where,
             lambda row: servo_sample_of(row, len(path.t)),
+            jerk=j if streamed_jerk else None,
+            max_jerk=limits.max_jerk,
         )
     return v, a, j, geometry, clear
 

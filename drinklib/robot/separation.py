@@ -18,6 +18,9 @@ One speed law (:class:`SeparationLaw`), used by the retiming (:mod:`drinklib.rob
 * **joint acceleration**: every joint at most ``near_accel`` rad/s^2 while the smallest capsule
   clearance is at most ``near_clearance``, rising linearly with it to ``far_accel`` at
   ``far_clearance`` and beyond.
+* **joint jerk** (streamed path): ``max_jerk`` (:data:`drinklib.robot.timing.MAX_JOINT_JERK`) at
+  ``near_accel`` and in proportion to the acceleration bound beyond: the full acceleration is
+  built up over the same shortest time everywhere.
 * joint speed: the UR5e's 180 deg/s everywhere (the link speeds above do the slowing).
 
 The figures and their sources are in ``docs/body_and_clearance.md`` ("Speed and separation").
@@ -34,6 +37,7 @@ from drinklib.errors import SafetyError
 from drinklib.robot.body import user_body
 from drinklib.robot.clearance import ClearanceLimits, _distances
 from drinklib.robot.scene import Scene
+from drinklib.robot.timing import MAX_JOINT_JERK
 from drinklib.robot.ur5e import MAX_JOINT_ACCEL
 from drinklib.robot.volumes import capsules_from_links, robot_capsule_set
 
@@ -91,6 +95,12 @@ class SeparationLaw:
         )
         return self.near_accel + x * (self.far_accel - self.near_accel)
 
+    def jerk(self, d, max_jerk: float = MAX_JOINT_JERK) -> np.ndarray:
+        """rad/s^3 allowed on every joint at a smallest capsule clearance ``d`` (any shape, m):
+        ``max_jerk`` at ``near_accel``, in proportion to :meth:`accel` beyond (the same shortest
+        build-up time of the full acceleration, ``near_accel / max_jerk``, everywhere)."""
+        return max_jerk * self.accel(d) / self.near_accel
+
 
 def law_clearance(
     q: np.ndarray, scene: Scene, robot
@@ -144,11 +154,14 @@ class SpeedCaps:
     accel : (N,) rad/s^2, the joint acceleration bound at each frame.
     point_speed : (N, P) m/s, the speed bound of each tracked point at each frame.
     points_of : maps set-points (M, 6) rad to the tracked points (M, P, 3) m.
+    jerk_scale : (N,) the law's jerk bound at each frame over the near-body one
+        (:meth:`SeparationLaw.jerk`), i.e. ``accel / near_accel``.
     """
 
     accel: np.ndarray
     point_speed: np.ndarray
     points_of: object
+    jerk_scale: np.ndarray | float = 1.0
 
 
 def separation_caps(
@@ -174,7 +187,10 @@ def separation_caps(
             [pts.reshape(len(qs), -1, 3), _tool_points(qs, scene, robot)[:, None]], axis=1
         )
 
-    return SpeedCaps(accel=law.accel(d.min(axis=1)), point_speed=caps, points_of=points_of)
+    accel = law.accel(d.min(axis=1))
+    return SpeedCaps(
+        accel=accel, point_speed=caps, points_of=points_of, jerk_scale=accel / law.near_accel
+    )
 
 
 def _tool_points(q, scene: Scene, robot) -> np.ndarray:
@@ -193,65 +209,69 @@ def check_separation(
     accel: np.ndarray,
     where: str = "streamed sample",
     accel_index=lambda i: i,
+    *,
+    jerk: np.ndarray | None = None,
+    max_jerk: float = MAX_JOINT_JERK,
 ) -> dict[str, float]:
     """Refuse (SafetyError) the first sample of ``q`` (M, 6) rad at ``t`` (M,) s whose capsule or
     tool point moves faster than the law allows, or whose joint acceleration ``accel`` (K, 6)
-    rad/s^2 (row ``i`` belongs to sample ``accel_index(i)``) exceeds the law's bound at that sample.
+    rad/s^2 (row ``i`` belongs to sample ``accel_index(i)``) or jerk ``jerk`` (K', 6) rad/s^3 (same
+    row mapping; None: not checked) exceeds the law's bound at that sample (the jerk's:
+    :meth:`SeparationLaw.jerk` with ``max_jerk`` at the near-body acceleration).
 
-    Returns the largest ratio of speed to its bound (``link``, ``tool``) and of acceleration
-    (``accel``).
+    Returns the largest ratio of speed to its bound (``link``, ``tool``), of acceleration
+    (``accel``) and of jerk (``jerk``, with ``jerk`` given).
     """
     d, pts, names = law_clearance(q, scene, robot)
     tool = _tool_points(q, scene, robot)
     v_pts = np.linalg.norm(np.gradient(pts, t, axis=0), axis=-1).max(axis=2)
     v_tool = np.linalg.norm(np.gradient(tool, t, axis=0), axis=1)
     r = np.linalg.norm(tool - scene.mouth_xyz, axis=1)
-    lim_link, lim_tool = law.link_speed(d), law.tool_speed(r, face_radius, face_speed)
-    rows = np.array([accel_index(i) for i in range(len(accel))], dtype=int)
-    lim_acc = law.accel(d.min(axis=1))[rows]
-    out = {}
-    for key, ratio in (
-        ("link", v_pts / lim_link),
-        ("tool", (v_tool / lim_tool)[:, None]),
-        ("accel", np.abs(accel).max(axis=1, keepdims=True) / lim_acc[:, None]),
+    d_min = d.min(axis=1)
+    checks = [
+        ("link", v_pts, law.link_speed(d), "m/s"),
+        ("tool", v_tool[:, None], law.tool_speed(r, face_radius, face_speed)[:, None], "m/s"),
+    ]
+    for key, arr, bound, unit in (
+        ("accel", accel, law.accel(d_min), "rad/s^2"),
+        ("jerk", jerk, law.jerk(d_min, max_jerk), "rad/s^3"),
     ):
+        if arr is not None:
+            rows = np.array([accel_index(i) for i in range(len(arr))], dtype=int)
+            checks.append((key, np.abs(arr).max(axis=1, keepdims=True), bound[rows, None], unit))
+    out = {}
+    for key, val, lim, unit in checks:
+        ratio = val / lim
         out[key] = float(ratio.max())
         bad = ratio > 1.0 + 1e-9
-        if not bad.any():
-            continue
-        i = int(np.flatnonzero(bad.any(axis=1))[0])
-        k = int(np.argmax(ratio[i]))
-        if key == "link":
-            what, val, lim, unit = (
-                f"speed of {names[k]!r} ({d[i, k]:.3f} m from the body)",
-                v_pts[i, k],
-                lim_link[i, k],
-                "m/s",
-            )
-        elif key == "tool":
-            what, val, lim, unit = (
-                f"tool speed ({r[i]:.3f} m from the mouth)",
-                v_tool[i],
-                lim_tool[i],
-                "m/s",
-            )
-        else:
-            i_s = rows[i]
-            what, val, lim, unit = (
-                f"joint acceleration ({d[i_s].min():.3f} m from the body)",
-                float(np.abs(accel[i]).max()),
-                lim_acc[i],
-                "rad/s^2",
-            )
-            i = i_s
-        raise SafetyError(
-            f"{where} {i} (t = {t[i]:.3f} s): {what} is {val:.4f} {unit}, above the "
-            f"speed-and-separation bound {lim:.4f} {unit}; trajectory refused",
-            frame=i,
-            t=float(t[i]),
-            quantity=what,
-            value=float(val),
-            limit=float(lim),
-            unit=unit,
-        )
+        if bad.any():
+            row = int(np.flatnonzero(bad.any(axis=1))[0])
+            k = int(np.argmax(ratio[row]))
+            i = row if key in ("link", "tool") else accel_index(row)
+            what = _what(key, names[k], d[i, k], d_min[i], r[i])
+            _refuse(where, i, t[i], what, val[row, k], lim[row, k], unit)
     return out
+
+
+def _what(key: str, name: str, d: float, d_min: float, r: float) -> str:
+    """The quantity a :func:`check_separation` refusal names."""
+    if key == "link":
+        return f"speed of {name!r} ({d:.3f} m from the body)"
+    if key == "tool":
+        return f"tool speed ({r:.3f} m from the mouth)"
+    what = "joint acceleration" if key == "accel" else "joint jerk"
+    return f"{what} ({d_min:.3f} m from the body)"
+
+
+def _refuse(where: str, i: int, t: float, what: str, val: float, lim: float, unit: str) -> None:
+    val, lim = float(val), float(lim)
+    raise SafetyError(
+        f"{where} {i} (t = {t:.3f} s): {what} is {val:.4f} {unit}, above the "
+        f"speed-and-separation bound {lim:.4f} {unit}; trajectory refused",
+        frame=i,
+        t=float(t),
+        quantity=what,
+        value=val,
+        limit=lim,
+        unit=unit,
+    )

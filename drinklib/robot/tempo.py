@@ -8,7 +8,8 @@ path speed ``ds/dt`` is planned per frame (:func:`planned_profile`):
 
 1. a ceiling from every static bound (:func:`speed_ceiling`): joint speed ``|q'| ds/dt``, each
    tracked point's speed, joint acceleration on the curvature alone ``|q''| (ds/dt)^2`` and joint
-   jerk on the path's third derivative alone ``|q'''| (ds/dt)^3``;
+   jerk on the path's third derivative alone ``|q'''| (ds/dt)^3`` (acceleration and
+   jerk bounds per frame, from the law's clearance);
 2. a forward pass accelerating and a backward pass decelerating as hard as every joint's
    acceleration bound allows (``q'' (ds/dt)^2 + q' d2s/dt2``), from rest to rest;
 3. a windowed minimum then a windowed mean over :data:`SMOOTH_WINDOW_S` **seconds** (not frames):
@@ -21,8 +22,8 @@ What the robot is sent is the clamped cubic spline through the timed frames samp
 (joint speed, acceleration, jerk, the rest at both ends, every tracked point's speed, the tool
 point in the face zone) and the frames, lowers the ceiling at the frames around every sample that
 breaks a bound by the excess (power 1 for speeds, 1/2 for accelerations, 1/3 for jerk) and plans
-again, until everything holds. The ceiling only ever goes down, so the rounds end; what still
-breaks a bound after :data:`PLAN_ROUNDS` is left to the uniform stretch of the caller.
+again, until everything holds. The ceiling only ever goes down; what still breaks a bound after
+:data:`PLAN_ROUNDS` is removed by one uniform stretch.
 """
 
 from __future__ import annotations
@@ -42,10 +43,12 @@ from drinklib.robot.timing import (
     timed,
 )
 
-SMOOTH_WINDOW_S = 0.12
-"""s, the width of the windowed minimum and mean that smooth the planned path speed; the path
-acceleration builds up over about this long (at the far acceleration bound and the jerk bound of
-:data:`drinklib.robot.timing.MAX_JOINT_JERK`, the time to build the full acceleration up)."""
+SMOOTH_WINDOW_S = 0.06
+"""s, the width of the windowed minimum and mean that smooth the planned path speed; a little over
+the shortest time the jerk rule lets a joint build its full acceleration up in
+(:meth:`drinklib.robot.separation.SeparationLaw.jerk`: ``near_accel / MAX_JOINT_JERK``) plus one
+servo period. (Wider windows slow every start and stop; what the window leaves, the re-planning
+rounds of :func:`plan_within_limits` remove.)"""
 
 SMOOTH_PASSES = 2
 """Times the minimum-then-mean smoothing is applied (two: a triangular rather than a box kernel,
@@ -93,7 +96,7 @@ def speed_ceiling(
     der: PathDerivatives,
     accel: np.ndarray,
     max_speed: float,
-    max_jerk: float,
+    max_jerk,
     safety: float,
 ) -> np.ndarray:
     """(N,) frames per second, the fastest path speed each frame's static bounds allow: joint speed
@@ -178,11 +181,12 @@ def planned_profile(
 ) -> JointTrajectory:
     """The planned timing (module docstring, steps 1-3) of ``q`` (N, 6) rad within ``caps``
     (:class:`drinklib.robot.separation.SpeedCaps`), joint speed ``max_speed`` rad/s and jerk
-    ``max_jerk`` rad/s^3, all times ``safety``; the streamed path is not checked (that is
-    :func:`plan_within_limits`)."""
+    ``max_jerk`` rad/s^3 near the body (times ``caps.jerk_scale``), all times ``safety``; the
+    streamed path is not checked (that is :func:`plan_within_limits`)."""
     der = path_derivatives(q)
     accel = safety * np.asarray(caps.accel, float)
-    ceiling = speed_ceiling(q, caps, der, accel, safety * max_speed, safety * max_jerk, safety)
+    jerk = safety * max_jerk * np.asarray(caps.jerk_scale, float)
+    ceiling = speed_ceiling(q, caps, der, accel, safety * max_speed, jerk, safety)
     return timed(q, frame_times(_plan(ceiling, der, accel, window_s)))
 
 
@@ -193,7 +197,8 @@ class StreamBounds:
 
     Attributes
     ----------
-    max_speed : rad/s; accel : (N,) rad/s^2 per frame; max_jerk : rad/s^3 (streamed path).
+    max_speed : rad/s; accel : (N,) rad/s^2 per frame; max_jerk : rad/s^3, scalar or (N,) per
+        frame (streamed path).
     rest_speed : rad/s, the first and last streamed step (:data:`drinklib.robot.timing.REST_SPEED`).
     point_scale : the tracked points' speed bounds are ``point_scale * caps.point_speed``.
     face : None, or (tool_of, face_xyz, face_radius, face_speed): ``tool_of`` maps set-points
@@ -204,7 +209,7 @@ class StreamBounds:
 
     max_speed: float
     accel: np.ndarray
-    max_jerk: float
+    max_jerk: float | np.ndarray
     rest_speed: float
     point_scale: float
     face: tuple | None = None
@@ -279,7 +284,7 @@ def plan_within_limits(
 ) -> JointTrajectory:
     """Plan ``q`` (N, 6) rad within ``caps`` (:class:`drinklib.robot.separation.SpeedCaps`) and
     ``b`` (module docstring), on the servo grid; after ``rounds`` it returns the last plan, which
-    may still break a bound by a little (the caller stretches it uniformly).
+    may still break a bound, stretched uniformly by the excess.
     """
     der = path_derivatives(q)
     ceiling = speed_ceiling(q, caps, der, b.accel, b.max_speed, b.max_jerk, b.point_scale)

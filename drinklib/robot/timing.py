@@ -251,7 +251,7 @@ def _retime_with_caps(
     bounds = StreamBounds(
         max_speed=limits[0],
         accel=np.minimum(safety * np.asarray(caps.accel, float), limits[1]),
-        max_jerk=limits[2],
+        max_jerk=limits[2] * np.asarray(caps.jerk_scale, float),
         rest_speed=limits[3],
         point_scale=safety,
         face=face,
