@@ -15,7 +15,8 @@ robot is sent: the servo path of :func:`drinklib.robot.timing.servo_path` every 
   from the user :data:`drinklib.robot.separation.FAR_JOINT_ACCEL`; with the user's body in the
   scene lowered near it by the speed-and-separation law, without it the law's near-body figure
   :data:`drinklib.robot.ur5e.MAX_JOINT_ACCEL` everywhere), or (servo path only: ``movej``
-  profiles are the controller's own) the jerk bound :data:`drinklib.robot.timing.MAX_JOINT_JERK`,
+  profiles are the controller's own) the jerk bound :data:`drinklib.robot.timing.MAX_JOINT_JERK`
+  (raised with the law's acceleration bound, by the same rule, where the law allows more),
 * (``scene.user_body``, streamed path) move a robot capsule or the tool point faster than the
   speed-and-separation law allows at its clearance
   (:func:`drinklib.robot.separation.check_separation`),
@@ -69,7 +70,9 @@ class SafetyLimits:
 
     Attributes
     ----------
-    max_speed : rad/s; max_accel : rad/s^2; max_jerk : rad/s^3 (streamed servo path)
+    max_speed : rad/s; max_accel : rad/s^2; max_jerk : rad/s^3 (streamed servo path; with the law
+        on and the body in the scene, the bound at the law's near acceleration, raised with it:
+        :meth:`drinklib.robot.separation.SeparationLaw.jerk`)
     table_margin : m above the table top every link frame and the tool point must stay.
     face_radius : m around the mouth inside which ``face_speed`` (m/s, tool point) applies.
     separation : the speed-and-separation law (:mod:`drinklib.robot.separation`) checked on the

@@ -24,7 +24,9 @@ SERVO_DT = 0.008
 MAX_JOINT_JERK = 50.0
 """rad/s^3, jerk bound of the streamed servo path. Not a UR5e datasheet figure (UR publishes no
 joint-jerk limit): 20x the acceleration bound per second, i.e. the full acceleration is built up
-over at least 0.05 s (6 servo periods), never stepped within one period."""
+over at least 0.05 s (6 servo periods), never stepped within one period. With the body model, the
+speed-and-separation law raises it with its acceleration bound by the same rule
+(:meth:`drinklib.robot.separation.SeparationLaw.jerk`)."""
 
 BASELINE_ACCEL_FRACTION = 0.25
 """Share of each key-frame segment of the paper's IK baselines spent accelerating (and as much
