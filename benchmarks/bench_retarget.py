@@ -108,7 +108,8 @@ def main() -> None:
     )
     print(
         f"targets met: time with the clearance barrier < 100 ms {'yes' if t_rt < 0.1 else 'NO'}, "
-        f"median error < 1 mm {'yes' if np.median(err) < 1.0 else 'NO'} (max {err.max():.2f} mm: the "
+        f"median error < 1 mm {'yes' if np.median(err) < 1.0 else 'NO'} "
+        f"(max {err.max():.2f} mm: the "
         "barrier's detour)"
     )
 

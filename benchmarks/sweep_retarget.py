@@ -1,6 +1,7 @@
 """Sweep: every trial of a dataset retargeted to the UR5e and checked as it would be streamed.
 
-For each trial of ``--data`` (metres, body frame, (N, 150, 4, 3)): :func:`drinklib.robot.retarget.retarget`
+For each trial of ``--data`` (metres, body frame, (N, 150, 4, 3)):
+:func:`drinklib.robot.retarget.retarget`
 onto the default scene's centre bottle, then :func:`drinklib.robot.export.export_trajectory`
 (``servoj``; it runs :func:`drinklib.robot.safety.check_trajectory` on the streamed path and
 writes nothing unless every check passes) into a temporary directory. Prints how many trials

@@ -40,12 +40,9 @@ def _mesh_points(link: str) -> np.ndarray:
                 continue
             o = col.find("origin")
             R = Rotation.from_euler("xyz", [float(v) for v in o.get("rpy").split()]).as_matrix()
+            lines = (urdf_path().parent / mesh.get("filename")).read_text().splitlines()
             V = np.array(
-                [
-                    [float(x) for x in line.split()[1:4]]
-                    for line in open(urdf_path().parent / mesh.get("filename"))
-                    if line.startswith("v ")
-                ]
+                [[float(x) for x in ln.split()[1:4]] for ln in lines if ln.startswith("v ")]
             )
             return V @ R.T + np.array([float(v) for v in o.get("xyz").split()])
     raise KeyError(link)

@@ -51,8 +51,54 @@ def test_base_frame_is_ur_base_not_base_link(robot):
     q = np.zeros((1, 6))
     raw = robot.chain.forward_kinematics(torch.as_tensor(q)).get_matrix().numpy()[0]
     ours = robot.fk_np(q)[0]
-    np.testing.assert_allclose(ours[:2, 3], -raw[:2, 3], atol=1e-9)
-    np.testing.assert_allclose(ours[2, 3], raw[2, 3], atol=1e-9)
+    # pytorch-kinematics parses URDF origins in float32 (about 1e-7 m off); drinklib in float64.
+    np.testing.assert_allclose(ours[:2, 3], -raw[:2, 3], atol=1e-6)
+    np.testing.assert_allclose(ours[2, 3], raw[2, 3], atol=1e-6)
+
+
+def test_serial_fk_matches_pytorch_kinematics(robot, rng):
+    """drinklib.robot.fk (hand-written, float64 URDF parse) against pytorch-kinematics' generic
+    chain, whose URDF origins are rounded to float32 (hence 1e-6, not 1e-9), and torch against
+    NumPy to rounding."""
+    q = rng.uniform(-2 * np.pi, 2 * np.pi, (300, 6))
+    qt = torch.as_tensor(q)
+    ref_links = robot.fk_links_reference(qt).numpy()
+    np.testing.assert_allclose(robot.fk_links_np(q), ref_links, atol=1e-6)
+    np.testing.assert_allclose(robot.fk_np(q), robot.fk_reference(qt).numpy(), atol=1e-6)
+    np.testing.assert_allclose(robot.fk_links(qt).numpy(), robot.fk_links_np(q), atol=1e-12)
+    np.testing.assert_allclose(robot.fk(qt).numpy(), robot.fk_np(q), atol=1e-12)
+    # The float32 rounding is the whole difference: a chain built from pytorch-kinematics' own
+    # (rounded) offsets agrees to 1e-9.
+    from drinklib.robot.fk import SerialFK, UrdfJoint
+
+    joints = [
+        UrdfJoint(
+            name=f.joint.name or f.name,
+            kind=f.joint.joint_type,
+            parent="",
+            child=f.name,
+            origin=f.joint.offset.get_matrix()[0].numpy()
+            if f.joint.offset is not None
+            else np.eye(4),
+            axis=f.joint.axis.numpy(),
+            lower=0.0,
+            upper=0.0,
+        )
+        for f in robot.chain._serial_frames[1:]
+    ]
+    pk_fk = SerialFK(joints, LINK_FRAMES, robot._base_T.numpy())
+    np.testing.assert_allclose(pk_fk.links_np(q), ref_links, atol=1e-9)
+
+
+def test_serial_fk_gradient_matches_pytorch_kinematics(robot, rng):
+    qt = torch.as_tensor(rng.uniform(-3, 3, (50, 6)))
+    w = torch.as_tensor(rng.standard_normal((50, 7, 4, 4)))
+    grads = []
+    for fk in (robot.fk_links, robot.fk_links_reference):
+        q = qt.clone().requires_grad_(True)
+        (fk(q) * w).sum().backward()
+        grads.append(q.grad.numpy())
+    np.testing.assert_allclose(grads[0], grads[1], atol=1e-5)
 
 
 def test_jacobian_matches_finite_differences(robot, rng):

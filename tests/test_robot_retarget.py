@@ -221,3 +221,113 @@ def test_minimum_jerk_profile_peaks_at_half_time():
     assert np.argmax(np.gradient(s)) == 50 and np.argmax(rate) == 50
     np.testing.assert_allclose(np.gradient(s, 0.01)[1:-1], rate[1:-1], atol=1e-3)
     assert WRIST == 2
+
+
+def _solver_problem(robot, toy):
+    """Targets, warm start and clearance barrier of the toy drink's default-scene retarget."""
+    from drinklib.robot import retarget as rt
+
+    scene = Scene()
+    traj = toy[0]
+    grasp, mouth, _, scaled = rt._landmarks(traj, scene.bottles[1], scene)
+    keep = rt._keepout(scene, scene.bottles[1], grasp)
+    floor = scene.table_height + rt.SafetyLimits().table_margin + 0.03
+    xyz, rot, _ = rt._tool_targets(traj, scaled, scene, scene.bottles[1], grasp, mouth, keep, floor)
+    q0, _, barrier = rt._warm_start(robot, xyz, rot, scene, grasp, keep, rt.SafetyLimits())
+    return scene, xyz, rot, q0, barrier
+
+
+def _autograd_cost(robot, scene, xyz, rot, q0, barrier, q):
+    """solve_trajectory's documented cost by torch autograd (the reference of trajcost)."""
+    q = torch.as_tensor(q).clone().requires_grad_(True)
+    tgt_p, tgt_R, q0 = (torch.as_tensor(v) for v in (xyz, rot, q0))
+    lo, hi = torch.as_tensor(robot.lower + 0.05), torch.as_tensor(robot.upper - 0.05)
+    links = robot.fk_links(q)
+    T = links[:, -1]
+    p = T[:, :3, 3] + scene.tcp_offset * T[:, :3, 2]
+    cost = ((p - tgt_p) ** 2).sum() / 2e-4**2
+    if barrier is None:
+        cost = cost + ((T[:, :3, :3] - tgt_R) ** 2).sum() / 2e-3**2
+    else:
+        cost = cost + ((T[:, :3, 1] - tgt_R[:, :, 1]) ** 2).sum() / 2e-3**2
+        cost = cost + 1e-3 * ((T[:, :3, :3] - tgt_R) ** 2).sum() / 2e-3**2 + barrier.cost(links)
+    cost = cost + 1e-2 * (torch.diff(q, dim=0) ** 2).sum()
+    cost = cost + 1e3 * (torch.diff(q, n=3, dim=0) ** 2).sum() + 1e-3 * ((q - q0) ** 2).sum()
+    cost = cost + 1e9 * (torch.relu(q - hi) ** 2 + torch.relu(lo - q) ** 2).sum()
+    cost.backward()
+    return float(cost), q.grad.numpy()
+
+
+@pytest.mark.parametrize("with_barrier", [True, False])
+def test_trajectory_cost_gradient_matches_autograd(robot, toy, with_barrier):
+    from drinklib.robot.trajcost import TrajectoryCost
+
+    scene, xyz, rot, q0, barrier = _solver_problem(robot, toy)
+    barrier = barrier if with_barrier else None
+    assert barrier is None or barrier.n_watched > 0
+    cost = TrajectoryCost(
+        robot.link_fk,
+        xyz,
+        rot,
+        q0,
+        robot.lower + 0.05,
+        robot.upper - 0.05,
+        tcp_offset=scene.tcp_offset,
+        pos_sigma=2e-4,
+        rot_sigma=2e-3,
+        vel_weight=1e-2,
+        jerk_weight=1e3,
+        anchor_weight=1e-3,
+        barrier=barrier,
+    )
+    rng = np.random.default_rng(3)
+    for scale in (0.0, 0.02, 0.1):
+        q = q0 + scale * rng.standard_normal(q0.shape)
+        value, grad = cost(q)
+        want_value, want_grad = _autograd_cost(robot, scene, xyz, rot, q0, barrier, q)
+        assert value == pytest.approx(want_value, rel=1e-10)
+        assert np.abs(grad - want_grad).max() <= 1e-8 * np.abs(want_grad).max()
+
+
+def test_numpy_lbfgs_follows_torch_lbfgs(robot, toy):
+    from drinklib.robot import lbfgs
+    from drinklib.robot.trajcost import TrajectoryCost
+
+    scene, xyz, rot, q0, barrier = _solver_problem(robot, toy)
+    cost = TrajectoryCost(
+        robot.link_fk,
+        xyz,
+        rot,
+        q0,
+        robot.lower + 0.05,
+        robot.upper - 0.05,
+        tcp_offset=scene.tcp_offset,
+        pos_sigma=2e-4,
+        rot_sigma=2e-3,
+        vel_weight=1e-2,
+        jerk_weight=1e3,
+        anchor_weight=1e-3,
+        barrier=barrier,
+    )
+    qt = torch.tensor(q0.copy(), requires_grad=True)
+    opt = torch.optim.LBFGS(
+        [qt],
+        lr=1.0,
+        max_iter=10,
+        history_size=10,
+        tolerance_grad=1e-9,
+        tolerance_change=1e-12,
+        line_search_fn="strong_wolfe",
+    )
+
+    def closure():
+        value, grad = cost(qt.detach().numpy())
+        qt.grad = torch.from_numpy(grad)
+        return torch.tensor(value)
+
+    opt.step(closure)
+    ours = lbfgs.minimize(
+        cost, q0, max_iter=10, history_size=10, tolerance_grad=1e-9, tolerance_change=1e-12
+    )
+    assert cost(ours)[0] < 0.5 * cost(q0)[0]
+    assert np.abs(ours - qt.detach().numpy()).max() < 1e-6

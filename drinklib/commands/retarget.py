@@ -19,18 +19,18 @@ from pathlib import Path
 
 import numpy as np
 
-from drinklib.app.bottle_app import generate_for_scene
 from drinklib.commands.arguments import WORKSPACE_M, float_in, nonnegative_int
+from drinklib.conventions import N_DRINK, N_SAMPLES
 from drinklib.errors import DataError, SafetyError
 from drinklib.fileio import remove_files
-from drinklib.learn.landmark_train import POPULATION, load_landmark_run
 from drinklib.robot.export import export_names, export_trajectory
 from drinklib.robot.retarget import retarget
 from drinklib.robot.safety import check_scene
 from drinklib.robot.scene import Scene
 
 RESULT_NPZ = "retarget.npz"
-"""Written with the robot files, in the same all-or-nothing set: human joints, targets, tool path."""
+"""Written with the robot files, in the same all-or-nothing set: human joints, targets, tool
+path."""
 MAX_BODY_COORDINATE_M = 3.0
 """m; a human joint farther than this from the shoulder is a unit mix-up, not an arm."""
 
@@ -65,7 +65,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--scene", type=Path, help="scene JSON (drinklib.robot.scene.Scene fields)")
     p.add_argument(
         "--participant",
-        default=POPULATION,
+        default=None,
         help="--run: whose rest position, segment lengths and landmarks at the grid "
         "centre the generator is given (a training participant of the run, or "
         "the population median)",
@@ -153,7 +153,8 @@ def _load_traj(path: Path, index: int) -> np.ndarray:
                 expected=f"0..{len(joints) - 1}",
             )
         joints = joints[index]
-    if joints.ndim != 3 or joints.shape[0] not in (120, 150) or joints.shape[1:] != (4, 3):
+    frames_ok = joints.ndim == 3 and joints.shape[0] in (N_DRINK, N_SAMPLES)
+    if not frames_ok or joints.shape[1:] != (4, 3):
         raise DataError(
             path,
             f"'joints' has shape {joints.shape}",
@@ -188,7 +189,13 @@ def _scene_mouth(args) -> tuple:
 
 def _generate(args, scene) -> tuple[np.ndarray, str]:
     """The whole motion (150, 4, 3) from the landmarks run, for ``scene``'s bottle and mouth."""
+    # Lazy: the generator (and its model code) loads only for --run, not for --traj.
+    from drinklib.app.bottle_app import generate_for_scene
+    from drinklib.learn.landmark_train import POPULATION, load_landmark_run
+
     run = load_landmark_run(args.run)
+    if args.participant is None:
+        args.participant = POPULATION
     if args.participant not in run.profiles:
         raise DataError(
             args.run / "config.json",
@@ -227,7 +234,8 @@ def _generate(args, scene) -> tuple[np.ndarray, str]:
 
 
 def _physics_check(files, traj, scene: Scene, out: Path, stale: list[str]) -> None:
-    """``--physics-check``: the written ``*_servo.csv`` through :func:`drinklib.robot.physics.physics_check`."""
+    """``--physics-check``: the written ``*_servo.csv`` through
+    :func:`drinklib.robot.physics.physics_check`."""
     from drinklib.robot.physics import physics_check, read_servo_csv
 
     t, q = read_servo_csv(files.servo_csv)
@@ -238,6 +246,40 @@ def _physics_check(files, traj, scene: Scene, out: Path, stale: list[str]) -> No
         raise SafetyError(
             f"{files.servo_csv}: MuJoCo physics check failed: {'; '.join(result.reasons)}; "
             f"export removed"
+        )
+
+
+def _result_npz(human, result, bottle, generated: bool, source: str) -> bytes:
+    """The bytes of :data:`RESULT_NPZ`."""
+    buf = io.BytesIO()
+    np.savez(
+        buf,
+        human_joints=human,
+        t=result.trajectory.t,
+        q=result.trajectory.q,
+        target_xyz=result.target_xyz,
+        tool_xyz=result.tool_xyz,
+        pos_error_m=result.pos_error_m,
+        tilt=result.tilt,
+        bottle=bottle,
+        generated=np.asarray(generated),
+        source=np.asarray(source),
+    )
+    return buf.getvalue()
+
+
+def _print_report(r, scene: Scene) -> None:
+    """The safety report's peaks and clearances, one line each."""
+    print(
+        f"safety: peak speed {r.peak_speed:.2f} rad/s, peak accel {r.peak_accel:.2f} rad/s^2, "
+        f"lowest frame {r.lowest_z:.3f} m, closest to mouth {r.closest_to_mouth:.3f} m"
+    )
+    if scene.user_body:
+        print(
+            f"clearance: arm to the user {r.body_clearance:.3f} m, gripper to the head "
+            f"{r.gripper_head_clearance:.3f} m, fingers / bottle to the body below the head "
+            f"{r.tool_clearance:.3f} m, to the desk {r.desk_clearance:.3f} m, between links "
+            f"{r.self_clearance:.3f} m"
         )
 
 
@@ -285,40 +327,15 @@ def run(args) -> int:
         f"error mean {err.mean():.3f} mm, max {err.max():.3f} mm; duration "
         f"{result.trajectory.duration_s:.2f} s"
     )
-    buf = io.BytesIO()
-    np.savez(
-        buf,
-        human_joints=human,
-        t=result.trajectory.t,
-        q=result.trajectory.q,
-        target_xyz=result.target_xyz,
-        tool_xyz=result.tool_xyz,
-        pos_error_m=result.pos_error_m,
-        tilt=result.tilt,
-        bottle=bottle,
-        generated=np.asarray(args.run is not None),
-        source=np.asarray(source),
-    )
     files = export_trajectory(
         out,
         result.trajectory,
         scene,
         mode=args.mode,
         source=source,
-        extra_files={RESULT_NPZ: buf.getvalue()},
+        extra_files={RESULT_NPZ: _result_npz(human, result, bottle, args.run is not None, source)},
     )
-    r = files.report
-    print(
-        f"safety: peak speed {r.peak_speed:.2f} rad/s, peak accel {r.peak_accel:.2f} rad/s^2, "
-        f"lowest frame {r.lowest_z:.3f} m, closest to mouth {r.closest_to_mouth:.3f} m"
-    )
-    if scene.user_body:
-        print(
-            f"clearance: arm to the user {r.body_clearance:.3f} m, gripper to the head "
-            f"{r.gripper_head_clearance:.3f} m, fingers / bottle to the body below the head "
-            f"{r.tool_clearance:.3f} m, to the desk {r.desk_clearance:.3f} m, between links "
-            f"{r.self_clearance:.3f} m"
-        )
+    _print_report(files.report, scene)
     if args.physics_check:
         _physics_check(files, result.trajectory, scene, out, stale)
     for p in (

@@ -25,16 +25,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 from drinklib.errors import SafetyError
 from drinklib.robot.body import Body, user_body
 from drinklib.robot.scene import Scene
 from drinklib.robot.volumes import (
     CapsuleSet,
-    capsules_from_links,
+    capsules_from_links_np,
     robot_capsule_set,
-    segment_distance,
+    segment_closest,
 )
 
 BOTTLE_ON_DESK_TOLERANCE_M = 1e-3
@@ -56,7 +55,8 @@ class ClearanceLimits:
 
 
 def body_limits(robot_names, body_names, limits: ClearanceLimits = ClearanceLimits()) -> np.ndarray:
-    """(L, K) m, the minimum clearance of every robot capsule to every body part (module docstring)."""
+    """(L, K) m, the minimum clearance of every robot capsule to every body part (module
+    docstring)."""
     lim = np.full((len(robot_names), len(body_names)), limits.body)
     for name in limits.mouth_tools:
         if name in robot_names:
@@ -95,22 +95,29 @@ class Clearance:
         return self.body.min(axis=2)
 
 
-def _distances(a, b, r, caps: CapsuleSet, body: Body, table_height: float):
-    """Torch distances: body (B, L, K), desk (B, L), self (B, P), all m; differentiable."""
-    dt = a.dtype
-    ba = torch.as_tensor(body.a, dtype=dt)
-    bb = torch.as_tensor(body.b, dtype=dt)
-    rr = torch.as_tensor(caps.r, dtype=dt)
+def distances_np(a, b, caps: CapsuleSet, body: Body, table_height: float):
+    """Distances (NumPy) of capsule end points a, b (B, L, 3) m: body (B, L, K), desk (B, L),
+    self (B, P), all m."""
+    rr = caps.r
     d_body = (
-        segment_distance(a[:, :, None], b[:, :, None], ba[None, None], bb[None, None])
+        segment_closest(a[:, :, None], b[:, :, None], body.a[None, None], body.b[None, None])[0]
         - rr[None, :, None]
-        - torch.as_tensor(body.r, dtype=dt)[None, None]
+        - body.r[None, None]
     )
-    d_desk = torch.minimum(a[..., 2], b[..., 2]) - rr[None] - table_height
+    d_desk = np.minimum(a[..., 2], b[..., 2]) - rr[None] - table_height
     P = caps.self_pairs()
-    i, j = torch.as_tensor(P[:, 0]), torch.as_tensor(P[:, 1])
-    d_self = segment_distance(a[:, i], b[:, i], a[:, j], b[:, j]) - rr[i] - rr[j]
+    i, j = P[:, 0], P[:, 1]
+    d_self = segment_closest(a[:, i], b[:, i], a[:, j], b[:, j])[0] - rr[i] - rr[j]
     return d_body, d_desk, d_self
+
+
+def _distances(a, b, r, caps: CapsuleSet, body: Body, table_height: float):
+    """:func:`distances_np` of torch end points, as torch tensors: body (B, L, K), desk (B, L),
+    self (B, P), all m; not differentiable (``r`` is unused: the radii are ``caps.r``)."""
+    import torch
+
+    out = distances_np(a.detach().numpy(), b.detach().numpy(), caps, body, table_height)
+    return tuple(torch.from_numpy(d) for d in out)
 
 
 def clearance(
@@ -127,13 +134,9 @@ def clearance(
     caps = robot_capsule_set(scene, holding=True)
     body = user_body(scene)
     out = []
-    with torch.no_grad():
-        for s in range(0, len(q), chunk):
-            links = robot.fk_links(torch.as_tensor(q[s : s + chunk], dtype=robot.dtype))
-            a, b = capsules_from_links(links, caps)
-            out.append(
-                [d.numpy() for d in _distances(a, b, caps.r, caps, body, scene.table_height)]
-            )
+    for s in range(0, len(q), chunk):
+        a, b = capsules_from_links_np(robot.fk_links_np(q[s : s + chunk]), caps)
+        out.append(distances_np(a, b, caps, body, scene.table_height))
     d_body, d_desk, d_self = (np.concatenate([o[k] for o in out]) for k in range(3))
     if holding is not None:
         k = caps.index("bottle")
@@ -173,13 +176,14 @@ def check_clearance(
     where: str = "frame",
     to_index=lambda i: i,
 ) -> dict[str, float]:
-    """Refuse (SafetyError) the first configuration closer than a limit; else return :func:`margins`.
+    """Refuse (SafetyError) the first configuration closer than a limit; else return
+    :func:`margins`.
 
     The message names the sample (``where`` and its index ``to_index(i)``), its time ``t``, the
     robot capsule, the body part (or the desk, or the other robot capsule), the distance and the
     limit. ``tool_z`` (M,) m: the tool point heights (the bottle's desk exemption).
     """
-    L, K = len(c.robot_names), len(c.body_names)
+    K = len(c.body_names)
     lim_body = np.broadcast_to(body_limits(c.robot_names, c.body_names, limits)[None], c.body.shape)
     lim_self = np.full(c.self_.shape, limits.self_)
     tests = [
@@ -207,7 +211,8 @@ def check_clearance(
             link, other = name_of(j)
             k = to_index(i)
             raise SafetyError(
-                f"{where} {k} (t = {t[k]:.3f} s): robot {link!r} is {dist[i, j]:.4f} m from {other}, "
+                f"{where} {k} (t = {t[k]:.3f} s): robot {link!r} is {dist[i, j]:.4f} m from "
+                f"{other}, "
                 f"below the clearance limit {lim[i, j]:.4f} m; trajectory refused",
                 frame=k,
                 t=float(t[k]),

@@ -2,7 +2,8 @@
 
 Three pieces, cheapest first:
 
-1. :func:`push_out_of_body`: the tool point targets are pushed (softly, :func:`drinklib.robot.retarget.lift_above`
+1. :func:`push_out_of_body`: the tool point targets are pushed (softly,
+   :func:`drinklib.robot.retarget.lift_above`
    on the distance) out of every body part but the head, inflated by the finger radius plus the
    clearance limit plus :data:`TARGET_MARGIN_M`: the human hand starts in the lap or on the desk
    in front of the user, exactly where the user's own forearms are; the robot's tool must not.
@@ -15,7 +16,7 @@ Three pieces, cheapest first:
 3. :class:`ClearanceBarrier`: a differentiable penalty in the whole-trajectory optimisation:
    ``weight * sum relu(limit + margin - d)^2`` over every capsule / body part, capsule / desk and
    self pair that came within ``margin + watch`` of its limit at the warm start (the others
-   cannot reach it within one solve), with the capsule end points posed by pytorch-kinematics FK.
+   cannot reach it within one solve), with the capsule end points posed by the UR5e FK.
    The bottle is symmetric about its axis, so the solver may turn the gripper about it
    (:func:`drinklib.robot.retarget.solve_trajectory` weights the yaw of the grip weakly): that
    is the freedom the barrier uses to move the wrist and elbow away from the user.
@@ -24,16 +25,18 @@ Three pieces, cheapest first:
 from __future__ import annotations
 
 import numpy as np
-import torch
 
 from drinklib.errors import SafetyError
 from drinklib.robot.body import Body
-from drinklib.robot.clearance import ClearanceLimits, _distances, body_limits
+from drinklib.robot.clearance import ClearanceLimits, body_limits, distances_np
 from drinklib.robot.scene import Scene
+from drinklib.robot.trajcost import N_LINK_FRAMES, link_wrench
 from drinklib.robot.volumes import (
     FINGER_THICKNESS_M,
     CapsuleSet,
     capsules_from_links,
+    capsules_from_links_np,
+    segment_closest,
     segment_distance,
 )
 
@@ -78,8 +81,9 @@ def push_out_of_body(
         r = np.linalg.norm(d, axis=1, keepdims=True)
         if r[grasp, 0] < need + width:
             raise SafetyError(
-                f"the bottle grasp point {np.round(out[grasp], 4).tolist()} m is {r[grasp, 0] - body.r[k]:.3f} m "
-                f"from the user's {name!r}; the gripper fingers ({finger_r:.3f} m around it) would come "
+                f"the bottle grasp point {np.round(out[grasp], 4).tolist()} m is "
+                f"{r[grasp, 0] - body.r[k]:.3f} m from the user's {name!r}; the gripper fingers "
+                f"({finger_r:.3f} m around it) would come "
                 f"within the {limits.body:.3f} m clearance; refused",
                 frame=grasp,
                 quantity=f"grasp point distance to the user's {name}",
@@ -95,13 +99,10 @@ def push_out_of_body(
 def _slack(
     q: np.ndarray, robot, caps: CapsuleSet, body: Body, scene: Scene, limits: ClearanceLimits
 ) -> np.ndarray:
-    """(M,) m, each configuration's smallest clearance above its limit (body, desk but base, self)."""
-    with torch.no_grad():
-        links = robot.fk_links(torch.as_tensor(q, dtype=robot.dtype))
-        a, b = capsules_from_links(links, caps)
-        d_body, d_desk, d_self = (
-            d.numpy() for d in _distances(a, b, caps.r, caps, body, scene.table_height)
-        )
+    """(M,) m, each configuration's smallest clearance above its limit (body, desk but base,
+    self)."""
+    a, b = capsules_from_links_np(robot.fk_links_np(q), caps)
+    d_body, d_desk, d_self = distances_np(a, b, caps, body, scene.table_height)
     lim = body_limits(caps.names, body.names, limits)
     s_body = (d_body - lim[None]).reshape(len(q), -1).min(axis=1)
     desk_cols = [i for i, n in enumerate(caps.names) if n not in ("base", "bottle")]
@@ -190,61 +191,111 @@ class ClearanceBarrier:
         self.caps, self.body, self.weight = caps, body, weight
         self.table = scene.table_height
         lim = body_limits(caps.names, body.names, limits)
-        with torch.no_grad():
-            a, b = capsules_from_links(
-                robot.fk_links(torch.as_tensor(q_warm, dtype=robot.dtype)), caps
-            )
-            d_body, d_desk, d_self = (
-                d.numpy() for d in _distances(a, b, caps.r, caps, body, self.table)
-            )
+        a, b = capsules_from_links_np(robot.fk_links_np(q_warm), caps)
+        d_body, d_desk, d_self = distances_np(a, b, caps, body, self.table)
         held = np.asarray(holding, dtype=bool)
         bottle = caps.index("bottle")
         # Body pairs: (frame, capsule, part) within reach of their limit, the bottle only when held.
         near = (d_body < lim[None] + margin + watch) & np.isfinite(lim)[None]
         near[~held, bottle] = False
-        self.body_idx = [torch.as_tensor(v) for v in np.nonzero(near)]
-        self.body_need = torch.as_tensor(
-            (lim[None] + margin).repeat(len(q_warm), 0)[near], dtype=robot.dtype
-        )
+        self.body_idx = np.nonzero(near)
+        self.body_need = (lim[None] + margin).repeat(len(q_warm), 0)[near]
         desk_lim = np.full(len(caps.names), limits.desk + margin)
         desk_lim[caps.index("base")] = -np.inf
         desk_lim[bottle] = 0.0005  # on the desk at the grasp and release (desk_limits: 0 there)
         near_d = (d_desk < desk_lim[None] + watch) & np.isfinite(desk_lim)[None]
         near_d[~held, bottle] = False
-        self.desk_idx = [torch.as_tensor(v) for v in np.nonzero(near_d)]
-        self.desk_need = torch.as_tensor(
-            np.broadcast_to(desk_lim, d_desk.shape)[near_d], dtype=robot.dtype
-        )
-        pairs = caps.self_pairs()
+        self.desk_idx = np.nonzero(near_d)
+        self.desk_need = np.broadcast_to(desk_lim, d_desk.shape)[near_d]
+        self.pairs = caps.self_pairs()
         near_s = d_self < limits.self_ + margin + watch
-        near_s[~held] &= ~(pairs == bottle).any(axis=1)[None]
-        self.self_idx = [torch.as_tensor(v) for v in np.nonzero(near_s)]
-        self.pairs = torch.as_tensor(pairs)
+        near_s[~held] &= ~(self.pairs == bottle).any(axis=1)[None]
+        self.self_idx = np.nonzero(near_s)
         self.self_need = limits.self_ + margin
-        self.r = torch.as_tensor(caps.r, dtype=robot.dtype)
-        self.ba = torch.as_tensor(body.a, dtype=robot.dtype)
-        self.bb = torch.as_tensor(body.b, dtype=robot.dtype)
-        self.br = torch.as_tensor(body.r, dtype=robot.dtype)
+
+    def link_forces(self, links: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """Penalty of link poses ``links`` (N, 7, 4, 4) (NumPy, the value of :meth:`cost`) and its
+        gradient as a force and a moment about the base origin on every link frame, (N, 7, 3)
+        each (:mod:`drinklib.robot.trajcost`): a distance's gradient pushes its closest points
+        apart."""
+        a, b = capsules_from_links_np(links, self.caps)
+        parts = [self._body_contacts(a, b), self._desk_contacts(a, b), self._self_contacts(a, b)]
+        parts = [p for p in parts if p is not None]
+        if not parts:
+            z = np.zeros((len(links), N_LINK_FRAMES, 3))
+            return 0.0, z, z.copy()
+        total = sum(p[0] for p in parts)
+        f, frame, x, g = (np.concatenate([p[k] for p in parts]) for k in range(1, 5))
+        F, M = link_wrench(f, frame, x, g * self.weight, len(links))
+        return self.weight * total, F, M
+
+    def _body_contacts(self, a, b):
+        """(cost, sample, link frame, point, force) of the watched capsule / body part pairs."""
+        f, c, p = self.body_idx
+        if not len(f):
+            return None
+        body, r = self.body, self.caps.r
+        raw, s, _, diff = segment_closest(a[f, c], b[f, c], body.a[p], body.b[p])
+        v = np.maximum(self.body_need - (raw - r[c] - body.r[p]), 0.0)
+        x = a[f, c] + s[:, None] * (b[f, c] - a[f, c])
+        g = (-2.0 * v / raw)[:, None] * diff
+        return float((v * v).sum()), f, self.caps.frame[c], x, g
+
+    def _desk_contacts(self, a, b):
+        f, c = self.desk_idx
+        if not len(f):
+            return None
+        az, bz = a[f, c, 2], b[f, c, 2]
+        v = np.maximum(self.desk_need - (np.minimum(az, bz) - self.caps.r[c] - self.table), 0.0)
+        wa = np.where(az < bz, 1.0, np.where(az > bz, 0.0, 0.5))
+        x = wa[:, None] * a[f, c] + (1.0 - wa)[:, None] * b[f, c]
+        g = np.zeros((len(f), 3))
+        g[:, 2] = -2.0 * v
+        return float((v * v).sum()), f, self.caps.frame[c], x, g
+
+    def _self_contacts(self, a, b):
+        f, k = self.self_idx
+        if not len(f):
+            return None
+        i, j = self.pairs[k, 0], self.pairs[k, 1]
+        raw, s, t, diff = segment_closest(a[f, i], b[f, i], a[f, j], b[f, j])
+        v = np.maximum(self.self_need - (raw - self.caps.r[i] - self.caps.r[j]), 0.0)
+        g = (-2.0 * v / raw)[:, None] * diff
+        xi = a[f, i] + s[:, None] * (b[f, i] - a[f, i])
+        xj = a[f, j] + t[:, None] * (b[f, j] - a[f, j])
+        frames = np.concatenate([self.caps.frame[i], self.caps.frame[j]])
+        return float((v * v).sum()), np.r_[f, f], frames, np.r_[xi, xj], np.r_[g, -g]
 
     @property
     def n_watched(self) -> int:
         return int(len(self.body_idx[0]) + len(self.desk_idx[0]) + len(self.self_idx[0]))
 
-    def cost(self, links: torch.Tensor) -> torch.Tensor:
-        """Penalty (scalar tensor) of link poses ``links`` (N, 7, 4, 4), robot base frame."""
+    def cost(self, links):
+        """Penalty (scalar torch tensor) of link poses ``links`` (N, 7, 4, 4), robot base frame,
+        by autograd-ready torch operations (the reference of :meth:`link_forces`)."""
+        import torch
+
+        def t(x):
+            return torch.as_tensor(np.asarray(x), dtype=links.dtype)
+
+        def ix(idx):
+            return [torch.as_tensor(np.asarray(v, dtype=np.int64)) for v in idx]
+
         a, b = capsules_from_links(links, self.caps)
+        r, br, ba, bb = t(self.caps.r), t(self.body.r), t(self.body.a), t(self.body.b)
         total = links.new_zeros(())
-        f, c, p = self.body_idx
+        f, c, p = ix(self.body_idx)
         if len(f):
-            d = segment_distance(a[f, c], b[f, c], self.ba[p], self.bb[p]) - self.r[c] - self.br[p]
-            total = total + (torch.relu(self.body_need - d) ** 2).sum()
-        f, c = self.desk_idx
+            d = segment_distance(a[f, c], b[f, c], ba[p], bb[p]) - r[c] - br[p]
+            total = total + (torch.relu(t(self.body_need) - d) ** 2).sum()
+        f, c = ix(self.desk_idx)
         if len(f):
-            d = torch.minimum(a[f, c, 2], b[f, c, 2]) - self.r[c] - self.table
-            total = total + (torch.relu(self.desk_need - d) ** 2).sum()
-        f, k = self.self_idx
+            d = torch.minimum(a[f, c, 2], b[f, c, 2]) - r[c] - self.table
+            total = total + (torch.relu(t(self.desk_need) - d) ** 2).sum()
+        f, k = ix(self.self_idx)
         if len(f):
-            i, j = self.pairs[k, 0], self.pairs[k, 1]
-            d = segment_distance(a[f, i], b[f, i], a[f, j], b[f, j]) - self.r[i] - self.r[j]
+            pairs = torch.as_tensor(self.pairs)
+            i, j = pairs[k, 0], pairs[k, 1]
+            d = segment_distance(a[f, i], b[f, i], a[f, j], b[f, j]) - r[i] - r[j]
             total = total + (torch.relu(self.self_need - d) ** 2).sum()
         return self.weight * total

@@ -41,6 +41,7 @@ The check (:func:`physics_check`) on set-points ``q`` (T, 6) rad at times ``t`` 
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass, field
 
@@ -48,6 +49,12 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
+from drinklib.robot.physics_geoms import (  # noqa: F401 (re-exported: physics' public API)
+    DIST_MAX_M,
+    collision_geoms,
+    dh_from_link_frames,
+    mujoco_distances,
+)
 from drinklib.robot.ur5e import DH_A, DH_ALPHA, DH_D, JOINT_NAMES, N_JOINTS
 
 LINK_MASSES = (3.761, 8.058, 2.846, 1.37, 1.3, 0.365)
@@ -84,8 +91,6 @@ TRACKING_LIMIT_M = 1e-3
 """m, largest tool-point tracking error the check accepts."""
 DISTANCE_TOLERANCE_M = 5e-3
 """m, largest |MuJoCo distance - drinklib clearance| the check accepts."""
-DIST_MAX_M = 5.0
-"""m, ``mj_geomDistance``'s search bound (beyond it a distance reads as this value)."""
 
 
 @dataclass(frozen=True)
@@ -191,7 +196,8 @@ def arm_xml(
         pos, quat, jpos, jaxis = dh_body_placement(i)
         extra = (
             (
-                f'<site name="tool0" pos="0 0 0"/><site name="tcp" pos="0 0 {scene.tcp_offset:.9g}"/>'
+                '<site name="tool0" pos="0 0 0"/>'
+                f'<site name="tcp" pos="0 0 {scene.tcp_offset:.9g}"/>'
                 + _payload_xml(payload, scene, with_bottle)
             )
             if i == N_JOINTS - 1
@@ -371,98 +377,6 @@ def simulate_tracking(
     return TrackingRun(tcp=mujoco_fk(plant, qs, "tcp")[:, :3, 3], q=qs, saturated_steps=saturated)
 
 
-def dh_from_link_frames(robot=None) -> np.ndarray:
-    """Constant pose of each URDF link frame in the DH frame of the same link.
-
-    :data:`drinklib.robot.ur5e.LINK_FRAMES` ``i`` (``shoulder_link`` .. ``wrist_3_link``,
-    ``tool0``) moves with DH frame ``min(i + 1, 6)``; the offset is read at q = 0 from drinklib's
-    URDF FK and UR's DH chain.
-
-    Returns
-    -------
-    (7, 4, 4) homogeneous transforms, metres.
-    """
-    from drinklib.robot.ur5e import UR5e, _dh_matrix
-
-    robot = robot or UR5e()
-    links = robot.fk_links_np(np.zeros((1, N_JOINTS)))[0]
-    T, dh = np.eye(4), []
-    for i in range(N_JOINTS):
-        T = T @ _dh_matrix(np.zeros(1), DH_D[i], DH_A[i], DH_ALPHA[i])[0]
-        dh.append(T)
-    return np.stack([np.linalg.inv(dh[min(i, N_JOINTS - 1)]) @ links[i] for i in range(len(links))])
-
-
-def _capsule_geom(name: str, a, b, r: float) -> str:
-    common = f'name="{name}" contype="0" conaffinity="0" group="3"'
-    if np.linalg.norm(np.subtract(a, b)) < 1e-9:
-        return f'<geom {common} type="sphere" pos="{_vec(a)}" size="{r:.9g}"/>'
-    return f'<geom {common} type="capsule" fromto="{_vec(a)} {_vec(b)}" size="{r:.9g}"/>'
-
-
-def collision_geoms(scene, robot=None) -> tuple[dict[int, str], str]:
-    """MJCF geoms of drinklib's volumes: robot capsules per DH body, and the world's.
-
-    Robot capsules (:func:`drinklib.robot.volumes.robot_capsule_set`, the bottle held) are named
-    ``robot:<capsule>``, moved from their URDF link frame into the DH body frame; the base
-    capsule is fixed in the world. The user's body parts (:func:`drinklib.robot.body.user_body`)
-    are ``body:<part>``; the desk top is the plane ``desk`` at ``scene.table_height``.
-
-    Returns
-    -------
-    link_geoms : DH body index 1..6 -> MJCF text; world_geoms : MJCF text.
-    """
-    from drinklib.robot.body import user_body
-    from drinklib.robot.volumes import robot_capsule_set
-
-    caps = robot_capsule_set(scene, holding=True)
-    offsets = dh_from_link_frames(robot)
-    link_geoms: dict[int, str] = {}
-    world = [
-        f'<geom name="desk" type="plane" pos="0 0 {scene.table_height:.9g}" size="0 0 1" '
-        f'contype="0" conaffinity="0" group="3"/>'
-    ]
-    for name, f, a, b, r in zip(caps.names, caps.frame, caps.a, caps.b, caps.r):
-        if f < 0:
-            world.append(_capsule_geom(f"robot:{name}", a, b, r))
-            continue
-        C = offsets[f]
-        a_dh, b_dh = C[:3, :3] @ a + C[:3, 3], C[:3, :3] @ b + C[:3, 3]
-        body = min(int(f) + 1, N_JOINTS)
-        link_geoms[body] = link_geoms.get(body, "") + _capsule_geom(f"robot:{name}", a_dh, b_dh, r)
-    person = user_body(scene)
-    world += [
-        _capsule_geom(f"body:{n}", a, b, r)
-        for n, a, b, r in zip(person.names, person.a, person.b, person.r)
-    ]
-    return link_geoms, "".join(world)
-
-
-def mujoco_distances(model, q: np.ndarray, pairs) -> np.ndarray:
-    """``mj_geomDistance`` (m, negative = overlap) of geom pairs at each configuration.
-
-    Parameters
-    ----------
-    model : from :func:`arm_xml` with :func:`collision_geoms`.
-    q : (M, 6) rad.
-    pairs : (P,) of (geom name, geom name), e.g. ``("robot:wrist_2", "body:shoulders")``.
-
-    Returns
-    -------
-    (M, P) m.
-    """
-    import mujoco
-
-    data = mujoco.MjData(model)
-    ids = [(model.geom(a).id, model.geom(b).id) for a, b in pairs]
-    out = np.zeros((len(np.atleast_2d(q)), len(ids)))
-    for k, qk in enumerate(np.atleast_2d(q)):
-        data.qpos[:] = qk
-        mujoco.mj_kinematics(model, data)
-        out[k] = [mujoco.mj_geomDistance(model, data, i, j, DIST_MAX_M, None) for i, j in ids]
-    return out
-
-
 SERVO_HEADER = ["t", "q1", "q2", "q3", "q4", "q5", "q6"]
 """Header of an export's ``*_servo.csv`` (:mod:`drinklib.robot.export`): s, rad."""
 
@@ -497,10 +411,8 @@ def read_servo_csv(path) -> tuple[np.ndarray, np.ndarray]:
         )
     values = np.full((len(rows) - 1, 7), np.nan)
     for i, r in enumerate(rows[1:]):
-        try:
+        with contextlib.suppress(ValueError):
             values[i] = [float(v) for v in r] if len(r) == 7 else np.nan
-        except ValueError:
-            pass
         if not np.all(np.isfinite(values[i])):
             raise DataError(
                 path, f"row {r!r:.80}", row=i + 2, expected="7 finite numbers t,q1..q6 (s, rad)"
@@ -556,7 +468,8 @@ class PhysicsResult:
             f"physics check (MuJoCo, {self.samples} set-points, {self.duration_s:.2f} s): tracking "
             f"max {self.max_tracking_error_m * 1e3:.3f} mm, |torque|/limit per joint [{ratios}], "
             f"distance disagreement max {self.max_distance_disagreement_m * 1e3:.4f} mm over "
-            f"{self.distance_pairs} pairs; {'pass' if self.ok else 'FAIL: ' + '; '.join(self.reasons)}"
+            f"{self.distance_pairs} pairs; "
+            f"{'pass' if self.ok else 'FAIL: ' + '; '.join(self.reasons)}"
         )
 
 

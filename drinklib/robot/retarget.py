@@ -28,8 +28,9 @@ trajectory to the robot arm's end-effector workspace, safely reaching the user's
 3. **Whole-trajectory IK** (:func:`solve_trajectory`). Warm start: closed-form IK of every
    frame (:meth:`UR5e.ik_track`), frame 0 on the branch nearest ``scene.home_q`` among those
    whose link frames clear the desk, each later frame on the in-limits branch nearest the
-   previous frame. Then all frames' joint angles are
-   optimised jointly with L-BFGS through pytorch-kinematics FK: position and orientation
+   previous frame. Then all frames' joint angles are optimised jointly with L-BFGS
+   (:mod:`drinklib.robot.lbfgs`) on a cost with an analytic gradient
+   (:mod:`drinklib.robot.trajcost`, FK of :mod:`drinklib.robot.fk`): position and orientation
    error, joint velocity and jerk (third difference) smoothness, a joint-limit barrier, and a
    self-consistency term that keeps each frame on its warm-start IK branch.
 4. **Timing** (:mod:`drinklib.robot.timing`): the shortest timing within the UR5e speed
@@ -52,7 +53,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 from scipy.spatial.transform import Rotation
 
 from drinklib.conventions import N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
@@ -71,6 +71,7 @@ from drinklib.robot.timing import (
     stretch_to,
     time_parameterise,
 )
+from drinklib.robot.trajcost import solve_trajectory, tool0_targets, tool_point
 from drinklib.robot.ur5e import UR5e
 from drinklib.robot.volumes import FINGER_THICKNESS_M, grasp_height, robot_capsule_set
 from drinklib.signals import lowpass
@@ -82,7 +83,8 @@ TARGET_TOLERANCE_M = 0.005
 The stand-off push moves the mouth landmark by under 2 mm and the solver's error is ~0.01 mm,
 so anything farther is a target the robot did not reach."""
 MAX_TURN_DEG = 70.0
-"""deg, the most the approach turns about the bottle axis toward the face (:func:`approach_directions`)."""
+"""deg, the most the approach turns about the bottle axis toward the face
+(:func:`approach_directions`)."""
 NOMINAL_DURATION_S = 1.0
 """s; the frames are first spread over this (fast) duration, then slowed to the bounds."""
 
@@ -345,105 +347,6 @@ def approach_directions(
     return np.stack([np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)], axis=1)
 
 
-def tool0_targets(xyz: np.ndarray, rot: np.ndarray, tcp_offset: float) -> np.ndarray:
-    """(N, 4, 4) ``tool0`` poses putting the tool point (``tcp_offset`` m along tool z) at
-    ``xyz`` (N, 3) with orientation ``rot`` (N, 3, 3)."""
-    T = np.tile(np.eye(4), (len(xyz), 1, 1))
-    T[:, :3, :3] = rot
-    T[:, :3, 3] = xyz - tcp_offset * rot[:, :, 2]
-    return T
-
-
-def tool_point(robot: UR5e, q: np.ndarray, tcp_offset: float) -> tuple[np.ndarray, np.ndarray]:
-    """Tool point (N, 3) m and orientation (N, 3, 3) of joint configurations q (N, 6) rad."""
-    T = robot.fk_np(q)
-    return T[:, :3, 3] + tcp_offset * T[:, :3, 2], T[:, :3, :3]
-
-
-def solve_trajectory(
-    robot: UR5e,
-    xyz: np.ndarray,
-    rot: np.ndarray,
-    q_init: np.ndarray,
-    *,
-    tcp_offset: float,
-    pos_sigma: float = 2e-4,
-    rot_sigma: float = 2e-3,
-    vel_weight: float = 1e-2,
-    jerk_weight: float = 1e3,
-    anchor_weight: float = 1e-3,
-    limit_margin: float = 0.05,
-    max_iter: int = 10,
-    barrier=None,
-    yaw_weight: float = 1e-3,
-) -> np.ndarray:
-    """Optimise all frames' joint angles jointly (module docstring, step 3).
-
-    Cost (summed over frames)::
-
-        |p - p*|^2 / pos_sigma^2 + |R - R*|_F^2 / rot_sigma^2
-        + vel_weight |dq|^2 + jerk_weight |d^3 q|^2
-        + anchor_weight |q - q_init|^2 + 1e9 relu(|q - mid| - (half_range - margin))^2
-
-    where d is the frame-to-frame difference (rad per frame). With a ``barrier``
-    (:class:`drinklib.robot.keepout.ClearanceBarrier`) its clearance penalty is added and the
-    orientation term splits: the bottle axis (tool y) keeps ``1 / rot_sigma^2``, the rest of the
-    rotation (the grip's turn about the bottle axis, which the drink does not care about) only
-    ``yaw_weight / rot_sigma^2``.
-
-    Parameters
-    ----------
-    xyz : (N, 3) m, rot : (N, 3, 3), tool point targets in the robot base frame.
-    q_init : (N, 6) rad, warm start.
-
-    Returns
-    -------
-    (N, 6) rad, clipped to the joint limits.
-    """
-    dtype = robot.dtype
-    tgt_p = torch.as_tensor(xyz, dtype=dtype)
-    tgt_R = torch.as_tensor(rot, dtype=dtype)
-    q0 = torch.as_tensor(q_init, dtype=dtype)
-    lo = torch.as_tensor(robot.lower + limit_margin, dtype=dtype)
-    hi = torch.as_tensor(robot.upper - limit_margin, dtype=dtype)
-    q = q0.clone().requires_grad_(True)
-    opt = torch.optim.LBFGS(
-        [q],
-        lr=1.0,
-        max_iter=max_iter,
-        history_size=10,
-        tolerance_grad=1e-9,
-        tolerance_change=1e-12,
-        line_search_fn="strong_wolfe",
-    )
-
-    def closure():
-        opt.zero_grad()
-        links = robot.fk_links(q) if barrier is not None else None
-        T = links[:, -1] if barrier is not None else robot.fk(q)
-        p = T[:, :3, 3] + tcp_offset * T[:, :3, 2]
-        cost = ((p - tgt_p) ** 2).sum() / pos_sigma**2
-        if barrier is None:
-            cost = cost + ((T[:, :3, :3] - tgt_R) ** 2).sum() / rot_sigma**2
-        else:
-            cost = cost + ((T[:, :3, 1] - tgt_R[:, :, 1]) ** 2).sum() / rot_sigma**2
-            cost = cost + yaw_weight * ((T[:, :3, :3] - tgt_R) ** 2).sum() / rot_sigma**2
-            cost = cost + barrier.cost(links)
-        dq = q[1:] - q[:-1]
-        cost = cost + vel_weight * (dq**2).sum()
-        if q.shape[0] > 3:
-            cost = cost + jerk_weight * (torch.diff(q, n=3, dim=0) ** 2).sum()
-        cost = cost + anchor_weight * ((q - q0) ** 2).sum()
-        cost = cost + 1e9 * (torch.relu(q - hi) ** 2 + torch.relu(lo - q) ** 2).sum()
-        cost.backward()
-        return cost
-
-    opt.step(closure)
-    # The barrier is a penalty; where targets pull past a limit the clip makes it hard (the
-    # pose error this leaves shows in the result's errors).
-    return np.clip(q.detach().numpy(), robot.lower, robot.upper)
-
-
 def retarget(
     traj: np.ndarray,
     scene: Scene,
@@ -484,31 +387,15 @@ def retarget(
         than :data:`TARGET_TOLERANCE_M` (out of reach, with the distance), or a ``duration_s``
         shorter than the limits allow.
     """
-    traj = np.asarray(traj, dtype=float)
-    if traj.ndim != 3 or traj.shape[1:] != (len(NODE_NAMES), 3):
-        raise ValueError(f"trajectory has shape {traj.shape}; expected (N, 4, 3)")
-    if not np.all(np.isfinite(traj)):
-        raise ValueError("trajectory has non-finite positions; expected finite metres")
+    traj = _checked(traj)
     robot = robot or UR5e()
     rb = scene.bottles[1] if bottle is None else np.asarray(bottle, dtype=float)
     check_scene(scene, rb, limits=limits, floor_clearance=floor_clearance)
     start = time.perf_counter()
-    grasp, mouth = key_frames(traj)
-    scaling = fit_landmark_scaling(
-        traj[grasp, WRIST], traj[mouth, WRIST], rb, scene.mouth_target, forward=scene.user_forward
-    )
-    scaled = scaling.apply(traj[:, WRIST])
+    grasp, mouth, scaling, scaled = _landmarks(traj, rb, scene)
     keep = _keepout(scene, rb, grasp) if scene.user_body else None
-    xyz, rot, tilt = _tool_targets(
-        traj,
-        scaled,
-        scene,
-        rb,
-        grasp,
-        mouth,
-        keep,
-        scene.table_height + limits.table_margin + floor_clearance,
-    )
+    floor = scene.table_height + limits.table_margin + floor_clearance
+    xyz, rot, tilt = _tool_targets(traj, scaled, scene, rb, grasp, mouth, keep, floor)
     q_init, found, barrier = _warm_start(robot, xyz, rot, scene, grasp, keep, limits)
     q = solve_trajectory(
         robot,
@@ -522,9 +409,58 @@ def retarget(
     )
     solve_time = time.perf_counter() - start
     tool_xyz, tool_rot = tool_point(robot, q, scene.tcp_offset)
-    rel = np.einsum("nji,njk->nik", rot, tool_rot)
-    rot_err = np.linalg.norm(Rotation.from_matrix(rel).as_rotvec(), axis=1)
     _check_targets(tool_xyz, grasp, mouth, rb, scene)
+    traj_t = _timed(q, tool_xyz, robot, scene, limits, duration_s, pace_s)
+    return RetargetResult(
+        trajectory=dataclasses.replace(traj_t, grasp_frame=grasp),
+        target_xyz=xyz,
+        target_rot=rot,
+        tool_xyz=tool_xyz,
+        tool_rot=tool_rot,
+        pos_error_m=np.linalg.norm(tool_xyz - xyz, axis=1),
+        rot_error_rad=_rotation_error(rot, tool_rot),
+        tilt=tilt,
+        grasp=grasp,
+        mouth=mouth,
+        scaling=scaling,
+        human_wrist_robot=scaled,
+        ik_found=found,
+        solve_time_s=solve_time,
+    )
+
+
+def _rotation_error(rot: np.ndarray, tool_rot: np.ndarray) -> np.ndarray:
+    """(N,) rad, the angle between target and achieved tool orientations (N, 3, 3)."""
+    rel = np.einsum("nji,njk->nik", rot, tool_rot)
+    return np.linalg.norm(Rotation.from_matrix(rel).as_rotvec(), axis=1)
+
+
+def _landmarks(traj: np.ndarray, bottle: np.ndarray, scene: Scene):
+    """Grasp and mouth frames, the landmark scaling and the scaled wrist path (N, 3) m."""
+    grasp, mouth = key_frames(traj)
+    scaling = fit_landmark_scaling(
+        traj[grasp, WRIST],
+        traj[mouth, WRIST],
+        bottle,
+        scene.mouth_target,
+        forward=scene.user_forward,
+    )
+    return grasp, mouth, scaling, scaling.apply(traj[:, WRIST])
+
+
+def _checked(traj) -> np.ndarray:
+    """``traj`` as a float array (N, 4, 3) of finite metres, else ValueError."""
+    traj = np.asarray(traj, dtype=float)
+    if traj.ndim != 3 or traj.shape[1:] != (len(NODE_NAMES), 3):
+        raise ValueError(f"trajectory has shape {traj.shape}; expected (N, 4, 3)")
+    if not np.all(np.isfinite(traj)):
+        raise ValueError("trajectory has non-finite positions; expected finite metres")
+    return traj
+
+
+def _timed(q, tool_xyz, robot: UR5e, scene: Scene, limits: SafetyLimits, duration_s, pace_s):
+    """The timed trajectory of joint path q (N, 6) rad (module docstring, step 4): the shortest
+    within ``limits``, or ``duration_s`` / ``pace_s`` as :func:`retarget` documents them."""
     caps = None
     if limits.separation is not None and scene.user_body:
         caps = separation_caps(
@@ -558,28 +494,13 @@ def retarget(
                 unit="s",
             )
         traj_t = wanted
-    traj_t = dataclasses.replace(traj_t, grasp_frame=grasp)
-    return RetargetResult(
-        trajectory=traj_t,
-        target_xyz=xyz,
-        target_rot=rot,
-        tool_xyz=tool_xyz,
-        tool_rot=tool_rot,
-        pos_error_m=np.linalg.norm(tool_xyz - xyz, axis=1),
-        rot_error_rad=rot_err,
-        tilt=tilt,
-        grasp=grasp,
-        mouth=mouth,
-        scaling=scaling,
-        human_wrist_robot=scaled,
-        ik_found=found,
-        solve_time_s=solve_time,
-    )
+    return traj_t
 
 
 def _tool_targets(traj, scaled, scene: Scene, bottle, grasp: int, mouth: int, keep, floor: float):
     """Tool point targets (N, 3) m, orientations (N, 3, 3) and tilt (N,) rad from the scaled wrist
-    path (module docstring, steps 1-2; with ``keep``, the keep-out of :mod:`drinklib.robot.keepout`)."""
+    path (module docstring, steps 1-2; with ``keep``, the keep-out of
+    :mod:`drinklib.robot.keepout`)."""
     xyz = scaled.copy()
     xyz[:, 2] = lift_above(xyz[:, 2], floor)
     if keep is not None:
@@ -635,8 +556,9 @@ def _check_targets(
         miss = float(np.linalg.norm(tool_xyz[frame] - target))
         if miss > TARGET_TOLERANCE_M:
             raise SafetyError(
-                f"frame {frame}: the {name} {np.round(target, 4).tolist()} m is out of reach: the tool "
-                f"gets no closer than {miss:.4f} m (tolerance {TARGET_TOLERANCE_M:.3f} m; the target "
+                f"frame {frame}: the {name} {np.round(target, 4).tolist()} m is out of reach: "
+                f"the tool gets no closer than {miss:.4f} m (tolerance {TARGET_TOLERANCE_M:.3f} m; "
+                "the target "
                 "would have been moved or a joint clipped at its limit); refused",
                 frame=frame,
                 quantity=f"distance to the {name}",

@@ -45,7 +45,8 @@ _SCENE_SHAPES = {
     "body_size": (),
 }
 _SCENE_BOUND = 10.0
-"""m / rad; no scene coordinate of a desk-mounted UR5e lies farther (millimetres given as metres?)."""
+"""m / rad; no scene coordinate of a desk-mounted UR5e lies farther (millimetres given as
+metres?)."""
 _SCENE_RANGES = {
     "bottle_height": (0.01, 1.0),
     "bottle_radius": (0.005, 0.2),
@@ -118,7 +119,8 @@ class Scene:
                 raise ValueError(f"{name} has shape {arr.shape}; expected {shape}")
             if not np.all(np.abs(arr) <= _SCENE_BOUND):
                 raise ValueError(
-                    f"{name} is {arr.tolist()}; expected finite values within +-{_SCENE_BOUND:g} (m, rad)"
+                    f"{name} is {arr.tolist()}; expected finite values within "
+                    f"+-{_SCENE_BOUND:g} (m, rad)"
                 )
         if self.user_shoulder is not None:
             sh = np.asarray(self.user_shoulder, dtype=object)

@@ -28,9 +28,14 @@ import re
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
+
+from drinklib.robot.fk import SerialFK, urdf_chain
+
+if TYPE_CHECKING:
+    from torch import Tensor
 
 JOINT_NAMES = (
     "shoulder_pan_joint",
@@ -154,22 +159,54 @@ class UR5e:
     max_joint_speed = MAX_JOINT_SPEED
     max_joint_accel = MAX_JOINT_ACCEL
 
-    def __init__(self, dtype: torch.dtype = torch.float64):
-        # Lazy: pytorch-kinematics and its URDF parser load only when a UR5e is built, so the
-        # CLI and the modules that merely name robot types start without them.
-        import pytorch_kinematics as pk
-
-        self.dtype = dtype
-        self.chain = pk.build_serial_chain_from_urdf(urdf_text().encode(), "tool0").to(dtype=dtype)
-        names = tuple(self.chain.get_joint_parameter_names())
+    def __init__(self, dtype=None):
+        # The NumPy kinematics read the URDF directly (drinklib.robot.fk): building a UR5e loads
+        # neither torch nor pytorch-kinematics; the chain (:attr:`chain`) is built on first use.
+        self._dtype = dtype
+        self._chain = None
+        joints = urdf_chain(urdf_text(), "tool0")
+        moving = [j for j in joints if j.kind != "fixed"]
+        names = tuple(j.name for j in moving)
         if names != JOINT_NAMES:
             raise RuntimeError(f"{urdf_path()}: joints {names}, expected {JOINT_NAMES}")
-        lower, upper = self.chain.get_joint_limits()
-        self.lower = np.asarray(lower, dtype=float)
-        self.upper = np.asarray(upper, dtype=float)
-        self._base_T = torch.as_tensor(BASE_FROM_BASE_LINK, dtype=dtype)
+        self.lower = np.array([j.lower for j in moving])
+        self.upper = np.array([j.upper for j in moving])
+        self.link_fk = SerialFK(joints, LINK_FRAMES, BASE_FROM_BASE_LINK)
+        """:class:`drinklib.robot.fk.SerialFK` of :data:`LINK_FRAMES` (NumPy and torch)."""
+        self._fk_tool = SerialFK(joints, ("tool0",), BASE_FROM_BASE_LINK)
 
-    def fk(self, q: torch.Tensor) -> torch.Tensor:
+    @property
+    def dtype(self):
+        """torch dtype of the torch kinematics (float64 unless given)."""
+        import torch
+
+        return self._dtype or torch.float64
+
+    @property
+    def chain(self):
+        """The pytorch-kinematics ``SerialChain`` of the URDF (the reference of
+        :class:`drinklib.robot.fk.SerialFK`; :meth:`jacobian`), built on first use."""
+        if self._chain is None:
+            import pytorch_kinematics as pk
+            import torch
+
+            # Parsed in float64: the URDF's rpy angles would otherwise be rounded to float32.
+            default = torch.get_default_dtype()
+            torch.set_default_dtype(torch.float64)
+            try:
+                chain = pk.build_serial_chain_from_urdf(urdf_text().encode(), "tool0")
+            finally:
+                torch.set_default_dtype(default)
+            self._chain = chain.to(dtype=self.dtype)
+        return self._chain
+
+    @property
+    def _base_T(self):
+        import torch
+
+        return torch.as_tensor(BASE_FROM_BASE_LINK, dtype=self.dtype)
+
+    def fk(self, q: Tensor) -> Tensor:
         """``tool0`` pose, differentiable.
 
         Parameters
@@ -180,9 +217,14 @@ class UR5e:
         -------
         (B, 4, 4) tensor, ``tool0`` in the robot base frame, metres.
         """
+        return self._fk_tool.links(q)[:, 0]
+
+    def fk_reference(self, q: Tensor) -> Tensor:
+        """:meth:`fk` through pytorch-kinematics' generic chain (the reference of
+        :class:`drinklib.robot.fk.SerialFK`)."""
         return self._base_T @ self.chain.forward_kinematics(q).get_matrix()
 
-    def fk_links(self, q: torch.Tensor) -> torch.Tensor:
+    def fk_links(self, q: Tensor) -> Tensor:
         """Poses of :data:`LINK_FRAMES` (moving links then ``tool0``).
 
         Parameters
@@ -193,10 +235,16 @@ class UR5e:
         -------
         (B, 7, 4, 4) tensor in the robot base frame, metres.
         """
+        return self.link_fk.links(q)
+
+    def fk_links_reference(self, q: Tensor) -> Tensor:
+        """:meth:`fk_links` through pytorch-kinematics' generic chain (the reference)."""
+        import torch
+
         frames = self.chain.forward_kinematics(q, end_only=False)
         return self._base_T @ torch.stack([frames[n].get_matrix() for n in LINK_FRAMES], dim=1)
 
-    def jacobian(self, q: torch.Tensor) -> torch.Tensor:
+    def jacobian(self, q: Tensor) -> Tensor:
         """Geometric Jacobian of ``tool0`` (linear rows 0..2, angular rows 3..5).
 
         Parameters
@@ -207,19 +255,19 @@ class UR5e:
         -------
         (B, 6, 6) tensor; rows in the robot base frame, reference point the ``tool0`` origin.
         """
+        import torch
+
         J = self.chain.jacobian(q)
         R = self._base_T[:3, :3]
         return torch.cat([R @ J[:, :3], R @ J[:, 3:]], dim=1)
 
     def fk_np(self, q: np.ndarray) -> np.ndarray:
         """NumPy wrapper of :meth:`fk`: q (B, 6) rad -> (B, 4, 4)."""
-        with torch.no_grad():
-            return self.fk(torch.as_tensor(np.atleast_2d(q), dtype=self.dtype)).numpy()
+        return self._fk_tool.links_np(np.atleast_2d(np.asarray(q, dtype=float)))[:, 0]
 
     def fk_links_np(self, q: np.ndarray) -> np.ndarray:
         """NumPy wrapper of :meth:`fk_links`: q (B, 6) rad -> (B, 7, 4, 4)."""
-        with torch.no_grad():
-            return self.fk_links(torch.as_tensor(np.atleast_2d(q), dtype=self.dtype)).numpy()
+        return self.link_fk.links_np(np.atleast_2d(np.asarray(q, dtype=float)))
 
     def ik_all(self, T: np.ndarray, tol_m: float = 1e-6) -> IKSolutions:
         """Closed-form IK of the UR geometry (Hawkins 2013, "Analytic inverse kinematics for

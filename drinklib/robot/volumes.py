@@ -40,7 +40,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 from drinklib.robot.scene import Scene
 from drinklib.robot.ur5e import LINK_FRAMES
@@ -54,7 +53,8 @@ length of ~38 mm, rounded up)."""
 GRIPPER_BODY = ((0.0, 0.0, 0.0246), (0.0, 0.0, 0.0509), 0.0432)
 """Gripper body capsule in ``tool0`` (a, b m; r m), fitted to ``robotiq_arg2f_base_link.obj``."""
 GRIPPER_BODY_END_M = 0.094
-"""m along tool z, the end of the gripper body (top of the fitted capsule), where the fingers start."""
+"""m along tool z, the end of the gripper body (top of the fitted capsule), where the fingers
+start."""
 
 ROBOT_CAPSULES = (
     # (name, frame, a (m), b (m), r (m)); frame "base" is the robot base frame.
@@ -170,7 +170,8 @@ def tool_capsules(scene: Scene, holding: bool = True) -> list[tuple[str, str, tu
 
 
 def robot_capsule_set(scene: Scene | None = None, holding: bool = True) -> CapsuleSet:
-    """The link capsules plus the tool capsules of ``scene`` (default scene) as a :class:`CapsuleSet`."""
+    """The link capsules plus the tool capsules of ``scene`` (default scene) as a
+    :class:`CapsuleSet`."""
     rows = list(ROBOT_CAPSULES) + tool_capsules(scene or Scene(), holding)
     return CapsuleSet(
         names=tuple(r[0] for r in rows),
@@ -181,7 +182,7 @@ def robot_capsule_set(scene: Scene | None = None, holding: bool = True) -> Capsu
     )
 
 
-def capsules_from_links(links: torch.Tensor, caps: CapsuleSet) -> tuple[torch.Tensor, torch.Tensor]:
+def capsules_from_links(links, caps: CapsuleSet):
     """Capsule end points in the robot base frame from link poses, differentiable.
 
     Parameters
@@ -193,12 +194,25 @@ def capsules_from_links(links: torch.Tensor, caps: CapsuleSet) -> tuple[torch.Te
     -------
     a, b : (B, L, 3) tensors, m, robot base frame.
     """
+    import torch
+
     B = links.shape[0]
     eye = torch.eye(4, dtype=links.dtype).expand(B, 1, 4, 4)
     frames = torch.cat([links, eye], dim=1)[:, torch.as_tensor(caps.frame)]  # -1 -> identity
     R, p = frames[..., :3, :3], frames[..., :3, 3]
     a = (R @ torch.as_tensor(caps.a, dtype=links.dtype)[..., None])[..., 0] + p
     b = (R @ torch.as_tensor(caps.b, dtype=links.dtype)[..., None])[..., 0] + p
+    return a, b
+
+
+def capsules_from_links_np(links: np.ndarray, caps: CapsuleSet) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`capsules_from_links` in NumPy: links (B, 7, 4, 4) -> a, b (B, L, 3) m."""
+    B = links.shape[0]
+    eye = np.broadcast_to(np.eye(4), (B, 1, 4, 4))
+    frames = np.concatenate([links, eye], axis=1)[:, caps.frame]  # -1 -> identity
+    R, p = frames[..., :3, :3], frames[..., :3, 3]
+    a = (R * caps.a[None, :, None, :]).sum(-1) + p
+    b = (R * caps.b[None, :, None, :]).sum(-1) + p
     return a, b
 
 
@@ -222,10 +236,8 @@ def robot_capsules_world(
 
     robot = robot or UR5e()
     caps = robot_capsule_set(scene, holding)
-    with torch.no_grad():
-        links = robot.fk_links(torch.as_tensor(np.atleast_2d(q), dtype=robot.dtype))
-        a, b = capsules_from_links(links, caps)
-    return a.numpy(), b.numpy(), caps.r.copy()
+    a, b = capsules_from_links_np(robot.fk_links_np(np.atleast_2d(q)), caps)
+    return a, b, caps.r.copy()
 
 
 def segment_distance(p0, p1, q0, q1, eps: float = 1e-12):
@@ -240,6 +252,8 @@ def segment_distance(p0, p1, q0, q1, eps: float = 1e-12):
     -------
     (...) tensor, m.
     """
+    import torch
+
     d1, d2, r = p1 - p0, q1 - q0, p0 - q0
     a = (d1 * d1).sum(-1)
     e = (d2 * d2).sum(-1)
@@ -263,6 +277,43 @@ def segment_distance(p0, p1, q0, q1, eps: float = 1e-12):
     t = t.clamp(0.0, 1.0)
     diff = (p0 + s[..., None] * d1) - (q0 + t[..., None] * d2)
     return torch.sqrt((diff * diff).sum(-1) + 1e-18)
+
+
+def segment_closest(p0, p1, q0, q1, eps: float = 1e-12):
+    """Closest points of segments ``p0 -> p1`` and ``q0 -> q1`` (NumPy twin of
+    :func:`segment_distance`, same cases).
+
+    Parameters
+    ----------
+    p0, p1, q0, q1 : (..., 3) m, broadcastable.
+
+    Returns
+    -------
+    d : (...) m, distance; s, t : (...) parameters of the closest points on either segment;
+    diff : (..., 3) m, closest point on the first minus closest point on the second.
+    """
+    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    a, e, f, c, b = _dot(d1, d1), _dot(d2, d2), _dot(d2, r), _dot(d1, r), _dot(d1, d2)
+    denom = a * e - b * b
+    a_ok, e_ok = a > eps, e > eps
+    a_safe, e_safe = np.maximum(a, eps), np.maximum(e, eps)
+    point_s = np.where(a_ok, np.clip(-c / a_safe, 0.0, 1.0), 0.0)
+    s = np.where(
+        denom > eps,
+        np.clip((b * f - c * e) / np.maximum(denom, eps), 0.0, 1.0),
+        np.where(e_ok, 0.0, point_s),
+    )
+    t = np.where(e_ok, (b * s + f) / e_safe, 0.0)
+    s = np.where((t < 0.0) & a_ok, point_s, s)
+    s = np.where((t > 1.0) & a_ok, np.clip((b - c) / a_safe, 0.0, 1.0), s)
+    t = np.clip(t, 0.0, 1.0)
+    diff = (p0 + s[..., None] * d1) - (q0 + t[..., None] * d2)
+    return np.sqrt(_dot(diff, diff) + 1e-18), s, t, diff
+
+
+def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Dot product over the last axis (3) by components (faster than a reduction over it)."""
+    return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
 
 
 def fit_capsule(
