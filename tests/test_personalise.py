@@ -316,3 +316,92 @@ def test_style_for_the_app_uses_the_demos_profile(prior_runs, toy_datasets):
     m1, _, _ = generate_for_scene(run, Scene(), "population", (0.0, 0.0), None, sampled)
     m0, _, _ = generate_for_scene(run, Scene(), "population", (0.0, 0.0), None, None)
     assert _mm(m1, m0) > 0.5 and time_s[-1] > 0
+
+
+def test_population_is_chosen_on_validation_and_is_what_generate_ships(prior_runs, toy_datasets):
+    from drinklib.learn.landmark_train import load_landmark_run
+    from drinklib.learn.population import (
+        POPULATION_FILE,
+        TEXTURES,
+        population_motion,
+        read_population,
+    )
+    from drinklib.learn.run import load_run
+
+    ds = load_dataset(toy_datasets[0])
+    lm = Landmarks.from_dataset(ds)
+    for kind in ("reach", "landmarks"):
+        assert (prior_runs[kind] / POPULATION_FILE).is_file()  # written with the prior
+    run = load_landmark_run(prior_runs["landmarks"])
+    pop = run.population
+    assert pop == read_population(prior_runs["landmarks"]) and pop.texture in TEXTURES
+    assert 0.0 <= pop.blend <= 1.0 and len(pop.selection["texture_blend_mm"]) > 1
+    joints, durations = run.generate(lm)
+    np.testing.assert_array_equal(joints, population_motion(run.model, lm, pop))
+    log_m, log_r = np.log(pop.median_s), np.log(run.durations.predict(lm.features()))
+    np.testing.assert_allclose(
+        np.log(durations), log_m + np.asarray(pop.pace_shrink) * (log_r - log_m), atol=1e-12
+    )
+    warped = run.model.warp().predict(lm)  # the blend: between the warped mean and the model
+    gen = run.model.generate(lm, 0.0)
+    np.testing.assert_allclose(
+        run.generate(lm, texture=0.0)[0], warped + pop.blend * (gen - warped), atol=1e-12
+    )
+    reach_run = load_run(prior_runs["reach"])
+    reach = np.asarray(ds.joints[:, :N_REACH], float)
+    t = reach_run.population.texture
+    np.testing.assert_array_equal(reach_run.generate(reach), reach_run.generate(reach, texture=t))
+    scores = reach_run.population.selection["texture_mm"]
+    assert min(scores, key=scores.get) == f"{t:g}"  # accuracy-first on the validation trials
+
+
+def test_pace_shrinkage_follows_what_the_landmarks_say(rng=np.random.default_rng(9)):
+    from drinklib.learn.population import choose_pace_shrink
+
+    features = rng.normal(0.0, 1.0, (60, 12))
+    people = np.repeat([f"P{i}" for i in range(6)], 10)
+    lawful = np.exp(np.stack([0.3 * features[:, 0], 0.2 * features[:, 1]], axis=1))
+    shrink, scores = choose_pace_shrink(features, lawful, people, 1.0)
+    assert np.all(shrink >= 0.9) and len(scores) > 1  # durations the features predict: ridge
+    noise = np.exp(rng.normal(0.0, 0.3, (60, 2)))
+    shrink, scores = choose_pace_shrink(features, noise, people, 0.01)
+    errors = np.array(list(scores.values()))  # (grid, phase), leave-one-participant-out
+    for k in range(2):  # the lowest error per phase, and here the ridge's is not
+        assert scores[f"{shrink[k]:g}"][k] == errors[:, k].min() < errors[-1, k]
+    np.testing.assert_array_equal(choose_pace_shrink(features, noise, people, None)[0], [0, 0])
+
+
+def test_population_file_errors_name_the_file(tmp_path):
+    from drinklib.learn.population import (
+        POPULATION_FILE,
+        Population,
+        read_population,
+        write_population,
+    )
+
+    assert read_population(tmp_path) is None  # an older run: its own texture and durations
+    pop = Population(0.15, 0.8, (0.0, 0.5), (1.0, 3.5), {"validation_trials": 4})
+    write_population(tmp_path, pop)
+    assert read_population(tmp_path) == pop
+    (tmp_path / POPULATION_FILE).write_text('{"texture": 0.1, "blend": 2.0, "pace_shrink": [1, 1]}')
+    with pytest.raises(DataError, match=POPULATION_FILE):
+        read_population(tmp_path)
+
+
+def test_style_cache_gives_the_uncached_motion(prior_runs, toy_datasets):
+    from drinklib.learn.landmark_train import load_landmark_run
+    from drinklib.learn.personal_generate import DemoMatch, personal_landmark_motions
+
+    ds = load_dataset(toy_datasets[0])
+    run = load_landmark_run(prior_runs["landmarks"])
+    prior = load_prior(prior_runs["landmarks"])
+    lm = Landmarks.from_dataset(ds.subset([3]))
+    person = ds.subset(np.flatnonzero(ds.participant == ds.participant[0])[:2])
+    for style in (Style(prior, None, seed=4), Style(prior, person)):
+        first, again = style.generate(run, lm), style.generate(run, lm)  # cached the 2nd time
+        n = len(style.demos) if style.demos is not None else 0
+        match = DemoMatch([np.arange(n)], np.array([ARM if n else NONE]))
+        plain = personal_landmark_motions(run, prior, lm, style.demos, match, style.seed)
+        for a, b, c in zip(first, again, plain):
+            np.testing.assert_array_equal(a, b)
+            np.testing.assert_array_equal(a, c)

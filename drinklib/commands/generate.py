@@ -6,9 +6,9 @@ from pathlib import Path
 
 from drinklib.commands.arguments import WORKSPACE_M, float_in, nonnegative_int
 from drinklib.errors import DataError
-from drinklib.learn.generate import one_motion, write_generated
+from drinklib.learn.generate import one_motion, write_generated, write_motion_csv
 from drinklib.learn.landmark_train import CONDITION as LANDMARKS
-from drinklib.learn.landmark_train import run_condition, write_motion_csv
+from drinklib.learn.landmark_train import run_condition
 
 
 def add_parser(subparsers) -> None:

@@ -45,7 +45,8 @@ def _check(joints: np.ndarray, frames: int, what: str) -> np.ndarray:
 
 
 class Baseline:
-    """Interface: ``fit(train_joints (N,150,V,3), ...)``, ``predict(reach (B,30,V,3)) -> (B,120,V,3)``."""
+    """Interface: ``fit(train_joints (N,150,V,3), ...)``,
+    ``predict(reach (B,30,V,3)) -> (B,120,V,3)``."""
 
     name = "baseline"
 
@@ -368,7 +369,8 @@ class DMPBaseline(Baseline):
 
 
 class TrainedRunBaseline(Baseline):
-    """A trained run (``drinklib.learn.train.load_run``) used as a baseline, e.g. the one-shot ablation."""
+    """A trained run (``drinklib.learn.run.load_run``) used as a baseline, e.g. the one-shot
+    ablation."""
 
     def __init__(self, run):
         self.run = run

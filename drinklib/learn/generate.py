@@ -7,13 +7,15 @@
 
 from __future__ import annotations
 
+import csv
+import io
 from pathlib import Path
 
 import numpy as np
 
-from drinklib.conventions import N_REACH
+from drinklib.conventions import N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
 from drinklib.errors import DataError
-from drinklib.fileio import atomic_write_npz
+from drinklib.fileio import atomic_write_npz, atomic_write_text
 from drinklib.learn.landmark_train import CONDITION as LANDMARKS
 from drinklib.learn.landmark_train import (
     generate_landmark_dataset,
@@ -243,4 +245,45 @@ def write_generated(
     return out_path
 
 
-__all__ = ["GENERATORS", "generate_dataset", "one_motion", "write_generated"]
+__all__ = [
+    "GENERATORS",
+    "generate_dataset",
+    "one_motion",
+    "write_generated",
+    "write_motion_csv",
+]
+
+
+def write_motion_csv(path, joints: np.ndarray, durations_s: np.ndarray, *, source: str) -> Path:
+    """One generated motion as CSV (atomic): a ``# source`` comment line, then a header and 150
+    rows ``t_s, phase, shoulder_x, ..., hand_z`` (seconds from onset, ``reach`` | ``drink``,
+    metres, body frame).
+
+    Parameters
+    ----------
+    joints : ndarray (150, 4, 3), metres, body frame; durations_s : (2,) reach, drink, s.
+    """
+    check_finite(
+        {"joints": np.asarray(joints)[None], "durations": np.asarray(durations_s)[None]},
+        [source],
+        path,
+    )  # nothing non-finite is ever written
+    reach_s, drink_s = (float(d) for d in durations_s)
+    t = np.concatenate(
+        [np.linspace(0.0, reach_s, N_REACH), reach_s + np.linspace(0.0, drink_s, N_DRINK + 1)[1:]]
+    )
+    header = ["t_s", "phase"] + [f"{n}_{a}" for n in NODE_NAMES for a in "xyz"]
+    buf = io.StringIO()
+    buf.write(f"# {source}\n")
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    for k in range(N_SAMPLES):
+        writer.writerow(
+            [
+                f"{t[k]:.4f}",
+                "reach" if k < N_REACH else "drink",
+                *(f"{v:.6f}" for v in np.asarray(joints[k], float).reshape(-1)),
+            ]
+        )
+    atomic_write_text(path, buf.getvalue())
+    return Path(path)

@@ -20,6 +20,7 @@ training participants, seeded choice). Same seed, data and config -> the same we
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import io
 import math
@@ -29,9 +30,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from drinklib.conventions import N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
 from drinklib.errors import DataError
-from drinklib.fileio import atomic_write_text
 from drinklib.learn.landmarks import (
     FEATURE_NAMES,
     DurationModel,
@@ -39,7 +38,7 @@ from drinklib.learn.landmarks import (
     Landmarks,
     WarpedMean,
 )
-from drinklib.learn.outputs import check_finite
+from drinklib.learn.population import Population, PopulationPace, population_motion, read_population
 from drinklib.learn.rundir import (
     RunFields,
     TrialSet,
@@ -454,14 +453,22 @@ class LandmarkRun:
     ----------
     run_dir : Path
     model : LandmarkGCN (eval mode)
-    durations : DurationModel
+    durations : DurationModel (ridge; personalisation's base)
     record : LandmarkRunRecord, the typed ``config.json``
+    population : Population or None (:mod:`drinklib.learn.population`)
     """
 
     run_dir: Path
     model: LandmarkGCN
     durations: DurationModel
     record: LandmarkRunRecord
+    population: Population | None = None
+
+    @functools.cached_property
+    def pace(self) -> DurationModel | PopulationPace:
+        """The population predictor's durations (:mod:`drinklib.learn.population`): the
+        duration model shrunk toward the training median, or the model alone."""
+        return self.durations if self.population is None else self.population.pace(self.durations)
 
     @property
     def name(self) -> str:
@@ -486,17 +493,20 @@ class LandmarkRun:
     ) -> tuple[np.ndarray, np.ndarray]:
         """The whole motion and its phase durations from landmarks alone.
 
-        ``texture`` overrides the run's ``LandmarkConfig.texture``.
+        With ``RUN/population.json`` (:mod:`drinklib.learn.population`), the population
+        predictor (its texture, blend and pace); ``texture`` overrides its texture (else the
+        run's ``LandmarkConfig.texture``).
 
         Returns
         -------
         joints : ndarray (N, 150, 4, 3) float64, metres, body frame (reach 0..29, drink 30..149).
         phase_durations_s : ndarray (N, 2): reach, drink, seconds.
         """
-        weight = self.record.landmark_config.texture if texture is None else texture
+        if texture is None and self.population is None:
+            texture = self.record.landmark_config.texture
         return (
-            self.model.generate(landmarks, weight),
-            self.durations.predict(landmarks.features()),
+            population_motion(self.model, landmarks, self.population, texture),
+            self.pace.predict(landmarks.features()),
         )
 
 
@@ -516,9 +526,7 @@ def load_landmark_run(run_dir) -> LandmarkRun:
         cfg.variant, dct_k=cfg.dct_k, embed=cfg.embed, bank_size=len(record.training.index)
     )
     load_state(model, run_dir)
-    return LandmarkRun(
-        run_dir=run_dir, model=model, durations=record.duration_model(), record=record
-    )
+    return LandmarkRun(run_dir, model, record.duration_model(), record, read_population(run_dir))
 
 
 def run_id(run: LandmarkRun) -> str:
@@ -559,38 +567,3 @@ def single_landmarks(
         mouth=mouth,
         lengths=profile.lengths if lengths is None else lengths,
     )
-
-
-def write_motion_csv(path, joints: np.ndarray, durations_s: np.ndarray, *, source: str) -> Path:
-    """One generated motion as CSV (atomic): a ``# source`` comment line, then a header and 150
-    rows ``t_s, phase, shoulder_x, ..., hand_z`` (seconds from onset, ``reach`` | ``drink``,
-    metres, body frame).
-
-    Parameters
-    ----------
-    joints : ndarray (150, 4, 3), metres, body frame; durations_s : (2,) reach, drink, s.
-    """
-    check_finite(
-        {"joints": np.asarray(joints)[None], "durations": np.asarray(durations_s)[None]},
-        [source],
-        path,
-    )  # nothing non-finite is ever written
-    reach_s, drink_s = (float(d) for d in durations_s)
-    t = np.concatenate(
-        [np.linspace(0.0, reach_s, N_REACH), reach_s + np.linspace(0.0, drink_s, N_DRINK + 1)[1:]]
-    )
-    header = ["t_s", "phase"] + [f"{n}_{a}" for n in NODE_NAMES for a in "xyz"]
-    buf = io.StringIO()
-    buf.write(f"# {source}\n")
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(header)
-    for k in range(N_SAMPLES):
-        writer.writerow(
-            [
-                f"{t[k]:.4f}",
-                "reach" if k < N_REACH else "drink",
-                *(f"{v:.6f}" for v in np.asarray(joints[k], float).reshape(-1)),
-            ]
-        )
-    atomic_write_text(path, buf.getvalue())
-    return Path(path)

@@ -30,6 +30,7 @@ Training, run directories and generation: :mod:`drinklib.learn.landmark_train`.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +38,7 @@ import torch
 from torch import nn
 
 from drinklib.conventions import N_DRINK, N_NODES, N_REACH, N_SAMPLES, NODE_NAMES
-from drinklib.learn.stsgcn import EncoderLayer
+from drinklib.learn.stsgcn import EncoderLayer, one_sample_kernels
 from drinklib.prep.segmentation import mouth_frame
 from drinklib.signals import dct_basis, minimum_jerk
 
@@ -96,9 +97,12 @@ class Landmarks:
         return np.concatenate([self.start, self.grasp, self.mouth, self.lengths], axis=1)
 
     def subset(self, index) -> Landmarks:
-        return Landmarks(
-            self.start[index], self.grasp[index], self.mouth[index], self.lengths[index]
-        )
+        """The landmarks of motions ``index`` (rows of arrays checked already: not re-checked)."""
+        out = object.__new__(Landmarks)
+        for name in ("start", "grasp", "mouth", "lengths"):
+            a = getattr(self, name)[index]
+            object.__setattr__(out, name, a[None] if a.ndim == 1 else a)
+        return out
 
     @classmethod
     def from_dataset(cls, ds) -> Landmarks:
@@ -127,9 +131,13 @@ def segment_lengths(joints: np.ndarray) -> np.ndarray:
     return np.median(np.linalg.norm(np.diff(j, axis=2), axis=-1), axis=1)
 
 
+@functools.lru_cache(maxsize=64)
 def _blend(n: int) -> np.ndarray:
-    """(n,) minimum-jerk blend 0 -> 1 over n samples (:func:`drinklib.signals.minimum_jerk`)."""
-    return minimum_jerk(np.linspace(0.0, 1.0, n))[0]
+    """(n,) minimum-jerk blend 0 -> 1 over n samples (:func:`drinklib.signals.minimum_jerk`);
+    computed once per ``n`` (read-only)."""
+    out = minimum_jerk(np.linspace(0.0, 1.0, n))[0]
+    out.flags.writeable = False
+    return out
 
 
 def minimum_jerk_reach(
@@ -457,12 +465,14 @@ class LandmarkGCN(nn.Module):
         """Landmarks -> (N, 150, 4, 3) float64 metres, body frame (eval + inference mode), plus
         ``texture`` (in [0, 1]) times :meth:`texture_offset`."""
         was = self.training
-        self.eval()
+        if was:  # (switching modes walks every submodule: only when needed)
+            self.eval()
         try:
-            with torch.inference_mode():
+            with torch.inference_mode(), one_sample_kernels(len(lm)):
                 out = self(self.base(lm), self.standardised(lm))
                 if texture:
                     out = out + float(texture) * self.texture_offset(lm)
         finally:
-            self.train(was)
+            if was:
+                self.train()
         return out.double().numpy()

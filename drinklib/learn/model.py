@@ -44,7 +44,13 @@ from torch import nn
 from drinklib.conventions import MODEL_INPUT_FRAMES, MODEL_OUTPUT_FRAMES, N_NODES, ROLLOUT_STEPS
 from drinklib.learn.settings import check_model, model_rules, normalise
 from drinklib.learn.simlpe import SiMLPeNet, dct_matrix
-from drinklib.learn.stsgcn import STSGCN, DecoderLayer, EncoderLayer, SpaceTimeGraphConv
+from drinklib.learn.stsgcn import (
+    STSGCN,
+    DecoderLayer,
+    EncoderLayer,
+    SpaceTimeGraphConv,
+    one_sample_kernels,
+)
 
 MODEL_NAMES = ("ar-stsgcn", "stsgcn-oneshot", "simlpe")
 NORMS = ("batch", "group", "none")
@@ -307,7 +313,7 @@ class DrinkingModel(nn.Module):
         if was_training:
             self.eval()
         try:
-            with torch.inference_mode():
+            with torch.inference_mode(), one_sample_kernels(len(reach)):
                 x, origin = self.to_model_space(reach)
                 weight = self.config.texture if texture is None else float(texture)
                 if weight and self.config.template == "none":
@@ -399,7 +405,8 @@ class ARSTSGCN(DrinkingModel):
 
 
 class OneShotSTSGCN(DrinkingModel):
-    """The same encoder, a decoder that predicts all 120 frames in one pass (then :meth:`compose`)."""
+    """The same encoder, a decoder that predicts all 120 frames in one pass (then
+    :meth:`compose`)."""
 
     def __init__(self, config: ModelConfig):
         super().__init__(config)

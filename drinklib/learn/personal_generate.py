@@ -28,15 +28,22 @@ from drinklib.learn.personalise import (
     landmark_person,
     personalise_landmarks,
     personalise_reach,
-    styled_landmarks,
+    style_person,
     styled_reach,
     write_prior,
+)
+from drinklib.learn.population import (
+    choose_landmark_population,
+    choose_reach_population,
+    write_population,
 )
 from drinklib.learn.run import load_run
 from drinklib.learn.rundir import run_condition
 from drinklib.prep.dataset import Dataset, load_dataset
 
 ARM, PARTICIPANT, NONE = "arm", "participant", "none"
+STYLE = "sampled style"
+"""Key of the sampled style's LandmarkPerson in :func:`personal_landmark_motions`' ``people``."""
 
 
 @dataclass(frozen=True)
@@ -151,14 +158,13 @@ def personal_landmark_motions(
     demos' style and pace (``run``: a :class:`~drinklib.learn.landmark_train.LandmarkRun`);
     the styled ones start from the run's motion without texture. ``people``: demo index tuple
     -> :class:`~drinklib.learn.personalise.LandmarkPerson`, computed once by a caller that
-    generates often (:class:`Style`)."""
+    generates often (:class:`Style`); key :data:`STYLE`: the sampled style's."""
     people = people or {}
     styled = _styled(match, style_seed)
-    texture = np.where(styled, 0.0, run.record.landmark_config.texture)
     joints, durations = (
         (np.asarray(a, float) for a in run.generate(lm, texture=None))
         if not np.any(styled)
-        else _generate_mixed(run, lm, styled, texture)
+        else _generate_mixed(run, lm, styled)
     )
     for key, idx in _groups(match).items():
         if key:
@@ -167,20 +173,24 @@ def personal_landmark_motions(
                 prior, joints[idx], durations[idx], lm.subset(idx), person
             )
         elif style_seed is not None:
-            joints[idx], durations[idx] = styled_landmarks(
-                prior, joints[idx], durations[idx], lm.subset(idx), style_seed, run.durations
+            person = people.get(STYLE) or style_person(prior, style_seed, run.durations)
+            joints[idx], durations[idx] = personalise_landmarks(
+                prior, joints[idx], durations[idx], lm.subset(idx), person
             )
     return joints, durations
 
 
-def _generate_mixed(run, lm: Landmarks, styled: np.ndarray, texture: np.ndarray):
-    """The run's motions, without texture where ``styled`` and with its own elsewhere."""
+def _generate_mixed(run, lm: Landmarks, styled: np.ndarray):
+    """The run's motions: where ``styled``, its population motion without texture and the
+    durations of its duration model (demos and sampled styles set the pace relative to it);
+    elsewhere its population motion and pace."""
     joints = np.empty((len(lm), N_SAMPLES, N_NODES, 3))
     durations = np.empty((len(lm), 2))
-    for mask in (styled, ~styled):
+    for mask, texture in ((styled, 0.0), (~styled, None)):
         if np.any(mask):
-            j, d = run.generate(lm.subset(np.flatnonzero(mask)), texture=float(texture[mask][0]))
-            joints[mask], durations[mask] = j, d
+            sub = lm.subset(np.flatnonzero(mask))
+            joints[mask], d = run.generate(sub, texture=texture)
+            durations[mask] = run.durations.predict(sub.features()) if mask is styled else d
     return joints, durations
 
 
@@ -250,14 +260,15 @@ class Style:
     def generate(self, run, lm: Landmarks) -> tuple[np.ndarray, np.ndarray]:
         """(B, 150, 4, 3) m and (B, 2) s for landmarks ``lm`` (:func:`personal_motion`); what
         the demos say of the person is computed on the first call only."""
-        people = None
-        if self.demos is not None:
-            key = tuple(range(len(self.demos)))
-            cache = self.__dict__.setdefault("_people", {})
-            if id(run) not in cache:
-                cache[id(run)] = {key: demo_person(run, self.demos, list(key))}
-            people = cache[id(run)]
-        return personal_motion(run, self.prior, lm, self.demos, self.seed, people)
+        cache = self.__dict__.setdefault("_people", {})
+        if id(run) not in cache:
+            people = cache[id(run)] = {}
+            if self.demos is not None:
+                key = tuple(range(len(self.demos)))
+                people[key] = demo_person(run, self.demos, list(key))
+            if self.seed is not None:
+                people[STYLE] = style_person(self.prior, self.seed, run.durations)
+        return personal_motion(run, self.prior, lm, self.demos, self.seed, cache[id(run)])
 
 
 def load_any_run(run_dir):
@@ -267,7 +278,9 @@ def load_any_run(run_dir):
 
 def fit_run_prior(run_dir, data_path) -> Path:
     """Fit a run's personalisation prior on its training and validation trials and write
-    ``RUN/personal_prior.npz`` (``drinklib personalise``; ``drinklib train`` calls it).
+    ``RUN/personal_prior.npz`` (``drinklib personalise``; ``drinklib train`` calls it), and
+    choose its population predictor on its validation participants (``RUN/population.json``,
+    :mod:`drinklib.learn.population`).
 
     Raises
     ------
@@ -288,16 +301,22 @@ def fit_run_prior(run_dir, data_path) -> Path:
     joints = np.asarray(ds.joints[idx], float)
     part, hand = ds.participant[idx], ds.hand[idx]
     if run_condition(run_dir) == LANDMARKS:
+        alpha = rec.landmark_config.duration_alpha
+        pop = choose_landmark_population(
+            run.model, ds, rec.training.array(), rec.validation.array(), alpha
+        )
         prior = fit_landmark_prior(
             joints,
             Landmarks.from_dataset(ds.subset(idx)),
             ds.phase_durations_s[idx, :2],
             part,
             hand,
-            rec.landmark_config.duration_alpha,
+            alpha,
         )
     else:
+        pop = choose_reach_population(run, np.asarray(ds.joints, float), rec.validation.array())
         prior = fit_reach_prior(joints, part, hand)
+    write_population(run_dir, pop)
     return write_prior(run_dir, prior)
 
 

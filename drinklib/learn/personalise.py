@@ -517,13 +517,19 @@ def styled_landmarks(
 
     Returns joints (B, 150, 4, 3) m, body frame, and durations (B, 2) s.
     """
+    person = style_person(prior, seed, pace_model)
+    return personalise_landmarks(prior, base_joints, base_durations, landmarks, person)
+
+
+def style_person(prior: PersonalPrior, seed: int, pace_model) -> LandmarkPerson:
+    """The :class:`LandmarkPerson` of the sampled style ``seed`` (:func:`styled_landmarks`):
+    one training motion as a one-shot demonstration, its pace relative to ``pace_model``."""
     i = prior.style_trial(seed)
     demo = prior.bank_targets[i].astype(float).reshape(1, N_SAMPLES, -1, 3)
     durations = prior.bank_durations[i : i + 1].astype(float)
-    person = landmark_person(
+    return landmark_person(
         demo, durations, pace_model.predict(prior.bank_features[i : i + 1].astype(float))
     )
-    return personalise_landmarks(prior, base_joints, base_durations, landmarks, person)
 
 
 def write_prior(run_dir, prior: PersonalPrior) -> Path:
@@ -564,6 +570,7 @@ __all__ = [
     "personalise_landmarks",
     "personalise_reach",
     "styled_landmarks",
+    "style_person",
     "styled_reach",
     "write_prior",
 ]

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from drinklib.learn.model import DrinkingModel, ModelConfig, build_model
+from drinklib.learn.population import Population, read_population
 from drinklib.learn.rundir import (
     SCALE,
     RunFields,
@@ -378,12 +379,15 @@ class TrainedRun:
         The typed ``config.json``.
     run_id : str
         ``<directory name>-<first 12 hex digits of the SHA-256 of model.pt>``: names the weights.
+    population : Population or None
+        ``RUN/population.json`` (the K = 0 predictor's texture), if written.
     """
 
     run_dir: Path
     model: DrinkingModel
     record: RunRecord
     run_id: str
+    population: Population | None = None
 
     @property
     def name(self) -> str:
@@ -407,7 +411,9 @@ class TrainedRun:
         reach : ndarray (B, 30, 4, 3) or (30, 4, 3)
             Reach-to-grasp (onset -> grasp), metres, body frame.
         texture : float, optional
-            Overrides the run's ``ModelConfig.texture`` (see :meth:`DrinkingModel.generate`).
+            Overrides the run's population texture (``RUN/population.json``,
+            :mod:`drinklib.learn.population`), else its ``ModelConfig.texture``
+            (see :meth:`DrinkingModel.generate`).
 
         Returns
         -------
@@ -423,6 +429,8 @@ class TrainedRun:
             raise ValueError(
                 f"reach shape {reach.shape}; expected (B, {cfg.input_frames}, {cfg.n_nodes}, 3)"
             )
+        if texture is None and self.population is not None:
+            texture = self.population.texture
         with torch.inference_mode():
             out = self.model.generate(torch.from_numpy(reach), texture).numpy().astype(np.float64)
         return out[0] if single else out
@@ -461,4 +469,10 @@ def load_run(run_dir) -> TrainedRun:
     model = build_model(record.model_config)
     weights = load_state(model, run_dir)
     run_id = f"{run_dir.resolve().name}-{hashlib.sha256(weights.read_bytes()).hexdigest()[:12]}"
-    return TrainedRun(run_dir=run_dir, model=model, record=record, run_id=run_id)
+    return TrainedRun(
+        run_dir=run_dir,
+        model=model,
+        record=record,
+        run_id=run_id,
+        population=read_population(run_dir),
+    )

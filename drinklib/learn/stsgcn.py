@@ -9,7 +9,9 @@ wrap :class:`STSGCN` with normalisation, template and output basis; the landmark
 
 from __future__ import annotations
 
+import contextlib
 import math
+import weakref
 from typing import TYPE_CHECKING
 
 import torch
@@ -19,8 +21,32 @@ if TYPE_CHECKING:  # the config type only; model imports this module
     from drinklib.learn.model import ModelConfig
 
 
+_OPERATORS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+"""Graph-conv layer -> (weights key, operator) kept for inference
+(:meth:`SpaceTimeGraphConv.operator`); outside the modules, so they pickle as before."""
+
+
+@contextlib.contextmanager
+def one_sample_kernels(batch: int):
+    """Within: oneDNN (mkldnn) convolutions off when ``batch`` is 1.
+
+    For one sample the plain CPU convolution is faster than oneDNN's and, on the drinking and
+    landmark networks, gives the same result bit for bit (benchmarks/bench_personalise.py
+    checks it); batches keep oneDNN. The switch is torch's process-wide flag, restored on exit.
+    """
+    if batch != 1 or not torch.backends.mkldnn.enabled:
+        yield
+        return
+    torch.backends.mkldnn.enabled = False
+    try:
+        yield
+    finally:
+        torch.backends.mkldnn.enabled = True
+
+
 def norm_layer(kind: str, channels: int) -> nn.Module:
-    """Normalisation over ``channels`` of a (B, channels, H, W) tensor (see ``ModelConfig.norm``)."""
+    """Normalisation over ``channels`` of a (B, channels, H, W) tensor (see
+    ``ModelConfig.norm``)."""
     if kind == "batch":
         return nn.BatchNorm2d(channels)
     if kind == "group":
@@ -52,7 +78,20 @@ class SpaceTimeGraphConv(nn.Module):
         nn.init.uniform_(self.B, -bound_b, bound_b)
 
     def operator(self) -> torch.Tensor:
-        """The layer as one (T*V, T*V) matrix M, M[(t, v), (q, w)] = B[v, t, q] * A[q, v, w]."""
+        """The layer as one (T*V, T*V) matrix M, M[(t, v), (q, w)] = B[v, t, q] * A[q, v, w].
+
+        In inference mode the matrix is kept and reused while the weights are unchanged (same
+        storage and version counter: an optimiser step or ``load_state_dict`` recomputes it).
+        """
+        if not torch.is_inference_mode_enabled():
+            return self._operator()
+        key = (self.A.data_ptr(), self.A._version, self.B.data_ptr(), self.B._version)
+        kept = _OPERATORS.get(self)
+        if kept is None or kept[0] != key:
+            kept = _OPERATORS[self] = (key, self._operator())
+        return kept[1]
+
+    def _operator(self) -> torch.Tensor:
         t, v = self.B.shape[1], self.A.shape[1]
         return torch.einsum("vtq,qvw->tvqw", self.B, self.A).reshape(t * v, t * v)
 
@@ -100,13 +139,15 @@ class EncoderLayer(nn.Module):
         self.prelu = nn.PReLU()
 
     def forward(self, x: torch.Tensor, op: torch.Tensor | None = None) -> torch.Tensor:
-        """``op``: the graph conv's precomputed operator (see :meth:`SpaceTimeGraphConv.forward`)."""
+        """``op``: the graph conv's precomputed operator (see
+        :meth:`SpaceTimeGraphConv.forward`)."""
         res = self.residual(x)
         return self.prelu(self.tcn(self.gcn(x, op)) + res)
 
 
 class DecoderLayer(nn.Module):
-    """TCN decoder layer on ``(B, T, C, V)`` (time as channels): Conv2d kxk 'same', BN, Dropout, PReLU.
+    """TCN decoder layer on ``(B, T, C, V)`` (time as channels): Conv2d kxk 'same', BN, Dropout,
+    PReLU.
 
     With ``residual`` (layers after the first) the input is added after the PReLU, as in the
     reference. ``x: (B, T_in, C, V) -> (B, T_out, C, V)``.
@@ -171,7 +212,9 @@ class STSGCN(nn.Module):
         return [layer.gcn.operator() for layer in self.encoder]
 
     def embed(self, x: torch.Tensor, ops: list[torch.Tensor] | None = None) -> torch.Tensor:
-        """Encoder output (the latent graph the decoder reads). x: (B, 3, T_in, V) -> (B, 3, T_in, V).
+        """Encoder output (the latent graph the decoder reads).
+
+        x: (B, 3, T_in, V) -> (B, 3, T_in, V).
 
         ``ops``: :meth:`operators`, when computed once for several calls (else per call).
         """
@@ -187,4 +230,11 @@ class STSGCN(nn.Module):
         return z.permute(0, 2, 1, 3)  # (B, 3, T_out, V)
 
 
-__all__ = ["norm_layer", "SpaceTimeGraphConv", "EncoderLayer", "DecoderLayer", "STSGCN"]
+__all__ = [
+    "one_sample_kernels",
+    "norm_layer",
+    "SpaceTimeGraphConv",
+    "EncoderLayer",
+    "DecoderLayer",
+    "STSGCN",
+]

@@ -43,6 +43,11 @@ from drinklib.learn.personalise import (
     styled_landmarks,
     styled_reach,
 )
+from drinklib.learn.population import (
+    choose_landmark_population,
+    choose_reach_population,
+    population_motion,
+)
 from drinklib.learn.run import TrainConfig, load_run
 from drinklib.learn.train import train_or_continue
 from drinklib.prep.dataset import Split, load_dataset, participant_splits, split_trials
@@ -51,6 +56,24 @@ from drinklib.studies.naturalness import naturalness
 from drinklib.studies.shots_report import shots_markdown
 from drinklib.studies.statistics import paired_to_model
 
+PERSON_BLIND = (
+    "model",
+    "model (run texture)",
+    "model (texture 0)",
+    "knn template",
+    "generator",
+    "generator (run texture)",
+    "generator (texture 0)",
+    "warped mean",
+    "generator pace",
+    "ridge pace",
+    "training median",
+)
+"""The person-blind methods of the study: the runs' population predictors (``model``,
+``generator``, ``generator pace``: :mod:`drinklib.learn.population`, as shipped), the runs with
+their own texture / ridge durations, their templates, the training median (reach, landmarks,
+durations in this order)."""
+STYLED_BASE = "generator (population, texture 0)"
 SHOTS = (0, 1, 2, 3)
 STYLE_SEEDS = (0, 1, 2)
 REACH, LANDMARKS = "reach", "landmarks"
@@ -113,13 +136,23 @@ class _Context:
         fit = self.fit = np.sort(np.concatenate([tr, va]))
         self.generator = fit_generator(cfg, ds, tr, va)[0]
         self.texture = cfg.texture
+        self.reach_pop = choose_reach_population(
+            self.run, self.joints, self.run.record.validation.array()
+        )
+        self.land_pop = choose_landmark_population(self.generator, ds, tr, va, cfg.duration_alpha)
         feats = self.lm.features()
-        self.pace = DurationModel(cfg.duration_alpha).fit(feats[fit], self.dur[fit])
+        self.ridge_pace = DurationModel(cfg.duration_alpha).fit(feats[fit], self.dur[fit])
+        self.pace = self.land_pop.pace(self.ridge_pace)
         self.median_pace = DurationModel(None).fit(feats[fit], self.dur[fit])
         part, hand = ds.participant[fit], ds.hand[fit]
         self.reach_prior = fit_reach_prior(self.joints[fit], part, hand)
         self.landmark_prior = fit_landmark_prior(
-            self.joints[fit], self.lm.subset(fit), self.dur[fit], part, hand, cfg.duration_alpha
+            self.joints[fit],
+            self.lm.subset(fit),
+            self.dur[fit],
+            part,
+            hand,
+            cfg.duration_alpha,
         )
         self.knn = KNNTemplate().fit(self.joints[fit], groups=part)
         self.warped = WarpedMean().fit(self.joints[fit])
@@ -131,14 +164,19 @@ def _person_blind(c: _Context, idx: np.ndarray) -> dict:
     reach, lm = c.joints[idx, :N_REACH], c.lm.subset(idx)
     feats = lm.features()
     return {
-        "model": c.run.generate(reach),
+        "model": c.run.generate(reach, texture=c.reach_pop.texture),
+        "model (run texture)": c.run.generate(reach, texture=c.run.model.config.texture),
         "knn template": c.knn.predict(reach),
         "model (texture 0)": c.run.generate(reach, texture=0.0),
-        "generator": c.generator.generate(lm, c.texture),
+        "generator": population_motion(c.generator, lm, c.land_pop),
+        "generator (run texture)": c.generator.generate(lm, c.texture),
         "warped mean": c.warped.predict(lm),
         "generator (texture 0)": c.generator.generate(lm, 0.0),
         "generator pace": c.pace.predict(feats),
+        "ridge pace": c.ridge_pace.predict(feats),
         "training median": c.median_pace.predict(feats),
+        # the bases of demos and sampled styles (no texture), as personal_generate's
+        STYLED_BASE: population_motion(c.generator, lm, c.land_pop, texture=0.0),
     }
 
 
@@ -159,12 +197,12 @@ def _k_shot(c: _Context, demos: np.ndarray, rest: np.ndarray, blind: dict) -> di
     naive = c.joints[rest, N_REACH - 1 : N_REACH] + grasp_displacements(c.joints[demos]).mean(0)
     s = c.reach_prior.shots_weight(len(demos))
     shrunk = blind["knn template"] + s * (naive - blind["knn template"])
-    mine = personalise_reach(c.reach_prior, blind["model"], reach, c.joints[demos])
+    mine = personalise_reach(c.reach_prior, blind["model (texture 0)"], reach, c.joints[demos])
     warped = WarpedMean().fit(c.joints[demos]).predict(lm)
-    demo_base = c.pace.predict(c.lm.subset(demos).features())
+    demo_base = c.ridge_pace.predict(c.lm.subset(demos).features())
     person = landmark_person(c.joints[demos], c.dur[demos], demo_base)
     motion, pace = personalise_landmarks(
-        c.landmark_prior, blind["generator"], blind["generator pace"], lm, person
+        c.landmark_prior, blind[STYLED_BASE], blind["ridge pace"], lm, person
     )
     return {
         "reach": {"naive": naive, "shrunk naive": shrunk, "personalised": mine},
@@ -190,11 +228,9 @@ def _rows(store: list, c: _Context, idx, k: int, draw: int, seed: int, preds: di
 
 def _blind_preds(blind: dict, sel) -> dict:
     return {
-        "reach": {m: blind[m][sel] for m in ("model", "model (texture 0)", "knn template")},
-        "landmarks": {
-            m: blind[m][sel] for m in ("generator", "generator (texture 0)", "warped mean")
-        },
-        "durations": {m: blind[m][sel] for m in ("generator pace", "training median")},
+        "reach": {m: blind[m][sel] for m in PERSON_BLIND[:4]},
+        "landmarks": {m: blind[m][sel] for m in PERSON_BLIND[4:8]},
+        "durations": {m: blind[m][sel] for m in PERSON_BLIND[8:]},
     }
 
 
@@ -202,8 +238,7 @@ def _styles(c: _Context, idx: np.ndarray, blind: dict, arm: int) -> dict:
     """K = 0 sampled styles of one arm's trials ``idx``: one per :data:`STYLE_SEEDS`, each arm
     its own draw (seed ``1000 * s + arm``), as each user picks a style of their own; ``style s``
     over all arms is then a population of sampled styles, compared with the human one."""
-    base = c.run.generate(c.joints[idx, :N_REACH], texture=0.0)
-    gen0 = c.generator.generate(c.lm.subset(idx), 0.0)
+    base, gen0 = blind["model (texture 0)"], blind[STYLED_BASE]
     out = {"reach": {}, "landmarks": {}, "durations": {}}
     for s in STYLE_SEEDS:
         seed = 1000 * s + arm
@@ -211,7 +246,7 @@ def _styles(c: _Context, idx: np.ndarray, blind: dict, arm: int) -> dict:
             c.reach_prior, base, c.joints[idx, :N_REACH], seed
         )
         motion, pace = styled_landmarks(
-            c.landmark_prior, gen0, blind["generator pace"], c.lm.subset(idx), seed, c.pace
+            c.landmark_prior, gen0, blind["ridge pace"], c.lm.subset(idx), seed, c.ridge_pace
         )
         out["landmarks"][f"style {s}"], out["durations"][f"style {s}"] = motion, pace
     return out
@@ -275,7 +310,18 @@ def run_shots_job(job: ShotsJob) -> dict:
                             f"naive K={k}": preds["reach"]["naive"],
                         },
                     )
-    return {"rows": rows, "drinks": drinks}
+    return {"rows": rows, "drinks": drinks, "population": _settings(c)}
+
+
+def _settings(c: _Context) -> dict:
+    """The population settings one job chose on its validation participants."""
+    land = c.land_pop
+    return {
+        "reach_texture": c.reach_pop.texture,
+        "landmark_texture": land.texture,
+        "landmark_blend": land.blend,
+        "pace_shrink": list(land.pace_shrink),
+    }
 
 
 def _keep(store: dict, idx, preds: dict) -> None:
@@ -286,17 +332,6 @@ def _keep(store: dict, idx, preds: dict) -> None:
 __all__ = ["SHOTS", "ShotsJob", "run_shots_job"]
 
 
-PERSON_BLIND = (
-    "model",
-    "model (texture 0)",
-    "knn template",
-    "generator",
-    "generator (texture 0)",
-    "warped mean",
-    "generator pace",
-    "training median",
-)
-"""The person-blind methods of the study (the runs, their templates, the duration models)."""
 ERROR_TASKS = ("reach", "landmarks", "drink duration")
 """Row tasks: drink MPJPE (reach runs), whole-motion MPJPE (landmark runs), drink-duration
 relative error (landmark runs)."""
@@ -436,6 +471,7 @@ def shots_study(
         "draws": draws,
         "participants": int(len(np.unique(ds.participant))),
         "errors": summarise(rows, ds.participant, shots),
+        "population": [res["population"] for res in results],
     }
     groups = [
         [

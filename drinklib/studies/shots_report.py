@@ -78,6 +78,29 @@ def _naturalness_table(nat: dict) -> list[str]:
     return lines + [""]
 
 
+def _population_lines(settings: list) -> list[str]:
+    """What the population (K = 0) predictors chose on each job's validation participants."""
+    if not settings:
+        return []
+
+    def values(key):
+        return ", ".join(
+            "/".join(f"{v:g}" for v in s[key]) if isinstance(s[key], list) else f"{s[key]:g}"
+            for s in settings
+        )
+
+    return [
+        "The population (K = 0) predictors `model`, `generator` and `generator pace` are "
+        "what `drinklib generate` ships (`RUN/population.json`, drinklib.learn.population), "
+        "their settings chosen on each job's validation participants, never its test ones; "
+        "`(run texture)` / `ridge pace` are the runs alone. Per job: reach texture "
+        f"{values('reach_texture')}; landmark texture {values('landmark_texture')}; "
+        f"generator weight against the warped mean {values('landmark_blend')}; pace shrinkage "
+        f"toward the median (reach/drink) {values('pace_shrink')}.",
+        "",
+    ]
+
+
 def shots_markdown(summary: dict) -> str:
     """The study's tables (errors by K per task, paired comparisons, naturalness, spread)."""
     label = "SYNTHETIC data. " if summary["synthetic"] else "Real data. "
@@ -91,7 +114,7 @@ def shots_markdown(summary: dict) -> str:
         "(`drinklib crossval --shots`).",
         "",
     ]
-    body = []
+    body = _population_lines(summary.get("population", []))
     for task, block in summary["errors"].items():
         body += _error_table(task, block)
     body += _naturalness_table(summary["naturalness"])
