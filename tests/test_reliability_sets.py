@@ -48,6 +48,18 @@ TINY = TrainConfig(
     model_config=TINY_MODEL,
 )
 RUN_SET = ("model.pt", "config.json", "log.csv", "train_config.json", "checkpoint.pt")
+try:  # the population predictor's settings, written just before the prior (one write each)
+    from drinklib.learn.population import POPULATION_FILE
+
+    AFTER_RUN: tuple[str, ...] = (POPULATION_FILE, PRIOR_FILE)
+except ImportError:  # a tree without the population predictor: the prior alone
+    AFTER_RUN = (PRIOR_FILE,)
+"""Files ``drinklib train`` writes after the finished run, in order, one synced write each."""
+
+
+def _after_run_files(k: int, n: int) -> list[str]:
+    """What is left of :data:`AFTER_RUN` when write ``k`` of ``n`` fails at or after it."""
+    return list(AFTER_RUN[: max(k - (n - len(AFTER_RUN)) - 1, 0)])
 
 
 class DiskFullAt:
@@ -154,11 +166,12 @@ def test_train_disk_full_leaves_a_complete_epoch_set_that_resumes_bitwise(
 ):
     straight = tmp_path / "straight"
     n = _writes(monkeypatch, _train_argv(data, config_json, straight))
-    # Three epoch sets, then the personalisation prior once the run is finished.
-    assert sorted(_files(straight)) == sorted(RUN_SET + (PRIOR_FILE,))
-    assert n == 3 * len(RUN_SET) + 1
+    # Three epoch sets, then the personalisation prior (and population) once the run is finished.
+    assert sorted(_files(straight)) == sorted(RUN_SET + AFTER_RUN)
+    n_run = 3 * len(RUN_SET)
+    assert n == n_run + len(AFTER_RUN)
     reference = torch.load(straight / "model.pt", weights_only=True)
-    for k in range(1, n + 1, 2):
+    for k in range(1, n_run + 1, 2):
         out = tmp_path / f"k{k}"
         _disk_full_at(monkeypatch, capsys, k, _train_argv(data, config_json, out))
         assert not _leftovers(tmp_path), k
@@ -198,13 +211,18 @@ def test_train_landmarks_disk_full_writes_no_partial_run(data, tmp_path, monkeyp
 
     n = _writes(monkeypatch, argv(tmp_path / "ok"))
     run = ["config.json", "log.csv", "model.pt"]
-    assert sorted(_files(tmp_path / "ok")) == sorted(run + [PRIOR_FILE])
-    for k in _checkpoints(n):
+    assert sorted(_files(tmp_path / "ok")) == sorted(run + list(AFTER_RUN))
+    for k in sorted({*_checkpoints(n), n - len(AFTER_RUN)}):
         out = tmp_path / f"k{k}"
         _disk_full_at(monkeypatch, capsys, k, argv(out))
-        # The run is one set; the prior, written after it, fails alone (the finished run stays,
-        # and drinklib personalise writes the prior later).
-        assert sorted(_files(out)) == (run if k == n else []) and not _leftovers(tmp_path), k
+        # The run is one set; the prior (and population), written after it, fail alone (the
+        # finished run stays, and drinklib personalise writes them later).
+        left = sorted(_files(out))
+        if k <= n - len(AFTER_RUN):
+            assert left == [], k
+        else:
+            assert left == sorted(run + _after_run_files(k, n)), k
+        assert not _leftovers(tmp_path), k
 
 
 def test_evaluate_json_and_figures_are_one_set(run_dir, data, tmp_path, monkeypatch, capsys):
