@@ -21,8 +21,9 @@ What the robot is sent is the clamped cubic spline through the timed frames samp
 (:func:`drinklib.robot.timing.servo_path`); :func:`plan_within_limits` checks that streamed path
 (joint speed, acceleration, jerk, the rest at both ends, every tracked point's speed, the tool
 point in the face zone) and the frames, lowers the ceiling at the frames around every sample that
-breaks a bound by the excess (power 1 for speeds, 1/2 for accelerations, 1/3 for jerk) and plans
-again, until everything holds. The ceiling only ever goes down; what still breaks a bound after
+breaks a bound by the square root (:data:`STEP_POWER`) of the excess (a speed factor: power 1 of
+the ratio for speeds, 1/2 for accelerations, 1/3 for jerk) and plans again, until everything
+holds. The ceiling only ever goes down; what still breaks a bound after
 :data:`PLAN_ROUNDS` is removed by one uniform stretch.
 """
 
@@ -35,11 +36,11 @@ from scipy.interpolate import CubicSpline
 
 from drinklib.robot.timing import (
     MAX_JOINT_JERK,
+    REST_PAD,
     JointTrajectory,
     on_servo_grid,
     servo_derivatives,
     servo_path,
-    servo_sample_of,
     timed,
 )
 
@@ -57,9 +58,13 @@ so the jerk changes gradually too)."""
 PLAN_ROUNDS = 24
 """Most plan-check rounds of :func:`plan_within_limits`."""
 
+STEP_POWER = 0.5
+"""Each round lowers the ceiling around an offending sample by this power of its excess (speed
+factor): neighbouring samples share frames, so a full step slows them more than they need, and
+the ceiling never comes back up."""
+
 OVERSHOOT = 1.01
-"""Each round lowers the ceiling around an offending sample by its excess times this (so a round
-fixes it rather than getting it to just above the bound)."""
+"""... times this, so that a round moves a sample under its bound rather than to just above it."""
 
 
 @dataclass(frozen=True)
@@ -251,7 +256,8 @@ def _stream_need(traj: JointTrajectory, caps, b: StreamBounds) -> np.ndarray:
     path = servo_path(traj)
     v, a, j = servo_derivatives(path.q, path.dt)
     for arr, lim, power in ((v, b.max_speed, 1.0), (a, b.accel, 0.5), (j, b.max_jerk, 1.0 / 3.0)):
-        at = path.t[[servo_sample_of(row, len(path.t)) for row in range(len(arr))]]
+        # servo_sample_of for every row at once
+        at = path.t[np.clip(np.arange(len(arr)) - REST_PAD + 1, 0, len(path.t) - 1)]
         if np.ndim(lim):
             i = _bracket(traj.t, at)
             lim = np.minimum(lim[i], lim[i + 1])
@@ -296,6 +302,6 @@ def plan_within_limits(
             return traj
         # Lowered from the speed the plan reached there (the ceiling may be far above it).
         over = need > 1.0 + 1e-9
-        ceiling[over] = sd[over] / (need[over] * OVERSHOOT)
+        ceiling[over] = sd[over] / (need[over] ** STEP_POWER * OVERSHOOT)
     # Speeds scale with 1 / k, accelerations with 1 / k^2, jerk with 1 / k^3: ``need`` is in k.
     return on_servo_grid(timed(q, traj.t * float(need.max())))
