@@ -32,8 +32,8 @@
 # demonstration, so the motion can change shape where the nearest demonstration changes as the
 # bottle moves. The motion is retargeted onto the UR5e and
 # safety-checked; the robot side follows a short moment after the last change (retargeting takes
-# a few hundred ms). `drinklib retarget --run RUN --bottle X Y --mouth X Y Z` gives the same
-# motion for the same inputs.
+# longer than the human side). `drinklib retarget --run RUN --bottle X Y --mouth X Y Z` gives
+# the same motion for the same inputs (its `--bottle` in the robot base frame, see below).
 #
 # The export button writes the checked robot files into `OUTPUT_DIR/export`, one set per input:
 # `drink_x<bottle x>_y<bottle y>_mouth<x>_<y>_<z>_<participant>_joints.csv` and so on (the status
@@ -50,15 +50,26 @@
 # found (`drinklib generate --demos`, `drinklib retarget --demos` and `--style-seed` give the
 # same motions). The robot keeps a styled motion's pace where its limits allow.
 #
-# `RUN_DIR` is a landmarks run (`make demo` writes `outputs/demo/landmarks_run`). Without one,
-# a run is trained first on the SYNTHETIC protocol (`SMOKE = True`: a tiny one, seconds, a poor
-# model for checking the notebook, not for looking at motions).
+# `RUN_DIR` is a landmarks run. Left at `None`, the notebook uses a landmarks run on the real
+# UE-ADL data when they are found (`UE_ADL_DATA`; trained here on first use, a few minutes, then
+# cached in `OUTPUT_DIR`), else the SYNTHETIC demo run (`make demo` writes
+# `outputs/demo/landmarks_run`), else one trained here on the SYNTHETIC protocol (`SMOKE = True`:
+# a tiny one, seconds, a poor model for checking the notebook, not for looking at motions). The
+# generator line below and the readouts say which one it is.
+#
+# **Frames.** The bottle sliders are the desk frame (origin at the grid centre, x forward, y to
+# the user's left); the mouth sliders the robot base frame. `drinklib retarget --bottle X Y`
+# takes the bottle in the robot base frame: the readout *same motion from the CLI* gives the
+# arguments for the bottle shown. Both start on the same bottle (the grid's near row, centre
+# column). Typed values (the box beside each slider, then Enter) out of range or not numbers
+# are refused with a message, never clamped.
 
 # %% tags=["parameters"]
 SMOKE = False
 OUTPUT_DIR = "../outputs/notebooks/06_interactive_bottle"
-RUN_DIR = "../outputs/demo/landmarks_run"
-BOTTLE_XY = (0.0, 0.0)
+RUN_DIR = None
+DEMO_RUN_DIR = "../outputs/demo/landmarks_run"
+BOTTLE_XY = None
 PARTICIPANT = "population"
 SHOW_MESHCAT = False
 STYLE_SAMPLES = 5
@@ -73,15 +84,26 @@ from pathlib import Path
 import torch
 from drinklib.app.bottle_app import BottleApp
 from drinklib.app.bottle_view import BottleView
-from drinklib.app.workflows import default_landmark_run, demos_dataset, first_arms, notebook_dataset
+from drinklib.app.workflows import (
+    cached_landmark_run,
+    default_landmark_run,
+    demos_dataset,
+    first_arms,
+    notebook_dataset,
+)
+from IPython.display import display
 
 # Two CPU cores are shared with the rest of the machine: one thread keeps the UI responsive.
 torch.set_num_threads(1)
-run = (
-    RUN_DIR
-    if (Path(RUN_DIR) / "model.pt").is_file()
-    else default_landmark_run(Path(OUTPUT_DIR) / "default_run", smoke=SMOKE)[0]
-)
+shared = notebook_dataset(SMOKE, UE_ADL_DATA, OUTPUT_DIR, progress=False)
+if RUN_DIR is not None:
+    run = RUN_DIR
+elif not shared.synthetic:
+    run = cached_landmark_run(shared.path, Path(OUTPUT_DIR) / "ue_adl_landmarks_run")
+elif (Path(DEMO_RUN_DIR) / "model.pt").is_file():
+    run = DEMO_RUN_DIR
+else:
+    run = default_landmark_run(Path(OUTPUT_DIR) / "default_run", smoke=SMOKE)[0]
 app = BottleApp(run)
 app.add_style_samples(STYLE_SAMPLES)
 if DEMOS is not None:
@@ -89,7 +111,6 @@ if DEMOS is not None:
         "your demonstrations:",
         app.add_demos(demos_dataset(DEMOS, OUTPUT_DIR, source=DEMOS_SOURCE), label="yours"),
     )
-shared = notebook_dataset(SMOKE, UE_ADL_DATA, OUTPUT_DIR, progress=False)
 print(
     "demonstrations offered:",
     app.add_demos(
@@ -98,7 +119,7 @@ print(
 )
 view = BottleView(app, BOTTLE_XY, PARTICIPANT, export_dir=Path(OUTPUT_DIR) / "export")
 print(f"generator: {app.generator_label}")
-view.widget
+display(view.widget)
 
 # %% [markdown]
 # The same state without the widgets (what the readouts show):

@@ -6,6 +6,7 @@ import dataclasses
 import time
 
 import numpy as np
+import plotly.graph_objects as go
 import pytest
 import torch
 from drinklib.app.bottle_app import (
@@ -24,6 +25,7 @@ from drinklib.app.bottle_view import (
     robot_figure,
     speed_figure,
 )
+from drinklib.app.bottle_widgets import SHARED_KEY, publishing_esm
 from drinklib.app.workflows import default_landmark_run
 from drinklib.cli import main
 from drinklib.desk import grid_xy
@@ -389,3 +391,16 @@ def test_a_bottle_change_sends_only_what_depends_on_it(app):
     t = time.perf_counter()
     view.sliders["bottle x"].value = 0.06
     print(f"human-side slider change incl. figures: {1000 * (time.perf_counter() - t):.1f} ms")
+
+
+def test_the_view_stores_plotlys_widget_bundle_once(app):
+    view = BottleView(app, (0.0, 0.0), debounce_s=None)
+    bundle = len(str(go.FigureWidget._esm))
+    sizes = [len(f.get_state()["_esm"]) for f in (view.human_fig, view.robot_fig, view.speed_fig)]
+    assert max(sizes) < 1000, sizes  # the shown figures borrow the bundle
+    assert len(view._bundle.get_state()["_esm"]) < bundle + 1000  # one copy, in a hidden figure
+    assert SHARED_KEY in view._bundle.get_state()["_esm"]
+    assert publishing_esm("const a = 1; export { a as default };").endswith(
+        f'"{SHARED_KEY}"] = a;\n'
+    )
+    assert publishing_esm("const a = 1; export { a };") is None  # -> plain FigureWidgets

@@ -42,6 +42,7 @@ from drinklib.app.bottle_traces import (
     speed_curves,
     speed_data,
 )
+from drinklib.app.bottle_widgets import figure_widget_classes
 from drinklib.conventions import N_REACH
 from drinklib.errors import SafetyError
 from drinklib.learn.landmark_train import POPULATION
@@ -138,8 +139,8 @@ def _slider(field: NumberField, value: float) -> w.FloatSlider:
         # One update when the drag ends, not one per step (each costs a model call and a
         # figure update: a queue of them lags the drag by seconds).
         continuous_update=False,
-        style={"description_width": "9em"},
-        layout={"width": "24em"},
+        style={"description_width": "10em"},
+        layout={"width": "27em"},
     )
 
 
@@ -259,9 +260,14 @@ class BottleView:
         )
 
     def _build_figures(self) -> None:
-        self.human_fig = go.FigureWidget(human_figure(self.app, self.state))
-        self.robot_fig = go.FigureWidget(robot_figure(self.app, self.state))
-        self.speed_fig = go.FigureWidget(speed_figure(self.state))
+        # One copy of plotly's widget bundle for the three (bottle_widgets), in a figure that
+        # is never shown: the browser's model set-up of the bundle's carrier can run out of
+        # time on a loaded machine, and then no figure of the view is lost.
+        carrier, borrower = figure_widget_classes()
+        self._bundle = carrier()
+        self.human_fig = borrower(human_figure(self.app, self.state))
+        self.robot_fig = borrower(robot_figure(self.app, self.state))
+        self.speed_fig = borrower(speed_figure(self.state))
         for fig, height in ((self.human_fig, 480), (self.robot_fig, 480), (self.speed_fig, 300)):
             fig.update_layout(height=height)
         figs = (self.human_fig, self.robot_fig, self.speed_fig)
