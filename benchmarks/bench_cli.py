@@ -15,7 +15,7 @@ The inputs are SYNTHETIC: a toy dataset (drinklib.prep.dataset.toy_dataset, seed
 ``retarget`` export < 3 s wall on a quiet machine; the load average is printed with the numbers,
 since on a shared machine they scale with it.
 
-    .venv/bin/python benchmarks/bench_cli.py [--repeats 5] [--run LANDMARKS_RUN]
+    .venv/bin/python benchmarks/bench_cli.py [--repeats 5] [--run LANDMARKS_RUN] [--traj-only]
 """
 
 from __future__ import annotations
@@ -58,14 +58,15 @@ def timed(argv: list[str], repeats: int) -> tuple[float, float]:
     return statistics.median(walls), statistics.median(cpus)
 
 
-def inputs(work: Path, run: Path | None) -> tuple[Path, Path]:
-    """(one-motion NPZ, landmarks run) for the retarget commands, made in ``work``."""
+def inputs(work: Path, run: Path | None, train: bool = True) -> tuple[Path, Path | None]:
+    """(one-motion NPZ, landmarks run or None without ``train``) for the retarget commands, made
+    in ``work``."""
     from drinklib.prep.dataset import save_dataset, toy_dataset
 
     ds = toy_dataset(np.random.default_rng(0), 3, 4)
     traj = work / "one_motion.npz"
     np.savez(traj, joints=ds.joints[0])
-    if run is None:
+    if run is None and train:
         from drinklib.learn.landmark_train import LandmarkConfig, train_landmarks
 
         data = save_dataset(work / "toy_synthetic.npz", **ds.arrays())
@@ -77,11 +78,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--run", type=Path, help="a landmarks run (default: a tiny one is trained)")
+    parser.add_argument(
+        "--traj-only", action="store_true", help="time only the --traj export (no run is trained)"
+    )
     args = parser.parse_args()
     py, cli = sys.executable, [sys.executable, "-m", "drinklib.cli"]
     with tempfile.TemporaryDirectory(prefix="bench_cli_") as tmp:
         work = Path(tmp)
-        traj, run = inputs(work, args.run)
+        traj, run = inputs(work, args.run, train=not args.traj_only)
         commands = {
             'python -c "import drinklib" (baseline)': [py, "-c", "import drinklib"],
             'python -c "import torch" (floor)': [py, "-c", "import torch"],
@@ -104,6 +108,8 @@ def main() -> None:
                 str(work / "out_run"),
             ],
         }
+        if run is None:
+            del commands["drinklib retarget --run (one motion)"]
         print(
             f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the start; "
             f"medians of {args.repeats} runs",
@@ -119,8 +125,13 @@ def main() -> None:
                 flush=True,
             )
         print(f"load average {os.getloadavg()[0]:.1f} at the end")
-    worst = max(v[0] for k, v in medians.items() if "retarget" in k)
-    print(f"retarget: {worst:.2f} s wall (target < {TARGET_S:g} s on a quiet machine)")
+    for name, (wall, cpu) in medians.items():
+        if "retarget" in name:
+            verdict = "met" if wall < TARGET_S else "NOT met"
+            print(
+                f"{name}: {wall:.2f} s wall, {cpu:.2f} s CPU (median of {args.repeats}); "
+                f"target < {TARGET_S:g} s wall on a quiet machine: {verdict}"
+            )
 
 
 if __name__ == "__main__":

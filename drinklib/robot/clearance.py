@@ -95,15 +95,38 @@ class Clearance:
         return self.body.min(axis=2)
 
 
-def distances_np(a, b, caps: CapsuleSet, body: Body, table_height: float):
-    """Distances (NumPy) of capsule end points a, b (B, L, 3) m: body (B, L, K), desk (B, L),
-    self (B, P), all m."""
-    rr = caps.r
-    d_body = (
-        segment_closest(a[:, :, None], b[:, :, None], body.a[None, None], body.b[None, None])[0]
-        - rr[None, :, None]
-        - body.r[None, None]
+def body_distance_bounds(a, b, caps: CapsuleSet, body: Body):
+    """Cheap lower and upper bounds (B, L, K) m of :func:`distances_np`'s body distances: every
+    point of a segment lies within half its length of its middle."""
+    ma, mb = (a + b) / 2, (body.a + body.b) / 2
+    ha = np.linalg.norm(b - a, axis=-1) / 2
+    hb = np.linalg.norm(body.b - body.a, axis=-1) / 2
+    centre = np.linalg.norm(ma[:, :, None] - mb[None, None], axis=-1) - caps.r[None, :, None]
+    centre = centre - body.r[None, None]
+    spread = ha[:, :, None] + hb[None, None]
+    return centre - spread, centre + spread
+
+
+def body_distances_np(a, b, caps: CapsuleSet, body: Body, where=None) -> np.ndarray:
+    """(B, L, K) m, robot capsule (end points a, b (B, L, 3) m) to body part distances; with a
+    mask ``where`` (B, L, K), only there (inf elsewhere)."""
+    if where is None:
+        pa, pb, qa, qb = a[:, :, None], b[:, :, None], body.a[None, None], body.b[None, None]
+        d = segment_closest(pa, pb, qa, qb)[0]
+        return d - caps.r[None, :, None] - body.r[None, None]
+    f, c, k = np.nonzero(where)
+    out = np.full(where.shape, np.inf)
+    out[f, c, k] = (
+        segment_closest(a[f, c], b[f, c], body.a[k], body.b[k])[0] - caps.r[c] - body.r[k]
     )
+    return out
+
+
+def distances_np(a, b, caps: CapsuleSet, body: Body, table_height: float, body_where=None):
+    """Distances (NumPy) of capsule end points a, b (B, L, 3) m: body (B, L, K; with the mask
+    ``body_where`` only there, inf elsewhere), desk (B, L), self (B, P), all m."""
+    rr = caps.r
+    d_body = body_distances_np(a, b, caps, body, body_where)
     d_desk = np.minimum(a[..., 2], b[..., 2]) - rr[None] - table_height
     P = caps.self_pairs()
     i, j = P[:, 0], P[:, 1]

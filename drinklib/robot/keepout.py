@@ -28,7 +28,12 @@ import numpy as np
 
 from drinklib.errors import SafetyError
 from drinklib.robot.body import Body
-from drinklib.robot.clearance import ClearanceLimits, body_limits, distances_np
+from drinklib.robot.clearance import (
+    ClearanceLimits,
+    body_distance_bounds,
+    body_limits,
+    distances_np,
+)
 from drinklib.robot.scene import Scene
 from drinklib.robot.trajcost import N_LINK_FRAMES, link_wrench
 from drinklib.robot.volumes import (
@@ -102,8 +107,12 @@ def _slack(
     """(M,) m, each configuration's smallest clearance above its limit (body, desk but base,
     self)."""
     a, b = capsules_from_links_np(robot.fk_links_np(q), caps)
-    d_body, d_desk, d_self = distances_np(a, b, caps, body, scene.table_height)
     lim = body_limits(caps.names, body.names, limits)
+    # Exact distances only where a pair may hold a configuration's smallest slack.
+    lo, hi = body_distance_bounds(a, b, caps, body)
+    best = (hi - lim[None]).reshape(len(q), -1).min(axis=1)
+    where = (lo - lim[None]) <= best[:, None, None]
+    d_body, d_desk, d_self = distances_np(a, b, caps, body, scene.table_height, where)
     s_body = (d_body - lim[None]).reshape(len(q), -1).min(axis=1)
     desk_cols = [i for i, n in enumerate(caps.names) if n not in ("base", "bottle")]
     s_desk = d_desk[:, desk_cols].min(axis=1) - limits.desk
@@ -192,7 +201,9 @@ class ClearanceBarrier:
         self.table = scene.table_height
         lim = body_limits(caps.names, body.names, limits)
         a, b = capsules_from_links_np(robot.fk_links_np(q_warm), caps)
-        d_body, d_desk, d_self = distances_np(a, b, caps, body, self.table)
+        # Exact distances only for pairs that may be within watch of their limit.
+        where = body_distance_bounds(a, b, caps, body)[0] < lim[None] + margin + watch
+        d_body, d_desk, d_self = distances_np(a, b, caps, body, self.table, where)
         held = np.asarray(holding, dtype=bool)
         bottle = caps.index("bottle")
         # Body pairs: (frame, capsule, part) within reach of their limit, the bottle only when held.

@@ -127,6 +127,16 @@ def _dh_matrix(theta: np.ndarray, d: float, a: float, alpha: float) -> np.ndarra
     return M
 
 
+def _rigid_inverse(T: np.ndarray) -> np.ndarray:
+    """Inverse of rigid transforms (..., 4, 4): (R^T, -R^T p)."""
+    out = np.zeros_like(T)
+    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -(Rt @ T[..., :3, 3, None])[..., 0]
+    out[..., 3, 3] = 1.0
+    return out
+
+
 def wrap_to_pi(q: np.ndarray) -> np.ndarray:
     """Wrap angles (any shape, rad) into [-pi, pi)."""
     return (np.asarray(q) + np.pi) % (2 * np.pi) - np.pi
@@ -292,7 +302,7 @@ class UR5e:
         reach1 = np.abs(ratio) <= 1.0
         phi = np.arccos(np.clip(ratio, -1.0, 1.0))
         base = np.arctan2(p05[:, 1], p05[:, 0]) + np.pi / 2
-        Tinv = np.linalg.inv(T)
+        Tinv = _rigid_inverse(T)
         k = 0
         for s1 in (1.0, -1.0):
             t1 = base + s1 * phi
@@ -317,7 +327,7 @@ class UR5e:
                 T01 = _dh_matrix(t1, d1, 0.0, DH_ALPHA[0])
                 T45 = _dh_matrix(t5, d5, 0.0, DH_ALPHA[4])
                 T56 = _dh_matrix(t6, d6, 0.0, DH_ALPHA[5])
-                T14 = np.linalg.inv(T01) @ T @ np.linalg.inv(T45 @ T56)
+                T14 = _rigid_inverse(T01) @ T @ _rigid_inverse(T45 @ T56)
                 px, pz = T14[:, 0, 3], T14[:, 1, 3]
                 # T14's y entry is the planar 3R's second coordinate (alpha1 = pi/2 folds z->y).
                 rho2 = px**2 + pz**2
@@ -331,7 +341,7 @@ class UR5e:
                     )
                     T12 = _dh_matrix(t2, 0.0, a2, 0.0)
                     T23 = _dh_matrix(t3, 0.0, a3, 0.0)
-                    T34 = np.linalg.inv(T12 @ T23) @ T14
+                    T34 = _rigid_inverse(T12 @ T23) @ T14
                     t4 = np.arctan2(T34[:, 1, 0], T34[:, 0, 0])
                     sols[:, k] = np.stack([t1, t2, t3, t4, t5, t6], axis=1)
                     ok[:, k] = reach1 & reach5 & reach3 & ~sing
@@ -393,6 +403,9 @@ class UR5e:
         found : (N,) bool
         """
         sol = self.ik_all(T)
+        fast = _track_chain(sol, np.asarray(q_start, dtype=float), self.lower, self.upper)
+        if fast is not None:
+            return fast
         N = sol.q.shape[0]
         q = np.zeros((N, 6))
         found = np.zeros(N, dtype=bool)
@@ -407,3 +420,27 @@ class UR5e:
                 found[i] = True
             q[i] = prev
         return q, found
+
+
+def _track_chain(sol: IKSolutions, q_start: np.ndarray, lower, upper):
+    """:meth:`UR5e.ik_track`'s frame-by-frame choice, vectorised: the nearest branch at frame i
+    depends only on the branch chosen at frame i - 1 (a 2 pi turn of it), so a table of
+    successors is walked; None when a frame has no valid branch or the path leaves the joint
+    limits (the frame-by-frame loop then decides, skipping out-of-limit candidates)."""
+    N = sol.q.shape[0]
+    if not sol.valid.any(axis=1).all():
+        return None
+    step0 = wrap_to_pi(sol.q[0] - q_start)
+    first = int(np.argmin(np.where(sol.valid[0], np.linalg.norm(step0, axis=1), np.inf)))
+    steps = wrap_to_pi(sol.q[1:, None, :, :] - sol.q[:-1, :, None, :])
+    dist = np.where(sol.valid[1:, None, :], np.linalg.norm(steps, axis=-1), np.inf)
+    successor = np.argmin(dist, axis=2).tolist()
+    chosen = [first]
+    for row in successor:
+        chosen.append(row[chosen[-1]])
+    chosen = np.asarray(chosen)
+    moves = steps[np.arange(N - 1), chosen[:-1], chosen[1:]]
+    q = q_start + step0[first] + np.concatenate([np.zeros((1, 6)), np.cumsum(moves, axis=0)])
+    if not ((q >= lower) & (q <= upper)).all():
+        return None
+    return q, np.ones(N, dtype=bool)
