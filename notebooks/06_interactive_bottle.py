@@ -134,7 +134,7 @@ for label, value in view.state.readouts().items():
 
 # %%
 for style in [list(app.styles)[-1], "sampled style 0"]:
-    state = app.update(BOTTLE_XY, None, PARTICIPANT, robot=False, style=style)
+    state = app.update(view.state.bottle_desk_xy, None, PARTICIPANT, robot=False, style=style)
     print(
         f"{style:>40}: drink {state.readouts()['durations (generated)']}, "
         f"path {state.readouts()['hand path length (drink)']}"
