@@ -8,11 +8,14 @@ Prints the median wall time (one torch / BLAS thread, ``--repeats`` calls after 
 * a reach run: ``run.generate`` of one drink against
   :func:`drinklib.learn.personal_generate.personal_reach_drinks` with K = 3 demonstrations,
 
-and each ratio to the person-blind call measured in the same process. The runs are trained
-here on ``--data`` (default: the real UE-ADL NPZ if present, else a SYNTHETIC toy dataset) with
-small epoch counts: the timing does not depend on how well they fit.
+and each ratio to the person-blind call measured in the same process. It also checks that the
+one-sample convolutions without oneDNN (:func:`drinklib.learn.stsgcn.one_sample_kernels`) give
+the same motion bit for bit as oneDNN's, over every trial of ``--data`` (max abs difference).
+The runs are trained here on ``--data`` (default: the real UE-ADL NPZ if present, else a
+SYNTHETIC toy dataset) with small epoch counts: the timing does not depend on how well they fit.
 
-Usage: ``.venv/bin/python benchmarks/bench_personalise.py [--data FILE.npz] [--repeats 300]``
+Usage: ``.venv/bin/python benchmarks/bench_personalise.py [--data FILE.npz] [--repeats 300]
+[--clock wall|cpu]``
 """
 
 from __future__ import annotations
@@ -42,15 +45,44 @@ from threadpoolctl import threadpool_limits
 REPO = Path(__file__).resolve().parents[1]
 
 
+CLOCKS = {"wall": time.perf_counter, "cpu": time.thread_time}
+"""``--clock``: wall time, or this thread's CPU time (on a loaded machine, what a quiet one's
+wall time would be, near enough: the call runs on one thread)."""
+CLOCK = [time.perf_counter]
+
+
 def median_ms(call, repeats: int, warmup: int = 20) -> float:
+    clock = CLOCK[0]
     for _ in range(warmup):
         call()
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         call()
-        times.append(1000.0 * (time.perf_counter() - t0))
+        times.append(1000.0 * (clock() - t0))
     return statistics.median(times)
+
+
+def one_sample_difference(reach_run, lm_run, ds) -> float:
+    """Max abs difference (m) of every one-trial motion of ``ds`` with and without oneDNN."""
+    import contextlib
+
+    from drinklib.learn import landmarks, model
+
+    def both():
+        lm = Landmarks.from_dataset(ds)
+        return [reach_run.generate(ds.joints[i : i + 1, :30]) for i in range(len(ds))] + [
+            lm_run.generate(lm.subset([i]))[0] for i in range(len(ds))
+        ]
+
+    plain = both()
+    kept = model.one_sample_kernels, landmarks.one_sample_kernels
+    model.one_sample_kernels = landmarks.one_sample_kernels = lambda n: contextlib.nullcontext()
+    try:
+        onednn = both()
+    finally:
+        model.one_sample_kernels, landmarks.one_sample_kernels = kept
+    return max(float(np.abs(a - b).max()) for a, b in zip(plain, onednn))
 
 
 def _data(path: Path | None, tmp: Path) -> Path:
@@ -64,7 +96,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=REPO / "outputs" / "final" / "ue_adl.npz")
     ap.add_argument("--repeats", type=int, default=300)
+    ap.add_argument("--clock", choices=sorted(CLOCKS), default="wall")
     args = ap.parse_args()
+    CLOCK[0] = CLOCKS[args.clock]
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as tmp, threadpool_limits(limits=1):
         tmp = Path(tmp)
@@ -103,11 +137,15 @@ def main() -> None:
                 ),
             ),
         ]
-    print(f"one motion, one thread, median of {args.repeats} calls ({data.name}):")
+        difference = one_sample_difference(reach_run, run, ds)
+    print(
+        f"one motion, one thread, median {args.clock} time of {args.repeats} calls ({data.name}):"
+    )
     for name, ms in rows:
         base = blind if name.startswith("landmarks") else reach_blind
         print(f"  {name:28s} {ms:7.3f} ms   x{ms / base:5.2f} of the person-blind call")
     worst = max(ms for name, ms in rows if "K=3" in name or "sampled" in name)
+    print(f"one-sample convolutions without oneDNN: max abs difference {difference:.3g} m")
     print(
         f"slowest personalised call {worst:.3f} ms (target < 5 ms): "
         f"{'met' if worst < 5.0 else 'missed'}"

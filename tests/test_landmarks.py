@@ -342,3 +342,14 @@ def test_study_reports_the_warped_mean_with_the_same_texture_and_no_residual(toy
             p[BASE_TEXTURE][te], warp.predict(lm.subset(te)) + 0.6 * deviation, atol=1e-5
         )
         assert not np.allclose(p[BASE_TEXTURE][te], p[SELECTED][te], atol=1e-4)
+
+
+def test_subset_is_the_checked_constructor_on_rows():
+    rng = np.random.default_rng(0)
+    lm = Landmarks(*(rng.uniform(0.1, 0.5, (6, 3)) for _ in range(4)))
+    for index in (2, [0, 3], np.array([True, False, True, False, False, True]), slice(1, 4)):
+        sub = lm.subset(index)
+        ref = Landmarks(lm.start[index], lm.grasp[index], lm.mouth[index], lm.lengths[index])
+        for key in ("start", "grasp", "mouth", "lengths"):
+            np.testing.assert_array_equal(getattr(sub, key), getattr(ref, key))
+            assert getattr(sub, key).shape == (len(ref), 3)

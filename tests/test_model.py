@@ -160,7 +160,7 @@ def test_norm_choices():
         ModelConfig(norm="layer")
 
 
-def test_generate_is_bitwise_the_eval_forward_and_caches_nothing():
+def test_generate_is_bitwise_the_eval_forward_and_sees_every_weight_change():
     torch.manual_seed(0)
     for name in ("ar-stsgcn", "stsgcn-oneshot"):
         m = build_model(ModelConfig(name=name))
@@ -172,10 +172,22 @@ def test_generate_is_bitwise_the_eval_forward_and_caches_nothing():
             x, origin = m.to_model_space(reach)
             ref = m.to_metres(m(x), origin)
         assert torch.equal(out, ref), name
-        # a weight change after generate is seen by the next call (nothing cached across calls)
+        # a weight change after generate is seen by the next call (the graph-conv operators
+        # kept for inference are recomputed): in place, and by load_state_dict
+        state = {k: v.clone() for k, v in m.state_dict().items()}
         with torch.no_grad():
             m.net.encoder[0].gcn.A.mul_(0.5)
-        assert not torch.equal(m.generate(reach), out)
+            x, origin = m.to_model_space(reach)
+            changed = m.to_metres(m(x), origin)
+        assert torch.equal(m.generate(reach), changed) and not torch.equal(changed, out)
+        m.load_state_dict(state)
+        assert torch.equal(m.generate(reach), out), name
+        # one sample: plain convolutions (oneDNN off inside, the flag restored after)
+        one = m.generate(reach[:1])
+        assert torch.backends.mkldnn.enabled
+        with torch.no_grad():
+            x, origin = m.to_model_space(reach[:1])
+            torch.testing.assert_close(one, m.to_metres(m(x), origin), rtol=0, atol=1e-6)
 
 
 def test_difference_error_velocity_and_acceleration():
