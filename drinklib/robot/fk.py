@@ -136,6 +136,9 @@ class SerialFK:
         tensor, differentiable."""
         import torch
 
+        if not q.requires_grad and q.device.type == "cpu":
+            # No gradient wanted: NumPy is faster per operation (same float64 arithmetic).
+            return torch.from_numpy(self.links_np(q.numpy().astype(float))).to(q.dtype)
         B = q.shape[0]
         c, s = torch.cos(q), torch.sin(q)
         T = None

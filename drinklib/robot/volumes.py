@@ -196,6 +196,9 @@ def capsules_from_links(links, caps: CapsuleSet):
     """
     import torch
 
+    if not links.requires_grad and links.device.type == "cpu":
+        a, b = capsules_from_links_np(links.numpy().astype(float), caps)
+        return torch.from_numpy(a).to(links.dtype), torch.from_numpy(b).to(links.dtype)
     B = links.shape[0]
     eye = torch.eye(4, dtype=links.dtype).expand(B, 1, 4, 4)
     frames = torch.cat([links, eye], dim=1)[:, torch.as_tensor(caps.frame)]  # -1 -> identity
