@@ -44,6 +44,19 @@ def one_sample_kernels(batch: int):
         torch.backends.mkldnn.enabled = True
 
 
+def chain_eval(module: nn.Module, x: torch.Tensor) -> torch.Tensor:
+    """``module(x)`` in eval mode for a Sequential (or Identity) of one-input layers, without
+    the module-call machinery: Dropout and Identity (no-ops in eval) are skipped and the others'
+    ``forward`` is called directly, so the arithmetic is the same; a layer with hooks is called
+    as usual (its hooks run)."""
+    for m in module if isinstance(module, nn.Sequential) else (module,):
+        if m._forward_hooks or m._forward_pre_hooks:
+            x = m(x)
+        elif not isinstance(m, (nn.Dropout, nn.Identity)):
+            x = m.forward(x)
+    return x
+
+
 def norm_layer(kind: str, channels: int) -> nn.Module:
     """Normalisation over ``channels`` of a (B, channels, H, W) tensor (see
     ``ModelConfig.norm``)."""
@@ -141,8 +154,11 @@ class EncoderLayer(nn.Module):
     def forward(self, x: torch.Tensor, op: torch.Tensor | None = None) -> torch.Tensor:
         """``op``: the graph conv's precomputed operator (see
         :meth:`SpaceTimeGraphConv.forward`)."""
-        res = self.residual(x)
-        return self.prelu(self.tcn(self.gcn(x, op)) + res)
+        if self.training:
+            res = self.residual(x)
+            return self.prelu(self.tcn(self.gcn(x, op)) + res)
+        res = chain_eval(self.residual, x)
+        return self.prelu(chain_eval(self.tcn, self.gcn(x, op)) + res)
 
 
 class DecoderLayer(nn.Module):
@@ -174,7 +190,7 @@ class DecoderLayer(nn.Module):
         self.residual = residual
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        y = self.prelu(self.conv(x))
+        y = self.prelu(self.conv(x) if self.training else chain_eval(self.conv, x))
         return y + x if self.residual else y
 
 
