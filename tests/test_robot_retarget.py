@@ -331,3 +331,15 @@ def test_numpy_lbfgs_follows_torch_lbfgs(robot, toy):
     )
     assert cost(ours)[0] < 0.5 * cost(q0)[0]
     assert np.abs(ours - qt.detach().numpy()).max() < 1e-6
+
+
+@pytest.mark.parametrize("order", [1, 2, 4, 5])
+@pytest.mark.parametrize("n", [2, 5, 120, 150])
+def test_tilt_filter_is_signals_lowpass(order, n):
+    from drinklib.robot.tilt_filter import lowpass_1d
+    from drinklib.signals import lowpass
+
+    x = np.cumsum(np.random.default_rng(n + order).normal(size=n))
+    np.testing.assert_allclose(
+        lowpass_1d(x, 1.0, 0.04, order), lowpass(x, 1.0, 0.04, order), atol=1e-9
+    )

@@ -64,6 +64,7 @@ from drinklib.robot.keepout import ClearanceBarrier, choose_branch, push_out_of_
 from drinklib.robot.safety import SafetyLimits, check_scene, joint_accel_bound
 from drinklib.robot.scene import Scene
 from drinklib.robot.separation import separation_caps
+from drinklib.robot.tilt_filter import lowpass_1d
 from drinklib.robot.timing import (
     JointTrajectory,
     on_servo_grid,
@@ -74,7 +75,6 @@ from drinklib.robot.timing import (
 from drinklib.robot.trajcost import solve_trajectory, tool0_targets, tool_point
 from drinklib.robot.ur5e import UR5e
 from drinklib.robot.volumes import FINGER_THICKNESS_M, grasp_height, robot_capsule_set
-from drinklib.signals import lowpass
 
 WRIST, HAND = NODE_NAMES.index("wrist"), NODE_NAMES.index("hand")
 UP = np.array([0.0, 0.0, 1.0])
@@ -228,8 +228,9 @@ def tilt_angles(
     gate = x * x * (3.0 - 2.0 * x)
     tilt = np.minimum(angle, max_tilt) * gate
     # The gate opens within a few frames when the hand arrives fast; a wrist cannot follow
-    # that, so the tilt is low-passed (zero-phase) to periods of at least 1 / cutoff frames.
-    return np.clip(lowpass(tilt, 1.0, cutoff_per_frame), 0.0, max_tilt)
+    # that, so the tilt is low-passed (zero-phase, drinklib.signals.lowpass's filter without the
+    # scipy.signal import) to periods of at least 1 / cutoff frames.
+    return np.clip(lowpass_1d(tilt, 1.0, cutoff_per_frame), 0.0, max_tilt)
 
 
 def lift_above(z: np.ndarray, floor: float, width: float = 0.02) -> np.ndarray:
