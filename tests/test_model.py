@@ -323,3 +323,21 @@ def test_texture_of_a_dataset_of_one_motion_is_zero_and_needs_a_template():
     plain = build_model(ModelConfig(name="stsgcn-oneshot"))
     with pytest.raises(ValueError, match="needs a template"):
         plain.generate(one[:1, :30], texture=0.5)
+
+
+def test_eval_layers_skip_the_module_machinery_but_not_hooks():
+    torch.manual_seed(0)
+    m = build_model(ModelConfig(name="stsgcn-oneshot"))
+    m.set_normalisation(0.3)
+    reach = torch.randn(2, 30, 4, 3) * 0.1
+    out = m.generate(reach)
+    seen = []
+    conv = m.net.decoder[1].conv[0]
+    handle = conv.register_forward_hook(lambda mod, inp, res: seen.append(res.shape))
+    try:
+        assert torch.equal(m.generate(reach), out) and len(seen) == 1
+    finally:
+        handle.remove()
+    m.train()  # training runs every module (dropout included): different from eval
+    x, _ = m.to_model_space(reach)
+    assert not torch.equal(m.net(x), m.net(x))
