@@ -149,9 +149,11 @@ def test_interactive_notebook_follows_the_bottle_slider(tmp_path, tiny_run):
         page.wait_for_selector(".drinklib-readouts")
         before = _readouts(page)
         assert before == app.update((0.0, 0.0)).readouts()
-        # Keyboard steps of 0.01 m on the 'bottle x (m)' slider: the bottle moves 3 cm forward.
-        press_slider(page, "bottle x (m)", "ArrowRight", 3)
-        assert slider_readout(page, "bottle x (m)") == "0.03"
+        # Keyboard steps of 0.01 m on the 'bottle x (desk, m)' slider: the bottle moves 3 cm
+        # forward; the checked entry box beside the slider shows the new value.
+        press_slider(page, "bottle x (desk, m)", "ArrowRight", 3)
+        entry = page.locator("input[title*='-0.120 to +0.120 m, desk frame']")
+        assert entry.input_value() == "+0.030"
         expected = app.update((0.03, 0.0)).readouts()
         # Human side first, the robot side ROBOT_DEBOUNCE_S later: wait for both, then compare.
         _wait_or_report(
@@ -174,6 +176,16 @@ def test_interactive_notebook_follows_the_bottle_slider(tmp_path, tiny_run):
         state = app.update((0.03, 0.0), robot=False)
         np.testing.assert_allclose(np.ravel(plot["bottle"]), state.human.grasp_hand_xyz, atol=1e-9)
         np.testing.assert_allclose(np.transpose(plot["drink"]), state.human.drink[:, 3], atol=1e-9)
+        # Typed values: out of range and not a number are refused on one line, the value kept.
+        for typed in ("0.5", "abc"):
+            entry.fill(typed)
+            entry.press("Enter")
+            refusal = page.locator(".drinklib-input-refused")
+            refusal.wait_for(timeout=30_000)
+            assert "refused: bottle x" in refusal.inner_text()
+            page.wait_for_function(
+                "(el) => el.value === '+0.030'", arg=entry.element_handle(), timeout=30_000
+            )
         page.screenshot(path=str(tmp_path / "interactive.png"), full_page=True)
     elapsed = time.perf_counter() - start
     _assert_gone(server)
