@@ -164,7 +164,12 @@ class SerialFK:
         T = None
         out = []
         for S, joint, report in self._plan_np:
-            T = np.broadcast_to(S, (len(q), 4, 4)) if T is None else T @ S
+            # (B, 4, 4) @ (4, 4) as one (4B, 4) @ (4, 4) product (a stacked matmul is slower).
+            T = (
+                np.broadcast_to(S, (len(q), 4, 4))
+                if T is None
+                else (T.reshape(-1, 4) @ S).reshape(-1, 4, 4)
+            )
             if joint is not None:
                 ci, si = c[:, joint, None], s[:, joint, None]
                 x, y = T[..., 0], T[..., 1]

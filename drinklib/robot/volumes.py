@@ -214,9 +214,9 @@ def capsules_from_links_np(links: np.ndarray, caps: CapsuleSet) -> tuple[np.ndar
     eye = np.broadcast_to(np.eye(4), (B, 1, 4, 4))
     frames = np.concatenate([links, eye], axis=1)[:, caps.frame]  # -1 -> identity
     R, p = frames[..., :3, :3], frames[..., :3, 3]
-    a = (R * caps.a[None, :, None, :]).sum(-1) + p
-    b = (R * caps.b[None, :, None, :]).sum(-1) + p
-    return a, b
+    a = p + R[..., 0] * caps.a[:, None, 0] + R[..., 1] * caps.a[:, None, 1]
+    b = p + R[..., 0] * caps.b[:, None, 0] + R[..., 1] * caps.b[:, None, 1]
+    return a + R[..., 2] * caps.a[:, None, 2], b + R[..., 2] * caps.b[:, None, 2]
 
 
 def robot_capsules_world(
