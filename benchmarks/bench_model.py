@@ -103,7 +103,7 @@ def main(argv=None) -> None:
         run = train(config, data, Path(tmp) / "run", progress=False)
         total = time.perf_counter() - t0
         record = read_record(run)
-        rows = list(csv.DictReader(open(run / "log.csv")))
+        rows = list(csv.DictReader((run / "log.csv").read_text().splitlines()))
         to_best = sum(float(r["seconds"]) for r in rows[: record.best_epoch])
     print(
         f"training the default model on {data.name} ({len(ds)} trials, "

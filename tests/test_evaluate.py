@@ -141,7 +141,7 @@ def test_figures_and_tables(runs, data, tmp_path):
     res, paths = evaluation_figures(runs[0], data, tmp_path / "fig", extra_runs=[runs[1]])
     md = (tmp_path / "fig" / "results.md").read_text()
     assert "SYNTHETIC" in md and "| ar-stsgcn |" in md and "TOY003" in md
-    rows = list(csv.DictReader(open(tmp_path / "fig" / "results.csv")))
+    rows = list(csv.DictReader((tmp_path / "fig" / "results.csv").read_text().splitlines()))
     assert rows[0]["method"] == "ar-stsgcn" and len(rows) == 9
     assert float(rows[0]["mpjpe_mm"]) == pytest.approx(res["model"]["mpjpe_mm"], abs=0.01)
     png = (tmp_path / "fig" / "trajectories.png").read_bytes()
