@@ -51,7 +51,7 @@ def test_run_directory_contents(run_dir, data):
     assert len(meta["test_trials"]["index"]) == 6
     assert not set(ids) & set(meta["validation_trials"]["ids"])
     assert 0.1 < meta["normalisation"]["scale_m"] < 1.0
-    rows = list(csv.DictReader(open(run_dir / "log.csv")))
+    rows = list(csv.DictReader((run_dir / "log.csv").read_text().splitlines()))
     assert list(rows[0]) == ["epoch", "train_loss_mm", "val_loss_mm", "lr", "seconds"]
     assert [int(r["epoch"]) for r in rows] == [1, 2, 3]
     assert all(float(r["val_loss_mm"]) > 0 for r in rows)
@@ -74,7 +74,7 @@ def test_resume_continues_bitwise(data, tmp_path):
     straight = train(cfg, data, tmp_path / "straight", progress=False)
     stopped = train(replace(cfg, epochs=2), data, tmp_path / "resumed", progress=False)
     resumed = train(cfg, data, stopped, resume=True, progress=False)
-    rows = list(csv.DictReader(open(resumed / "log.csv")))
+    rows = list(csv.DictReader((resumed / "log.csv").read_text().splitlines()))
     assert [int(r["epoch"]) for r in rows] == [1, 2, 3]
     a = torch.load(straight / "checkpoint.pt", weights_only=True)["model"]
     b = torch.load(resumed / "checkpoint.pt", weights_only=True)["model"]
@@ -161,7 +161,7 @@ def test_training_reduces_error(data, tmp_path):
         tmp_path / "long",
         progress=False,
     )
-    rows = list(csv.DictReader(open(run / "log.csv")))
+    rows = list(csv.DictReader((run / "log.csv").read_text().splitlines()))
     for col in ("train_loss_mm", "val_loss_mm"):
         assert float(rows[-1][col]) < 0.7 * float(rows[0][col]), col
 
@@ -206,8 +206,8 @@ def test_early_stopping_waits_for_first_milestone():
 
 
 def test_velocity_term_smooths_generated_drinks(data, tmp_path):
-    # SYNTHETIC toy data (drinklib.prep.dataset.toy_dataset): hand-path mean second difference of the
-    # held-out participant's generated drinks, the join to the last input frame included.
+    # SYNTHETIC toy data (drinklib.prep.dataset.toy_dataset): hand-path mean second difference of
+    # the held-out participant's generated drinks, the join to the last input frame included.
     from drinklib.conventions import NODE_NAMES
     from drinklib.prep.dataset import load_dataset
 
