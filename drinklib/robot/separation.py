@@ -31,15 +31,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 from drinklib.errors import SafetyError
 from drinklib.robot.body import user_body
-from drinklib.robot.clearance import ClearanceLimits, _distances
+from drinklib.robot.clearance import ClearanceLimits, body_distances_np
 from drinklib.robot.scene import Scene
 from drinklib.robot.timing import MAX_JOINT_JERK
 from drinklib.robot.ur5e import MAX_JOINT_ACCEL
-from drinklib.robot.volumes import capsules_from_links, robot_capsule_set
+from drinklib.robot.volumes import capsules_from_links_np, robot_capsule_set
 
 FAR_JOINT_ACCEL = 5.0
 """rad/s^2, the joint acceleration bound far from the user (:class:`SeparationLaw`'s ``far_accel``);
@@ -117,15 +116,13 @@ def law_clearance(
     names : (L,) the capsule names.
     """
     caps, body = robot_capsule_set(scene, holding=True), user_body(scene)
-    with torch.no_grad():
-        links = robot.fk_links(torch.as_tensor(np.atleast_2d(q), dtype=robot.dtype))
-        a, b = capsules_from_links(links, caps)
-        d_body = _distances(a, b, caps.r, caps, body, scene.table_height)[0].numpy()
+    a, b = capsules_from_links_np(robot.fk_links_np(np.atleast_2d(q)), caps)
+    d_body = body_distances_np(a, b, caps, body)
     head = np.array(body.names) == "head"
     tools = np.isin(caps.names, MOUTH_TOOLS)
     d_body = np.where((tools[:, None] & head[None])[None], np.inf, d_body)
     moving = np.array([n != "base" for n in caps.names])
-    pts = np.stack([a.numpy(), b.numpy()], axis=2)
+    pts = np.stack([a, b], axis=2)
     return d_body.min(axis=2)[:, moving], pts[:, moving], tuple(np.array(caps.names)[moving])
 
 
@@ -133,11 +130,9 @@ def capsule_points(q: np.ndarray, scene: Scene, robot) -> np.ndarray:
     """(M, L, 2, 3) m, the end points of the moving capsules of :func:`law_clearance` (same order)
     at configurations ``q`` (M, 6) rad, without the clearances."""
     caps = robot_capsule_set(scene, holding=True)
-    with torch.no_grad():
-        links = robot.fk_links(torch.as_tensor(np.atleast_2d(q), dtype=robot.dtype))
-        a, b = capsules_from_links(links, caps)
+    a, b = capsules_from_links_np(robot.fk_links_np(np.atleast_2d(q)), caps)
     moving = np.array([n != "base" for n in caps.names])
-    return np.stack([a.numpy(), b.numpy()], axis=2)[:, moving]
+    return np.stack([a, b], axis=2)[:, moving]
 
 
 def separation_accel(q: np.ndarray, scene: Scene, robot, law: SeparationLaw) -> np.ndarray:
