@@ -120,33 +120,36 @@ def speed_ceiling(
     )
 
 
-def _path_accel_range(
-    qs: np.ndarray, qss: np.ndarray, u: float, accel: float
-) -> tuple[float, float]:
-    """The path accelerations ``d2s/dt2`` that keep every joint within ``accel`` rad/s^2 at path
-    speed squared ``u``: joint ``j`` accelerates at ``qss_j u + qs_j d2s/dt2`` (rad per frame, per
-    frame^2)."""
+def _accel_coefficients(der: PathDerivatives, accel: np.ndarray) -> tuple[list, list]:
+    """Per frame and joint, ``c = accel / |q'|`` and ``r = q'' / q'`` (lists of N rows of 6): at
+    path speed squared ``u`` joint ``j`` accelerates at ``q''_j u + q'_j d2s/dt2`` (rad per frame,
+    per frame^2), which stays within ``accel`` for path accelerations between
+    ``max_j(-c_j - r_j u)`` and ``min_j(c_j - r_j u)``; a joint that does not move bounds nothing
+    (``c = inf``, ``r = 0``)."""
+    qs, qss = der.qs, der.qss
     moving = np.abs(qs) > 1e-9
-    lo = (-accel - qss[moving] * u) / qs[moving]
-    hi = (accel - qss[moving] * u) / qs[moving]
-    return float(np.minimum(lo, hi).max(initial=-np.inf)), float(
-        np.maximum(lo, hi).min(initial=np.inf)
-    )
+    safe = np.where(moving, qs, 1.0)
+    c = np.where(moving, np.asarray(accel, float)[:, None] / np.abs(safe), np.inf)
+    r = np.where(moving, qss / safe, 0.0)
+    return c.tolist(), r.tolist()
 
 
 def _accel_passes(sd: np.ndarray, der: PathDerivatives, accel: np.ndarray) -> np.ndarray:
     """Path speed (N,) under the ceiling ``sd`` (N,) reachable from rest and stopping at rest with
-    every joint within ``accel`` (N,) rad/s^2 (forward, then backward pass on ``u = (ds/dt)^2``)."""
-    qs, qss = der.qs, der.qss
-    u = np.minimum(sd, 1e9) ** 2
-    u[0] = min(u[0], 2.0 * max(_path_accel_range(qs[0], qss[0], 0.0, accel[0])[1], 0.0))
-    u[-1] = min(u[-1], -2.0 * min(_path_accel_range(qs[-1], qss[-1], 0.0, accel[-1])[0], 0.0))
+    every joint within ``accel`` (N,) rad/s^2 (forward, then backward pass on ``u = (ds/dt)^2``,
+    :func:`_accel_coefficients`)."""
+    c, r = _accel_coefficients(der, accel)
+    u = (np.minimum(sd, 1e9) ** 2).tolist()
+    u[0] = min(u[0], 2.0 * max(min(c[0]), 0.0))
+    u[-1] = min(u[-1], 2.0 * max(min(c[-1]), 0.0))
     for i in range(1, len(u)):
-        hi = _path_accel_range(qs[i - 1], qss[i - 1], u[i - 1], accel[i - 1])[1]
-        u[i] = min(u[i], max(u[i - 1] + 2.0 * hi, 0.0))
+        up = u[i - 1]
+        hi = min([cj - rj * up for cj, rj in zip(c[i - 1], r[i - 1])])
+        u[i] = min(u[i], max(up + 2.0 * hi, 0.0))
     for i in range(len(u) - 2, -1, -1):
-        lo = _path_accel_range(qs[i + 1], qss[i + 1], u[i + 1], accel[i + 1])[0]
-        u[i] = min(u[i], max(u[i + 1] - 2.0 * lo, 0.0))
+        un = u[i + 1]
+        lo = max([-cj - rj * un for cj, rj in zip(c[i + 1], r[i + 1])])
+        u[i] = min(u[i], max(un - 2.0 * lo, 0.0))
     return np.sqrt(u)
 
 
@@ -164,9 +167,12 @@ def _time_smooth(sd: np.ndarray, window_s: float, passes: int = SMOOTH_PASSES) -
         t = frame_times(sd)
         lo = np.searchsorted(t, t - window_s / 2, side="left")
         hi = np.searchsorted(t, t + window_s / 2, side="right")
-        low = np.array([sd[a:b].min() for a, b in zip(lo, hi)])
-        w = np.gradient(t)
-        sd = np.array([np.dot(low[a:b], w[a:b]) / w[a:b].sum() for a, b in zip(lo, hi)])
+        idx = lo[:, None] + np.arange((hi - lo).max())
+        inside = idx < hi[:, None]
+        idx = np.minimum(idx, len(sd) - 1)
+        low = np.where(inside, sd[idx], np.inf).min(axis=1)
+        w = np.where(inside, np.gradient(t)[idx], 0.0)
+        sd = (low[idx] * w).sum(axis=1) / w.sum(axis=1)
     return sd
 
 
