@@ -304,6 +304,9 @@ class BottleApp:
                 and Path(self.run.record.data_path).is_file()
             ):
                 fit_run_prior(self.run.run_dir, self.run.record.data_path)
+                # fit_run_prior also writes the run's population.json (the K = 0 settings
+                # chosen on its validation participants): reload so they apply now.
+                self.run = load_landmark_run(self.run.run_dir)
             self._prior = load_prior(self.run.run_dir)
         return self._prior
 
