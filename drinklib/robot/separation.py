@@ -37,7 +37,7 @@ from drinklib.robot.body import user_body
 from drinklib.robot.clearance import ClearanceLimits, body_distances_np
 from drinklib.robot.scene import Scene
 from drinklib.robot.timing import MAX_JOINT_JERK
-from drinklib.robot.ur5e import MAX_JOINT_ACCEL
+from drinklib.robot.ur5e import LINK_FRAMES, MAX_JOINT_ACCEL
 from drinklib.robot.volumes import capsules_from_links_np, robot_capsule_set
 
 FAR_JOINT_ACCEL = 5.0
@@ -176,16 +176,43 @@ def separation_caps(
         axis=1,
     )
 
-    def points_of(qs):
-        pts = capsule_points(qs, scene, robot)
-        return np.concatenate(
-            [pts.reshape(len(qs), -1, 3), _tool_points(qs, scene, robot)[:, None]], axis=1
-        )
-
     accel = law.accel(d.min(axis=1))
     return SpeedCaps(
-        accel=accel, point_speed=caps, points_of=points_of, jerk_scale=accel / law.near_accel
+        accel=accel,
+        point_speed=caps,
+        points_of=_tracked_points(scene, robot),
+        jerk_scale=accel / law.near_accel,
     )
+
+
+def _tracked_points(scene: Scene, robot):
+    """The map of set-points (M, 6) rad to the tracked points (M, P, 3) m of
+    :func:`separation_caps` (:func:`capsule_points` flattened, then the tool point), from one link
+    FK per call (the tool point from the ``tool0`` link frame)."""
+    caps = robot_capsule_set(scene, holding=True)
+    moving = np.array([n != "base" for n in caps.names])
+    frame = caps.frame[moving]
+    ends = np.stack([caps.a[moving], caps.b[moving]], axis=1)[None, :, :, :, None]
+    tool0 = LINK_FRAMES.index("tool0")
+    if (frame < 0).any():  # a moving capsule in the base frame: the general path
+
+        def points_of(qs):
+            pts = capsule_points(qs, scene, robot)
+            return np.concatenate(
+                [pts.reshape(len(qs), -1, 3), _tool_points(qs, scene, robot)[:, None]], axis=1
+            )
+
+        return points_of
+
+    def points_of(qs):
+        links = robot.fk_links_np(np.atleast_2d(qs))
+        T = links[:, frame, None, :3]  # (M, L, 1, 3, 4)
+        pts = T[..., 3] + T[..., 0] * ends[..., 0, :] + T[..., 1] * ends[..., 1, :]
+        pts = pts + T[..., 2] * ends[..., 2, :]
+        tool = links[:, tool0, :3, 3] + scene.tcp_offset * links[:, tool0, :3, 2]
+        return np.concatenate([pts.reshape(len(links), -1, 3), tool[:, None]], axis=1)
+
+    return points_of
 
 
 def _tool_points(q, scene: Scene, robot) -> np.ndarray:
