@@ -256,8 +256,27 @@ def _frame_need(traj: JointTrajectory, b: StreamBounds) -> np.ndarray:
     return np.maximum(need, 1.0)
 
 
-def _stream_need(traj: JointTrajectory, caps, b: StreamBounds) -> np.ndarray:
-    """(N,) the speed factors the frames around every streamed sample that breaks a bound need."""
+def _gradient(f: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``np.gradient(f, t, axis=0)`` (second order inside, first order at the ends) for ``f``
+    (M, ...) at times ``t`` (M,), without its general-purpose overhead."""
+    dx = np.diff(t).reshape((-1,) + (1,) * (f.ndim - 1))
+    dx1, dx2 = dx[:-1], dx[1:]
+    out = np.empty_like(f)
+    out[1:-1] = (
+        -dx2 / (dx1 * (dx1 + dx2)) * f[:-2]
+        + (dx2 - dx1) / (dx1 * dx2) * f[1:-1]
+        + dx1 / (dx2 * (dx1 + dx2)) * f[2:]
+    )
+    out[0] = (f[1] - f[0]) / dx[0]
+    out[-1] = (f[-1] - f[-2]) / dx[-1]
+    return out
+
+
+def _stream_need(
+    traj: JointTrajectory, caps, b: StreamBounds, tool_is_last: bool = False
+) -> np.ndarray:
+    """(N,) the speed factors the frames around every streamed sample that breaks a bound need
+    (``tool_is_last``: the face zone's tool point is the last tracked point of ``caps``)."""
     need = np.ones(len(traj.t))
     path = servo_path(traj)
     v, a, j = servo_derivatives(path.q, path.dt)
@@ -275,12 +294,15 @@ def _stream_need(traj: JointTrajectory, caps, b: StreamBounds) -> np.ndarray:
     pts = caps.points_of(path.q)
     i = _bracket(traj.t, path.t)
     lim = b.point_scale * np.minimum(caps.point_speed[i], caps.point_speed[i + 1])
-    v_pts = np.linalg.norm(np.gradient(pts, path.t, axis=0), axis=-1)
+    v_pts = np.linalg.norm(_gradient(pts, path.t), axis=-1)
     _add_need(need, traj.t, path.t, (v_pts / lim).max(axis=1), 1.0)
     if b.face is not None and b.face[0] is not None:
         tool_of, face_xyz, radius, face_speed = b.face
-        tool = tool_of(path.q)
-        v_tool = np.linalg.norm(np.gradient(tool, path.t, axis=0), axis=1)
+        if tool_is_last:
+            tool, v_tool = pts[:, -1], v_pts[:, -1]
+        else:
+            tool = tool_of(path.q)
+            v_tool = np.linalg.norm(_gradient(tool, path.t), axis=1)
         near = np.linalg.norm(tool - face_xyz, axis=1) <= radius
         _add_need(need, traj.t, path.t, np.where(near, v_tool / face_speed, 0.0), 1.0)
     return need
@@ -300,10 +322,13 @@ def plan_within_limits(
     """
     der = path_derivatives(q)
     ceiling = speed_ceiling(q, caps, der, b.accel, b.max_speed, b.max_jerk, b.point_scale)
+    # The face zone's tool point is usually the last tracked point: then it is not computed twice.
+    last = b.face is not None and b.face[0] is not None
+    last = last and np.array_equal(b.face[0](q), caps.points_of(q)[:, -1])
     for _ in range(rounds):
         sd = _plan(ceiling, der, b.accel, window_s)
         traj = on_servo_grid(timed(q, frame_times(sd)))
-        need = np.maximum(_frame_need(traj, b), _stream_need(traj, caps, b))
+        need = np.maximum(_frame_need(traj, b), _stream_need(traj, caps, b, last))
         if need.max() <= 1.0 + 1e-9:
             return traj
         # Lowered from the speed the plan reached there (the ceiling may be far above it).
