@@ -11,10 +11,13 @@ limits on the streamed servo path) into a temporary directory. Prints one line p
 anything but the head, to the desk and between links, and the duration; refused: the one-line
 reason) and a summary: every participant's reach + drink durations (min / median / max) and their
 ratio to the human median reach + drink of ``--human`` (``phase_durations_s[:, :2].sum(1)`` of a
-preprocessed dataset; issue 21's target is at most 2x).
+preprocessed dataset; issue 21's target is at most 2x). ``--style-seeds 0 1 2`` adds each
+default-grid bottle x each sampled human style (:class:`drinklib.learn.personal_generate.Style`,
+the run's ``personal_prior.npz``; ``drinklib personalise`` writes it) on the population landmarks,
+listed as ``style N``.
 
     .venv/bin/python benchmarks/clearance_grid.py --run outputs/R1_landmarks \
-        --human outputs/final/ue_adl.npz
+        --human outputs/final/ue_adl.npz [--style-seeds 0 1 2]
 """
 
 from __future__ import annotations
@@ -44,17 +47,40 @@ def main(argv=None) -> None:
     parser.add_argument(
         "--human", help="preprocessed dataset (.npz) for the human median reach + drink duration"
     )
+    parser.add_argument(
+        "--style-seeds",
+        nargs="*",
+        type=int,
+        default=[],
+        help="sampled human styles (seeds) to add, each on the population landmarks",
+    )
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     run, scene, robot = load_landmark_run(args.run), Scene(), UR5e()
-    people = args.participants or sorted(run.profiles, key=lambda p: (p != POPULATION, p))
+    people = args.participants
+    if people is None:
+        people = sorted(run.profiles, key=lambda p: (p != POPULATION, p))
+    styles = {who: (who, None) for who in people}
+    if args.style_seeds:
+        from drinklib.learn.personal_generate import Style
+
+        styles.update(
+            {f"style {s}": (POPULATION, Style.load(args.run, seed=s)) for s in args.style_seeds}
+        )
+    people = list(styles)
     refused, exported, durations = collections.Counter(), collections.Counter(), []
     per_person = collections.defaultdict(list)
     start = time.perf_counter()
     for who in people:
+        landmarks_of, style = styles[who]
         for b in range(len(scene.bottles)):
             motion, _, _ = generate_for_scene(
-                run, scene, who, scene.desk.to_desk(scene.bottles[b]), scene.mouth_xyz
+                run,
+                scene,
+                landmarks_of,
+                scene.desk.to_desk(scene.bottles[b]),
+                scene.mouth_xyz,
+                style,
             )
             try:
                 res = retarget(
