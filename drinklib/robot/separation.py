@@ -188,12 +188,16 @@ def separation_caps(
 def _tracked_points(scene: Scene, robot):
     """The map of set-points (M, 6) rad to the tracked points (M, P, 3) m of
     :func:`separation_caps` (:func:`capsule_points` flattened, then the tool point), from one link
-    FK per call (the tool point from the ``tool0`` link frame)."""
+    FK per call: each link frame's points as one (3M, 4) @ (4, n) product."""
     caps = robot_capsule_set(scene, holding=True)
     moving = np.array([n != "base" for n in caps.names])
-    frame = caps.frame[moving]
-    ends = np.stack([caps.a[moving], caps.b[moving]], axis=1)[None, :, :, :, None]
-    tool0 = LINK_FRAMES.index("tool0")
+    frame = np.r_[np.repeat(caps.frame[moving], 2), LINK_FRAMES.index("tool0")]
+    local = np.concatenate(
+        [
+            np.stack([caps.a[moving], caps.b[moving]], axis=1).reshape(-1, 3),
+            [[0.0, 0.0, scene.tcp_offset]],
+        ]
+    )
     if (frame < 0).any():  # a moving capsule in the base frame: the general path
 
         def points_of(qs):
@@ -203,14 +207,18 @@ def _tracked_points(scene: Scene, robot):
             )
 
         return points_of
+    homog = np.c_[local, np.ones(len(local))]
+    groups = [(f, np.flatnonzero(frame == f)) for f in np.unique(frame)]
+    order = np.argsort(np.concatenate([idx for _, idx in groups]))
 
     def points_of(qs):
         links = robot.fk_links_np(np.atleast_2d(qs))
-        T = links[:, frame, None, :3]  # (M, L, 1, 3, 4)
-        pts = T[..., 3] + T[..., 0] * ends[..., 0, :] + T[..., 1] * ends[..., 1, :]
-        pts = pts + T[..., 2] * ends[..., 2, :]
-        tool = links[:, tool0, :3, 3] + scene.tcp_offset * links[:, tool0, :3, 2]
-        return np.concatenate([pts.reshape(len(links), -1, 3), tool[:, None]], axis=1)
+        m = len(links)
+        parts = [
+            (links[:, f, :3, :].reshape(3 * m, 4) @ homog[idx].T).reshape(m, 3, -1)
+            for f, idx in groups
+        ]
+        return np.ascontiguousarray(np.concatenate(parts, axis=2)[:, :, order].transpose(0, 2, 1))
 
     return points_of
 
