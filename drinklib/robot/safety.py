@@ -47,6 +47,7 @@ from drinklib.robot.separation import (
     FAR_JOINT_ACCEL,
     SeparationLaw,
     check_separation,
+    law_clearance_from,
     separation_accel,
 )
 from drinklib.robot.timing import (
@@ -301,17 +302,24 @@ def _check_clearance(
     robot: UR5e,
     where: str,
     to_index=lambda i: i,
-) -> dict[str, float]:
+    law: bool = False,
+):
     """Volumes against the user's body, the desk and each other
-    (:mod:`drinklib.robot.clearance`)."""
+    (:mod:`drinklib.robot.clearance`); with ``law``, also returns the law's clearance of ``q``
+    (:func:`drinklib.robot.separation.law_clearance_from`, from the same body distances)."""
     from drinklib.robot.clearance import check_clearance, clearance
 
     if not scene.user_body:
-        return {k: float("nan") for k in ("body", "gripper_head", "mouth_tools", "desk", "self")}
-    c = clearance(q, scene, robot, holding=t >= grasp_s - 1e-9)
+        nan = {k: float("nan") for k in ("body", "gripper_head", "mouth_tools", "desk", "self")}
+        return (nan, None) if law else nan
+    held = t >= grasp_s - 1e-9
+    c = clearance(q, scene, robot, holding=held)
     tool = robot.fk_np(q)
     tool_z = tool[:, 2, 3] + scene.tcp_offset * tool[:, 2, 2]
-    return check_clearance(c, t, tool_z, scene, where=where, to_index=to_index)
+    out = check_clearance(c, t, tool_z, scene, where=where, to_index=to_index)
+    if not law:
+        return out
+    return out, law_clearance_from(q, scene, robot, c.body, held)
 
 
 def _check_streamed(
@@ -340,8 +348,9 @@ def _check_streamed(
         rates.append((j, "jerk (streamed)", top * limits.max_jerk, "rad/s^3"))
     _check_rates(rates, path.t, where, lambda row: servo_sample_of(row, len(path.t)))
     geometry = _check_geometry(path.q, path.t, scene, limits, robot, where)
-    clear = _check_clearance(path.q, path.t, grasp_s, scene, robot, where)
+    clear = _check_clearance(path.q, path.t, grasp_s, scene, robot, where, law=law is not None)
     if law is not None:
+        clear, law_d = clear
         check_separation(
             path.q,
             path.t,
@@ -355,6 +364,7 @@ def _check_streamed(
             lambda row: servo_sample_of(row, len(path.t)),
             jerk=j if streamed_jerk else None,
             max_jerk=limits.max_jerk,
+            clear=law_d,
         )
     return v, a, j, geometry, clear
 

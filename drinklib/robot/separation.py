@@ -28,6 +28,7 @@ The figures and their sources are in ``docs/body_and_clearance.md`` ("Speed and 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -117,7 +118,30 @@ def law_clearance(
     """
     caps, body = robot_capsule_set(scene, holding=True), user_body(scene)
     a, b = capsules_from_links_np(robot.fk_links_np(np.atleast_2d(q)), caps)
-    d_body = body_distances_np(a, b, caps, body)
+    return _law_of(body_distances_np(a, b, caps, body), a, b, caps, body)
+
+
+def law_clearance_from(
+    q: np.ndarray, scene: Scene, robot, body_d: np.ndarray, held: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """:func:`law_clearance` of ``q`` (M, 6) rad from the body distances ``body_d`` (M, L, K) m
+    the clearance check already has (:func:`drinklib.robot.clearance.clearance`, whose bottle
+    distances are inf where ``held`` (M,) is False: only those are computed again)."""
+    caps, body = robot_capsule_set(scene, holding=True), user_body(scene)
+    a, b = capsules_from_links_np(robot.fk_links_np(np.atleast_2d(q)), caps)
+    d_body = np.array(body_d, dtype=float, copy=True)
+    off = ~np.asarray(held, dtype=bool)
+    if "bottle" in caps.names and off.any():
+        k = [caps.index("bottle")]
+        one = dataclasses.replace(
+            caps, names=("bottle",), frame=caps.frame[k], a=caps.a[k], b=caps.b[k], r=caps.r[k]
+        )
+        d_body[off, k[0]] = body_distances_np(a[off][:, k], b[off][:, k], one, body)[:, 0]
+    return _law_of(d_body, a, b, caps, body)
+
+
+def _law_of(d_body, a, b, caps, body) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """:func:`law_clearance` from every capsule's body distances (M, L, K) and end points."""
     head = np.array(body.names) == "head"
     tools = np.isin(caps.names, MOUTH_TOOLS)
     d_body = np.where((tools[:, None] & head[None])[None], np.inf, d_body)
@@ -242,17 +266,19 @@ def check_separation(
     *,
     jerk: np.ndarray | None = None,
     max_jerk: float = MAX_JOINT_JERK,
+    clear: tuple | None = None,
 ) -> dict[str, float]:
     """Refuse (SafetyError) the first sample of ``q`` (M, 6) rad at ``t`` (M,) s whose capsule or
     tool point moves faster than the law allows, or whose joint acceleration ``accel`` (K, 6)
     rad/s^2 (row ``i`` belongs to sample ``accel_index(i)``) or jerk ``jerk`` (K', 6) rad/s^3 (same
     row mapping; None: not checked) exceeds the law's bound at that sample (the jerk's:
-    :meth:`SeparationLaw.jerk` with ``max_jerk`` at the near-body acceleration).
+    :meth:`SeparationLaw.jerk` with ``max_jerk`` at the near-body acceleration). ``clear``: the
+    :func:`law_clearance` of ``q`` when the caller has it (:func:`law_clearance_from`).
 
     Returns the largest ratio of speed to its bound (``link``, ``tool``), of acceleration
     (``accel``) and of jerk (``jerk``, with ``jerk`` given).
     """
-    d, pts, names = law_clearance(q, scene, robot)
+    d, pts, names = law_clearance(q, scene, robot) if clear is None else clear
     tool = _tool_points(q, scene, robot)
     v_pts = np.linalg.norm(np.gradient(pts, t, axis=0), axis=-1).max(axis=2)
     v_tool = np.linalg.norm(np.gradient(tool, t, axis=0), axis=1)
