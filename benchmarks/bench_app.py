@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -43,10 +44,12 @@ def main() -> None:
             (False, HUMAN_TARGET_S, "human side"),
             (True, FULL_TARGET_S, "full (+ retarget + safety)"),
         ):
-            rows = []
+            rows, cpu = [], []
             for _ in range(args.repeats):
                 xy = (rng.uniform(*DESK_X_RANGE_M), rng.uniform(*DESK_Y_RANGE_M))
+                c0 = time.process_time()
                 rows.append(app.update(xy, robot=robot).timings_s)
+                cpu.append(time.process_time() - c0)
             total = float(np.median([r["total"] for r in rows]))
             steps = ", ".join(
                 f"{k} {1e3 * np.median([r[k] for r in rows]):.1f} ms"
@@ -55,7 +58,8 @@ def main() -> None:
             )
             print(
                 f"{label}: median {1e3 * total:.1f} ms over {args.repeats} updates "
-                f"({steps}); target {1e3 * target:.0f} ms, ratio {total / target:.2f}"
+                f"({steps}); target {1e3 * target:.0f} ms, ratio {total / target:.2f}; "
+                f"CPU time median {1e3 * np.median(cpu):.1f} ms (less sensitive to load)"
             )
 
 
