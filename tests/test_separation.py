@@ -148,3 +148,41 @@ def test_check_refuses_a_streamed_jerk_above_the_law(robot, motions):
     assert check_separation(*args, **index, jerk=j)["jerk"] <= 1.0
     with pytest.raises(SafetyError, match="joint jerk .* above the speed-and-separation bound"):
         check_separation(*args, **index, jerk=3.0 * j)
+
+
+def test_fast_tracked_points_and_reused_clearances_equal_the_direct_ones():
+    """The planner's tracked points (one link FK) and the exporter's law clearances from the
+    clearance check's body distances equal what law_clearance / capsule_points give."""
+    from drinklib.robot.clearance import clearance
+    from drinklib.robot.separation import (
+        _tool_points,
+        _tracked_points,
+        capsule_points,
+        law_clearance,
+        law_clearance_from,
+    )
+
+    scene, robot = Scene(), UR5e()
+    q = np.random.default_rng(3).uniform(-2.5, 2.5, (40, 6))
+    direct = np.concatenate(
+        [
+            capsule_points(q, scene, robot).reshape(len(q), -1, 3),
+            _tool_points(q, scene, robot)[:, None],
+        ],
+        axis=1,
+    )
+    np.testing.assert_allclose(_tracked_points(scene, robot)(q), direct, rtol=0, atol=1e-12)
+    held = np.arange(len(q)) >= 15
+    c = clearance(q, scene, robot, holding=held)
+    want, got = law_clearance(q, scene, robot), law_clearance_from(q, scene, robot, c.body, held)
+    np.testing.assert_array_equal(got[0], want[0])
+    np.testing.assert_array_equal(got[1], want[1])
+    assert got[2] == want[2]
+
+
+def test_tempo_gradient_is_numpy_gradient():
+    from drinklib.robot.tempo import _gradient
+
+    t = np.r_[np.arange(0.0, 1.0, 0.008), 1.0]
+    f = np.random.default_rng(4).normal(size=(len(t), 5, 3))
+    np.testing.assert_allclose(_gradient(f, t), np.gradient(f, t, axis=0), rtol=1e-12, atol=1e-9)
