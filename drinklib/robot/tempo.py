@@ -324,7 +324,7 @@ def plan_within_limits(
     ceiling = speed_ceiling(q, caps, der, b.accel, b.max_speed, b.max_jerk, b.point_scale)
     # The face zone's tool point is usually the last tracked point: then it is not computed twice.
     last = b.face is not None and b.face[0] is not None
-    last = last and np.array_equal(b.face[0](q), caps.points_of(q)[:, -1])
+    last = last and np.allclose(b.face[0](q), caps.points_of(q)[:, -1], rtol=0.0, atol=1e-12)
     for _ in range(rounds):
         sd = _plan(ceiling, der, b.accel, window_s)
         traj = on_servo_grid(timed(q, frame_times(sd)))
