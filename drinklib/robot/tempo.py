@@ -294,7 +294,8 @@ def _stream_need(
     pts = caps.points_of(path.q)
     i = _bracket(traj.t, path.t)
     lim = b.point_scale * np.minimum(caps.point_speed[i], caps.point_speed[i + 1])
-    v_pts = np.linalg.norm(_gradient(pts, path.t), axis=-1)
+    g = _gradient(pts, path.t)
+    v_pts = np.sqrt(np.einsum("mpk,mpk->mp", g, g))
     _add_need(need, traj.t, path.t, (v_pts / lim).max(axis=1), 1.0)
     if b.face is not None and b.face[0] is not None:
         tool_of, face_xyz, radius, face_speed = b.face
