@@ -138,14 +138,16 @@ def test_interactive_notebook_follows_the_bottle_slider(tmp_path, tiny_run):
         root / "06_interactive_bottle.ipynb",
         params,
     )
-    app = BottleApp(tiny_run)
-    assert app.generator_label.startswith("landmarks (")
     start = time.perf_counter()
     with lab_server(root) as server, chromium() as browser:
         _assert_loopback_only(server)
         page = open_notebook(browser, server, "06_interactive_bottle.ipynb")
         run_all_cells(page, timeout_ms=180_000)
         assert not cell_errors(page)
+        # Loaded after the notebook ran: its style menu fitted the run's prior, which also writes
+        # the population settings (population.json) the notebook's app generates with.
+        app = BottleApp(tiny_run)
+        assert app.generator_label.startswith("landmarks (")
         page.wait_for_selector(".drinklib-readouts")
         before = _readouts(page)
         assert before == app.update((0.0, 0.0)).readouts()
@@ -153,6 +155,10 @@ def test_interactive_notebook_follows_the_bottle_slider(tmp_path, tiny_run):
         # forward; the checked entry box beside the slider shows the new value.
         press_slider(page, "bottle x (desk, m)", "ArrowRight", 3)
         entry = page.locator("input[title*='-0.120 to +0.120 m, desk frame']")
+        # The kernel answers each step in turn: wait for the third, then require exactly it.
+        page.wait_for_function(
+            "(el) => el.value === '+0.030'", arg=entry.element_handle(), timeout=30_000
+        )
         assert entry.input_value() == "+0.030"
         expected = app.update((0.03, 0.0)).readouts()
         # Human side first, the robot side ROBOT_DEBOUNCE_S later: wait for both, then compare.
