@@ -161,19 +161,23 @@ class SerialFK:
         """:meth:`links` in NumPy (float64): q (B, n_joints) rad -> (B, F, 4, 4)."""
         q = np.asarray(q, dtype=float)
         c, s = np.cos(q), np.sin(q)
-        T = None
-        out = []
+        n_out = sum(report for _, _, report in self._plan_np)
+        out = np.empty((len(q), n_out, 4, 4))
+        T, k = None, 0
         for S, joint, report in self._plan_np:
             # (B, 4, 4) @ (4, 4) as one (4B, 4) @ (4, 4) product (a stacked matmul is slower).
             T = (
-                np.broadcast_to(S, (len(q), 4, 4))
+                np.broadcast_to(S, (len(q), 4, 4)).copy()
                 if T is None
                 else (T.reshape(-1, 4) @ S).reshape(-1, 4, 4)
             )
             if joint is not None:
+                # T @ Rz(q): only the first two columns change; rotate them in place.
                 ci, si = c[:, joint, None], s[:, joint, None]
-                x, y = T[..., 0], T[..., 1]
-                T = np.stack([x * ci + y * si, y * ci - x * si, T[..., 2], T[..., 3]], axis=-1)
+                x, y = T[..., 0].copy(), T[..., 1]
+                T[..., 0] = x * ci + y * si
+                T[..., 1] = y * ci - x * si
             if report:
-                out.append(T)
-        return np.stack(out, axis=1)
+                out[:, k] = T
+                k += 1
+        return out
