@@ -17,7 +17,8 @@ from drinklib.app.architecture_figure import architecture_figure, architecture_r
 from drinklib.app.bottle_view import human_figure, robot_figure, speed_figure
 from drinklib.conventions import N_REACH
 from drinklib.errors import DataError
-from drinklib.learn.evaluate import evaluate_run, mpjpe_mm
+from drinklib.learn.evaluate import evaluate_run
+from drinklib.learn.mpjpe import mpjpe_mm
 from drinklib.prep.dataset import load_dataset
 from drinklib.studies.results import CrossvalResult
 from drinklib.viz import plots

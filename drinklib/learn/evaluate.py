@@ -24,39 +24,12 @@ from drinklib.conventions import MODEL_OUTPUT_FRAMES, N_REACH, NODE_NAMES, ROLLO
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_text
 from drinklib.learn.baselines import TrainedRunBaseline, fit_baselines
+from drinklib.learn.mpjpe import errors_mm
+from drinklib.learn.mpjpe import mpjpe_mm as mpjpe_mm  # re-export: its one home is learn.mpjpe
 from drinklib.learn.run import load_run
 from drinklib.prep.dataset import Dataset, load_dataset
 from drinklib.viz.evaluation_plots import plot_trajectories
 from drinklib.viz.tables import markdown_grid
-
-
-def errors_mm(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
-    """Per-trial, per-frame, per-joint Euclidean error.
-
-    Parameters
-    ----------
-    pred, true : ndarray (..., T, V, 3), metres, broadcast against each other.
-
-    Returns
-    -------
-    ndarray (..., T, V), millimetres.
-    """
-    return 1000.0 * np.linalg.norm(np.asarray(pred, float) - np.asarray(true, float), axis=-1)
-
-
-def mpjpe_mm(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
-    """MPJPE per motion, the one numpy definition: :func:`errors_mm` averaged over the frames
-    and joints.
-
-    Parameters
-    ----------
-    pred, true : ndarray (..., T, V, 3), metres, broadcast against each other.
-
-    Returns
-    -------
-    ndarray (...), millimetres.
-    """
-    return errors_mm(pred, true).mean(axis=(-2, -1))
 
 
 def summarise(name: str, err: np.ndarray) -> dict:

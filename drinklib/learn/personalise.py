@@ -48,6 +48,7 @@ from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_npz
 from drinklib.learn.baselines import KNNTemplate, grasp_displacements
 from drinklib.learn.landmarks import DurationModel, Landmarks, WarpedMean
+from drinklib.learn.mpjpe import pooled_mpjpe_mm
 
 PRIOR_FILE = "personal_prior.npz"
 """The personalisation prior inside a run directory (:func:`write_prior`)."""
@@ -116,10 +117,6 @@ def _transfer_maps(dx: np.ndarray, dy: np.ndarray, settings) -> list:
         )
         out.append((basis, weights))
     return out
-
-
-def _mm(pred: np.ndarray, true: np.ndarray) -> float:
-    return 1000.0 * float(np.linalg.norm(pred - true, axis=-1).mean())
 
 
 def _demo_draws(n: int, k: int, limit: int = 10) -> list[tuple]:
@@ -222,7 +219,7 @@ def _select_transfer(joints, arms, groups) -> tuple[tuple, np.ndarray]:
             dx = feats[tp[:, 0]] - feats[tp[:, 1]]
             for s, (basis, w) in enumerate(maps):
                 pred = (disp[tp[:, 1]] + dx @ basis @ w).reshape(truth.shape)
-                err[f, s] += _mm(pred, truth) * len(tp)
+                err[f, s] += pooled_mpjpe_mm(pred, truth) * len(tp)
     scores = (err / max(count, 1)).ravel()
     best = int(np.argmin(scores))
     kind = FEATURE_KINDS[best // len(settings)]
@@ -241,7 +238,7 @@ def _best_shrink(errors: dict) -> np.ndarray:
 
 def _shrink_errors(base, personal, truth) -> np.ndarray:
     """(grid,) mm of ``base + s (personal - base)`` for every s of :data:`SHRINK_GRID`."""
-    return np.array([_mm(base + s * (personal - base), truth) for s in SHRINK_GRID])
+    return np.array([pooled_mpjpe_mm(base + s * (personal - base), truth) for s in SHRINK_GRID])
 
 
 def fit_reach_prior(joints: np.ndarray, participant, hand) -> PersonalPrior:

@@ -29,6 +29,7 @@ from drinklib.conventions import N_REACH
 from drinklib.errors import DataError
 from drinklib.fileio import atomic_write_text
 from drinklib.learn.landmarks import DurationModel, Landmarks
+from drinklib.learn.mpjpe import pooled_mpjpe_mm
 
 POPULATION_FILE = "population.json"
 """The population settings inside a run directory (:func:`write_population`)."""
@@ -75,10 +76,6 @@ class PopulationPace:
         return np.exp(self.log_median + self.shrink * (log_r - self.log_median))
 
 
-def _mm(pred, true) -> float:
-    return 1000.0 * float(np.linalg.norm(pred - true, axis=-1).mean())
-
-
 def choose_reach_population(run, joints: np.ndarray, val_idx) -> Population:
     """The texture of a reach ``run`` with the lowest drink MPJPE on its validation trials
     ``val_idx`` (indices into ``joints`` (N, 150, 4, 3) m); the run's own texture when there
@@ -89,7 +86,7 @@ def choose_reach_population(run, joints: np.ndarray, val_idx) -> Population:
         return Population(own, selection={"validation_trials": 0})
     reach, truth = joints[val_idx, :N_REACH], joints[val_idx, N_REACH:]
     textures = TEXTURES if run.model.config.template != "none" else (own,)  # no texture bank
-    scores = {t: _mm(run.generate(reach, texture=t), truth) for t in textures}
+    scores = {t: pooled_mpjpe_mm(run.generate(reach, texture=t), truth) for t in textures}
     best = min(scores, key=scores.get)
     return Population(
         float(best),
@@ -137,7 +134,7 @@ def choose_landmark_population(
     for t in TEXTURES:
         gen = model.generate(sub, t)
         for w in BLEND:
-            scores[(t, w)] = _mm(warped + w * (gen - warped), truth)
+            scores[(t, w)] = pooled_mpjpe_mm(warped + w * (gen - warped), truth)
     (t, w) = min(scores, key=scores.get)
     selection = {
         "validation_trials": len(val_idx),

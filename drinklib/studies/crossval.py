@@ -41,7 +41,7 @@ from drinklib.conventions import DISCRIMINATOR_BAR, N_DRINK, N_REACH, NODE_NAMES
 from drinklib.errors import DataError
 from drinklib.fileio import write_file_set
 from drinklib.learn.baselines import KNNTemplate, fit_baselines
-from drinklib.learn.evaluate import mpjpe_mm
+from drinklib.learn.mpjpe import mpjpe_mm
 from drinklib.learn.run import TrainConfig, load_run, paper_config, simlpe_config
 from drinklib.learn.train import train_or_continue
 from drinklib.prep.dataset import Split, load_dataset, participant_splits

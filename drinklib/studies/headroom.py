@@ -45,9 +45,9 @@ from drinklib.conventions import ACCURACY_BAR, N_REACH
 from drinklib.errors import DataError
 from drinklib.fileio import check_writable_target, write_file_set
 from drinklib.learn.baselines import KNNTemplate, MeanTemplate, grasp_displacements
-from drinklib.learn.evaluate import mpjpe_mm as _mm
 from drinklib.learn.landmark_train import LandmarkConfig, fit_generator
 from drinklib.learn.landmarks import Landmarks, WarpedMean
+from drinklib.learn.mpjpe import mpjpe_mm as _mm
 from drinklib.learn.run import TrainConfig, load_run
 from drinklib.learn.rundir import deterministic_torch
 from drinklib.learn.train import train_or_continue

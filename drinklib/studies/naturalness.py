@@ -20,7 +20,7 @@ import numpy as np
 from drinklib.analysis.comparison import discriminate_methods, metrics_long
 from drinklib.analysis.drink_paths import DrinkPath, drink_time
 from drinklib.conventions import DISCRIMINATOR_BAR, N_DRINK, N_REACH, N_SAMPLES, NODE_NAMES
-from drinklib.learn.evaluate import mpjpe_mm
+from drinklib.learn.mpjpe import mpjpe_mm
 from drinklib.prep.segmentation import mouth_frame
 
 HAND = NODE_NAMES.index("hand")

@@ -33,6 +33,7 @@ from drinklib.fileio import write_file_set
 from drinklib.learn.baselines import KNNTemplate, grasp_displacements
 from drinklib.learn.landmark_train import LandmarkConfig, fit_generator
 from drinklib.learn.landmarks import DurationModel, Landmarks, WarpedMean
+from drinklib.learn.mpjpe import mpjpe_mm
 from drinklib.learn.personalise import (
     arm_keys,
     fit_landmark_prior,
@@ -102,11 +103,6 @@ class ShotsJob:
 
     def run_dir(self) -> Path:
         return Path(self.out_dir) / "runs" / f"{self.split.name}_s{self.seed}"
-
-
-def _mm(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
-    """(B,) mean per-joint position error, mm, of (B, T, V, 3) arrays."""
-    return 1000.0 * np.linalg.norm(pred - true, axis=-1).mean(axis=(1, 2))
 
 
 def _rel(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
@@ -219,7 +215,7 @@ def _rows(store: list, c: _Context, idx, k: int, draw: int, seed: int, preds: di
     truth = {"reach": c.joints[idx, N_REACH:], "landmarks": c.joints[idx]}
     for task in ("reach", "landmarks"):
         for method, p in preds.get(task, {}).items():
-            for i, e in zip(idx, _mm(p, truth[task])):
+            for i, e in zip(idx, mpjpe_mm(p, truth[task])):
                 store.append((task, method, k, draw, seed, int(i), float(e)))
     for method, p in preds.get("durations", {}).items():
         for i, e in zip(idx, _rel(p[:, 1], c.dur[idx, 1])):
@@ -403,7 +399,7 @@ def style_spread(ds, drinks: dict) -> dict:
     styles = [drinks[f"style {s}"] for s in STYLE_SEEDS if f"style {s}" in drinks]
     trials = sorted(set.intersection(*(set(d) for d in styles)))
     sample = [
-        _mm(styles[a][i][None] - grasp[i], styles[b][i][None] - grasp[i])[0]
+        mpjpe_mm(styles[a][i][None] - grasp[i], styles[b][i][None] - grasp[i])[0]
         for i in trials
         for a in range(len(styles))
         for b in range(a + 1, len(styles))
@@ -412,7 +408,7 @@ def style_spread(ds, drinks: dict) -> dict:
     disp = grasp_displacements(np.asarray(ds.joints, float))
     means = np.stack([disp[arms == a].mean(axis=0) for a in np.unique(arms)])
     people = [
-        _mm(means[a][None], means[b][None])[0]
+        mpjpe_mm(means[a][None], means[b][None])[0]
         for a in range(len(means))
         for b in range(a + 1, len(means))
     ]
