@@ -336,8 +336,7 @@ def test_numpy_lbfgs_follows_torch_lbfgs(robot, toy):
 @pytest.mark.parametrize("order", [1, 2, 4, 5])
 @pytest.mark.parametrize("n", [2, 5, 120, 150])
 def test_tilt_filter_is_signals_lowpass(order, n):
-    from drinklib.robot.tilt_filter import lowpass_1d
-    from drinklib.signals import lowpass
+    from drinklib.signals import lowpass, lowpass_1d
 
     x = np.cumsum(np.random.default_rng(n + order).normal(size=n))
     np.testing.assert_allclose(

@@ -64,7 +64,6 @@ from drinklib.robot.keepout import ClearanceBarrier, choose_branch, push_out_of_
 from drinklib.robot.safety import SafetyLimits, check_scene, joint_accel_bound
 from drinklib.robot.scene import Scene
 from drinklib.robot.separation import separation_caps
-from drinklib.robot.tilt_filter import lowpass_1d
 from drinklib.robot.timing import (
     JointTrajectory,
     on_servo_grid,
@@ -75,6 +74,7 @@ from drinklib.robot.timing import (
 from drinklib.robot.trajcost import solve_trajectory, tool0_targets, tool_point
 from drinklib.robot.ur5e import UR5e
 from drinklib.robot.volumes import FINGER_THICKNESS_M, grasp_height, robot_capsule_set
+from drinklib.signals import lowpass_1d
 
 WRIST, HAND = NODE_NAMES.index("wrist"), NODE_NAMES.index("hand")
 UP = np.array([0.0, 0.0, 1.0])
