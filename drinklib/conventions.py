@@ -57,7 +57,7 @@ event 2 marks the middle of the main movement."""
 
 DISCRIMINATOR_BAR = 0.75
 """Balanced accuracy of the participant-grouped human-vs-generated discriminator at or under which
-generated motions count as human-like (issue 9's bar; 0.5 = indistinguishable)."""
+generated motions count as human-like (the project's bar; 0.5 = indistinguishable)."""
 
 ACCURACY_BAR = 0.75
 """MPJPE ratio, generator over the best non-learned baseline on unseen participants, at or under

@@ -159,8 +159,8 @@ def texture_tradeoff(
 
 
 def human_like(row: dict, human: dict, bar: float = DISCRIMINATOR_BAR) -> bool:
-    """Whether a method's naturalness passes issue 9's bars: median speed peaks and SPARC inside
-    the human interquartile range and a discriminator balanced accuracy of at most ``bar``."""
+    """Whether a method passes the naturalness bars: median speed peaks and SPARC inside the
+    human interquartile range and a discriminator balanced accuracy of at most ``bar``."""
     inside = all(
         human[f"{m}_iqr"][0] <= row[f"{m}_median"] <= human[f"{m}_iqr"][1]
         for m in ("n_speed_peaks", "sparc")
