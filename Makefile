@@ -35,13 +35,14 @@ demo: $(STAMP) chromium
 
 ## test: the lint first (ruff check and ruff format --check, config in pyproject.toml; the target
 ## fails when the tree is not clean), then the whole test suite on every core (TEST_WORKERS=N for
-## N; 0 for one process), the ten slowest tests listed at the end; real-data tests skip (reason
-## printed) when no UE-ADL data is found
+## N; 0 for one process; tests/conftest.py groups the tests into work units, heaviest first),
+## the ten slowest tests listed at the end; real-data tests skip (reason printed) when no UE-ADL
+## data is found
 TEST_WORKERS ?= auto
 test: $(STAMP) chromium
 	$(VENV)/bin/ruff check drinklib tests benchmarks notebooks
 	$(VENV)/bin/ruff format --check drinklib tests benchmarks notebooks
-	$(VENV)/bin/pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=10 tests
+	$(VENV)/bin/pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder --durations=10 tests
 
 ## data: clone the public UE-ADL database into data/ue-adl (git-ignored; needs network)
 data:

@@ -6,8 +6,10 @@ how to get the data, when :func:`drinklib.io.ue_adl.find_ue_adl_root` finds none
 Debian's Chromium (kaleido PNG export, the browser and meshcat screenshot tests) take
 ``chromium_path`` and skip when it is absent (``make test`` installs it when run as root).
 
-``make test`` runs the suite on every core (pytest-xdist, ``-n auto --dist loadfile``: each test
-file on one worker, so a module-scoped fixture is built once). Tests must therefore write only
+``make test`` runs the suite on every core (pytest-xdist, ``-n auto --dist loadgroup
+--no-loadscope-reorder``: :func:`pytest_collection_modifyitems` makes each test file one work
+unit run by one worker, so a module-scoped fixture is built once, each notebook run a unit of its
+own, and hands out the heaviest units first). Tests must therefore write only
 under ``tmp_path`` / ``tmp_path_factory`` and bind only ports the OS picks (port 0). An expensive
 session fixture that every worker would otherwise build again (the whole real folder
 preprocessed) goes through :func:`shared_across_workers`: built once per run, by whichever worker
@@ -50,7 +52,52 @@ SLOW_FIXTURES = frozenset({"ue_adl_drink_run", "ue_adl_comb_run"})
 takes one is marked ``slow``."""
 
 
+HEAVY_UNITS = {
+    "notebook-05_retargeting": 45,
+    "notebook-07_personalisation": 45,
+    "notebook-01_preprocessing": 37,
+    "notebook-03_latent_analysis": 27,
+    "notebook-02_training": 24,
+    "notebook-04_hysteresis_vs_ik": 22,
+    "notebook-06_interactive_bottle": 21,
+    "test_crossval": 124,
+    "test_browser": 68,
+    "test_reliability_sets": 54,
+    "test_landmarks": 41,
+    "test_comparison": 39,
+    "test_figures": 37,
+    "test_synth": 28,
+    "test_interactive": 25,
+    "test_comb": 21,
+    "test_robot_meshcat": 20,
+    "test_mocap_reconstruction": 20,
+    "test_anatomy": 18,
+    "test_train": 17,
+    "test_segmentation": 16,
+    "test_cli_any_dataset": 11,
+    "test_cli": 11,
+    "test_headroom": 9,
+    "test_c3d": 8,
+    "test_evaluate": 7,
+}
+"""Rough seconds of the heaviest work units (a test file, or one notebook run) on a quiet
+2-core machine (``pytest --durations=0``); only their order matters. Units not named weigh 0."""
+
+
+def _work_unit(item) -> str:
+    """The unit one xdist worker runs whole (``--dist loadgroup``): the test file, so module
+    fixtures are built once, except that each notebook run is a unit of its own."""
+    if item.get_closest_marker("notebook") is not None and hasattr(item, "callspec"):
+        return f"notebook-{item.callspec.id}"
+    return Path(str(item.path)).stem
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist's own hook reads the xdist_group marks
 def pytest_collection_modifyitems(items):
+    """Mark tests by the fixtures they take; group them into work units for ``--dist
+    loadgroup`` and put the heaviest units first (longest processing time first: with
+    ``--no-loadscope-reorder`` xdist hands units out in this order, so the two workers end
+    together instead of one running a long file alone at the end)."""
     for item in items:
         names = getattr(item, "fixturenames", ())
         if "ue_adl_root" in names:
@@ -59,6 +106,17 @@ def pytest_collection_modifyitems(items):
             item.add_marker(pytest.mark.chromium)
         if SLOW_FIXTURES.intersection(names):
             item.add_marker(pytest.mark.slow)
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(_work_unit(item)))
+    first = {}
+    for i, item in enumerate(items):
+        first.setdefault(_group(item), i)
+    items.sort(key=lambda item: (-HEAVY_UNITS.get(_group(item), 0), first[_group(item)]))
+
+
+def _group(item) -> str:
+    mark = item.get_closest_marker("xdist_group")
+    return mark.args[0] if mark.args else mark.kwargs.get("name", "default")
 
 
 @pytest.fixture(scope="session")
