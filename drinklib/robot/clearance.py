@@ -32,8 +32,10 @@ from drinklib.robot.scene import Scene
 from drinklib.robot.volumes import (
     CapsuleSet,
     capsules_from_links_np,
+    flat_segments,
     robot_capsule_set,
-    segment_closest,
+    segment_distances_flat,
+    segments_to_fixed,
 )
 
 BOTTLE_ON_DESK_TOLERANCE_M = 1e-3
@@ -95,6 +97,10 @@ class Clearance:
         return self.body.min(axis=2)
 
 
+def _sq(u: np.ndarray) -> np.ndarray:
+    return np.einsum("...i,...i->...", u, u)
+
+
 def body_distance_bounds(a, b, caps: CapsuleSet, body: Body):
     """Cheap lower and upper bounds (B, L, K) m of :func:`distances_np`'s body distances: every
     point of a segment lies within half its length of its middle."""
@@ -111,14 +117,19 @@ def body_distances_np(a, b, caps: CapsuleSet, body: Body, where=None) -> np.ndar
     """(B, L, K) m, robot capsule (end points a, b (B, L, 3) m) to body part distances; with a
     mask ``where`` (B, L, K), only there (inf elsewhere)."""
     if where is None:
-        pa, pb, qa, qb = a[:, :, None], b[:, :, None], body.a[None, None], body.b[None, None]
-        d = segment_closest(pa, pb, qa, qb)[0]
-        return d - caps.r[None, :, None] - body.r[None, None]
+        d = segments_to_fixed(a, b, body.a, body.b)
+        d -= caps.r[None, :, None] + body.r[None, None]
+        return d
     f, c, k = np.nonzero(where)
     out = np.full(where.shape, np.inf)
-    out[f, c, k] = (
-        segment_closest(a[f, c], b[f, c], body.a[k], body.b[k])[0] - caps.r[c] - body.r[k]
+    p, d, aa = flat_segments(a, b)
+    bp, bd, be = flat_segments(body.a, body.b)
+    n = f * a.shape[1] + c
+    take = np.take  # (3, n) columns: np.take is several times faster than [:, n] here
+    dist = segment_distances_flat(
+        take(p, n, 1), take(d, n, 1), aa[n], take(bp, k, 1), take(bd, k, 1), be[k]
     )
+    out[f, c, k] = dist - caps.r[c] - body.r[k]
     return out
 
 
@@ -128,10 +139,24 @@ def distances_np(a, b, caps: CapsuleSet, body: Body, table_height: float, body_w
     rr = caps.r
     d_body = body_distances_np(a, b, caps, body, body_where)
     d_desk = np.minimum(a[..., 2], b[..., 2]) - rr[None] - table_height
+    return d_body, d_desk, self_distances(a, b, caps)
+
+
+def self_distances(a, b, caps: CapsuleSet, f=None, k=None) -> np.ndarray:
+    """(B, P) m, the distances of the self-collision pairs (:meth:`CapsuleSet.self_pairs`) of
+    end points a, b (B, L, 3) m; with sample and pair indices ``f, k`` (n,), only those, (n,)."""
     P = caps.self_pairs()
-    i, j = P[:, 0], P[:, 1]
-    d_self = segment_closest(a[:, i], b[:, i], a[:, j], b[:, j])[0] - rr[i] - rr[j]
-    return d_body, d_desk, d_self
+    if f is None:
+        f, k = np.repeat(np.arange(len(a)), len(P)), np.tile(np.arange(len(P)), len(a))
+        return self_distances(a, b, caps, f, k).reshape(len(a), len(P))
+    i, j = P[k, 0], P[k, 1]
+    p, d, aa = flat_segments(a, b)
+    ni, nj = f * a.shape[1] + i, f * a.shape[1] + j
+    take = np.take
+    dist = segment_distances_flat(
+        take(p, ni, 1), take(d, ni, 1), aa[ni], take(p, nj, 1), take(d, nj, 1), aa[nj]
+    )
+    return dist - caps.r[i] - caps.r[j]
 
 
 def _distances(a, b, r, caps: CapsuleSet, body: Body, table_height: float):
@@ -175,6 +200,120 @@ def clearance(
         pairs=caps.self_pairs(),
         self_=d_self,
     )
+
+
+BOUND_TOLERANCE_M = 1e-9
+"""m; a distance bound within this of a threshold counts as reaching it (the bounds' own rounding
+is about 1e-15 m), so :func:`check_clearance_of` computes that distance exactly."""
+
+
+def _anchor_bounds(a, b, stride: int):
+    """Anchor samples (every ``stride``-th and the last) of end points a, b (M, L, 3) m, and for
+    every sample its two neighbouring anchors (M,) and how far each capsule moved from them,
+    (M, L) m each: the largest move of either end point, which bounds the move of every point of
+    the segment (each is the same blend of the two)."""
+    M = len(a)
+    anc = np.unique(np.r_[np.arange(0, M, stride), M - 1])
+    k0 = np.searchsorted(anc, np.arange(M), side="right") - 1
+    k1 = np.minimum(k0 + 1, len(anc) - 1)
+
+    def moved(k):
+        da, db = a - a[anc[k]], b - b[anc[k]]
+        return np.sqrt(np.maximum(_sq(da), _sq(db)))
+
+    return anc, (k0, moved(k0)), (k1, moved(k1))
+
+
+def _bounds(d_anc, near0, near1, spread=lambda m: m[..., None]):
+    """Lower and upper bounds (M, ...) of distances known exactly at the anchors ``d_anc``
+    (A, ...): a distance changes by at most how far its capsules moved (``spread`` of the moves)."""
+    (k0, m0), (k1, m1) = near0, near1
+    s0, s1 = spread(m0), spread(m1)
+    d0, d1 = np.take(d_anc, k0, axis=0), np.take(d_anc, k1, axis=0)
+    lo = np.maximum(d0 - s0, d1 - s1)
+    d0 += s0
+    d1 += s1
+    return lo, np.minimum(d0, d1, out=d0)
+
+
+def _needed_body(lo, hi, caps: CapsuleSet, body: Body, limits: ClearanceLimits, law_tools):
+    """(M, L, K) bool, the body distances :func:`check_clearance_of` computes exactly: any that
+    may be below its limit, may be the smallest of its robot capsule's row (all parts; the head
+    left out for ``law_tools``), of its row within a :func:`margins` group (the head left out for
+    the mouth tools and the gripper) or, gripper to head, the smallest of its kind."""
+    tol = BOUND_TOLERANCE_M
+    need = lo < body_limits(caps.names, body.names, limits)[None] + tol
+    head = list(body.names).index("head")
+    law = np.ones((len(caps.names), len(body.names)), dtype=bool)
+    law[np.isin(caps.names, law_tools), head] = False
+    group = np.ones_like(law)
+    group[np.isin(caps.names, limits.mouth_tools + ("gripper",)), head] = False
+    for row in (law,) if np.array_equal(law, group) else (law, group):
+        row_hi = np.where(row[None], hi, np.inf).min(axis=2, keepdims=True)
+        need |= row[None] & (lo <= row_hi + tol)
+    if "gripper" in caps.names:
+        g = caps.index("gripper")
+        need[:, g, head] |= lo[:, g, head] <= hi[:, g, head].min() + tol
+    return need
+
+
+def check_clearance_of(
+    q: np.ndarray,
+    scene: Scene,
+    robot,
+    holding: np.ndarray,
+    law_tools: tuple[str, ...] = (),
+    limits: ClearanceLimits = ClearanceLimits(),
+    stride: int = 16,
+) -> Clearance:
+    """:func:`clearance` of a sampled path ``q`` (M, 6) rad for :func:`check_clearance`, exact
+    where it can matter and inf where it provably cannot.
+
+    The distances of every ``stride``-th sample (the anchors) are computed exactly; elsewhere a
+    capsule has moved at most so far from its nearest anchors, which bounds its distances from
+    below and above (:func:`_bounds`). Exact are then every body distance that may be below its
+    limit, may be the nearest body part of its robot capsule (the head left out for
+    ``law_tools``: the per-capsule clearance of
+    :func:`drinklib.robot.separation.law_clearance_from`) or, gripper to head, the smallest of
+    those; every desk distance; every self distance that may be below ``limits.self_`` or the
+    smallest. So :func:`check_clearance` refuses the same sample with the same message and returns
+    the same :func:`margins`, and every row minimum is that of :func:`clearance`.
+    """
+    from drinklib.robot.ur5e import UR5e
+
+    robot = robot or UR5e()
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    caps, body = robot_capsule_set(scene, holding=True), user_body(scene)
+    a, b = capsules_from_links_np(robot.fk_links_np(q), caps)
+    off = ~np.asarray(holding, dtype=bool)
+    bottle = caps.index("bottle")
+    anc, near0, near1 = _anchor_bounds(a, b, stride)
+    d_anc = body_distances_np(a[anc], b[anc], caps, body)
+    lo, hi = _bounds(d_anc, near0, near1)
+    need = _needed_body(lo, hi, caps, body, limits, law_tools)
+    need[anc] = False
+    need[off, bottle] = False
+    d_body = body_distances_np(a, b, caps, body, where=need)
+    d_body[anc] = d_anc
+    pairs = caps.self_pairs()
+    i, j = pairs[:, 0], pairs[:, 1]
+    s_anc = self_distances(a[anc], b[anc], caps)
+    lo, hi = _bounds(s_anc, near0, near1, lambda m: m[:, i] + m[:, j])
+    with_bottle = off[:, None] & (pairs == bottle).any(axis=1)[None]
+    hi[with_bottle] = np.inf
+    smallest = hi.min() if hi.size else np.inf
+    need = (lo < limits.self_ + BOUND_TOLERANCE_M) | (lo <= smallest + BOUND_TOLERANCE_M)
+    need[anc] = False
+    need &= ~with_bottle
+    d_self = np.full(lo.shape, np.inf)
+    f, k = np.nonzero(need)
+    d_self[f, k] = self_distances(a, b, caps, f, k)
+    d_self[anc] = s_anc
+    d_desk = np.minimum(a[..., 2], b[..., 2]) - caps.r[None] - scene.table_height
+    d_body[off, bottle] = np.inf
+    d_desk[off, bottle] = np.inf
+    d_self[with_bottle] = np.inf
+    return Clearance(caps.names, body.names, d_body, d_desk, pairs, d_self)
 
 
 def desk_limits(

@@ -45,6 +45,7 @@ from drinklib.errors import SafetyError
 from drinklib.robot.scene import Scene
 from drinklib.robot.separation import (
     FAR_JOINT_ACCEL,
+    MOUTH_TOOLS,
     SeparationLaw,
     check_separation,
     law_clearance_from,
@@ -307,13 +308,14 @@ def _check_clearance(
     """Volumes against the user's body, the desk and each other
     (:mod:`drinklib.robot.clearance`); with ``law``, also returns the law's clearance of ``q``
     (:func:`drinklib.robot.separation.law_clearance_from`, from the same body distances)."""
-    from drinklib.robot.clearance import check_clearance, clearance
+    from drinklib.robot.clearance import check_clearance, check_clearance_of
 
     if not scene.user_body:
         nan = {k: float("nan") for k in ("body", "gripper_head", "mouth_tools", "desk", "self")}
         return (nan, None) if law else nan
     held = t >= grasp_s - 1e-9
-    c = clearance(q, scene, robot, holding=held)
+    # Exact where a distance can change the verdict, the margins or the law's clearances.
+    c = check_clearance_of(q, scene, robot, held, MOUTH_TOOLS)
     tool = robot.fk_np(q)
     tool_z = tool[:, 2, 3] + scene.tcp_offset * tool[:, 2, 2]
     out = check_clearance(c, t, tool_z, scene, where=where, to_index=to_index)

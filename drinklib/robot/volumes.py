@@ -209,14 +209,24 @@ def capsules_from_links(links, caps: CapsuleSet):
 
 
 def capsules_from_links_np(links: np.ndarray, caps: CapsuleSet) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`capsules_from_links` in NumPy: links (B, 7, 4, 4) -> a, b (B, L, 3) m."""
-    B = links.shape[0]
-    eye = np.broadcast_to(np.eye(4), (B, 1, 4, 4))
-    frames = np.concatenate([links, eye], axis=1)[:, caps.frame]  # -1 -> identity
-    R, p = frames[..., :3, :3], frames[..., :3, 3]
-    a = p + R[..., 0] * caps.a[:, None, 0] + R[..., 1] * caps.a[:, None, 1]
-    b = p + R[..., 0] * caps.b[:, None, 0] + R[..., 1] * caps.b[:, None, 1]
-    return a + R[..., 2] * caps.a[:, None, 2], b + R[..., 2] * caps.b[:, None, 2]
+    """:func:`capsules_from_links` in NumPy: links (B, 7, 4, 4) -> a, b (B, L, 3) m.
+
+    The capsules of one frame are posed together: that frame's (3B, 4) rows times the
+    homogeneous end points (4, 2n), one matrix product per frame."""
+    B, L = links.shape[0], len(caps.names)
+    pts = np.empty((B, 2 * L, 3))
+    local = np.concatenate([caps.a, caps.b])
+    frame = np.r_[caps.frame, caps.frame]
+    for f in np.unique(frame):
+        idx = np.flatnonzero(frame == f)
+        if f < 0:  # the robot base frame
+            pts[:, idx] = local[idx]
+            continue
+        homog = np.c_[local[idx], np.ones(len(idx))]
+        pts[:, idx] = (
+            (links[:, f, :3, :].reshape(3 * B, 4) @ homog.T).reshape(B, 3, -1).transpose(0, 2, 1)
+        )
+    return pts[:, :L], pts[:, L:]
 
 
 def robot_capsules_world(
@@ -297,21 +307,95 @@ def segment_closest(p0, p1, q0, q1, eps: float = 1e-12):
     """
     d1, d2, r = p1 - p0, q1 - q0, p0 - q0
     a, e, f, c, b = _dot(d1, d1), _dot(d2, d2), _dot(d2, r), _dot(d1, r), _dot(d1, d2)
-    denom = a * e - b * b
-    a_ok, e_ok = a > eps, e > eps
-    a_safe, e_safe = np.maximum(a, eps), np.maximum(e, eps)
-    point_s = np.where(a_ok, np.clip(-c / a_safe, 0.0, 1.0), 0.0)
-    s = np.where(
-        denom > eps,
-        np.clip((b * f - c * e) / np.maximum(denom, eps), 0.0, 1.0),
-        np.where(e_ok, 0.0, point_s),
-    )
-    t = np.where(e_ok, (b * s + f) / e_safe, 0.0)
-    s = np.where((t < 0.0) & a_ok, point_s, s)
-    s = np.where((t > 1.0) & a_ok, np.clip((b - c) / a_safe, 0.0, 1.0), s)
-    t = np.clip(t, 0.0, 1.0)
+    s, t = closest_params(a, e, b, c, f, eps)
     diff = (p0 + s[..., None] * d1) - (q0 + t[..., None] * d2)
     return np.sqrt(_dot(diff, diff) + 1e-18), s, t, diff
+
+
+def closest_params(a, e, b, c, f, eps: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+    """Parameters ``s, t`` of the closest points of two segments (:func:`segment_closest`) from
+    the dot products ``a = d1.d1``, ``e = d2.d2``, ``b = d1.d2``, ``c = d1.r``, ``f = d2.r``
+    (``d1, d2`` the segment directions, ``r`` first start minus second start), broadcastable.
+
+    Ericson's cases in as few whole-array passes as possible: where every ``a`` and ``e`` exceeds
+    ``eps`` (no point-like segment; checked on the operands, which broadcasting keeps small for
+    many segments against few) the point-like branches are skipped, which select nothing then.
+    """
+    denom = a * e - b * b
+    s = b * f
+    s -= c * e
+    s /= np.maximum(denom, eps)
+    np.clip(s, 0.0, 1.0, out=s)
+    a_ok, e_ok = a > eps, e > eps
+    a_safe = np.maximum(a, eps)
+    if np.all(a_ok) and np.all(e_ok):
+        flat = denom <= eps
+        if flat.any():
+            np.putmask(s, flat, 0.0)
+        t = b * s
+        t += f
+        t /= e
+        # t outside [0, 1]: s again for the clamped t (b * 0 - c == -c, b * 1 - c == b - c).
+        out = (t < 0.0) | (t > 1.0)
+        np.clip(t, 0.0, 1.0, out=t)
+        s_out = b * t
+        s_out -= c
+        s_out /= a_safe
+        return np.where(out, np.clip(s_out, 0.0, 1.0, out=s_out), s), t
+    point_s = np.where(a_ok, np.clip(-c / a_safe, 0.0, 1.0), 0.0)
+    s = np.where(denom > eps, s, np.where(e_ok, 0.0, point_s))
+    t = np.where(e_ok, (b * s + f) / np.maximum(e, eps), 0.0)
+    s = np.where((t < 0.0) & a_ok, point_s, s)
+    s = np.where((t > 1.0) & a_ok, np.clip((b - c) / a_safe, 0.0, 1.0), s)
+    return s, np.clip(t, 0.0, 1.0)
+
+
+def segment_distances_flat(p0, d1, a, q0, d2, e) -> np.ndarray:
+    """(N,) m, :func:`segment_closest`'s distances of N segment pairs given by components:
+    start points ``p0, q0`` and directions ``d1, d2`` (3, N) m, squared lengths ``a, e`` (N,) m^2
+    (contiguous rows: every operation runs over whole rows)."""
+    r = p0 - q0
+    c = d1[0] * r[0] + d1[1] * r[1] + d1[2] * r[2]
+    f = d2[0] * r[0] + d2[1] * r[1] + d2[2] * r[2]
+    b = d1[0] * d2[0] + d1[1] * d2[1] + d1[2] * d2[2]
+    s, t = closest_params(a, e, b, c, f)
+    total = None
+    for i in range(3):
+        di = p0[i] + s * d1[i]
+        di -= q0[i] + t * d2[i]
+        di *= di
+        total = di if total is None else np.add(total, di, out=total)
+    total += 1e-18
+    return np.sqrt(total, out=total)
+
+
+def flat_segments(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Segments ``a -> b`` (..., 3) m as :func:`segment_distances_flat` takes them, flattened:
+    start points and directions (3, n) m and squared lengths (n,) m^2, n = a.size // 3."""
+    p = np.ascontiguousarray(np.moveaxis(a, -1, 0).reshape(3, -1))
+    d = np.ascontiguousarray(np.moveaxis(b - a, -1, 0).reshape(3, -1))
+    return p, d, d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+
+
+def segments_to_fixed(a: np.ndarray, b: np.ndarray, qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
+    """(..., K) m, the distances of every segment ``a -> b`` (..., 3) to each of K fixed segments
+    ``qa -> qb`` (K, 3): :func:`segment_closest` of all pairs, its dot products with the fixed
+    segments as matrix products and the closest points' difference by components."""
+    d1, d2 = b - a, qb - qa
+    aa = _dot(d1, d1)[..., None]
+    e = _dot(d2, d2)
+    bb = d1 @ d2.T
+    c = _dot(d1, a)[..., None] - d1 @ qa.T
+    f = a @ d2.T - _dot(d2, qa)
+    s, t = closest_params(aa, e, bb, c, f)
+    total = None
+    for i in range(3):
+        di = a[..., i, None] + s * d1[..., i, None]
+        di -= qa[:, i] + t * d2[:, i]
+        di *= di
+        total = di if total is None else np.add(total, di, out=total)
+    total += 1e-18
+    return np.sqrt(total, out=total)
 
 
 def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
