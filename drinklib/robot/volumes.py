@@ -124,6 +124,25 @@ class CapsuleSet:
 
     def self_pairs(self) -> np.ndarray:
         """(P, 2) int, capsule index pairs checked for self-collision (groups >= 2 apart)."""
+        known = self.__dict__.get("_self_pairs")  # made once per set (the set is frozen)
+        if known is None:
+            known = self.__dict__["_self_pairs"] = self._make_self_pairs()
+        return known.copy()
+
+    def frame_groups(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """Per frame (-1: the robot base frame): the indices of its end points in ``a`` then
+        ``b`` order (n,) and those points homogeneous, (4, n) m; made once per set."""
+        known = self.__dict__.get("_frame_groups")
+        if known is None:
+            local, frame = np.concatenate([self.a, self.b]), np.r_[self.frame, self.frame]
+            known = []
+            for f in np.unique(frame):
+                idx = np.flatnonzero(frame == f)
+                known.append((int(f), idx, np.c_[local[idx], np.ones(len(idx))].T.copy()))
+            self.__dict__["_frame_groups"] = known
+        return known
+
+    def _make_self_pairs(self) -> np.ndarray:
         g = np.array([GROUPS[n] for n in self.names])
         i, j = np.triu_indices(len(self.names), 1)
         keep = np.abs(g[i] - g[j]) >= 2
@@ -215,16 +234,12 @@ def capsules_from_links_np(links: np.ndarray, caps: CapsuleSet) -> tuple[np.ndar
     homogeneous end points (4, 2n), one matrix product per frame."""
     B, L = links.shape[0], len(caps.names)
     pts = np.empty((B, 2 * L, 3))
-    local = np.concatenate([caps.a, caps.b])
-    frame = np.r_[caps.frame, caps.frame]
-    for f in np.unique(frame):
-        idx = np.flatnonzero(frame == f)
+    for f, idx, homog in caps.frame_groups():
         if f < 0:  # the robot base frame
-            pts[:, idx] = local[idx]
+            pts[:, idx] = homog[:3].T
             continue
-        homog = np.c_[local[idx], np.ones(len(idx))]
         pts[:, idx] = (
-            (links[:, f, :3, :].reshape(3 * B, 4) @ homog.T).reshape(B, 3, -1).transpose(0, 2, 1)
+            (links[:, f, :3, :].reshape(3 * B, 4) @ homog).reshape(B, 3, -1).transpose(0, 2, 1)
         )
     return pts[:, :L], pts[:, L:]
 
