@@ -201,6 +201,56 @@ def test_retarget_keeps_clearance_on_the_streamed_path(robot, toy):
     assert rep.desk_clearance >= -1e-3 and rep.self_clearance >= 0.0
 
 
+def _verdict(c, t, tool_z, scene, limits):
+    try:
+        return check_clearance(c, t, tool_z, scene, limits, where="streamed sample")
+    except SafetyError as exc:
+        return str(exc)
+
+
+@pytest.mark.parametrize("stride", [16, 3])
+def test_sparse_clearance_gives_the_same_verdicts_margins_and_row_minima(robot, toy, stride):
+    """check_clearance_of (exact only where a distance can matter) against the exact clearance
+    of a streamed path: the same refusal message or margins, under limits raised until refusals
+    fall elsewhere, and the same per-capsule minima (the law's: head left out for the tools)."""
+    from drinklib.robot.clearance import check_clearance_of
+    from drinklib.robot.retarget import retarget
+    from drinklib.robot.separation import MOUTH_TOOLS
+    from drinklib.robot.timing import servo_path
+
+    scene = Scene()
+    path = servo_path(retarget(toy[0], scene, robot=robot).trajectory)
+    held = np.arange(len(path.t)) >= len(path.t) // 3
+    tool = robot.fk_np(path.q)
+    tool_z = tool[:, 2, 3] + scene.tcp_offset * tool[:, 2, 2]
+    full = clearance(path.q, scene, robot, holding=held)
+    head = np.array(full.body_names) == "head"
+    no_head = np.isin(full.robot_names, MOUTH_TOOLS)[:, None] & head[None]
+    refusals = 0
+    for limits in (
+        ClearanceLimits(),
+        ClearanceLimits(body=0.12),
+        ClearanceLimits(body=0.3, gripper_head=0.2),
+        ClearanceLimits(self_=0.06),
+        ClearanceLimits(desk=0.3, lift_zone=0.0),
+    ):
+        sparse = check_clearance_of(path.q, scene, robot, held, MOUTH_TOOLS, limits, stride)
+        want, got = (_verdict(c, path.t, tool_z, scene, limits) for c in (full, sparse))
+        if isinstance(want, str):
+            refusals += 1
+            assert got == want
+        else:
+            assert got == pytest.approx(want, abs=1e-12, rel=0)
+        rows = [np.where(no_head[None], np.inf, c.body).min(axis=2) for c in (full, sparse)]
+        assert np.array_equal(np.isinf(rows[0]), np.isinf(rows[1]))
+        fin = np.isfinite(rows[0])
+        assert np.abs(rows[0][fin] - rows[1][fin]).max() < 1e-12
+        known = np.isfinite(sparse.body)
+        assert np.abs(sparse.body[known] - full.body[known]).max() < 1e-12
+        assert stride < 16 or np.isinf(sparse.body).mean() > 0.5  # most never computed
+    assert refusals >= 3
+
+
 def test_user_in_the_way_gets_a_detour_or_a_refusal(robot, toy):
     """The user's shoulder moved onto the path the arm takes without a body model: the motion
     must change (a detour that keeps every limit) or be refused naming a body part."""

@@ -120,16 +120,19 @@ def body_distances_np(a, b, caps: CapsuleSet, body: Body, where=None) -> np.ndar
         d = segments_to_fixed(a, b, body.a, body.b)
         d -= caps.r[None, :, None] + body.r[None, None]
         return d
-    f, c, k = np.nonzero(where)
+    K = where.shape[-1]
+    flat = np.flatnonzero(where)
+    n, k = np.divmod(flat, K)  # n: sample * L + capsule
+    c = n % a.shape[1]
     out = np.full(where.shape, np.inf)
     p, d, aa = flat_segments(a, b)
     bp, bd, be = flat_segments(body.a, body.b)
-    n = f * a.shape[1] + c
     take = np.take  # (3, n) columns: np.take is several times faster than [:, n] here
     dist = segment_distances_flat(
         take(p, n, 1), take(d, n, 1), aa[n], take(bp, k, 1), take(bd, k, 1), be[k]
     )
-    out[f, c, k] = dist - caps.r[c] - body.r[k]
+    dist -= caps.r[c] + body.r[k]
+    out.reshape(-1)[flat] = dist
     return out
 
 
