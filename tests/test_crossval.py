@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -11,13 +12,17 @@ from drinklib.cli import main
 from drinklib.errors import DataError
 from drinklib.learn.run import TrainConfig, load_run
 from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
+from drinklib.studies import crossval as crossval_module
 from drinklib.studies.crossval import (
     ENSEMBLE,
     MODEL,
+    CrossvalJob,
     crossval,
     learned_methods,
     nested_texture_selection,
+    run_job,
 )
+from drinklib.studies.jobs import run_jobs
 from drinklib.studies.naturalness import TEXTURE_GRID, choose_texture, human_like
 from drinklib.studies.results import read_crossval
 from drinklib.studies.statistics import cluster_bootstrap_ci, paired_at_equal_texture
@@ -50,13 +55,24 @@ def data(tmp_path_factory):
 
 
 RUN_ROOTS = []
+JOBS: list[tuple[CrossvalJob, object]] = []
+"""The module study's (split, seed) jobs and their results, as its worker processes returned
+them."""
 
 
 @pytest.fixture(scope="module")
 def result(data, tmp_path_factory):
     out = tmp_path_factory.mktemp("out")
     RUN_ROOTS.append(out / "runs" / "m0")  # the default model's run directories
-    return crossval(data, out, folds=2, seeds=2, jobs=2, methods=METHODS), data
+
+    def recorded(jobs, function, arguments):
+        results = run_jobs(jobs, function, arguments)
+        JOBS.extend((a[0], r) for a, r in zip(arguments, results))
+        return results
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(crossval_module, "run_jobs", recorded)
+        return crossval(data, out, folds=2, seeds=2, jobs=2, methods=METHODS), data
 
 
 def test_crossval_json_and_table(result, tmp_path):
@@ -130,10 +146,29 @@ def test_crossval_model_errors_are_those_of_its_runs(result):
 
 
 def test_crossval_is_deterministic_and_independent_of_jobs(result, tmp_path):
-    res, data = result[0].to_json(), result[1]
-    again = crossval(data, tmp_path / "again", folds=2, seeds=2, jobs=1, methods=METHODS).to_json()
-    assert again["per_trial_mm"] == res["per_trial_mm"]
-    assert again["model"] == res["model"] and again["human"] == res["human"]
+    """Every (split, seed) job trained again from scratch, in this process (jobs=1), gives the
+    bits the module study's worker processes (jobs=2) gave; the scores computed from them are
+    the same too (the reuse test below: the whole JSON again)."""
+    assert len(JOBS) == 4 and {(j.split.name, j.seed) for j, _ in JOBS} == {
+        (s["name"], k) for s in result[0].to_json()["protocol"]["splits"] for k in (0, 1)
+    }
+    fresh = [
+        CrossvalJob(j.data_path, tmp_path / "again", j.split, j.seed, j.methods) for j, _ in JOBS
+    ]
+    again = run_jobs(1, run_job, [(job,) for job in fresh])
+    assert all(j.run_dir(MODEL).is_dir() for j in fresh)  # trained anew, not reused
+    for (_, first), second in zip(JOBS, again):
+        assert (second.split, second.seed) == (first.split, first.seed)
+        np.testing.assert_array_equal(second.test, first.test)
+        assert list(second.preds) == list(first.preds)
+        for name in first.preds:
+            np.testing.assert_array_equal(second.preds[name], first.preds[name], err_msg=name)
+        for mine, theirs in (
+            (second.texture, first.texture),
+            (second.template_texture, first.template_texture),
+        ):
+            for a, b in zip(mine, theirs, strict=True):
+                np.testing.assert_array_equal(a, b)
 
 
 def test_crossval_reuses_its_finished_runs_and_refuses_another_config(result, tmp_path):
@@ -143,6 +178,8 @@ def test_crossval_reuses_its_finished_runs_and_refuses_another_config(result, tm
     again = crossval(data, out, folds=2, seeds=2, jobs=1, methods=METHODS).to_json()
     assert {p: p.stat().st_mtime_ns for p in logs} == logs  # nothing was retrained
     assert again["per_trial_mm"] == res["per_trial_mm"]
+    # in this process (jobs=1) the same scores as from the worker processes: the whole JSON
+    assert json.loads(json.dumps(again)) == json.loads(json.dumps(res))
     other = METHODS | {
         MODEL: TrainConfig(
             model="stsgcn-oneshot", epochs=1, batch_size=4, model_config=BASE.model_config
@@ -296,11 +333,17 @@ def test_choose_texture_rule():
     assert choose_texture({"rows": none_pass, "human": human}) == 1.0  # least discriminable
 
 
-def test_nested_texture_selection_never_generates_the_outer_test_participants(
-    data, tmp_path, capsys
-):
+@pytest.fixture(scope="module")
+def selection(data, tmp_path_factory):
+    """The nested texture selection of the module study's folds and default model: ``(result,
+    its folder)``."""
+    out = tmp_path_factory.mktemp("selection") / "sel"
+    return nested_texture_selection(data, out, folds=2, jobs=2, config=BASE), out
+
+
+def test_nested_texture_selection_never_generates_the_outer_test_participants(data, selection):
     ds = load_dataset(data)
-    res = nested_texture_selection(data, tmp_path / "sel", folds=2, jobs=2, config=BASE)
+    res, sel = selection
     assert len(res["folds"]) == 2 and len(res["chosen"]) == 2
     for fold in res["folds"]:
         held = set(fold["holdout_participants"])
@@ -308,23 +351,32 @@ def test_nested_texture_selection_never_generates_the_outer_test_participants(
         assert set(fold["inner_participants"]) | held == set(ds.participant.tolist())
         assert fold["chosen"] in TEXTURE_GRID
         assert fold["chosen"] == choose_texture(fold)
-    for run_dir in (tmp_path / "sel" / "runs").iterdir():
+    for run_dir in (sel / "runs").iterdir():
         run = load_run(run_dir)
         fold = next(f for f in res["folds"] if run_dir.name.startswith(f["name"] + "-"))
         assert set(fold["holdout_participants"]) <= set(
             run.record.train_config.holdout_participants
         )
-    on_disk = json.loads((tmp_path / "sel" / "texture_selection.json").read_text())
+    on_disk = json.loads((sel / "texture_selection.json").read_text())
     assert on_disk["chosen"] == res["chosen"]
-    md = (tmp_path / "sel" / "texture_selection.md").read_text()
+    md = (sel / "texture_selection.md").read_text()
     assert md.startswith("SYNTHETIC data.") and "### fold" in md
 
 
 @pytest.mark.slow
-def test_crossval_with_selection_scores_each_split_at_its_own_weight(data, tmp_path):
+def test_crossval_with_selection_scores_each_split_at_its_own_weight(
+    data, tmp_path, result, selection
+):
     ds = load_dataset(data)
     out = tmp_path / "cv"
+    # The runs it needs are the module's: the selection's inner runs and the study's seed-0 runs
+    # (same data and configs), copied in and reused; what is checked here is the scoring.
+    shutil.copytree(selection[1] / "runs", out / "runs")
+    for run_dir in RUN_ROOTS[0].parent.glob("m*/*_s0"):
+        shutil.copytree(run_dir, out / "runs" / run_dir.relative_to(RUN_ROOTS[0].parent))
+    logs = {p: p.stat().st_mtime_ns for p in (out / "runs").rglob("log.csv")}
     res = crossval(data, out, folds=2, seeds=1, jobs=1, methods=METHODS, select=True).to_json()
+    assert {p: p.stat().st_mtime_ns for p in logs} == logs and len(logs) == 4 + 3 * 2
     chosen = res["model_texture"]
     selection = json.loads((out / "texture_selection.json").read_text())
     assert chosen == {f["name"]: f["chosen"] for f in selection["folds"]}
