@@ -119,6 +119,32 @@ class SafetyReport:
     gripper_head_clearance: float = float("nan")
 
 
+class _PosesOnce:
+    """``robot`` whose NumPy FK (:meth:`fk_np`, :meth:`fk_links_np`) remembers the last
+    configurations it posed (same shape and bytes; a copy is returned): :func:`check_trajectory`
+    poses the frames and the streamed path in several checks, each once."""
+
+    def __init__(self, robot: UR5e):
+        self._robot, self._memo = robot, {}
+
+    def __getattr__(self, name):
+        return getattr(self._robot, name)
+
+    def fk_np(self, q: np.ndarray) -> np.ndarray:
+        return self._last("tool", q, self._robot.fk_np)
+
+    def fk_links_np(self, q: np.ndarray) -> np.ndarray:
+        return self._last("links", q, self._robot.fk_links_np)
+
+    def _last(self, kind: str, q, fk) -> np.ndarray:
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        key = (q.shape, q.tobytes())
+        hit = self._memo.get(kind)
+        if hit is None or hit[0] != key:
+            hit = self._memo[kind] = (key, fk(q))
+        return hit[1].copy()
+
+
 def joint_accel_bound(limits: SafetyLimits, scene: Scene) -> float:
     """rad/s^2, the acceleration bound of every sample: ``limits.max_accel``, or without the user's
     body in the scene (nowhere is known to be far from the person) the law's ``near_accel``."""
@@ -399,7 +425,7 @@ def check_trajectory(
     ------
     SafetyError naming the frame or sample, the quantity, the value and the limit.
     """
-    robot = robot or UR5e()
+    robot = _PosesOnce(robot or UR5e())
     q, t = traj.q, traj.t
     max_accel = joint_accel_bound(limits, scene)
     frame_accel = max_accel

@@ -273,26 +273,11 @@ class UR5e:
 
     def fk_np(self, q: np.ndarray) -> np.ndarray:
         """NumPy wrapper of :meth:`fk`: q (B, 6) rad -> (B, 4, 4)."""
-        return self._last("tool", q, lambda q: self._fk_tool.links_np(q)[:, 0])
+        return self._fk_tool.links_np(np.atleast_2d(np.asarray(q, dtype=float)))[:, 0]
 
     def fk_links_np(self, q: np.ndarray) -> np.ndarray:
         """NumPy wrapper of :meth:`fk_links`: q (B, 6) rad -> (B, 7, 4, 4)."""
-        return self._last("links", q, self.link_fk.links_np)
-
-    def _last(self, kind: str, q, fk) -> np.ndarray:
-        """``fk(q)`` (a new array), remembered per ``kind`` for the last ``q`` (same shape and
-        bytes): the safety check poses one streamed path in several checks."""
-        q = np.atleast_2d(np.asarray(q, dtype=float))
-        key = (q.shape, q.tobytes())
-        memo = getattr(self, "_fk_memo", None)
-        if memo is None:
-            memo = self._fk_memo = {}
-        hit = memo.get(kind)
-        if hit is not None and hit[0] == key:
-            return hit[1].copy()
-        out = fk(q)
-        memo[kind] = (key, out.copy())
-        return out
+        return self.link_fk.links_np(np.atleast_2d(np.asarray(q, dtype=float)))
 
     def ik_all(self, T: np.ndarray, tol_m: float = 1e-6) -> IKSolutions:
         """Closed-form IK of the UR geometry (Hawkins 2013, "Analytic inverse kinematics for
