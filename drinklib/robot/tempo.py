@@ -23,8 +23,9 @@ What the robot is sent is the clamped cubic spline through the timed frames samp
 point in the face zone) and the frames, lowers the ceiling at the frames around every sample that
 breaks a bound by the square root (:data:`STEP_POWER`) of the excess (a speed factor: power 1 of
 the ratio for speeds, 1/2 for accelerations, 1/3 for jerk) and plans again, until everything
-holds. The ceiling only ever goes down; what still breaks a bound after
-:data:`PLAN_ROUNDS` is removed by one uniform stretch.
+holds. The rounds check the tracked points on every :data:`POINT_STRIDE`-th set-point only; a
+plan they pass is checked on every set-point before it is returned. The ceiling only ever goes
+down; what still breaks a bound after :data:`PLAN_ROUNDS` is removed by one uniform stretch.
 """
 
 from __future__ import annotations
@@ -63,8 +64,16 @@ STEP_POWER = 0.5
 factor): neighbouring samples share frames, so a full step slows them more than they need, and
 the ceiling never comes back up."""
 
-OVERSHOOT = 1.01
-"""... times this, so that a round moves a sample under its bound rather than to just above it."""
+OVERSHOOT = 1.02
+"""... times this, so that a round moves a sample under its bound rather than to just above it
+(a sample that still breaks it is lowered again the next round: a larger overshoot takes fewer
+rounds and gives a slightly slower plan)."""
+
+POINT_STRIDE = 2
+"""The plan-check rounds of :func:`plan_within_limits` check the tracked points' speeds on every
+this-many-th streamed set-point (their forward kinematics is most of a round; a speed changes
+little from one set-point to the next); a plan that passes is checked again on every set-point
+before it is returned, and planned on if that finds more."""
 
 
 @dataclass(frozen=True)
@@ -120,35 +129,41 @@ def speed_ceiling(
     )
 
 
-def _accel_coefficients(der: PathDerivatives, accel: np.ndarray) -> tuple[list, list]:
-    """Per frame and joint, ``c = accel / |q'|`` and ``r = q'' / q'`` (lists of N rows of 6): at
-    path speed squared ``u`` joint ``j`` accelerates at ``q''_j u + q'_j d2s/dt2`` (rad per frame,
-    per frame^2), which stays within ``accel`` for path accelerations between
+def _accel_coefficients(der: PathDerivatives, accel: np.ndarray) -> list:
+    """Per frame, the pairs ``(c, r) = (accel / |q'|, q'' / q')`` of its moving joints (a list of
+    N lists): at path speed squared ``u`` joint ``j`` accelerates at ``q''_j u + q'_j d2s/dt2``
+    (rad per frame, per frame^2), which stays within ``accel`` for path accelerations between
     ``max_j(-c_j - r_j u)`` and ``min_j(c_j - r_j u)``; a joint that does not move bounds nothing
-    (``c = inf``, ``r = 0``)."""
+    (left out)."""
     qs, qss = der.qs, der.qss
     moving = np.abs(qs) > 1e-9
     safe = np.where(moving, qs, 1.0)
-    c = np.where(moving, np.asarray(accel, float)[:, None] / np.abs(safe), np.inf)
-    r = np.where(moving, qss / safe, 0.0)
-    return c.tolist(), r.tolist()
+    c = (np.asarray(accel, float)[:, None] / np.abs(safe)).tolist()
+    r = (qss / safe).tolist()
+    return [
+        [(cj, rj) for cj, rj, m in zip(ci, ri, mi) if m]
+        for ci, ri, mi in zip(c, r, moving.tolist())
+    ]
 
 
-def _accel_passes(sd: np.ndarray, der: PathDerivatives, accel: np.ndarray) -> np.ndarray:
+def _accel_passes(
+    sd: np.ndarray, der: PathDerivatives, accel: np.ndarray, coef: list | None = None
+) -> np.ndarray:
     """Path speed (N,) under the ceiling ``sd`` (N,) reachable from rest and stopping at rest with
     every joint within ``accel`` (N,) rad/s^2 (forward, then backward pass on ``u = (ds/dt)^2``,
-    :func:`_accel_coefficients`)."""
-    c, r = _accel_coefficients(der, accel)
+    :func:`_accel_coefficients`, or ``coef``: what it returns for ``der`` and ``accel``)."""
+    cr = _accel_coefficients(der, accel) if coef is None else coef
+    inf = float("inf")
     u = (np.minimum(sd, 1e9) ** 2).tolist()
-    u[0] = min(u[0], 2.0 * max(min(c[0]), 0.0))
-    u[-1] = min(u[-1], 2.0 * max(min(c[-1]), 0.0))
+    u[0] = min(u[0], 2.0 * max(min([cj for cj, _ in cr[0]], default=inf), 0.0))
+    u[-1] = min(u[-1], 2.0 * max(min([cj for cj, _ in cr[-1]], default=inf), 0.0))
     for i in range(1, len(u)):
         up = u[i - 1]
-        hi = min([cj - rj * up for cj, rj in zip(c[i - 1], r[i - 1])])
+        hi = min([cj - rj * up for cj, rj in cr[i - 1]], default=inf)
         u[i] = min(u[i], max(up + 2.0 * hi, 0.0))
     for i in range(len(u) - 2, -1, -1):
         un = u[i + 1]
-        lo = max([-cj - rj * un for cj, rj in zip(c[i + 1], r[i + 1])])
+        lo = max([-cj - rj * un for cj, rj in cr[i + 1]], default=-inf)
         u[i] = min(u[i], max(un - 2.0 * lo, 0.0))
     return np.sqrt(u)
 
@@ -176,9 +191,16 @@ def _time_smooth(sd: np.ndarray, window_s: float, passes: int = SMOOTH_PASSES) -
     return sd
 
 
-def _plan(ceiling: np.ndarray, der: PathDerivatives, accel: np.ndarray, window_s: float):
-    """The planned path speed (N,) frames/s under ``ceiling`` (module docstring, steps 2-3)."""
-    return _time_smooth(_accel_passes(ceiling, der, accel), window_s)
+def _plan(
+    ceiling: np.ndarray,
+    der: PathDerivatives,
+    accel: np.ndarray,
+    window_s: float,
+    coef: list | None = None,
+):
+    """The planned path speed (N,) frames/s under ``ceiling`` (module docstring, steps 2-3;
+    ``coef``: :func:`_accel_coefficients` of ``der`` and ``accel`` when the caller has them)."""
+    return _time_smooth(_accel_passes(ceiling, der, accel, coef), window_s)
 
 
 def planned_profile(
@@ -232,16 +254,6 @@ def _bracket(frame_t: np.ndarray, at_t: np.ndarray) -> np.ndarray:
     return np.clip(np.searchsorted(frame_t, at_t) - 1, 0, len(frame_t) - 2)
 
 
-def _add_need(need: np.ndarray, frame_t, at_t, ratio, power: float) -> None:
-    """Raise ``need`` (N,) at both frames around each time ``at_t`` (K,) to ``ratio ** power``."""
-    over = ratio > 1.0
-    if over.any():
-        i = _bracket(frame_t, at_t[over])
-        factor = ratio[over] ** power
-        np.maximum.at(need, i, factor)
-        np.maximum.at(need, i + 1, factor)
-
-
 def _frame_need(traj: JointTrajectory, b: StreamBounds) -> np.ndarray:
     """(N,) the speed factors the frames need: joint speed, acceleration, face zone."""
     need = np.maximum(
@@ -272,40 +284,70 @@ def _gradient(f: np.ndarray, t: np.ndarray) -> np.ndarray:
     return out
 
 
+def _per_sample(ratio: np.ndarray, m: int) -> np.ndarray:
+    """(m,) the largest of the rows ``ratio`` of :func:`drinklib.robot.timing.servo_derivatives`
+    output that belong to each of the ``m`` set-points (``servo_sample_of``: row ``i`` to
+    set-point ``i - REST_PAD + 1``, clipped to 0..m-1)."""
+    lead = REST_PAD - 1
+    out = ratio[lead : lead + m].copy()
+    out[0] = ratio[: lead + 1].max()
+    out[-1] = ratio[lead + m - 1 :].max()
+    return out
+
+
+def _to_frames(need: np.ndarray, interval: np.ndarray, factor: np.ndarray) -> None:
+    """Raise ``need`` (N,) at both frames of each set-point's interval ``interval`` (M,)
+    (non-decreasing) to the largest ``factor`` (M,) in it."""
+    starts = np.flatnonzero(np.r_[True, interval[1:] != interval[:-1]])
+    top = np.maximum.reduceat(factor, starts)
+    k = interval[starts]
+    need[k] = np.maximum(need[k], top)
+    need[k + 1] = np.maximum(need[k + 1], top)
+
+
 def _stream_need(
-    traj: JointTrajectory, caps, b: StreamBounds, tool_is_last: bool = False
+    traj: JointTrajectory, caps, b: StreamBounds, tool_is_last: bool = False, stride: int = 1
 ) -> np.ndarray:
     """(N,) the speed factors the frames around every streamed sample that breaks a bound need
-    (``tool_is_last``: the face zone's tool point is the last tracked point of ``caps``)."""
+    (``tool_is_last``: the face zone's tool point is the last tracked point of ``caps``). Each
+    set-point's factor is the largest over the bounds (a speed factor: the ratio to the bound to
+    the power 1 for speeds, 1/2 for accelerations, 1/3 for jerk); both frames of its interval
+    need at least that."""
     need = np.ones(len(traj.t))
     path = servo_path(traj)
+    m = len(path.t)
+    interval = _bracket(traj.t, path.t)
+    factor = np.ones(m)
     v, a, j = servo_derivatives(path.q, path.dt)
     for arr, lim, power in ((v, b.max_speed, 1.0), (a, b.accel, 0.5), (j, b.max_jerk, 1.0 / 3.0)):
-        # servo_sample_of for every row at once
-        at = path.t[np.clip(np.arange(len(arr)) - REST_PAD + 1, 0, len(path.t) - 1)]
         if np.ndim(lim):
-            i = _bracket(traj.t, at)
-            lim = np.minimum(lim[i], lim[i + 1])
-        _add_need(need, traj.t, at, np.abs(arr).max(axis=1) / lim, power)
+            lim = np.minimum(lim[interval], lim[interval + 1])
+        ratio = _per_sample(np.abs(arr).max(axis=1), m) / lim
+        np.maximum(factor, ratio**power, out=factor)
     steps = np.abs(path.q[[1, -1]] - path.q[[0, -2]]).max(axis=1) / np.diff(path.t)[[0, -1]]
     r_end = np.sqrt(steps / b.rest_speed)
     need[:2] = np.maximum(need[:2], r_end[0])
     need[-2:] = np.maximum(need[-2:], r_end[1])
-    pts = caps.points_of(path.q)
-    i = _bracket(traj.t, path.t)
-    lim = b.point_scale * np.minimum(caps.point_speed[i], caps.point_speed[i + 1])
-    g = _gradient(pts, path.t)
+    # The tracked points on every ``stride``-th set-point (and the last): their speeds change
+    # little between neighbouring set-points, forward kinematics of every one is most of a round.
+    at = np.r_[np.arange(0, m - 1, stride), m - 1] if stride > 1 else np.arange(m)
+    pts = caps.points_of(path.q[at])
+    iv = interval[at]
+    lim = b.point_scale * np.minimum(caps.point_speed[iv], caps.point_speed[iv + 1])
+    g = _gradient(pts, path.t[at])
     v_pts = np.sqrt(np.einsum("mpk,mpk->mp", g, g))
-    _add_need(need, traj.t, path.t, (v_pts / lim).max(axis=1), 1.0)
+    ratio = (v_pts / lim).max(axis=1)
     if b.face is not None and b.face[0] is not None:
         tool_of, face_xyz, radius, face_speed = b.face
         if tool_is_last:
             tool, v_tool = pts[:, -1], v_pts[:, -1]
         else:
-            tool = tool_of(path.q)
-            v_tool = np.linalg.norm(_gradient(tool, path.t), axis=1)
+            tool = tool_of(path.q[at])
+            v_tool = np.linalg.norm(_gradient(tool, path.t[at]), axis=1)
         near = np.linalg.norm(tool - face_xyz, axis=1) <= radius
-        _add_need(need, traj.t, path.t, np.where(near, v_tool / face_speed, 0.0), 1.0)
+        np.maximum(ratio, np.where(near, v_tool / face_speed, 0.0), out=ratio)
+    factor[at] = np.maximum(factor[at], ratio)
+    _to_frames(need, interval, factor)
     return need
 
 
@@ -316,24 +358,33 @@ def plan_within_limits(
     *,
     rounds: int = PLAN_ROUNDS,
     window_s: float = SMOOTH_WINDOW_S,
+    stride: int = POINT_STRIDE,
 ) -> JointTrajectory:
     """Plan ``q`` (N, 6) rad within ``caps`` (:class:`drinklib.robot.separation.SpeedCaps`) and
     ``b`` (module docstring), on the servo grid; after ``rounds`` it returns the last plan, which
-    may still break a bound, stretched uniformly by the excess.
+    may still break a bound, stretched uniformly by the excess (on every set-point). The rounds
+    check the tracked points on every ``stride``-th set-point (:data:`POINT_STRIDE`); what is
+    returned within ``rounds`` passed the check on every set-point.
     """
     der = path_derivatives(q)
+    coef = _accel_coefficients(der, b.accel)
     ceiling = speed_ceiling(q, caps, der, b.accel, b.max_speed, b.max_jerk, b.point_scale)
     # The face zone's tool point is usually the last tracked point: then it is not computed twice.
     last = b.face is not None and b.face[0] is not None
     last = last and np.allclose(b.face[0](q), caps.points_of(q)[:, -1], rtol=0.0, atol=1e-12)
     for _ in range(rounds):
-        sd = _plan(ceiling, der, b.accel, window_s)
+        sd = _plan(ceiling, der, b.accel, window_s, coef)
         traj = on_servo_grid(timed(q, frame_times(sd)))
-        need = np.maximum(_frame_need(traj, b), _stream_need(traj, caps, b, last))
+        frame = _frame_need(traj, b)
+        need = np.maximum(frame, _stream_need(traj, caps, b, last, stride))
+        if stride > 1 and need.max() <= 1.0 + 1e-9:
+            need = np.maximum(frame, _stream_need(traj, caps, b, last))
         if need.max() <= 1.0 + 1e-9:
             return traj
         # Lowered from the speed the plan reached there (the ceiling may be far above it).
         over = need > 1.0 + 1e-9
         ceiling[over] = sd[over] / (need[over] ** STEP_POWER * OVERSHOOT)
+    if stride > 1:
+        need = np.maximum(_frame_need(traj, b), _stream_need(traj, caps, b, last))
     # Speeds scale with 1 / k, accelerations with 1 / k^2, jerk with 1 / k^3: ``need`` is in k.
     return on_servo_grid(timed(q, traj.t * float(need.max())))
