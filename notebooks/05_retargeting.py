@@ -43,6 +43,7 @@ TRIAL = 0
 BOTTLE = 1  # index into the scene's 2-by-3 bottle grid
 DURATION_S = None  # seconds; None: the shortest the joint and face-zone limits allow
 SEED = 0
+WRITE_PNG = True  # also PNGs of the 3D body figures (kaleido); never in the SMOKE run
 
 # %%
 from html import escape
@@ -278,4 +279,5 @@ for frame_index, moment in ((res.grasp, "grasp"), (res.mouth, "mouth")):
         title=f"UR5e at the {moment} ({label})",
     )
     fig.show()
-    fig.write_image(figures / f"05_body_{moment}.png", scale=2)
+    if WRITE_PNG and not SMOKE:
+        fig.write_image(figures / f"05_body_{moment}.png", scale=2)

@@ -84,4 +84,6 @@ display(Markdown(shots_markdown(summary)))
 # is small next to the gain over the person-blind methods.
 
 # %%
-show_figure(error_vs_k_figure(summary), "error_vs_k", export_dir=Path(OUTPUT_DIR) / "figures")
+# The SMOKE run shows the figure without writing its PNG / SVG / HTML files (kaleido).
+figures = None if SMOKE else Path(OUTPUT_DIR) / "figures"
+show_figure(error_vs_k_figure(summary), "error_vs_k", export_dir=figures)
