@@ -38,6 +38,7 @@ from scipy.interpolate import CubicSpline
 from drinklib.robot.timing import (
     MAX_JOINT_JERK,
     REST_PAD,
+    SERVO_DT,
     JointTrajectory,
     on_servo_grid,
     servo_derivatives,
@@ -351,6 +352,15 @@ def _stream_need(
     return need
 
 
+def _on_grid(q: np.ndarray, t: np.ndarray, dt: float = SERVO_DT) -> JointTrajectory:
+    """``on_servo_grid(timed(q, t))`` for frame times ``t`` (N,) s from 0, with one
+    :func:`drinklib.robot.timing.timed` instead of two (the same arithmetic)."""
+    periods = np.ceil(t[-1] / dt - 1e-6)
+    if abs(periods * dt - t[-1]) < 1e-9:
+        return timed(q, t)
+    return timed(q, t * (periods * dt / t[-1]))
+
+
 def plan_within_limits(
     q: np.ndarray,
     caps,
@@ -374,7 +384,7 @@ def plan_within_limits(
     last = last and np.allclose(b.face[0](q), caps.points_of(q)[:, -1], rtol=0.0, atol=1e-12)
     for _ in range(rounds):
         sd = _plan(ceiling, der, b.accel, window_s, coef)
-        traj = on_servo_grid(timed(q, frame_times(sd)))
+        traj = _on_grid(q, frame_times(sd))
         frame = _frame_need(traj, b)
         need = np.maximum(frame, _stream_need(traj, caps, b, last, stride))
         if stride > 1 and need.max() <= 1.0 + 1e-9:
