@@ -62,6 +62,10 @@ from drinklib.robot.timing import (
 from drinklib.robot.ur5e import DH_A, DH_D, JOINT_NAMES, LINK_FRAMES, MAX_JOINT_SPEED, UR5e
 
 STANDOFF_TOLERANCE_M = 1e-3
+SPARSE_FROM = 400
+"""Paths of this many samples or more get the sparse clearance
+(:func:`drinklib.robot.clearance.check_clearance_of`, the same verdicts); fewer (the frames), whose
+anchors lie far apart in time, the exact one (as fast there)."""
 ARM_SPAN_M = abs(DH_A[1]) + abs(DH_A[2])
 """m, shoulder joint -> wrist centre at full stretch (upper arm + forearm, UR5e DH)."""
 
@@ -334,14 +338,16 @@ def _check_clearance(
     """Volumes against the user's body, the desk and each other
     (:mod:`drinklib.robot.clearance`); with ``law``, also returns the law's clearance of ``q``
     (:func:`drinklib.robot.separation.law_clearance_from`, from the same body distances)."""
-    from drinklib.robot.clearance import check_clearance, check_clearance_of
+    from drinklib.robot.clearance import check_clearance, check_clearance_of, clearance
 
     if not scene.user_body:
         nan = {k: float("nan") for k in ("body", "gripper_head", "mouth_tools", "desk", "self")}
         return (nan, None) if law else nan
     held = t >= grasp_s - 1e-9
-    # Exact where a distance can change the verdict, the margins or the law's clearances.
-    c = check_clearance_of(q, scene, robot, held, MOUTH_TOOLS)
+    if len(q) < SPARSE_FROM:
+        c = clearance(q, scene, robot, holding=held)
+    else:  # exact where a distance can change the verdict, the margins or the law's clearances
+        c = check_clearance_of(q, scene, robot, held, MOUTH_TOOLS)
     tool = robot.fk_np(q)
     tool_z = tool[:, 2, 3] + scene.tcp_offset * tool[:, 2, 2]
     out = check_clearance(c, t, tool_z, scene, where=where, to_index=to_index)
