@@ -341,3 +341,77 @@ def test_eval_layers_skip_the_module_machinery_but_not_hooks():
     m.train()  # training runs every module (dropout included): different from eval
     x, _ = m.to_model_space(reach)
     assert not torch.equal(m.net(x), m.net(x))
+
+
+def _reference_forward(m, reach):
+    """The model run module by module (train mode with no dropout: every layer's own
+    ``forward`` through the module call, torch's own cdist and quantile), oneDNN off as
+    ``generate`` has it for one sample."""
+    m.train()
+    try:
+        with torch.no_grad():
+            torch.backends.mkldnn.enabled = len(reach) != 1
+            x, origin = m.to_model_space(reach)
+            texture = {"texture": m.config.texture} if m.config.texture else {}
+            return m.to_metres(m(x, **texture), origin)
+    finally:
+        torch.backends.mkldnn.enabled = True
+        m.eval()
+
+
+@pytest.mark.parametrize("name", ["ar-stsgcn", "stsgcn-oneshot"])
+def test_one_sample_eval_path_is_bitwise_the_module_forward(name):
+    # generate's eval path calls the layers' kernels directly (no module machinery, the plain
+    # convolution kernel, a kept half of the template distances, a sort-based median): the
+    # same numbers bit for bit as the modules, for one sample and for a batch
+    torch.manual_seed(1)
+    joints = _bank(30)
+    extra = (
+        {"template": "knn-scaled", "template_k": 5, "template_trials": 27, "texture": 0.4}
+        if name == "stsgcn-oneshot"
+        else {}
+    )
+    cfg = ModelConfig(name=name, encoder_dropout=0.0, dct_coefficients=0, **extra)
+    if name == "stsgcn-oneshot":
+        cfg = ModelConfig(**{**cfg.to_dict(), "dct_coefficients": 16})
+    m = build_model(cfg)
+    m.set_normalisation(0.3)
+    if cfg.template != "none":
+        m.set_template(joints[:27, :30], joints[:27, 30:])
+    for reach in (joints[27:28, :30], joints[28:29, :30] + 0.01, joints[27:, :30]):
+        assert torch.equal(m.generate(reach), _reference_forward(m, reach)), len(reach)
+    hooked = []
+    prelu = m.net.decoder[2].prelu
+    handle = prelu.register_forward_hook(lambda mod, inp, res: hooked.append(1))
+    try:
+        m.generate(joints[27:28, :30])
+    finally:
+        handle.remove()
+    assert len(hooked) == (4 if name == "ar-stsgcn" else 1)  # once per rollout step
+
+
+def test_sort_median_and_kept_bank_distances_are_torch_own_bit_for_bit():
+    from drinklib.learn.model import _bank_distances, _median
+
+    torch.manual_seed(2)
+    for n in (1, 2, 3, 29, 30, 31):
+        a = torch.rand(5, n, 3) * 0.4
+        assert torch.equal(_median(a, 1), a.quantile(0.5, dim=1)), n
+    a[0, 0, 0] = float("nan")
+    assert torch.equal(_median(a, 1).isnan(), a.quantile(0.5, dim=1).isnan())
+    m = build_model(
+        ModelConfig(name="stsgcn-oneshot", template="knn", template_k=3, template_trials=40)
+    )
+    joints = torch.randn(44, 150, 4, 3) * 0.1
+    m.set_normalisation(0.3)
+    m.set_template(joints[:40, :30], joints[:40, 30:])
+    bank = m.bank_reach
+    for q in (joints[40:41, :30], joints[40:, :30], joints[:1, :30]):
+        x, _ = m.to_model_space(q)
+        flat = x.reshape(len(x), -1)
+        with torch.inference_mode():
+            assert torch.equal(_bank_distances(bank, m, flat), torch.cdist(flat, bank))
+    # a new bank (in place, as set_template or load_state_dict write it) is seen
+    m.set_template(joints[4:44, :30], joints[4:44, 30:])
+    with torch.inference_mode():
+        assert torch.equal(_bank_distances(bank, m, flat), torch.cdist(flat, m.bank_reach))

@@ -36,6 +36,7 @@ the RMS distance of all training joints from that origin. One scalar keeps the M
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import asdict, dataclass
 
 import torch
@@ -202,7 +203,11 @@ class DrinkingModel(nn.Module):
 
     def _neighbours(self, x: torch.Tensor, exclude: torch.Tensor | None = None) -> torch.Tensor:
         """(B, k) bank rows of the ``template_k`` closest reaches, nearest first."""
-        d = torch.cdist(x.reshape(len(x), -1), self.bank_reach)
+        flat, bank = x.reshape(len(x), -1), self._buffers["bank_reach"]
+        if torch.is_inference_mode_enabled() and len(bank) > 25:
+            d = _bank_distances(bank, self, flat)
+        else:
+            d = torch.cdist(flat, bank)
         if exclude is not None:
             d = d.scatter(1, exclude[:, None], float("inf"))
         k = min(self.config.template_k, self.config.template_trials - (exclude is not None))
@@ -236,9 +241,11 @@ class DrinkingModel(nn.Module):
         ``"knn-scaled"``). The same as :class:`drinklib.learn.baselines.KNNTemplate`.
         """
         rows = self._neighbours(x, exclude)
-        out = self.bank_drink[rows].mean(dim=1)
+        bank = self._buffers["bank_drink"]
+        picked = bank.index_select(0, rows.reshape(-1)).view(rows.shape + bank.shape[1:])
+        out = picked.mean(dim=1)
         if texture:
-            out = out + texture * (self.bank_drink[rows[:, 0]] - out)
+            out = out + texture * (picked[:, 0] - out)
         return out * self._gain(x)
 
     def compose(
@@ -254,7 +261,7 @@ class DrinkingModel(nn.Module):
         ``texture`` as in :meth:`template`. Returns (B, 3, 120, V) normalised positions.
         """
         if self.config.dct_coefficients:
-            y = torch.einsum("bctv,ts->bcsv", y, self.low_pass)
+            y = torch.einsum("bctv,ts->bcsv", y, self._buffers["low_pass"])
         if self.config.residual_output:
             y = y + x[:, :, -1:]
         if self.config.template != "none":
@@ -277,14 +284,15 @@ class DrinkingModel(nn.Module):
         given, its normalised (B, 3, T, V) as a third element.
         """
         origin = reach[:, :1, :1, :]
-        x = ((reach - origin) / self.scale).permute(0, 3, 1, 2)
+        scale = self._buffers["scale"]
+        x = ((reach - origin) / scale).permute(0, 3, 1, 2)
         if seq is None:
             return x, origin
-        return x, origin, ((seq - origin) / self.scale).permute(0, 3, 1, 2)
+        return x, origin, ((seq - origin) / scale).permute(0, 3, 1, 2)
 
     def to_metres(self, y: torch.Tensor, origin: torch.Tensor) -> torch.Tensor:
         """Normalised (B, 3, T, V) -> body-frame metres (B, T, V, 3)."""
-        return y.permute(0, 2, 3, 1) * self.scale + origin
+        return y.permute(0, 2, 3, 1) * self._buffers["scale"] + origin
 
     def operators(self) -> list[torch.Tensor] | None:
         """Precomputed graph-conv operators for one inference call (None: nothing to cache)."""
@@ -319,7 +327,8 @@ class DrinkingModel(nn.Module):
                 if weight and self.config.template == "none":
                     raise ValueError("texture needs a template model")
                 extra = {"texture": weight} if weight else {}
-                y = self.to_metres(self(x, ops=self.operators(), **extra), origin)
+                call = self if self._forward_hooks or self._forward_pre_hooks else self.forward
+                y = self.to_metres(call(x, ops=self.operators(), **extra), origin)
         finally:
             if was_training:
                 self.train()
@@ -389,8 +398,10 @@ class ARSTSGCN(DrinkingModel):
         """
         cfg = self.config
         window, outputs = x, []
+        net = self._modules["net"]
+        call = net if net.training or net._forward_hooks or net._forward_pre_hooks else net.forward
         for step in range(cfg.rollout_steps):
-            y = self.net(window, ops)
+            y = call(window, ops)
             if cfg.residual_output:
                 y = y + window[:, :, -1:]
             outputs.append(y)
@@ -430,7 +441,9 @@ class OneShotSTSGCN(DrinkingModel):
         ``exclude``: (B,) template-bank rows of the trials themselves (training only);
         ``texture``: see :meth:`DrinkingModel.template` (generation only).
         """
-        return self.compose(x, self.net(x, ops), exclude, texture)
+        net = self._modules["net"]
+        hooked = net.training or net._forward_hooks or net._forward_pre_hooks
+        return self.compose(x, net(x, ops) if hooked else net.forward(x, ops), exclude, texture)
 
 
 class SiMLPe(DrinkingModel):
@@ -463,7 +476,36 @@ def arm_length(x: torch.Tensor) -> torch.Tensor:
     x : (B, 3, T, V) -> (B,). The torch twin of :func:`drinklib.learn.baselines.arm_length`.
     """
     seg = torch.linalg.vector_norm(torch.diff(x, dim=3), dim=1)  # (B, T, V - 1)
-    return seg.quantile(0.5, dim=1).sum(dim=1)  # numpy's median (mean of the middle two)
+    return _median(seg, dim=1).sum(dim=1)  # numpy's median (mean of the middle two)
+
+
+def _median(a: torch.Tensor, dim: int) -> torch.Tensor:
+    """``a.quantile(0.5, dim)`` bit for bit (the middle two sorted values, ``torch.lerp``
+    half way, as quantile interpolates), without quantile's general machinery."""
+    n = a.shape[dim]
+    s = a.sort(dim=dim).values
+    if n == 0 or bool(torch.isnan(s.select(dim, -1)).any()):
+        return a.quantile(0.5, dim=dim)  # quantile's own empty / NaN rules
+    return torch.lerp(s.select(dim, (n - 1) // 2), s.select(dim, n // 2), 0.5)
+
+
+_BANKS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+"""Model -> (bank key, padded bank) for :func:`_bank_distances` (the bank's half of cdist)."""
+
+
+def _bank_distances(bank: torch.Tensor, model: DrinkingModel, flat: torch.Tensor) -> torch.Tensor:
+    """``torch.cdist(flat, bank)`` bit for bit, for ``model``'s template bank of more than 25
+    rows (where cdist takes its matrix-product route: ``|a|^2 - 2 a.b + |b|^2``, clamped at 0):
+    the bank's half of that product is kept while the bank is unchanged (same storage and
+    version counter), so a call pads only the queries."""
+    key = (bank.data_ptr(), bank._version, bank.shape)
+    kept = _BANKS.get(model)
+    if kept is None or kept[0] != key:
+        norm = bank.pow(2).sum(-1, True)
+        kept = _BANKS[model] = (key, torch.cat([bank, torch.ones_like(norm), norm], -1))
+    norm = flat.pow(2).sum(-1, True)
+    padded = torch.cat([flat.mul(-2), norm, torch.ones_like(norm)], -1)
+    return padded.matmul(kept[1].mT).clamp_min_(0).sqrt_()
 
 
 def build_model(config: ModelConfig) -> DrinkingModel:

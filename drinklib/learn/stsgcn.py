@@ -44,16 +44,62 @@ def one_sample_kernels(batch: int):
         torch.backends.mkldnn.enabled = True
 
 
-def chain_eval(module: nn.Module, x: torch.Tensor) -> torch.Tensor:
-    """``module(x)`` in eval mode for a Sequential (or Identity) of one-input layers, without
-    the module-call machinery: Dropout and Identity (no-ops in eval) are skipped and the others'
-    ``forward`` is called directly, so the arithmetic is the same; a layer with hooks is called
-    as usual (its hooks run)."""
-    for m in module if isinstance(module, nn.Sequential) else (module,):
-        if m._forward_hooks or m._forward_pre_hooks:
-            x = m(x)
-        elif not isinstance(m, (nn.Dropout, nn.Identity)):
-            x = m.forward(x)
+_CONV = torch._C._nn.thnn_conv2d
+"""Torch's plain CPU convolution: what ``Conv2d.forward`` dispatches one float32 CPU sample to
+while oneDNN is off (:func:`one_sample_kernels`), called here without its generic checks."""
+
+
+def _hooked(m: nn.Module) -> bool:
+    return bool(m._forward_hooks or m._forward_pre_hooks)
+
+
+def _slow(layer: nn.Module) -> bool:
+    """A layer to call as a module: in training mode, or with hooks."""
+    return layer.training or bool(layer._forward_hooks or layer._forward_pre_hooks)
+
+
+def plain_sample(x: torch.Tensor) -> bool:
+    """Whether ``x`` is one float32 CPU sample while oneDNN is off: the case in which an
+    unhooked zero-padded, undilated, ungrouped Conv2d runs torch's plain kernel
+    (:data:`_CONV`), which :func:`eval_layer` then calls directly."""
+    return (
+        x.shape[0] == 1
+        and x.dtype == torch.float32
+        and x.is_cpu
+        and not torch._C._get_mkldnn_enabled()
+    )
+
+
+def eval_layer(m: nn.Module, x: torch.Tensor, plain: bool = False) -> torch.Tensor:
+    """``m(x)`` in eval mode for one one-input layer, without the module-call machinery and
+    with the same arithmetic: Dropout and Identity (no-ops in eval) return ``x``; a PReLU
+    calls ``torch.prelu``; with ``plain`` (:func:`plain_sample` of ``x``) a plain Conv2d calls
+    the kernel its forward would (:data:`_CONV`); others their ``forward``; a layer with hooks
+    is called as usual (its hooks run)."""
+    if m._forward_hooks or m._forward_pre_hooks:
+        return m(x)
+    kind = type(m)
+    if kind is nn.Conv2d:
+        if plain and m.groups == 1 and m.padding_mode == "zeros" and m.dilation == (1, 1):
+            p = m._parameters
+            w = p["weight"]
+            if type(m.padding) is tuple and w.is_contiguous():
+                return _CONV(x.contiguous(), w, m.kernel_size, p["bias"], m.stride, m.padding)
+        return m.forward(x)
+    if kind is nn.PReLU:
+        return torch.prelu(x, m._parameters["weight"])
+    if isinstance(m, (nn.Dropout, nn.Identity)):
+        return x
+    return m.forward(x)
+
+
+def chain_eval(module: nn.Module, x: torch.Tensor, plain: bool = False) -> torch.Tensor:
+    """``module(x)`` in eval mode for a Sequential (or Identity) of one-input layers, each by
+    :func:`eval_layer` (no module-call machinery, the same arithmetic)."""
+    if type(module) is not nn.Sequential:
+        return eval_layer(module, x, plain)
+    for m in module._modules.values():
+        x = eval_layer(m, x, plain)
     return x
 
 
@@ -98,7 +144,9 @@ class SpaceTimeGraphConv(nn.Module):
         """
         if not torch.is_inference_mode_enabled():
             return self._operator()
-        key = (self.A.data_ptr(), self.A._version, self.B.data_ptr(), self.B._version)
+        p = self._parameters
+        a, b = p["A"], p["B"]
+        key = (a.data_ptr(), a._version, b.data_ptr(), b._version)
         kept = _OPERATORS.get(self)
         if kept is None or kept[0] != key:
             kept = _OPERATORS[self] = (key, self._operator())
@@ -120,6 +168,8 @@ class SpaceTimeGraphConv(nn.Module):
         """
         n, c, t, v = x.shape
         op = self.operator() if op is None else op
+        if x.is_contiguous():  # what ``@`` does here (it folds to one mm), without its checks
+            return torch.mm(x.view(n * c, t * v), op).view(n, c, t, v)
         return (x.reshape(n, c, t * v) @ op).reshape(n, c, t, v)
 
 
@@ -157,8 +207,16 @@ class EncoderLayer(nn.Module):
         if self.training:
             res = self.residual(x)
             return self.prelu(self.tcn(self.gcn(x, op)) + res)
-        res = chain_eval(self.residual, x)
-        return self.prelu(chain_eval(self.tcn, self.gcn(x, op)) + res)
+        return self.eval_forward(x, op, plain_sample(x))
+
+    def eval_forward(self, x: torch.Tensor, op: torch.Tensor | None, plain: bool) -> torch.Tensor:
+        """:meth:`forward` in eval mode, layer by layer with :func:`eval_layer` (``plain``:
+        :func:`plain_sample` of ``x``, found once by the caller)."""
+        mods = self._modules
+        res = chain_eval(mods["residual"], x, plain)
+        gcn = mods["gcn"]
+        h = gcn(x, op) if gcn._forward_hooks or gcn._forward_pre_hooks else gcn.forward(x, op)
+        return eval_layer(mods["prelu"], chain_eval(mods["tcn"], h, plain) + res, plain)
 
 
 class DecoderLayer(nn.Module):
@@ -190,7 +248,15 @@ class DecoderLayer(nn.Module):
         self.residual = residual
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        y = self.prelu(self.conv(x) if self.training else chain_eval(self.conv, x))
+        if self.training:
+            y = self.prelu(self.conv(x))
+            return y + x if self.residual else y
+        return self.eval_forward(x, plain_sample(x))
+
+    def eval_forward(self, x: torch.Tensor, plain: bool) -> torch.Tensor:
+        """:meth:`forward` in eval mode (``plain`` as in :meth:`EncoderLayer.eval_forward`)."""
+        mods = self._modules
+        y = eval_layer(mods["prelu"], chain_eval(mods["conv"], x, plain), plain)
         return y + x if self.residual else y
 
 
@@ -225,7 +291,7 @@ class STSGCN(nn.Module):
 
     def operators(self) -> list[torch.Tensor]:
         """Each encoder layer's graph-conv operator (T*V, T*V), for :meth:`forward`'s ``ops``."""
-        return [layer.gcn.operator() for layer in self.encoder]
+        return [layer._modules["gcn"].operator() for layer in self.encoder._modules.values()]
 
     def embed(self, x: torch.Tensor, ops: list[torch.Tensor] | None = None) -> torch.Tensor:
         """Encoder output (the latent graph the decoder reads).
@@ -234,20 +300,34 @@ class STSGCN(nn.Module):
 
         ``ops``: :meth:`operators`, when computed once for several calls (else per call).
         """
-        for i, layer in enumerate(self.encoder):
-            x = layer(x, None if ops is None else ops[i])
+        if self.training:
+            for i, layer in enumerate(self.encoder):
+                x = layer(x, None if ops is None else ops[i])
+            return x
+        plain = plain_sample(x)
+        for i, layer in enumerate(self.encoder._modules.values()):
+            op = None if ops is None else ops[i]
+            x = layer(x, op) if _slow(layer) else layer.eval_forward(x, op, plain)
         return x
 
     def forward(self, x: torch.Tensor, ops: list[torch.Tensor] | None = None) -> torch.Tensor:
         """x: (B, 3, T_in, V) normalised positions -> (B, 3, T_out, V) normalised positions."""
         z = self.embed(x, ops).permute(0, 2, 1, 3)  # (B, T_in, 3, V): time is the channel axis
-        for layer in self.decoder:
-            z = layer(z)
+        if self.training:
+            for layer in self.decoder:
+                z = layer(z)
+        else:
+            plain = plain_sample(z)
+            for layer in self.decoder._modules.values():
+                z = layer(z) if _slow(layer) else layer.eval_forward(z, plain)
         return z.permute(0, 2, 1, 3)  # (B, 3, T_out, V)
 
 
 __all__ = [
     "one_sample_kernels",
+    "chain_eval",
+    "eval_layer",
+    "plain_sample",
     "norm_layer",
     "SpaceTimeGraphConv",
     "EncoderLayer",
