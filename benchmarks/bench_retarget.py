@@ -11,8 +11,10 @@ Both methods get the same tool0 targets (landmark-scaled wrist path, bottle orie
 
 Prints medians over ``--repeats`` runs (one thread), position errors and the time ratio, and
 the time the clearance machinery adds (issue 21: the default scene's body model against the same
-scene with ``user_body`` off, alternating in one process). Target: retarget with the clearance
-barrier < 100 ms on one thread on a quiet machine, median position error < 1 mm.
+scene with ``user_body`` off, alternating in one process), and the CPU time of the whole retarget
+calls (with the limit retiming; CPU clocks are less disturbed by other load than wall time).
+Target: retarget with the clearance barrier < 100 ms on one thread on a quiet machine, median
+position error < 1 mm.
 
     .venv/bin/python benchmarks/bench_retarget.py [--repeats 7] [--data DATA.npz --trial 0]
 """
@@ -73,10 +75,14 @@ def main() -> None:
         label = "SYNTHETIC toy trajectory"
     free = dataclasses.replace(scene, user_body=False)  # the baseline: no body model, no barrier
     retarget(human, scene, robot=robot)  # warm-up (torch lazy init)
-    times, free_times, ik_times = [], [], []
+    times, free_times, ik_times, cpu, free_cpu = [], [], [], [], []
     for k in range(args.repeats):
+        c0 = time.process_time()
         free_times.append(retarget(human, free, robot=robot).solve_time_s)
+        c1 = time.process_time()
         res = retarget(human, scene, robot=robot)
+        cpu.append(time.process_time() - c1)
+        free_cpu.append(c1 - c0)
         times.append(res.solve_time_s)
         T = tool0_targets(res.target_xyz, res.target_rot, scene.tcp_offset)
         q_ik, dt = pseudo_inverse_ik(robot, T, seed=k)
@@ -105,6 +111,11 @@ def main() -> None:
         f"clearance (body model, keep-out targets, branch choice, barrier): retarget median "
         f"{t_rt * 1e3:.1f} ms vs {t_free * 1e3:.1f} ms without the body model in the same process: "
         f"+{(t_rt - t_free) * 1e3:.1f} ms, ratio {t_rt / t_free:.2f}x"
+    )
+    print(
+        f"whole retarget call (with the limit retiming), CPU time (robust to other load): median "
+        f"{np.median(cpu) * 1e3:.1f} ms with the body model, {np.median(free_cpu) * 1e3:.1f} ms "
+        "without"
     )
     print(
         f"targets met: time with the clearance barrier < 100 ms {'yes' if t_rt < 0.1 else 'NO'}, "
