@@ -266,11 +266,15 @@ KERNEL_READY_JS = """() => {
 def open_notebook(browser, server: LabServer, name: str, *, timeout_ms: float = 60_000):
     """Open ``name`` (relative to the server root) in JupyterLab; wait for an idle kernel.
 
+    Each notebook gets a workspace of its own (named after it), so a server that already
+    showed another notebook does not open that one again beside it.
+
     Returns the Playwright ``Page``.
     """
     page = browser.new_page(viewport={"width": 1400, "height": 1000})
     page.set_default_timeout(timeout_ms)
-    page.goto(server.url(f"lab/tree/{name}"))
+    workspace = "".join(c if c.isalnum() else "-" for c in Path(name).stem)
+    page.goto(server.url(f"lab/workspaces/{workspace}/tree/{name}"))
     page.wait_for_selector(".jp-NotebookPanel .jp-Cell")
     page.wait_for_function(KERNEL_READY_JS)
     page.wait_for_selector(KERNEL_IDLE)

@@ -3,7 +3,8 @@
 First a minimal notebook proves the harness (slider -> kernel -> HTML readout), then the real
 ``notebooks/06_interactive_bottle.py`` is run in the browser, its bottle slider moved with the
 keyboard, and the plot and readouts are compared with :class:`drinklib.app.bottle_app.BottleApp`
-called directly for the new slider value.
+called directly for the new slider value. Both tests share one JupyterLab server and one
+Chromium (the ``lab`` fixture: started once, checked gone at the end).
 """
 
 from __future__ import annotations
@@ -65,25 +66,34 @@ def _assert_gone(server):
     assert listening_addresses(server.port) == set(), "port still listening after shutdown"
 
 
-def test_harness_drives_a_slider_in_jupyterlab(tmp_path):
-    root = tmp_path / "root"
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory):
+    """One JupyterLab server (its root: ``server.root``) and one headless Chromium for every test
+    here, started once; on teardown the server must be gone, port included."""
+    root = tmp_path_factory.mktemp("lab") / "root"
     root.mkdir()
-    source = tmp_path / "minimal.py"
-    source.write_text(MINIMAL)
-    py_percent_to_ipynb(source, root / "minimal.ipynb", {"START": 3})
     with lab_server(root) as server, chromium() as browser:
         _assert_loopback_only(server)
-        page = open_notebook(browser, server, "minimal.ipynb")
-        run_all_cells(page)
-        assert page.inner_text(".doubled") == "6"  # the injected parameter took effect
-        assert slider_readout(page, "n") == "3"
-        press_slider(page, "n", "ArrowRight", 4)
-        page.wait_for_function(
-            "() => document.querySelector('.doubled').textContent === '14'", timeout=15_000
-        )
-        assert slider_readout(page, "n") == "7"
-        assert not cell_errors(page)
+        yield server, browser
     _assert_gone(server)
+
+
+def test_harness_drives_a_slider_in_jupyterlab(tmp_path, lab):
+    server, browser = lab
+    source = tmp_path / "minimal.py"
+    source.write_text(MINIMAL)
+    py_percent_to_ipynb(source, server.root / "minimal.ipynb", {"START": 3})
+    page = open_notebook(browser, server, "minimal.ipynb")
+    run_all_cells(page)
+    assert page.inner_text(".doubled") == "6"  # the injected parameter took effect
+    assert slider_readout(page, "n") == "3"
+    press_slider(page, "n", "ArrowRight", 4)
+    page.wait_for_function(
+        "() => document.querySelector('.doubled').textContent === '14'", timeout=15_000
+    )
+    assert slider_readout(page, "n") == "7"
+    assert not cell_errors(page)
+    page.close()
 
 
 HUMAN_BOTTLE_JS = """() => {
@@ -119,13 +129,12 @@ def _readouts(page) -> dict[str, str]:
     }
 
 
-def test_interactive_notebook_follows_the_bottle_slider(tmp_path, tiny_run):
+def test_interactive_notebook_follows_the_bottle_slider(tmp_path, tiny_run, lab):
     import torch
     from drinklib.app.bottle_app import BottleApp
 
     torch.set_num_threads(1)  # as the notebook does: identical float reductions
-    root = tmp_path / "root"
-    root.mkdir()
+    server, browser = lab
     params = {
         "SMOKE": True,
         "OUTPUT_DIR": str(tmp_path / "out"),
@@ -135,64 +144,63 @@ def test_interactive_notebook_follows_the_bottle_slider(tmp_path, tiny_run):
     }
     py_percent_to_ipynb(
         REPO / "notebooks" / "06_interactive_bottle.py",
-        root / "06_interactive_bottle.ipynb",
+        server.root / "06_interactive_bottle.ipynb",
         params,
     )
     start = time.perf_counter()
-    with lab_server(root) as server, chromium() as browser:
-        _assert_loopback_only(server)
-        page = open_notebook(browser, server, "06_interactive_bottle.ipynb")
-        run_all_cells(page, timeout_ms=180_000)
-        assert not cell_errors(page)
-        # Loaded after the notebook ran: its style menu fitted the run's prior, which also writes
-        # the population settings (population.json) the notebook's app generates with.
-        app = BottleApp(tiny_run)
-        assert app.generator_label.startswith("landmarks (")
-        page.wait_for_selector(".drinklib-readouts")
-        before = _readouts(page)
-        assert before == app.update((0.0, 0.0)).readouts()
-        # Keyboard steps of 0.01 m on the 'bottle x (desk, m)' slider: the bottle moves 3 cm
-        # forward; the checked entry box beside the slider shows the new value.
-        press_slider(page, "bottle x (desk, m)", "ArrowRight", 3)
-        entry = page.locator("input[title*='-0.120 to +0.120 m, desk frame']")
-        # The kernel answers each step in turn: wait for the third, then require exactly it.
+    page = open_notebook(browser, server, "06_interactive_bottle.ipynb")
+    run_all_cells(page, timeout_ms=180_000)
+    assert not cell_errors(page)
+    # Loaded after the notebook ran: its style menu fitted the run's prior, which also writes
+    # the population settings (population.json) the notebook's app generates with.
+    app = BottleApp(tiny_run)
+    assert app.generator_label.startswith("landmarks (")
+    page.wait_for_selector(".drinklib-readouts")
+    before = _readouts(page)
+    assert before == app.update((0.0, 0.0)).readouts()
+    # Keyboard steps of 0.01 m on the 'bottle x (desk, m)' slider: the bottle moves 3 cm
+    # forward; the checked entry box beside the slider shows the new value.
+    press_slider(page, "bottle x (desk, m)", "ArrowRight", 3)
+    entry = page.locator("input[title*='-0.120 to +0.120 m, desk frame']")
+    # The kernel answers each step in turn: wait for the third, then require exactly it.
+    page.wait_for_function(
+        "(el) => el.value === '+0.030'", arg=entry.element_handle(), timeout=30_000
+    )
+    assert entry.input_value() == "+0.030"
+    expected = app.update((0.03, 0.0)).readouts()
+    # Human side first, the robot side ROBOT_DEBOUNCE_S later: wait for both, then compare.
+    _wait_or_report(
+        page,
+        tmp_path,
+        """(desk) => { const q = k => document.querySelector(
+               `.drinklib-readouts td[data-key="${k}"]`);
+            return q('bottle (desk frame)') && q('bottle (desk frame)').textContent === desk
+                && q('safety verdict') !== null; }""",
+        arg=expected["bottle (desk frame)"],
+        timeout=60_000,
+    )
+    after = _readouts(page)
+    assert after == expected
+    assert (
+        after["mouth approach (body frame)"] != before["mouth approach (body frame)"]
+        or after["hand at grasp (body frame)"] != before["hand at grasp (body frame)"]
+    )
+    # the human-space plot as drawn (wait: under load plotly may draw after the readouts)
+    plot = page.wait_for_function(HUMAN_BOTTLE_JS, timeout=30_000).json_value()
+    state = app.update((0.03, 0.0), robot=False)
+    np.testing.assert_allclose(np.ravel(plot["bottle"]), state.human.grasp_hand_xyz, atol=1e-9)
+    np.testing.assert_allclose(np.transpose(plot["drink"]), state.human.drink[:, 3], atol=1e-9)
+    # Typed values: out of range and not a number are refused on one line, the value kept.
+    for typed in ("0.5", "abc"):
+        entry.fill(typed)
+        entry.press("Enter")
+        refusal = page.locator(".drinklib-input-refused")
+        refusal.wait_for(timeout=30_000)
+        assert "refused: bottle x" in refusal.inner_text()
         page.wait_for_function(
             "(el) => el.value === '+0.030'", arg=entry.element_handle(), timeout=30_000
         )
-        assert entry.input_value() == "+0.030"
-        expected = app.update((0.03, 0.0)).readouts()
-        # Human side first, the robot side ROBOT_DEBOUNCE_S later: wait for both, then compare.
-        _wait_or_report(
-            page,
-            tmp_path,
-            """(desk) => { const q = k => document.querySelector(
-                   `.drinklib-readouts td[data-key="${k}"]`);
-                return q('bottle (desk frame)') && q('bottle (desk frame)').textContent === desk
-                    && q('safety verdict') !== null; }""",
-            arg=expected["bottle (desk frame)"],
-            timeout=60_000,
-        )
-        after = _readouts(page)
-        assert after == expected
-        assert (
-            after["mouth approach (body frame)"] != before["mouth approach (body frame)"]
-            or after["hand at grasp (body frame)"] != before["hand at grasp (body frame)"]
-        )
-        plot = page.evaluate(HUMAN_BOTTLE_JS)
-        state = app.update((0.03, 0.0), robot=False)
-        np.testing.assert_allclose(np.ravel(plot["bottle"]), state.human.grasp_hand_xyz, atol=1e-9)
-        np.testing.assert_allclose(np.transpose(plot["drink"]), state.human.drink[:, 3], atol=1e-9)
-        # Typed values: out of range and not a number are refused on one line, the value kept.
-        for typed in ("0.5", "abc"):
-            entry.fill(typed)
-            entry.press("Enter")
-            refusal = page.locator(".drinklib-input-refused")
-            refusal.wait_for(timeout=30_000)
-            assert "refused: bottle x" in refusal.inner_text()
-            page.wait_for_function(
-                "(el) => el.value === '+0.030'", arg=entry.element_handle(), timeout=30_000
-            )
-        page.screenshot(path=str(tmp_path / "interactive.png"), full_page=True)
+    page.screenshot(path=str(tmp_path / "interactive.png"), full_page=True)
+    page.close()
     elapsed = time.perf_counter() - start
-    _assert_gone(server)
     print(f"browser test of 06_interactive_bottle: {elapsed:.1f} s")
