@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from drinklib.analysis.comparison import discriminate_methods
 from drinklib.cli import main
 from drinklib.commands import metrics as metrics_command
 from drinklib.fileio import TERMINATION_REQUESTED, FileSet, request_termination
@@ -34,6 +35,7 @@ from drinklib.learn.run import TrainConfig
 from drinklib.learn.train import train
 from drinklib.prep.dataset import save_dataset, toy_dataset
 from drinklib.studies import crossval as crossval_module
+from drinklib.studies import naturalness as naturalness_module
 from drinklib.studies.crossval import MODEL
 
 torch.set_num_threads(1)
@@ -312,6 +314,12 @@ def test_crossval_disk_full_writes_no_table_without_its_json(tmp_path, monkeypat
     monkeypatch.setattr(
         "drinklib.commands.crossval.crossval",
         functools.partial(crossval_module.crossval, methods=tiny),
+    )
+    # the discriminator's folds once, not five times: what is checked here is the file set
+    monkeypatch.setattr(
+        naturalness_module,
+        "discriminate_methods",
+        functools.partial(discriminate_methods, n_repeats=1),
     )
 
     def argv(out):
