@@ -118,20 +118,27 @@ def personal_reach_drinks(
     """
     reach = np.asarray(reach, dtype=float)
     styled = _styled(match, style_seed)
-    plain = run.generate(reach[~styled]) if np.any(~styled) else None
-    base = run.generate(reach[styled], texture=0.0) if np.any(styled) else None
-    out = np.empty((len(reach),) + (plain if plain is not None else base).shape[1:])
-    if plain is not None:
-        out[~styled] = plain
-    if base is not None:
-        out[styled] = base
-    for key, idx in _groups(match).items():
+    if styled.all():  # (one motion: no masks to copy through)
+        out = run.generate(reach, texture=0.0)
+    elif not styled.any():
+        return run.generate(reach)
+    else:
+        plain, base = run.generate(reach[~styled]), run.generate(reach[styled], texture=0.0)
+        out = np.empty((len(reach),) + base.shape[1:])
+        out[~styled], out[styled] = plain, base
+    groups = _groups(match)
+    for key, idx in groups.items():
+        whole = len(groups) == 1  # every trial: the arrays themselves, not copies
+        drinks, reaches = (out, reach) if whole else (out[idx], reach[idx])
         if key:
-            out[idx] = personalise_reach(
-                prior, out[idx], reach[idx], np.asarray(demos.joints[list(key)], float)
+            drinks = personalise_reach(
+                prior, drinks, reaches, np.asarray(demos.joints[list(key)], float)
             )
         elif style_seed is not None:
-            out[idx] = styled_reach(prior, out[idx], reach[idx], style_seed)
+            drinks = styled_reach(prior, drinks, reaches, style_seed)
+        if whole:
+            return drinks
+        out[idx] = drinks
     return out
 
 
