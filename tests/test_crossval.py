@@ -2,17 +2,20 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import shutil
 
 import numpy as np
 import pytest
 import torch
+from drinklib.analysis.comparison import discriminate_methods
 from drinklib.cli import main
 from drinklib.errors import DataError
 from drinklib.learn.run import TrainConfig, load_run
 from drinklib.prep.dataset import load_dataset, save_dataset, toy_dataset
 from drinklib.studies import crossval as crossval_module
+from drinklib.studies import naturalness as naturalness_module
 from drinklib.studies.crossval import (
     ENSEMBLE,
     MODEL,
@@ -46,6 +49,20 @@ METHODS = {
         model="simlpe", epochs=1, batch_size=8, model_config={"mlp_blocks": 1}
     ),
 }
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _one_discriminator_repeat():
+    """The naturalness discriminator's folds once instead of five times (``n_repeats=1``) in
+    every study here: these tests check how the scores are computed, reported and reused, not
+    their spread, and the repeats were most of the scoring time."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(
+            naturalness_module,
+            "discriminate_methods",
+            functools.partial(discriminate_methods, n_repeats=1),
+        )
+        yield
 
 
 @pytest.fixture(scope="module")
