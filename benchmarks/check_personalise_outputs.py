@@ -10,7 +10,7 @@ of ``--data``:
 * every trial at once (a batch): the person-blind call (and with texture) and each trial in
   the style of its own arm's other trials
   (:func:`drinklib.learn.personal_generate.match_demos`), and a sampled style for the trials
-  without any.
+  without any; and in the style of half the participants' trials (the others person-blind).
 
 ``--save FILE.npz`` writes the motions (and durations); ``--compare FILE.npz`` reports the max
 abs difference (m, s) per kind and exits 1 unless all are exactly 0.
@@ -65,6 +65,12 @@ def _demos(ds, i: int, k: int):
     return ds.subset(same[:k])
 
 
+def _half(ds):
+    """The trials of the first half of the participants: demos for some trials, not others."""
+    people = sorted(set(ds.participant.astype(str).tolist()))
+    return ds.subset(np.flatnonzero(np.isin(ds.participant.astype(str), people[::2])))
+
+
 def reach_outputs(run_dir: Path, ds) -> dict:
     run, prior = load_run(run_dir), load_prior(run_dir)
     reach = np.asarray(ds.joints[:, :30], float)
@@ -86,6 +92,10 @@ def reach_outputs(run_dir: Path, ds) -> dict:
     arrays["reach_batch_texture"] = run.generate(reach, texture=TEXTURE)
     arrays["reach_batch_arm"] = personal_reach_drinks(
         run, prior, reach, ds, match_demos(ds, ds), SEED
+    )
+    half = _half(ds)
+    arrays["reach_batch_half"] = personal_reach_drinks(
+        run, prior, reach, half, match_demos(ds, half)
     )
     return arrays
 
@@ -110,6 +120,9 @@ def landmark_outputs(run_dir: Path, ds) -> dict:
     arrays["landmarks_batch_k0"], arrays["landmarks_batch_k0_durations"] = run.generate(lm)
     joints, durations = personal_landmark_motions(run, prior, lm, ds, match_demos(ds, ds), SEED)
     arrays["landmarks_batch_arm"], arrays["landmarks_batch_arm_durations"] = joints, durations
+    half = _half(ds)
+    joints, durations = personal_landmark_motions(run, prior, lm, half, match_demos(ds, half))
+    arrays["landmarks_batch_half"], arrays["landmarks_batch_half_durations"] = joints, durations
     return arrays
 
 
