@@ -184,32 +184,6 @@ def _preprocess_real(tmp_path_factory, root: Path, task: str):
 
 
 @pytest.fixture(scope="session")
-def ue_adl_arms(tmp_path_factory, ue_adl_root) -> list[tuple]:
-    """Every real drinking trial read and reconstructed on its own (``mocap_to_joints``, one
-    trial at a time, no ADLinfo): ``[(path, hand, arm)]`` in ``find_trials`` order, ``arm`` the
-    ArmMotion or the DataError reading or reconstructing raised (``hand`` None when reading did).
-    Built once per run, shared by the workers."""
-
-    def build(folder: Path):
-        from drinklib.errors import DataError
-        from drinklib.io.ue_adl import find_trials, read_vicon_csv
-        from drinklib.reconstruct.mocap import mocap_to_joints
-
-        arms = []
-        for path in find_trials(ue_adl_root):
-            hand = None
-            try:
-                trial = read_vicon_csv(path)
-                hand = trial.hand
-                arms.append((path, hand, mocap_to_joints(trial)))
-            except DataError as exc:
-                arms.append((path, hand, exc))
-        return arms
-
-    return shared_across_workers(tmp_path_factory, "ue-adl-arms", build)
-
-
-@pytest.fixture(scope="session")
 def ue_adl_drink_run(tmp_path_factory, ue_adl_root):
     """Every real drinking trial preprocessed (with the anatomical check): ``(npz, report)``."""
     return _preprocess_real(tmp_path_factory, ue_adl_root, "drink")

@@ -288,11 +288,16 @@ def test_reference_ranges_of_synthetic_trials(rng):
 
 
 @pytest.fixture(scope="module")
-def real_motions(ue_adl_arms):
-    """Every real drinking trial reconstructed on its own (conftest's ``ue_adl_arms``):
-    ``([(path, arm)], [the DataErrors of the trials that could not be read or reconstructed])``."""
-    motions = [(path, arm) for path, _, arm in ue_adl_arms if not isinstance(arm, DataError)]
-    errors = [arm for _, _, arm in ue_adl_arms if isinstance(arm, DataError)]
+def real_motions(ue_adl_root):
+    from drinklib.io.ue_adl import find_trials, read_vicon_csv
+    from drinklib.reconstruct.mocap import mocap_to_joints
+
+    motions, errors = [], []
+    for path in find_trials(ue_adl_root):
+        try:
+            motions.append((path, mocap_to_joints(read_vicon_csv(path))))
+        except DataError as exc:
+            errors.append(exc)
     return motions, errors
 
 

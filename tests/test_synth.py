@@ -51,16 +51,18 @@ def synthetic_trials():
 
 
 @pytest.fixture(scope="module")
-def real_ranges(ue_adl_arms):
-    """5/50/95 % of the right-hand UE-ADL drinking trials (real human Vicon data), each trial
-    reconstructed on its own (conftest's ``ue_adl_arms``; ADLinfo would add only the report's
-    length fields, not change the joints)."""
-    unread = [str(arm) for _, hand, arm in ue_adl_arms if hand is None]
-    assert not unread, unread
-    # the synthetic protocol is a right-arm protocol
-    motions = [arm for _, hand, arm in ue_adl_arms if hand == "R"]
-    failed = [str(arm) for arm in motions if isinstance(arm, DataError)]
-    assert not failed, failed
+def real_ranges(ue_adl_root):
+    """5/50/95 % of the right-hand UE-ADL drinking trials (real human Vicon data)."""
+    from drinklib.io.ue_adl import find_trials, read_adl_info, read_vicon_csv
+    from drinklib.reconstruct.mocap import mocap_to_joints
+
+    info = read_adl_info(ue_adl_root / "ADLinfo.xlsx")
+    motions = []
+    for path in find_trials(ue_adl_root):
+        trial = read_vicon_csv(path)
+        if trial.hand != "R":  # the synthetic protocol is a right-arm protocol
+            continue
+        motions.append(mocap_to_joints(trial, info.get(trial.participant)))
     assert len(motions) >= 30
     return human_reference_ranges(motions)
 
