@@ -9,6 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import torch
+from drinklib.analysis.comparison import discriminate_methods
 from drinklib.cli import main
 from drinklib.errors import DataError
 from drinklib.learn.landmark_train import (
@@ -38,10 +39,25 @@ from drinklib.prep.dataset import (
     split_trials,
     toy_dataset,
 )
+from drinklib.studies import landmark_study, naturalness
 from drinklib.studies.landmark_study import BASE_TEXTURE, NO_TEXTURE, SELECTED, run_study
 from scipy.spatial.transform import Rotation
 
 torch.set_num_threads(1)
+
+
+def _one_repeat(*args, **kwargs):
+    return discriminate_methods(*args, **(kwargs | {"n_repeats": 1}))
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _one_discriminator_repeat():
+    """The studies' naturalness discriminator runs its folds once instead of three / five times:
+    these tests check what the studies select and report, not the discriminator's spread."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(landmark_study, "discriminate_methods", _one_repeat)
+        patch.setattr(naturalness, "discriminate_methods", _one_repeat)
+        yield
 
 
 @pytest.fixture(scope="module")
