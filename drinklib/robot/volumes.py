@@ -98,6 +98,15 @@ not depend on q). Wrist 1 is shorter than the capsule radii around it: the forea
 capsule and the wrist-2 capsule overlap in ordinary wrist-1 angles (about 100 deg and more), where
 the real housings still clear; a known limitation of one-capsule-per-housing volumes."""
 _FRAME_INDEX = {name: i for i, name in enumerate(LINK_FRAMES)}
+_KNOWN: dict = {}
+"""Self pairs and frame groups of the capsule layouts seen (a new set is made per call)."""
+
+
+def _remember(key, value):
+    if len(_KNOWN) > 256:  # layouts differ only by scene (tool, bottle); keep the memory bounded
+        _KNOWN.clear()
+    _KNOWN[key] = value
+    return value
 
 
 @dataclass(frozen=True)
@@ -124,22 +133,23 @@ class CapsuleSet:
 
     def self_pairs(self) -> np.ndarray:
         """(P, 2) int, capsule index pairs checked for self-collision (groups >= 2 apart)."""
-        known = self.__dict__.get("_self_pairs")  # made once per set (the set is frozen)
+        known = _KNOWN.get(self.names)  # they depend on the names only
         if known is None:
-            known = self.__dict__["_self_pairs"] = self._make_self_pairs()
+            known = _remember(self.names, self._make_self_pairs())
         return known.copy()
 
     def frame_groups(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
         """Per frame (-1: the robot base frame): the indices of its end points in ``a`` then
-        ``b`` order (n,) and those points homogeneous, (4, n) m; made once per set."""
-        known = self.__dict__.get("_frame_groups")
+        ``b`` order (n,) and those points homogeneous, (4, n) m; made once per capsule layout."""
+        key = (self.frame.tobytes(), self.a.tobytes(), self.b.tobytes())
+        known = _KNOWN.get(key)
         if known is None:
             local, frame = np.concatenate([self.a, self.b]), np.r_[self.frame, self.frame]
             known = []
             for f in np.unique(frame):
                 idx = np.flatnonzero(frame == f)
                 known.append((int(f), idx, np.c_[local[idx], np.ones(len(idx))].T.copy()))
-            self.__dict__["_frame_groups"] = known
+            _remember(key, known)
         return known
 
     def _make_self_pairs(self) -> np.ndarray:
