@@ -51,10 +51,13 @@ def main() -> None:
                 rows.append(app.update(xy, robot=robot).timings_s)
                 cpu.append(time.process_time() - c0)
             total = float(np.median([r["total"] for r in rows]))
+            # A refused motion has no safety step: each step's median is over the updates that
+            # ran it (how many, when not all).
+            keys = list(dict.fromkeys(k for r in rows for k in r if k != "total"))
             steps = ", ".join(
-                f"{k} {1e3 * np.median([r[k] for r in rows]):.1f} ms"
-                for k in rows[0]
-                if k != "total"
+                f"{k} {1e3 * np.median([r[k] for r in rows if k in r]):.1f} ms"
+                + ("" if all(k in r for r in rows) else f" over {sum(k in r for r in rows)}")
+                for k in keys
             )
             print(
                 f"{label}: median {1e3 * total:.1f} ms over {args.repeats} updates "
