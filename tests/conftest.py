@@ -53,17 +53,17 @@ takes one is marked ``slow``."""
 
 
 HEAVY_UNITS = {
-    "notebook-05_retargeting": 45,
-    "notebook-07_personalisation": 45,
+    "notebook-05_retargeting": 31,
+    "notebook-07_personalisation": 31,
     "notebook-01_preprocessing": 37,
     "notebook-03_latent_analysis": 27,
     "notebook-02_training": 24,
     "notebook-04_hysteresis_vs_ik": 22,
     "notebook-06_interactive_bottle": 21,
-    "test_crossval": 124,
-    "test_browser": 68,
-    "test_reliability_sets": 54,
-    "test_landmarks": 41,
+    "test_crossval": 71,
+    "test_browser": 61,
+    "test_reliability_sets": 46,
+    "test_landmarks": 36,
     "test_comparison": 39,
     "test_figures": 37,
     "test_synth": 28,
