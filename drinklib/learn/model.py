@@ -260,8 +260,11 @@ class DrinkingModel(nn.Module):
         x : (B, 3, 30, V) normalised reach; y : (B, 3, 120, V) network output; ``exclude`` and
         ``texture`` as in :meth:`template`. Returns (B, 3, 120, V) normalised positions.
         """
-        if self.config.dct_coefficients:
-            y = torch.einsum("bctv,ts->bcsv", y, self._buffers["low_pass"])
+        if self.config.dct_coefficients:  # einsum("bctv,ts->bcsv", y, low_pass), as its bmm
+            b, c, t, v = y.shape
+            low_pass = self._buffers["low_pass"]
+            y = torch.bmm(y.transpose(2, 3).reshape(1, b * c * v, t), low_pass[None])
+            y = y.view(b, c, v, -1).transpose(2, 3)
         if self.config.residual_output:
             y = y + x[:, :, -1:]
         if self.config.template != "none":

@@ -173,17 +173,19 @@ def personal_landmark_motions(
         if not np.any(styled)
         else _generate_mixed(run, lm, styled)
     )
-    for key, idx in _groups(match).items():
+    groups = _groups(match)
+    for key, idx in groups.items():
         if key:
             person = people.get(key) or demo_person(run, demos, list(key))
-            joints[idx], durations[idx] = personalise_landmarks(
-                prior, joints[idx], durations[idx], lm.subset(idx), person
-            )
         elif style_seed is not None:
             person = people.get(STYLE) or style_person(prior, style_seed, run.durations)
-            joints[idx], durations[idx] = personalise_landmarks(
-                prior, joints[idx], durations[idx], lm.subset(idx), person
-            )
+        else:
+            continue
+        if len(groups) == 1:  # every trial: the arrays themselves, not copies
+            return personalise_landmarks(prior, joints, durations, lm, person)
+        joints[idx], durations[idx] = personalise_landmarks(
+            prior, joints[idx], durations[idx], lm.subset(idx), person
+        )
     return joints, durations
 
 
@@ -191,6 +193,9 @@ def _generate_mixed(run, lm: Landmarks, styled: np.ndarray):
     """The run's motions: where ``styled``, its population motion without texture and the
     durations of its duration model (demos and sampled styles set the pace relative to it);
     elsewhere its population motion and pace."""
+    if styled.all():  # (one motion: no subsets to copy through)
+        joints, _ = run.generate(lm, texture=0.0)
+        return np.asarray(joints, float), run.durations.predict(lm.features())
     joints = np.empty((len(lm), N_SAMPLES, N_NODES, 3))
     durations = np.empty((len(lm), 2))
     for mask, texture in ((styled, 0.0), (~styled, None)):
