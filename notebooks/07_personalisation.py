@@ -73,6 +73,7 @@ else:
         draws=1,
         train=tiny_train_config(),
         landmark=LandmarkConfig(epochs=20),
+        discriminator_repeats=1 if SMOKE else 5,
     )
 display(Markdown(shots_markdown(summary)))
 

@@ -77,13 +77,17 @@ def drink_hand_paths(ds, index: np.ndarray, preds: dict) -> list[DrinkPath]:
     return out
 
 
-def naturalness(ds, index: np.ndarray, preds: dict, rng: np.random.Generator) -> dict:
+def naturalness(
+    ds, index: np.ndarray, preds: dict, rng: np.random.Generator, discriminator_repeats: int = 5
+) -> dict:
     """Per method: medians of :data:`NATURALNESS` and the grouped discriminator; human: IQR.
 
     Parameters
     ----------
     ds, index, preds : as :func:`drink_hand_paths`.
     rng : seeds the discriminator's folds.
+    discriminator_repeats : repeats of the discriminator's grouped folds (its ``n_repeats``); a
+        smoke run may take 1 (the score is then noisier, not different in kind).
 
     Returns
     -------
@@ -94,7 +98,10 @@ def naturalness(ds, index: np.ndarray, preds: dict, rng: np.random.Generator) ->
     # A path that does not move (hold-last-pose) has no speed profile: no naturalness for it.
     paths = [p for p in drink_hand_paths(ds, index, preds) if np.ptp(p.positions, axis=0).max() > 0]
     long = metrics_long(paths)
-    disc = {d.method: d for d in discriminate_methods(long, "human", rng=rng)}
+    disc = {
+        d.method: d
+        for d in discriminate_methods(long, "human", rng=rng, n_repeats=discriminator_repeats)
+    }
     out = {
         m: {f"{k}_median": None for k in NATURALNESS} | {"discriminator_balanced_accuracy": None}
         for m in preds

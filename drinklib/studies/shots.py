@@ -381,12 +381,12 @@ def summarise(rows, participants: np.ndarray, shots, seed: int = 0) -> dict:
     return out
 
 
-def _naturalness(ds, drinks: dict, methods: list, rng) -> dict:
+def _naturalness(ds, drinks: dict, methods: list, rng, repeats: int) -> dict:
     """:func:`drinklib.studies.naturalness.naturalness` of ``methods`` on their common trials."""
     common = sorted(set.intersection(*(set(drinks[m]) for m in methods)))
     index = np.array(common, dtype=int)
     preds = {m: np.stack([drinks[m][i] for i in common]) for m in methods}
-    return {"trials": len(common)} | naturalness(ds, index, preds, rng)
+    return {"trials": len(common)} | naturalness(ds, index, preds, rng, repeats)
 
 
 def style_spread(ds, drinks: dict) -> dict:
@@ -431,9 +431,12 @@ def shots_study(
     train: TrainConfig | None = None,
     landmark: LandmarkConfig | None = None,
     progress: bool = False,
+    discriminator_repeats: int = 5,
 ) -> dict:
     """Run the K-shot study; write ``shots.json`` and ``shots.md`` as one set; return the
-    summary (module docstring). Runs already in ``out_dir/runs`` are reused."""
+    summary (module docstring). Runs already in ``out_dir/runs`` are reused.
+    ``discriminator_repeats``: repeats of the naturalness discriminator's folds (1 in smoke
+    runs)."""
     ds = load_dataset(data_path)
     shots = tuple(sorted(set(int(k) for k in shots)))
     job_list = [
@@ -481,7 +484,9 @@ def shots_study(
         for k in shots
         if k > 0 and f"personalised K={k}" in drinks
     ]
-    summary["naturalness"] = {" / ".join(g): _naturalness(ds, drinks, g, rng) for g in groups}
+    summary["naturalness"] = {
+        " / ".join(g): _naturalness(ds, drinks, g, rng, discriminator_repeats) for g in groups
+    }
     if "style 0" in drinks:
         summary["style_spread"] = style_spread(ds, drinks)
 
