@@ -21,6 +21,7 @@ Usage: ``.venv/bin/python benchmarks/bench_personalise.py [--data FILE.npz] [--r
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 import time
@@ -99,6 +100,7 @@ def main() -> None:
     ap.add_argument("--clock", choices=sorted(CLOCKS), default="wall")
     args = ap.parse_args()
     CLOCK[0] = CLOCKS[args.clock]
+    load_before = os.getloadavg()[0]
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as tmp, threadpool_limits(limits=1):
         tmp = Path(tmp)
@@ -139,7 +141,9 @@ def main() -> None:
         ]
         difference = one_sample_difference(reach_run, run, ds)
     print(
-        f"one motion, one thread, median {args.clock} time of {args.repeats} calls ({data.name}):"
+        f"one motion, one thread, median {args.clock} time of {args.repeats} calls ({data.name}; "
+        f"1-minute load average {load_before:.2f} at the start, "
+        f"{os.getloadavg()[0]:.2f} at the end):"
     )
     for name, ms in rows:
         base = blind if name.startswith("landmarks") else reach_blind

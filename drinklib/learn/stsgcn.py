@@ -49,10 +49,6 @@ _CONV = torch._C._nn.thnn_conv2d
 while oneDNN is off (:func:`one_sample_kernels`), called here without its generic checks."""
 
 
-def _hooked(m: nn.Module) -> bool:
-    return bool(m._forward_hooks or m._forward_pre_hooks)
-
-
 def _slow(layer: nn.Module) -> bool:
     """A layer to call as a module: in training mode, or with hooks."""
     return layer.training or bool(layer._forward_hooks or layer._forward_pre_hooks)
