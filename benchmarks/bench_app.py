@@ -6,7 +6,10 @@ toy dataset first (the generator's cost does not depend on how well it is traine
 ``BottleApp.update`` at random desk positions (seeded) and prints the medians, the share of the
 update spent in each step, and the ratio to the targets.
 
-    .venv/bin/python benchmarks/bench_app.py [--repeats 30]
+    .venv/bin/python benchmarks/bench_app.py [--repeats 30] [--best-of 3]
+
+``--best-of K`` updates each position K times and keeps the fastest (wall and CPU time each), so
+that a machine shared with other work measures closer to a quiet one.
 """
 
 from __future__ import annotations
@@ -29,6 +32,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30, help="updates per measurement")
     parser.add_argument("--seed", type=int, default=0, help="seeds data, run and positions")
+    parser.add_argument(
+        "--best-of",
+        type=int,
+        default=1,
+        help="updates per position, the fastest kept (a loaded machine only ever slows one down)",
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as tmp:
@@ -47,9 +56,13 @@ def main() -> None:
             rows, cpu = [], []
             for _ in range(args.repeats):
                 xy = (rng.uniform(*DESK_X_RANGE_M), rng.uniform(*DESK_Y_RANGE_M))
-                c0 = time.process_time()
-                rows.append(app.update(xy, robot=robot).timings_s)
-                cpu.append(time.process_time() - c0)
+                runs = []
+                for _ in range(max(args.best_of, 1)):
+                    c0 = time.process_time()
+                    timings = app.update(xy, robot=robot).timings_s
+                    runs.append((timings["total"], time.process_time() - c0, timings))
+                rows.append(min(runs, key=lambda r: r[0])[2])
+                cpu.append(min(r[1] for r in runs))
             total = float(np.median([r["total"] for r in rows]))
             # A refused motion has no safety step: each step's median is over the updates that
             # ran it (how many, when not all).
