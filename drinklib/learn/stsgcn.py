@@ -44,9 +44,10 @@ def one_sample_kernels(batch: int):
         torch.backends.mkldnn.enabled = True
 
 
-_CONV = torch._C._nn.thnn_conv2d
+_CONV = getattr(torch._C._nn, "thnn_conv2d", None)
 """Torch's plain CPU convolution: what ``Conv2d.forward`` dispatches one float32 CPU sample to
-while oneDNN is off (:func:`one_sample_kernels`), called here without its generic checks."""
+while oneDNN is off (:func:`one_sample_kernels`), called here without its generic checks. A
+private torch entry point (torch is pinned): a torch without it takes ``Conv2d.forward``."""
 
 
 def _slow(layer: nn.Module) -> bool:
@@ -76,7 +77,13 @@ def eval_layer(m: nn.Module, x: torch.Tensor, plain: bool = False) -> torch.Tens
         return m(x)
     kind = type(m)
     if kind is nn.Conv2d:
-        if plain and m.groups == 1 and m.padding_mode == "zeros" and m.dilation == (1, 1):
+        if (
+            plain
+            and _CONV is not None
+            and m.groups == 1
+            and m.padding_mode == "zeros"
+            and m.dilation == (1, 1)
+        ):
             p = m._parameters
             w = p["weight"]
             if type(m.padding) is tuple and w.is_contiguous():
