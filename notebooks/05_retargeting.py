@@ -235,7 +235,7 @@ display(
 )
 
 # %% [markdown]
-# ## Clearance to the user, the desk and itself (issue 21)
+# ## Clearance to the user, the desk and itself
 # The user's body (`drinklib.robot.body`: head, neck, torso, shoulders, upper arms, forearms on the
 # desk; ANSUR II large-adult figures, docs/body_and_clearance.md) against the UR5e's capsules
 # (`drinklib.robot.volumes`, fitted to the URDF's collision meshes, plus gripper, fingers and the

@@ -96,7 +96,7 @@ class ModelConfig:
         Add the last input frame to the decoder output, so the network predicts displacements
         from the current pose (Martinez et al. 2017's residual connection). Not in the STS-GCN
         reference (False reproduces it); with the autoregressive rollout it keeps the four steps
-        continuous and stable (see the training report in the README/issue notes).
+        continuous and stable (`docs/studies.md`).
     template : str
         One-pass models only. ``"none"``; ``"mean"`` / ``"knn"``: the network predicts the
         residual over the mean displacement from the grasp pose of all / the ``template_k``
