@@ -87,6 +87,7 @@ DTW = False  # True: also dtw_nearest_reference_m in human space (~65k DTWs, min
 FOREST = False  # True: also a random-forest discriminator (about a minute more)
 
 # %%
+import functools
 import glob
 import json
 from pathlib import Path
@@ -130,7 +131,9 @@ if RUN_DIRS:
     ]
 else:  # cross-fit: every participant is held out by one run, trained on first use, then cached
     folds = participant_splits(ds, n_folds=min(6, len(set(ds.participant))))
-    make_config = tiny_train_config if SMOKE else TrainConfig
+    # SMOKE: the tiny model, but trained long enough (30 epochs, seconds on the toy data) that its
+    # drinks reach the bottle and the mouth, so the robot-space cells have paths to compare.
+    make_config = functools.partial(tiny_train_config, epochs=30) if SMOKE else TrainConfig
     todo = [f.name for f in folds if not (out / "crossfit" / f.name / "model.pt").is_file()]
     if todo and not SMOKE:
         print(

@@ -12,11 +12,7 @@ import pytest
 from conftest import REPO
 
 NOTEBOOKS = sorted((REPO / "notebooks").glob("[0-9][0-9]_*.py"))
-KNOWN_BROKEN = {
-    "04_hysteresis_vs_ik": "known failure: with the body-aware retargeting the robot refuses the "
-    "tiny SMOKE model's generated drinks (the grasp solve ends 0.60 m off), "
-    "so the robot-space cells have no path; open in issue 21's note",
-}
+KNOWN_BROKEN: dict[str, str] = {}  # notebook stem -> why its SMOKE run is expected to fail
 SMOKE_CASES = [
     pytest.param(p, id=p.stem, marks=pytest.mark.xfail(reason=KNOWN_BROKEN[p.stem], strict=False))
     if p.stem in KNOWN_BROKEN
