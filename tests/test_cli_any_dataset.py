@@ -269,12 +269,16 @@ def test_the_meshcat_server_moves_on_when_another_program_holds_its_default_port
             held.append(s)
         except OSError:  # already held by something else: just as good for this test
             s.close()
+    held_ports = {s.getsockname()[1] for s in held}
     try:
         with MeshcatServer() as server:
-            # It started, and its web server is not on the held 7000. (ZeroMQ binds with
-            # SO_REUSEADDR, so on some kernels its socket may share 6000 with a plain listener;
-            # what matters is that the server starts and serves.)
-            assert server.zmq_url.startswith("tcp://127.0.0.1:") and server.port != 7000
+            # It started, and its web server is not on a port this test holds. (A port another
+            # program held a moment ago may be free again by now, so only the ports held here
+            # are excluded. ZeroMQ binds with SO_REUSEADDR, so on some kernels its socket may
+            # share 6000 with a plain listener; what matters is that the server starts and
+            # serves.)
+            assert server.zmq_url.startswith("tcp://127.0.0.1:")
+            assert server.port not in held_ports, (server.port, held_ports)
     finally:
         for s in held:
             s.close()
