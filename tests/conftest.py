@@ -58,7 +58,7 @@ HEAVY_UNITS = {
     "notebook-01_preprocessing": 37,
     "notebook-03_latent_analysis": 27,
     "notebook-02_training": 24,
-    "notebook-04_hysteresis_vs_ik": 22,
+    "notebook-04_hysteresis_vs_ik": 35,
     "notebook-06_interactive_bottle": 21,
     "test_crossval": 71,
     "test_browser": 61,

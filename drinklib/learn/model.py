@@ -50,6 +50,8 @@ from drinklib.learn.stsgcn import (
     DecoderLayer,
     EncoderLayer,
     SpaceTimeGraphConv,
+    hooked,
+    module_call_needed,
     one_sample_kernels,
 )
 
@@ -330,7 +332,7 @@ class DrinkingModel(nn.Module):
                 if weight and self.config.template == "none":
                     raise ValueError("texture needs a template model")
                 extra = {"texture": weight} if weight else {}
-                call = self if self._forward_hooks or self._forward_pre_hooks else self.forward
+                call = self if hooked(self) else self.forward
                 y = self.to_metres(call(x, ops=self.operators(), **extra), origin)
         finally:
             if was_training:
@@ -402,7 +404,7 @@ class ARSTSGCN(DrinkingModel):
         cfg = self.config
         window, outputs = x, []
         net = self._modules["net"]
-        call = net if net.training or net._forward_hooks or net._forward_pre_hooks else net.forward
+        call = net if module_call_needed(net) else net.forward
         for step in range(cfg.rollout_steps):
             y = call(window, ops)
             if cfg.residual_output:
@@ -445,8 +447,8 @@ class OneShotSTSGCN(DrinkingModel):
         ``texture``: see :meth:`DrinkingModel.template` (generation only).
         """
         net = self._modules["net"]
-        hooked = net.training or net._forward_hooks or net._forward_pre_hooks
-        return self.compose(x, net(x, ops) if hooked else net.forward(x, ops), exclude, texture)
+        y = net(x, ops) if module_call_needed(net) else net.forward(x, ops)
+        return self.compose(x, y, exclude, texture)
 
 
 class SiMLPe(DrinkingModel):

@@ -127,8 +127,8 @@ def personal_reach_drinks(
         out = np.empty((len(reach),) + base.shape[1:])
         out[~styled], out[styled] = plain, base
     groups = _groups(match)
+    whole = len(groups) == 1  # every trial: the arrays themselves, not copies
     for key, idx in groups.items():
-        whole = len(groups) == 1  # every trial: the arrays themselves, not copies
         drinks, reaches = (out, reach) if whole else (out[idx], reach[idx])
         if key:
             drinks = personalise_reach(

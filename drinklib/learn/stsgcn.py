@@ -50,9 +50,15 @@ while oneDNN is off (:func:`one_sample_kernels`), called here without its generi
 private torch entry point (torch is pinned): a torch without it takes ``Conv2d.forward``."""
 
 
-def _slow(layer: nn.Module) -> bool:
-    """A layer to call as a module: in training mode, or with hooks."""
-    return layer.training or bool(layer._forward_hooks or layer._forward_pre_hooks)
+def hooked(m: nn.Module) -> bool:
+    """Whether ``m`` has forward (pre-)hooks: then it is called as a module, so they run."""
+    return bool(m._forward_hooks or m._forward_pre_hooks)
+
+
+def module_call_needed(m: nn.Module) -> bool:
+    """Whether ``m`` must be called as a module (in training mode, or :func:`hooked`) rather than
+    through its ``forward`` / eval path directly."""
+    return m.training or hooked(m)
 
 
 def plain_sample(x: torch.Tensor) -> bool:
@@ -73,7 +79,7 @@ def eval_layer(m: nn.Module, x: torch.Tensor, plain: bool = False) -> torch.Tens
     calls ``torch.prelu``; with ``plain`` (:func:`plain_sample` of ``x``) a plain Conv2d calls
     the kernel its forward would (:data:`_CONV`); others their ``forward``; a layer with hooks
     is called as usual (its hooks run)."""
-    if m._forward_hooks or m._forward_pre_hooks:
+    if hooked(m):
         return m(x)
     kind = type(m)
     if kind is nn.Conv2d:
@@ -218,7 +224,7 @@ class EncoderLayer(nn.Module):
         mods = self._modules
         res = chain_eval(mods["residual"], x, plain)
         gcn = mods["gcn"]
-        h = gcn(x, op) if gcn._forward_hooks or gcn._forward_pre_hooks else gcn.forward(x, op)
+        h = gcn(x, op) if hooked(gcn) else gcn.forward(x, op)
         return eval_layer(mods["prelu"], chain_eval(mods["tcn"], h, plain) + res, plain)
 
 
@@ -310,7 +316,7 @@ class STSGCN(nn.Module):
         plain = plain_sample(x)
         for i, layer in enumerate(self.encoder._modules.values()):
             op = None if ops is None else ops[i]
-            x = layer(x, op) if _slow(layer) else layer.eval_forward(x, op, plain)
+            x = layer(x, op) if module_call_needed(layer) else layer.eval_forward(x, op, plain)
         return x
 
     def forward(self, x: torch.Tensor, ops: list[torch.Tensor] | None = None) -> torch.Tensor:
@@ -322,7 +328,7 @@ class STSGCN(nn.Module):
         else:
             plain = plain_sample(z)
             for layer in self.decoder._modules.values():
-                z = layer(z) if _slow(layer) else layer.eval_forward(z, plain)
+                z = layer(z) if module_call_needed(layer) else layer.eval_forward(z, plain)
         return z.permute(0, 2, 1, 3)  # (B, 3, T_out, V)
 
 
@@ -331,6 +337,8 @@ __all__ = [
     "chain_eval",
     "eval_layer",
     "plain_sample",
+    "hooked",
+    "module_call_needed",
     "norm_layer",
     "SpaceTimeGraphConv",
     "EncoderLayer",

@@ -325,6 +325,11 @@ def _check_geometry(
     return float(z.min()), float(dist.min()), float(v[near].max()) if near.any() else 0.0
 
 
+def _holding(t: np.ndarray, grasp_s: float) -> np.ndarray:
+    """(M,) bool, whether the gripper holds the bottle at times ``t`` (M,) s (from the grasp)."""
+    return t >= grasp_s - 1e-9
+
+
 def _check_clearance(
     q: np.ndarray,
     t: np.ndarray,
@@ -333,27 +338,25 @@ def _check_clearance(
     robot: UR5e,
     where: str,
     to_index=lambda i: i,
-    law: bool = False,
 ):
     """Volumes against the user's body, the desk and each other
-    (:mod:`drinklib.robot.clearance`); with ``law``, also returns the law's clearance of ``q``
-    (:func:`drinklib.robot.separation.law_clearance_from`, from the same body distances)."""
+    (:mod:`drinklib.robot.clearance`): the margins, and the
+    :class:`~drinklib.robot.clearance.Clearance` they came from (None without the user's body),
+    whose body distances also give the law's clearance
+    (:func:`drinklib.robot.separation.law_clearance_from`)."""
     from drinklib.robot.clearance import check_clearance, check_clearance_of, clearance
 
     if not scene.user_body:
         nan = {k: float("nan") for k in ("body", "gripper_head", "mouth_tools", "desk", "self")}
-        return (nan, None) if law else nan
-    held = t >= grasp_s - 1e-9
+        return nan, None
+    held = _holding(t, grasp_s)
     if len(q) < SPARSE_FROM:
         c = clearance(q, scene, robot, holding=held)
     else:  # exact where a distance can change the verdict, the margins or the law's clearances
         c = check_clearance_of(q, scene, robot, held, MOUTH_TOOLS)
     tool = robot.fk_np(q)
     tool_z = tool[:, 2, 3] + scene.tcp_offset * tool[:, 2, 2]
-    out = check_clearance(c, t, tool_z, scene, where=where, to_index=to_index)
-    if not law:
-        return out
-    return out, law_clearance_from(q, scene, robot, c.body, held)
+    return check_clearance(c, t, tool_z, scene, where=where, to_index=to_index), c
 
 
 def _check_streamed(
@@ -382,9 +385,9 @@ def _check_streamed(
         rates.append((j, "jerk (streamed)", top * limits.max_jerk, "rad/s^3"))
     _check_rates(rates, path.t, where, lambda row: servo_sample_of(row, len(path.t)))
     geometry = _check_geometry(path.q, path.t, scene, limits, robot, where)
-    clear = _check_clearance(path.q, path.t, grasp_s, scene, robot, where, law=law is not None)
+    clear, c = _check_clearance(path.q, path.t, grasp_s, scene, robot, where)
     if law is not None:
-        clear, law_d = clear
+        held = _holding(path.t, grasp_s)
         check_separation(
             path.q,
             path.t,
@@ -398,7 +401,7 @@ def _check_streamed(
             lambda row: servo_sample_of(row, len(path.t)),
             jerk=j if streamed_jerk else None,
             max_jerk=limits.max_jerk,
-            clear=law_d,
+            clear=law_clearance_from(path.q, scene, robot, c.body, held),
         )
     return v, a, j, geometry, clear
 

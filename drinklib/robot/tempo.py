@@ -38,8 +38,8 @@ from scipy.interpolate import CubicSpline
 from drinklib.robot.timing import (
     MAX_JOINT_JERK,
     REST_PAD,
-    SERVO_DT,
     JointTrajectory,
+    grid_times,
     on_servo_grid,
     servo_derivatives,
     servo_path,
@@ -352,15 +352,6 @@ def _stream_need(
     return need
 
 
-def _on_grid(q: np.ndarray, t: np.ndarray, dt: float = SERVO_DT) -> JointTrajectory:
-    """``on_servo_grid(timed(q, t))`` for frame times ``t`` (N,) s from 0, with one
-    :func:`drinklib.robot.timing.timed` instead of two (the same arithmetic)."""
-    periods = np.ceil(t[-1] / dt - 1e-6)
-    if abs(periods * dt - t[-1]) < 1e-9:
-        return timed(q, t)
-    return timed(q, t * (periods * dt / t[-1]))
-
-
 def plan_within_limits(
     q: np.ndarray,
     caps,
@@ -384,7 +375,7 @@ def plan_within_limits(
     last = last and np.allclose(b.face[0](q), caps.points_of(q)[:, -1], rtol=0.0, atol=1e-12)
     for _ in range(rounds):
         sd = _plan(ceiling, der, b.accel, window_s, coef)
-        traj = _on_grid(q, frame_times(sd))
+        traj = timed(q, grid_times(frame_times(sd)))  # on_servo_grid(timed(...)), one timing
         frame = _frame_need(traj, b)
         need = np.maximum(frame, _stream_need(traj, caps, b, last, stride))
         if stride > 1 and need.max() <= 1.0 + 1e-9:

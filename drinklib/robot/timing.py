@@ -452,12 +452,20 @@ def movej_path(
     return ServoPath(t=ts, q=q, dt=float(dt))
 
 
+def grid_times(t: np.ndarray, dt: float = SERVO_DT) -> np.ndarray:
+    """Frame times ``t`` (N,) s from 0 stretched uniformly (by less than one period) to a duration
+    on the ``dt`` grid; ``t`` itself when it already ends on the grid."""
+    periods = np.ceil(t[-1] / dt - 1e-6)
+    if abs(periods * dt - t[-1]) < 1e-9:
+        return t
+    return t * (periods * dt / t[-1])
+
+
 def on_servo_grid(traj: JointTrajectory, dt: float = SERVO_DT) -> JointTrajectory:
-    """``traj`` stretched uniformly (by less than one period) to a duration on the ``dt`` grid."""
-    periods = np.ceil(traj.duration_s / dt - 1e-6)
-    if abs(periods * dt - traj.duration_s) < 1e-9:
-        return traj
-    return timed(traj.q, traj.t * (periods * dt / traj.duration_s))
+    """``traj`` stretched uniformly (by less than one period) to a duration on the ``dt`` grid
+    (:func:`grid_times`)."""
+    t = grid_times(traj.t, dt)
+    return traj if t is traj.t else timed(traj.q, t)
 
 
 def stretch_to(traj: JointTrajectory, duration_s: float) -> JointTrajectory:

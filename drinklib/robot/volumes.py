@@ -384,14 +384,7 @@ def segment_distances_flat(p0, d1, a, q0, d2, e) -> np.ndarray:
     f = d2[0] * r[0] + d2[1] * r[1] + d2[2] * r[2]
     b = d1[0] * d2[0] + d1[1] * d2[1] + d1[2] * d2[2]
     s, t = closest_params(a, e, b, c, f)
-    total = None
-    for i in range(3):
-        di = p0[i] + s * d1[i]
-        di -= q0[i] + t * d2[i]
-        di *= di
-        total = di if total is None else np.add(total, di, out=total)
-    total += 1e-18
-    return np.sqrt(total, out=total)
+    return _length_of((p0[i] + s * d1[i]) - (q0[i] + t * d2[i]) for i in range(3))
 
 
 def flat_segments(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -413,10 +406,16 @@ def segments_to_fixed(a: np.ndarray, b: np.ndarray, qa: np.ndarray, qb: np.ndarr
     c = _dot(d1, a)[..., None] - d1 @ qa.T
     f = a @ d2.T - _dot(d2, qa)
     s, t = closest_params(aa, e, bb, c, f)
+    return _length_of(
+        (a[..., i, None] + s * d1[..., i, None]) - (qa[:, i] + t * d2[:, i]) for i in range(3)
+    )
+
+
+def _length_of(components) -> np.ndarray:
+    """:func:`segment_closest`'s distance from the three components of the closest points'
+    difference (arrays, each used up in place): ``sqrt(x^2 + y^2 + z^2 + 1e-18)``."""
     total = None
-    for i in range(3):
-        di = a[..., i, None] + s * d1[..., i, None]
-        di -= qa[:, i] + t * d2[:, i]
+    for di in components:
         di *= di
         total = di if total is None else np.add(total, di, out=total)
     total += 1e-18
